@@ -1,0 +1,40 @@
+"""Exceptions raised by ilckit.
+
+Every error a user can cause derives from :class:`IlckitError`. Messages name
+the offending field, the value that was given and what is allowed, so that the
+command line can print them as one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+
+class IlckitError(Exception):
+    """Root of all errors that ilckit raises on purpose."""
+
+
+class ConfigError(IlckitError, ValueError):
+    """A parameter, gain or option has an invalid value."""
+
+
+class RobotError(IlckitError, ValueError):
+    """A robot description cannot be built (unknown name, bad URDF, bad joint)."""
+
+
+class TrajectoryError(IlckitError, ValueError):
+    """A reference trajectory is malformed (shape, NaN, time base)."""
+
+
+class TrialFormatError(IlckitError, ValueError):
+    """A trial file is missing, corrupt or written by a newer ilckit."""
+
+
+def require(condition: bool, message: str, error: type[IlckitError] = ConfigError) -> None:
+    """Raise ``error(message)`` unless ``condition`` holds.
+
+    Args:
+        condition: The check that must be true.
+        message: Text naming the field, the value and the fix.
+        error: The exception class to raise.
+    """
+    if not condition:
+        raise error(message)

@@ -1,0 +1,137 @@
+"""What the controller knows: the nominal rigid-body model, from Pinocchio.
+
+All Jacobians are of the end-effector (TCP) frame in the base-aligned convention
+(Pinocchio's ``LOCAL_WORLD_ALIGNED``): rows 0-2 map joint speeds to the linear
+velocity of the TCP origin, rows 3-5 to the angular velocity, both in the base
+frame. The pose error convention is that of :mod:`ilckit.geometry`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ilckit.errors import ConfigError
+from ilckit.geometry import matrix_to_quat
+from ilckit.robots.base import Robot
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class NominalModel:
+    """Rigid-body dynamics of a :class:`~ilckit.robots.Robot` as the controller knows it.
+
+    The model includes the robot's nominal armature (reflected rotor inertia) on the
+    diagonal of M(q). Gravity is (0, 0, -9.81) m/s^2 in the base frame.
+
+    Args:
+        robot: The robot description.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.model = pin.buildModelFromXML(robot.tree.to_urdf())
+        self.model.armature = np.asarray(robot.armature, dtype=float).copy()
+        self.data = self.model.createData()
+        self.ee_id = self.model.getFrameId(robot.ee_frame)
+        self.nq = self.model.nq
+
+    def _check(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise ConfigError(f"q has shape {q.shape}, expected ({self.nq},)")
+        return q
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia M(q) [kg m^2], (n, n), symmetric."""
+        m = pin.crba(self.model, self.data, self._check(q))
+        return np.triu(m) + np.triu(m, 1).T
+
+    def coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, qd) with dM/dt - 2C skew-symmetric, (n, n)."""
+        return pin.computeCoriolisMatrix(self.model, self.data, self._check(q), np.asarray(qd, float)).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Gravity torques G(q) [N m], (n,)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._check(q)).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """M(q) qdd + C(q, qd) qd + G(q) [N m], (n,)."""
+        return pin.rnea(self.model, self.data, self._check(q), np.asarray(qd, float), np.asarray(qdd, float)).copy()
+
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """TCP position [m], (3,), and rotation (base <- TCP), (3, 3)."""
+        pin.framesForwardKinematics(self.model, self.data, self._check(q))
+        placement = self.data.oMf[self.ee_id]
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """TCP Jacobian J(q), (6, n), base-aligned (see the module docstring)."""
+        pin.computeJointJacobians(self.model, self.data, self._check(q))
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobian(self.model, self.data, self.ee_id, LWA)
+
+    def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Time derivative dJ/dt(q, qd), (6, n), same convention as :meth:`jacobian`."""
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, self._check(q), np.asarray(qd, float))
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobianTimeVariation(self.model, self.data, self.ee_id, LWA)
+
+    def cartesian_dynamics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M_xi, C_xi and G_xi of IRLC eqs. (3)-(5).
+
+        M_xi = J^-T M J^-1, C_xi = J^-T (C - M J^-1 dJ/dt) J^-1, G_xi = J^-T G, for a
+        square, full-rank J (a non-redundant 6-DOF arm).
+
+        Raises:
+            ConfigError: J is not square or is singular at q.
+        """
+        jac = self.jacobian(q)
+        if jac.shape[0] != jac.shape[1]:
+            raise ConfigError(f"cartesian_dynamics needs a square Jacobian; this robot has {jac.shape}")
+        if np.linalg.cond(jac) > 1e8:
+            raise ConfigError(f"cartesian_dynamics: the Jacobian is singular at q = {np.round(q, 4).tolist()}")
+        jinv = np.linalg.inv(jac)
+        m = self.mass_matrix(q)
+        m_xi = jinv.T @ m @ jinv
+        c_xi = jinv.T @ (self.coriolis(q, qd) - m @ jinv @ self.jacobian_dot(q, qd)) @ jinv
+        g_xi = jinv.T @ self.gravity(q)
+        return m_xi, c_xi, g_xi
+
+    def pose_trajectory(self, q: np.ndarray, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """TCP poses (x, y, z, qx, qy, qz, qw), (N, 7), and twists (v, omega), (N, 6), of joint samples."""
+        q = np.asarray(q, dtype=float)
+        poses = np.empty((len(q), 7))
+        twists = np.zeros((len(q), 6))
+        rotations = np.empty((len(q), 3, 3))
+        for k, qk in enumerate(q):
+            pin.computeJointJacobians(self.model, self.data, qk)
+            pin.updateFramePlacements(self.model, self.data)
+            placement = self.data.oMf[self.ee_id]
+            poses[k, :3] = placement.translation
+            rotations[k] = placement.rotation
+            if qd is not None:
+                twists[k] = pin.getFrameJacobian(self.model, self.data, self.ee_id, LWA) @ qd[k]
+        poses[:, 3:] = matrix_to_quat(rotations)
+        return poses, twists
+
+    def inverse_kinematics(
+        self, position: np.ndarray, rotation: np.ndarray, q_init: np.ndarray, *, tol: float = 1e-10, iters: int = 200
+    ) -> np.ndarray:
+        """Joint positions that put the TCP at (position, rotation), by damped Newton steps.
+
+        Raises:
+            ConfigError: No solution within ``iters`` steps (pose out of reach).
+        """
+        q = self._check(q_init).copy()
+        for _ in range(iters):
+            p, r = self.pose(q)
+            err = np.concatenate([position - p, pin.log3(rotation @ r.T)])
+            if np.linalg.norm(err) < tol:
+                return q
+            jac = self.jacobian(q)
+            q += jac.T @ np.linalg.solve(jac @ jac.T + 1e-8 * np.eye(6), err)
+        raise ConfigError(
+            f"inverse kinematics: pose p = {np.round(position, 4).tolist()} is not reachable from "
+            f"q = {np.round(q_init, 3).tolist()} (residual {np.linalg.norm(err):.2e}); move the target"
+        )

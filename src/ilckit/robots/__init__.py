@@ -1,0 +1,41 @@
+"""Robot descriptions: the Panda, the RA605, or any URDF."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from ilckit.errors import RobotError
+from ilckit.robots.base import Robot, build_robot
+from ilckit.robots.panda import panda
+from ilckit.robots.ra605 import ra605
+
+BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
+    "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
+    "ra605": (ra605, "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)"),
+}
+
+
+def get_robot(name_or_path: str, *, ee_frame: str | None = None, lock: dict[str, float] | None = None) -> Robot:
+    """A built-in robot by name, or a robot from a URDF path.
+
+    Args:
+        name_or_path: ``panda``, ``ra605`` or the path of a ``.urdf`` file.
+        ee_frame: End-effector link of a URDF robot (required for a path).
+        lock: Joints of a URDF robot to lock, with their positions.
+
+    Raises:
+        RobotError: Unknown name, missing file, or missing end-effector frame.
+    """
+    if name_or_path in BUILTIN:
+        return BUILTIN[name_or_path][0]()
+    path = Path(name_or_path)
+    if path.suffix.lower() != ".urdf" and not path.exists():
+        names = ", ".join(BUILTIN)
+        raise RobotError(f"robot '{name_or_path}' is unknown. Built-in robots: {names}; or give a .urdf path")
+    if ee_frame is None:
+        raise RobotError(f"robot '{name_or_path}': a URDF robot needs its end-effector frame (--ee-frame LINK)")
+    return build_robot(path, ee_frame=ee_frame, lock=lock)
+
+
+__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "ra605"]

@@ -1,0 +1,375 @@
+"""A small URDF kinematic tree: parse, lock joints, write back.
+
+ilckit builds both the controller's model (Pinocchio) and the simulated plant
+(MuJoCo) from one :class:`UrdfTree`, so the two agree exactly when the plant has
+no mismatch. Locking a joint turns it into a fixed joint whose origin absorbs
+the rotation (or translation) at the locked value; the result is a plain URDF
+that any tool loads the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import RobotError
+
+MOVING_TYPES = ("revolute", "continuous", "prismatic")
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrix of URDF roll-pitch-yaw angles, R = Rz(y) Ry(p) Rx(r)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_to_rpy(rotation: np.ndarray) -> np.ndarray:
+    """URDF roll-pitch-yaw angles of a rotation matrix (inverse of :func:`rpy_to_matrix`)."""
+    pitch = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
+    if abs(math.cos(pitch)) < 1e-12:  # gimbal lock: put all of the yaw into roll
+        roll = math.atan2(-rotation[1, 2], rotation[1, 1])
+        return np.array([roll, pitch, 0.0])
+    roll = math.atan2(rotation[2, 1], rotation[2, 2])
+    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` [rad] about the unit vector ``axis`` (Rodrigues)."""
+    a = axis / np.linalg.norm(axis)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+@dataclasses.dataclass
+class Inertial:
+    """Mass properties of a link, in the link frame.
+
+    Attributes:
+        mass: Mass in [kg].
+        com: Centre of mass in the link frame [m], shape (3,).
+        inertia: Inertia tensor about the centre of mass in the link frame [kg m^2], (3, 3).
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+@dataclasses.dataclass
+class Geometry:
+    """A collision or visual shape of a link.
+
+    Attributes:
+        kind: ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"mesh"``.
+        size: Box full extents (3,), cylinder (radius, length), sphere (radius,); mesh scale (3,).
+        origin: Homogeneous transform of the shape in the link frame, (4, 4).
+        filename: Mesh file with ``package://`` resolved, or ``""``.
+    """
+
+    kind: str
+    size: np.ndarray
+    origin: np.ndarray
+    filename: str = ""
+
+
+@dataclasses.dataclass
+class Link:
+    """A URDF link: an optional inertial and its collision shapes."""
+
+    name: str
+    inertial: Inertial | None
+    collisions: list[Geometry]
+
+
+@dataclasses.dataclass
+class Joint:
+    """A URDF joint.
+
+    Attributes:
+        name: Joint name.
+        type: ``revolute``, ``continuous``, ``prismatic`` or ``fixed``.
+        parent: Parent link name.
+        child: Child link name.
+        origin: Transform from the parent link frame to the joint frame, (4, 4).
+        axis: Unit axis in the joint frame, (3,).
+        lower: Lower position limit [rad] or [m] (``-inf`` if none).
+        upper: Upper position limit.
+        velocity: Velocity limit [rad/s] or [m/s] (``inf`` if none).
+        effort: Effort limit [N m] or [N] (``inf`` if none).
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: np.ndarray
+    axis: np.ndarray
+    lower: float = -math.inf
+    upper: float = math.inf
+    velocity: float = math.inf
+    effort: float = math.inf
+
+
+def _transform(xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = xyz
+    return out
+
+
+def _floats(text: str | None, default: str) -> np.ndarray:
+    return np.array([float(v) for v in (text or default).split()])
+
+
+def _origin(element: ET.Element | None) -> np.ndarray:
+    if element is None:
+        return np.eye(4)
+    return _transform(_floats(element.get("xyz"), "0 0 0"), rpy_to_matrix(_floats(element.get("rpy"), "0 0 0")))
+
+
+@dataclasses.dataclass
+class UrdfTree:
+    """A robot's links and joints, ordered from the root outwards.
+
+    Attributes:
+        name: Robot name.
+        links: Links by name.
+        joints: Joints in depth-first order from the root.
+        root: Name of the root link.
+    """
+
+    name: str
+    links: dict[str, Link]
+    joints: list[Joint]
+    root: str
+
+    @classmethod
+    def from_file(cls, path: str | Path, package_dirs: dict[str, Path] | None = None) -> UrdfTree:
+        """Parse a URDF file.
+
+        Args:
+            path: The URDF file.
+            package_dirs: Map from a ``package://NAME`` prefix to a local folder, used to
+                resolve mesh paths. Paths that cannot be resolved keep no mesh.
+
+        Raises:
+            RobotError: The file is missing or is not a URDF.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise RobotError(f"urdf: file '{path}' does not exist; give the path of a .urdf file")
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as exc:
+            raise RobotError(f"urdf: '{path}' is not valid XML ({exc}); check the file") from exc
+        try:
+            return cls.from_element(root, base_dir=path.parent, package_dirs=package_dirs or {})
+        except (ValueError, AttributeError, ZeroDivisionError) as exc:
+            if isinstance(exc, RobotError):
+                raise
+            raise RobotError(f"urdf: '{path}' has a malformed element ({exc}); check the file") from exc
+
+    @classmethod
+    def from_element(cls, robot: ET.Element, base_dir: Path, package_dirs: dict[str, Path]) -> UrdfTree:
+        """Build the tree from a parsed ``<robot>`` element."""
+        if robot.tag != "robot":
+            raise RobotError(f"urdf: root element is <{robot.tag}>, expected <robot>; is this a URDF file?")
+        links = {el.get("name", ""): _parse_link(el, base_dir, package_dirs) for el in robot.findall("link")}
+        joints = [_parse_joint(el) for el in robot.findall("joint")]
+        children = {j.child for j in joints}
+        roots = [name for name in links if name not in children]
+        if len(roots) != 1:
+            raise RobotError(f"urdf: expected one root link, found {roots}; the joints must form a tree")
+        by_parent: dict[str, list[Joint]] = {}
+        for joint in joints:
+            if joint.parent not in links or joint.child not in links:
+                raise RobotError(f"urdf: joint '{joint.name}' connects unknown links '{joint.parent}', '{joint.child}'")
+            by_parent.setdefault(joint.parent, []).append(joint)
+        ordered = _depth_first(roots[0], by_parent)
+        return cls(name=robot.get("name", "robot"), links=links, joints=ordered, root=roots[0])
+
+    @property
+    def moving_joints(self) -> list[Joint]:
+        """The joints that have a degree of freedom, in tree order."""
+        return [j for j in self.joints if j.type in MOVING_TYPES]
+
+    def joint(self, name: str) -> Joint:
+        """The joint called ``name``.
+
+        Raises:
+            RobotError: No joint has that name; the message lists the joints.
+        """
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        names = ", ".join(j.name for j in self.moving_joints)
+        raise RobotError(f"joint '{name}' does not exist in the model. Available joints: {names}")
+
+    def locked(self, positions: dict[str, float]) -> UrdfTree:
+        """A copy with the named joints fixed at the given positions.
+
+        The locked joint's motion at ``positions[name]`` is folded into its origin, so
+        the child link sits where it would with the joint at that value.
+
+        Args:
+            positions: Joint name to locked position [rad] or [m].
+
+        Raises:
+            RobotError: A name is not a moving joint of this tree.
+        """
+        joints = []
+        for name in positions:
+            if self.joint(name).type not in MOVING_TYPES:
+                raise RobotError(f"lock: joint '{name}' is already fixed; lock only moving joints")
+        for joint in self.joints:
+            if joint.name in positions:
+                value = float(positions[joint.name])
+                motion = np.eye(4)
+                if joint.type == "prismatic":
+                    motion[:3, 3] = joint.axis * value
+                else:
+                    motion[:3, :3] = axis_angle_matrix(joint.axis, value)
+                joint = dataclasses.replace(joint, type="fixed", origin=joint.origin @ motion)
+            joints.append(joint)
+        return dataclasses.replace(self, joints=joints)
+
+    def to_urdf(self) -> str:
+        """The tree as URDF text (geometry omitted; Pinocchio needs none)."""
+        robot = ET.Element("robot", name=self.name)
+        for link in self.links.values():
+            el = ET.SubElement(robot, "link", name=link.name)
+            if link.inertial is not None:
+                ine = ET.SubElement(el, "inertial")
+                ET.SubElement(ine, "origin", xyz=_fmt(link.inertial.com), rpy="0 0 0")
+                ET.SubElement(ine, "mass", value=_num(link.inertial.mass))
+                i = link.inertial.inertia
+                ET.SubElement(
+                    ine, "inertia",
+                    ixx=_num(i[0, 0]), ixy=_num(i[0, 1]), ixz=_num(i[0, 2]),
+                    iyy=_num(i[1, 1]), iyz=_num(i[1, 2]), izz=_num(i[2, 2]),
+                )  # fmt: skip
+        for joint in self.joints:
+            el = ET.SubElement(robot, "joint", name=joint.name, type=joint.type)
+            ET.SubElement(el, "origin", xyz=_fmt(joint.origin[:3, 3]), rpy=_fmt(matrix_to_rpy(joint.origin[:3, :3])))
+            ET.SubElement(el, "parent", link=joint.parent)
+            ET.SubElement(el, "child", link=joint.child)
+            if joint.type in MOVING_TYPES:
+                ET.SubElement(el, "axis", xyz=_fmt(joint.axis))
+                limit = {"effort": joint.effort, "velocity": joint.velocity, "lower": joint.lower, "upper": joint.upper}
+                ET.SubElement(el, "limit", {k: _num(v) for k, v in limit.items() if math.isfinite(v)})
+        return ET.tostring(robot, encoding="unicode")
+
+
+def _depth_first(root: str, by_parent: dict[str, list[Joint]]) -> list[Joint]:
+    ordered: list[Joint] = []
+
+    def visit(link: str) -> None:
+        for joint in by_parent.get(link, []):
+            ordered.append(joint)
+            visit(joint.child)
+
+    visit(root)
+    return ordered
+
+
+def _num(value: float) -> str:
+    return repr(float(value))
+
+
+def _fmt(values: np.ndarray) -> str:
+    return " ".join(_num(v) for v in values)
+
+
+def _parse_link(el: ET.Element, base_dir: Path, package_dirs: dict[str, Path]) -> Link:
+    inertial = None
+    ine = el.find("inertial")
+    if ine is not None:
+        mass = float(ine.find("mass").get("value", "0"))  # type: ignore[union-attr]
+        frame = _origin(ine.find("origin"))
+        ie = ine.find("inertia")
+        get = (lambda k: float(ie.get(k, "0"))) if ie is not None else (lambda k: 0.0)
+        local = np.array(
+            [
+                [get("ixx"), get("ixy"), get("ixz")],
+                [get("ixy"), get("iyy"), get("iyz")],
+                [get("ixz"), get("iyz"), get("izz")],
+            ]
+        )
+        rot = frame[:3, :3]
+        inertial = Inertial(mass=mass, com=frame[:3, 3].copy(), inertia=rot @ local @ rot.T)
+    collisions = []
+    for col in el.findall("collision"):
+        geo = col.find("geometry")
+        if geo is None or len(geo) == 0:
+            continue
+        shape = geo[0]
+        origin = _origin(col.find("origin"))
+        if shape.tag == "box":
+            collisions.append(Geometry("box", _floats(shape.get("size"), "0 0 0"), origin))
+        elif shape.tag == "cylinder":
+            size = np.array([float(shape.get("radius", "0")), float(shape.get("length", "0"))])
+            collisions.append(Geometry("cylinder", size, origin))
+        elif shape.tag == "sphere":
+            collisions.append(Geometry("sphere", np.array([float(shape.get("radius", "0"))]), origin))
+        elif shape.tag == "mesh":
+            filename = _resolve(shape.get("filename", ""), base_dir, package_dirs)
+            if filename:
+                collisions.append(Geometry("mesh", _floats(shape.get("scale"), "1 1 1"), origin, filename))
+    return Link(name=el.get("name", ""), inertial=inertial, collisions=collisions)
+
+
+def _resolve(filename: str, base_dir: Path, package_dirs: dict[str, Path]) -> str:
+    """A local path for a mesh, or ``""`` if it cannot be resolved or loaded by MuJoCo."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        for prefix, folder in package_dirs.items():
+            if rest.startswith(prefix + "/"):
+                candidate = Path(folder) / rest[len(prefix) + 1 :]
+                break
+        else:
+            return ""
+    elif filename.startswith("file://"):
+        candidate = Path(filename[len("file://") :])
+    else:
+        candidate = base_dir / filename
+    if candidate.suffix.lower() not in (".stl", ".obj") or not candidate.is_file():
+        return ""
+    return str(candidate)
+
+
+def _parse_joint(el: ET.Element) -> Joint:
+    name = el.get("name", "")
+    kind = el.get("type", "fixed")
+    if kind not in (*MOVING_TYPES, "fixed"):
+        raise RobotError(f"urdf: joint '{name}' has type '{kind}'; ilckit supports revolute, continuous, prismatic, fixed")
+    parent, child = el.find("parent"), el.find("child")
+    if parent is None or child is None:
+        raise RobotError(f"urdf: joint '{name}' lacks <parent> or <child>")
+    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, "1 0 0")  # type: ignore[union-attr]
+    limit = el.find("limit")
+    lim = (lambda k, d: float(limit.get(k, d))) if limit is not None else (lambda k, d: float(d))
+    lower, upper = (lim("lower", "-inf"), lim("upper", "inf")) if kind != "continuous" else (-math.inf, math.inf)
+    return Joint(
+        name=name,
+        type=kind,
+        parent=parent.get("link", ""),
+        child=child.get("link", ""),
+        origin=_origin(el.find("origin")),
+        axis=axis / np.linalg.norm(axis),
+        lower=lower,
+        upper=upper,
+        velocity=lim("velocity", "inf"),
+        effort=lim("effort", "inf"),
+    )
