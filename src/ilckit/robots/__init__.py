@@ -8,7 +8,9 @@ from pathlib import Path
 from ilckit.errors import RobotError
 from ilckit.robots.base import Robot, build_robot
 from ilckit.robots.panda import panda
+from ilckit.robots.panda import typical_mismatch as _panda_mismatch
 from ilckit.robots.ra605 import ra605
+from ilckit.robots.ra605 import typical_mismatch as _ra605_mismatch
 
 BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
     "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
@@ -38,4 +40,16 @@ def get_robot(name_or_path: str, *, ee_frame: str | None = None, lock: dict[str,
     return build_robot(path, ee_frame=ee_frame, lock=lock)
 
 
-__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "ra605"]
+def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]
+    """The typical plant mismatch of a built-in robot (see each robot's ``typical_mismatch``).
+
+    Raises:
+        RobotError: The robot is not built in.
+    """
+    table = {"panda": _panda_mismatch, "ra605": _ra605_mismatch}
+    if robot.name not in table:
+        raise RobotError(f"mismatch 'typical' is defined for {', '.join(table)}, not '{robot.name}'; use none")
+    return table[robot.name](seed)
+
+
+__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "ra605", "typical_mismatch"]

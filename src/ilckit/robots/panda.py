@@ -77,3 +77,17 @@ def panda() -> Robot:
         tau_max=TAU_MAX,
         notes=__doc__ or "",
     )
+
+
+def typical_mismatch(seed: int = 0) -> "Mismatch":  # noqa: UP037
+    """A Panda plant as a real one differs from its model: the sigmoid joint friction of
+    Gaz et al. (which the controller does not compensate) and link masses and inertias
+    within +-10 % (uniform draws from ``seed``).
+    """
+    from ilckit.sim.mismatch import Mismatch
+
+    rng = np.random.default_rng(seed)
+    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
+    friction = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
+    return Mismatch(mass_scale=scale, inertia_scale=scale, sigmoid_friction=friction, seed=seed)

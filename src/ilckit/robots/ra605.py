@@ -142,5 +142,25 @@ def ra605() -> Robot:
     )
 
 
+
+def typical_mismatch(seed: int = 0) -> "Mismatch":  # noqa: UP037
+    """A plausible RA605 plant: masses and inertias within +-20 %, armature within +-20 %
+    and the friction of :data:`FRICTION_ESTIMATE` within +-50 %, none of which the nominal
+    model knows exactly (it has no friction at all); uniform draws from ``seed``.
+    """
+    from ilckit.sim.mismatch import Mismatch
+
+    return Mismatch.sampled(
+        [f"link_{i}" for i in range(1, 7)],
+        ARMATURE,
+        seed=seed,
+        mass_spread=0.2,
+        armature_spread=0.2,
+        viscous=FRICTION_ESTIMATE["viscous"],
+        coulomb=FRICTION_ESTIMATE["coulomb"],
+        friction_spread=0.5,
+    )
+
+
 if __name__ == "__main__":
     write_urdf()

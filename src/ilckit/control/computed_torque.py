@@ -1,0 +1,125 @@
+"""Computed torque with the nominal model plus PD, computed-torque + DOB paper eqs. (2) and (4).
+
+    tau = M0(q) (qdd_d + u_fb + u_DOB - u_ILC) + C0(q, qd) qd + G0(q) + F0(qd_d)   (2)
+    u_fb = -[Kd (r_dot - q~_dot) + Kp (r - q~)],   q~ = q_d - q                      (4)
+
+so each joint behaves as q~ = G(s) [u_ILC + (kd s + kp) r + (1 - Q_DOB) d] with
+G(s) = 1 / (s^2 + kd s + kp) (eq. 7). The nominal friction F0 is evaluated at the
+desired velocity, as the paper does, from the robot's nominal viscous and Coulomb
+values. r and u_ILC come from the :class:`~ilckit.references.JointReference`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ilckit.control.base import Controller, positive_diagonal
+from ilckit.control.dob import DisturbanceObserver
+from ilckit.errors import ConfigError
+from ilckit.model import NominalModel
+from ilckit.references import JointReference
+
+#: The paper's RA605 gains: critically damped, wn = 60, 40, 35, 50, 75, 105 rad/s.
+PAPER_KP = (3600.0, 1600.0, 1225.0, 2500.0, 5625.0, 11025.0)  # [1/s^2]
+PAPER_KD = (120.0, 80.0, 70.0, 100.0, 150.0, 210.0)  # [1/s]
+PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
+
+
+def pd_gains(bandwidth: object, damping_ratio: object = 1.0, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """kp = wn^2 and kd = 2 zeta wn for natural frequencies ``bandwidth`` [rad/s]."""
+    wn = positive_diagonal("bandwidth", bandwidth, n, "rad/s")
+    zeta = positive_diagonal("damping_ratio", damping_ratio, n, "-")
+    return wn * wn, 2.0 * zeta * wn
+
+
+class ComputedTorque(Controller):
+    """Computed torque + PD (+ optional DOB), eqs. (2), (4), (5).
+
+    Give either ``kp`` and ``kd`` or a ``bandwidth`` (natural frequency per joint) and
+    a damping ratio (critically damped by default). With neither, the RA605 uses the
+    paper's gains; other robots must give one.
+
+    Args:
+        model: Nominal model M0, C0, G0 (and the robot's nominal friction F0).
+        kp: Proportional gains [1/s^2], (n,).
+        kd: Derivative gains [1/s], (n,).
+        bandwidth: Natural frequencies wn [rad/s], (n,).
+        damping_ratio: Damping ratios, (n,).
+        dob: A disturbance observer, or None for CT + PD only.
+        dt: Control period [s].
+    """
+
+    kind = "computed-torque"
+
+    def __init__(
+        self,
+        model: NominalModel,
+        kp: object = None,
+        kd: object = None,
+        *,
+        bandwidth: object = None,
+        damping_ratio: object = 1.0,
+        dob: DisturbanceObserver | None = None,
+        dt: float = 1e-3,
+    ) -> None:
+        super().__init__(model, dt)
+        n = self.n
+        if kp is not None or kd is not None:
+            if kp is None or kd is None:
+                raise ConfigError("computed torque: give both kp and kd, or a bandwidth")
+            self.kp = positive_diagonal("kp", kp, n, "1/s^2")
+            self.kd = positive_diagonal("kd", kd, n, "1/s")
+        elif bandwidth is not None:
+            self.kp, self.kd = pd_gains(bandwidth, damping_ratio, n)
+        elif model.robot.name == "ra605":
+            self.kp = positive_diagonal("kp", PAPER_KP, n, "1/s^2")
+            self.kd = positive_diagonal("kd", PAPER_KD, n, "1/s")
+        else:
+            raise ConfigError(f"computed torque for '{model.robot.name}': give kp and kd, or a bandwidth [rad/s]")
+        if dob is not None and dob.cutoff_hz.shape != (n,):
+            raise ConfigError(f"dob has {dob.cutoff_hz.size} cut-offs, the robot has {n} joints")
+        if dob is not None and abs(dob.dt - self.dt) > 1e-15:
+            raise ConfigError(f"dob was discretized at {dob.dt} s, the controller runs at {self.dt} s")
+        self.dob = dob
+        self.viscous = np.asarray(model.robot.viscous, dtype=float)
+        self.coulomb = np.asarray(model.robot.coulomb, dtype=float)
+
+    def start(self, reference: object, samples: int) -> None:
+        """Bind a :class:`JointReference`; precompute r_dot and the nominal friction F0(qd_d)."""
+        if not isinstance(reference, JointReference):
+            raise ConfigError("the computed-torque controller needs a joint reference (t, q1..qn)")
+        if reference.q.shape[1] != self.n:
+            raise ConfigError(f"reference has {reference.q.shape[1]} joints, the robot has {self.n}")
+        if len(reference.t) < samples:
+            raise ConfigError(f"reference has {len(reference.t)} samples, the trial needs {samples}")
+        self._q, self._qd, self._qdd = reference.q, reference.qd, reference.qdd
+        self._r = reference.offset
+        self._rdot = np.gradient(reference.offset, self.dt, axis=0)
+        self._u_ilc = reference.feedforward
+        self._friction = self.viscous * reference.qd + self.coulomb * np.sign(reference.qd)
+        if self.dob is not None:
+            self.dob.reset()
+        self.terms = {"u_fb": np.zeros((samples, self.n)), "u_dob": np.zeros((samples, self.n))}
+
+    def torque(self, q: np.ndarray, qd: np.ndarray, k: int) -> np.ndarray:
+        """Eq. (2) at sample ``k``; records u_fb and u_DOB."""
+        error = self._q[k] - q
+        u_fb = self.terms["u_fb"][k]
+        u_fb[:] = self.kp * (error - self._r[k]) + self.kd * (self._qd[k] - qd - self._rdot[k])
+        acc = self._qdd[k] + u_fb - self._u_ilc[k]
+        if self.dob is not None:
+            u_dob = self.dob.step(error, self._u_ilc[k] - u_fb)
+            self.terms["u_dob"][k] = u_dob
+            acc += u_dob
+        tau = pin.rnea(self.model.model, self.model.data, q, qd, acc) + self._friction[k]
+        return np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+
+    def metadata(self) -> dict[str, object]:
+        """Gains and options, JSON-ready."""
+        return {
+            **super().metadata(),
+            "kp": self.kp.tolist(),
+            "kd": self.kd.tolist(),
+            "dob": None if self.dob is None else self.dob.metadata(),
+        }

@@ -1,0 +1,93 @@
+"""Cartesian impedance control, IRLC eq. (8) with the feedforward of eq. (10).
+
+    F = K (xi_d - xi) - D xi_dot + G_xi(q) + F_ff,    tau = J^T F
+
+with J^T G_xi = G(q). The pose error xi_d - xi is (p_d - p, log(R_d R^T)) in the
+base frame and xi_dot = J qd is the TCP twist (v, omega) in the base frame; see
+:mod:`ilckit.geometry`. As in eq. (8), damping acts on the absolute twist, not on
+the error rate. Torques are saturated at the robot's limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ilckit.control.base import Controller, positive_diagonal
+from ilckit.errors import ConfigError
+from ilckit.model import LWA, NominalModel
+from ilckit.references import CartesianReference
+
+#: The IRLC paper's impedance: translation 150 N/m, 50 N s/m; rotation 15 N m/rad, 10 N m s/rad.
+PAPER_STIFFNESS = (150.0, 150.0, 150.0, 15.0, 15.0, 15.0)
+PAPER_DAMPING = (50.0, 50.0, 50.0, 10.0, 10.0, 10.0)
+
+
+class CartesianImpedance(Controller):
+    """Cartesian impedance controller with diagonal stiffness and damping.
+
+    Args:
+        model: Nominal model (gravity and kinematics).
+        stiffness: Diagonal of K, (6,): [N/m] x3, [N m/rad] x3.
+        damping: Diagonal of D, (6,): [N s/m] x3, [N m s/rad] x3.
+        coriolis: Also cancel C(q, qd) qd (not part of eq. 8; off by default).
+        dt: Control period [s].
+    """
+
+    kind = "impedance"
+
+    def __init__(
+        self,
+        model: NominalModel,
+        stiffness: object = PAPER_STIFFNESS,
+        damping: object = PAPER_DAMPING,
+        *,
+        coriolis: bool = False,
+        dt: float = 1e-3,
+    ) -> None:
+        super().__init__(model, dt)
+        self.stiffness = positive_diagonal("stiffness K", stiffness, 6, "N/m, N m/rad")
+        self.damping = positive_diagonal("damping D", damping, 6, "N s/m, N m s/rad")
+        self.coriolis = coriolis
+        self._error = np.zeros(6)
+        self._reference: CartesianReference | None = None
+
+    def start(self, reference: object, samples: int) -> None:
+        """Bind a :class:`CartesianReference` of at least ``samples`` samples."""
+        if not isinstance(reference, CartesianReference):
+            raise ConfigError("the impedance controller needs a Cartesian reference (t, x, y, z, qx, qy, qz, qw)")
+        if len(reference.t) < samples:
+            raise ConfigError(f"reference has {len(reference.t)} samples, the trial needs {samples}")
+        self._reference = reference
+        self._position = reference.position
+        self._rotation = reference.rotation
+        self._ff = reference.feedforward
+        self.terms = {"force": np.zeros((samples, 6)), "pose_error": np.zeros((samples, 6))}
+
+    def torque(self, q: np.ndarray, qd: np.ndarray, k: int) -> np.ndarray:
+        """Eq. (8) + (10) at sample ``k``; records the force F and the pose error."""
+        m, d, fid = self.model.model, self.model.data, self.model.ee_id
+        pin.computeJointJacobians(m, d, q)
+        placement = pin.updateFramePlacement(m, d, fid)
+        jac = pin.getFrameJacobian(m, d, fid, LWA)
+        error = self.terms["pose_error"][k]
+        error[:3] = self._position[k] - placement.translation
+        error[3:] = pin.log3(self._rotation[k] @ placement.rotation.T)
+        force = self.terms["force"][k]
+        np.multiply(self.stiffness, error, out=force)
+        force -= self.damping * (jac @ qd)
+        force += self._ff[k]
+        if self.coriolis:
+            tau = jac.T @ force + pin.nonLinearEffects(m, d, q, qd)
+        else:
+            tau = jac.T @ force + pin.computeGeneralizedGravity(m, d, q)
+        return np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+
+    def metadata(self) -> dict[str, object]:
+        """Gains and options, JSON-ready."""
+        return {
+            **super().metadata(),
+            "stiffness": self.stiffness.tolist(),
+            "damping": self.damping.tolist(),
+            "coriolis": self.coriolis,
+        }

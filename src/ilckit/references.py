@@ -1,0 +1,260 @@
+"""Reference trajectories sampled on the control grid, and the built-in ones.
+
+A :class:`CartesianReference` is the impedance reference xi_d (TCP position and
+rotation per sample, plus an optional feedforward wrench, IRLC eq. 10); a
+:class:`JointReference` is the computed-torque reference q_d with its
+derivatives, plus the learning inputs of the DOB paper: the command offset r and
+the control feedforward u_ILC.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import TrajectoryError
+from ilckit.geometry import matrix_to_quat, quat_to_matrix
+
+TIME_TOLERANCE = 1e-6  # relative spread of sample periods accepted as uniform
+
+
+def check_time(t: np.ndarray, field: str = "t") -> float:
+    """Validate a uniform, increasing time base and return its sample period [s].
+
+    Raises:
+        TrajectoryError: Too short, non-finite, non-increasing or non-uniform.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise TrajectoryError(f"{field}: need at least 2 samples in a 1-D time column, got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        bad = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise TrajectoryError(f"{field}: sample {bad} is {t[bad]}; times must be finite numbers [s]")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        bad = int(np.flatnonzero(steps <= 0)[0])
+        raise TrajectoryError(
+            f"{field}: sample period {steps[bad]:.6g} s at sample {bad} is not positive; times must increase"
+        )
+    h = float(np.mean(steps))
+    if np.max(np.abs(steps - h)) > TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
+        raise TrajectoryError(f"{field}: sample periods range from {steps.min():.6g} to {steps.max():.6g} s; resample to a uniform grid")
+    return h
+
+
+def _finite(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    array = np.asarray(array, dtype=float)
+    if array.shape != shape:
+        raise TrajectoryError(f"{name} has shape {array.shape}, expected {shape}")
+    if not np.all(np.isfinite(array)):
+        row = int(np.flatnonzero(~np.all(np.isfinite(array.reshape(len(array), -1)), axis=1))[0])
+        raise TrajectoryError(f"{name} has NaN or infinite values at sample {row}; every value must be finite")
+    array = array.copy()
+    array.setflags(write=False)
+    return array
+
+
+@dataclasses.dataclass(frozen=True)
+class CartesianReference:
+    """TCP pose reference on a uniform time grid.
+
+    Attributes:
+        t: Sample times [s], (N,).
+        position: TCP positions [m] in the base frame, (N, 3).
+        rotation: TCP rotations (base <- TCP), (N, 3, 3).
+        feedforward: Feedforward wrench F_ff [N, N m] in the base frame, (N, 6).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    feedforward: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        check_time(self.t, "reference.t")
+        n = len(self.t)
+        object.__setattr__(self, "t", _finite("reference.t", self.t, (n,)))
+        object.__setattr__(self, "position", _finite("reference.position", self.position, (n, 3)))
+        object.__setattr__(self, "rotation", _finite("reference.rotation", self.rotation, (n, 3, 3)))
+        ff = np.zeros((n, 6)) if self.feedforward is None else self.feedforward
+        object.__setattr__(self, "feedforward", _finite("reference.feedforward", ff, (n, 6)))
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return check_time(self.t)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(x, y, z, qx, qy, qz, qw) per sample, (N, 7)."""
+        return np.hstack([self.position, matrix_to_quat(self.rotation)])
+
+    @classmethod
+    def from_poses(cls, t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray | None = None) -> CartesianReference:
+        """From (x, y, z, qx, qy, qz, qw) rows; quaternions are normalized."""
+        poses = np.asarray(poses, dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != 7:
+            raise TrajectoryError(f"reference poses have shape {poses.shape}, expected (N, 7): x y z qx qy qz qw")
+        _finite("reference poses", poses, poses.shape)
+        norms = np.linalg.norm(poses[:, 3:], axis=1)
+        if np.any(norms < 1e-9):
+            raise TrajectoryError(f"reference quaternion at sample {int(np.argmin(norms))} is zero; give unit quaternions")
+        return cls(t=np.asarray(t, float), position=poses[:, :3], rotation=quat_to_matrix(poses[:, 3:]), feedforward=feedforward)
+
+
+@dataclasses.dataclass(frozen=True)
+class JointReference:
+    """Joint reference q_d with derivatives, and the ILC inputs of the DOB paper.
+
+    Attributes:
+        t: Sample times [s], (N,).
+        q: Desired joint positions [rad], (N, n).
+        qd: Desired joint velocities [rad/s], (N, n).
+        qdd: Desired joint accelerations [rad/s^2], (N, n).
+        offset: Command offset r of command-based ILC [rad], (N, n) (DOB eq. 4).
+        feedforward: Control feedforward u_ILC [rad/s^2], (N, n) (DOB eq. 2).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+    offset: np.ndarray | None = None
+    feedforward: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        h = check_time(self.t, "reference.t")
+        q = np.asarray(self.q, dtype=float)
+        if q.ndim != 2 or q.shape[0] != len(self.t):
+            raise TrajectoryError(f"reference.q has shape {q.shape}, expected ({len(self.t)}, n_joints)")
+        shape = q.shape
+        object.__setattr__(self, "t", _finite("reference.t", self.t, (shape[0],)))
+        object.__setattr__(self, "q", _finite("reference.q", q, shape))
+        qd = np.gradient(q, h, axis=0) if self.qd is None else self.qd
+        object.__setattr__(self, "qd", _finite("reference.qd", qd, shape))
+        qdd = np.gradient(self.qd, h, axis=0) if self.qdd is None else self.qdd
+        object.__setattr__(self, "qdd", _finite("reference.qdd", qdd, shape))
+        for field in ("offset", "feedforward"):
+            value = getattr(self, field)
+            object.__setattr__(self, field, _finite(f"reference.{field}", np.zeros(shape) if value is None else value, shape))
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return check_time(self.t)
+
+
+def minimum_jerk(s: np.ndarray) -> np.ndarray:
+    """The quintic 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (zero speed and acceleration at both ends)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def point_to_point(
+    start: np.ndarray, rotation: np.ndarray, displacement: np.ndarray, duration: float, dt: float, *, hold: float = 0.5
+) -> CartesianReference:
+    """A minimum-jerk translation by ``displacement`` [m] at fixed orientation, then a hold.
+
+    The motion takes ``duration - 2 hold`` seconds after a ``hold``-second pause.
+    """
+    if not duration > 2 * hold:
+        raise TrajectoryError(f"duration = {duration} s: must exceed twice the hold ({2 * hold} s)")
+    n = int(round(duration / dt)) + 1
+    t = np.arange(n) * dt
+    s = minimum_jerk((t - hold) / (duration - 2 * hold))
+    position = np.asarray(start)[None, :] + s[:, None] * np.asarray(displacement)[None, :]
+    return CartesianReference(t=t, position=position, rotation=np.repeat(rotation[None], n, axis=0))
+
+
+#: The DOB paper's test trajectory: per joint, 4 sinusoids up to 3 Hz (amplitudes in [rad]).
+SINUSOID_FREQUENCIES = (0.5, 1.0, 2.0, 3.0)  # [Hz]
+SINUSOID_AMPLITUDES = (0.06, 0.03, 0.012, 0.006)  # [rad]
+
+
+def sinusoid_mixture(q0: np.ndarray, duration: float, dt: float, *, ramp: float = 0.5) -> JointReference:
+    """Each joint follows q0 + sum_i A_i sin(2 pi f_i t + phi_j,i) under a smooth ramp-in/out.
+
+    Frequencies 0.5, 1, 2, 3 Hz with amplitudes 0.06, 0.03, 0.012, 0.006 rad; the phase of
+    joint j's i-th sinusoid is (j + 1) i pi / 4 so that joints differ. The window is a
+    minimum-jerk ramp over ``ramp`` seconds at each end, so the trial starts and ends at
+    rest. Derivatives are analytic.
+    """
+    n = int(round(duration / dt)) + 1
+    t = np.arange(n) * dt
+    if not duration > 2 * ramp:
+        raise TrajectoryError(f"duration = {duration} s: must exceed twice the ramp ({2 * ramp} s)")
+    # window w(t) and its derivatives (minimum-jerk up, flat, minimum-jerk down)
+    w, wd, wdd = _window(t, duration, ramp)
+    dof = len(q0)
+    q, qd, qdd = (np.zeros((n, dof)) for _ in range(3))
+    for j in range(dof):
+        s = sd = sdd = 0.0
+        for i, (f, a) in enumerate(zip(SINUSOID_FREQUENCIES, SINUSOID_AMPLITUDES, strict=True)):
+            om, ph = 2 * math.pi * f, (j + 1) * (i + 1) * math.pi / 4
+            s = s + a * np.sin(om * t + ph)
+            sd = sd + a * om * np.cos(om * t + ph)
+            sdd = sdd - a * om * om * np.sin(om * t + ph)
+        q[:, j] = q0[j] + w * s
+        qd[:, j] = wd * s + w * sd
+        qdd[:, j] = wdd * s + 2 * wd * sd + w * sdd
+    return JointReference(t=t, q=q, qd=qd, qdd=qdd)
+
+
+def _window(t: np.ndarray, duration: float, ramp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def mj(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        inside = (s > 0) & (s < 1)
+        s = np.clip(s, 0, 1)
+        return (
+            s**3 * (10 - 15 * s + 6 * s * s),
+            np.where(inside, 30 * s**2 * (1 - s) ** 2, 0.0),
+            np.where(inside, 60 * s * (1 - s) * (1 - 2 * s), 0.0),
+        )
+
+    up, upd, updd = mj(t / ramp)
+    down, downd, downdd = mj((duration - t) / ramp)
+    w = up * down
+    wd = upd / ramp * down - up * downd / ramp
+    wdd = updd / ramp**2 * down - 2 * upd * downd / ramp**2 + up * downdd / ramp**2
+    return w, wd, wdd
+
+
+def load_reference_csv(path: str | Path) -> CartesianReference | JointReference:
+    """Read a reference CSV with a header row.
+
+    A Cartesian file has ``t, x, y, z, qx, qy, qz, qw`` (quaternion in ROS order); a
+    joint file has ``t, q1 ... qn`` (or ``qd1 ... qdn``, the desired joints of a trial log).
+
+    Raises:
+        TrajectoryError: Missing file, unknown columns, non-numbers, NaN or a bad time base.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise TrajectoryError(f"reference file '{path}' does not exist; give a CSV path or a built-in name")
+    with path.open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    if len(rows) < 3:
+        raise TrajectoryError(f"reference file '{path}': need a header row and at least 2 samples")
+    header = [h.strip() for h in rows[0]]
+    try:
+        data = np.array([[float(v) for v in row] for row in rows[1:] if row], dtype=float)
+    except ValueError as exc:
+        raise TrajectoryError(f"reference file '{path}': {exc}; every value must be a number") from exc
+    if data.ndim != 2 or data.shape[1] != len(header):
+        raise TrajectoryError(f"reference file '{path}': every row must have {len(header)} values like the header")
+    col = {name: i for i, name in enumerate(header)}
+    if "t" not in col:
+        raise TrajectoryError(f"reference file '{path}': no 't' column; the header must start with t")
+    cart = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+    if all(c in col for c in cart):
+        return CartesianReference.from_poses(data[:, col["t"]], data[:, [col[c] for c in cart]])
+    for prefix in ("q", "qd"):
+        names = [f"{prefix}{i}" for i in range(1, 100) if f"{prefix}{i}" in col]
+        if names:
+            return JointReference(t=data[:, col["t"]], q=data[:, [col[c] for c in names]])
+    raise TrajectoryError(
+        f"reference file '{path}': columns {header} are neither Cartesian (t,x,y,z,qx,qy,qz,qw) nor joint (t,q1..qn)"
+    )

@@ -1,0 +1,153 @@
+"""Run one trial: a controller closes the loop on a plant along a reference."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+import ilckit
+from ilckit.control.base import Controller
+from ilckit.errors import ConfigError
+from ilckit.geometry import matrix_to_quat
+from ilckit.model import LWA, NominalModel
+from ilckit.progress import Progress
+from ilckit.references import CartesianReference, JointReference
+from ilckit.sim.plant import Plant
+from ilckit.trial import Trial
+
+Wrench = np.ndarray | Callable[[float], np.ndarray] | None
+
+
+def initial_configuration(model: NominalModel, reference: CartesianReference | JointReference) -> np.ndarray:
+    """Joint positions at the reference's first sample (inverse kinematics from home for a pose)."""
+    if isinstance(reference, JointReference):
+        return np.array(reference.q[0])
+    return model.inverse_kinematics(reference.position[0], reference.rotation[0], model.robot.q_home)
+
+
+def run_trial(
+    plant: Plant,
+    controller: Controller,
+    reference: CartesianReference | JointReference,
+    *,
+    q0: np.ndarray | None = None,
+    desired: CartesianReference | JointReference | None = None,
+    wrench: Wrench = None,
+    progress: bool | None = None,
+    extra_metadata: dict[str, object] | None = None,
+) -> Trial:
+    """Simulate one trial and return its :class:`~ilckit.trial.Trial`.
+
+    At sample k the controller sees the sensors' reading of the state at t_k and its
+    torque is held over [t_k, t_k + h). Pose, twist and external wrench are computed
+    after the loop from the recorded joint data with the nominal kinematics.
+
+    Args:
+        plant: The simulated robot.
+        controller: Any :class:`~ilckit.control.Controller`.
+        reference: The reference commanded in this trial (xi_d or q_d with r, u_ILC).
+        q0: Initial joint positions [rad]; defaults to the reference's first sample.
+        desired: The task's desired reference (xi_R) if it differs from ``reference``.
+        wrench: External wrench at the TCP (force, moment) in the base frame, constant
+            (6,) or a function of time.
+        progress: Show a progress bar; by default for trials longer than 1 s.
+        extra_metadata: Added to the trial's metadata.
+
+    Raises:
+        ConfigError: Sample periods of reference, controller and plant disagree.
+    """
+    h = reference.dt
+    if abs(h - plant.dt) > 1e-9 * plant.dt or abs(controller.dt - plant.dt) > 1e-9 * plant.dt:
+        raise ConfigError(
+            f"sample periods differ: reference {h} s, controller {controller.dt} s, plant {plant.dt} s; use one h"
+        )
+    model = controller.model
+    samples = len(reference.t)
+    n = plant.n
+    controller.start(reference, samples)
+    q0 = initial_configuration(model, reference) if q0 is None else np.asarray(q0, dtype=float)
+    plant.reset(q0, periods=samples)
+
+    q, qd, tau, q_true, tau_ext = (np.empty((samples, n)) for _ in range(5))
+    sensors, data = plant.sensors, plant.data
+    torque, step = controller.torque, plant.step
+    constant_wrench = None if wrench is None or callable(wrench) else np.asarray(wrench, dtype=float)
+    t = reference.t
+    bar = Progress(samples, f"{controller.kind} trial", enabled=t[-1] > 1.0 if progress is None else progress)
+    chunk = max(samples // 50, 1)
+    for k in range(samples):
+        if wrench is not None:
+            plant.set_external_wrench(constant_wrench if constant_wrench is not None else wrench(t[k]))  # type: ignore[operator]
+        q[k] = sensors.q
+        qd[k] = sensors.qd
+        q_true[k] = data.qpos
+        tau_k = torque(sensors.q, sensors.qd, k)
+        tau[k] = tau_k
+        step(tau_k, k)
+        tau_ext[k] = plant.tau_ext
+        if k % chunk == 0:
+            bar.update(k)
+    bar.close()
+
+    arrays: dict[str, np.ndarray] = {"t": t.copy(), "q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
+    arrays.update(cartesian_signals(model, q, qd, tau_ext))
+    desired = desired or reference
+    if isinstance(reference, CartesianReference):
+        arrays["cmd_pose"] = reference.poses
+        arrays["cmd_wrench"] = np.array(reference.feedforward)
+        arrays["ref_pose"] = desired.poses  # type: ignore[union-attr]
+    else:
+        arrays.update(q_des=np.array(desired.q), qd_des=np.array(desired.qd), qdd_des=np.array(desired.qdd))  # type: ignore[union-attr]
+        arrays.update(cmd_q=np.array(reference.q), r=np.array(reference.offset), u_ilc=np.array(reference.feedforward))
+    for name, values in controller.terms.items():
+        arrays[f"term_{name}"] = values
+    robot = plant.robot
+    metadata: dict[str, object] = {
+        "ilckit_version": ilckit.__version__,
+        "robot": robot.metadata(),
+        "controller": controller.metadata(),
+        "mismatch": plant.mismatch.metadata(),
+        "seed": plant.mismatch.seed,
+        "dt": plant.dt,
+        "substeps": plant.substeps,
+        "sensors": dataclasses.asdict(plant.sensor_spec),
+        "reference_kind": "cartesian" if isinstance(reference, CartesianReference) else "joint",
+        "warnings": limit_warnings(robot, q_true, qd),
+        **(extra_metadata or {}),
+    }
+    return Trial(arrays=arrays, metadata=metadata)
+
+
+def cartesian_signals(model: NominalModel, q: np.ndarray, qd: np.ndarray, tau_ext: np.ndarray) -> dict[str, np.ndarray]:
+    """TCP pose, twist and external wrench per sample from joint data (nominal kinematics)."""
+    samples = len(q)
+    pose = np.empty((samples, 7))
+    rotation = np.empty((samples, 3, 3))
+    jac = np.empty((samples, 6, q.shape[1]))
+    m, d, fid = model.model, model.data, model.ee_id
+    for k in range(samples):
+        pin.computeJointJacobians(m, d, q[k])
+        placement = pin.updateFramePlacement(m, d, fid)
+        jac[k] = pin.getFrameJacobian(m, d, fid, LWA)
+        pose[k, :3] = placement.translation
+        rotation[k] = placement.rotation
+    pose[:, 3:] = matrix_to_quat(rotation)
+    twist = np.einsum("kij,kj->ki", jac, qd)
+    # tau_ext = J^T F_ext  ->  F_ext = (J^T)^+ tau_ext (exact for a square, full-rank J)
+    wrench = np.einsum("kij,kj->ki", np.linalg.pinv(np.swapaxes(jac, 1, 2), rcond=1e-10), tau_ext)
+    return {"pose": pose, "twist": twist, "wrench_ext": wrench}
+
+
+def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:
+    """Human-readable notes on joint position and speed limits exceeded during the trial."""
+    out = []
+    for j, name in enumerate(robot.joint_names):  # type: ignore[attr-defined]
+        lo, hi, vmax = robot.q_min[j], robot.q_max[j], robot.qd_max[j]  # type: ignore[attr-defined]
+        if np.any(q[:, j] < lo) or np.any(q[:, j] > hi):
+            out.append(f"{name} left its range [{lo:.4g}, {hi:.4g}] rad (min {q[:, j].min():.4g}, max {q[:, j].max():.4g})")
+        if np.any(np.abs(qd[:, j]) > vmax):
+            out.append(f"{name} exceeded its speed limit {vmax:.4g} rad/s (peak {np.abs(qd[:, j]).max():.4g})")
+    return out

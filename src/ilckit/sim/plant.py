@@ -1,0 +1,136 @@
+"""The "real robot": a torque-driven MuJoCo model with mismatch, noise and sensors."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ilckit.errors import ConfigError
+from ilckit.robots.base import Robot
+from ilckit.sim.mismatch import Mismatch
+from ilckit.sim.mjcf import build_mjcf
+from ilckit.sim.scene import Scene
+from ilckit.sim.sensors import Sensors, SensorState
+
+
+class Plant:
+    """A simulated robot sampled every control period ``dt``.
+
+    The physics runs ``substeps`` MuJoCo steps of ``dt / substeps`` per control
+    period with the commanded torque held (zero-order hold). Disturbances enter as
+    generalized forces: the mismatch's torque offset and noise, its sigmoid friction
+    (evaluated at every physics step) and an optional external wrench at the TCP.
+
+    Args:
+        robot: The robot description.
+        mismatch: Plant-versus-model differences.
+        scene: Objects around the robot.
+        sensors: Encoder and velocity sensing.
+        dt: Control period h [s].
+        substeps: Physics steps per control period.
+        geometry: Include the robot's own collision shapes.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        mismatch: Mismatch | None = None,
+        scene: Scene | None = None,
+        sensors: Sensors | None = None,
+        dt: float = 1e-3,
+        substeps: int = 1,
+        geometry: bool = True,
+    ) -> None:
+        if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
+            raise ConfigError(f"dt = {dt}: the sample period must be > 0 [s], e.g. 0.001")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ConfigError(f"substeps = {substeps}: must be an integer >= 1")
+        self.robot = robot
+        self.mismatch = mismatch or Mismatch()
+        self.scene = scene or Scene()
+        self.dt = float(dt)
+        self.substeps = substeps
+        self.xml = build_mjcf(robot, self.mismatch, self.scene, self.dt / substeps, geometry=geometry)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        n = robot.dof
+        self.n = n
+        self.ee_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.ee_frame)
+        self.ee_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, robot.ee_frame)
+        self.sensor_spec = sensors or Sensors()
+        self.sensors = SensorState(self.sensor_spec, robot.encoder_resolution, n, self.dt)
+        self._sigmoid = self.mismatch.sigmoid_arrays(n)
+        if self._sigmoid is not None:
+            phi1, phi2, phi3 = self._sigmoid
+            self._sigmoid_offset = phi1 / (1.0 + np.exp(-phi2 * phi3))
+        self._offset = np.broadcast_to(np.asarray(self.mismatch.torque_offset, float), (n,)).copy()
+        self._noise_std = np.broadcast_to(np.asarray(self.mismatch.torque_noise, float), (n,)).copy()
+        self._rng = np.random.default_rng(self.mismatch.seed)
+        self._noise = np.zeros((0, n))
+        self._external = np.zeros(n)  # J^T F of the applied external wrench this period
+        self._base = np.zeros(n)
+        self._jacp = np.zeros((3, n))
+        self._jacr = np.zeros((3, n))
+
+    def reset(self, q0: np.ndarray, qd0: np.ndarray | None = None, *, periods: int = 0) -> None:
+        """Put the robot at ``q0`` [rad] (velocity ``qd0``) and draw noise for ``periods`` periods.
+
+        Noise continues the plant's random stream, so successive trials see different
+        (non-repetitive) noise while a whole session stays reproducible from the seed.
+        """
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (self.n,) or not np.all(np.isfinite(q0)):
+            raise ConfigError(f"q0 = {q0.tolist()}: expected {self.n} finite joint positions [rad]")
+        qd0 = np.zeros(self.n) if qd0 is None else np.asarray(qd0, dtype=float)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q0
+        self.data.qvel[:] = qd0
+        mujoco.mj_forward(self.model, self.data)
+        self.sensors.reset(q0, qd0)
+        if np.any(self._noise_std > 0) and periods > 0:
+            self._noise = self._rng.standard_normal((periods, self.n)) * self._noise_std
+        else:
+            self._noise = np.zeros((0, self.n))
+        self._external[:] = 0.0
+
+    def set_external_wrench(self, wrench: np.ndarray | None) -> None:
+        """Apply a wrench (force [N], moment [N m]) at the TCP, in the base frame, until changed."""
+        if wrench is None:
+            self._external[:] = 0.0
+            return
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.ee_site)
+        self._external[:] = self._jacp.T @ wrench[:3] + self._jacr.T @ wrench[3:]
+
+    def step(self, tau: np.ndarray, k: int = 0) -> None:
+        """Hold torque ``tau`` [N m] for one control period (sample index ``k`` for noise)."""
+        data, model = self.data, self.model
+        data.ctrl[:] = tau
+        base = self._base
+        np.add(self._offset, self._external, out=base)
+        if k < len(self._noise):
+            base += self._noise[k]
+        if self._sigmoid is None:
+            data.qfrc_applied[:] = base
+            for _ in range(self.substeps):
+                mujoco.mj_step(model, data)
+        else:
+            phi1, phi2, phi3 = self._sigmoid
+            for _ in range(self.substeps):
+                data.qfrc_applied[:] = base - (phi1 / (1.0 + np.exp(-phi2 * (data.qvel + phi3))) - self._sigmoid_offset)
+                mujoco.mj_step(model, data)
+        self.sensors.sample(data.qpos, data.qvel)
+
+    @property
+    def q_true(self) -> np.ndarray:
+        """True joint positions [rad] (a view; copy to keep)."""
+        return self.data.qpos
+
+    @property
+    def tau_ext(self) -> np.ndarray:
+        """Joint torques from contacts and the applied external wrench [N m], (n,), new array."""
+        return self.data.qfrc_constraint + self._external
+
+    def tcp_pose_true(self) -> tuple[np.ndarray, np.ndarray]:
+        """True TCP position [m] and rotation (base <- TCP) from the simulator."""
+        return self.data.site_xpos[self.ee_site].copy(), self.data.site_xmat[self.ee_site].reshape(3, 3).copy()

@@ -1,0 +1,120 @@
+"""The record of one execution: every sampled signal plus metadata, saved as ``.npz``.
+
+Arrays (N samples, n joints):
+
+- ``t`` (N,) [s]; ``q``, ``qd`` (N, n) measured joint positions [rad] and velocities
+  [rad/s]; ``tau`` (N, n) commanded torques [N m]; ``q_true`` (N, n) simulator truth;
+  ``tau_ext`` (N, n) joint torques from contacts and applied wrenches [N m];
+- ``pose`` (N, 7) TCP (x, y, z, qx, qy, qz, qw) from the measured joints and the
+  nominal kinematics, as a robot reports it; ``twist`` (N, 6) (v, omega) = J qd;
+  ``wrench_ext`` (N, 6) external wrench at the TCP in the base frame, J^-T tau_ext;
+- Cartesian trials: ``cmd_pose`` (N, 7) the reference commanded to the controller
+  (xi_d) and ``ref_pose`` (N, 7) the task's desired pose (xi_R); ``cmd_wrench`` (N, 6)
+  feedforward; joint trials: ``q_des``, ``qd_des``, ``qdd_des``, ``r``, ``u_ilc``;
+- controller terms as ``term_<name>``.
+
+The JSON ``metadata`` entry holds the robot, controller gains, mismatch, seed, the
+ilckit version and the file format version. Loading uses no pickle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import TrialFormatError
+
+FORMAT_VERSION = 1
+REQUIRED = ("t", "q", "qd", "tau")
+
+
+@dataclasses.dataclass
+class Trial:
+    """One trial: named arrays on a common time base plus JSON metadata."""
+
+    arrays: dict[str, np.ndarray]
+    metadata: dict[str, object]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.arrays[name]
+        except KeyError:
+            raise KeyError(f"trial has no array '{name}'. Arrays: {', '.join(sorted(self.arrays))}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.arrays
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s], (N,)."""
+        return self.arrays["t"]
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return float(self.t[1] - self.t[0])
+
+    def save(self, path: str | Path) -> Path:
+        """Write the trial as ``.npz`` atomically (a crash never leaves half a file).
+
+        Returns:
+            The path written.
+        """
+        path = Path(path)
+        meta = {**self.metadata, "format_version": FORMAT_VERSION}
+        payload = {name: np.ascontiguousarray(a) for name, a in self.arrays.items()}
+        payload["metadata"] = np.array(json.dumps(meta))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez_compressed(handle, **payload)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trial:
+        """Read a trial written by :meth:`save`.
+
+        Raises:
+            TrialFormatError: Missing, corrupt, not a trial, or from a newer format.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise TrialFormatError(f"trial file '{path}' does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                arrays = {name: npz[name] for name in npz.files}
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+            raise TrialFormatError(f"trial file '{path}' is corrupt or not an .npz ({exc}); re-run the trial") from exc
+        if "metadata" not in arrays:
+            raise TrialFormatError(f"trial file '{path}' has no 'metadata' entry; it was not written by ilckit")
+        try:
+            metadata = json.loads(str(arrays.pop("metadata")))
+        except json.JSONDecodeError as exc:
+            raise TrialFormatError(f"trial file '{path}': metadata is not valid JSON ({exc})") from exc
+        version = metadata.get("format_version")
+        if not isinstance(version, int):
+            raise TrialFormatError(f"trial file '{path}': metadata lacks an integer format_version")
+        if version > FORMAT_VERSION:
+            raise TrialFormatError(
+                f"trial file '{path}' has format {version} (written by ilckit {metadata.get('ilckit_version')}); "
+                f"this ilckit reads up to format {FORMAT_VERSION}: upgrade ilckit"
+            )
+        missing = [name for name in REQUIRED if name not in arrays]
+        if missing:
+            raise TrialFormatError(f"trial file '{path}' lacks arrays {missing}")
+        n = len(arrays["t"])
+        bad = [name for name, a in arrays.items() if a.ndim == 0 or len(a) != n]
+        if bad:
+            raise TrialFormatError(f"trial file '{path}': arrays {bad} do not have {n} samples like 't'")
+        return cls(arrays=arrays, metadata=metadata)
