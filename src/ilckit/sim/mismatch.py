@@ -21,7 +21,8 @@ class Mismatch:
 
     Attributes:
         mass_scale: Factor on every link mass, or a dict from link name to factor.
-        inertia_scale: Factor on every link's rotational inertia about its COM, or a dict.
+        inertia_scale: Factor on every link's rotational inertia about its COM, or a dict;
+            independent of ``mass_scale`` (scale both for a uniformly denser link).
         payload_mass: Extra mass rigidly attached to the end-effector frame [kg].
         payload_com: Its centre of mass in the end-effector frame [m], (3,).
         armature: Plant reflected rotor inertia N^2 Jm per joint [kg m^2], replacing the

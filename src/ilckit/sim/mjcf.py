@@ -74,7 +74,7 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
             )  # fmt: skip
         if link.inertial is not None and link.inertial.mass > 0:
             mass = link.inertial.mass * mismatch.scale_for("mass_scale", link.name)
-            inertia = link.inertial.inertia * mismatch.scale_for("inertia_scale", link.name) * (mass / link.inertial.mass)
+            inertia = link.inertial.inertia * mismatch.scale_for("inertia_scale", link.name)
             full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
             ET.SubElement(body, "inertial", pos=_fmt(link.inertial.com), mass=repr(mass), fullinertia=_fmt(full))
         ET.SubElement(body, "site", name=link.name, size="0.005", rgba="1 0 0 0.5")

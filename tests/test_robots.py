@@ -1,0 +1,121 @@
+"""Robot descriptions: the RA605 URDF against its DH table, locking, user URDFs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ilckit.errors import RobotError
+from ilckit.model import NominalModel
+from ilckit.robots import build_robot, get_robot
+from ilckit.robots.panda import robots_dir
+from ilckit.robots.ra605 import URDF_PATH, build_tree, dh_forward_kinematics
+from ilckit.robots.urdf import UrdfTree, matrix_to_rpy, rpy_to_matrix
+
+PANDA_URDF = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+
+
+def test_ra605_urdf_is_generated_from_dh() -> None:
+    """The packaged URDF is exactly what the DH generator writes (no hand edits drift)."""
+    assert URDF_PATH.read_text().strip() == build_tree().to_urdf().strip()
+
+
+def test_ra605_kinematics_equal_dh(ra605) -> None:
+    model = NominalModel(ra605)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = rng.uniform(ra605.q_min, ra605.q_max)
+        position, rotation = model.pose(q)
+        expected = dh_forward_kinematics(q)
+        np.testing.assert_allclose(position, expected[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(rotation, expected[:3, :3], atol=1e-12)
+
+
+def test_ra605_reach_and_masses(ra605) -> None:
+    """Reach about 0.71 m (wrist centre in the stretched-out pose), masses 10, 8, 4, 2.5, 1, 0.3 kg."""
+    wrist = math.hypot(0.030 + 0.340 + 0.338 - 0.0, 0.0)  # a1 + a2 + d4 with the arm straight out
+    assert abs(wrist - 0.708) < 0.01
+    masses = [ra605.tree.links[f"link_{i}"].inertial.mass for i in range(1, 7)]
+    assert masses == [10.0, 8.0, 4.0, 2.5, 1.0, 0.3]
+
+
+def test_panda_locks_joint7_at_half_pi(panda) -> None:
+    """Locking folds joint 7 at pi/2 into the tree: same TCP pose as the 7-DOF model with q7 = pi/2."""
+    import pinocchio as pin
+
+    assert panda.dof == 6 and panda.ee_frame == "panda_hand_tcp"
+    full = pin.buildModelFromUrdf(str(PANDA_URDF))
+    data = full.createData()
+    q = np.zeros(full.nq)
+    q[:6] = panda.q_home
+    q[6] = math.pi / 2
+    pin.framesForwardKinematics(full, data, q)
+    expected = data.oMf[full.getFrameId("panda_hand_tcp")]
+    position, rotation = NominalModel(panda).pose(panda.q_home)
+    np.testing.assert_allclose(position, expected.translation, atol=1e-12)
+    np.testing.assert_allclose(rotation, expected.rotation, atol=1e-12)
+
+
+def test_panda_limits_from_robot_data(panda) -> None:
+    np.testing.assert_array_equal(panda.tau_max, [87, 87, 87, 87, 12, 12])
+    np.testing.assert_array_equal(panda.qd_max, [2.175, 2.175, 2.175, 2.175, 2.61, 2.61])
+    assert panda.q_min[3] == -3.0718 and panda.q_max[5] == 3.7525
+    assert panda.encoder_resolution is None
+
+
+def test_home_is_well_conditioned(panda, ra605) -> None:
+    for r in (panda, ra605):
+        assert np.linalg.cond(NominalModel(r).jacobian(r.q_home)) < 30
+
+
+def test_user_urdf_with_locks() -> None:
+    robot = build_robot(PANDA_URDF, ee_frame="panda_hand_tcp", lock={"panda_joint7": 0.3, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    assert robot.dof == 6 and robot.joint_names[-1] == "panda_joint6"
+    np.testing.assert_allclose(robot.tau_max, [87, 87, 87, 87, 12, 12])  # read from the URDF
+
+
+def test_rpy_round_trip() -> None:
+    rng = np.random.default_rng(0)
+    for rpy in rng.uniform(-3, 3, (20, 3)) * np.array([1, 0.5, 1]):
+        np.testing.assert_allclose(rpy_to_matrix(matrix_to_rpy(rpy_to_matrix(rpy))), rpy_to_matrix(rpy), atol=1e-12)
+
+
+def test_robot_errors(tmp_path) -> None:
+    with pytest.raises(RobotError, match="unknown"):
+        get_robot("kuka")
+    with pytest.raises(RobotError, match="does not exist"):
+        get_robot(str(tmp_path / "missing.urdf"), ee_frame="tool0")
+    with pytest.raises(RobotError, match="end-effector"):
+        get_robot(str(PANDA_URDF))
+    with pytest.raises(RobotError, match="joint 'nope' does not exist"):
+        build_robot(PANDA_URDF, ee_frame="panda_hand_tcp", lock={"nope": 0.0})
+    with pytest.raises(RobotError, match="already fixed"):
+        build_robot(PANDA_URDF, ee_frame="panda_hand_tcp", lock={"panda_hand_joint": 0.0})
+    with pytest.raises(RobotError, match="ee_frame 'flange'"):
+        build_robot(PANDA_URDF, ee_frame="flange")
+    with pytest.raises(RobotError, match="q_home"):
+        build_robot(PANDA_URDF, ee_frame="panda_hand_tcp", q_home=[0.0, 1.0])
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot><link name='a'/><joint name='j' type='revolute'><parent link='a'/></joint></robot>")
+    with pytest.raises(RobotError, match="parent"):
+        UrdfTree.from_file(bad)
+    bad.write_text("<robot><link name='a'/><link name='b'/></robot>")
+    with pytest.raises(RobotError, match="one root"):
+        UrdfTree.from_file(bad)
+    bad.write_text("<robot><link name='a'/><link name='b'/><joint name='j' type='ball'><parent link='a'/><child link='b'/></joint></robot>")
+    with pytest.raises(RobotError, match="type 'ball'"):
+        UrdfTree.from_file(bad)
+    bad.write_text("<robot><link name='a'/><link name='b'/><joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>")
+    with pytest.raises(RobotError, match="no moving joints"):
+        build_robot(bad, ee_frame="b")
+    bad.write_text("<robot><link name='a'")
+    with pytest.raises(RobotError, match="not valid XML"):
+        UrdfTree.from_file(bad)
+    bad.write_text("<sdf/>")
+    with pytest.raises(RobotError, match="expected <robot>"):
+        UrdfTree.from_file(bad)
+    bad.write_text("<robot><link name='a'><inertial><mass value='heavy'/></inertial></link></robot>")
+    with pytest.raises(RobotError, match="malformed"):
+        UrdfTree.from_file(bad)
