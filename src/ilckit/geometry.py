@@ -36,30 +36,24 @@ def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) with w >= 0 of rotation matrices, (..., 3, 3) -> (..., 4)."""
+    """Unit quaternions (x, y, z, w) with w >= 0 of rotation matrices, (..., 3, 3) -> (..., 4).
+
+    Shepperd's method, vectorized: each matrix divides by the largest of 4w^2, 4x^2,
+    4y^2, 4z^2, so no branch loses precision.
+    """
     r = np.asarray(rotation, dtype=float)
-    flat = r.reshape(-1, 3, 3)
-    out = np.empty((flat.shape[0], 4))
-    trace = flat[:, 0, 0] + flat[:, 1, 1] + flat[:, 2, 2]
-    # Shepperd's method: pick the largest of w, x, y, z to divide by
-    cand = np.stack([trace, flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]], axis=1)
-    pick = np.argmax(cand, axis=1)
-    for i, m in enumerate(flat):
-        k = pick[i]
-        if k == 0:
-            s = 2.0 * np.sqrt(1.0 + trace[i])
-            out[i] = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
-        elif k == 1:
-            s = 2.0 * np.sqrt(max(1.0 + m[0, 0] - m[1, 1] - m[2, 2], 1e-300))
-            out[i] = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-        elif k == 2:
-            s = 2.0 * np.sqrt(max(1.0 - m[0, 0] + m[1, 1] - m[2, 2], 1e-300))
-            out[i] = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-        else:
-            s = 2.0 * np.sqrt(max(1.0 - m[0, 0] - m[1, 1] + m[2, 2], 1e-300))
-            out[i] = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
-    out *= np.where(out[:, 3:4] < 0, -1.0, 1.0)
+    m = r.reshape(-1, 3, 3)
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    # 4 candidate (unnormalized) quaternions, one per pivot, as rows (x, y, z, w)
+    cand = np.empty((4, m.shape[0], 4))
+    cand[0] = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1], 1 + m00 + m11 + m22], 1)
+    cand[1] = np.stack([1 + m00 - m11 - m22, m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 2, 1] - m[:, 1, 2]], 1)
+    cand[2] = np.stack([m[:, 0, 1] + m[:, 1, 0], 1 - m00 + m11 - m22, m[:, 1, 2] + m[:, 2, 1], m[:, 0, 2] - m[:, 2, 0]], 1)
+    cand[3] = np.stack([m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1], 1 - m00 - m11 + m22, m[:, 1, 0] - m[:, 0, 1]], 1)
+    pick = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], 1), axis=1)
+    out = cand[pick, np.arange(m.shape[0])]
     out /= np.linalg.norm(out, axis=1, keepdims=True)
+    out *= np.where(out[:, 3:4] < 0, -1.0, 1.0)
     return out.reshape(r.shape[:-2] + (4,))
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 import ilckit
+from ilckit import native
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.geometry import matrix_to_quat
@@ -38,6 +39,7 @@ def run_trial(
     wrench: Wrench = None,
     progress: bool | None = None,
     extra_metadata: dict[str, object] | None = None,
+    backend: str = "auto",
 ) -> Trial:
     """Simulate one trial and return its :class:`~ilckit.trial.Trial`.
 
@@ -55,6 +57,9 @@ def run_trial(
             (6,) or a function of time.
         progress: Show a progress bar; by default for trials longer than 1 s.
         extra_metadata: Added to the trial's metadata.
+        backend: ``"python"`` runs the reference loop in Python; ``"native"`` the compiled
+            loop (identical trials, faster); ``"auto"`` the compiled one where it supports
+            the plant and controller.
 
     Raises:
         ConfigError: Sample periods of reference, controller and plant disagree.
@@ -77,8 +82,15 @@ def run_trial(
     constant_wrench = None if wrench is None or callable(wrench) else np.asarray(wrench, dtype=float)
     t = reference.t
     bar = Progress(samples, f"{controller.kind} trial", enabled=t[-1] > 1.0 if progress is None else progress)
+    if backend not in ("auto", "python", "native"):
+        raise ConfigError(f"backend = {backend!r}: choose 'auto', 'python' or 'native'")
+    use_native = backend != "python" and native.supports(plant, controller, wrench)
+    if backend == "native" and not use_native:
+        raise ConfigError(f"backend 'native': {native.why_not(plant, controller, wrench)}; use backend='python'")
     chunk = max(samples // 50, 1)
-    for k in range(samples):
+    if use_native:
+        native.run_loop(plant, controller, samples, q, qd, tau, q_true, tau_ext, progress=bar.update)
+    for k in range(0 if not use_native else samples, samples):
         if wrench is not None:
             plant.set_external_wrench(constant_wrench if constant_wrench is not None else wrench(t[k]))  # type: ignore[operator]
         q[k] = sensors.q
@@ -116,6 +128,7 @@ def run_trial(
         "sensors": dataclasses.asdict(plant.sensor_spec),
         "reference_kind": "cartesian" if isinstance(reference, CartesianReference) else "joint",
         "warnings": limit_warnings(robot, q_true, qd),
+        "backend": "native" if use_native else "python",
         **(extra_metadata or {}),
     }
     return Trial(arrays=arrays, metadata=metadata)
@@ -137,7 +150,11 @@ def cartesian_signals(model: NominalModel, q: np.ndarray, qd: np.ndarray, tau_ex
     pose[:, 3:] = matrix_to_quat(rotation)
     twist = np.einsum("kij,kj->ki", jac, qd)
     # tau_ext = J^T F_ext  ->  F_ext = (J^T)^+ tau_ext (exact for a square, full-rank J)
-    wrench = np.einsum("kij,kj->ki", np.linalg.pinv(np.swapaxes(jac, 1, 2), rcond=1e-10), tau_ext)
+    jac_t = np.swapaxes(jac, 1, 2)
+    if jac.shape[1] == jac.shape[2] and np.all(np.abs(np.linalg.det(jac)) > 1e-9):
+        wrench = np.linalg.solve(jac_t, tau_ext[:, :, None])[:, :, 0]
+    else:  # redundant arm or a singular sample: least squares
+        wrench = np.einsum("kij,kj->ki", np.linalg.pinv(jac_t, rcond=1e-10), tau_ext)
     return {"pose": pose, "twist": twist, "wrench_ext": wrench}
 
 

@@ -62,7 +62,13 @@ class CartesianImpedance(Controller):
         self._position = reference.position
         self._rotation = reference.rotation
         self._ff = reference.feedforward
+        self._has_ff = bool(np.any(reference.feedforward))
         self.terms = {"force": np.zeros((samples, 6)), "pose_error": np.zeros((samples, 6))}
+        self._forces, self._errors = self.terms["force"], self.terms["pose_error"]
+        self._relative = np.zeros((3, 3))
+        self._twist = np.zeros(6)
+        self._tau = np.zeros(self.n)
+        self._tau_min = -self.tau_max
 
     def torque(self, q: np.ndarray, qd: np.ndarray, k: int) -> np.ndarray:
         """Eq. (8) + (10) at sample ``k``; records the force F and the pose error."""
@@ -70,18 +76,24 @@ class CartesianImpedance(Controller):
         pin.computeJointJacobians(m, d, q)
         placement = pin.updateFramePlacement(m, d, fid)
         jac = pin.getFrameJacobian(m, d, fid, LWA)
-        error = self.terms["pose_error"][k]
-        error[:3] = self._position[k] - placement.translation
-        error[3:] = pin.log3(self._rotation[k] @ placement.rotation.T)
-        force = self.terms["force"][k]
+        error = self._errors[k]
+        np.subtract(self._position[k], placement.translation, out=error[:3])
+        np.dot(self._rotation[k], placement.rotation.T, out=self._relative)
+        error[3:] = pin.log3(self._relative)
+        force = self._forces[k]
         np.multiply(self.stiffness, error, out=force)
-        force -= self.damping * (jac @ qd)
-        force += self._ff[k]
+        np.dot(jac, qd, out=self._twist)
+        self._twist *= self.damping
+        force -= self._twist
+        if self._has_ff:
+            force += self._ff[k]
+        tau = np.dot(jac.T, force, out=self._tau)
         if self.coriolis:
-            tau = jac.T @ force + pin.nonLinearEffects(m, d, q, qd)
+            tau += pin.nonLinearEffects(m, d, q, qd)
         else:
-            tau = jac.T @ force + pin.computeGeneralizedGravity(m, d, q)
-        return np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+            tau += pin.computeGeneralizedGravity(m, d, q)
+        np.minimum(tau, self.tau_max, out=tau)
+        return np.maximum(tau, self._tau_min, out=tau)
 
     def metadata(self) -> dict[str, object]:
         """Gains and options, JSON-ready."""

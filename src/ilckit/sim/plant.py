@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from scipy.special import expit
 
 from ilckit.errors import ConfigError
 from ilckit.robots.base import Robot
@@ -71,6 +72,13 @@ class Plant:
         self._external = np.zeros(n)  # J^T F of the applied external wrench this period
         self._base = np.zeros(n)
         self._jacp = np.zeros((3, n))
+        self._disturbance = self._offset.copy()
+        self._friction = np.zeros(n)
+        if self._sigmoid is not None:
+            self._phi2phi3 = self._sigmoid[1] * self._sigmoid[2]
+        # views into MjData, fetched once (attribute access costs more than the arithmetic)
+        self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._jacr = np.zeros((3, n))
 
     def reset(self, q0: np.ndarray, qd0: np.ndarray | None = None, *, periods: int = 0) -> None:
@@ -93,33 +101,44 @@ class Plant:
         else:
             self._noise = np.zeros((0, self.n))
         self._external[:] = 0.0
+        self._disturbance[:] = self._offset
 
     def set_external_wrench(self, wrench: np.ndarray | None) -> None:
         """Apply a wrench (force [N], moment [N m]) at the TCP, in the base frame, until changed."""
         if wrench is None:
             self._external[:] = 0.0
+            self._disturbance[:] = self._offset
             return
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.ee_site)
         self._external[:] = self._jacp.T @ wrench[:3] + self._jacr.T @ wrench[3:]
+        np.add(self._offset, self._external, out=self._disturbance)
 
     def step(self, tau: np.ndarray, k: int = 0) -> None:
         """Hold torque ``tau`` [N m] for one control period (sample index ``k`` for noise)."""
-        data, model = self.data, self.model
-        data.ctrl[:] = tau
+        model, data = self.model, self.data
+        self._ctrl[:] = tau
         base = self._base
-        np.add(self._offset, self._external, out=base)
         if k < len(self._noise):
-            base += self._noise[k]
+            np.add(self._disturbance, self._noise[k], out=base)
+        else:
+            base[:] = self._disturbance
         if self._sigmoid is None:
-            data.qfrc_applied[:] = base
+            self._applied[:] = base
             for _ in range(self.substeps):
                 mujoco.mj_step(model, data)
         else:
-            phi1, phi2, phi3 = self._sigmoid
+            phi1, phi2, phi2phi3 = self._sigmoid[0], self._sigmoid[1], self._phi2phi3
+            friction, qvel, applied = self._friction, self._qvel, self._applied
             for _ in range(self.substeps):
-                data.qfrc_applied[:] = base - (phi1 / (1.0 + np.exp(-phi2 * (data.qvel + phi3))) - self._sigmoid_offset)
+                # tau_f = phi1 expit(phi2 qd + phi2 phi3) - phi1 expit(phi2 phi3)
+                np.multiply(phi2, qvel, out=friction)
+                friction += phi2phi3
+                expit(friction, out=friction)
+                friction *= phi1
+                np.subtract(base, friction, out=applied)
+                applied += self._sigmoid_offset
                 mujoco.mj_step(model, data)
-        self.sensors.sample(data.qpos, data.qvel)
+        self.sensors.sample(self._qpos, self._qvel)
 
     @property
     def q_true(self) -> np.ndarray:

@@ -53,6 +53,7 @@ class SensorState:
         self.q = np.zeros(n)
         self.qd = np.zeros(n)
         self._prev = np.zeros(n)
+        self._raw = np.zeros(n)
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start from rest at ``q`` (velocity estimate ``qd``)."""
@@ -72,14 +73,17 @@ class SensorState:
 
     def sample(self, q_true: np.ndarray, qd_true: np.ndarray) -> None:
         """Take one sample; results in :attr:`q` and :attr:`qd`."""
-        self._prev[:] = self.q
-        self.quantize(q_true, self.q)
+        prev, q, qd = self._prev, self.q, self.qd
+        prev[:] = q
+        self.quantize(q_true, q)
         if self.exact_velocity:
-            self.qd[:] = qd_true
-            return
-        raw = (self.q - self._prev) * self.inv_dt
-        if self.alpha:
-            self.qd *= self.alpha
-            self.qd += (1.0 - self.alpha) * raw
+            qd[:] = qd_true
+        elif self.alpha:
+            raw = self._raw
+            np.subtract(q, prev, out=raw)
+            raw *= (1.0 - self.alpha) * self.inv_dt
+            qd *= self.alpha
+            qd += raw
         else:
-            self.qd[:] = raw
+            np.subtract(q, prev, out=qd)
+            qd *= self.inv_dt
