@@ -27,7 +27,9 @@ def test_static_deflection_equals_compliance(panda, panda_model: NominalModel) -
     """Under a constant external force at the TCP the rest deflection is K^-1 F, within 1 %."""
     position, rotation = panda_model.pose(panda.q_home)
     force = np.array([3.0, -2.0, 4.0, 0.0, 0.0, 0.0])
-    trial = run_trial(Plant(panda), CartesianImpedance(panda_model, K, D), constant_reference(position, rotation, 8.0), wrench=force)
+    trial = run_trial(
+        Plant(panda), CartesianImpedance(panda_model, K, D), constant_reference(position, rotation, 8.0), wrench=force
+    )
     deflection = trial["pose"][-1, :3] - position
     np.testing.assert_allclose(deflection, force[:3] / K[:3], rtol=0.01)
     # the external wrench estimate J^-T tau_ext recovers the applied wrench
@@ -38,7 +40,9 @@ def test_static_rotation_under_moment(panda, panda_model: NominalModel) -> None:
     """A pure moment about z rotates the TCP by K_rot^-1 M about z (rotation vector in the base frame)."""
     position, rotation = panda_model.pose(panda.q_home)
     wrench = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.6])
-    trial = run_trial(Plant(panda), CartesianImpedance(panda_model, K, D), constant_reference(position, rotation, 6.0), wrench=wrench)
+    trial = run_trial(
+        Plant(panda), CartesianImpedance(panda_model, K, D), constant_reference(position, rotation, 6.0), wrench=wrench
+    )
     error = trial["term_pose_error"][-1]  # xi_d - xi
     np.testing.assert_allclose(-error[3:], wrench[3:] / K[3:], rtol=0.01, atol=2e-4)
 

@@ -71,7 +71,11 @@ def test_home_is_well_conditioned(panda, ra605) -> None:
 
 
 def test_user_urdf_with_locks() -> None:
-    robot = build_robot(PANDA_URDF, ee_frame="panda_hand_tcp", lock={"panda_joint7": 0.3, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    robot = build_robot(
+        PANDA_URDF,
+        ee_frame="panda_hand_tcp",
+        lock={"panda_joint7": 0.3, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+    )
     assert robot.dof == 6 and robot.joint_names[-1] == "panda_joint6"
     np.testing.assert_allclose(robot.tau_max, [87, 87, 87, 87, 12, 12])  # read from the URDF
 
@@ -101,13 +105,14 @@ def test_robot_errors(tmp_path) -> None:
     bad.write_text("<robot><link name='a'/><joint name='j' type='revolute'><parent link='a'/></joint></robot>")
     with pytest.raises(RobotError, match="parent"):
         UrdfTree.from_file(bad)
+    joint = "<joint name='j' type='{}'><parent link='a'/><child link='b'/></joint>"
     bad.write_text("<robot><link name='a'/><link name='b'/></robot>")
     with pytest.raises(RobotError, match="one root"):
         UrdfTree.from_file(bad)
-    bad.write_text("<robot><link name='a'/><link name='b'/><joint name='j' type='ball'><parent link='a'/><child link='b'/></joint></robot>")
+    bad.write_text(f"<robot><link name='a'/><link name='b'/>{joint.format('ball')}</robot>")
     with pytest.raises(RobotError, match="type 'ball'"):
         UrdfTree.from_file(bad)
-    bad.write_text("<robot><link name='a'/><link name='b'/><joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>")
+    bad.write_text(f"<robot><link name='a'/><link name='b'/>{joint.format('fixed')}</robot>")
     with pytest.raises(RobotError, match="no moving joints"):
         build_robot(bad, ee_frame="b")
     bad.write_text("<robot><link name='a'")

@@ -141,4 +141,6 @@ def test_sensor_and_plant_errors(ra605) -> None:
     with pytest.raises(ConfigError, match="q0"):
         Plant(ra605).reset(np.zeros(5))
     with pytest.raises(ConfigError, match="sigmoid"):
-        Plant(ra605, mismatch=dataclasses.replace(Mismatch(), sigmoid_friction={"phi1": (1,), "phi2": (1,), "phi3": (1,)}))
+        Plant(
+            ra605, mismatch=dataclasses.replace(Mismatch(), sigmoid_friction={"phi1": (1,), "phi2": (1,), "phi3": (1,)})
+        )

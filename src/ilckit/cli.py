@@ -137,7 +137,9 @@ def _trim(reference, duration, dt):  # type: ignore[no-untyped-def]
 def _summary(trial) -> None:  # type: ignore[no-untyped-def]
     if "cmd_pose" in trial:
         err = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
-        print(f"TCP position error: RMS {np.sqrt(np.mean(err**2)):.2f} mm, max {err.max():.2f} mm, final {err[-1]:.2f} mm")
+        print(
+            f"TCP position error: RMS {np.sqrt(np.mean(err**2)):.2f} mm, max {err.max():.2f} mm, final {err[-1]:.2f} mm"
+        )
     else:
         err = np.degrees(trial["q_des"] - trial["q"])
         rms = np.sqrt(np.mean(err**2, axis=0))

@@ -46,10 +46,18 @@ def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
     m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
     # 4 candidate (unnormalized) quaternions, one per pivot, as rows (x, y, z, w)
     cand = np.empty((4, m.shape[0], 4))
-    cand[0] = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1], 1 + m00 + m11 + m22], 1)
-    cand[1] = np.stack([1 + m00 - m11 - m22, m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 2, 1] - m[:, 1, 2]], 1)
-    cand[2] = np.stack([m[:, 0, 1] + m[:, 1, 0], 1 - m00 + m11 - m22, m[:, 1, 2] + m[:, 2, 1], m[:, 0, 2] - m[:, 2, 0]], 1)
-    cand[3] = np.stack([m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1], 1 - m00 - m11 + m22, m[:, 1, 0] - m[:, 0, 1]], 1)
+    cand[0] = np.stack(
+        [m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1], 1 + m00 + m11 + m22], 1
+    )
+    cand[1] = np.stack(
+        [1 + m00 - m11 - m22, m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 2, 1] - m[:, 1, 2]], 1
+    )
+    cand[2] = np.stack(
+        [m[:, 0, 1] + m[:, 1, 0], 1 - m00 + m11 - m22, m[:, 1, 2] + m[:, 2, 1], m[:, 0, 2] - m[:, 2, 0]], 1
+    )
+    cand[3] = np.stack(
+        [m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1], 1 - m00 - m11 + m22, m[:, 1, 0] - m[:, 0, 1]], 1
+    )
     pick = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], 1), axis=1)
     out = cand[pick, np.arange(m.shape[0])]
     out /= np.linalg.norm(out, axis=1, keepdims=True)

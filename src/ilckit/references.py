@@ -42,7 +42,9 @@ def check_time(t: np.ndarray, field: str = "t") -> float:
         )
     h = float(np.mean(steps))
     if np.max(np.abs(steps - h)) > TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
-        raise TrajectoryError(f"{field}: sample periods range from {steps.min():.6g} to {steps.max():.6g} s; resample to a uniform grid")
+        raise TrajectoryError(
+            f"{field}: sample periods range from {steps.min():.6g} to {steps.max():.6g} s; resample to a uniform grid"
+        )
     return h
 
 
@@ -102,8 +104,15 @@ class CartesianReference:
         _finite("reference poses", poses, poses.shape)
         norms = np.linalg.norm(poses[:, 3:], axis=1)
         if np.any(norms < 1e-9):
-            raise TrajectoryError(f"reference quaternion at sample {int(np.argmin(norms))} is zero; give unit quaternions")
-        return cls(t=np.asarray(t, float), position=poses[:, :3], rotation=quat_to_matrix(poses[:, 3:]), feedforward=feedforward)
+            raise TrajectoryError(
+                f"reference quaternion at sample {int(np.argmin(norms))} is zero; give unit quaternions"
+            )
+        return cls(
+            t=np.asarray(t, float),
+            position=poses[:, :3],
+            rotation=quat_to_matrix(poses[:, 3:]),
+            feedforward=feedforward,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,7 +149,9 @@ class JointReference:
         object.__setattr__(self, "qdd", _finite("reference.qdd", qdd, shape))
         for field in ("offset", "feedforward"):
             value = getattr(self, field)
-            object.__setattr__(self, field, _finite(f"reference.{field}", np.zeros(shape) if value is None else value, shape))
+            object.__setattr__(
+                self, field, _finite(f"reference.{field}", np.zeros(shape) if value is None else value, shape)
+            )
 
     @property
     def dt(self) -> float:

@@ -164,7 +164,9 @@ def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:
     for j, name in enumerate(robot.joint_names):  # type: ignore[attr-defined]
         lo, hi, vmax = robot.q_min[j], robot.q_max[j], robot.qd_max[j]  # type: ignore[attr-defined]
         if np.any(q[:, j] < lo) or np.any(q[:, j] > hi):
-            out.append(f"{name} left its range [{lo:.4g}, {hi:.4g}] rad (min {q[:, j].min():.4g}, max {q[:, j].max():.4g})")
+            out.append(
+                f"{name} left its range [{lo:.4g}, {hi:.4g}] rad (min {q[:, j].min():.4g}, max {q[:, j].max():.4g})"
+            )
         if np.any(np.abs(qd[:, j]) > vmax):
             out.append(f"{name} exceeded its speed limit {vmax:.4g} rad/s (peak {np.abs(qd[:, j]).max():.4g})")
     return out

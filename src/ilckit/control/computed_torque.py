@@ -27,7 +27,7 @@ PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
 
 
 def pd_gains(bandwidth: object, damping_ratio: object = 1.0, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
-    """kp = wn^2 and kd = 2 zeta wn for natural frequencies ``bandwidth`` [rad/s]."""
+    """Kp = wn^2 and kd = 2 zeta wn for natural frequencies ``bandwidth`` [rad/s]."""
     wn = positive_diagonal("bandwidth", bandwidth, n, "rad/s")
     zeta = positive_diagonal("damping_ratio", damping_ratio, n, "-")
     return wn * wn, 2.0 * zeta * wn

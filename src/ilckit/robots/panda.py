@@ -19,6 +19,7 @@ import numpy as np
 
 from ilckit.errors import RobotError
 from ilckit.robots.base import Robot, build_robot
+from ilckit.sim.mismatch import Mismatch
 
 #: Sigmoid joint friction of Gaz et al. (supplement, Table I), joints 1-7:
 #: tau_f = phi1 / (1 + exp(-phi2 (qd + phi3))) - phi1 / (1 + exp(-phi2 phi3)).
@@ -79,13 +80,12 @@ def panda() -> Robot:
     )
 
 
-def typical_mismatch(seed: int = 0) -> "Mismatch":  # noqa: UP037
-    """A Panda plant as a real one differs from its model: the sigmoid joint friction of
-    Gaz et al. (which the controller does not compensate) and link masses and inertias
-    within +-10 % (uniform draws from ``seed``).
-    """
-    from ilckit.sim.mismatch import Mismatch
+def typical_mismatch(seed: int = 0) -> Mismatch:
+    """A Panda plant that differs from its model as a real one does.
 
+    The sigmoid joint friction of Gaz et al. (which the controller does not compensate)
+    and link masses and inertias within +-10 % (uniform draws from ``seed``).
+    """
     rng = np.random.default_rng(seed)
     links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
     scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}

@@ -22,6 +22,7 @@ import numpy as np
 
 from ilckit.robots.base import Robot, build_robot
 from ilckit.robots.urdf import Inertial, Joint, Link, UrdfTree, axis_angle_matrix
+from ilckit.sim.mismatch import Mismatch
 
 URDF_PATH = Path(__file__).parent / "data" / "ra605.urdf"
 
@@ -142,14 +143,13 @@ def ra605() -> Robot:
     )
 
 
+def typical_mismatch(seed: int = 0) -> Mismatch:
+    """A plausible RA605 plant, drawn uniformly from ``seed``.
 
-def typical_mismatch(seed: int = 0) -> "Mismatch":  # noqa: UP037
-    """A plausible RA605 plant: masses and inertias within +-20 %, armature within +-20 %
-    and the friction of :data:`FRICTION_ESTIMATE` within +-50 %, none of which the nominal
-    model knows exactly (it has no friction at all); uniform draws from ``seed``.
+    Masses and inertias within +-20 %, armature within +-20 % and the friction of
+    :data:`FRICTION_ESTIMATE` within +-50 %, none of which the nominal model knows
+    exactly (it has no friction at all).
     """
-    from ilckit.sim.mismatch import Mismatch
-
     return Mismatch.sampled(
         [f"link_{i}" for i in range(1, 7)],
         ARMATURE,

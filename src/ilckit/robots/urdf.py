@@ -353,7 +353,9 @@ def _parse_joint(el: ET.Element) -> Joint:
     name = el.get("name", "")
     kind = el.get("type", "fixed")
     if kind not in (*MOVING_TYPES, "fixed"):
-        raise RobotError(f"urdf: joint '{name}' has type '{kind}'; ilckit supports revolute, continuous, prismatic, fixed")
+        raise RobotError(
+            f"urdf: joint '{name}' has type '{kind}'; ilckit supports revolute, continuous, prismatic, fixed"
+        )
     parent, child = el.find("parent"), el.find("child")
     if parent is None or child is None:
         raise RobotError(f"urdf: joint '{name}' lacks <parent> or <child>")

@@ -115,9 +115,10 @@ class Mismatch:
         friction_spread: float = 0.5,
         torque_noise: float | tuple[float, ...] = 0.0,
     ) -> Mismatch:
-        """A plausible random plant: masses and inertias within +-``mass_spread``,
-        armature within +-``armature_spread``, friction within +-``friction_spread``
-        of the given estimates; uniform draws from ``seed``.
+        """A plausible random plant, uniform draws from ``seed``.
+
+        Masses and inertias within +-``mass_spread``, armature within +-``armature_spread``
+        and friction within +-``friction_spread`` of the given estimates.
         """
         rng = np.random.default_rng(seed)
         masses = {name: float(1 + rng.uniform(-mass_spread, mass_spread)) for name in robot_links}

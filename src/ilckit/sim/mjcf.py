@@ -47,7 +47,9 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
     asset = ET.SubElement(root, "asset")
     world = ET.SubElement(root, "worldbody")
     if scene.floor:
-        ET.SubElement(world, "geom", name="floor", type="plane", size="2 2 0.1", contype=str(WORLD), conaffinity=str(ROBOT | TOOL))
+        ET.SubElement(
+            world, "geom", name="floor", type="plane", size="2 2 0.1", contype=str(WORLD), conaffinity=str(ROBOT | TOOL)
+        )
 
     n = robot.dof
     armature = mismatch.per_joint("armature", robot.armature)
@@ -141,13 +143,17 @@ def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch) -> None:
         tool = ET.SubElement(body, "body", name=f"tool_{shape.name}", pos=_fmt(shape.pos), euler=_fmt(shape.euler))
         if shape.mass > 0:
             r = max(shape.size)
-            ET.SubElement(tool, "inertial", pos="0 0 0", mass=repr(shape.mass), diaginertia=_fmt([0.4 * shape.mass * r * r] * 3))
+            ET.SubElement(
+                tool, "inertial", pos="0 0 0", mass=repr(shape.mass), diaginertia=_fmt([0.4 * shape.mass * r * r] * 3)
+            )
         attrs = _shape_attrs(dataclasses_replace_pos(shape), TOOL, WORLD, scene)
         ET.SubElement(tool, "geom", attrs)
     if mismatch.payload_mass > 0:
         payload = ET.SubElement(body, "body", name="payload", pos=_fmt(mismatch.payload_com))
         inertia = 0.4 * mismatch.payload_mass * 0.02**2  # a 2 cm solid sphere
-        ET.SubElement(payload, "inertial", pos="0 0 0", mass=repr(mismatch.payload_mass), diaginertia=_fmt([inertia] * 3))
+        ET.SubElement(
+            payload, "inertial", pos="0 0 0", mass=repr(mismatch.payload_mass), diaginertia=_fmt([inertia] * 3)
+        )
 
 
 def dataclasses_replace_pos(shape: Shape) -> Shape:

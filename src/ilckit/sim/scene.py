@@ -67,7 +67,9 @@ class Scene:
         """Add a fixed box (half extents [m]) at ``pos`` [m]."""
         return self.add(Shape(name, "box", tuple(half_size), tuple(pos), **kw))
 
-    def add_table(self, top_height: float = 0.0, half_size: tuple[float, float] = (0.6, 0.6), center=(0.5, 0.0)) -> Scene:  # type: ignore[no-untyped-def]
+    def add_table(
+        self, top_height: float = 0.0, half_size: tuple[float, float] = (0.6, 0.6), center=(0.5, 0.0)
+    ) -> Scene:  # type: ignore[no-untyped-def]
         """Add a 4 cm thick table top whose upper face is at ``top_height`` [m]."""
         half = (half_size[0], half_size[1], 0.02)
         return self.add_box("table", half, (center[0], center[1], top_height - 0.02), rgba=(0.55, 0.4, 0.3, 1.0))

@@ -28,7 +28,9 @@ class Sensors:
 
     def __post_init__(self) -> None:
         if isinstance(self.velocity_cutoff, str) and self.velocity_cutoff != "exact":
-            raise ConfigError(f"sensors.velocity_cutoff = {self.velocity_cutoff!r}: give a frequency [Hz], None or 'exact'")
+            raise ConfigError(
+                f"sensors.velocity_cutoff = {self.velocity_cutoff!r}: give a frequency [Hz], None or 'exact'"
+            )
         if isinstance(self.velocity_cutoff, int | float) and not self.velocity_cutoff > 0:
             raise ConfigError(f"sensors.velocity_cutoff = {self.velocity_cutoff}: must be > 0 [Hz]")
         if isinstance(self.resolution, str) and self.resolution != "robot":
