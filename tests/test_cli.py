@@ -329,14 +329,9 @@ def test_keyboard_interrupt_exits_130(monkeypatch, capsys):
 
 
 # ---------------------------------------------------------------------------------------------
-# known bugs in src (strict xfails: they start passing when the bug is fixed)
+# regressions of bugs found and fixed in src
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py build_parser/main: argparse errors print a usage block and 'ilckit simulate: error:' "
-    "(several lines), not one 'ilckit: error:' line",
-)
 @pytest.mark.parametrize(
     "argv",
     [["simulate", "--dt", "abc"], ["simulate", "--controller", "pid"], ["simulate", "--substeps", "1.5"]],
@@ -347,10 +342,6 @@ def test_argparse_errors_follow_the_one_line_contract(argv, capsys):
     assert_user_error(code, err, argv[1])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py cmd_simulate: a negative --seed reaches np.random.default_rng and raises ValueError (traceback)",
-)
 @pytest.mark.parametrize("mismatch", ["typical", "none"])
 def test_negative_seed_is_a_user_error(mismatch, files, capsys):
     code, _, err = run(
@@ -359,11 +350,6 @@ def test_negative_seed_is_a_user_error(mismatch, files, capsys):
     assert_user_error(code, err, "--seed")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py cmd_simulate: one --dob-cutoff value is passed as a scalar, DisturbanceObserver makes "
-    "1 cut-off of it and ComputedTorque rejects 'dob has 1 cut-offs, the robot has 6 joints'",
-)
 def test_single_dob_cutoff_applies_to_every_joint(files, capsys):
     code, _, err = run(
         ["simulate", "--robot", "ra605", "--dob", "--dob-cutoff", "10", "--reference", files["joint"], "--quiet"],
@@ -373,21 +359,12 @@ def test_single_dob_cutoff_applies_to_every_joint(files, capsys):
     assert Trial.load("trial.npz").metadata["controller"]["dob"]["cutoff_hz"] == [10.0] * 6
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py cmd_simulate: --lock (and --ee-frame) are silently ignored for a built-in robot",
-)
 def test_lock_with_a_builtin_robot_is_not_silently_ignored(capsys):
     # --reference bogus fails later, so that a buggy build does not simulate
     code, _, err = run(["simulate", "--robot", "panda", "--lock", "nonexistent=0", "--reference", "bogus"], capsys)
     assert_user_error(code, err, "lock")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG references.py load_reference_csv: rows of unequal length fall into the float-conversion "
-    "ValueError and report numpy's 'inhomogeneous shape ... every value must be a number'",
-)
 @pytest.mark.parametrize("extra", [True, False], ids=["row-too-long", "row-too-short"])
 def test_ragged_csv_says_how_many_values_a_row_needs(extra, tmp_path, capsys):
     rows = joint_rows()
@@ -398,11 +375,6 @@ def test_ragged_csv_says_how_many_values_a_row_needs(extra, tmp_path, capsys):
     assert "must be a number" not in err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py cmd_simulate: --plot with an unsupported extension raises matplotlib's ValueError "
-    "(traceback) after the trial already overwrote --out",
-)
 def test_bad_plot_path_is_a_user_error_and_keeps_out(files, existing_out, capsys):
     before = existing_out.read_bytes()
     argv = ["simulate", "--robot", "ra605", "--reference", files["joint"], "--out", existing_out, "--quiet"]
@@ -411,11 +383,6 @@ def test_bad_plot_path_is_a_user_error_and_keeps_out(files, existing_out, capsys
     assert existing_out.read_bytes() == before
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli.py cmd_simulate / trial.py Trial.save: an --out that cannot be written raises "
-    "FileExistsError/IsADirectoryError (traceback), and only after the whole simulation",
-)
 @pytest.mark.parametrize("where", ["inside-a-file", "a-directory"])
 def test_unwritable_out_is_a_user_error(where, files, tmp_path, capsys):
     out = Path(files["joint"]) / "trial.npz" if where == "inside-a-file" else tmp_path
@@ -746,11 +713,6 @@ def test_builtin_references_reject_short_durations():
         sinusoid_mixture(np.zeros(6), 1.0, DT)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG references.py point_to_point/sinusoid_mixture: dt is not validated; dt=0 raises "
-    "ZeroDivisionError, dt<0 numpy's ValueError 'negative dimensions are not allowed'",
-)
 @pytest.mark.parametrize("dt", [0.0, -1e-3])
 @pytest.mark.parametrize("builtin", ["point_to_point", "sinusoid_mixture"])
 def test_builtin_references_reject_bad_sample_period(builtin, dt):

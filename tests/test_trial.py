@@ -239,11 +239,6 @@ def test_unserializable_metadata_fails_before_touching_the_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["trial.npz"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG trial.py Trial.save: tempfile.mkstemp creates the file with mode 0600, which os.replace keeps, "
-    "so every trial file is private to its owner whatever the umask",
-)
 def test_saved_file_has_the_permissions_of_any_new_file(tmp_path):
     umask = os.umask(0o022)
     try:
@@ -347,7 +342,7 @@ def test_object_arrays_are_refused_not_unpickled(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# known bugs in src (strict xfails: they start passing when the bug is fixed)
+# regressions of bugs found and fixed in src
 
 
 def _member_offsets(path: Path, member: str) -> tuple[int, int]:
@@ -368,11 +363,6 @@ def _member_offsets(path: Path, member: str) -> tuple[int, int]:
     raise AssertionError(member)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG trial.py Trial.load: corrupt compressed data raises zlib.error, an unsupported compression "
-    "method NotImplementedError and a set encryption flag RuntimeError; none becomes TrialFormatError",
-)
 @pytest.mark.parametrize("damage", ["deflate-stream", "compression-method", "encryption-flag"])
 def test_corrupt_member_is_a_trial_format_error(damage, tmp_path):
     path = small_trial().save(tmp_path / "trial.npz")
@@ -400,31 +390,18 @@ def test_corrupt_member_with_a_bad_checksum_is_a_trial_format_error(tmp_path):
         Trial.load(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG trial.py Trial.load: metadata that is valid JSON but not an object (list, number) raises "
-    "AttributeError from metadata.get",
-)
 @pytest.mark.parametrize("metadata", ["[1, 2]", "5", '"text"', "null"])
 def test_metadata_that_is_not_an_object(metadata, tmp_path):
     with pytest.raises(TrialFormatError, match="metadata"):
         Trial.load(write_npz(tmp_path / "bad.npz", metadata))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG trial.py Trial.load: a 0-d 't' raises TypeError from len(arrays['t']) before the shape check",
-)
 def test_scalar_time_array(tmp_path):
     path = write_npz(tmp_path / "bad.npz", {"format_version": 1}, t=np.array(0.0))
     with pytest.raises(TrialFormatError, match="'t'"):
         Trial.load(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG trial.py Trial.load: a .npy file makes np.load return an ndarray, and 'with' on it raises TypeError",
-)
 def test_npy_file_is_not_a_trial(tmp_path):
     path = tmp_path / "q.npy"
     np.save(path, np.zeros((3, 2)))

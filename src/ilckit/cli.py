@@ -10,6 +10,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -33,9 +34,10 @@ def _locks(items: Sequence[str]) -> dict[str, float]:
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
-        if not sep:
-            raise ConfigError(f"--lock '{item}': write JOINT=POSITION, e.g. panda_joint7=1.5708")
-        out[name] = _floats(value, "lock")[0]
+        values = _floats(value, "lock") if sep else []
+        if len(values) != 1:
+            raise ConfigError(f"--lock '{item}': write JOINT=POSITION with one number, e.g. panda_joint7=1.5708")
+        out[name] = values[0]
     return out
 
 
@@ -55,7 +57,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from ilckit.control.dob import PAPER_CUTOFFS
     from ilckit.model import NominalModel
     from ilckit.references import load_reference_csv, point_to_point, sinusoid_mixture
-    from ilckit.robots import get_robot, typical_mismatch
+    from ilckit.robots import BUILTIN, get_robot, typical_mismatch
     from ilckit.runner import run_trial
     from ilckit.sim.mismatch import Mismatch
     from ilckit.sim.plant import Plant
@@ -64,9 +66,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--dt {args.dt}: the sample period must be > 0 [s], e.g. 0.001")
     if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
         raise ConfigError(f"--duration {args.duration}: must be > 0 [s]")
+    if args.seed < 0:
+        raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
+    if args.robot in BUILTIN and (args.lock or args.ee_frame):
+        raise ConfigError(f"--lock and --ee-frame apply to a URDF robot, not to built-in '{args.robot}'")
+    check_output_path(args.out, "out", (".npz",))
+    if args.plot:
+        check_output_path(args.plot, "plot", _image_suffixes())
     robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=_locks(args.lock))
     model = NominalModel(robot)
     controller_kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")
+    wrong = ["--stiffness", "--damping"] if controller_kind != "impedance" else ["--bandwidth", "--dob", "--dob-cutoff"]
+    given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
+    given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff})
+    for flag in wrong:
+        if given[flag]:
+            raise ConfigError(f"{flag} does not apply to --controller {controller_kind}")
     if controller_kind == "impedance":
         kw = {}
         if args.stiffness:
@@ -77,8 +92,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     else:
         dob = None
         if args.dob:
-            cutoffs = _floats(args.dob_cutoff, "dob-cutoff") if args.dob_cutoff else PAPER_CUTOFFS
-            dob = DisturbanceObserver(cutoffs if len(cutoffs) == robot.dof else cutoffs[0], args.dt)
+            cutoffs = _floats(args.dob_cutoff, "dob-cutoff") if args.dob_cutoff else list(PAPER_CUTOFFS)
+            if len(cutoffs) == 1:
+                cutoffs = cutoffs * robot.dof
+            if len(cutoffs) != robot.dof:
+                raise ConfigError(f"--dob-cutoff has {len(cutoffs)} values; give 1 or {robot.dof} [Hz]")
+            dob = DisturbanceObserver(cutoffs, args.dt)
         bandwidth = _floats(args.bandwidth, "bandwidth") if args.bandwidth else None
         if bandwidth is None and robot.name != "ra605":
             bandwidth = [30.0]
@@ -109,14 +128,44 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         plant_mismatch = Mismatch(seed=args.seed)
     plant = Plant(robot, mismatch=plant_mismatch, dt=args.dt, substeps=args.substeps)
     trial = run_trial(plant, controller, reference, progress=None if not args.quiet else False)
-    out = trial.save(args.out)
-    print(f"wrote {out} ({len(trial.t)} samples, {trial.t[-1]:.3f} s)")
-    if args.plot:
-        from ilckit.plotting import plot_trial
+    try:
+        out = trial.save(args.out)
+        print(f"wrote {out} ({len(trial.t)} samples, {trial.t[-1]:.3f} s)")
+        if args.plot:
+            from ilckit.plotting import plot_trial
 
-        print(f"wrote {plot_trial(trial, args.plot)}")
+            print(f"wrote {plot_trial(trial, args.plot)}")
+    except OSError as exc:
+        raise ConfigError(f"cannot write '{exc.filename or args.out}' ({exc.strerror}); choose another path") from exc
     _summary(trial)
     return 0
+
+
+def check_output_path(path: str, flag: str, suffixes: Sequence[str]) -> None:
+    """Refuse, before any work, an output path that cannot be written.
+
+    Raises:
+        ConfigError: The path is a folder, its parent is a file, or its suffix is wrong.
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"--{flag} '{path}' is a folder; give a file name like run/trial{suffixes[0]}")
+    parent = target.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"--{flag} '{path}': '{parent}' is a file, not a folder; choose another path")
+    if target.suffix.lower() not in suffixes:
+        raise ConfigError(f"--{flag} '{path}': the file must end in {', '.join(suffixes)}")
+
+
+def _image_suffixes() -> tuple[str, ...]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    return tuple(f".{ext}" for ext in Figure().canvas.get_supported_filetypes())
 
 
 def _trim(reference, duration, dt):  # type: ignore[no-untyped-def]
@@ -149,9 +198,16 @@ def _summary(trial) -> None:  # type: ignore[no-untyped-def]
         print(f"warning: {warning}")
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one ``ilckit: error:`` line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102
+        self.exit(2, f"ilckit: error: {message}; see ilckit {self.prog.split()[-1]} --help\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    parser = argparse.ArgumentParser(prog="ilckit", description="Iterative learning control for robot manipulators.")
+    parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("robots", help="list the built-in robots").set_defaults(func=cmd_robots)
     sim = sub.add_parser("simulate", help="simulate one trial and save it as .npz")

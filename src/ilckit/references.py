@@ -22,6 +22,12 @@ from ilckit.geometry import matrix_to_quat, quat_to_matrix
 TIME_TOLERANCE = 1e-6  # relative spread of sample periods accepted as uniform
 
 
+def check_dt(dt: float) -> None:
+    """Raise unless ``dt`` is a finite, positive sample period."""
+    if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
+        raise TrajectoryError(f"dt = {dt}: the sample period must be > 0 [s], e.g. 0.001")
+
+
 def check_time(t: np.ndarray, field: str = "t") -> float:
     """Validate a uniform, increasing time base and return its sample period [s].
 
@@ -172,6 +178,7 @@ def point_to_point(
 
     The motion takes ``duration - 2 hold`` seconds after a ``hold``-second pause.
     """
+    check_dt(dt)
     if not duration > 2 * hold:
         raise TrajectoryError(f"duration = {duration} s: must exceed twice the hold ({2 * hold} s)")
     n = int(round(duration / dt)) + 1
@@ -194,6 +201,9 @@ def sinusoid_mixture(q0: np.ndarray, duration: float, dt: float, *, ramp: float 
     minimum-jerk ramp over ``ramp`` seconds at each end, so the trial starts and ends at
     rest. Derivatives are analytic.
     """
+    check_dt(dt)
+    if not duration > 2 * ramp:
+        raise TrajectoryError(f"duration = {duration} s: must exceed twice the ramp ({2 * ramp} s)")
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     if not duration > 2 * ramp:
@@ -250,6 +260,12 @@ def load_reference_csv(path: str | Path) -> CartesianReference | JointReference:
     if len(rows) < 3:
         raise TrajectoryError(f"reference file '{path}': need a header row and at least 2 samples")
     header = [h.strip() for h in rows[0]]
+    for line, row in enumerate(rows[1:], start=2):
+        if row and len(row) != len(header):
+            raise TrajectoryError(
+                f"reference file '{path}': line {line} has {len(row)} values; every row must have "
+                f"{len(header)} values like the header"
+            )
     try:
         data = np.array([[float(v) for v in row] for row in rows[1:] if row], dtype=float)
     except ValueError as exc:

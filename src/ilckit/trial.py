@@ -22,8 +22,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import stat
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +33,8 @@ import numpy as np
 from ilckit.errors import TrialFormatError
 
 FORMAT_VERSION = 1
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 REQUIRED = ("t", "q", "qd", "tau")
 
 
@@ -75,6 +79,7 @@ class Trial:
         try:
             with os.fdopen(fd, "wb") as handle:
                 np.savez_compressed(handle, **payload)
+            os.chmod(tmp, stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~_UMASK)
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -91,10 +96,23 @@ class Trial:
         path = Path(path)
         if not path.is_file():
             raise TrialFormatError(f"trial file '{path}' does not exist")
+        corrupt = (
+            zipfile.BadZipFile,
+            zlib.error,
+            NotImplementedError,
+            RuntimeError,
+            KeyError,
+            OSError,
+            ValueError,
+            EOFError,
+        )
         try:
-            with np.load(path, allow_pickle=False) as npz:
+            loaded = np.load(path, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise TrialFormatError(f"trial file '{path}' holds a bare array, not an .npz trial")
+            with loaded as npz:
                 arrays = {name: npz[name] for name in npz.files}
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        except corrupt as exc:
             raise TrialFormatError(f"trial file '{path}' is corrupt or not an .npz ({exc}); re-run the trial") from exc
         if "metadata" not in arrays:
             raise TrialFormatError(f"trial file '{path}' has no 'metadata' entry; it was not written by ilckit")
@@ -102,8 +120,12 @@ class Trial:
             metadata = json.loads(str(arrays.pop("metadata")))
         except json.JSONDecodeError as exc:
             raise TrialFormatError(f"trial file '{path}': metadata is not valid JSON ({exc})") from exc
+        if not isinstance(metadata, dict):
+            raise TrialFormatError(
+                f"trial file '{path}': metadata is {type(metadata).__name__}, expected a JSON object"
+            )
         version = metadata.get("format_version")
-        if not isinstance(version, int):
+        if not isinstance(version, int) or isinstance(version, bool):
             raise TrialFormatError(f"trial file '{path}': metadata lacks an integer format_version")
         if version > FORMAT_VERSION:
             raise TrialFormatError(
@@ -113,6 +135,8 @@ class Trial:
         missing = [name for name in REQUIRED if name not in arrays]
         if missing:
             raise TrialFormatError(f"trial file '{path}' lacks arrays {missing}")
+        if arrays["t"].ndim != 1:
+            raise TrialFormatError(f"trial file '{path}': 't' has shape {arrays['t'].shape}, expected (N,)")
         n = len(arrays["t"])
         bad = [name for name, a in arrays.items() if a.ndim == 0 or len(a) != n]
         if bad:

@@ -35,6 +35,8 @@ def get_robot(name_or_path: str, *, ee_frame: str | None = None, lock: dict[str,
     if path.suffix.lower() != ".urdf" and not path.exists():
         names = ", ".join(BUILTIN)
         raise RobotError(f"robot '{name_or_path}' is unknown. Built-in robots: {names}; or give a .urdf path")
+    if not path.is_file():
+        raise RobotError(f"robot '{name_or_path}': URDF file does not exist; check the path")
     if ee_frame is None:
         raise RobotError(f"robot '{name_or_path}': a URDF robot needs its end-effector frame (--ee-frame LINK)")
     return build_robot(path, ee_frame=ee_frame, lock=lock)
@@ -48,7 +50,9 @@ def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-de
     """
     table = {"panda": _panda_mismatch, "ra605": _ra605_mismatch}
     if robot.name not in table:
-        raise RobotError(f"mismatch 'typical' is defined for {', '.join(table)}, not '{robot.name}'; use none")
+        raise RobotError(
+            f"mismatch 'typical' is defined for {', '.join(table)}, not '{robot.name}'; use --mismatch none"
+        )
     return table[robot.name](seed)
 
 

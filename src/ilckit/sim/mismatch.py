@@ -64,6 +64,8 @@ class Mismatch:
             value = getattr(self, field)
             if value is not None and (np.any(~np.isfinite(value)) or np.any(np.asarray(value) < 0)):
                 raise ConfigError(f"mismatch.{field} = {value!r}: values must be finite and >= 0")
+        if not isinstance(self.seed, int | np.integer) or self.seed < 0:
+            raise ConfigError(f"mismatch.seed = {self.seed!r}: must be an integer >= 0")
         if self.sigmoid_friction is not None and set(self.sigmoid_friction) != {"phi1", "phi2", "phi3"}:
             raise ConfigError("mismatch.sigmoid_friction needs exactly the keys phi1, phi2, phi3")
 
