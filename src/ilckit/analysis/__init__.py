@@ -1,0 +1,1 @@
+"""Analysis of recorded trials: performance index, convergence conditions, identification, metrics."""

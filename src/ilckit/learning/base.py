@@ -1,0 +1,76 @@
+"""The learning-law interface: recorded trials in, the next trial's input out.
+
+A law sees only :class:`~ilckit.trial.Trial` records, never the simulator, so the
+same law runs on a simulated trial or on a real robot's log.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+
+import numpy as np
+
+from ilckit.errors import ConfigError
+from ilckit.references import CartesianReference, JointReference
+from ilckit.trial import Trial
+
+
+@dataclasses.dataclass(frozen=True)
+class Correction:
+    """What a law hands to the next trial.
+
+    Attributes:
+        reference: The complete reference for trial i + 1 (impedance reference xi_d with
+            its feedforward wrench, or joint reference with command offset r and
+            feedforward u_ILC).
+        step: The change this update made per sample and DOF, (N, dof): [m] and [rad]
+            (rotation vector) for a Cartesian reference, [N] / [N m] for a feedforward
+            wrench, [rad] for r, [rad/s^2] for u_ILC.
+        kind: ``"reference"``, ``"wrench"``, ``"offset"`` or ``"feedforward"``: which input changed.
+        info: Scalar diagnostics of the update (JSON-ready).
+    """
+
+    reference: CartesianReference | JointReference
+    step: np.ndarray
+    kind: str
+    info: dict[str, object] = dataclasses.field(default_factory=dict)
+
+    @property
+    def max_step(self) -> np.ndarray:
+        """Largest absolute change per DOF over the trial, (dof,)."""
+        return np.abs(self.step).max(axis=0)
+
+
+class LearningLaw(abc.ABC):
+    """A law ``update(trial) -> Correction``; state between trials lives in the law."""
+
+    name = "law"
+
+    @abc.abstractmethod
+    def update(self, trial: Trial) -> Correction:
+        """The correction for the next trial, from the record of this one."""
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {"method": self.name}
+
+
+def require_arrays(trial: Trial, names: tuple[str, ...], law: str) -> None:
+    """Raise a clear error if the trial lacks arrays the law needs."""
+    missing = [n for n in names if n not in trial]
+    if missing:
+        raise ConfigError(f"{law}: the trial lacks {missing}; record a {law} trial (see ilckit.trial)")
+    samples = len(trial.t)
+    for name in names:
+        if len(trial[name]) != samples:
+            raise ConfigError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
+        if not np.all(np.isfinite(trial[name])):
+            raise ConfigError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
+
+
+def positive_scalar(name: str, value: float) -> float:
+    """A finite number > 0, else a ConfigError naming it."""
+    if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+        raise ConfigError(f"{name} = {value}: must be a finite number > 0")
+    return float(value)

@@ -1,0 +1,187 @@
+"""Iterative Reference Learning Control, IRLC paper eqs. (13)-(16).
+
+The paper's law (``error_rate="paper"``, ``form="reference"``):
+
+    xi_d^{i+1} = xi_d^i + beta K^-1 D [R e^i - xi_dot^i],   e = xi_R - xi,   xi_d^0 = xi_R
+
+The printed eq. (16) writes R (xi_R - e); substituting eqs. (13)-(14) into eq. (8) gives
+R e (a step K^-1 Delta F_ff of the reference produces the same force as Delta F_ff), so
+ilckit implements R e. Rotations: e_rot = log(R_R R^T) in the base frame and the
+update is applied as a rotation, R_d^{i+1} = Exp(delta) R_d^i.
+
+Options documented beside the paper's law (all off by default):
+
+- ``error_rate="full"``: zeta = e_dot + R e with e_dot = xi_dot_R - xi_dot, for moving
+  references (the paper assumes xi_dot_R = 0, eq. 12, and so drives R e - xi_dot to zero,
+  leaving a lag of v / R on a moving reference).
+- ``form="feedforward"``: eq. (13), F_ff^{i+1} = F_ff^i + beta D zeta^i through the
+  controller's feedforward wrench; equivalent to the reference form (exactly for
+  translation, to first order for rotation).
+- ``contact_threshold`` [N]: where the measured external force exceeds it, the update
+  is frozen (``contact_mode="freeze"``) or leaks the accumulated offset back towards
+  xi_R by the fraction ``leak`` (``"leak"``), so a blocked motion does not wind up.
+- ``max_step`` (per DOF, per iteration) and ``max_offset`` (per DOF, |xi_d - xi_R|) bounds.
+- ``lowpass_hz``: a zero-phase 2nd-order Butterworth low-pass on the correction, since the
+  law barely contracts above a few Hz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+
+from ilckit.analysis.irlc import performance_index, pose_error_series, zeta
+from ilckit.control.base import positive_diagonal
+from ilckit.errors import ConfigError
+from ilckit.geometry import quat_to_matrix, so3_exp, so3_log
+from ilckit.learning.base import Correction, LearningLaw, positive_scalar, require_arrays
+from ilckit.references import CartesianReference
+from ilckit.trial import Trial
+
+CARTESIAN = ("t", "pose", "twist", "ref_pose", "cmd_pose", "cmd_wrench")
+
+
+class IRLC(LearningLaw):
+    """The IRLC update law and its documented options (see the module docstring).
+
+    Args:
+        stiffness: Diagonal of K, (6,) [N/m, N m/rad] (the controller's).
+        damping: Diagonal of D, (6,) [N s/m, N m s/rad].
+        beta: Learning gain beta > 0.
+        r_gain: Diagonal of R > 0, (6,) [1/s]; or give ``upsilon``.
+        upsilon: Diagonal of Upsilon, (6,): R = D^-1 (K - Upsilon) (eq. 15).
+        error_rate: ``"paper"`` (e_dot = -xi_dot) or ``"full"`` (xi_dot_R - xi_dot).
+        form: ``"reference"`` (eq. 16) or ``"feedforward"`` (eq. 13).
+        contact_threshold: External force norm [N] above which the update is frozen or leaks.
+        contact_mode: ``"freeze"`` or ``"leak"``.
+        leak: Fraction of the offset xi_d - xi_R removed per iteration where in contact.
+        max_step: Bound on the per-iteration change per DOF, (6,) [m, rad] (reference form).
+        max_offset: Bound on |xi_d - xi_R| per DOF, (6,) [m, rad] (reference form).
+        lowpass_hz: Cut-off of the zero-phase low-pass on the correction [Hz].
+    """
+
+    name = "irlc"
+
+    def __init__(
+        self,
+        stiffness: object = (150.0, 150.0, 150.0, 15.0, 15.0, 15.0),
+        damping: object = (50.0, 50.0, 50.0, 10.0, 10.0, 10.0),
+        beta: float = 0.5,
+        r_gain: object = None,
+        upsilon: object = None,
+        *,
+        error_rate: str = "paper",
+        form: str = "reference",
+        contact_threshold: float | None = None,
+        contact_mode: str = "freeze",
+        leak: float = 0.5,
+        max_step: object = None,
+        max_offset: object = None,
+        lowpass_hz: float | None = None,
+    ) -> None:
+        self.stiffness = positive_diagonal("stiffness K", stiffness, 6, "N/m, N m/rad")
+        self.damping = positive_diagonal("damping D", damping, 6, "N s/m, N m s/rad")
+        self.beta = positive_scalar("beta", beta)
+        if (r_gain is None) == (upsilon is None):
+            raise ConfigError("irlc: give exactly one of R (r_gain) and Upsilon")
+        if r_gain is not None:
+            self.r_gain = positive_diagonal("R", r_gain, 6, "1/s")
+        else:
+            ups = np.broadcast_to(np.asarray(upsilon, dtype=float), (6,))
+            r = (self.stiffness - ups) / self.damping
+            self.r_gain = positive_diagonal("R = D^-1 (K - Upsilon)", r, 6, "1/s")
+        self.upsilon = self.stiffness - self.r_gain * self.damping
+        if error_rate not in ("paper", "full"):
+            raise ConfigError(f"irlc: error_rate = {error_rate!r}; choose 'paper' or 'full'")
+        if form not in ("reference", "feedforward"):
+            raise ConfigError(f"irlc: form = {form!r}; choose 'reference' or 'feedforward'")
+        if contact_mode not in ("freeze", "leak"):
+            raise ConfigError(f"irlc: contact_mode = {contact_mode!r}; choose 'freeze' or 'leak'")
+        if not 0.0 <= leak <= 1.0:
+            raise ConfigError(f"irlc: leak = {leak}; must be in [0, 1]")
+        self.error_rate, self.form, self.contact_mode, self.leak = error_rate, form, contact_mode, float(leak)
+        self.contact_threshold = (
+            None if contact_threshold is None else positive_scalar("contact_threshold", contact_threshold)
+        )
+        self.max_step = None if max_step is None else positive_diagonal("max_step", max_step, 6, "m, rad")
+        self.max_offset = None if max_offset is None else positive_diagonal("max_offset", max_offset, 6, "m, rad")
+        self.lowpass_hz = None if lowpass_hz is None else positive_scalar("lowpass_hz", lowpass_hz)
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {
+            "method": self.name,
+            "stiffness": self.stiffness.tolist(),
+            "damping": self.damping.tolist(),
+            "beta": self.beta,
+            "R": self.r_gain.tolist(),
+            "upsilon": self.upsilon.tolist(),
+            "error_rate": self.error_rate,
+            "form": self.form,
+            "contact_threshold": self.contact_threshold,
+            "contact_mode": self.contact_mode,
+            "leak": self.leak,
+            "max_step": None if self.max_step is None else self.max_step.tolist(),
+            "max_offset": None if self.max_offset is None else self.max_offset.tolist(),
+            "lowpass_hz": self.lowpass_hz,
+        }
+
+    def update(self, trial: Trial) -> Correction:
+        """Eq. (16) (or eq. 13) from one Cartesian trial; see the module docstring."""
+        needed = CARTESIAN + (("wrench_ext",) if self.contact_threshold is not None else ())
+        require_arrays(trial, needed, "irlc")
+        z = zeta(trial, self.r_gain, error_rate=self.error_rate)
+        gain = self.beta * self.damping if self.form == "feedforward" else self.beta * self.damping / self.stiffness
+        step = gain * z
+        cmd, ref = trial["cmd_pose"], trial["ref_pose"]
+        in_contact = np.zeros(len(step), dtype=bool)
+        if self.contact_threshold is not None:
+            in_contact = np.linalg.norm(trial["wrench_ext"][:, :3], axis=1) > self.contact_threshold
+            if self.contact_mode == "freeze" or self.form == "feedforward":
+                step[in_contact] = 0.0
+            else:
+                offset = pose_error_series(cmd, ref)  # xi_d - xi_R
+                step[in_contact] = -self.leak * offset[in_contact]
+        if self.lowpass_hz is not None:
+            step = zero_phase_lowpass(step, self.lowpass_hz, trial.dt)
+        if self.max_step is not None and self.form == "reference":
+            step = np.clip(step, -self.max_step, self.max_step)
+        if self.form == "feedforward":
+            reference = CartesianReference.from_poses(trial.t, cmd, feedforward=trial["cmd_wrench"] + step)
+        else:
+            position = cmd[:, :3] + step[:, :3]
+            rotation = so3_exp(step[:, 3:]) @ quat_to_matrix(cmd[:, 3:])
+            if self.max_offset is not None:
+                position, rotation = self._bound_offset(position, rotation, ref)
+            reference = CartesianReference(trial.t, position, rotation, feedforward=trial["cmd_wrench"])
+            step = pose_error_series(reference.poses, cmd)
+        info: dict[str, object] = {
+            "V": performance_index(trial, self.damping, self.beta, self.r_gain, error_rate=self.error_rate),
+            "contact_fraction": float(in_contact.mean()),
+        }
+        if "wrench_ext" in trial:
+            info["peak_contact_force_N"] = float(np.linalg.norm(trial["wrench_ext"][:, :3], axis=1).max())
+        kind = "wrench" if self.form == "feedforward" else "reference"
+        correction = Correction(reference=reference, step=step, kind=kind, info=info)
+        info["max_step"] = correction.max_step.tolist()
+        return correction
+
+    def _bound_offset(
+        self, position: np.ndarray, rotation: np.ndarray, ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clip xi_d - xi_R per DOF to +-max_offset (rotation offset as a base-frame rotation vector)."""
+        assert self.max_offset is not None
+        ref_rot = quat_to_matrix(ref[:, 3:])
+        position = ref[:, :3] + np.clip(position - ref[:, :3], -self.max_offset[:3], self.max_offset[:3])
+        offset = np.clip(so3_log(rotation @ np.swapaxes(ref_rot, 1, 2)), -self.max_offset[3:], self.max_offset[3:])
+        return position, so3_exp(offset) @ ref_rot
+
+
+def zero_phase_lowpass(values: np.ndarray, cutoff_hz: float, dt: float, order: int = 2) -> np.ndarray:
+    """Butterworth low-pass run forwards and backwards (no phase lag), along axis 0."""
+    nyquist = 0.5 / dt
+    if cutoff_hz >= nyquist:
+        raise ConfigError(f"lowpass cut-off {cutoff_hz} Hz must be below the Nyquist frequency {nyquist} Hz")
+    sos = signal.butter(order, cutoff_hz / nyquist, output="sos")
+    padlen = min(3 * (2 * len(sos) + 1), len(values) - 1)
+    return signal.sosfiltfilt(sos, values, axis=0, padlen=padlen)
