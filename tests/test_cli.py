@@ -707,7 +707,7 @@ def test_joint_reference_errors():
 
 
 def test_builtin_references_reject_short_durations():
-    with pytest.raises(TrajectoryError, match="must exceed twice the hold"):
+    with pytest.raises(TrajectoryError, match="must exceed the hold before and the settle after"):
         point_to_point(np.zeros(3), np.eye(3), np.ones(3), 1.0, DT)
     with pytest.raises(TrajectoryError, match="must exceed twice the ramp"):
         sinusoid_mixture(np.zeros(6), 1.0, DT)

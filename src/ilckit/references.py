@@ -172,18 +172,29 @@ def minimum_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def point_to_point(
-    start: np.ndarray, rotation: np.ndarray, displacement: np.ndarray, duration: float, dt: float, *, hold: float = 0.5
+    start: np.ndarray,
+    rotation: np.ndarray,
+    displacement: np.ndarray,
+    duration: float,
+    dt: float,
+    *,
+    hold: float = 0.5,
+    settle: float | None = None,
 ) -> CartesianReference:
-    """A minimum-jerk translation by ``displacement`` [m] at fixed orientation, then a hold.
+    """A minimum-jerk translation by ``displacement`` [m] at fixed orientation.
 
-    The motion takes ``duration - 2 hold`` seconds after a ``hold``-second pause.
+    The TCP rests for ``hold`` seconds, moves, then rests for ``settle`` seconds
+    (default: ``hold``) until ``duration``.
     """
     check_dt(dt)
-    if not duration > 2 * hold:
-        raise TrajectoryError(f"duration = {duration} s: must exceed twice the hold ({2 * hold} s)")
+    settle = hold if settle is None else settle
+    if not duration > hold + settle:
+        raise TrajectoryError(
+            f"duration = {duration} s: must exceed the hold before and the settle after ({hold + settle} s)"
+        )
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
-    s = minimum_jerk((t - hold) / (duration - 2 * hold))
+    s = minimum_jerk((t - hold) / (duration - hold - settle))
     position = np.asarray(start)[None, :] + s[:, None] * np.asarray(displacement)[None, :]
     return CartesianReference(t=t, position=position, rotation=np.repeat(rotation[None], n, axis=0))
 

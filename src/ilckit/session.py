@@ -1,0 +1,237 @@
+"""The learning loop: trial, update, trial, ... with stop rules and a run directory.
+
+Every finished iteration is written at once: ``trial_NNN.npz`` and one line of
+``summary.jsonl``. A killed run loses nothing already finished, and
+:meth:`Session.run` with ``resume=True`` continues it: the law's state is rebuilt by
+replaying its updates on the saved trials, and the plant's random stream is restored
+from the state saved with the last line, so a resumed run equals an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.analysis.metrics import error_summary, force_change, peak_contact_force
+from ilckit.control.base import Controller
+from ilckit.errors import ConfigError
+from ilckit.learning.base import Correction, LearningLaw
+from ilckit.references import CartesianReference, JointReference
+from ilckit.runner import run_trial
+from ilckit.sim.plant import Plant
+from ilckit.trial import Trial
+
+
+@dataclasses.dataclass(frozen=True)
+class StopRules:
+    """When a learning session stops.
+
+    Attributes:
+        max_iterations: Trials to run at most (iteration 0 is the first trial).
+        success: A task-success predicate on a trial; stop at the first success if
+            ``stop_on_success``.
+        stop_on_success: Stop at the first successful trial.
+        tolerance: Stop once the RMS error norm falls below it ([m] for Cartesian position,
+            [rad] for joints).
+        divergence_factor: Stop if the RMS error norm grows by more than this factor
+            against the best iteration.
+        max_step: Stop if a reference step exceeds this bound per DOF.
+    """
+
+    max_iterations: int = 10
+    success: Callable[[Trial], bool] | None = None
+    stop_on_success: bool = False
+    tolerance: float | None = None
+    divergence_factor: float = 3.0
+    max_step: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ConfigError(f"max_iterations = {self.max_iterations}: run at least 1 trial")
+        if not self.divergence_factor > 1:
+            raise ConfigError(f"divergence_factor = {self.divergence_factor}: must be > 1")
+
+
+def error_norm(trial: Trial) -> float:
+    """The RMS over time of the position error norm (Cartesian) or the joint error norm."""
+    summary = error_summary(trial)
+    if "position_rms_mm" in summary:
+        return float(summary["position_rms_mm"]) / 1000.0
+    return float(np.linalg.norm(summary["rms"]))  # type: ignore[arg-type]
+
+
+@dataclasses.dataclass
+class SessionResult:
+    """What a session did: one summary row per iteration, why it stopped, the best iteration."""
+
+    rows: list[dict[str, object]]
+    stop_reason: str
+    best_iteration: int
+    out_dir: Path | None
+
+
+class Session:
+    """Run a learning law against a plant until a stop rule fires.
+
+    Args:
+        plant: The simulated robot (its random stream continues across trials).
+        controller: The controller closing the loop each trial.
+        law: The learning law.
+        desired: The task's desired reference (xi_R or q_d); trial 0 commands it.
+        rules: Stop rules.
+        out_dir: Run directory; None keeps everything in memory only.
+        q0: Initial joint positions of every trial.
+        on_iteration: Called with each summary row as it is written (progress).
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        controller: Controller,
+        law: LearningLaw,
+        desired: CartesianReference | JointReference,
+        *,
+        rules: StopRules | None = None,
+        out_dir: str | Path | None = None,
+        q0: np.ndarray | None = None,
+        on_iteration: Callable[[dict[str, object]], None] | None = None,
+    ) -> None:
+        self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
+        self.rules = rules or StopRules()
+        self.out_dir = None if out_dir is None else Path(out_dir)
+        self.q0 = q0
+        self.on_iteration = on_iteration
+
+    def _trial_path(self, i: int) -> Path:
+        assert self.out_dir is not None
+        return self.out_dir / f"trial_{i:03d}.npz"
+
+    def run(self, *, resume: bool = False) -> SessionResult:
+        """Run (or continue) the session; see the module docstring."""
+        rows: list[dict[str, object]] = []
+        reference: CartesianReference | JointReference = self.desired
+        previous: Trial | None = None
+        first: Trial | None = None
+        start = 0
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            summary = self.out_dir / "summary.jsonl"
+            if summary.exists() and not resume:
+                raise ConfigError(f"run directory '{self.out_dir}' already has a run; pass --resume or a new --out")
+            if resume and summary.exists():
+                rows, reference, previous, first = self._replay(summary)
+                start = len(rows)
+                last = str(rows[-1].get("stop_reason") or "") if rows else ""
+                if last and (last != "max_iterations" or start >= self.rules.max_iterations):
+                    return self._result(rows, last)
+        for i in range(start, self.rules.max_iterations):
+            trial = run_trial(self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False)
+            first = first or trial
+            correction = self.law.update(trial)
+            row = self._row(i, trial, previous, first, correction, rows)
+            reason = self._stop_reason(i, row, rows, correction)
+            row["stop_reason"] = reason
+            rows.append(row)
+            self._write(i, trial, row)
+            if self.on_iteration is not None:
+                self.on_iteration(row)
+            if reason:
+                return self._result(rows, reason)
+            previous, reference = trial, correction.reference
+        return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
+
+    def _row(
+        self,
+        i: int,
+        trial: Trial,
+        previous: Trial | None,
+        first: Trial,
+        correction: Correction,
+        rows: list[dict[str, object]],
+    ) -> dict[str, object]:
+        row: dict[str, object] = {"iteration": i, "error_norm": error_norm(trial), **error_summary(trial)}
+        row["success"] = None if self.rules.success is None else bool(self.rules.success(trial))
+        if "V" in correction.info:
+            row["V"] = correction.info["V"]
+            row["dV"] = None if not rows else float(correction.info["V"]) - float(rows[-1]["V"])  # type: ignore[arg-type]
+        if "wrench_ext" in trial:
+            row["peak_contact_force_N"] = peak_contact_force(trial)
+        if "term_force" in trial and previous is not None:
+            row["mean_force_change_N"] = float(force_change(previous, trial).mean())
+            row["mean_force_change_from_0_N"] = float(force_change(first, trial).mean())
+        row["max_step"] = correction.max_step.tolist()
+        row["correction_kind"] = correction.kind
+        row["rng_state"] = _jsonable(self.plant._rng.bit_generator.state)
+        return row
+
+    def _stop_reason(
+        self, i: int, row: dict[str, object], rows: list[dict[str, object]], correction: Correction
+    ) -> str:
+        if row["success"] and self.rules.stop_on_success:
+            return "success"
+        if self.rules.tolerance is not None and float(row["error_norm"]) < self.rules.tolerance:  # type: ignore[arg-type]
+            return "tolerance"
+        norms = [float(r["error_norm"]) for r in rows] + [float(row["error_norm"])]  # type: ignore[arg-type]
+        best, best_norm = int(np.argmin(norms)), min(norms)
+        if float(row["error_norm"]) > self.rules.divergence_factor * best_norm:  # type: ignore[arg-type]
+            return f"diverged: error norm grew {float(row['error_norm']) / best_norm:.2f}x over iteration {best}"  # type: ignore[arg-type]
+        if self.rules.max_step is not None:
+            bound = np.broadcast_to(np.asarray(self.rules.max_step, float), correction.max_step.shape)
+            over = np.flatnonzero(correction.max_step > bound)
+            if over.size:
+                j = int(over[0])
+                return f"diverged: step {correction.max_step[j]:.3g} on DOF {j} exceeds the bound {bound[j]:.3g}"
+        if i + 1 >= self.rules.max_iterations:
+            return "max_iterations"
+        return ""
+
+    def _write(self, i: int, trial: Trial, row: dict[str, object]) -> None:
+        if self.out_dir is None:
+            return
+        trial.save(self._trial_path(i))
+        with (self.out_dir / "summary.jsonl").open("a") as handle:
+            handle.write(json.dumps(row) + "\n")
+            handle.flush()
+
+    def _replay(
+        self, summary: Path
+    ) -> tuple[list[dict[str, object]], CartesianReference | JointReference, Trial | None, Trial | None]:
+        """Rebuild rows, the law's state, the next reference and the plant's RNG from a run directory."""
+        rows = []
+        for line in summary.read_text().splitlines():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                break  # a line cut by a kill: that iteration reruns
+        rows = [r for i, r in enumerate(rows) if r.get("iteration") == i and self._trial_path(i).exists()]
+        summary.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        reference: CartesianReference | JointReference = self.desired
+        previous = first = None
+        for row in rows:
+            trial = Trial.load(self._trial_path(int(row["iteration"])))  # type: ignore[arg-type]
+            first = first or trial
+            reference = self.law.update(trial).reference
+            previous = trial
+        if rows:
+            self.plant._rng.bit_generator.state = rows[-1]["rng_state"]
+        return rows, reference, previous, first
+
+    def _result(self, rows: list[dict[str, object]], reason: str) -> SessionResult:
+        norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
+        best = int(np.argmin(norms)) if norms else 0
+        return SessionResult(rows=rows, stop_reason=reason, best_iteration=best, out_dir=self.out_dir)
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
