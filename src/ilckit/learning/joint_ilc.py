@@ -1,0 +1,204 @@
+"""Plant-inversion ILC of the computed-torque + DOB paper: control-based and command-based.
+
+Per joint j, with the error q~ = q_d - q of trial i:
+
+    control-based:  u^{i+1}(k) = Q_t [u^i(k) - L_t q~^i(k+1)],   L_t = (z G_bar)^-1
+    command-based:  r^{i+1}(k) = Q_r r^i(k) - L_r q~^i(k+1),     L_r = (z G_r_bar)^-1 ... see below
+
+SIGN. The paper prints "+ L q~": but in its eqs. (2)-(4) u_ILC enters the torque with
+a minus sign and r as a command offset, so q~ = G u_ILC + G_r r + d' (eqs. 7-9): a
+positive input raises the error, and "+ L q~" with L = G^-1 doubles it every trial.
+ilckit subtracts, which is what makes the paper's criterion ||Q (1 - z L G)|| < 1 and its
+one-iteration convergence hold.
+
+LEAD. G_bar (impulse invariance, Appendix) has relative degree 1: the input at k first
+shows in q~(k+1), so L_t = (z G_bar)^-1 acts on q~(k+1) and z L_t G_bar = 1. G_r_bar has
+relative degree 0 (the impulse response of G_r jumps at t = 0); in the sampled loop the
+controller holds r(k) over [k, k+1), so the one-sample lead of the paper's law is kept
+and L_r = G_r_bar^-1 is applied to q~(k + lead) with ``lead`` = 1 by default (0 available).
+Both inverses are stable because both discretizations are minimum phase for critically
+damped gains (Appendix; tested over a range of kp and T).
+
+ROBUST FILTERS. Q is a Butterworth low-pass (order 2 for Q_t, relative degree > 1; order
+3 for Q_r, > 2) at the paper's cut-offs (20, 13, 20, 10, 13, 13 Hz), applied offline
+forwards and backwards (zero phase; its magnitude is then |Q|^2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import signal
+
+from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joint_models
+from ilckit.control.base import positive_diagonal
+from ilckit.errors import ConfigError
+from ilckit.learning.base import Correction, LearningLaw, require_arrays
+from ilckit.references import JointReference
+from ilckit.trial import Trial
+
+#: The paper's robust-filter cut-offs [Hz], joints 1-6.
+PAPER_Q_CUTOFFS = (20.0, 13.0, 20.0, 10.0, 13.0, 13.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class JointConvergence:
+    """The criterion sup_w |Q (1 - z^lead L G)| per joint, for the law's model and for a check model.
+
+    Attributes:
+        model: Worst value per joint with G the impulse-invariant model itself (about 0:
+            plant inversion is exact on its own model).
+        zoh: Worst value per joint with G the zero-order-hold discretization of the same
+            continuous loop (a model-mismatch check).
+        holds: ``zoh < 1`` per joint.
+    """
+
+    model: list[float]
+    zoh: list[float]
+    holds: list[bool]
+
+
+class JointILC(LearningLaw):
+    """Control-based (``kind="control"``) or command-based (``kind="command"``) plant-inversion ILC.
+
+    Args:
+        kp: Proportional gains of the controller [1/s^2], (n,).
+        kd: Derivative gains [1/s], (n,).
+        dt: Sample period [s].
+        kind: ``"control"`` (learns u_ILC) or ``"command"`` (learns r).
+        q_cutoff_hz: Robust-filter cut-offs per joint [Hz]; None for no filter.
+        lead: Samples of lead on the error (default 1, see the module docstring).
+        sign: -1 (ilckit, see SIGN) or +1 (as printed; diverges, kept for the record).
+    """
+
+    def __init__(
+        self,
+        kp: object,
+        kd: object,
+        dt: float = 1e-3,
+        *,
+        kind: str = "control",
+        q_cutoff_hz: object = PAPER_Q_CUTOFFS,
+        lead: int = 1,
+        sign: int = -1,
+    ) -> None:
+        kp_arr = np.asarray(kp, dtype=float).reshape(-1)
+        n = kp_arr.size
+        self.kp = positive_diagonal("kp", kp_arr, n, "1/s^2")
+        self.kd = positive_diagonal("kd", kd, n, "1/s")
+        if kind not in ("control", "command"):
+            raise ConfigError(f"joint ILC kind = {kind!r}; choose 'control' or 'command'")
+        if lead not in (0, 1):
+            raise ConfigError(f"lead = {lead}; choose 0 or 1 samples")
+        if sign not in (-1, 1):
+            raise ConfigError(f"sign = {sign}; choose -1 or +1")
+        if not dt > 0:
+            raise ConfigError(f"dt = {dt}: the sample period must be > 0 [s]")
+        self.dt, self.kind, self.lead, self.sign = float(dt), kind, lead, sign
+        self.name = "ctrl-ilc" if kind == "control" else "cmd-ilc"
+        self.q_cutoff = None if q_cutoff_hz is None else positive_diagonal("q_cutoff_hz", q_cutoff_hz, n, "Hz")
+        if self.q_cutoff is not None and np.any(self.q_cutoff >= 0.5 / dt):
+            raise ConfigError(f"q_cutoff_hz must be below the Nyquist frequency {0.5 / dt} Hz")
+        self.order = 2 if kind == "control" else 3
+        self.models = [joint_models(p, d, dt)[kind] for p, d in zip(self.kp, self.kd, strict=True)]
+        for j, (num, den) in enumerate(self.models):
+            if not is_minimum_phase(num, den):
+                raise ConfigError(
+                    f"joint {j + 1}: the discretized model is not minimum phase; plant inversion is unstable"
+                )
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {
+            "method": self.name,
+            "kp": self.kp.tolist(),
+            "kd": self.kd.tolist(),
+            "dt": self.dt,
+            "q_cutoff_hz": None if self.q_cutoff is None else self.q_cutoff.tolist(),
+            "q_order": self.order,
+            "lead": self.lead,
+            "sign": self.sign,
+        }
+
+    def inverse(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """L of joint j as (b, a) in powers of z^-1: the inverse of the model with its delay removed."""
+        num, den = self.models[j]
+        num = np.trim_zeros(num, "f")
+        num = np.trim_zeros(num, "b")  # zeros at z = 0 are the model's delay, covered by the lead
+        return np.asarray(den, float) / num[0], num / num[0]
+
+    def learn_filter(self, error: np.ndarray) -> np.ndarray:
+        """L applied to the error advanced by the lead, per joint, (N, n)."""
+        advanced = np.vstack([error[self.lead :], np.repeat(error[-1:], self.lead, axis=0)]) if self.lead else error
+        out = np.empty_like(error)
+        for j in range(error.shape[1]):
+            b, a = self.inverse(j)
+            # the inverse is biproper after removing the delay: lfilter with matched lengths
+            out[:, j] = signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced[:, j])
+        return out
+
+    def robust_filter(self, values: np.ndarray) -> np.ndarray:
+        """Q per joint, zero phase (forwards and backwards)."""
+        if self.q_cutoff is None:
+            return values
+        out = np.empty_like(values)
+        for j, cutoff in enumerate(self.q_cutoff):
+            sos = signal.butter(self.order, cutoff / (0.5 / self.dt), output="sos")
+            out[:, j] = signal.sosfiltfilt(sos, values[:, j], padlen=min(3 * (2 * len(sos) + 1), len(values) - 1))
+        return out
+
+    def update(self, trial: Trial) -> Correction:
+        """One iteration of the law from a joint trial (needs q_des, q, r, u_ilc)."""
+        require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), self.name)
+        if trial["q"].shape[1] != self.kp.size:
+            raise ConfigError(f"{self.name}: the trial has {trial['q'].shape[1]} joints, the law {self.kp.size}")
+        if abs(trial.dt - self.dt) > 1e-9 * self.dt:
+            raise ConfigError(f"{self.name}: the trial's sample period {trial.dt} s differs from the law's {self.dt} s")
+        error = trial["q_des"] - trial["q"]
+        learned = self.sign * self.learn_filter(error)
+        offset, feedforward = np.array(trial["r"]), np.array(trial["u_ilc"])
+        if self.kind == "control":
+            new = self.robust_filter(feedforward + learned)
+            step, feedforward = new - feedforward, new
+        else:
+            new = self.robust_filter(offset) + learned
+            step, offset = new - offset, new
+        reference = JointReference(
+            t=trial.t,
+            q=trial["q_des"],
+            qd=trial["qd_des"],
+            qdd=trial["qdd_des"],
+            offset=offset,
+            feedforward=feedforward,
+        )
+        info = {"rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist()}
+        return Correction(
+            reference=reference, step=step, kind="feedforward" if self.kind == "control" else "offset", info=info
+        )
+
+    def convergence(self, points: int = 2000) -> JointConvergence:
+        """Evaluate sup_w |Q (1 - z^lead L G)| on a grid up to Nyquist, per joint."""
+        freqs = np.linspace(0.0, 0.5 / self.dt, points)
+        z = np.exp(2j * np.pi * freqs * self.dt)
+        model, zoh = [], []
+        for j in range(self.kp.size):
+            b, a = self.inverse(j)
+            lz = np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)
+            if self.q_cutoff is None:
+                q = np.ones_like(z)
+            else:
+                bq, aq = signal.butter(self.order, self.q_cutoff[j] / (0.5 / self.dt))
+                q = np.abs(frequency_response(bq, aq, self.dt, freqs)) ** 2  # forwards and backwards
+            g_model = frequency_response(*self.models[j], self.dt, freqs)
+            g_zoh = frequency_response(*self._zoh(j), self.dt, freqs)
+            lead = z**self.lead
+            model.append(float(np.max(np.abs(q * (1 + self.sign * lead * lz * g_model)))))
+            zoh.append(float(np.max(np.abs(q * (1 + self.sign * lead * lz * g_zoh)))))
+        return JointConvergence(model=model, zoh=zoh, holds=[v < 1 for v in zoh])
+
+    def _zoh(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        den = np.array([1.0, self.kd[j], self.kp[j]])
+        num = np.array([1.0]) if self.kind == "control" else np.array([self.kd[j], self.kp[j]])
+        numd, dend, _ = signal.cont2discrete((num, den), self.dt, method="zoh")
+        return np.atleast_1d(np.squeeze(numd)), dend
