@@ -51,7 +51,8 @@ def run_trial(
         plant: The simulated robot.
         controller: Any :class:`~ilckit.control.Controller`.
         reference: The reference commanded in this trial (xi_d or q_d with r, u_ILC).
-        q0: Initial joint positions [rad]; defaults to the reference's first sample.
+        q0: Initial joint positions [rad]; defaults to the first sample of ``desired`` (or of
+            ``reference``), so every trial of a learning session starts at the same place.
         desired: The task's desired reference (xi_R) if it differs from ``reference``.
         wrench: External wrench at the TCP (force, moment) in the base frame, constant
             (6,) or a function of time.
@@ -73,7 +74,7 @@ def run_trial(
     samples = len(reference.t)
     n = plant.n
     controller.start(reference, samples)
-    q0 = initial_configuration(model, reference) if q0 is None else np.asarray(q0, dtype=float)
+    q0 = initial_configuration(model, desired or reference) if q0 is None else np.asarray(q0, dtype=float)
     plant.reset(q0, periods=samples)
 
     q, qd, tau, q_true, tau_ext = (np.empty((samples, n)) for _ in range(5))

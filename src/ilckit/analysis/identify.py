@@ -1,0 +1,98 @@
+"""Identification of a per-DOF second-order model from one trial (IRLC paper, eq. 38).
+
+    G_c(s) = gain wn^2 / (s^2 + 2 delta wn s + wn^2)
+
+is fitted from the commanded reference (input) to the measured pose (output) of one
+trial, per DOF, by bounded least squares on the simulated output error (the model
+starts at rest at the first sample; wn in [0.1, 200] rad/s, delta in [0.05, 20]).
+Rotations are expressed as rotation vectors relative to the reference's first
+orientation, in the base frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import optimize, signal
+
+from ilckit.analysis.irlc import pose_error_series
+from ilckit.trial import Trial
+
+
+@dataclasses.dataclass(frozen=True)
+class SecondOrderFit:
+    """One DOF's fitted model.
+
+    Attributes:
+        wn: Natural frequency [rad/s].
+        delta: Damping ratio.
+        gain: Static gain (1 for an impedance-controlled robot in free space).
+        fit_error: RMS output error of the fit divided by the RMS output excursion.
+        excited: False if the input barely moved (the fit is then the fallback).
+    """
+
+    wn: float
+    delta: float
+    gain: float
+    fit_error: float
+    excited: bool
+
+    def transfer_function(self) -> tuple[np.ndarray, np.ndarray]:
+        """(num, den) of G_c(s) in descending powers of s."""
+        w2 = self.wn**2
+        return np.array([self.gain * w2]), np.array([1.0, 2 * self.delta * self.wn, w2])
+
+
+def simulate_second_order(wn: float, delta: float, gain: float, u: np.ndarray, dt: float) -> np.ndarray:
+    """ZOH response of G_c to u starting at rest at u[0] (deviation form), (N,)."""
+    num, den = np.array([gain * wn * wn]), np.array([1.0, 2 * delta * wn, wn * wn])
+    b, a, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    b = np.ravel(b)
+    return gain * u[0] + signal.lfilter(b, a, u - u[0])
+
+
+def fit_second_order(
+    u: np.ndarray, y: np.ndarray, dt: float, *, fit_gain: bool = False, fallback: tuple[float, float] = (3.78, 0.64)
+) -> SecondOrderFit:
+    """Fit wn, delta (and the gain if asked) of eq. (38) to input u and output y, (N,) each."""
+    excursion = float(np.ptp(u))
+    if excursion < 1e-6:
+        return SecondOrderFit(fallback[0], fallback[1], 1.0, float("nan"), False)
+    y0 = y - y[0] + u[0]  # the robot starts where the model starts
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        wn, delta = np.exp(x[0]), np.exp(x[1])
+        gain = x[2] if fit_gain else 1.0
+        return simulate_second_order(wn, delta, gain, u, dt) - y0
+
+    x0 = [np.log(fallback[0]), np.log(fallback[1])] + ([1.0] if fit_gain else [])
+    lower = [np.log(0.1), np.log(0.05)] + ([0.2] if fit_gain else [])
+    upper = [np.log(200.0), np.log(20.0)] + ([5.0] if fit_gain else [])
+    result = optimize.least_squares(residual, x0, bounds=(lower, upper), method="trf")
+    wn, delta = float(np.exp(result.x[0])), float(np.exp(result.x[1]))
+    gain = float(result.x[2]) if fit_gain else 1.0
+    error = float(np.sqrt(np.mean(result.fun**2)) / max(np.sqrt(np.mean((y0 - y0.mean()) ** 2)), 1e-12))
+    return SecondOrderFit(wn, delta, gain, error, True)
+
+
+def identify_cartesian(
+    trial: Trial,
+    *,
+    fit_gain: bool = True,
+    fallback: tuple[tuple[float, float], tuple[float, float]] = ((3.78, 0.64), (2.58, 1.44)),
+) -> list[SecondOrderFit]:
+    """Per-DOF fits (x, y, z, rx, ry, rz) from the commanded to the measured pose of a trial.
+
+    The static gain is fitted too by default: uncompensated friction and gravity errors
+    make the robot stop short of the reference, and a unit-gain fit would then distort
+    wn and delta. The fallbacks (the paper's identified values for position and
+    orientation) are used for DOFs the trial does not excite.
+    """
+    start = np.tile(trial["cmd_pose"][:1], (len(trial.t), 1))
+    u = pose_error_series(trial["cmd_pose"], start)  # commanded pose relative to its start
+    y = pose_error_series(trial["pose"], start)
+    return [
+        fit_second_order(u[:, i], y[:, i], trial.dt, fit_gain=fit_gain, fallback=fallback[0 if i < 3 else 1])
+        for i in range(6)
+    ]

@@ -1,0 +1,179 @@
+"""Linear ILC on the impedance reference: the Q/L law of the IRLC paper's comparison (eqs. 37-40).
+
+    U^{i+1}(z) = Q(z) (U^i(z) + L(z) E^i(z)),   E = Y_R - Y,   L = G~^-1 (1 - H)   (37, 39)
+
+per DOF, with G(z) the ZOH discretization of the second-order G_c(s) (eq. 38) fitted
+from the first trial (:mod:`ilckit.analysis.identify`). G(z) = k (z - z1) / ((z - p1)(z - p2))
+has a zero z1 near -1; G~ replaces every zero with |z| > ``zero_radius`` by its static gain
+(1 - z1), so G~^-1 is a 2-sample-lead FIR with no ringing. H(z) is a first-order high-pass
+(cut-off ``h_cutoff_hz``): e^{i+1} = Q (1 - G L) e^i = Q H e^i when G~ = G, so low
+frequencies converge fast and high ones slowly. Q(z) is a first-order low-pass at 50 Hz
+applied forwards and backwards (no phase lag; magnitude |Q|^2). Criterion (40),
+sup |1 - G L| < |Q|^-1, is checked on a frequency grid; the worst margin is reported.
+
+ilckit applies Q to the correction xi_d - xi_R rather than to xi_d itself, so the
+zero-phase low-pass never rounds the demonstration; for a smooth xi_R the two agree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import signal
+
+from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
+from ilckit.analysis.irlc import pose_error_series
+from ilckit.errors import ConfigError
+from ilckit.geometry import quat_to_matrix, so3_exp
+from ilckit.learning.base import Correction, LearningLaw, positive_scalar, require_arrays
+from ilckit.references import CartesianReference
+from ilckit.trial import Trial
+
+
+@dataclasses.dataclass(frozen=True)
+class QLFilters:
+    """One DOF's discrete filters, all as (b, a) in powers of z^-1.
+
+    Attributes:
+        plant: G(z), ZOH of G_c(s).
+        inverse: G~^-1(z) after the lead, as (b, a) in powers of z^-1, applied to e(k + lead).
+        lead: Samples of lead of the inverse (the relative degree of G~).
+        high_pass: H(z).
+        low_pass: Q(z) (one pass; the law applies it forwards and backwards).
+    """
+
+    plant: tuple[np.ndarray, np.ndarray]
+    inverse: tuple[np.ndarray, np.ndarray]
+    lead: int
+    high_pass: tuple[np.ndarray, np.ndarray]
+    low_pass: tuple[np.ndarray, np.ndarray]
+
+
+def design_filters(
+    fit: SecondOrderFit, dt: float, *, h_cutoff_hz: float, q_cutoff_hz: float, zero_radius: float
+) -> QLFilters:
+    """G(z), G~^-1, H(z) and Q(z) of one DOF (see the module docstring)."""
+    num, den = fit.transfer_function()
+    b, a, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    b = np.trim_zeros(np.ravel(b), "f")
+    a = np.ravel(a)
+    zeros = np.roots(b) if len(b) > 1 else np.array([])
+    kept = zeros[np.abs(zeros) <= zero_radius]
+    gain = b[0] * np.prod([1 - z for z in zeros if abs(z) > zero_radius]).real
+    num_tilde = gain * np.real(np.poly(kept)) if kept.size else np.array([gain])
+    lead = (len(a) - 1) - (len(num_tilde) - 1)
+    # G~ = z^-lead N~(z^-1) / A(z^-1)  ->  G~^-1 e(k) = [A / N~] e(k + lead), stable: |kept zeros| <= radius < 1
+    inverse = (a / num_tilde[0], num_tilde / num_tilde[0])
+    ah = np.exp(-2 * np.pi * h_cutoff_hz * dt)
+    high_pass = ((1 + ah) / 2 * np.array([1.0, -1.0]), np.array([1.0, -ah]))
+    aq = np.exp(-2 * np.pi * q_cutoff_hz * dt)
+    low_pass = (np.array([1 - aq]), np.array([1.0, -aq]))
+    return QLFilters(plant=(b, a), inverse=inverse, lead=lead, high_pass=high_pass, low_pass=low_pass)
+
+
+def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
+    """G~^-1 e: the error advanced by the lead (last sample repeated), through A / N~."""
+    advanced = np.concatenate([error[filters.lead :], np.repeat(error[-1:], filters.lead)])
+    b, a = filters.inverse
+    return signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced)
+
+
+class QLILC(LearningLaw):
+    """The IRLC paper's alternative ILC, acting on the impedance reference per DOF.
+
+    Args:
+        h_cutoff_hz: Cut-off of the high-pass H(z) [Hz] (sets the convergence rate).
+        q_cutoff_hz: Cut-off of the low-pass Q(z) [Hz] (paper: 50 Hz).
+        zero_radius: Zeros of G(z) beyond this radius are replaced by their static gain.
+        fits: Per-DOF models; by default identified from the first trial.
+    """
+
+    name = "ilc"
+
+    def __init__(
+        self,
+        *,
+        h_cutoff_hz: float = 2.0,
+        q_cutoff_hz: float = 50.0,
+        zero_radius: float = 0.9,
+        fits: list[SecondOrderFit] | None = None,
+    ) -> None:
+        self.h_cutoff_hz = positive_scalar("h_cutoff_hz", h_cutoff_hz)
+        self.q_cutoff_hz = positive_scalar("q_cutoff_hz", q_cutoff_hz)
+        self.zero_radius = positive_scalar("zero_radius", zero_radius)
+        if fits is not None and len(fits) != 6:
+            raise ConfigError(f"Q/L ILC needs 6 per-DOF models, got {len(fits)}")
+        self.fits = fits
+        self.filters: list[QLFilters] | None = None
+        self.dt: float | None = None
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters and the identified models, JSON-ready."""
+        return {
+            "method": self.name,
+            "h_cutoff_hz": self.h_cutoff_hz,
+            "q_cutoff_hz": self.q_cutoff_hz,
+            "zero_radius": self.zero_radius,
+            "identified": None if self.fits is None else [dataclasses.asdict(f) for f in self.fits],
+        }
+
+    def design(self, dt: float) -> None:
+        """Design the per-DOF filters for sample period ``dt`` from :attr:`fits`."""
+        if self.fits is None:
+            raise ConfigError("Q/L ILC: no model yet; call update on a first trial or pass fits")
+        if self.q_cutoff_hz >= 0.5 / dt:
+            raise ConfigError(f"q_cutoff_hz {self.q_cutoff_hz} Hz must be below the Nyquist frequency {0.5 / dt} Hz")
+        self.dt = dt
+        self.filters = [
+            design_filters(
+                f, dt, h_cutoff_hz=self.h_cutoff_hz, q_cutoff_hz=self.q_cutoff_hz, zero_radius=self.zero_radius
+            )
+            for f in self.fits
+        ]
+
+    def update(self, trial: Trial) -> Correction:
+        """Eq. (37) per DOF on the reference offset xi_d - xi_R."""
+        require_arrays(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), self.name)
+        if self.fits is None:
+            self.fits = identify_cartesian(trial)
+        if self.filters is None or self.dt != trial.dt:
+            self.design(trial.dt)
+        assert self.filters is not None
+        error = pose_error_series(trial["ref_pose"], trial["pose"])
+        offset = pose_error_series(trial["cmd_pose"], trial["ref_pose"])
+        new = np.empty_like(offset)
+        for i, f in enumerate(self.filters):
+            learned = signal.lfilter(*f.high_pass, error[:, i])
+            raw = offset[:, i] + apply_inverse(f, error[:, i] - learned)
+            new[:, i] = signal.filtfilt(*f.low_pass, raw, padlen=min(6, len(raw) - 1))
+        ref = trial["ref_pose"]
+        position = ref[:, :3] + new[:, :3]
+        rotation = so3_exp(new[:, 3:]) @ quat_to_matrix(ref[:, 3:])
+        reference = CartesianReference(trial.t, position, rotation, feedforward=trial["cmd_wrench"])
+        step = pose_error_series(reference.poses, trial["cmd_pose"])
+        return Correction(reference=reference, step=step, kind="reference", info={"criterion_margin": self.criterion()})
+
+    def criterion(self, plant: list[SecondOrderFit] | None = None, points: int = 4000) -> list[float]:
+        """Worst margin of eq. (40) per DOF: min over w of |Q|^-1 - |1 - G L| (> 0 holds).
+
+        Args:
+            plant: The true per-DOF plants to check against; by default the law's own models.
+            points: Frequency grid size up to Nyquist.
+        """
+        if self.filters is None or self.dt is None:
+            raise ConfigError("Q/L ILC: identify the model first (call update on a trial, or pass fits and design)")
+        freqs = np.linspace(1e-3, 0.5 / self.dt, points)
+        z = np.exp(2j * np.pi * freqs * self.dt)
+        margins = []
+        for i, f in enumerate(self.filters):
+            b, a = f.plant
+            if plant is not None:
+                b, a, _ = signal.cont2discrete(plant[i].transfer_function(), self.dt, method="zoh")
+                b = np.trim_zeros(np.ravel(b), "f")
+            g = np.polyval(b[::-1], 1 / z) / np.polyval(np.ravel(a)[::-1], 1 / z)
+            h = np.polyval(f.high_pass[0][::-1], 1 / z) / np.polyval(f.high_pass[1][::-1], 1 / z)
+            inv = z**f.lead * np.polyval(f.inverse[0][::-1], 1 / z) / np.polyval(f.inverse[1][::-1], 1 / z)
+            q = np.abs(np.polyval(f.low_pass[0][::-1], 1 / z) / np.polyval(f.low_pass[1][::-1], 1 / z)) ** 2
+            margins.append(float(np.min(1 / q - np.abs(1 - g * inv * (1 - h)))))
+        return margins

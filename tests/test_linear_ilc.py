@@ -1,0 +1,109 @@
+"""Q/L ILC of the IRLC paper's comparison (eqs. 37-40) and the second-order identification (eq. 38)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from ilckit.analysis.identify import SecondOrderFit, fit_second_order, simulate_second_order
+from ilckit.errors import ConfigError
+from ilckit.learning.linear_ilc import QLILC
+from ilckit.references import minimum_jerk
+from ilckit.trial import Trial
+
+H = 1e-3
+PAPER_POSITION = SecondOrderFit(3.78, 0.64, 1.0, 0.0, True)
+PAPER_ROTATION = SecondOrderFit(2.58, 1.44, 1.0, 0.0, True)
+
+
+def test_identification_recovers_a_known_model() -> None:
+    t = np.arange(4000) * H
+    u = 0.2 * minimum_jerk((t - 0.2) / 2.0)
+    y = simulate_second_order(3.78, 0.64, 1.0, u, H)
+    fit = fit_second_order(u, y, H)
+    assert fit.wn == pytest.approx(3.78, rel=1e-6) and fit.delta == pytest.approx(0.64, rel=1e-6)
+    fit = fit_second_order(u, 0.9 * y, H, fit_gain=True)
+    assert fit.gain == pytest.approx(0.9, rel=1e-6) and fit.fit_error < 1e-6
+    flat = fit_second_order(np.zeros(100), np.zeros(100), H)
+    assert not flat.excited and (flat.wn, flat.delta) == (3.78, 0.64)
+
+
+def linear_trial(plants: list[SecondOrderFit], offset: np.ndarray, desired: np.ndarray, t: np.ndarray) -> Trial:
+    """Each DOF of the 'robot' is exactly its second-order plant from the commanded to the measured pose."""
+    cmd = desired + offset
+    measured = np.stack([simulate_second_order(p.wn, p.delta, p.gain, cmd[:, i], H) for i, p in enumerate(plants)], 1)
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
+
+    def pose(xyz: np.ndarray) -> np.ndarray:
+        return np.hstack([xyz[:, :3], quat])
+
+    zeros = np.zeros((len(t), 6))
+    arrays = {"t": t, "q": zeros, "qd": zeros, "tau": zeros, "pose": pose(measured), "ref_pose": pose(desired)}
+    arrays.update(cmd_pose=pose(cmd), cmd_wrench=zeros, twist=zeros)
+    return Trial(arrays=arrays, metadata={})
+
+
+def run(law: QLILC, plants: list[SecondOrderFit], iterations: int) -> list[float]:
+    t = np.arange(4000) * H
+    desired = np.zeros((len(t), 6))
+    desired[:, :3] = 0.2 * minimum_jerk((t - 0.2) / 2.0)[:, None] * np.array([1.0, 0.5, -0.3])
+    offset = np.zeros_like(desired)
+    norms = []
+    for _ in range(iterations):
+        trial = linear_trial(plants, offset, desired, t)
+        norms.append(float(np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3])))
+        new = law.update(trial).reference
+        offset = np.zeros_like(desired)
+        offset[:, :3] = new.position - desired[:, :3]
+    return norms
+
+
+def test_error_decreases_monotonically_when_criterion_holds() -> None:
+    plants = [PAPER_POSITION] * 3 + [PAPER_ROTATION] * 3
+    law = QLILC(fits=plants)
+    law.design(H)
+    assert min(law.criterion()) > 0  # eq. (40) holds on the exact model
+    norms = run(law, plants, 8)
+    assert all(b < a for a, b in zip(norms, norms[1:], strict=False))
+    assert norms[-1] < 0.05 * norms[0]
+
+
+def test_error_grows_when_criterion_is_violated() -> None:
+    """The law believes the plant has 0.3 times its true gain: |1 - G L| > |Q|^-1 at low frequency."""
+    true = [SecondOrderFit(3.78, 0.64, 1.0, 0.0, True)] * 3 + [PAPER_ROTATION] * 3
+    believed = [SecondOrderFit(3.78, 0.64, 0.3, 0.0, True)] * 3 + [PAPER_ROTATION] * 3
+    law = QLILC(fits=believed)
+    law.design(H)
+    assert min(law.criterion(plant=true)[:3]) < 0
+    norms = run(law, true, 6)
+    assert norms[-1] > 2 * norms[0] and all(b > a for a, b in zip(norms[1:], norms[2:], strict=False))
+
+
+def test_filters_of_the_paper_model() -> None:
+    """ZOH of G_c has one zero near -1; G~ replaces it by its static gain, so G~^-1 is a 2-sample-lead FIR."""
+    law = QLILC(fits=[PAPER_POSITION] * 6)
+    law.design(H)
+    f = law.filters[0]
+    b, a, _ = signal.cont2discrete(PAPER_POSITION.transfer_function(), H, method="zoh")
+    zero = np.roots(np.trim_zeros(np.ravel(b), "f"))
+    assert len(zero) == 1 and -1 < zero[0] < -0.99
+    assert f.lead == 2 and len(f.inverse[1]) == 1
+    # static gains match: G~(1) = G(1) = 1
+    np.testing.assert_allclose(np.sum(f.inverse[0]) / f.inverse[1][0], 1.0, rtol=1e-9)
+    # H(z) is a high-pass: 0 at DC, 1 at Nyquist
+    bh, ah = f.high_pass
+    assert abs(np.polyval(bh[::-1], 1.0) / np.polyval(ah[::-1], 1.0)) < 1e-12
+    assert abs(np.polyval(bh[::-1], -1.0) / np.polyval(ah[::-1], -1.0)) == pytest.approx(1.0)
+
+
+def test_bad_parameters() -> None:
+    with pytest.raises(ConfigError, match="h_cutoff_hz"):
+        QLILC(h_cutoff_hz=0.0)
+    with pytest.raises(ConfigError, match="6 per-DOF"):
+        QLILC(fits=[PAPER_POSITION])
+    with pytest.raises(ConfigError, match="identify"):
+        QLILC().criterion()
+    law = QLILC(q_cutoff_hz=600.0, fits=[PAPER_POSITION] * 6)
+    with pytest.raises(ConfigError, match="Nyquist"):
+        law.design(H)
