@@ -32,7 +32,10 @@ def test_identification_recovers_a_known_model() -> None:
 def linear_trial(plants: list[SecondOrderFit], offset: np.ndarray, desired: np.ndarray, t: np.ndarray) -> Trial:
     """Each DOF of the 'robot' is exactly its second-order plant from the commanded to the measured pose."""
     cmd = desired + offset
-    measured = np.stack([simulate_second_order(p.wn, p.delta, p.gain, cmd[:, i], H) for i, p in enumerate(plants)], 1)
+    # the robot starts at rest at the desired pose every trial
+    measured = np.stack(
+        [simulate_second_order(p.wn, p.delta, p.gain, cmd[:, i], H, rest=desired[0, i]) for i, p in enumerate(plants)], 1
+    )
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
 
     def pose(xyz: np.ndarray) -> np.ndarray:

@@ -44,12 +44,15 @@ class SecondOrderFit:
         return np.array([self.gain * w2]), np.array([1.0, 2 * self.delta * self.wn, w2])
 
 
-def simulate_second_order(wn: float, delta: float, gain: float, u: np.ndarray, dt: float) -> np.ndarray:
-    """ZOH response of G_c to u starting at rest at u[0] (deviation form), (N,)."""
+def simulate_second_order(
+    wn: float, delta: float, gain: float, u: np.ndarray, dt: float, *, rest: float | None = None
+) -> np.ndarray:
+    """ZOH response of G_c to u, starting at rest at the input ``rest`` (default u[0]), (N,)."""
     num, den = np.array([gain * wn * wn]), np.array([1.0, 2 * delta * wn, wn * wn])
     b, a, _ = signal.cont2discrete((num, den), dt, method="zoh")
     b = np.ravel(b)
-    return gain * u[0] + signal.lfilter(b, a, u - u[0])
+    rest = float(u[0]) if rest is None else rest
+    return gain * rest + signal.lfilter(b, a, u - rest)
 
 
 def fit_second_order(

@@ -1,0 +1,220 @@
+"""Baseline ILC laws that the field's libraries offer, for fair comparisons.
+
+- :class:`PTypeILC`, Arimoto's P-type law: u^{i+1}(k) = u^i(k) + s Gamma_p e^i(k + lead).
+- :class:`PDTypeILC`: u^{i+1}(k) = u^i(k) + s [Gamma_p e^i(k + lead) + Gamma_d e_dot^i(k + lead)].
+- :class:`NormOptimalILC`: the lifted-form minimizer of
+  J = we ||e^{i+1}||^2 + wu ||u^{i+1}||^2 + wd ||u^{i+1} - u^i||^2 with e^{i+1} = e^i - s G (u^{i+1} - u^i),
+  i.e. (we G^T G + (wu + wd) I) du = we s G^T e^i - wu u^i, for a linear plant model G (lower-
+  triangular Toeplitz of its impulse response). ilckit never forms G: it applies G and G^T as
+  causal and anti-causal filters and solves by conjugate gradients, so a 10 s, 1 kHz trial costs
+  milliseconds and no N x N matrix.
+
+Each acts on one of two inputs through an adapter: the impedance reference offset
+xi_d - xi_R per Cartesian DOF (error e = xi_R - xi, s = +1), or the joint command offset r
+or feedforward u_ILC (error q~ = q_d - q, s = -1 because a positive input raises q~, see
+:mod:`ilckit.learning.joint_ilc`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+from scipy.sparse.linalg import LinearOperator, cg
+
+from ilckit.analysis.irlc import pose_error_series
+from ilckit.errors import ConfigError
+from ilckit.geometry import quat_to_matrix, so3_exp
+from ilckit.learning.base import Correction, LearningLaw, require_arrays
+from ilckit.references import CartesianReference, JointReference
+from ilckit.trial import Trial
+
+TARGETS = ("reference", "offset", "feedforward")
+
+
+def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(u, e, s) for the chosen input of a trial."""
+    if target == "reference":
+        require_arrays(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), "ilc baseline")
+        return (
+            pose_error_series(trial["cmd_pose"], trial["ref_pose"]),
+            pose_error_series(trial["ref_pose"], trial["pose"]),
+            1.0,
+        )
+    require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
+    u = trial["r"] if target == "offset" else trial["u_ilc"]
+    return np.array(u), trial["q_des"] - trial["q"], -1.0
+
+
+def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray, info: dict[str, object]) -> Correction:
+    if target == "reference":
+        ref = trial["ref_pose"]
+        rotation = so3_exp(u_new[:, 3:]) @ quat_to_matrix(ref[:, 3:])
+        reference: CartesianReference | JointReference = CartesianReference(
+            trial.t, ref[:, :3] + u_new[:, :3], rotation, feedforward=trial["cmd_wrench"]
+        )
+        step = pose_error_series(reference.poses, trial["cmd_pose"])  # type: ignore[union-attr]
+        return Correction(reference=reference, step=step, kind="reference", info=info)
+    offset = u_new if target == "offset" else trial["r"]
+    feedforward = u_new if target == "feedforward" else trial["u_ilc"]
+    reference = JointReference(
+        t=trial.t, q=trial["q_des"], qd=trial["qd_des"], qdd=trial["qdd_des"], offset=offset, feedforward=feedforward
+    )
+    return Correction(reference=reference, step=u_new - u_old, kind=target, info=info)
+
+
+def _advance(values: np.ndarray, lead: int) -> np.ndarray:
+    return np.vstack([values[lead:], np.repeat(values[-1:], lead, axis=0)]) if lead else values
+
+
+def _gains(name: str, value: object, n: int) -> np.ndarray:
+    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(array)) or np.any(array < 0):
+        raise ConfigError(f"{name} = {value}: give finite gains >= 0, one or {n} values")
+    return array
+
+
+class PTypeILC(LearningLaw):
+    """Arimoto's P-type ILC.
+
+    Args:
+        gain: Gamma_p per DOF (one value or one per DOF).
+        target: ``"reference"``, ``"offset"`` (r) or ``"feedforward"`` (u_ILC).
+        lead: Samples of lead on the error (1: the input at k first shows at k + 1).
+    """
+
+    name = "p-ilc"
+
+    def __init__(self, gain: object = 0.5, *, target: str = "reference", lead: int = 1) -> None:
+        if target not in TARGETS:
+            raise ConfigError(f"target = {target!r}; choose one of {', '.join(TARGETS)}")
+        if lead < 0:
+            raise ConfigError(f"lead = {lead}: must be >= 0 samples")
+        self.gain, self.target, self.lead = gain, target, int(lead)
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {"method": self.name, "gain": np.asarray(self.gain).tolist(), "target": self.target, "lead": self.lead}
+
+    def update(self, trial: Trial) -> Correction:
+        """One P-type step."""
+        u, e, s = _inputs(trial, self.target)
+        gp = _gains("gain", self.gain, u.shape[1])
+        u_new = u + s * gp * _advance(e, self.lead)
+        return _correction(trial, self.target, u_new, u, {})
+
+
+class PDTypeILC(PTypeILC):
+    """PD-type ILC: the P-type law plus Gamma_d times the error rate (central differences).
+
+    Args:
+        gain: Gamma_p per DOF.
+        derivative_gain: Gamma_d per DOF [s].
+        target: As for :class:`PTypeILC`.
+        lead: As for :class:`PTypeILC`.
+    """
+
+    name = "pd-ilc"
+
+    def __init__(
+        self, gain: object = 0.5, derivative_gain: object = 0.05, *, target: str = "reference", lead: int = 1
+    ) -> None:
+        super().__init__(gain, target=target, lead=lead)
+        self.derivative_gain = derivative_gain
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {**super().settings(), "derivative_gain": np.asarray(self.derivative_gain).tolist()}
+
+    def update(self, trial: Trial) -> Correction:
+        """One PD-type step."""
+        u, e, s = _inputs(trial, self.target)
+        n = u.shape[1]
+        gp, gd = _gains("gain", self.gain, n), _gains("derivative_gain", self.derivative_gain, n)
+        rate = np.gradient(e, trial.dt, axis=0)
+        u_new = u + s * _advance(gp * e + gd * rate, self.lead)
+        return _correction(trial, self.target, u_new, u, {})
+
+
+class NormOptimalILC(LearningLaw):
+    """Norm-optimal ILC in lifted form for per-DOF linear discrete plant models.
+
+    On an exact model the error contracts by wd / (|G(e^{jw})|^2 + wd) per iteration at each
+    frequency (with wu = 0): wd sets how far up in frequency the law learns, and keeps the
+    normal equations well conditioned.
+
+    Args:
+        models: Per-DOF discrete plants (b, a) in powers of z^-1 (a delay is part of b), mapping
+            the chosen input to the output whose error is e.
+        weight_error: we > 0.
+        weight_input: wu >= 0 (pulls the input towards zero).
+        weight_change: wd >= 0 (penalizes the change from one trial to the next).
+        target: As for :class:`PTypeILC`.
+        tol: Relative residual of the conjugate-gradient solve.
+    """
+
+    name = "norm-optimal"
+
+    def __init__(
+        self,
+        models: list[tuple[np.ndarray, np.ndarray]],
+        *,
+        weight_error: float = 1.0,
+        weight_input: float = 0.0,
+        weight_change: float = 1e-3,
+        target: str = "reference",
+        tol: float = 1e-8,
+    ) -> None:
+        if target not in TARGETS:
+            raise ConfigError(f"target = {target!r}; choose one of {', '.join(TARGETS)}")
+        if not weight_error > 0 or weight_input < 0 or weight_change < 0 or weight_input + weight_change <= 0:
+            raise ConfigError(
+                "norm-optimal weights: need weight_error > 0, weight_input >= 0, weight_change >= 0, and wu + wd > 0"
+            )
+        self.models = [(np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))) for b, a in models]
+        self.we, self.wu, self.wd = float(weight_error), float(weight_input), float(weight_change)
+        self.target, self.tol = target, tol
+
+    def settings(self) -> dict[str, object]:
+        """The law's parameters, JSON-ready."""
+        return {
+            "method": self.name,
+            "weight_error": self.we,
+            "weight_input": self.wu,
+            "weight_change": self.wd,
+            "target": self.target,
+        }
+
+    @staticmethod
+    def apply(model: tuple[np.ndarray, np.ndarray], x: np.ndarray, *, transpose: bool = False) -> np.ndarray:
+        """G x (causal filter) or G^T x (the same filter run backwards in time)."""
+        b, a = model
+        if transpose:
+            return signal.lfilter(b, a, x[::-1])[::-1]
+        return signal.lfilter(b, a, x)
+
+    def update(self, trial: Trial) -> Correction:
+        """Solve the lifted normal equations per DOF."""
+        u, e, s = _inputs(trial, self.target)
+        if len(self.models) != u.shape[1]:
+            raise ConfigError(f"norm-optimal: {len(self.models)} models for {u.shape[1]} DOFs")
+        samples = len(u)
+        du = np.empty_like(u)
+        iterations = []
+        for i, model in enumerate(self.models):
+
+            def matvec(x: np.ndarray, model: tuple[np.ndarray, np.ndarray] = model) -> np.ndarray:
+                return self.we * self.apply(model, self.apply(model, x), transpose=True) + (self.wu + self.wd) * x
+
+            operator = LinearOperator((samples, samples), matvec=matvec, dtype=float)
+            rhs = self.we * s * self.apply(model, e[:, i], transpose=True) - self.wu * u[:, i]
+            count = [0]
+
+            def tick(_x: np.ndarray, count: list[int] = count) -> None:
+                count[0] += 1
+
+            solution, status = cg(operator, rhs, rtol=self.tol, maxiter=20 * samples, callback=tick)
+            if status != 0:
+                raise ConfigError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
+            du[:, i] = solution
+            iterations.append(count[0])
+        return _correction(trial, self.target, u + du, u, {"cg_iterations": iterations})
