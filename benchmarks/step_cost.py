@@ -17,7 +17,7 @@ import numpy as np
 
 from ilckit.control import CartesianImpedance
 from ilckit.model import NominalModel
-from ilckit.references import point_to_point
+from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import get_robot, typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
@@ -33,7 +33,7 @@ def main() -> None:
     robot = get_robot("panda")
     model = NominalModel(robot)
     position, rotation = model.pose(robot.q_home)
-    reference = point_to_point(position, rotation, np.array([0.0, 0.15, 0.10]), args.seconds, 1e-3)
+    reference = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), args.seconds, 1e-3)
     periods = len(reference.t)
     plant = Plant(robot, mismatch=typical_mismatch(robot, 0), substeps=args.substeps)
     controller = CartesianImpedance(model)

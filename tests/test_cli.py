@@ -322,7 +322,9 @@ def test_keyboard_interrupt_exits_130(monkeypatch, capsys):
     def interrupted(_args):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "cmd_robots", interrupted)
+    from ilckit.cli import simulate
+
+    monkeypatch.setattr(simulate, "cmd_robots", interrupted)
     code, _, err = run(["robots"], capsys)
     assert code == 130
     assert err.strip() == "ilckit: interrupted"
@@ -456,8 +458,8 @@ def test_simulate_panda_writes_cartesian_trial(capsys):
     np.testing.assert_allclose(np.linalg.norm(trial["pose"][:, 3:], axis=1), 1.0, atol=1e-12)
     # the trial starts at the reference's first pose (inverse kinematics of the nominal model)
     np.testing.assert_allclose(trial["pose"][0, :3], trial["cmd_pose"][0, :3], atol=1e-8)
-    # the point-to-point reference moves by (0, 0.15, 0.10) m
-    np.testing.assert_allclose(trial["cmd_pose"][-1, :3] - trial["cmd_pose"][0, :3], [0.0, 0.15, 0.10], atol=1e-12)
+    # the point-to-point reference moves by (0.05, 0.15, 0.05) m
+    np.testing.assert_allclose(trial["cmd_pose"][-1, :3] - trial["cmd_pose"][0, :3], [0.05, 0.15, 0.05], atol=1e-12)
     # twist = J qd agrees with the backward difference of the TCP position (qd is that difference)
     velocity = np.diff(trial["pose"][:, :3], axis=0) / DT
     assert np.max(np.abs(velocity - trial["twist"][1:, :3])) < 0.02  # [m/s], O(h) discretization

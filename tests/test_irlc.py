@@ -205,17 +205,13 @@ def test_bad_trials() -> None:
 
 def test_paper_gains_satisfy_the_conditions_per_group(panda_model) -> None:
     """K 150/15, D 50/10, beta 0.5, R 2.5/0.92: per-group conditions hold, 0.5 < beta_max < 2; beta 2.5 fails."""
-    from ilckit.references import point_to_point
+    from ilckit.cli.check import joint_trajectory
+    from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 
     position, rotation = panda_model.pose(panda_model.robot.q_home)
-    reference = point_to_point(position, rotation, np.array([0.0, 0.15, 0.1]), 2.0, 0.05)
-    q = np.array(
-        [
-            panda_model.inverse_kinematics(p, r, panda_model.robot.q_home)
-            for p, r in zip(reference.position, reference.rotation, strict=True)
-        ]
-    )
-    m_xi, c_xi = cartesian_dynamics_along(panda_model, q)
+    reference = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 4.0, 0.01)
+    q, qd = joint_trajectory(panda_model, reference, 5)
+    m_xi, c_xi = cartesian_dynamics_along(panda_model, q, qd)
     report = check_conditions(m_xi, c_xi, D, K, 0.5, R)
     assert report.satisfied and report.holds["translation"] and report.holds["rotation"]
     summary = report.as_dict()

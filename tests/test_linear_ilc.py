@@ -34,7 +34,8 @@ def linear_trial(plants: list[SecondOrderFit], offset: np.ndarray, desired: np.n
     cmd = desired + offset
     # the robot starts at rest at the desired pose every trial
     measured = np.stack(
-        [simulate_second_order(p.wn, p.delta, p.gain, cmd[:, i], H, rest=desired[0, i]) for i, p in enumerate(plants)], 1
+        [simulate_second_order(p.wn, p.delta, p.gain, cmd[:, i], H, rest=desired[0, i]) for i, p in enumerate(plants)],
+        1,
     )
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
 

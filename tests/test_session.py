@@ -11,7 +11,7 @@ import pytest
 from ilckit.control import CartesianImpedance
 from ilckit.errors import ConfigError
 from ilckit.learning.irlc import IRLC
-from ilckit.references import point_to_point
+from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
@@ -22,7 +22,7 @@ R_PAPER = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
 def reference(panda_model):
     """A 0.18 m minimum-jerk move over 2 s, then 1.8 s at rest (4 s trials)."""
     position, rotation = panda_model.pose(panda_model.robot.q_home)
-    return point_to_point(position, rotation, np.array([0.0, 0.15, 0.10]), 4.0, 1e-3, hold=0.2, settle=1.8)
+    return point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 4.0, 1e-3, hold=0.2, settle=1.8)
 
 
 def session(panda, panda_model, out_dir, iterations: int, law=None, **rules) -> Session:

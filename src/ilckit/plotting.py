@@ -62,3 +62,65 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_learning(run_dir: str | Path) -> Path:
+    """Save ``learning.png`` of a run directory: error norm, V and Delta V, the learned input, ||Delta F||."""
+    import json
+
+    run_dir = Path(run_dir)
+    rows = [json.loads(line) for line in (run_dir / "summary.jsonl").read_text().splitlines() if line.strip()]
+    iterations = [r["iteration"] for r in rows]
+    first = Trial.load(run_dir / f"trial_{iterations[0]:03d}.npz")
+    last = Trial.load(run_dir / f"trial_{iterations[-1]:03d}.npz")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    ax = axes[0, 0]
+    scale, unit = (1000.0, "mm") if "cmd_pose" in first else (np.degrees(1.0), "deg")
+    ax.semilogy(iterations, [scale * r["error_norm"] for r in rows], "o-")
+    if rows[0].get("success") is not None:
+        for r in rows:
+            ax.plot(r["iteration"], scale * r["error_norm"], "g*" if r["success"] else "rx", ms=10)
+    ax.set(xlabel="iteration", ylabel=f"RMS error norm [{unit}]", title="tracking error per iteration")
+    ax = axes[0, 1]
+    if "V" in rows[0]:
+        ax.plot(iterations, [r["V"] for r in rows], "o-", label="V (eq. 21)")
+        ax.plot(iterations[1:], [r["dV"] for r in rows[1:]], "s--", label="Delta V (eq. 26)")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.legend()
+        ax.set(xlabel="iteration", title="performance index")
+    else:
+        rms = np.array([r["rms"] for r in rows])
+        for j in range(rms.shape[1]):
+            ax.semilogy(iterations, scale * rms[:, j], "o-", label=f"joint {j + 1}")
+        ax.legend(ncol=3, fontsize=8)
+        ax.set(xlabel="iteration", ylabel=f"RMS [{unit}]", title="RMS error per joint")
+    ax = axes[1, 0]
+    t = last.t
+    if "cmd_pose" in last:
+        offset = 1000 * (last["cmd_pose"][:, :3] - last["ref_pose"][:, :3])
+        for i, axis in enumerate("xyz"):
+            ax.plot(t, offset[:, i], label=f"{axis}_d - {axis}_R")
+        ax.set(ylabel="learned reference offset [mm]")
+    else:
+        learned = last["u_ilc"] if np.any(last["u_ilc"]) else last["r"]
+        for j in range(learned.shape[1]):
+            ax.plot(t, learned[:, j], lw=1, label=f"joint {j + 1}")
+        ax.set(ylabel="learned input (u_ILC [rad/s^2] or r [rad])")
+    ax.set(xlabel="time [s]", title=f"input commanded at iteration {iterations[-1]}")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    if "term_force" in last and len(rows) > 1:
+        ax.plot(t, np.linalg.norm(last["term_force"] - first["term_force"], axis=1))
+        ax.set(
+            xlabel="time [s]", ylabel="||Delta F|| [N]", title=f"input force change, iteration {iterations[-1]} vs 0"
+        )
+    else:
+        ax.plot(t, np.degrees(np.abs(last["q_des"] - last["q"])) if "q_des" in last else 0 * t, lw=0.8)
+        ax.set(xlabel="time [s]", ylabel=f"|error| [{unit}]", title=f"error at iteration {iterations[-1]}")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    path = run_dir / "learning.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -21,6 +21,7 @@ import numpy as np
 from scipy import signal
 from scipy.sparse.linalg import LinearOperator, cg
 
+from ilckit.analysis.identify import identify_cartesian
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
 from ilckit.geometry import quat_to_matrix, so3_exp
@@ -135,6 +136,12 @@ class PDTypeILC(PTypeILC):
         return _correction(trial, self.target, u_new, u, {})
 
 
+def zoh_model(transfer: tuple[np.ndarray, np.ndarray], dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH discretization of a continuous (num, den) as (b, a) in powers of z^-1."""
+    b, a, _ = signal.cont2discrete(transfer, dt, method="zoh")
+    return np.ravel(b), np.ravel(a)
+
+
 class NormOptimalILC(LearningLaw):
     """Norm-optimal ILC in lifted form for per-DOF linear discrete plant models.
 
@@ -144,7 +151,8 @@ class NormOptimalILC(LearningLaw):
 
     Args:
         models: Per-DOF discrete plants (b, a) in powers of z^-1 (a delay is part of b), mapping
-            the chosen input to the output whose error is e.
+            the chosen input to the output whose error is e; None identifies them from the
+            first trial (second-order fits, ZOH; ``target="reference"`` only).
         weight_error: we > 0.
         weight_input: wu >= 0 (pulls the input towards zero).
         weight_change: wd >= 0 (penalizes the change from one trial to the next).
@@ -156,7 +164,7 @@ class NormOptimalILC(LearningLaw):
 
     def __init__(
         self,
-        models: list[tuple[np.ndarray, np.ndarray]],
+        models: list[tuple[np.ndarray, np.ndarray]] | None = None,
         *,
         weight_error: float = 1.0,
         weight_input: float = 0.0,
@@ -170,7 +178,11 @@ class NormOptimalILC(LearningLaw):
             raise ConfigError(
                 "norm-optimal weights: need weight_error > 0, weight_input >= 0, weight_change >= 0, and wu + wd > 0"
             )
-        self.models = [(np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))) for b, a in models]
+        self.models = (
+            None
+            if models is None
+            else [(np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))) for b, a in models]
+        )
         self.we, self.wu, self.wd = float(weight_error), float(weight_input), float(weight_change)
         self.target, self.tol = target, tol
 
@@ -195,6 +207,10 @@ class NormOptimalILC(LearningLaw):
     def update(self, trial: Trial) -> Correction:
         """Solve the lifted normal equations per DOF."""
         u, e, s = _inputs(trial, self.target)
+        if self.models is None:
+            if self.target != "reference":
+                raise ConfigError("norm-optimal: joint targets need models (e.g. from the controller's gains)")
+            self.models = [zoh_model(fit.transfer_function(), trial.dt) for fit in identify_cartesian(trial)]
         if len(self.models) != u.shape[1]:
             raise ConfigError(f"norm-optimal: {len(self.models)} models for {u.shape[1]} DOFs")
         samples = len(u)

@@ -1,0 +1,51 @@
+"""The ``ilckit`` command line.
+
+Every error a user can cause prints one line, ``ilckit: error: ...``, naming the
+field and the fix, and exits with code 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from ilckit.errors import IlckitError
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one ``ilckit: error:`` line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102
+        self.exit(2, f"ilckit: error: {message}; see {self.prog} --help\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ilckit``."""
+    from ilckit.cli import check, learn, simulate
+
+    parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    simulate.add_parsers(sub)
+    learn.add_parsers(sub)
+    check.add_parsers(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``ilckit``; returns the exit code (2 for user errors)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except IlckitError as exc:
+        print(f"ilckit: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("ilckit: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""``ilckit check irlc`` and ``ilckit check ilc``: convergence conditions without running trials."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from ilckit.cli.common import add_setup_arguments, build_setup, floats, validate_common, vector
+from ilckit.errors import ConfigError
+
+PAPER_R = (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)
+
+
+def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions along a Cartesian reference (inverse kinematics every ``every`` samples) and their rates."""
+    idx = np.arange(0, len(reference.t), every)  # type: ignore[attr-defined]
+    q = np.empty((len(idx), model.nq))  # type: ignore[attr-defined]
+    guess = model.robot.q_home  # type: ignore[attr-defined]
+    for i, k in enumerate(idx):
+        guess = model.inverse_kinematics(reference.position[k], reference.rotation[k], guess)  # type: ignore[attr-defined]
+        q[i] = guess
+    t = reference.t[idx]  # type: ignore[attr-defined]
+    qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+    return q, qd
+
+
+def cmd_check_irlc(args: argparse.Namespace) -> int:
+    """Theorem III.1's conditions along the reference, and the largest admissible beta."""
+    from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
+    from ilckit.control.base import positive_diagonal
+    from ilckit.learning.base import positive_scalar
+
+    validate_common(args)
+    if args.controller not in (None, "impedance"):
+        raise ConfigError("check irlc applies to --controller impedance")
+    args.controller = "impedance"
+    beta = positive_scalar("beta", args.beta)
+    if args.R is not None and args.upsilon is not None:
+        raise ConfigError("give --R or --upsilon, not both")
+    setup = build_setup(args)
+    k, d = setup.controller.stiffness, setup.controller.damping  # type: ignore[attr-defined]
+    if args.upsilon is not None:
+        upsilon = np.array(vector(args.upsilon, "upsilon", 6))
+        r_gain = positive_diagonal("R = D^-1 (K - Upsilon)", (k - upsilon) / d, 6, "1/s")
+    else:
+        r_gain = positive_diagonal("R", vector(args.R, "R", 6, PAPER_R), 6, "1/s")
+    if args.every < 1:
+        raise ConfigError(f"--every {args.every}: must be >= 1 sample")
+    q, qd = joint_trajectory(setup.model, setup.reference, args.every)
+    m_xi, c_xi = cartesian_dynamics_along(setup.model, q, qd)
+    report = check_conditions(m_xi, c_xi, d, k, beta, r_gain)
+    summary = {**report.as_dict(), "beta": beta, "R": r_gain.tolist(), "samples": len(q)}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
+    for group in ("translation", "rotation", "whole"):
+        holds = "holds" if report.holds[group] else "FAILS"
+        print(
+            f"  {group:11s} {holds:5s}  min g_edot {report.g_edot[group]:9.3f}  min g_e {report.g_e[group]:9.3f}  "
+            f"min margin (20) {report.margin_20[group]:9.3f}  beta_max {report.beta_max[group]:.4f}"
+        )
+    print(f"satisfied per DOF group: {report.satisfied}; largest admissible beta: {summary['beta_max']:.4f}")
+    print("(the whole 6x6 check mixes [m] and [rad] and is reported for reference only)")
+    return 0
+
+
+def cmd_check_ilc(args: argparse.Namespace) -> int:
+    """Criterion (40) of the Q/L ILC for given per-DOF models and filters."""
+    from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
+    from ilckit.learning.linear_ilc import QLILC
+    from ilckit.trial import Trial
+
+    if not (np.isfinite(args.dt) and args.dt > 0):
+        raise ConfigError(f"--dt {args.dt}: the sample period must be > 0 [s], e.g. 0.001")
+    if args.trial:
+        trial = Trial.load(args.trial)
+        if "cmd_pose" not in trial:
+            raise ConfigError(
+                f"--trial '{args.trial}' is not a Cartesian trial; identification needs cmd_pose and pose"
+            )
+        fits = identify_cartesian(trial)
+        dt = trial.dt
+    else:
+        wn = vector(args.wn, "wn", 6, [3.78] * 3 + [2.58] * 3)
+        delta = vector(args.delta, "delta", 6, [0.64] * 3 + [1.44] * 3)
+        assert wn is not None and delta is not None
+        if min(wn) <= 0 or min(delta) <= 0:
+            raise ConfigError("--wn and --delta must be > 0")
+        fits = [SecondOrderFit(w, z, 1.0, 0.0, True) for w, z in zip(wn, delta, strict=True)]
+        dt = args.dt
+    law = QLILC(
+        h_cutoff_hz=args.h_cutoff,
+        q_cutoff_hz=floats(args.q_cutoff, "q-cutoff")[0] if args.q_cutoff else 50.0,
+        fits=fits,
+    )
+    law.design(dt)
+    margins = law.criterion()
+    summary = {
+        "satisfied": bool(min(margins) > 0),
+        "worst_margin": float(min(margins)),
+        "margins": margins,
+        "identified": [{"wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error} for f in fits],
+    }
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    for name, fit, margin in zip(("x", "y", "z", "rx", "ry", "rz"), fits, margins, strict=True):
+        verdict = "holds" if margin > 0 else "FAILS"
+        print(f"  {name:2s}  wn {fit.wn:7.3f} rad/s  delta {fit.delta:6.3f}  margin {margin:+.4f}  {verdict}")
+    print(f"criterion (40) {'holds' if summary['satisfied'] else 'FAILS'}; worst margin {summary['worst_margin']:+.4f}")
+    return 0
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``check irlc`` and ``check ilc``."""
+    check = sub.add_parser("check", help="check a learning law's convergence conditions")
+    kinds = check.add_subparsers(dest="law", required=True, parser_class=type(check))
+    irlc = kinds.add_parser("irlc", help="Theorem III.1 (eqs. 18-20) along a reference, and beta_max")
+    add_setup_arguments(irlc)
+    irlc.add_argument("--beta", type=float, default=0.5, help="learning gain (default 0.5)")
+    irlc.add_argument("--R", help="R diagonal, 1 or 6 values [1/s] (default the paper's 2.5 / 0.92)")
+    irlc.add_argument("--upsilon", help="Upsilon diagonal instead of R")
+    irlc.add_argument("--every", type=int, default=20, help="evaluate every N-th reference sample (default 20)")
+    irlc.add_argument("--json", action="store_true", help="print one JSON object")
+    irlc.set_defaults(func=cmd_check_irlc)
+    ilc = kinds.add_parser("ilc", help="criterion (40) of the Q/L ILC for given models and filters")
+    ilc.add_argument("--wn", help="natural frequency per DOF [rad/s] (default the paper's 3.78 / 2.58)")
+    ilc.add_argument("--delta", help="damping ratio per DOF (default the paper's 0.64 / 1.44)")
+    ilc.add_argument("--trial", help="identify the models from this Cartesian trial (.npz) instead")
+    ilc.add_argument("--h-cutoff", type=float, default=2.0, help="high-pass H(z) cut-off [Hz]")
+    ilc.add_argument("--q-cutoff", help="low-pass Q(z) cut-off [Hz] (default 50)")
+    ilc.add_argument("--dt", type=float, default=1e-3, help="sample period [s]")
+    ilc.add_argument("--json", action="store_true", help="print one JSON object")
+    ilc.set_defaults(func=cmd_check_ilc)

@@ -1,0 +1,213 @@
+"""Shared pieces of the command line.
+
+Option parsing, output checks, and the set-up of a robot, controller, reference and
+plant from the options that ``simulate``, ``learn`` and ``check`` share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import ConfigError
+
+BUILTIN_REFERENCES = {
+    "point-to-point": "minimum-jerk TCP motion by (0.05, 0.15, 0.05) m from the robot's home pose, fixed orientation",
+    "sinusoids": "per joint, 4 sinusoids at 0.5, 1, 2, 3 Hz around home, ramped in and out (computed-torque paper)",
+}
+DEFAULT_CONTROLLER = {"panda": "impedance", "ra605": "computed-torque"}
+
+
+def floats(text: str, field: str) -> list[float]:
+    """Comma-separated numbers of option ``--field``."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"--{field} '{text}': give comma-separated numbers, e.g. 150,150,150,15,15,15") from None
+    return values
+
+
+def vector(text: str | None, field: str, n: int, default: Sequence[float] | None = None) -> list[float] | None:
+    """A per-DOF option: one number for every DOF, or exactly ``n`` numbers."""
+    if text is None:
+        return None if default is None else list(default)
+    values = floats(text, field)
+    if len(values) == 1:
+        values = values * n
+    if len(values) != n:
+        raise ConfigError(f"--{field} has {len(values)} values; give 1 or {n} (x, y, z, rx, ry, rz or joint order)")
+    return values
+
+
+def locks(items: Sequence[str]) -> dict[str, float]:
+    """``--lock JOINT=POS`` options as a dict."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        values = floats(value, "lock") if sep else []
+        if len(values) != 1:
+            raise ConfigError(f"--lock '{item}': write JOINT=POSITION with one number, e.g. panda_joint7=1.5708")
+        out[name] = values[0]
+    return out
+
+
+def check_output_path(path: str, flag: str, suffixes: Sequence[str]) -> None:
+    """Refuse, before any work, an output path that cannot be written.
+
+    Raises:
+        ConfigError: The path is a folder, its parent is a file, or its suffix is wrong.
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"--{flag} '{path}' is a folder; give a file name like run/trial{suffixes[0]}")
+    check_output_dir(str(target.parent), flag)
+    if target.suffix.lower() not in suffixes:
+        raise ConfigError(f"--{flag} '{path}': the file must end in {', '.join(suffixes)}")
+
+
+def check_output_dir(path: str, flag: str) -> None:
+    """Refuse a directory path under (or at) an existing file."""
+    parent = Path(path)
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"--{flag} '{path}': '{parent}' is a file, not a folder; choose another path")
+
+
+def image_suffixes() -> tuple[str, ...]:
+    """File suffixes matplotlib can write."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    return tuple(f".{ext}" for ext in Figure().canvas.get_supported_filetypes())
+
+
+def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options that describe one trial's set-up (robot, controller, reference, plant)."""
+    parser.add_argument("--robot", default="panda", help="panda, ra605, or the path of a URDF file")
+    parser.add_argument("--ee-frame", help="end-effector link of a URDF robot")
+    parser.add_argument(
+        "--lock", action="append", default=[], metavar="JOINT=POS", help="lock a URDF joint (repeatable)"
+    )
+    parser.add_argument("--controller", choices=("impedance", "computed-torque"), help="default: by robot")
+    parser.add_argument("--dob", action="store_true", help="add the disturbance observer (computed torque)")
+    parser.add_argument("--dob-cutoff", help="DOB cut-offs [Hz], comma-separated (default: the paper's)")
+    parser.add_argument("--bandwidth", help="computed-torque natural frequencies [rad/s], comma-separated")
+    parser.add_argument("--stiffness", help="impedance K diagonal, 1 or 6 comma-separated values [N/m, N m/rad]")
+    parser.add_argument("--damping", help="impedance D diagonal, 1 or 6 comma-separated values [N s/m, N m s/rad]")
+    refs = "; ".join(f"{k}: {v}" for k, v in BUILTIN_REFERENCES.items())
+    parser.add_argument("--reference", help=f"a built-in reference or a CSV file ({refs})")
+    parser.add_argument("--duration", type=float, help="trial length [s]")
+    parser.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 0.001)")
+    parser.add_argument("--substeps", type=int, default=1, help="physics steps per control period")
+    parser.add_argument(
+        "--mismatch", choices=("none", "typical"), default="typical", help="plant-versus-model difference"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch and the noise")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+@dataclasses.dataclass
+class Setup:
+    """What one trial needs, built from the command line."""
+
+    robot: object
+    model: object
+    controller: object
+    controller_kind: str
+    reference: object
+    plant: object
+
+
+def validate_common(args: argparse.Namespace) -> None:
+    """Checks that need no robot: sample period, duration, seed, locks on built-ins."""
+    from ilckit.robots import BUILTIN
+
+    if not (np.isfinite(args.dt) and args.dt > 0):
+        raise ConfigError(f"--dt {args.dt}: the sample period must be > 0 [s], e.g. 0.001")
+    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        raise ConfigError(f"--duration {args.duration}: must be > 0 [s]")
+    if args.seed < 0:
+        raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
+    if args.robot in BUILTIN and (args.lock or args.ee_frame):
+        raise ConfigError(f"--lock and --ee-frame apply to a URDF robot, not to built-in '{args.robot}'")
+
+
+def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
+    """Robot, nominal model, controller, reference and plant from the set-up options."""
+    from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver
+    from ilckit.control.dob import PAPER_CUTOFFS
+    from ilckit.model import NominalModel
+    from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
+    from ilckit.robots import get_robot, typical_mismatch
+    from ilckit.sim.mismatch import Mismatch
+    from ilckit.sim.plant import Plant
+
+    robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=locks(args.lock))
+    model = NominalModel(robot)
+    kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")
+    wrong = ["--stiffness", "--damping"] if kind != "impedance" else ["--bandwidth", "--dob", "--dob-cutoff"]
+    given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
+    given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff})
+    for flag in wrong:
+        if given[flag]:
+            raise ConfigError(f"{flag} does not apply to --controller {kind}")
+    if kind == "impedance":
+        kw = {}
+        if args.stiffness:
+            kw["stiffness"] = floats(args.stiffness, "stiffness")
+        if args.damping:
+            kw["damping"] = floats(args.damping, "damping")
+        controller: object = CartesianImpedance(model, dt=args.dt, **kw)
+    else:
+        dob = None
+        if args.dob:
+            cutoffs = vector(args.dob_cutoff, "dob-cutoff", robot.dof, PAPER_CUTOFFS)
+            dob = DisturbanceObserver(cutoffs, args.dt)
+        bandwidth = floats(args.bandwidth, "bandwidth") if args.bandwidth else None
+        if bandwidth is None and robot.name != "ra605":
+            bandwidth = [30.0]
+        controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, dt=args.dt)
+
+    reference_name = args.reference or ("point-to-point" if kind == "impedance" else "sinusoids")
+    if reference_name == "point-to-point":
+        duration, options = (default_reference or {}).get("point-to-point", (5.0, {}))
+        p0, r0 = model.pose(robot.q_home)
+        reference: object = point_to_point(
+            p0, r0, np.array(POINT_TO_POINT_DISPLACEMENT), args.duration or duration, args.dt, **options
+        )
+    elif reference_name == "sinusoids":
+        reference = sinusoid_mixture(robot.q_home, args.duration or 10.0, args.dt)
+    else:
+        if not Path(reference_name).exists():
+            names = ", ".join(BUILTIN_REFERENCES)
+            raise ConfigError(f"--reference '{reference_name}' is neither a file nor a built-in reference ({names})")
+        reference = trim(load_reference_csv(reference_name), args.duration, args.dt)
+    if kind == "impedance" and not hasattr(reference, "position"):
+        raise ConfigError("--controller impedance needs a Cartesian reference (t,x,y,z,qx,qy,qz,qw)")
+    if kind == "computed-torque" and hasattr(reference, "position"):
+        raise ConfigError("--controller computed-torque needs a joint reference (t,q1..qn)")
+    if hasattr(reference, "q") and reference.q.shape[1] != robot.dof:  # type: ignore[attr-defined]
+        raise ConfigError(f"--reference has {reference.q.shape[1]} joint columns, robot '{robot.name}' has {robot.dof}")  # type: ignore[attr-defined]
+    mismatch = typical_mismatch(robot, args.seed) if args.mismatch == "typical" else Mismatch(seed=args.seed)
+    plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
+    return Setup(robot, model, controller, kind, reference, plant)
+
+
+def trim(reference, duration, dt):  # type: ignore[no-untyped-def]
+    """Check a file reference's sample period against --dt and cut it to --duration."""
+    if abs(reference.dt - dt) > 1e-9:
+        raise ConfigError(f"--reference has sample period {reference.dt:.6g} s but --dt is {dt} s; resample the file")
+    if duration is None:
+        return reference
+    samples = int(round(duration / dt)) + 1
+    if samples > len(reference.t):
+        raise ConfigError(f"--duration {duration} s is longer than the reference ({reference.t[-1]:.3f} s)")
+    fields = {f.name: getattr(reference, f.name) for f in dataclasses.fields(reference)}
+    return type(reference)(**{k: None if v is None else v[:samples] for k, v in fields.items()})

@@ -1,0 +1,69 @@
+"""``ilckit robots`` and ``ilckit simulate``."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ilckit.cli.common import add_setup_arguments, build_setup, check_output_path, image_suffixes, validate_common
+from ilckit.errors import ConfigError
+
+
+def cmd_robots(_args: argparse.Namespace) -> int:
+    """List the built-in robots."""
+    from ilckit.robots import BUILTIN
+
+    for name, (factory, summary) in BUILTIN.items():
+        robot = factory()
+        print(f"{name:8s} {robot.dof} DOF  {summary}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Simulate one trial, save it and optionally plot it."""
+    from ilckit.runner import run_trial
+
+    validate_common(args)
+    check_output_path(args.out, "out", (".npz",))
+    if args.plot:
+        check_output_path(args.plot, "plot", image_suffixes())
+    setup = build_setup(args)
+    trial = run_trial(setup.plant, setup.controller, setup.reference, progress=None if not args.quiet else False)  # type: ignore[arg-type]
+    try:
+        out = trial.save(args.out)
+        print(f"wrote {out} ({len(trial.t)} samples, {trial.t[-1]:.3f} s)")
+        if args.plot:
+            from ilckit.plotting import plot_trial
+
+            print(f"wrote {plot_trial(trial, args.plot)}")
+    except OSError as exc:
+        raise ConfigError(f"cannot write '{exc.filename or args.out}' ({exc.strerror}); choose another path") from exc
+    print_summary(trial)
+    return 0
+
+
+def print_summary(trial) -> None:  # type: ignore[no-untyped-def]
+    """Tracking errors of a trial, one or two lines, and its warnings."""
+    if "cmd_pose" in trial:
+        err = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
+        print(
+            f"TCP position error: RMS {np.sqrt(np.mean(err**2)):.2f} mm, max {err.max():.2f} mm, final {err[-1]:.2f} mm"
+        )
+    else:
+        err = np.degrees(trial["q_des"] - trial["q"])
+        rms = np.sqrt(np.mean(err**2, axis=0))
+        print("joint RMS error [deg]: " + ", ".join(f"{v:.4f}" for v in rms))
+        print("joint max error [deg]: " + ", ".join(f"{v:.4f}" for v in np.abs(err).max(axis=0)))
+    for warning in trial.metadata.get("warnings", []):
+        print(f"warning: {warning}")
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``robots`` and ``simulate``."""
+    sub.add_parser("robots", help="list the built-in robots").set_defaults(func=cmd_robots)
+    sim = sub.add_parser("simulate", help="simulate one trial and save it as .npz")
+    add_setup_arguments(sim)
+    sim.add_argument("--out", default="trial.npz", help="trial file to write (.npz)")
+    sim.add_argument("--plot", help="PNG file to draw the trial into")
+    sim.set_defaults(func=cmd_simulate)
