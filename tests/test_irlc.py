@@ -234,3 +234,82 @@ def test_conditions_on_a_one_dof_closed_form() -> None:
     assert report.g_edot["translation"] == pytest.approx(g1)
     assert report.g_e["translation"] == pytest.approx(g2)
     assert report.margin_20["translation"] == pytest.approx(np.sqrt(g1 * g2) - s)
+
+
+def test_one_dof_check_paper_law_versus_full_error_rate() -> None:
+    """m = 10.6 kg, K = 150, D = 50, beta 0.5, R 2.5, a 0.2 m minimum-jerk move over 2 s, -2 N, 4 s trials.
+
+    The paper's law drives zeta = R e - xi_dot to zero: the final error falls from 13.5 mm to
+    2.6 mm in 3 iterations while the RMS error during the motion only falls from 38.6 to 30.5
+    mm; with the full error rate the RMS falls to 6.4 mm (0.05 mm tolerances).
+    """
+    from tests.problems import one_dof_reference, one_dof_trial
+
+    ref = one_dof_reference()
+    results = {}
+    for rate in ("paper", "full"):
+        law, cmd, rows = IRLC(K, D, beta=0.5, r_gain=R, error_rate=rate), ref.copy(), []
+        for _ in range(4):
+            trial = one_dof_trial(cmd, ref)
+            e = ref - trial["pose"][:, 0]
+            rows.append((1000 * abs(e[-1]), 1000 * np.sqrt(np.mean(e**2))))
+            cmd = law.update(trial).reference.position[:, 0]
+        results[rate] = rows
+    paper, full = results["paper"], results["full"]
+    assert paper[0] == pytest.approx((13.47, 38.63), abs=0.05)
+    assert paper[3] == pytest.approx((2.63, 30.54), abs=0.05)
+    assert full[3][1] == pytest.approx(6.42, abs=0.05)
+
+
+def test_reference_and_feedforward_forms_give_the_same_trials(panda, panda_model) -> None:
+    """Eq. (16) through xi_d and eq. (13) through F_ff: the next trials agree.
+
+    Translation is exactly equivalent (K Delta xi_d = Delta F_ff); rotation only to first order
+    (log(Exp(d) R_d R^T) = d + log(R_d R^T) + O(|d| |e|)), so the poses agree to 10 um for
+    corrections of millimetres, and the input forces to 0.01 N.
+    """
+    from ilckit.control import CartesianImpedance
+    from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
+    from ilckit.robots import typical_mismatch
+    from ilckit.runner import run_trial
+    from ilckit.sim.plant import Plant
+
+    position, rotation = panda_model.pose(panda.q_home)
+    desired = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 2.0, H)
+    first = run_trial(Plant(panda, mismatch=typical_mismatch(panda, 0)), CartesianImpedance(panda_model), desired)
+    nexts = []
+    for form in ("reference", "feedforward"):
+        reference = IRLC(K, D, beta=0.5, r_gain=R, form=form).update(first).reference
+        plant = Plant(panda, mismatch=typical_mismatch(panda, 0))
+        nexts.append(run_trial(plant, CartesianImpedance(panda_model), reference, desired=desired))
+    a, b = nexts
+    np.testing.assert_allclose(a["pose"][:, :3], b["pose"][:, :3], atol=1e-5)
+    np.testing.assert_allclose(a["term_force"][:, :3], b["term_force"][:, :3], atol=1e-2)
+
+
+def test_contact_aware_update_stops_at_a_wall(panda, panda_model) -> None:
+    """A wall 3 cm before the end of a 15 cm move: the paper's law keeps pushing the reference into it;
+    with a 10 N contact threshold the reference goes no deeper than its first-trial value + 1 mm."""
+    from ilckit.control import CartesianImpedance
+    from ilckit.references import point_to_point
+    from ilckit.runner import run_trial
+    from ilckit.sim.plant import Plant
+    from ilckit.sim.scene import Scene, Shape
+
+    position, rotation = panda_model.pose(panda.q_home)
+    desired = point_to_point(position, rotation, np.array([0.0, 0.15, 0.0]), 3.0, H, hold=0.2, settle=1.0)
+    wall_y = position[1] + 0.12
+    scene = Scene().add_box("wall", (0.2, 0.01, 0.2), (position[0], wall_y + 0.01 + 0.02, position[2]))
+    scene.add_tool(Shape("ball", "sphere", (0.02,)))
+    depth = {}
+    for name, threshold in (("paper", None), ("contact", 10.0)):
+        law = IRLC(K, D, beta=0.5, r_gain=R, contact_threshold=threshold)
+        plant, reference, reached = Plant(panda, scene=scene), desired, []
+        for _ in range(4):
+            trial = run_trial(plant, CartesianImpedance(panda_model), reference, desired=desired, q0=panda.q_home)
+            reference = law.update(trial).reference
+            reached.append(float(reference.position[:, 1].max() - position[1]))
+        depth[name] = reached
+    paper, contact = depth["paper"], depth["contact"]
+    assert paper[-1] > paper[0] + 0.01  # winds up: > 1 cm deeper than after the first update
+    assert contact[-1] < contact[0] + 0.001
