@@ -48,7 +48,8 @@ def main() -> None:
                 trial.t,
                 error,
                 color=plt.cm.viridis(i / max(len(trials) - 1, 1)),
-                label=f"iteration {i}: RMS {rows[i]['position_rms_mm']:.1f} mm, final {rows[i]['final_position_error_mm']:.1f} mm",
+                label=f"iteration {i}: RMS {rows[i]['position_rms_mm']:.1f} mm, "
+                f"final {rows[i]['final_position_error_mm']:.1f} mm",
             )
         ax.set(
             title="paper's law (e_dot = -xi_dot)" if rate == "paper" else "full error rate (e_dot = xi_dot_R - xi_dot)",
