@@ -42,6 +42,14 @@ def test_check_ilc_json_contract(capsys) -> None:
     assert summary["worst_margin"] == pytest.approx(min(summary["margins"]))
 
 
+@pytest.mark.parametrize("law", ["ctrl-ilc", "cmd-ilc"])
+def test_check_joint_ilc_json(capsys, law: str) -> None:
+    code, out, _ = run(capsys, "check", "ilc", "--law", law, "--json")
+    summary = json.loads(out)
+    assert code == 0 and summary["satisfied"] is True and len(summary["zoh"]) == 6
+    assert max(summary["zoh"]) < 0.2
+
+
 @pytest.mark.parametrize(
     ("argv", "field"),
     [

@@ -164,6 +164,9 @@ class Session:
         if "term_force" in trial and previous is not None:
             row["mean_force_change_N"] = float(force_change(previous, trial).mean())
             row["mean_force_change_from_0_N"] = float(force_change(first, trial).mean())
+        for key in ("convergence_zoh", "criterion_margin"):
+            if key in correction.info:
+                row[key] = correction.info[key]
         row["max_step"] = correction.max_step.tolist()
         row["correction_kind"] = correction.kind
         row["rng_state"] = _jsonable(self.plant._rng.bit_generator.state)

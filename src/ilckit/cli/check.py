@@ -67,14 +67,42 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_joint_ilc(args: argparse.Namespace) -> int:
+    """||Q (1 - z L G)||_inf per joint for the DOB paper's control- or command-based ILC."""
+    from ilckit.control.computed_torque import PAPER_KD, PAPER_KP
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS, JointILC
+
+    kp = vector(args.kp, "kp", len(PAPER_KP), PAPER_KP)
+    n = len(kp)  # type: ignore[arg-type]
+    kd = vector(args.kd, "kd", n, PAPER_KD if n == len(PAPER_KD) else None)
+    if kd is None:
+        raise ConfigError("--kd: give one value per joint of --kp")
+    cutoffs = vector(args.q_cutoff, "q-cutoff", n, PAPER_Q_CUTOFFS if n == len(PAPER_Q_CUTOFFS) else None)
+    law = JointILC(
+        kp, kd, args.dt, kind="control" if args.law == "ctrl-ilc" else "command", q_cutoff_hz=cutoffs, lead=args.lead
+    )
+    report = law.convergence()
+    summary = {"satisfied": all(report.holds), "model": report.model, "zoh": report.zoh, "holds": report.holds}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    for j, (m, z) in enumerate(zip(report.model, report.zoh, strict=True), start=1):
+        verdict = "holds" if z < 1 else "FAILS"
+        print(f"  joint {j}  ||Q(1 - zLG)|| on its model {m:.4f}, on the ZOH loop {z:.4f}  {verdict}")
+    print(f"{args.law} criterion {'holds' if summary['satisfied'] else 'FAILS'} on every joint")
+    return 0
+
+
 def cmd_check_ilc(args: argparse.Namespace) -> int:
-    """Criterion (40) of the Q/L ILC for given per-DOF models and filters."""
+    """Criterion (40) of the Q/L ILC for given per-DOF models and filters (or the DOB paper's laws)."""
     from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
     from ilckit.learning.linear_ilc import QLILC
     from ilckit.trial import Trial
 
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise ConfigError(f"--dt {args.dt}: the sample period must be > 0 [s], e.g. 0.001")
+    if args.law in ("ctrl-ilc", "cmd-ilc"):
+        return check_joint_ilc(args)
     if args.trial:
         trial = Trial.load(args.trial)
         if "cmd_pose" not in trial:
@@ -127,11 +155,17 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     irlc.add_argument("--json", action="store_true", help="print one JSON object")
     irlc.set_defaults(func=cmd_check_irlc)
     ilc = kinds.add_parser("ilc", help="criterion (40) of the Q/L ILC for given models and filters")
+    ilc.add_argument(
+        "--law", choices=("ilc", "ctrl-ilc", "cmd-ilc"), default="ilc", help="Q/L (default) or a DOB-paper law"
+    )
+    ilc.add_argument("--kp", help="ctrl/cmd-ilc: controller kp per joint (default the paper's RA605 gains)")
+    ilc.add_argument("--kd", help="ctrl/cmd-ilc: controller kd per joint")
+    ilc.add_argument("--lead", type=int, default=1, help="ctrl/cmd-ilc: samples of lead (default 1)")
     ilc.add_argument("--wn", help="natural frequency per DOF [rad/s] (default the paper's 3.78 / 2.58)")
     ilc.add_argument("--delta", help="damping ratio per DOF (default the paper's 0.64 / 1.44)")
     ilc.add_argument("--trial", help="identify the models from this Cartesian trial (.npz) instead")
     ilc.add_argument("--h-cutoff", type=float, default=2.0, help="high-pass H(z) cut-off [Hz]")
-    ilc.add_argument("--q-cutoff", help="low-pass Q(z) cut-off [Hz] (default 50)")
+    ilc.add_argument("--q-cutoff", help="low-pass Q(z) cut-off [Hz] (Q/L default 50; ctrl/cmd: per joint, the paper's)")
     ilc.add_argument("--dt", type=float, default=1e-3, help="sample period [s]")
     ilc.add_argument("--json", action="store_true", help="print one JSON object")
     ilc.set_defaults(func=cmd_check_ilc)

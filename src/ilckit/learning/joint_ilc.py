@@ -102,6 +102,7 @@ class JointILC(LearningLaw):
             raise ConfigError(f"q_cutoff_hz must be below the Nyquist frequency {0.5 / dt} Hz")
         self.order = 2 if kind == "control" else 3
         self.models = [joint_models(p, d, dt)[kind] for p, d in zip(self.kp, self.kd, strict=True)]
+        self._convergence: JointConvergence | None = None
         for j, (num, den) in enumerate(self.models):
             if not is_minimum_phase(num, den):
                 raise ConfigError(
@@ -172,7 +173,13 @@ class JointILC(LearningLaw):
             offset=offset,
             feedforward=feedforward,
         )
-        info = {"rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist()}
+        if self._convergence is None:
+            self._convergence = self.convergence()
+        info = {
+            "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
+            "convergence_model": self._convergence.model,
+            "convergence_zoh": self._convergence.zoh,
+        }
         return Correction(
             reference=reference, step=step, kind="feedforward" if self.kind == "control" else "offset", info=info
         )
