@@ -1,31 +1,183 @@
 """Glue to the compiled closed loop (``ilckit._loop``); the Python loop in :mod:`ilckit.runner` is the reference.
 
-Until the extension is built this module reports it unavailable and the runner uses
-the Python loop.
+The compiled loop runs :func:`ilckit.runner.run_trial`'s loop for a
+:class:`~ilckit.control.CartesianImpedance` or a :class:`~ilckit.control.ComputedTorque`
+(with or without its :class:`~ilckit.control.DisturbanceObserver`) on a
+:class:`~ilckit.sim.plant.Plant`, with the same arithmetic: Pinocchio's C++ library on
+a model built from the same URDF with the same armature, and ``mj_step`` on the
+plant's own ``mjData``. It reads and writes the plant's, sensors' and controller's
+own arrays, so their state after a trial is what the Python loop leaves.
+
+Not supported (the runner then uses the Python loop): an external wrench, controller,
+plant, sensor or observer subclasses, a nominal model that no longer matches its
+robot's URDF, and an extension built against other MuJoCo or Pinocchio libraries than
+the ones loaded. :func:`why_not` says which.
 """
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 
 import numpy as np
 
 try:  # pragma: no cover - depends on the build
+    import mujoco
+    import pinocchio as pin  # loads libpinocchio_*.so before the extension needs them
+
     from ilckit import _loop  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover
+
+    _IMPORT_ERROR = ""
+except ImportError as exc:  # pragma: no cover
     _loop = None
+    _IMPORT_ERROR = str(exc)
+
+#: Native models per NominalModel (built once from the robot's URDF).
+_MODELS: weakref.WeakKeyDictionary[object, object] = weakref.WeakKeyDictionary()
+_TEST_POINT: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def available() -> bool:
+    """True if the compiled extension is importable and matches the loaded libraries."""
+    return _library_problem() == ""
+
+
+def _library_problem() -> str:
+    if _loop is None:
+        return f"the compiled extension ilckit._loop is not available ({_IMPORT_ERROR})"
+    if _loop.mujoco_version() != _loop.MUJOCO_HEADER_VERSION:
+        return (
+            f"ilckit._loop was built against MuJoCo {_loop.MUJOCO_HEADER_VERSION} but "
+            f"MuJoCo {mujoco.mj_version()} is loaded; reinstall ilckit"
+        )
+    if _loop.PINOCCHIO_VERSION != pin.__version__:
+        return (
+            f"ilckit._loop was built against Pinocchio {_loop.PINOCCHIO_VERSION} but "
+            f"Pinocchio {pin.__version__} is loaded; reinstall ilckit"
+        )
+    return ""
+
+
+def _test_point(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if n not in _TEST_POINT:
+        rng = np.random.default_rng(1234)
+        _TEST_POINT[n] = tuple(rng.uniform(-1.0, 1.0, (3, n)))  # type: ignore[assignment]
+    return _TEST_POINT[n]
+
+
+def _native_model(model: object) -> tuple[object | None, str]:
+    """The compiled twin of a NominalModel, checked against it; (None, reason) if there is none."""
+    from ilckit.model import NominalModel
+
+    if type(model) is not NominalModel:
+        return None, f"the controller's model is a {type(model).__name__}, not a NominalModel"
+    pm = model.model  # type: ignore[attr-defined]
+    native = _MODELS.get(model)
+    if native is None:
+        robot = model.robot  # type: ignore[attr-defined]
+        try:
+            native = _loop.Model(robot.tree.to_urdf(), _f64(robot.armature), robot.ee_frame)
+        except (ValueError, RuntimeError) as exc:
+            return None, f"the compiled loop cannot build the robot's model ({exc})"
+        _MODELS[model] = native
+    # the Python model may have been changed since it was built: compare both on a test point
+    if (native.nq, native.nv, native.ee_id) != (pm.nq, pm.nv, model.ee_id):  # type: ignore[attr-defined]
+        return None, "the nominal model's dimensions or TCP frame differ from its robot's URDF"
+    q, v, a = _test_point(pm.nv)
+    tau = np.empty(pm.nv)
+    native.rnea(q, v, a, tau)
+    data = pm.createData()
+    position, rotation = np.empty(3), np.empty((3, 3))
+    native.frame_pose(q, position, rotation)
+    pin.framesForwardKinematics(pm, data, q)
+    placement = data.oMf[model.ee_id]  # type: ignore[attr-defined]
+    if not (
+        np.array_equal(tau, pin.rnea(pm, data, q, v, a))
+        and np.array_equal(position, placement.translation)
+        and np.array_equal(rotation, placement.rotation)
+    ):
+        return None, "the nominal Pinocchio model was changed after it was built from its robot's URDF"
+    return native, ""
 
 
 def why_not(plant: object, controller: object, wrench: object) -> str:
     """Why the compiled loop cannot run this trial ('' if it can)."""
-    if _loop is None:
-        return "the compiled extension ilckit._loop is not built"
-    return ""
+    problem = _library_problem()
+    if problem:
+        return problem
+    from ilckit.control.computed_torque import ComputedTorque
+    from ilckit.control.dob import DisturbanceObserver
+    from ilckit.control.impedance import CartesianImpedance
+    from ilckit.sim.plant import Plant
+    from ilckit.sim.sensors import SensorState
+
+    if wrench is not None:
+        kind = "a time-varying (callable)" if callable(wrench) else "a constant"
+        return f"{kind} external wrench is applied by the Python loop only"
+    if type(plant) is not Plant:
+        return f"the plant is a {type(plant).__name__}, the compiled loop knows Plant only"
+    if type(plant.sensors) is not SensorState:
+        return f"the plant's sensors are a {type(plant.sensors).__name__}, the compiled loop knows SensorState only"
+    if type(controller) not in (CartesianImpedance, ComputedTorque):
+        return (
+            f"the controller is a {type(controller).__name__}; the compiled loop runs CartesianImpedance "
+            "and ComputedTorque (not subclasses)"
+        )
+    dob = getattr(controller, "dob", None)
+    if dob is not None and type(dob) is not DisturbanceObserver:
+        return f"the observer is a {type(dob).__name__}, the compiled loop knows DisturbanceObserver only"
+    n = plant.n
+    m = plant.model
+    if not (m.nq == m.nv == m.nu == n):
+        return f"the MuJoCo model has nq={m.nq}, nv={m.nv}, nu={m.nu}; the compiled loop needs all equal to {n}"
+    if controller.model.nq != n:  # type: ignore[attr-defined]
+        return f"the controller's model has {controller.model.nq} joints, the plant {n}"  # type: ignore[attr-defined]
+    _, problem = _native_model(controller.model)  # type: ignore[attr-defined]
+    return problem
 
 
 def supports(plant: object, controller: object, wrench: object) -> bool:
     """True if the compiled loop can run this plant and controller."""
     return why_not(plant, controller, wrench) == ""
+
+
+def _f64(array: object) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=float)
+
+
+def _plant_io(plant: object) -> dict[str, object]:
+    p = plant  # type: ignore[assignment]
+    io: dict[str, object] = {
+        "substeps": p.substeps,  # type: ignore[attr-defined]
+        "disturbance": p._disturbance,  # type: ignore[attr-defined]
+        "external": p._external,  # type: ignore[attr-defined]
+        "noise": _f64(p._noise) if len(p._noise) else None,  # type: ignore[attr-defined]
+        "base": p._base,  # type: ignore[attr-defined]
+        "friction": p._friction,  # type: ignore[attr-defined]
+        "phi1": None,
+    }
+    if p._sigmoid is not None:  # type: ignore[attr-defined]
+        io.update(
+            phi1=_f64(p._sigmoid[0]),  # type: ignore[attr-defined]
+            phi2=_f64(p._sigmoid[1]),  # type: ignore[attr-defined]
+            phi2phi3=_f64(p._phi2phi3),  # type: ignore[attr-defined]
+            sigmoid_offset=_f64(p._sigmoid_offset),  # type: ignore[attr-defined]
+        )
+    return io
+
+
+def _sensor_io(sensors: object) -> dict[str, object]:
+    s = sensors
+    return {
+        "resolution": None if s.resolution is None else _f64(s.resolution),  # type: ignore[attr-defined]
+        "exact_velocity": bool(s.exact_velocity),  # type: ignore[attr-defined]
+        "alpha": float(s.alpha),  # type: ignore[attr-defined]
+        "inv_dt": float(s.inv_dt),  # type: ignore[attr-defined]
+        "q": s.q,  # type: ignore[attr-defined]
+        "qd": s.qd,  # type: ignore[attr-defined]
+        "prev": s._prev,  # type: ignore[attr-defined]
+        "raw": s._raw,  # type: ignore[attr-defined]
+    }
 
 
 def run_loop(
@@ -40,5 +192,97 @@ def run_loop(
     *,
     progress: Callable[[int], None] | None = None,
 ) -> None:
-    """Run the whole closed loop in compiled code, filling the arrays in place."""
-    raise NotImplementedError("ilckit._loop is not built")
+    """Run the whole closed loop in compiled code, filling the arrays in place.
+
+    The caller has started the controller and reset the plant, as
+    :func:`ilckit.runner.run_trial` does; ``progress(k)`` is called after every 2 % of
+    the samples (with the GIL, which the loop releases otherwise).
+
+    Raises:
+        RuntimeError: :func:`supports` is False for this plant and controller.
+        mujoco.FatalError: MuJoCo raised an error in ``mj_step`` (as in the Python loop).
+    """
+    from ilckit.control.impedance import CartesianImpedance
+
+    if getattr(getattr(progress, "__self__", None), "enabled", True) is False:
+        progress = None  # a disabled ilckit.progress.Progress: the loop then never takes the GIL
+    problem = why_not(plant, controller, None)
+    if problem:
+        raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
+    native, _ = _native_model(controller.model)  # type: ignore[attr-defined]
+    record = {"q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
+    args = (
+        native,
+        plant.model._address,  # type: ignore[attr-defined]
+        plant.data._address,  # type: ignore[attr-defined]
+        int(samples),
+        _plant_io(plant),
+        _sensor_io(plant.sensors),  # type: ignore[attr-defined]
+    )
+    c = controller
+    if isinstance(c, CartesianImpedance):
+        io: dict[str, object] = {
+            "stiffness": _f64(c.stiffness),
+            "damping": _f64(c.damping),
+            "position": _f64(c._position),
+            "rotation": _f64(c._rotation),
+            "feedforward": _f64(c._ff),
+            "has_ff": bool(c._has_ff),
+            "coriolis": bool(c.coriolis),
+            "tau_max": _f64(c.tau_max),
+            "force": c.terms["force"],
+            "pose_error": c.terms["pose_error"],
+        }
+        _run(_loop.run_impedance, *args, io, record, progress)
+        return
+    dob = c.dob  # type: ignore[attr-defined]
+    io = {
+        "kp": _f64(c.kp),  # type: ignore[attr-defined]
+        "kd": _f64(c.kd),  # type: ignore[attr-defined]
+        "q_des": _f64(c._q),  # type: ignore[attr-defined]
+        "qd_des": _f64(c._qd),  # type: ignore[attr-defined]
+        "qdd_des": _f64(c._qdd),  # type: ignore[attr-defined]
+        "r": _f64(c._r),  # type: ignore[attr-defined]
+        "r_dot": _f64(c._rdot),  # type: ignore[attr-defined]
+        "u_ilc": _f64(c._u_ilc),  # type: ignore[attr-defined]
+        "friction": _f64(c._friction),  # type: ignore[attr-defined]
+        "tau_max": _f64(c.tau_max),  # type: ignore[attr-defined]
+        "u_fb": c.terms["u_fb"],  # type: ignore[attr-defined]
+        "u_dob": c.terms["u_dob"],  # type: ignore[attr-defined]
+        "dob": None
+        if dob is None
+        else {
+            "enabled": bool(dob.enabled),
+            "bq": _f64(dob.bq),
+            "bu": _f64(dob.bu),
+            "a": _f64(dob.a),
+            "s1": dob._s1,
+            "s2": dob._s2,
+            "out": dob._out,
+        },
+    }
+    _run(_loop.run_computed_torque, *args, io, record, progress)
+
+
+def _run(function: Callable[..., None], *args: object) -> None:
+    try:
+        function(*args)
+    except _loop.MujocoError as exc:  # as the Python loop's mujoco.mj_step raises it
+        raise mujoco.FatalError(str(exc)) from None
+
+
+def cartesian_signals(model: object, q: np.ndarray, qd: np.ndarray, tau_ext: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`ilckit.runner.cartesian_signals` (pose, twist, wrench_ext) in compiled code.
+
+    Falls back to the Python function where the compiled loop is not available for ``model``.
+    """
+    from ilckit import runner
+
+    native, problem = (None, _library_problem()) if _library_problem() else _native_model(model)
+    if native is None:
+        return runner.cartesian_signals(model, q, qd, tau_ext)  # type: ignore[arg-type]
+    q, qd, tau_ext = _f64(q), _f64(qd), _f64(tau_ext)
+    samples = len(q)
+    pose, twist, wrench = np.empty((samples, 7)), np.empty((samples, 6)), np.empty((samples, 6))
+    native.cartesian_signals(q, qd, tau_ext, pose, twist, wrench)
+    return {"pose": pose, "twist": twist, "wrench_ext": wrench}

@@ -106,7 +106,8 @@ def run_trial(
     bar.close()
 
     arrays: dict[str, np.ndarray] = {"t": t.copy(), "q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
-    arrays.update(cartesian_signals(model, q, qd, tau_ext))
+    signals = native.cartesian_signals if use_native else cartesian_signals
+    arrays.update(signals(model, q, qd, tau_ext))
     desired = desired or reference
     if isinstance(reference, CartesianReference):
         arrays["cmd_pose"] = reference.poses

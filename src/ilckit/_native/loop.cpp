@@ -1,0 +1,376 @@
+// The closed loop, sample by sample as in ilckit.runner.run_trial (Python reference).
+//
+// Each step below names the Python statement it reproduces; element-wise numpy
+// arithmetic is written out in the same order of IEEE operations (the build turns
+// off FMA contraction), Pinocchio calls go to the same compiled library functions
+// the Python bindings call, and MuJoCo steps the Python plant's own mjData. The only
+// operations that are not bit-identical are numpy's small BLAS products (J qd, J^T F,
+// R_d R^T), which OpenBLAS sums in its own order: they differ in the last bits.
+#include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/spatial/explog.hpp>
+
+#include "native_model.hpp"
+
+// MuJoCo's thread-local log handler (the mechanism the mujoco Python bindings use
+// to turn mju_error into an exception); exported by libmujoco, declared privately.
+extern "C" {
+MJAPI mjfLogHandler _mjPRIVATE_setTlsLogHandler(mjfLogHandler handler);
+MJAPI mjfLogHandler _mjPRIVATE_getGlobalLogHandler(void);
+}
+
+namespace ilc {
+namespace {
+
+using Vector = Eigen::VectorXd;
+using Matrix6x = pinocchio::Data::Matrix6x;
+
+// ---------------------------------------------------------------- MuJoCo errors
+thread_local std::jmp_buf mj_jump;
+thread_local char mj_message[1100];
+thread_local mjfLogHandler mj_previous = nullptr;
+
+void log_handler(const mjLogMessage* msg) {
+  if (msg->level >= mjLOG_ERROR) {
+    // "function: subject", as mujoco.FatalError reads
+    std::snprintf(mj_message, sizeof(mj_message), "%s%s%s", msg->func ? msg->func : "", msg->func ? ": " : "",
+                  msg->subject);
+    std::longjmp(mj_jump, 1);
+  }
+  // warnings and info go where they would have gone without us
+  mjfLogHandler next = mj_previous ? mj_previous : _mjPRIVATE_getGlobalLogHandler();
+  if (next) next(msg);
+}
+
+// mj_step with mju_error caught; no objects with destructors in this frame (setjmp),
+// and never inlined into one that has them.
+__attribute__((noinline)) bool guarded_step(const mjModel* m, mjData* d) {
+  if (setjmp(mj_jump) == 0) {
+    mj_step(m, d);
+    return true;
+  }
+  return false;
+}
+
+struct LogGuard {
+  LogGuard() { mj_previous = _mjPRIVATE_setTlsLogHandler(&log_handler); }
+  ~LogGuard() { _mjPRIVATE_setTlsLogHandler(mj_previous); mj_previous = nullptr; }
+};
+
+void step_physics(const PlantIO& p) {
+  if (!guarded_step(p.m, p.d)) throw MujocoError(mj_message);
+}
+
+// ---------------------------------------------------------------- plant + sensors
+// Plant.step(tau, k) followed by SensorState.sample(qpos, qvel).
+void plant_step(const PlantIO& p, const SensorIO& s, const double* tau, long k, int n) {
+  mjData* d = p.d;
+  for (int i = 0; i < n; ++i) d->ctrl[i] = tau[i];  // self._ctrl[:] = tau
+  double* base = p.base;
+  if (k < p.noise_rows) {  // np.add(self._disturbance, self._noise[k], out=base)
+    const double* noise = p.noise + k * n;
+    for (int i = 0; i < n; ++i) base[i] = p.disturbance[i] + noise[i];
+  } else {
+    for (int i = 0; i < n; ++i) base[i] = p.disturbance[i];
+  }
+  if (p.phi1 == nullptr) {
+    for (int i = 0; i < n; ++i) d->qfrc_applied[i] = base[i];
+    for (int j = 0; j < p.substeps; ++j) step_physics(p);
+  } else {
+    double* f = p.friction;
+    for (int j = 0; j < p.substeps; ++j) {
+      for (int i = 0; i < n; ++i) {
+        double x = p.phi2[i] * d->qvel[i];  // np.multiply(phi2, qvel, out=friction)
+        x = x + p.phi2phi3[i];              // friction += phi2phi3
+        x = 1.0 / (1.0 + std::exp(-x));     // expit(friction, out=friction)
+        x = x * p.phi1[i];                  // friction *= phi1
+        f[i] = x;
+        double applied = base[i] - x;           // np.subtract(base, friction, out=applied)
+        applied = applied + p.sigmoid_offset[i];  // applied += self._sigmoid_offset
+        d->qfrc_applied[i] = applied;
+      }
+      step_physics(p);
+    }
+  }
+  // sensors.sample(qpos, qvel)
+  double *q = s.q, *qd = s.qd, *prev = s.prev;
+  const double* qpos = d->qpos;
+  for (int i = 0; i < n; ++i) prev[i] = q[i];
+  if (s.resolution == nullptr) {
+    for (int i = 0; i < n; ++i) q[i] = qpos[i];
+  } else {  // np.divide, np.rint (half to even), *= resolution
+    for (int i = 0; i < n; ++i) q[i] = std::nearbyint(qpos[i] / s.resolution[i]) * s.resolution[i];
+  }
+  if (s.exact_velocity) {
+    for (int i = 0; i < n; ++i) qd[i] = d->qvel[i];
+  } else if (s.alpha != 0.0) {
+    const double c = (1.0 - s.alpha) * s.inv_dt;
+    for (int i = 0; i < n; ++i) {
+      double raw = q[i] - prev[i];  // np.subtract(q, prev, out=raw)
+      raw = raw * c;                // raw *= (1 - alpha) * inv_dt
+      s.raw[i] = raw;
+      double v = qd[i] * s.alpha;  // qd *= alpha
+      qd[i] = v + raw;             // qd += raw
+    }
+  } else {
+    for (int i = 0; i < n; ++i) qd[i] = (q[i] - prev[i]) * s.inv_dt;
+  }
+}
+
+// ---------------------------------------------------------------- controllers
+// numpy's minimum and maximum (NaN propagates)
+inline double np_minimum(double a, double b) { return std::isnan(a) || a <= b ? a : b; }
+inline double np_maximum(double a, double b) { return std::isnan(a) || a >= b ? a : b; }
+
+struct Impedance {
+  NativeModel& nm;
+  const ImpedanceIO& io;
+  int n;
+  Vector q, qd;
+  Matrix6x jac;
+
+  Impedance(NativeModel& m, const ImpedanceIO& c, int dof) : nm(m), io(c), n(dof), q(dof), qd(dof), jac(6, dof) {}
+
+  void torque(const double* q_in, const double* qd_in, long k, double* tau) {
+    const pinocchio::Model& m = nm.model;
+    pinocchio::Data& d = nm.data;
+    for (int i = 0; i < n; ++i) q[i] = q_in[i], qd[i] = qd_in[i];
+    pinocchio::computeJointJacobians(m, d, q);
+    const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m, d, nm.ee);
+    jac.setZero();  // as the Python binding of getFrameJacobian does
+    pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, jac);
+    double* error = io.pose_error + 6 * k;
+    const double* pd = io.position + 3 * k;
+    const double* rd = io.rotation + 9 * k;
+    const auto& p = placement.translation();
+    const auto& r = placement.rotation();
+    for (int i = 0; i < 3; ++i) error[i] = pd[i] - p[i];
+    Eigen::Matrix3d relative;  // R_d R^T
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) relative(i, j) = rd[3 * i] * r(j, 0) + rd[3 * i + 1] * r(j, 1) + rd[3 * i + 2] * r(j, 2);
+    const Eigen::Vector3d w = pinocchio::log3(relative);
+    for (int i = 0; i < 3; ++i) error[3 + i] = w[i];
+    double* force = io.force + 6 * k;
+    for (int i = 0; i < 6; ++i) force[i] = io.stiffness[i] * error[i];
+    for (int i = 0; i < 6; ++i) {
+      double twist = 0.0;
+      for (int j = 0; j < n; ++j) twist += jac(i, j) * qd[j];
+      twist = twist * io.damping[i];
+      force[i] = force[i] - twist;
+    }
+    if (io.has_ff) {
+      const double* ff = io.feedforward + 6 * k;
+      for (int i = 0; i < 6; ++i) force[i] = force[i] + ff[i];
+    }
+    for (int j = 0; j < n; ++j) {
+      double t = 0.0;
+      for (int i = 0; i < 6; ++i) t += jac(i, j) * force[i];
+      tau[j] = t;
+    }
+    const Vector& extra = io.coriolis ? pinocchio::nonLinearEffects(m, d, q, qd) : pinocchio::computeGeneralizedGravity(m, d, q);
+    for (int j = 0; j < n; ++j) {
+      double t = tau[j] + extra[j];
+      t = np_minimum(t, io.tau_max[j]);   // np.minimum(tau, tau_max)
+      t = np_maximum(t, -io.tau_max[j]);  // np.maximum(tau, -tau_max)
+      tau[j] = t;
+    }
+  }
+};
+
+struct ComputedTorque {
+  NativeModel& nm;
+  const ComputedTorqueIO& io;
+  int n;
+  Vector q, qd, acc;
+  std::vector<double> error, u;
+
+  ComputedTorque(NativeModel& m, const ComputedTorqueIO& c, int dof)
+      : nm(m), io(c), n(dof), q(dof), qd(dof), acc(dof), error(dof), u(dof) {}
+
+  void torque(const double* q_in, const double* qd_in, long k, double* tau) {
+    const long row = k * n;
+    double* u_fb = io.u_fb + row;
+    for (int i = 0; i < n; ++i) {
+      q[i] = q_in[i], qd[i] = qd_in[i];
+      error[i] = io.q_des[row + i] - q_in[i];  // error = q_d[k] - q
+      // u_fb = kp (error - r) + kd (qd_d - qd - r_dot)
+      const double p_term = io.kp[i] * (error[i] - io.r[row + i]);
+      const double d_term = io.kd[i] * ((io.qd_des[row + i] - qd_in[i]) - io.r_dot[row + i]);
+      u_fb[i] = p_term + d_term;
+      acc[i] = (io.qdd_des[row + i] + u_fb[i]) - io.u_ilc[row + i];  // acc = qdd_d + u_fb - u_ilc
+    }
+    if (io.has_dob) {
+      const DobIO& o = io.dob;
+      if (o.enabled) {  // transposed direct form II, DisturbanceObserver.step
+        for (int i = 0; i < n; ++i) {
+          const double e = error[i];
+          const double ui = io.u_ilc[row + i] - u_fb[i];
+          const double y = (o.bq[i] * e + o.bu[i] * ui) + o.s1[i];
+          o.s1[i] = ((o.bq[n + i] * e + o.bu[n + i] * ui) - o.a[n + i] * y) + o.s2[i];
+          o.s2[i] = (o.bq[2 * n + i] * e + o.bu[2 * n + i] * ui) - o.a[2 * n + i] * y;
+          o.out[i] = y;
+        }
+      }
+      double* u_dob = io.u_dob + row;
+      for (int i = 0; i < n; ++i) {
+        u_dob[i] = o.out[i];
+        acc[i] = acc[i] + o.out[i];
+      }
+    }
+    const Vector& t = pinocchio::rnea(nm.model, nm.data, q, qd, acc);
+    const double* friction = io.friction + row;
+    for (int i = 0; i < n; ++i) {
+      double v = t[i] + friction[i];
+      v = np_minimum(np_maximum(v, -io.tau_max[i]), io.tau_max[i]);  // np.clip
+      tau[i] = v;
+    }
+  }
+};
+
+// ---------------------------------------------------------------- the loop
+template <class Controller>
+void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const RecordIO& rec, long samples, int n,
+         const ProgressIO& progress) {
+  LogGuard guard;
+  const mjData* d = plant.d;
+  for (long k = 0; k < samples; ++k) {
+    const long row = k * n;
+    for (int i = 0; i < n; ++i) {
+      rec.q[row + i] = sensors.q[i];
+      rec.qd[row + i] = sensors.qd[i];
+      rec.q_true[row + i] = d->qpos[i];
+    }
+    double* tau = rec.tau + row;
+    ctrl.torque(sensors.q, sensors.qd, k, tau);
+    plant_step(plant, sensors, tau, k, n);
+    for (int i = 0; i < n; ++i) rec.tau_ext[row + i] = d->qfrc_constraint[i] + plant.external[i];
+    if (progress.fn && k % progress.chunk == 0) progress.fn(progress.ctx, k);
+  }
+}
+
+}  // namespace
+
+void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const ImpedanceIO& ctrl,
+                   const RecordIO& rec, long samples, const ProgressIO& progress) {
+  Impedance c(model, ctrl, model.model.nv);
+  run(c, plant, sensors, rec, samples, model.model.nv, progress);
+}
+
+void run_computed_torque(NativeModel& model, const PlantIO& plant, const SensorIO& sensors,
+                         const ComputedTorqueIO& ctrl, const RecordIO& rec, long samples, const ProgressIO& progress) {
+  ComputedTorque c(model, ctrl, model.model.nv);
+  run(c, plant, sensors, rec, samples, model.model.nv, progress);
+}
+
+// ---------------------------------------------------------------- checks
+void model_rnea(NativeModel& m, const double* q, const double* v, const double* a, double* tau) {
+  const int n = m.model.nv;
+  Vector qv = Eigen::Map<const Vector>(q, n), vv = Eigen::Map<const Vector>(v, n), av = Eigen::Map<const Vector>(a, n);
+  const Vector& t = pinocchio::rnea(m.model, m.data, qv, vv, av);
+  for (int i = 0; i < n; ++i) tau[i] = t[i];
+}
+
+void model_frame_pose(NativeModel& m, const double* q, double* position, double* rotation) {
+  Vector qv = Eigen::Map<const Vector>(q, m.model.nq);
+  pinocchio::computeJointJacobians(m.model, m.data, qv);
+  const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m.model, m.data, m.ee);
+  for (int i = 0; i < 3; ++i) {
+    position[i] = placement.translation()[i];
+    for (int j = 0; j < 3; ++j) rotation[3 * i + j] = placement.rotation()(i, j);
+  }
+}
+
+void model_log3(const double* rotation, double* out) {
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r(i, j) = rotation[3 * i + j];
+  const Eigen::Vector3d w = pinocchio::log3(r);
+  for (int i = 0; i < 3; ++i) out[i] = w[i];
+}
+
+// ---------------------------------------------------------------- cartesian signals
+namespace {
+// geometry.matrix_to_quat for one matrix: Shepperd's method, w >= 0.
+void matrix_to_quat(const Eigen::Matrix3d& m, double* out) {
+  const double m00 = m(0, 0), m11 = m(1, 1), m22 = m(2, 2);
+  const double pivots[4] = {m00 + m11 + m22, m00, m11, m22};
+  int pick = 0;
+  for (int i = 1; i < 4; ++i)
+    if (pivots[i] > pivots[pick]) pick = i;  // np.argmax: first maximum
+  double c[4];
+  switch (pick) {
+    case 0:
+      c[0] = m(2, 1) - m(1, 2), c[1] = m(0, 2) - m(2, 0), c[2] = m(1, 0) - m(0, 1), c[3] = 1 + m00 + m11 + m22;
+      break;
+    case 1:
+      c[0] = 1 + m00 - m11 - m22, c[1] = m(0, 1) + m(1, 0), c[2] = m(0, 2) + m(2, 0), c[3] = m(2, 1) - m(1, 2);
+      break;
+    case 2:
+      c[0] = m(0, 1) + m(1, 0), c[1] = 1 - m00 + m11 - m22, c[2] = m(1, 2) + m(2, 1), c[3] = m(0, 2) - m(2, 0);
+      break;
+    default:
+      c[0] = m(0, 2) + m(2, 0), c[1] = m(1, 2) + m(2, 1), c[2] = 1 - m00 - m11 + m22, c[3] = m(1, 0) - m(0, 1);
+  }
+  const double norm = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  const double sign = c[3] / norm < 0 ? -1.0 : 1.0;
+  for (int i = 0; i < 4; ++i) out[i] = c[i] / norm * sign;
+}
+}  // namespace
+
+void cartesian_signals(NativeModel& nm, const double* q, const double* qd, const double* tau_ext, long samples,
+                       double* pose, double* twist, double* wrench) {
+  const pinocchio::Model& m = nm.model;
+  pinocchio::Data& d = nm.data;
+  const int n = m.nv;
+  Vector qk(n);
+  std::vector<Matrix6x, Eigen::aligned_allocator<Matrix6x>> jac(samples, Matrix6x::Zero(6, n));
+  bool square = (n == 6);
+  for (long k = 0; k < samples; ++k) {
+    for (int i = 0; i < n; ++i) qk[i] = q[k * n + i];
+    pinocchio::computeJointJacobians(m, d, qk);
+    const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m, d, nm.ee);
+    Matrix6x& J = jac[k];
+    pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, J);
+    for (int i = 0; i < 3; ++i) pose[7 * k + i] = placement.translation()[i];
+    matrix_to_quat(placement.rotation(), pose + 7 * k + 3);
+    for (int i = 0; i < 6; ++i) {
+      double t = 0.0;
+      for (int j = 0; j < n; ++j) t += J(i, j) * qd[k * n + j];
+      twist[6 * k + i] = t;
+    }
+  }
+  // tau_ext = J^T F  ->  F = (J^T)^-1 tau_ext if every J is square and |det J| > 1e-9, else least squares
+  if (square) {
+    for (long k = 0; k < samples && square; ++k) {
+      const Eigen::Matrix<double, 6, 6> J = jac[k];
+      square = std::abs(J.partialPivLu().determinant()) > 1e-9;
+    }
+  }
+  for (long k = 0; k < samples; ++k) {
+    const Eigen::MatrixXd jt = jac[k].transpose();  // (n, 6)
+    const Eigen::Map<const Vector> t(tau_ext + k * n, n);
+    Eigen::Matrix<double, 6, 1> f;
+    if (square) {
+      f = Eigen::Matrix<double, 6, 6>(jt).partialPivLu().solve(t);
+    } else {  // np.linalg.pinv(jac_t, rcond=1e-10) @ tau_ext
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(jt, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Vector& s = svd.singularValues();
+      const double cutoff = 1e-10 * (s.size() ? s.maxCoeff() : 0.0);
+      Vector ut = svd.matrixU().transpose() * t;
+      for (int i = 0; i < s.size(); ++i) ut[i] = s[i] > cutoff ? ut[i] / s[i] : 0.0;
+      f = svd.matrixV() * ut;
+    }
+    for (int i = 0; i < 6; ++i) wrench[6 * k + i] = f[i];
+  }
+}
+
+}  // namespace ilc

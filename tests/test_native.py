@@ -1,0 +1,257 @@
+"""The compiled loop (ilckit._loop) against the Python reference loop: the same trials to 1e-9."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ilckit import native
+from ilckit.control import CartesianImpedance, ComputedTorque
+from ilckit.control.dob import PAPER_CUTOFFS, DisturbanceObserver
+from ilckit.errors import ConfigError
+from ilckit.model import NominalModel
+from ilckit.references import CartesianReference, JointReference, point_to_point, sinusoid_mixture
+from ilckit.robots import typical_mismatch
+from ilckit.runner import cartesian_signals, run_trial
+from ilckit.sim.plant import Plant
+from ilckit.sim.scene import Scene, Shape
+from ilckit.sim.sensors import Sensors
+
+ATOL = 1e-9
+
+
+def assert_same(a: np.ndarray, b: np.ndarray, name: str) -> None:
+    np.testing.assert_allclose(a, b, atol=ATOL, rtol=0, err_msg=name)
+
+
+def run_both(make_plant, make_controller, reference, **kwargs):  # type: ignore[no-untyped-def]
+    """The same trial on two identically built fresh plants, Python loop then compiled loop."""
+    out = {}
+    for backend in ("python", "native"):
+        plant, controller = make_plant(), make_controller()
+        trial = run_trial(plant, controller, reference, progress=False, backend=backend, **kwargs)
+        assert trial.metadata["backend"] == backend
+        out[backend] = (trial, plant, controller)
+    (py, py_plant, py_ctrl), (nat, nat_plant, nat_ctrl) = out["python"], out["native"]
+    assert py.arrays.keys() == nat.arrays.keys()
+    for name, values in py.arrays.items():
+        assert_same(values, nat.arrays[name], name)
+    assert {k: v for k, v in py.metadata.items() if k != "backend"} == {
+        k: v for k, v in nat.metadata.items() if k != "backend"
+    }
+    # the state a following trial (in either loop) starts from
+    for attr in ("q", "qd", "_prev"):
+        assert_same(getattr(py_plant.sensors, attr), getattr(nat_plant.sensors, attr), f"sensors.{attr}")
+    assert_same(py_plant.data.qpos, nat_plant.data.qpos, "data.qpos")
+    assert_same(py_plant.data.qvel, nat_plant.data.qvel, "data.qvel")
+    assert py_plant.data.time == pytest.approx(nat_plant.data.time, abs=1e-12)
+    if getattr(py_ctrl, "dob", None) is not None:
+        for attr in ("_s1", "_s2", "_out"):
+            assert_same(getattr(py_ctrl.dob, attr), getattr(nat_ctrl.dob, attr), f"dob.{attr}")
+    return py, nat
+
+
+def test_extension_is_built() -> None:
+    assert native.available(), native.why_not(None, None, None)
+
+
+# ------------------------------------------------------------------ impedance (Panda)
+
+
+def test_panda_impedance_free_space_typical_mismatch(panda, panda_model) -> None:
+    """Sigmoid friction and mass mismatch, raw backward-difference velocity."""
+    position, rotation = panda_model.pose(panda.q_home)
+    reference = point_to_point(position, rotation, np.array([0.05, 0.15, 0.10]), 2.0, 1e-3)
+    py, _ = run_both(
+        lambda: Plant(panda, mismatch=typical_mismatch(panda, 0)), lambda: CartesianImpedance(panda_model), reference
+    )
+    assert np.ptp(py["q"], axis=0).max() > 0.1  # the arm moved
+    assert np.abs(py["term_force"]).max() > 1.0
+
+
+def test_panda_impedance_contact_feedforward_coriolis(panda, panda_model) -> None:
+    """A ball tool pressed into a table while sliding, with a feedforward wrench, Coriolis cancellation,
+    torque saturation, quantized encoders and two physics substeps."""
+    position, rotation = panda_model.pose(panda.q_home)
+    radius = 0.01
+    scene = Scene().add_table(top_height=position[2] - radius, center=(position[0], position[1]))
+    scene.add_tool(Shape("ball", "sphere", (radius,)))
+    samples = 1501
+    t = np.arange(samples) * 1e-3
+    target = np.repeat(position[None], samples, 0)
+    target[:, 2] -= 0.03
+    target[:, 1] += 0.05 * np.sin(2 * np.pi * t)
+    feedforward = np.zeros((samples, 6))
+    feedforward[:, 2] = -2.0
+    feedforward[:, 0] = 40.0 * (t > 1.2)  # large enough to saturate some joints
+    reference = CartesianReference(t, target, np.repeat(rotation[None], samples, 0), feedforward)
+
+    def plant() -> Plant:
+        return Plant(
+            panda, mismatch=typical_mismatch(panda, 0), scene=scene, sensors=Sensors(resolution=1e-5), substeps=2
+        )
+
+    py, _ = run_both(plant, lambda: CartesianImpedance(panda_model, coriolis=True), reference, q0=panda.q_home)
+    assert np.abs(py["tau_ext"]).max() > 0.5  # the table pushes back
+    assert np.any(np.abs(py["tau"]) >= panda.tau_max - 1e-12)  # saturated
+
+
+def test_redundant_panda_non_square_jacobian() -> None:
+    """All 7 Panda joints: a 6 x 7 Jacobian in the controller and least squares in cartesian_signals."""
+    from ilckit.robots import build_robot
+    from ilckit.robots.panda import JOINT7_LOCK, Q_HOME, robots_dir
+
+    root = robots_dir()
+    robot = build_robot(
+        root / "panda_description" / "urdf" / "panda.urdf",
+        name="panda7",
+        ee_frame="panda_hand_tcp",
+        lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        package_dirs={"example-robot-data/robots": root},
+        q_home=np.r_[Q_HOME, JOINT7_LOCK],
+    )
+    model = NominalModel(robot)
+    position, rotation = model.pose(robot.q_home)
+    reference = point_to_point(position, rotation, np.array([0.0, 0.1, 0.05]), 1.2, 1e-3)
+    py, _ = run_both(lambda: Plant(robot), lambda: CartesianImpedance(model), reference)
+    tau_ext = np.random.default_rng(1).standard_normal(py["q"].shape)
+    expected = cartesian_signals(model, py["q"], py["qd"], tau_ext)
+    got = native.cartesian_signals(model, py["q"], py["qd"], tau_ext)
+    for name in ("pose", "twist", "wrench_ext"):
+        assert_same(expected[name], got[name], name)
+
+
+# ------------------------------------------------------------------ computed torque (RA605)
+
+
+def ra605_reference(ra605, duration: float = 1.5) -> JointReference:  # type: ignore[no-untyped-def]
+    base = sinusoid_mixture(ra605.q_home, duration, 1e-3)
+    t = base.t
+    offset = 1e-3 * np.sin(2 * np.pi * 1.5 * t)[:, None] * np.ones(ra605.dof)
+    feedforward = 0.5 * np.cos(2 * np.pi * t)[:, None] * np.linspace(1.0, 2.0, ra605.dof)
+    return JointReference(t=t, q=base.q, qd=base.qd, qdd=base.qdd, offset=offset, feedforward=feedforward)
+
+
+@pytest.mark.parametrize("with_dob", [False, True], ids=["ct", "ct+dob"])
+def test_ra605_computed_torque_noise_typical_mismatch(ra605, ra605_model, with_dob: bool) -> None:
+    """Viscous, Coulomb, mass and armature mismatch plus torque noise; robot encoders; r and u_ILC."""
+    mismatch = dataclasses.replace(typical_mismatch(ra605, 0), torque_noise=0.5, torque_offset=0.2, seed=3)
+
+    def controller() -> ComputedTorque:
+        dob = DisturbanceObserver(PAPER_CUTOFFS, 1e-3) if with_dob else None
+        return ComputedTorque(ra605_model, dob=dob)
+
+    py, _ = run_both(lambda: Plant(ra605, mismatch=mismatch), controller, ra605_reference(ra605))
+    assert np.abs(py["term_u_dob"]).max() > 0 if with_dob else not np.any(py["term_u_dob"])
+
+
+@pytest.mark.parametrize(
+    "sensors",
+    [Sensors(resolution=2e-4, velocity_cutoff=40.0), Sensors(resolution=None, velocity_cutoff="exact")],
+    ids=["quantized+lowpass", "exact"],
+)
+def test_ra605_sensor_modes(ra605, ra605_model, sensors: Sensors) -> None:
+    mismatch = dataclasses.replace(typical_mismatch(ra605, 1), torque_noise=0.3)
+    run_both(
+        lambda: Plant(ra605, mismatch=mismatch, sensors=sensors),
+        lambda: ComputedTorque(ra605_model, dob=DisturbanceObserver(PAPER_CUTOFFS, 1e-3)),
+        ra605_reference(ra605, 1.2),
+    )
+
+
+def test_successive_trials_mix_backends(ra605, ra605_model) -> None:
+    """Noise continues the plant's stream across trials, whichever loop ran the previous one."""
+    mismatch = dataclasses.replace(typical_mismatch(ra605, 0), torque_noise=0.5)
+    reference = ra605_reference(ra605, 1.2)
+    trials = {}
+    for order in (("python", "python"), ("native", "python"), ("python", "native")):
+        plant, controller = Plant(ra605, mismatch=mismatch), ComputedTorque(ra605_model, dob=DisturbanceObserver())
+        trials[order] = [run_trial(plant, controller, reference, progress=False, backend=b) for b in order]
+    for order in (("native", "python"), ("python", "native")):
+        for a, b in zip(trials[("python", "python")], trials[order], strict=True):
+            for name in ("q", "tau", "tau_ext", "term_u_dob"):
+                assert_same(a[name], b[name], name)
+
+
+# ------------------------------------------------------------------ what is refused, and the glue
+
+
+def simple_setup(panda, panda_model):  # type: ignore[no-untyped-def]
+    position, rotation = panda_model.pose(panda.q_home)
+    reference = point_to_point(position, rotation, np.array([0.0, 0.05, 0.0]), 1.2, 1e-3)
+    return Plant(panda), CartesianImpedance(panda_model), reference
+
+
+def test_wrenches_and_unknown_controllers_are_refused(panda, panda_model) -> None:
+    plant, controller, reference = simple_setup(panda, panda_model)
+    assert native.supports(plant, controller, None)
+    assert not native.supports(plant, controller, lambda t: np.zeros(6))
+    assert "callable" in native.why_not(plant, controller, lambda t: np.zeros(6))
+    assert not native.supports(plant, controller, np.zeros(6))
+    assert native.why_not(plant, controller, np.zeros(6))
+
+    class Tweaked(CartesianImpedance):
+        pass
+
+    assert "Tweaked" in native.why_not(plant, Tweaked(panda_model), None)
+    with pytest.raises(ConfigError, match="callable"):
+        run_trial(plant, controller, reference, wrench=lambda t: np.zeros(6), backend="native", progress=False)
+    trial = run_trial(plant, controller, reference, wrench=lambda t: np.zeros(6), progress=False)
+    assert trial.metadata["backend"] == "python"  # auto falls back
+    assert run_trial(plant, controller, reference, progress=False).metadata["backend"] == "native"
+
+
+def test_a_changed_nominal_model_is_refused(panda) -> None:
+    model = NominalModel(panda)
+    plant, controller = Plant(panda), CartesianImpedance(model)
+    assert native.supports(plant, controller, None)
+    model.model.armature = model.model.armature + 0.1
+    assert "changed" in native.why_not(plant, controller, None)
+
+
+def test_progress_is_reported_and_its_errors_propagate(panda, panda_model) -> None:
+    plant, controller, reference = simple_setup(panda, panda_model)
+    samples = len(reference.t)
+    controller.start(reference, samples)
+    plant.reset(panda.q_home, periods=samples)
+    arrays = [np.empty((samples, plant.n)) for _ in range(5)]
+    seen: list[int] = []
+    native.run_loop(plant, controller, samples, *arrays, progress=seen.append)
+    assert seen == list(range(0, samples, samples // 50))
+
+    def fail(k: int) -> None:
+        if k > 100:
+            raise KeyError("stop")
+
+    plant.reset(panda.q_home, periods=samples)
+    with pytest.raises(KeyError, match="stop"):
+        native.run_loop(plant, controller, samples, *arrays, progress=fail)
+
+
+def test_mujoco_errors_raise_as_in_python(panda, panda_model) -> None:
+    import mujoco
+
+    plant, controller, reference = simple_setup(panda, panda_model)
+    plant.model.opt.integrator = 17  # mj_step calls mju_error
+    for backend in ("python", "native"):
+        with pytest.raises(mujoco.FatalError, match="invalid integrator"):
+            run_trial(plant, controller, reference, backend=backend, progress=False)
+    plant, controller, reference = simple_setup(panda, panda_model)
+    assert run_trial(plant, controller, reference, progress=False).metadata["backend"] == "native"
+
+
+def test_cartesian_signals(panda, panda_model) -> None:
+    rng = np.random.default_rng(0)
+    q = panda.q_home + 0.3 * rng.standard_normal((300, panda.dof))
+    qd, tau_ext = rng.standard_normal((2, 300, panda.dof))
+    expected = cartesian_signals(panda_model, q, qd, tau_ext)
+    got = native.cartesian_signals(panda_model, q, qd, tau_ext)
+    for name in ("pose", "twist", "wrench_ext"):
+        assert_same(expected[name], got[name], name)
+    q[5] = 0.0  # a singular configuration (wrist): least squares for every sample
+    expected = cartesian_signals(panda_model, q, qd, tau_ext)
+    got = native.cartesian_signals(panda_model, q, qd, tau_ext)
+    for name in ("pose", "twist", "wrench_ext"):
+        np.testing.assert_allclose(expected[name], got[name], atol=1e-7, rtol=0, err_msg=name)
