@@ -23,13 +23,14 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    from ilckit.cli import check, learn, simulate
+    from ilckit.cli import check, learn, reproduce, simulate
 
     parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     simulate.add_parsers(sub)
     learn.add_parsers(sub)
     check.add_parsers(sub)
+    reproduce.add_parsers(sub)
     return parser
 
 

@@ -64,6 +64,7 @@ def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray,
 
 
 def _advance(values: np.ndarray, lead: int) -> np.ndarray:
+    """values(k + lead); the last ``lead`` samples, with nothing measured ahead, hold the last one."""
     return np.vstack([values[lead:], np.repeat(values[-1:], lead, axis=0)]) if lead else values
 
 

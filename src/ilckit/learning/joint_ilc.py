@@ -137,6 +137,9 @@ class JointILC(LearningLaw):
             b, a = self.inverse(j)
             # the inverse is biproper after removing the delay: lfilter with matched lengths
             out[:, j] = signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced[:, j])
+        if self.lead:
+            # the last `lead` samples have no measured error ahead of them: hold the last learned value
+            out[-self.lead :] = out[-self.lead - 1]
         return out
 
     def robust_filter(self, values: np.ndarray) -> np.ndarray:

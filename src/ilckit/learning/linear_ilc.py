@@ -73,10 +73,13 @@ def design_filters(
 
 
 def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
-    """G~^-1 e: the error advanced by the lead (last sample repeated), through A / N~."""
+    """G~^-1 e: the error advanced by the lead, through A / N~; the last ``lead`` samples hold."""
     advanced = np.concatenate([error[filters.lead :], np.repeat(error[-1:], filters.lead)])
     b, a = filters.inverse
-    return signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced)
+    out = signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced)
+    if filters.lead:
+        out[-filters.lead :] = out[-filters.lead - 1]  # no measured error ahead of the last samples: hold
+    return out
 
 
 class QLILC(LearningLaw):

@@ -1,0 +1,49 @@
+"""``ilckit reproduce NAME --out DIR [--json]``: the papers' experiments in simulation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ilckit.cli.common import check_output_dir
+from ilckit.errors import ConfigError
+
+#: Experiments by name; those without a function are not rebuilt yet.
+NAMES = ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit", "irlc-vs-ilc", "dob-ilc-table1")
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run one experiment (or all available) and write its numbers, plots and REPORT.md."""
+    from ilckit.reproduce import EXPERIMENTS, write_report
+
+    check_output_dir(args.out, "out")
+    names = [n for n in NAMES if n in EXPERIMENTS] if args.name == "all" else [args.name]
+    for name in names:
+        if name not in EXPERIMENTS:
+            available = ", ".join(EXPERIMENTS)
+            raise ConfigError(
+                f"reproduce: '{name}' is not rebuilt in this version of ilckit yet; available: {available}"
+            )
+    out = Path(args.out)
+    kwargs = {"iterations": args.iterations} if args.iterations is not None else {}
+    results = {
+        name: EXPERIMENTS[name](out / name, progress=not args.quiet and not args.json, **kwargs) for name in names
+    }
+    report = write_report(out, results)
+    if args.json:
+        print(json.dumps(results[names[0]] if len(names) == 1 else results))
+    else:
+        print(f"wrote {report}")
+    return 0
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``reproduce``."""
+    p = sub.add_parser("reproduce", help="rebuild a paper's experiment in simulation and report it beside the paper")
+    p.add_argument("name", choices=(*NAMES, "all"), help="experiment")
+    p.add_argument("--out", required=True, help="output folder (numbers, plots, REPORT.md)")
+    p.add_argument("--iterations", type=int, help="learning iterations (default: the experiment's)")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reproduce)

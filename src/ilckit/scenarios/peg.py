@@ -1,0 +1,170 @@
+"""Peg-in-hole with the Panda (IRLC paper, Sec. IV-B), rebuilt in simulation.
+
+Geometry (all lengths in metres; reasons in brackets):
+
+- Table top at z = 0 with the robot's base on it.
+- A block with a cylindrical hole centred at ``HOLE_XY`` = (0.55, 0.0): the TCP Jacobian's
+  condition number there is 18 with the hand pointing down [well conditioned, in front of
+  the robot]. Top face at ``TOP_Z`` = 0.083 [puts the inserted TCP at z = 0.10].
+- The hole: radius ``PEG_RADIUS + CLEARANCE`` = 10.75 mm, ``HOLE_DEPTH`` = 30 mm, built from
+  ``SEGMENTS`` = 24 boxes whose inner faces are tangent to that circle [MuJoCo has no
+  boolean geometry; 24 sides keep the polygon within 0.9 % of the circle], 30 mm thick,
+  on a solid bottom.
+- The peg: a cylinder of radius ``PEG_RADIUS`` = 10 mm and length 60 mm, 0.05 kg, its tip
+  ``PEG_TIP`` = 45 mm below the TCP [15 mm held between the fingers]. Radial clearance
+  ``CLEARANCE`` = 0.75 mm [the issue's 0.5-1 mm range, the prototype's value].
+- Friction peg/block 0.3 [steel on aluminium, dry].
+
+Plant: Gaz et al.'s sigmoid joint friction (which the impedance controller does not
+compensate), rotor inertia ``ARMATURE`` (estimated N^2 Jm; not public for the Panda)
+that the controller does not know, link masses within +-10 % (seeded) and the peg's mass.
+
+Demonstration (imitating a hand-guided motion): 0.3 s at rest at (0.50, -0.10, 0.17);
+a 2.2 s minimum-jerk approach to 15 mm above the hole's top face (tip at z = TOP_Z + 0.015);
+a 1.0 s pause; a 1.5 s minimum-jerk descent to ``INSERT_DEPTH`` = 28 mm below the top face;
+1.0 s holding. 6 s in all; the orientation stays pointing down.
+
+Success: at the end the peg tip is at least ``SUCCESS_DEPTH`` = 25 mm below the top face,
+and before the tip entered the hole the peg never pressed the top face: the vertical
+external force, averaged over 20 ms to drop the impact spike, stayed below
+``TOP_FORCE`` = 5 N while the tip was above TOP_Z - 2 mm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ilckit.control import CartesianImpedance
+from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+from ilckit.geometry import quat_to_matrix
+from ilckit.model import NominalModel
+from ilckit.references import CartesianReference, minimum_jerk
+from ilckit.robots import get_robot
+from ilckit.robots.panda import GAZ_FRICTION
+from ilckit.scenarios.base import Scenario
+from ilckit.sim.mismatch import Mismatch
+from ilckit.sim.plant import Plant
+from ilckit.sim.scene import Scene, Shape
+from ilckit.trial import Trial
+
+HOLE_XY = (0.55, 0.0)
+TOP_Z = 0.083
+PEG_RADIUS = 0.010
+PEG_LENGTH = 0.060
+PEG_TIP = 0.045
+PEG_MASS = 0.05
+CLEARANCE = 0.00075
+HOLE_DEPTH = 0.030
+SEGMENTS = 24
+WALL = 0.030
+FRICTION = 0.3
+INSERT_DEPTH = 0.028
+SUCCESS_DEPTH = 0.025
+TOP_FORCE = 5.0
+ARMATURE = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1)  # [kg m^2], estimate
+START = (0.50, -0.10, 0.17)
+#: TCP orientation (base <- TCP) with the hand pointing down, as at the Panda's home.
+DOWN = np.array([[math.sqrt(0.5), -math.sqrt(0.5), 0.0], [-math.sqrt(0.5), -math.sqrt(0.5), 0.0], [0.0, 0.0, -1.0]])
+
+
+def hole_scene(clearance: float = CLEARANCE) -> Scene:
+    """The table, the block with its hole, and the peg on the tool."""
+    scene = Scene(floor=False)
+    scene.add_table(top_height=0.0, half_size=(0.4, 0.4), center=(0.5, 0.0))
+    radius = PEG_RADIUS + clearance
+    half_height = HOLE_DEPTH / 2
+    tangential = radius * math.tan(math.pi / SEGMENTS) + 1e-4  # neighbours overlap slightly: no gaps
+    friction = (FRICTION, 0.005, 0.0001)
+    for i in range(SEGMENTS):
+        angle = 2 * math.pi * i / SEGMENTS
+        center = radius + WALL / 2
+        pos = (HOLE_XY[0] + center * math.cos(angle), HOLE_XY[1] + center * math.sin(angle), TOP_Z - half_height)
+        size = (WALL / 2, tangential + WALL * math.tan(math.pi / SEGMENTS), half_height)
+        scene.add(
+            Shape(f"hole_wall_{i}", "box", size, pos, (0.0, 0.0, angle), friction=friction, rgba=(0.7, 0.7, 0.75, 1))
+        )
+    base_height = TOP_Z - HOLE_DEPTH
+    outer = radius + WALL
+    scene.add_box(
+        "block_base", (outer, outer, base_height / 2), (HOLE_XY[0], HOLE_XY[1], base_height / 2), friction=friction
+    )
+    scene.add_tool(Shape("peg", "cylinder", (PEG_RADIUS, PEG_LENGTH / 2), (0.0, 0.0, PEG_TIP - PEG_LENGTH / 2),
+                         friction=friction, rgba=(0.8, 0.5, 0.2, 1), mass=PEG_MASS))  # fmt: skip
+    return scene
+
+
+def demonstration(dt: float = 1e-3) -> CartesianReference:
+    """The kinesthetic-like demonstration xi_R (see the module docstring)."""
+    rest, approach, pause, descent, hold = 0.3, 2.2, 1.0, 1.5, 1.0
+    t = np.arange(int(round((rest + approach + pause + descent + hold) / dt)) + 1) * dt
+    above = np.array([HOLE_XY[0], HOLE_XY[1], TOP_Z + 0.015 + PEG_TIP])
+    inside = np.array([HOLE_XY[0], HOLE_XY[1], TOP_Z - INSERT_DEPTH + PEG_TIP])
+    s1 = minimum_jerk((t - rest) / approach)[:, None]
+    s2 = minimum_jerk((t - rest - approach - pause) / descent)[:, None]
+    position = np.asarray(START) + s1 * (above - np.asarray(START)) + s2 * (inside - above)
+    return CartesianReference(t, position, np.repeat(DOWN[None], len(t), 0))
+
+
+def tip_positions(model: NominalModel, trial: Trial) -> np.ndarray:
+    """True peg-tip positions of a trial from its true joints and the kinematics, (N, 3)."""
+    poses, _ = model.pose_trajectory(trial["q_true"])
+    rotation = quat_to_matrix(poses[:, 3:])
+    return poses[:, :3] + rotation[:, :, 2] * PEG_TIP
+
+
+def make_success(model: NominalModel):  # type: ignore[no-untyped-def]
+    """The success predicate of the module docstring, on a trial."""
+
+    def success(trial: Trial) -> bool:
+        tip = tip_positions(model, trial)
+        inserted = tip[-1, 2] <= TOP_Z - SUCCESS_DEPTH
+        window = max(int(round(0.02 / trial.dt)), 1)
+        force_z = np.convolve(trial["wrench_ext"][:, 2], np.ones(window) / window, mode="same")
+        above = tip[:, 2] > TOP_Z - 0.002
+        struck = bool(np.any(force_z[above] > TOP_FORCE))
+        return bool(inserted and not struck)
+
+    return success
+
+
+def peg_in_hole(
+    *,
+    seed: int = 0,
+    stiffness: object = PAPER_STIFFNESS,
+    damping: object = PAPER_DAMPING,
+    friction: str = "sigmoid",
+    clearance: float = CLEARANCE,
+    dt: float = 1e-3,
+    substeps: int = 2,
+) -> Scenario:
+    """The peg-in-hole scenario; ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` or ``none``."""
+    robot = get_robot("panda")
+    model = NominalModel(robot)
+    rng = np.random.default_rng(seed)
+    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
+    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()} if friction == "sigmoid" else None
+    from ilckit.robots.panda import GAZ_LINEAR_FRICTION
+
+    coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6]) if friction == "coulomb" else None
+    mismatch = Mismatch(
+        mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, coulomb=coulomb, seed=seed
+    )
+    plant = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
+    desired = demonstration(dt)
+    controller = CartesianImpedance(model, stiffness, damping, dt=dt)
+    q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
+    parameters = {
+        "hole_xy_m": HOLE_XY, "top_face_z_m": TOP_Z, "peg_radius_m": PEG_RADIUS, "radial_clearance_m": clearance,
+        "hole_depth_m": HOLE_DEPTH, "peg_length_m": PEG_LENGTH, "peg_tip_below_tcp_m": PEG_TIP, "peg_mass_kg": PEG_MASS,
+        "friction_coefficient": FRICTION, "joint_friction": friction, "armature_kg_m2": ARMATURE, "mass_spread": 0.1,
+        "insert_depth_m": INSERT_DEPTH, "success_depth_m": SUCCESS_DEPTH, "top_face_force_N": TOP_FORCE,
+        "demonstration_s": float(desired.t[-1]), "physics_substeps": substeps, "seed": seed,
+    }  # fmt: skip
+
+    def tip_depth(trial: Trial) -> np.ndarray:
+        return TOP_Z - tip_positions(model, trial)[:, 2]
+
+    return Scenario("peg-in-hole", plant, controller, desired, make_success(model), q0, parameters, tip_depth)

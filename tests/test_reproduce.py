@@ -1,0 +1,59 @@
+"""Reproductions: the DOB paper's Table 1 on the simulated RA605 (shortened here; full run marked slow)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ilckit import cli
+from ilckit.reproduce import reproduce_dob_table1
+
+ROWS = ("CT", "CT+DOB", "CT+DOB+Ctrl-ILC", "CT+DOB+Cmd-ILC")
+
+
+def check_contract(summary: dict, iterations: int) -> None:
+    assert set(ROWS) <= set(summary["rows"])
+    for row in ROWS:
+        assert len(summary["rows"][row]["rms_deg"]) == 6 and len(summary["rows"][row]["max_deg"]) == 6
+    for key in ("ctrl-ilc", "cmd-ilc"):
+        history = summary["rms_per_iteration_deg"][key]
+        assert len(history) == iterations + 1 and all(len(r) == 6 for r in history)
+    # iteration 0 of both ILC runs is CT+DOB itself (same seed, same plant)
+    np.testing.assert_allclose(
+        summary["rms_per_iteration_deg"]["ctrl-ilc"][0], summary["rows"]["CT+DOB"]["rms_deg"], rtol=1e-12
+    )
+
+
+def test_table1_shortened(tmp_path) -> None:
+    """3 s trials, 2 iterations: the RMS ordering CT > CT+DOB > CT+DOB+ILC already holds on every joint."""
+    summary = reproduce_dob_table1(tmp_path, iterations=2, duration=3.0, progress=False)
+    check_contract(summary, 2)
+    assert all(summary["checks"]["rms_ordering_per_joint"])
+    assert all(
+        (tmp_path / name).stat().st_size > 10_000 for name in ("dob_fig8_errors.png", "dob_fig7_rms_per_iteration.png")
+    )
+
+
+def test_reproduce_cli_json_and_report(capsys, tmp_path) -> None:
+    code = cli.main(["reproduce", "dob-ilc-table1", "--out", str(tmp_path), "--json", "--iterations", "1"])
+    out, _ = capsys.readouterr()
+    assert code == 0
+    check_contract(json.loads(out), 1)
+    report = (tmp_path / "REPORT.md").read_text()
+    assert "Table 1" in report and "(0.174)" in report  # the paper's CT RMS of joint 3 beside ours
+
+
+def test_experiments_not_rebuilt_yet_fail_clearly(capsys, tmp_path) -> None:
+    code = cli.main(["reproduce", "irlc-snap-fit", "--out", str(tmp_path)])
+    _, err = capsys.readouterr()
+    assert code == 2 and "not rebuilt" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_table1_full(tmp_path) -> None:
+    """10 s trials, 5 iterations, as the paper compares."""
+    summary = reproduce_dob_table1(tmp_path, progress=False)
+    check_contract(summary, 5)
+    assert all(summary["checks"]["rms_ordering_per_joint"])
