@@ -57,3 +57,35 @@ def test_table1_full(tmp_path) -> None:
     summary = reproduce_dob_table1(tmp_path, progress=False)
     check_contract(summary, 5)
     assert all(summary["checks"]["rms_ordering_per_joint"])
+
+
+IRLC_KEYS = {
+    "iterations_to_success",
+    "success",
+    "V",
+    "dV",
+    "final_position_error_mm",
+    "peak_contact_force_N",
+    "settings",
+}
+
+
+def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
+    """One iteration of each IRLC experiment: the keys other tools read, one entry per iteration."""
+    for name in ("irlc-peg-in-hole", "irlc-impedance-change"):
+        code = cli.main(["reproduce", name, "--out", str(tmp_path / name), "--json", "--iterations", "1", "--quiet"])
+        out, _ = capsys.readouterr()
+        assert code == 0
+        summary = json.loads(out)
+        for key in ("paper_law", "recommended"):
+            assert IRLC_KEYS <= set(summary[key])
+            assert len(summary[key]["success"]) == 1 and summary[key]["success"][0] in (True, False)
+            assert summary[key]["iterations_to_success"] in (None, 0)
+    code = cli.main(
+        ["reproduce", "irlc-vs-ilc", "--out", str(tmp_path / "vs"), "--json", "--iterations", "1", "--quiet"]
+    )
+    summary = json.loads(capsys.readouterr()[0])
+    assert code == 0 and {"irlc", "ilc", "identified"} <= set(summary)
+    for key in ("irlc", "ilc"):
+        assert {"iterations_to_success", "success", "mean_force_change_N"} <= set(summary[key])
+    assert [f["dof"] for f in summary["identified"]] == ["x", "y", "z", "rx", "ry", "rz"]

@@ -159,7 +159,18 @@ def table1_markdown(summary: dict[str, object]) -> str:
     return "\n".join(lines) + "\n\nEach cell: ilckit (paper), degrees.\n"
 
 
-EXPERIMENTS: dict[str, Callable[..., dict[str, object]]] = {"dob-ilc-table1": reproduce_dob_table1}
+def _experiments() -> dict[str, Callable[..., dict[str, object]]]:
+    from ilckit.reproduce_irlc import reproduce_impedance_change, reproduce_irlc_vs_ilc, reproduce_peg_in_hole
+
+    return {
+        "irlc-peg-in-hole": reproduce_peg_in_hole,
+        "irlc-impedance-change": reproduce_impedance_change,
+        "irlc-vs-ilc": reproduce_irlc_vs_ilc,
+        "dob-ilc-table1": reproduce_dob_table1,
+    }
+
+
+EXPERIMENTS: dict[str, Callable[..., dict[str, object]]] = _experiments()
 
 
 def _paragraph_table1(summary: dict[str, object]) -> str:
@@ -193,6 +204,18 @@ def write_report(out: Path, results: dict[str, dict[str, object]]) -> Path:
         "# ilckit reproduction report\n",
         "Every number is from the simulation in this folder; the paper's value is in brackets.\n",
     ]
+    from ilckit.reproduce_irlc import irlc_markdown
+
+    titles = {
+        "irlc-peg-in-hole": "IRLC paper, Sec. IV-B: peg-in-hole",
+        "irlc-impedance-change": "IRLC paper, Sec. IV-B-2: changed impedance",
+        "irlc-snap-fit": "IRLC paper, Sec. IV-C: snap-fit",
+        "irlc-vs-ilc": "IRLC paper, Sec. IV-B-1: IRLC against Q/L ILC",
+    }
+    for name, title in titles.items():
+        if name in results:
+            parts.append(f"## {title}\n")
+            parts.append(irlc_markdown(name, results[name], out))
     if "dob-ilc-table1" in results:
         summary = results["dob-ilc-table1"]
         parts.append("## DOB paper, Table 1: RA605 joint tracking (iteration 5 for the ILC rows)\n")

@@ -87,6 +87,8 @@ class Session:
         out_dir: Run directory; None keeps everything in memory only.
         q0: Initial joint positions of every trial.
         on_iteration: Called with each summary row as it is written (progress).
+        first_reference: What trial 0 commands, if not ``desired`` (e.g. a reference learned
+            in an earlier run, for a warm start).
     """
 
     def __init__(
@@ -100,12 +102,14 @@ class Session:
         out_dir: str | Path | None = None,
         q0: np.ndarray | None = None,
         on_iteration: Callable[[dict[str, object]], None] | None = None,
+        first_reference: CartesianReference | JointReference | None = None,
     ) -> None:
         self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
         self.rules = rules or StopRules()
         self.out_dir = None if out_dir is None else Path(out_dir)
         self.q0 = q0
         self.on_iteration = on_iteration
+        self.first_reference = first_reference
 
     def _trial_path(self, i: int) -> Path:
         assert self.out_dir is not None
@@ -114,7 +118,7 @@ class Session:
     def run(self, *, resume: bool = False) -> SessionResult:
         """Run (or continue) the session; see the module docstring."""
         rows: list[dict[str, object]] = []
-        reference: CartesianReference | JointReference = self.desired
+        reference: CartesianReference | JointReference = self.first_reference or self.desired
         previous: Trial | None = None
         first: Trial | None = None
         start = 0
@@ -213,7 +217,7 @@ class Session:
                 break  # a line cut by a kill: that iteration reruns
         rows = [r for i, r in enumerate(rows) if r.get("iteration") == i and self._trial_path(i).exists()]
         summary.write_text("".join(json.dumps(r) + "\n" for r in rows))
-        reference: CartesianReference | JointReference = self.desired
+        reference: CartesianReference | JointReference = self.first_reference or self.desired
         previous = first = None
         for row in rows:
             trial = Trial.load(self._trial_path(int(row["iteration"])))  # type: ignore[arg-type]

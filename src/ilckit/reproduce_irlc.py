@@ -1,0 +1,348 @@
+"""The IRLC paper's experiments in simulation: learning runs, their numbers and their plots."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ilckit.learning.base import LearningLaw  # noqa: E402
+from ilckit.progress import Progress  # noqa: E402
+from ilckit.scenarios.base import Scenario  # noqa: E402
+from ilckit.session import Session, StopRules  # noqa: E402
+from ilckit.trial import Trial  # noqa: E402
+
+
+@dataclasses.dataclass
+class LearningRun:
+    """One law's run on one scenario: the summary rows and where its trials are."""
+
+    name: str
+    rows: list[dict[str, object]]
+    run_dir: Path
+    settings: dict[str, object]
+
+    def trial(self, i: int) -> Trial:
+        """The recorded trial of iteration ``i``."""
+        return Trial.load(self.run_dir / f"trial_{i:03d}.npz")
+
+    @property
+    def success(self) -> list[bool]:
+        """Success of each iteration, iteration 0 first."""
+        return [bool(r["success"]) for r in self.rows]
+
+    @property
+    def iterations_to_success(self) -> int | None:
+        """The first successful iteration, or None."""
+        return next((i for i, s in enumerate(self.success) if s), None)
+
+    def summary(self) -> dict[str, object]:
+        """The JSON contract of one law in ``ilckit reproduce ... --json``."""
+        return {
+            "iterations_to_success": self.iterations_to_success,
+            "success": self.success,
+            "V": [r.get("V") for r in self.rows],
+            "dV": [r.get("dV") for r in self.rows],
+            "final_position_error_mm": [r["final_position_error_mm"] for r in self.rows],
+            "peak_contact_force_N": [r["peak_contact_force_N"] for r in self.rows],
+            "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in self.rows],
+            "max_step": [r["max_step"] for r in self.rows],
+            "settings": self.settings,
+        }
+
+
+def run_learning(
+    scenario: Scenario, law: LearningLaw, iterations: int, run_dir: Path, *, label: str, progress: bool = True,
+    start: object = None,
+) -> LearningRun:  # fmt: skip
+    """Run ``law`` on ``scenario`` for ``iterations`` trials into ``run_dir`` (fresh), all iterations kept."""
+    import shutil
+
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    bar = Progress(iterations, label, enabled=progress)
+    rules = StopRules(max_iterations=iterations, success=scenario.success, divergence_factor=1e9)
+    session = Session(
+        scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
+        on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
+    )  # fmt: skip
+    result = session.run()
+    bar.close()
+    return LearningRun(label, result.rows, run_dir, law.settings())
+
+
+def plot_insertion(runs: list[LearningRun], path: Path, *, zoom: tuple[float, float] | None = None) -> Path:
+    """TCP position per axis against the demonstration for each iteration (cf. IRLC Figs. 3, 8, 10)."""
+    fig, axes = plt.subplots(3, len(runs), figsize=(6 * len(runs), 8), sharex=True, squeeze=False)
+    for col, run in enumerate(runs):
+        count = len(run.rows)
+        for i in range(count):
+            trial = run.trial(i)
+            color = plt.cm.viridis(i / max(count - 1, 1))
+            for row, axis in enumerate("xyz"):
+                ax = axes[row, col]
+                if i == 0:
+                    ax.plot(trial.t, 1000 * trial["ref_pose"][:, row], "k--", lw=1.2, label="desired xi_R")
+                ax.plot(
+                    trial.t,
+                    1000 * trial["pose"][:, row],
+                    color=color,
+                    lw=1,
+                    label=f"iter {i}" + (" ok" if run.success[i] else ""),
+                )
+                ax.set_ylabel(f"{axis} [mm]")
+        axes[0, col].set_title(run.name)
+        axes[0, col].legend(fontsize=7, ncol=2)
+        if zoom is not None:
+            axes[0, col].set_xlim(*zoom)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_indices(runs: list[LearningRun], path: Path) -> Path:
+    """V, Delta V and the peak contact force per iteration (cf. IRLC Figs. 5, 11)."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for run in runs:
+        it = range(len(run.rows))
+        if run.rows[0].get("V") is not None:
+            axes[0].plot(it, [r["V"] for r in run.rows], "o-", label=run.name)
+            axes[1].plot(list(it)[1:], [r["dV"] for r in run.rows[1:]], "s-", label=run.name)
+        axes[2].semilogy(it, [max(float(r["peak_contact_force_N"]), 1e-3) for r in run.rows], "o-", label=run.name)  # type: ignore[arg-type]
+        for i, ok in enumerate(run.success):
+            if ok:
+                axes[2].plot(i, max(float(run.rows[i]["peak_contact_force_N"]), 1e-3), "g*", ms=12)  # type: ignore[arg-type]
+    axes[0].set(title="performance index V (eq. 21)", xlabel="iteration")
+    axes[1].set(title="Delta V (eq. 26)", xlabel="iteration")
+    axes[1].axhline(0, color="k", lw=0.8)
+    axes[2].set(title="peak contact force (stars: success)", xlabel="iteration", ylabel="[N]")
+    axes[2].axhline(50, color="r", lw=0.8, ls="--")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
+    """Position error norm over time per iteration (cf. Fig. 6) and ||Delta F|| at the final iteration (cf. Fig. 7)."""
+    fig, axes = plt.subplots(1, len(runs) + 1, figsize=(6 * (len(runs) + 1), 4))
+    for col, run in enumerate(runs):
+        count = len(run.rows)
+        for i in range(count):
+            trial = run.trial(i)
+            error = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
+            axes[col].plot(trial.t, error, color=plt.cm.viridis(i / max(count - 1, 1)), lw=1, label=f"iter {i}")
+        axes[col].set(title=f"{run.name}: position error norm", xlabel="time [s]", ylabel="[mm]")
+        axes[col].legend(fontsize=7, ncol=2)
+        final = run.iterations_to_success if run.iterations_to_success is not None else count - 1
+        first, last = run.trial(0), run.trial(final)
+        delta = np.linalg.norm(last["term_force"] - first["term_force"], axis=1)
+        axes[-1].plot(last.t, delta, lw=1, label=f"{run.name}, iteration {final}: mean {delta.mean():.1f} N")
+    axes[-1].set(title="||Delta F|| at the final iteration (vs iteration 0)", xlabel="time [s]", ylabel="[N]")
+    axes[-1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+#: The paper's IRLC settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92.
+PAPER_LAW: dict[str, object] = {"beta": 0.5, "r_gain": [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]}
+#: ilckit's recommended IRLC settings (see the learning section of the README).
+RECOMMENDED: dict[str, object] = {**PAPER_LAW, "error_rate": "full", "contact_threshold": 10.0, "lowpass_hz": 3.0}
+#: The paper's figures for the report.
+PAPER_FIGURES = {
+    "irlc-peg-in-hole": {"iterations_to_success": 2},
+    "irlc-impedance-change": {"further_iterations": 3},
+    "irlc-snap-fit": {"iterations_to_success": 8},
+    "irlc-vs-ilc": {
+        "irlc_iterations_to_success": 2, "ilc_iterations_to_success": 14, "irlc_mean_force_change_N": 4.4,
+        "ilc_mean_force_change_N": 21.2, "identified_position": (3.78, 0.64), "identified_orientation": (2.58, 1.44),
+    },
+}  # fmt: skip
+
+
+def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
+    from ilckit.learning import IRLC
+
+    controller = scenario.controller
+    return IRLC(controller.stiffness, controller.damping, **settings)  # type: ignore[attr-defined,arg-type]
+
+
+def reproduce_peg_in_hole(
+    out: Path, *, iterations: int = 10, progress: bool = True, seed: int = 0
+) -> dict[str, object]:
+    """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
+    from ilckit.scenarios import peg_in_hole
+
+    out.mkdir(parents=True, exist_ok=True)
+    runs = []
+    for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
+        scenario = peg_in_hole(seed=seed)
+        runs.append(
+            run_learning(scenario, _irlc(scenario, settings), iterations, out / key, label=key, progress=progress)
+        )
+    summary: dict[str, object] = {run.name: run.summary() for run in runs}
+    summary["parameters"] = peg_in_hole(seed=seed).parameters
+    summary["plots"] = [
+        str(plot_insertion(runs, out / "peg_fig3_positions.png", zoom=(3.0, 6.0))),
+        str(plot_indices(runs, out / "peg_fig5_V_dV_force.png")),
+    ]
+    return summary
+
+
+def reproduce_impedance_change(
+    out: Path, *, iterations: int = 10, progress: bool = True, seed: int = 0
+) -> dict[str, object]:
+    """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
+    from ilckit.scenarios import peg_in_hole
+
+    out.mkdir(parents=True, exist_ok=True)
+    runs = []
+    stiffness, damping = (200.0, 200.0, 200.0, 15.0, 15.0, 15.0), (70.0, 70.0, 70.0, 10.0, 10.0, 10.0)
+    for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
+        base = peg_in_hole(seed=seed)
+        learned = run_learning(
+            base, _irlc(base, settings), iterations, out / f"{key}_before", label=f"{key} (K 150)", progress=progress
+        )
+        last = learned.trial(len(learned.rows) - 1)
+        start = _irlc(base, settings).update(last).reference
+        scenario = peg_in_hole(seed=seed, stiffness=stiffness, damping=damping)
+        runs.append(
+            run_learning(
+                scenario, _irlc(scenario, settings), iterations, out / key, label=key, progress=progress, start=start
+            )
+        )
+    summary: dict[str, object] = {run.name: run.summary() for run in runs}
+    summary["parameters"] = {
+        "stiffness": stiffness,
+        "damping": damping,
+        "start": "each law's reference after its peg-in-hole run",
+    }
+    summary["plots"] = [str(plot_insertion(runs, out / "impedance_fig8_positions.png", zoom=(3.5, 6.0)))]
+    return summary
+
+
+def reproduce_irlc_vs_ilc(
+    out: Path, *, iterations: int = 15, progress: bool = True, seed: int = 0
+) -> dict[str, object]:
+    """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||."""
+    from ilckit.learning import QLILC
+    from ilckit.scenarios import peg_in_hole
+
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = peg_in_hole(seed=seed)
+    irlc = run_learning(scenario, _irlc(scenario, PAPER_LAW), iterations, out / "irlc", label="irlc", progress=progress)
+    ilc_law = QLILC()
+    ilc = run_learning(peg_in_hole(seed=seed), ilc_law, iterations, out / "ilc", label="ilc", progress=progress)
+    summary: dict[str, object] = {}
+    for run in (irlc, ilc):
+        final = run.iterations_to_success if run.iterations_to_success is not None else len(run.rows) - 1
+        summary[run.name] = {
+            "iterations_to_success": run.iterations_to_success,
+            "success": run.success,
+            "mean_force_change_N": float(run.rows[final].get("mean_force_change_from_0_N", 0.0)),  # type: ignore[arg-type]
+            "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in run.rows],
+            "settings": run.settings,
+        }
+    fits = ilc_law.fits or []
+    summary["identified"] = [
+        {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "excited": f.excited}
+        for d, f in zip(("x", "y", "z", "rx", "ry", "rz"), fits, strict=False)
+    ]
+    summary["criterion_margin"] = ilc_law.criterion() if fits else None
+    summary["plots"] = [str(plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]
+    return summary
+
+
+def _first(value: int | None, count: int) -> str:
+    return f"iteration {value}" if value is not None else f"none in {count} iterations"
+
+
+def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
+    paper_value = PAPER_FIGURES[name].get("further_iterations", PAPER_FIGURES[name].get("iterations_to_success"))
+    target = "further iterations to success" if name == "irlc-impedance-change" else "first successful iteration"
+    lines = [
+        f"| | {target} | success per iteration | peak contact force per iteration [N] | final position error [mm] |",
+        "|---|---|---|---|---|",
+    ]
+    for key in ("paper_law", "recommended"):
+        s = summary[key]  # type: ignore[index]
+        ok = "".join("x" if v else "." for v in s["success"])
+        forces = ", ".join(f"{f:.0f}" for f in s["peak_contact_force_N"])
+        errors = ", ".join(f"{e:.1f}" for e in s["final_position_error_mm"])
+        first = _first(s["iterations_to_success"], len(s["success"]))
+        lines.append(f"| {key} | {first} (paper: {paper_value}) | `{ok}` | {forces} | {errors} |")
+    paper_law, recommended = summary["paper_law"], summary["recommended"]  # type: ignore[index]
+    dv = [d for d in paper_law["dV"][1:] if d is not None]
+    options = ", ".join(f"{k}={v}" for k, v in RECOMMENDED.items() if k not in PAPER_LAW)
+    first_paper = _first(paper_law["iterations_to_success"], len(paper_law["success"]))
+    first_recommended = _first(recommended["iterations_to_success"], len(recommended["success"]))
+    text = (
+        f"First success with the paper's law: {first_paper} (paper: {paper_value}); Delta V < 0 at "
+        f"{sum(d < 0 for d in dv)} of {len(dv)} iterations. First success with the recommended settings "
+        f"({options}): {first_recommended}; largest peak contact force "
+        f"{max(recommended['peak_contact_force_N']):.0f} N, against {max(paper_law['peak_contact_force_N']):.0f} N "
+        "with the paper's law. "
+    )
+    zsteps = [abs(step[2]) for step in paper_law["max_step"]]
+    if max(zsteps) > 0.005 and not all(paper_law["success"][-3:]):
+        text += (
+            "While the peg is blocked on the top face, the paper's law keeps integrating the blocked error: the "
+            f"reference moves up to {1000 * max(zsteps):.1f} mm deeper per failed trial (windup), which presses the "
+            "peg onto the face and drives the contact forces up. "
+        )
+    return [*lines, "\n" + text + "\n"]
+
+
+def _vs_section(summary: dict[str, object]) -> list[str]:
+    paper = PAPER_FIGURES["irlc-vs-ilc"]
+    lines = [
+        "| method | first success (paper) | mean ||Delta F|| at the final iteration [N] (paper) |",
+        "|---|---|---|",
+    ]
+    for key in ("irlc", "ilc"):
+        s = summary[key]  # type: ignore[index]
+        first = _first(s["iterations_to_success"], len(s["success"]))
+        force = f"{s['mean_force_change_N']:.1f} ({paper[f'{key}_mean_force_change_N']})"
+        lines.append(f"| {key} | {first} ({paper[f'{key}_iterations_to_success']}) | {force} |")
+    fits = ", ".join(
+        f"{f['dof']}: wn {f['wn']:.2f} rad/s, delta {f['delta']:.2f}"
+        + ("" if f["excited"] else " (not moved: paper value)")
+        for f in summary["identified"]  # type: ignore[attr-defined]
+    )
+    lines.append(
+        f"\nIdentified G_c(s) from iteration 0 before the first contact ({fits}); "
+        "paper: 3.78 rad/s, 0.64 (position), 2.58 rad/s, 1.44 (orientation).\n"
+    )
+    lines.append(
+        "\nOn an exactly known linear plant, plant-inversion Q/L ILC removes the tracking error in one iteration "
+        "(tests/test_linear_ilc.py), so in simulation it learns fast wherever the robot behaves like G_c; what "
+        "slows it on contact-rich insertion is what the linear model leaves out: stiction, the coupling between "
+        "axes, and contact, which the Q/L law treats as tracking error to invert. The paper's ordering (IRLC 2, "
+        "ILC 14 iterations) depends on these and on the H(z) choice, which the paper does not give.\n"
+    )
+    return lines
+
+
+def irlc_markdown(name: str, summary: dict[str, object], out: Path) -> str:
+    """The report section of one IRLC experiment: a table beside the paper, plots, one paragraph."""
+    lines = _vs_section(summary) if name == "irlc-vs-ilc" else _irlc_section(name, summary)
+    for plot in summary.get("plots", []):  # type: ignore[attr-defined]
+        lines.append(f"![{Path(plot).stem}]({Path(plot).relative_to(out)})\n")
+    return "\n".join(lines) + "\n"
