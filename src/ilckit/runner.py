@@ -78,7 +78,7 @@ def run_trial(
     plant.reset(q0, periods=samples)
 
     q, qd, tau, q_true, tau_ext = (np.empty((samples, n)) for _ in range(5))
-    sensors, data = plant.sensors, plant.data
+    sensors = plant.sensors
     torque, step = controller.torque, plant.step
     constant_wrench = None if wrench is None or callable(wrench) else np.asarray(wrench, dtype=float)
     t = reference.t
@@ -96,7 +96,7 @@ def run_trial(
             plant.set_external_wrench(constant_wrench if constant_wrench is not None else wrench(t[k]))  # type: ignore[operator]
         q[k] = sensors.q
         qd[k] = sensors.qd
-        q_true[k] = data.qpos
+        q_true[k] = plant.q_true
         tau_k = torque(sensors.q, sensors.qd, k)
         tau[k] = tau_k
         step(tau_k, k)

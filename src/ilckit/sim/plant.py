@@ -71,15 +71,16 @@ class Plant:
         self._noise = np.zeros((0, n))
         self._external = np.zeros(n)  # J^T F of the applied external wrench this period
         self._base = np.zeros(n)
-        self._jacp = np.zeros((3, n))
+        self._jacp = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
         self._disturbance = self._offset.copy()
         self._friction = np.zeros(n)
         if self._sigmoid is not None:
             self._phi2phi3 = self._sigmoid[1] * self._sigmoid[2]
-        # views into MjData, fetched once (attribute access costs more than the arithmetic)
-        self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied
-        self._qpos, self._qvel = self.data.qpos, self.data.qvel
-        self._jacr = np.zeros((3, n))
+        # Views into MjData, fetched once (attribute access costs more than the arithmetic).
+        # The robot's joints come first; scene bodies with joints (fixtures) add DOFs after them.
+        self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied[:n]
+        self._qpos, self._qvel = self.data.qpos[:n], self.data.qvel[:n]
 
     def reset(self, q0: np.ndarray, qd0: np.ndarray | None = None, *, periods: int = 0) -> None:
         """Put the robot at ``q0`` [rad] (velocity ``qd0``) and draw noise for ``periods`` periods.
@@ -92,8 +93,8 @@ class Plant:
             raise ConfigError(f"q0 = {q0.tolist()}: expected {self.n} finite joint positions [rad]")
         qd0 = np.zeros(self.n) if qd0 is None else np.asarray(qd0, dtype=float)
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = q0
-        self.data.qvel[:] = qd0
+        self._qpos[:] = q0
+        self._qvel[:] = qd0
         mujoco.mj_forward(self.model, self.data)
         self.sensors.reset(q0, qd0)
         if np.any(self._noise_std > 0) and periods > 0:
@@ -110,7 +111,7 @@ class Plant:
             self._disturbance[:] = self._offset
             return
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.ee_site)
-        self._external[:] = self._jacp.T @ wrench[:3] + self._jacr.T @ wrench[3:]
+        self._external[:] = self._jacp[:, : self.n].T @ wrench[:3] + self._jacr[:, : self.n].T @ wrench[3:]
         np.add(self._offset, self._external, out=self._disturbance)
 
     def step(self, tau: np.ndarray, k: int = 0) -> None:
@@ -143,12 +144,12 @@ class Plant:
     @property
     def q_true(self) -> np.ndarray:
         """True joint positions [rad] (a view; copy to keep)."""
-        return self.data.qpos
+        return self._qpos
 
     @property
     def tau_ext(self) -> np.ndarray:
         """Joint torques from contacts and the applied external wrench [N m], (n,), new array."""
-        return self.data.qfrc_constraint + self._external
+        return self.data.qfrc_constraint[: self.n] + self._external
 
     def tcp_pose_true(self) -> tuple[np.ndarray, np.ndarray]:
         """True TCP position [m] and rotation (base <- TCP) from the simulator."""

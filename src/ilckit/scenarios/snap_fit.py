@@ -1,0 +1,180 @@
+"""Snap-fit assembly of a switch with the Panda (IRLC paper, Sec. IV-C), rebuilt in simulation.
+
+The switch is a box held below the hand: 30 mm (x) by 20 mm (y) by 40 mm (z), its bottom
+``SWITCH_TIP`` = 45 mm below the TCP, with two lateral tabs (2 mm out, 4 mm high) on its
++-x faces, 10 mm above its bottom [the emergency-stop switch of the paper, Fig. 9].
+
+The fixture, centred at ``FIXTURE_XY`` (the peg-in-hole's well-conditioned spot), is a
+rectangular socket 0.8 mm wider than the switch on each side [a sliding fit], with two
+latch pawls, one on each +-x side. A pawl is a body on a horizontal slide joint pushed
+inwards by a spring (``LATCH_STIFFNESS`` = 3000 N/m, preload ``LATCH_PRELOAD`` = 3 N) and
+stopped by a joint limit where it overlaps the tab's path by ``LATCH_OVERLAP`` = 1.5 mm; its
+upper edge is a 45 degree ramp. Pushing the tabs down the ramps drives both pawls out; the
+needed insertion force is 2 (F_preload + k x)(1 + mu) / (1 - mu) at full deflection with
+mu = 0.2, about 2 x 7.5 x 1.5 = 22 N at its peak and 13 N at first touch [the issue's
+10-20 N range]. Once the tabs pass below the pawls, the springs snap the pawls back over
+them and the switch is held.
+
+Success: both tabs latched, i.e. at the end the tabs are below the pawls' lower edge
+(``LATCH_DEPTH`` below the socket's top) by at least 1 mm. The plant and demonstration
+timing are those of the peg-in-hole (:mod:`ilckit.scenarios.peg`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ilckit.control import CartesianImpedance
+from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+from ilckit.geometry import quat_to_matrix
+from ilckit.model import NominalModel
+from ilckit.references import CartesianReference, minimum_jerk
+from ilckit.robots import get_robot
+from ilckit.robots.panda import GAZ_FRICTION
+from ilckit.scenarios.base import Scenario
+from ilckit.scenarios.peg import ARMATURE, DOWN, START
+from ilckit.sim.mismatch import Mismatch
+from ilckit.sim.plant import Plant
+from ilckit.sim.scene import Scene, Shape
+from ilckit.trial import Trial
+
+FIXTURE_XY = (0.55, 0.0)
+TOP_Z = 0.083
+SWITCH_HALF = (0.015, 0.010, 0.020)
+SWITCH_TIP = 0.045
+SWITCH_MASS = 0.08
+TAB_OUT, TAB_HALF_HEIGHT, TAB_ABOVE_BOTTOM = 0.002, 0.002, 0.010
+FIT = 0.0008
+SOCKET_DEPTH = 0.035
+LATCH_STIFFNESS = 3000.0
+LATCH_PRELOAD = 3.0
+LATCH_OVERLAP = 0.0015
+LATCH_DEPTH = 0.018
+RAMP = np.pi / 4  # the pawls' ramp angle [rad]
+FRICTION = 0.2
+INSERT_DEPTH = 0.032
+TAB_FROM_TIP = TAB_ABOVE_BOTTOM
+
+
+def _geom(
+    name: str, size: tuple[float, ...], pos: tuple[float, ...], euler: tuple[float, ...] = (0.0, 0.0, 0.0)
+) -> str:
+    fmt = " ".join
+    return (
+        f'<geom name="{name}" type="box" size="{fmt(map(str, size))}" pos="{fmt(map(str, pos))}" '
+        f'euler="{fmt(map(str, euler))}" contype="2" conaffinity="5" condim="3" solref="0.002 1" '
+        f'friction="{FRICTION} 0.005 0.0001" rgba="0.7 0.7 0.75 1"/>'
+    )
+
+
+def fixture_xml() -> str:
+    """The fixture as one MJCF body, aligned with the switch (rotated -45 deg about z like the hand).
+
+    Fixture frame: x along the tabs (the TCP's x axis), y along the TCP's y axis, origin at
+    the socket's top centre.
+    """
+    half_depth = SOCKET_DEPTH / 2
+    inner_x = SWITCH_HALF[0] + TAB_OUT + 0.0005  # the socket clears the tabs
+    inner_y = SWITCH_HALF[1] + FIT
+    floor = (TOP_Z - SOCKET_DEPTH) / 2  # half height of the floor block under the socket
+    geoms = [
+        _geom("socket_py", (inner_x + 0.02, 0.005, half_depth), (0.0, inner_y + 0.005, -half_depth)),
+        _geom("socket_ny", (inner_x + 0.02, 0.005, half_depth), (0.0, -inner_y - 0.005, -half_depth)),
+        _geom("socket_px", (0.005, inner_y, half_depth), (inner_x + 0.015, 0.0, -half_depth)),
+        _geom("socket_nx", (0.005, inner_y, half_depth), (-inner_x - 0.015, 0.0, -half_depth)),
+        _geom("socket_floor", (inner_x + 0.02, inner_y + 0.01, floor), (0.0, 0.0, -SOCKET_DEPTH - floor)),
+    ]  # fmt: skip
+    pawls = []
+    for side, label in ((1, "p"), (-1, "n")):
+        inner_rest = SWITCH_HALF[0] + TAB_OUT - LATCH_OVERLAP  # inner face of the pawl at rest
+        x = side * (inner_rest + 0.005)  # body centre: the pawl is 10 mm wide in x
+        z = -LATCH_DEPTH + 0.004  # its lower edge LATCH_DEPTH below the top
+        spring = LATCH_PRELOAD / LATCH_STIFFNESS
+        pawls.append(
+            f'<body name="pawl_{label}" pos="{x} 0 {z}">'
+            f'<joint name="pawl_{label}" type="slide" axis="{side} 0 0" range="0 0.008" limited="true" '
+            f'stiffness="{LATCH_STIFFNESS}" springref="{-spring}" damping="2" armature="0.001"/>'
+            '<inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>'
+            + _geom(f"pawl_{label}_body", (0.005, 0.008, 0.004), (0.0, 0.0, 0.0))
+            # the 45 degree ramp: a box rotated about y, its face sloping down towards the axis
+            + _geom(f"pawl_{label}_ramp", (0.0035, 0.008, 0.0035), (-side * 0.0015, 0, 0.0035), (0, side * RAMP, 0))
+            + "</body>"
+        )  # fmt: skip
+    return (
+        f'<body name="fixture" pos="{FIXTURE_XY[0]} {FIXTURE_XY[1]} {TOP_Z}" euler="0 0 {-np.pi / 4}">'
+        + "".join(geoms) + "".join(pawls) + "</body>"
+    )  # fmt: skip
+
+
+def fixture_scene() -> Scene:
+    """Table, the socket with its two pawls, and the switch with its tabs on the tool."""
+    scene = Scene()
+    scene.add_table(top_height=0.0, half_size=(0.4, 0.4), center=(0.5, 0.0))
+    scene.extra_xml.append(fixture_xml())
+    friction = (FRICTION, 0.005, 0.0001)
+    scene.add_tool(
+        Shape(
+            "switch", "box", SWITCH_HALF, (0.0, 0.0, SWITCH_TIP - SWITCH_HALF[2]), friction=friction, mass=SWITCH_MASS
+        )
+    )
+    for side, label in ((1, "p"), (-1, "n")):
+        pos = (side * (SWITCH_HALF[0] + TAB_OUT / 2), 0.0, SWITCH_TIP - TAB_ABOVE_BOTTOM)
+        scene.add_tool(
+            Shape(f"tab_{label}", "box", (TAB_OUT / 2, SWITCH_HALF[1] * 0.8, TAB_HALF_HEIGHT), pos, friction=friction)
+        )
+    return scene
+
+
+def demonstration(dt: float = 1e-3) -> CartesianReference:
+    """As the peg-in-hole's: rest, approach to 15 mm above the socket, pause, descent, hold (6 s)."""
+    rest, approach, pause, descent, hold = 0.3, 2.2, 1.0, 1.5, 1.0
+    t = np.arange(int(round((rest + approach + pause + descent + hold) / dt)) + 1) * dt
+    above = np.array([FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z + 0.015 + SWITCH_TIP])
+    inside = np.array([FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z - INSERT_DEPTH + SWITCH_TIP])
+    s1 = minimum_jerk((t - rest) / approach)[:, None]
+    s2 = minimum_jerk((t - rest - approach - pause) / descent)[:, None]
+    position = np.asarray(START) + s1 * (above - np.asarray(START)) + s2 * (inside - above)
+    return CartesianReference(t, position, np.repeat(DOWN[None], len(t), 0))
+
+
+def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
+    """Depth of the tabs' upper edge below the socket's top per sample [m] (from the true joints)."""
+    poses, _ = model.pose_trajectory(trial["q_true"])
+    bottom = (poses[:, :3] + quat_to_matrix(poses[:, 3:])[:, :, 2] * SWITCH_TIP)[:, 2]
+    return TOP_Z - (bottom + TAB_ABOVE_BOTTOM + TAB_HALF_HEIGHT)
+
+
+def snap_fit(*, seed: int = 0, dt: float = 1e-3, substeps: int = 2) -> Scenario:
+    """The snap-fit scenario (see the module docstring)."""
+    robot = get_robot("panda")
+    model = NominalModel(robot)
+    rng = np.random.default_rng(seed)
+    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
+    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
+    mismatch = Mismatch(mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, seed=seed)
+    plant = Plant(robot, mismatch=mismatch, scene=fixture_scene(), dt=dt, substeps=substeps)
+    desired = demonstration(dt)
+    controller = CartesianImpedance(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
+    q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
+
+    def success(trial: Trial) -> bool:
+        return bool(tab_depth(model, trial)[-1] >= LATCH_DEPTH + 0.001)
+
+    parameters = {
+        "fixture_xy_m": FIXTURE_XY,
+        "socket_top_z_m": TOP_Z,
+        "switch_half_extents_m": SWITCH_HALF,
+        "switch_mass_kg": SWITCH_MASS,
+        "tab_out_m": TAB_OUT,
+        "fit_m": FIT,
+        "latch_stiffness_N_per_m": LATCH_STIFFNESS,
+        "latch_preload_N": LATCH_PRELOAD,
+        "latch_overlap_m": LATCH_OVERLAP,
+        "latch_depth_m": LATCH_DEPTH,
+        "friction": FRICTION,
+        "insert_depth_m": INSERT_DEPTH,
+        "armature_kg_m2": ARMATURE,
+        "seed": seed,
+    }
+    return Scenario("snap-fit", plant, controller, desired, success, q0, parameters, lambda tr: tab_depth(model, tr))
