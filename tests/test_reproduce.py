@@ -45,12 +45,6 @@ def test_reproduce_cli_json_and_report(capsys, tmp_path) -> None:
     assert "Table 1" in report and "(0.174)" in report  # the paper's CT RMS of joint 3 beside ours
 
 
-def test_experiments_not_rebuilt_yet_fail_clearly(capsys, tmp_path) -> None:
-    code = cli.main(["reproduce", "irlc-snap-fit", "--out", str(tmp_path)])
-    _, err = capsys.readouterr()
-    assert code == 2 and "not rebuilt" in err and len(err.strip().splitlines()) == 1
-
-
 @pytest.mark.slow
 def test_table1_full(tmp_path) -> None:
     """10 s trials, 5 iterations, as the paper compares."""
@@ -72,7 +66,7 @@ IRLC_KEYS = {
 
 def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
     """One iteration of each IRLC experiment: the keys other tools read, one entry per iteration."""
-    for name in ("irlc-peg-in-hole", "irlc-impedance-change"):
+    for name in ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit"):
         code = cli.main(["reproduce", name, "--out", str(tmp_path / name), "--json", "--iterations", "1", "--quiet"])
         out, _ = capsys.readouterr()
         assert code == 0

@@ -160,11 +160,17 @@ def table1_markdown(summary: dict[str, object]) -> str:
 
 
 def _experiments() -> dict[str, Callable[..., dict[str, object]]]:
-    from ilckit.reproduce_irlc import reproduce_impedance_change, reproduce_irlc_vs_ilc, reproduce_peg_in_hole
+    from ilckit.reproduce_irlc import (
+        reproduce_impedance_change,
+        reproduce_irlc_vs_ilc,
+        reproduce_peg_in_hole,
+        reproduce_snap_fit,
+    )
 
     return {
         "irlc-peg-in-hole": reproduce_peg_in_hole,
         "irlc-impedance-change": reproduce_impedance_change,
+        "irlc-snap-fit": reproduce_snap_fit,
         "irlc-vs-ilc": reproduce_irlc_vs_ilc,
         "dob-ilc-table1": reproduce_dob_table1,
     }

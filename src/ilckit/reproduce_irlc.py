@@ -163,8 +163,18 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
 
 #: The paper's IRLC settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92.
 PAPER_LAW: dict[str, object] = {"beta": 0.5, "r_gain": [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]}
-#: ilckit's recommended IRLC settings (see the learning section of the README).
-RECOMMENDED: dict[str, object] = {**PAPER_LAW, "error_rate": "full", "contact_threshold": 10.0, "lowpass_hz": 3.0}
+#: ilckit's recommended IRLC settings for the insertion tasks (see the README's results):
+#: beta 0.75 (just under the conditions' bound along the free-space path), translational
+#: R = K / D so that R e cancels the spring-damper part of the error, rotational R = 0.34 (the
+#: largest that satisfies condition (18) with the plant's rotational inertia at the hole), and
+#: a contact-aware update that leaks the correction back where the measured force exceeds 3 N
+#: (free motion reads 0 N; resting on a face at least 4 N), which stops the windup.
+RECOMMENDED: dict[str, object] = {
+    "beta": 0.75,
+    "r_gain": [3.0, 3.0, 3.0, 0.34, 0.34, 0.34],
+    "contact_threshold": 3.0,
+    "contact_mode": "leak",
+}
 #: The paper's figures for the report.
 PAPER_FIGURES = {
     "irlc-peg-in-hole": {"iterations_to_success": 2},
@@ -185,29 +195,43 @@ def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
 
 
 def reproduce_peg_in_hole(
-    out: Path, *, iterations: int = 10, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0
 ) -> dict[str, object]:
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
     from ilckit.scenarios import peg_in_hole
 
+    return _two_laws(
+        peg_in_hole, out, iterations=iterations, progress=progress, seed=seed, figure="peg_fig3_positions.png"
+    )
+
+
+def reproduce_snap_fit(out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0) -> dict[str, object]:
+    """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
+    from ilckit.scenarios.snap_fit import snap_fit
+
+    return _two_laws(
+        snap_fit, out, iterations=iterations, progress=progress, seed=seed, figure="snap_fig10_positions.png"
+    )
+
+
+def _two_laws(make, out: Path, *, iterations: int, progress: bool, seed: int, figure: str) -> dict[str, object]:  # type: ignore[no-untyped-def]
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
-        scenario = peg_in_hole(seed=seed)
-        runs.append(
-            run_learning(scenario, _irlc(scenario, settings), iterations, out / key, label=key, progress=progress)
-        )
+        scenario = make(seed=seed)
+        law = _irlc(scenario, settings)
+        runs.append(run_learning(scenario, law, iterations, out / key, label=key, progress=progress))
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
-    summary["parameters"] = peg_in_hole(seed=seed).parameters
+    summary["parameters"] = make(seed=seed).parameters
     summary["plots"] = [
-        str(plot_insertion(runs, out / "peg_fig3_positions.png", zoom=(3.0, 6.0))),
-        str(plot_indices(runs, out / "peg_fig5_V_dV_force.png")),
+        str(plot_insertion(runs, out / figure, zoom=(3.0, 6.0))),
+        str(plot_indices(runs, out / figure.replace("positions", "V_dV_force"))),
     ]
     return summary
 
 
 def reproduce_impedance_change(
-    out: Path, *, iterations: int = 10, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 8, progress: bool = True, seed: int = 0
 ) -> dict[str, object]:
     """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
     from ilckit.scenarios import peg_in_hole
@@ -217,8 +241,10 @@ def reproduce_impedance_change(
     stiffness, damping = (200.0, 200.0, 200.0, 15.0, 15.0, 15.0), (70.0, 70.0, 70.0, 10.0, 10.0, 10.0)
     for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
         base = peg_in_hole(seed=seed)
+        before = max(iterations, 16)  # long enough for both laws to succeed before the change
+        label = f"{key} (K 150)"
         learned = run_learning(
-            base, _irlc(base, settings), iterations, out / f"{key}_before", label=f"{key} (K 150)", progress=progress
+            base, _irlc(base, settings), before, out / f"{key}_before", label=label, progress=progress
         )
         last = learned.trial(len(learned.rows) - 1)
         start = _irlc(base, settings).update(last).reference
@@ -239,7 +265,7 @@ def reproduce_impedance_change(
 
 
 def reproduce_irlc_vs_ilc(
-    out: Path, *, iterations: int = 15, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0
 ) -> dict[str, object]:
     """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||."""
     from ilckit.learning import QLILC
@@ -306,6 +332,17 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
             "While the peg is blocked on the top face, the paper's law keeps integrating the blocked error: the "
             f"reference moves up to {1000 * max(zsteps):.1f} mm deeper per failed trial (windup), which presses the "
             "peg onto the face and drives the contact forces up. "
+        )
+    if (
+        name == "irlc-snap-fit"
+        and recommended["iterations_to_success"] is None
+        and paper_law["iterations_to_success"] is not None
+    ):
+        text += (
+            "The snap-fit needs an insertion force (13-22 N at the latch) that an impedance with K = 150 N/m only "
+            "produces when the reference runs about 0.1 m below the latch; the paper's law builds that offset by "
+            "integrating the blocked error, and the recommended contact-aware leak removes exactly that, so for a "
+            "task that must press, the paper's law (or a feedforward force) is the right choice. "
         )
     return [*lines, "\n" + text + "\n"]
 

@@ -33,8 +33,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     report = write_report(out, results)
     if args.json:
         print(json.dumps(results[names[0]] if len(names) == 1 else results))
-    else:
-        print(f"wrote {report}")
+        return 0
+    for name, summary in results.items():
+        for law in ("paper_law", "recommended", "irlc", "ilc"):
+            if law in summary:
+                first = summary[law]["iterations_to_success"]  # type: ignore[index]
+                print(
+                    f"{name} {law}: " + (f"first success at iteration {first}" if first is not None else "no success")
+                )
+        for plot in summary.get("plots", []):  # type: ignore[attr-defined]
+            print(f"  plot: {plot}")
+    print(f"wrote {report}")
     return 0
 
 

@@ -8,26 +8,61 @@ Geometry (all lengths in metres; reasons in brackets):
   the robot]. Top face at ``TOP_Z`` = 0.083 [puts the inserted TCP at z = 0.10].
 - The hole: radius ``PEG_RADIUS + CLEARANCE`` = 10.75 mm, ``HOLE_DEPTH`` = 30 mm, built from
   ``SEGMENTS`` = 24 boxes whose inner faces are tangent to that circle [MuJoCo has no
-  boolean geometry; 24 sides keep the polygon within 0.9 % of the circle], 30 mm thick,
-  on a solid bottom.
-- The peg: a cylinder of radius ``PEG_RADIUS`` = 10 mm and length 60 mm, 0.05 kg, its tip
-  ``PEG_TIP`` = 45 mm below the TCP [15 mm held between the fingers]. Radial clearance
+  boolean geometry; 24 sides keep the polygon within 0.9 % of the circle, so the radial
+  clearance is 0.75 mm at the faces and 0.84 mm at the polygon's corners], ``WALL`` = 30 mm
+  thick, on a solid bottom 2 mm below the insertion depth. No entry chamfer [a sharp edge,
+  as in the prototype calibration; a chamfer would widen the catch region].
+- The peg: a cylinder of radius ``PEG_RADIUS`` = 10 mm and length ``PEG_LENGTH`` = 60 mm,
+  ``PEG_MASS`` = 0.05 kg [aluminium: 2700 kg/m^3 x 18.8 cm^3 = 0.051 kg], its tip
+  ``PEG_TIP`` = 45 mm below the TCP [15 mm held between the fingers; the fingers' lowest
+  point stays 35 mm above the tip, so they cannot reach the block]. Radial clearance
   ``CLEARANCE`` = 0.75 mm [the issue's 0.5-1 mm range, the prototype's value].
-- Friction peg/block 0.3 [steel on aluminium, dry].
+- Friction peg/block ``FRICTION`` = 0.3 [machined aluminium on aluminium, lightly oiled;
+  dry it would be about 1].
+
+Contact model (reasons in brackets):
+
+- ``CONTACT_SOLREF`` = (0.02 s, 1.0) on the block and table [MuJoCo's default time constant.
+  The contact then acts on the peg tip like a spring of about m_eff / tc^2 = 2.5e4 N/m
+  vertically (m_eff = 10 kg, the arm's apparent mass at the tip in z with the rotor
+  inertia), the order of the structural stiffness of a lightweight arm with joint torque
+  sensors holding a peg in a parallel gripper, which is what limits a real impact. The
+  impact is resolved by the 0.5 ms physics step (peak 46 N at substeps 2, 45 N at 4, for
+  the 42 mm/s strike of trial 0) and penetrates 0.26 mm. The former 2 ms time constant was
+  at MuJoCo's resolution limit (peak 468 N at substeps 2, 369 N at 4: not converged) and
+  made the whole arm, rotor inertia included, stop within 2 ms. The impact peak scales
+  as 1/tc: 92 N at tc = 10 ms].
+- libccd for convex collisions (``Scene(native_ccd=False)``) [MuJoCo's native CCD returned, for the
+  tilted peg's rim on a wall box's top face, a contact with an upward normal next to the
+  correct downward one; the pair squeezed the peg with about 45 N each, cancelling in the
+  net force but loading the friction cones. libccd gives downward normals].
+- Contact with the boxes' buried edges (where the 24 boxes overlap) gives horizontal normals
+  on the top face at most 0.2 % of the contact force in the learning runs [checked; left].
 
 Plant: Gaz et al.'s sigmoid joint friction (which the impedance controller does not
-compensate), rotor inertia ``ARMATURE`` (estimated N^2 Jm; not public for the Panda)
-that the controller does not know, link masses within +-10 % (seeded) and the peg's mass.
+compensate; ``friction="coulomb"`` uses the same paper's linear-model Coulomb levels as
+MuJoCo friction loss, ``"none"`` none), rotor inertia ``ARMATURE`` = 0.3 kg m^2 on joints
+1-4 and 0.1 on 5-6 (estimated N^2 Jm; not public for the Panda, whose torque interface
+hides part of it; MuJoCo Menagerie uses 0.1) that the controller does not know, link masses
+and inertias within +-10 % (seeded) and the peg's mass. The rotor inertia dominates the
+plant: the Cartesian inertia at the hole rises from 10.8 to 24 kg (translation, largest
+eigenvalue) and from 2.3 to 13 kg m^2 (rotation), so the impedance K 150 / D 50 is
+underdamped (damping ratio about 0.4; 0.3-0.4 in rotation) unless joint friction adds damping.
 
 Demonstration (imitating a hand-guided motion): 0.3 s at rest at (0.50, -0.10, 0.17);
 a 2.2 s minimum-jerk approach to 15 mm above the hole's top face (tip at z = TOP_Z + 0.015);
-a 1.0 s pause; a 1.5 s minimum-jerk descent to ``INSERT_DEPTH`` = 28 mm below the top face;
+a 1.0 s pause; a 1.5 s minimum-jerk descent to ``INSERT_DEPTH`` = 28 mm below the top face
+(peak 54 mm/s; the reference tip crosses the top face at 4.13 s at 51 mm/s);
 1.0 s holding. 6 s in all; the orientation stays pointing down.
 
 Success: at the end the peg tip is at least ``SUCCESS_DEPTH`` = 25 mm below the top face,
 and before the tip entered the hole the peg never pressed the top face: the vertical
 external force, averaged over 20 ms to drop the impact spike, stayed below
-``TOP_FORCE`` = 5 N while the tip was above TOP_Z - 2 mm.
+``TOP_FORCE`` = 5 N while the tip was above TOP_Z - 2 mm [a peg resting on the face under
+the impedance presses with about 4 N and more as the reference descends; a strike peaks at
+tens of newtons]. With ``friction="coulomb"`` the external wrench also contains MuJoCo's
+joint friction-loss forces (about 5 N in free space), so that variant's force signals are
+biased until the plant reports contact forces alone.
 """
 
 from __future__ import annotations
@@ -60,6 +95,8 @@ HOLE_DEPTH = 0.030
 SEGMENTS = 24
 WALL = 0.030
 FRICTION = 0.3
+#: MuJoCo contact (timeconst [s], damping ratio) of the block's and table's geoms (see the module docstring).
+CONTACT_SOLREF = (0.02, 1.0)
 INSERT_DEPTH = 0.028
 SUCCESS_DEPTH = 0.025
 TOP_FORCE = 5.0
@@ -71,7 +108,7 @@ DOWN = np.array([[math.sqrt(0.5), -math.sqrt(0.5), 0.0], [-math.sqrt(0.5), -math
 
 def hole_scene(clearance: float = CLEARANCE) -> Scene:
     """The table, the block with its hole, and the peg on the tool."""
-    scene = Scene(floor=False)
+    scene = Scene(floor=False, contact_solref=CONTACT_SOLREF, native_ccd=False)
     scene.add_table(top_height=0.0, half_size=(0.4, 0.4), center=(0.5, 0.0))
     radius = PEG_RADIUS + clearance
     half_height = HOLE_DEPTH / 2
@@ -162,6 +199,7 @@ def peg_in_hole(
         "friction_coefficient": FRICTION, "joint_friction": friction, "armature_kg_m2": ARMATURE, "mass_spread": 0.1,
         "insert_depth_m": INSERT_DEPTH, "success_depth_m": SUCCESS_DEPTH, "top_face_force_N": TOP_FORCE,
         "demonstration_s": float(desired.t[-1]), "physics_substeps": substeps, "seed": seed,
+        "contact_solref": CONTACT_SOLREF, "collision": "libccd (MuJoCo native CCD disabled)",
     }  # fmt: skip
 
     def tip_depth(trial: Trial) -> np.ndarray:

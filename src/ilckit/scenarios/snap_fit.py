@@ -32,7 +32,7 @@ from ilckit.references import CartesianReference, minimum_jerk
 from ilckit.robots import get_robot
 from ilckit.robots.panda import GAZ_FRICTION
 from ilckit.scenarios.base import Scenario
-from ilckit.scenarios.peg import ARMATURE, DOWN, START
+from ilckit.scenarios.peg import ARMATURE, CONTACT_SOLREF, DOWN, START
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant
 from ilckit.sim.scene import Scene, Shape
@@ -51,6 +51,7 @@ LATCH_PRELOAD = 3.0
 LATCH_OVERLAP = 0.0015
 LATCH_DEPTH = 0.018
 RAMP = np.pi / 4  # the pawls' ramp angle [rad]
+SOLREF = f"{CONTACT_SOLREF[0]} {CONTACT_SOLREF[1]}"  # the peg-in-hole's contact model (see there)
 FRICTION = 0.2
 INSERT_DEPTH = 0.032
 TAB_FROM_TIP = TAB_ABOVE_BOTTOM
@@ -62,7 +63,7 @@ def _geom(
     fmt = " ".join
     return (
         f'<geom name="{name}" type="box" size="{fmt(map(str, size))}" pos="{fmt(map(str, pos))}" '
-        f'euler="{fmt(map(str, euler))}" contype="2" conaffinity="5" condim="3" solref="0.002 1" '
+        f'euler="{fmt(map(str, euler))}" contype="2" conaffinity="5" condim="3" solref="{SOLREF}" '
         f'friction="{FRICTION} 0.005 0.0001" rgba="0.7 0.7 0.75 1"/>'
     )
 
@@ -108,7 +109,7 @@ def fixture_xml() -> str:
 
 def fixture_scene() -> Scene:
     """Table, the socket with its two pawls, and the switch with its tabs on the tool."""
-    scene = Scene()
+    scene = Scene(contact_solref=CONTACT_SOLREF, native_ccd=False)
     scene.add_table(top_height=0.0, half_size=(0.4, 0.4), center=(0.5, 0.0))
     scene.extra_xml.append(fixture_xml())
     friction = (FRICTION, 0.005, 0.0001)

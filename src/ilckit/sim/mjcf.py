@@ -43,7 +43,9 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
     """
     root = ET.Element("mujoco", model=robot.name)
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", eulerseq="xyz", balanceinertia="false")
-    ET.SubElement(root, "option", timestep=repr(timestep), integrator="implicitfast", gravity="0 0 -9.81")
+    option = ET.SubElement(root, "option", timestep=repr(timestep), integrator="implicitfast", gravity="0 0 -9.81")
+    if not scene.native_ccd:
+        ET.SubElement(option, "flag", nativeccd="disable")
     asset = ET.SubElement(root, "asset")
     world = ET.SubElement(root, "worldbody")
     if scene.floor:

@@ -49,12 +49,15 @@ class Scene:
         extra_xml: Raw MJCF ``<worldbody>`` children (for fixtures with joints).
         contact_solref: MuJoCo contact (timeconst [s], damping ratio) of world geoms.
         floor: Add a ground plane at z = 0.
+        native_ccd: Use MuJoCo's native convex collider; False selects libccd (MuJoCo 4.0's
+            native one can return a wrong-side normal for a tilted cylinder rim on a box face).
     """
 
     shapes: list[Shape] = dataclasses.field(default_factory=list)
     extra_xml: list[str] = dataclasses.field(default_factory=list)
     contact_solref: tuple[float, float] = (0.002, 1.0)
     floor: bool = False
+    native_ccd: bool = True
 
     def add(self, shape: Shape) -> Scene:
         """Add a shape and return the scene (for chaining)."""
