@@ -100,6 +100,12 @@ def plot_insertion(runs: list[LearningRun], path: Path, *, zoom: tuple[float, fl
         axes[0, col].legend(fontsize=7, ncol=2)
         if zoom is not None:
             axes[0, col].set_xlim(*zoom)
+            for row in range(3):  # fit the y range to the zoomed window
+                lines = axes[row, col].get_lines()
+                inside = [ln.get_ydata()[(ln.get_xdata() >= zoom[0]) & (ln.get_xdata() <= zoom[1])] for ln in lines]
+                lo, hi = min(v.min() for v in inside), max(v.max() for v in inside)
+                pad = 0.08 * max(hi - lo, 1.0)
+                axes[row, col].set_ylim(lo - pad, hi + pad)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     for ax in axes.ravel():
@@ -316,12 +322,15 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
         lines.append(f"| {key} | {first} (paper: {paper_value}) | `{ok}` | {forces} | {errors} |")
     paper_law, recommended = summary["paper_law"], summary["recommended"]  # type: ignore[index]
     dv = [d for d in paper_law["dV"][1:] if d is not None]
+    dv_rec = [d for d in recommended["dV"][1:] if d is not None]
     options = ", ".join(f"{k}={v}" for k, v in RECOMMENDED.items() if k not in PAPER_LAW)
     first_paper = _first(paper_law["iterations_to_success"], len(paper_law["success"]))
     first_recommended = _first(recommended["iterations_to_success"], len(recommended["success"]))
     text = (
         f"First success with the paper's law: {first_paper} (paper: {paper_value}); Delta V < 0 at "
-        f"{sum(d < 0 for d in dv)} of {len(dv)} iterations. First success with the recommended settings "
+        f"{sum(d < 0 for d in dv)} of {len(dv)} iterations "
+        f"(recommended: {sum(d < 0 for d in dv_rec)} of {len(dv_rec)}). "
+        "First success with the recommended settings "
         f"({options}): {first_recommended}; largest peak contact force "
         f"{max(recommended['peak_contact_force_N']):.0f} N, against {max(paper_law['peak_contact_force_N']):.0f} N "
         "with the paper's law. "
@@ -367,10 +376,20 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         f"\nIdentified G_c(s) from iteration 0 before the first contact ({fits}); "
         "paper: 3.78 rad/s, 0.64 (position), 2.58 rad/s, 1.44 (orientation).\n"
     )
+    ilc = summary["ilc"]  # type: ignore[index]
+    if ilc["iterations_to_success"] is None and ilc["mean_force_change_N"] > 100:
+        lines.append(
+            f"\nThe Q/L ILC diverged here (mean ||Delta F|| {ilc['mean_force_change_N']:.0f} N by its last iteration): "
+            "its "
+            "criterion (40) holds on the identified model, but the model identified from iteration 0 is not the plant. "
+            "With the rotor inertia the impedance is underdamped, the uncompensated joint friction shapes the "
+            "approach, and the best second-order fits of the free motion are far from a mass-spring-damper (see the "
+            "identified values), so the inverse amplifies what it mis-models.\n"
+        )
     lines.append(
         "\nOn an exactly known linear plant, plant-inversion Q/L ILC removes the tracking error in one iteration "
         "(tests/test_linear_ilc.py), so in simulation it learns fast wherever the robot behaves like G_c; what "
-        "slows it on contact-rich insertion is what the linear model leaves out: stiction, the coupling between "
+        "slows it on contact-rich insertion is what the linear model leaves out: joint friction, the coupling between "
         "axes, and contact, which the Q/L law treats as tracking error to invert. The paper's ordering (IRLC 2, "
         "ILC 14 iterations) depends on these and on the H(z) choice, which the paper does not give.\n"
     )

@@ -69,10 +69,19 @@ def fit_second_order(
         gain = x[2] if fit_gain else 1.0
         return simulate_second_order(wn, delta, gain, u, dt) - y0
 
-    x0 = [np.log(fallback[0]), np.log(fallback[1])] + ([1.0] if fit_gain else [])
     lower = [np.log(0.1), np.log(0.05)] + ([0.2] if fit_gain else [])
     upper = [np.log(200.0), np.log(20.0)] + ([5.0] if fit_gain else [])
-    result = optimize.least_squares(residual, x0, bounds=(lower, upper), method="trf")
+    # multi-start: the output error has local minima (an over-damped fit can mimic a slow lag)
+    starts = [(fallback[0], fallback[1])] + [(w, z) for w in (1.0, 3.0, 10.0) for z in (0.3, 0.7, 1.5)]
+    result = min(
+        (
+            optimize.least_squares(
+                residual, [np.log(w), np.log(z)] + ([1.0] if fit_gain else []), bounds=(lower, upper), method="trf"
+            )
+            for w, z in starts
+        ),
+        key=lambda r: r.cost,
+    )
     wn, delta = float(np.exp(result.x[0])), float(np.exp(result.x[1]))
     gain = float(result.x[2]) if fit_gain else 1.0
     error = float(np.sqrt(np.mean(result.fun**2)) / max(np.sqrt(np.mean((y0 - y0.mean()) ** 2)), 1e-12))
