@@ -71,3 +71,44 @@ def test_demonstration_reaches_the_insertion_depth() -> None:
     tip_z = reference.position[:, 2] - peg_module.PEG_TIP
     assert tip_z[-1] == pytest.approx(peg_module.TOP_Z - peg_module.INSERT_DEPTH, abs=1e-12)
     assert reference.t[-1] == pytest.approx(6.0)
+
+
+def test_snap_fit_latch_in_the_built_model_equals_the_documented_values() -> None:
+    """Pawl springs: 3000 N/m with a 3 N preload at their stops; the pawls overlap the tabs' path by 1.5 mm."""
+    from ilckit.scenarios import snap_fit as snap
+
+    scenario = snap.snap_fit()
+    m, d = scenario.plant.model, scenario.plant.data
+    mujoco.mj_forward(m, d)
+    for label in ("p", "n"):
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"pawl_{label}")
+        assert m.jnt_stiffness[j] == pytest.approx(snap.LATCH_STIFFNESS)
+        preload = m.jnt_stiffness[j] * (m.jnt_range[j][0] - m.qpos_spring[m.jnt_qposadr[j]])
+        assert preload == pytest.approx(snap.LATCH_PRELOAD, rel=1e-9)
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pawl_{label}_body")
+        axis = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4)])  # the fixture's x axis
+        center = d.geom_xpos[body][:2] - np.array(snap.FIXTURE_XY)
+        inner_face = abs(center @ axis) - m.geom_size[body][0]
+        tab_reach = snap.SWITCH_HALF[0] + snap.TAB_OUT
+        assert tab_reach - inner_face == pytest.approx(snap.LATCH_OVERLAP, abs=1e-12)
+
+
+def test_snap_fit_predicate_and_no_learning_fails() -> None:
+    from ilckit.scenarios import snap_fit as snap
+
+    scenario = snap.snap_fit()
+    model = scenario.controller.model
+
+    def still(depth_of_tabs: float) -> Trial:
+        bottom_z = snap.TOP_Z - depth_of_tabs - snap.TAB_ABOVE_BOTTOM - snap.TAB_HALF_HEIGHT
+        tcp = np.array([*snap.FIXTURE_XY, bottom_z]) - peg_module.DOWN[:, 2] * snap.SWITCH_TIP
+        q = model.inverse_kinematics(tcp, peg_module.DOWN, scenario.q0)
+        qs = np.repeat(q[None], 50, 0)
+        return Trial(
+            arrays={"t": np.arange(50) * 1e-3, "q": qs, "qd": 0 * qs, "tau": 0 * qs, "q_true": qs}, metadata={}
+        )
+
+    assert scenario.success(still(snap.LATCH_DEPTH + 0.003))  # tabs below the pawls: latched
+    assert not scenario.success(still(snap.LATCH_DEPTH - 0.003))  # tabs still on the ramps
+    trial = run_trial(scenario.plant, scenario.controller, scenario.desired, q0=scenario.q0, progress=False)
+    assert not scenario.success(trial)

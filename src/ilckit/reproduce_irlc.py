@@ -205,22 +205,23 @@ def reproduce_peg_in_hole(
 ) -> dict[str, object]:
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
     from ilckit.scenarios import peg_in_hole
+    from ilckit.scenarios.peg import HOLE_XY, TOP_Z
 
-    return _two_laws(
-        peg_in_hole, out, iterations=iterations, progress=progress, seed=seed, figure="peg_fig3_positions.png"
-    )
+    options = {"figure": "peg_fig3_positions.png", "lookat": (HOLE_XY[0], HOLE_XY[1], TOP_Z)}
+    return _two_laws(peg_in_hole, out, iterations=iterations, progress=progress, seed=seed, **options)
 
 
 def reproduce_snap_fit(out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0) -> dict[str, object]:
     """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
-    from ilckit.scenarios.snap_fit import snap_fit
+    from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z, snap_fit
 
-    return _two_laws(
-        snap_fit, out, iterations=iterations, progress=progress, seed=seed, figure="snap_fig10_positions.png"
-    )
+    options = {"figure": "snap_fig10_positions.png", "lookat": (FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z)}
+    return _two_laws(snap_fit, out, iterations=iterations, progress=progress, seed=seed, **options)
 
 
-def _two_laws(make, out: Path, *, iterations: int, progress: bool, seed: int, figure: str) -> dict[str, object]:  # type: ignore[no-untyped-def]
+def _two_laws(  # type: ignore[no-untyped-def]
+    make, out: Path, *, iterations: int, progress: bool, seed: int, figure: str, lookat: tuple[float, float, float]
+) -> dict[str, object]:
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
@@ -233,6 +234,11 @@ def _two_laws(make, out: Path, *, iterations: int, progress: bool, seed: int, fi
         str(plot_insertion(runs, out / figure, zoom=(3.0, 6.0))),
         str(plot_indices(runs, out / figure.replace("positions", "V_dV_force"))),
     ]
+    still = render_stills(make(seed=seed), runs, out / figure.replace("positions", "still"), lookat)
+    if still.endswith(".png"):
+        summary["plots"].append(still)  # type: ignore[attr-defined]
+    else:
+        summary["render_note"] = still
     return summary
 
 
@@ -401,4 +407,75 @@ def irlc_markdown(name: str, summary: dict[str, object], out: Path) -> str:
     lines = _vs_section(summary) if name == "irlc-vs-ilc" else _irlc_section(name, summary)
     for plot in summary.get("plots", []):  # type: ignore[attr-defined]
         lines.append(f"![{Path(plot).stem}]({Path(plot).relative_to(out)})\n")
+    if "render_note" in summary:
+        lines.append(f"({summary['render_note']})\n")
+    if "parameters" in summary:
+        lines.append("<details><summary>scenario parameters</summary>\n")
+        lines += [f"- `{k}`: {v}" for k, v in summary["parameters"].items()]  # type: ignore[attr-defined]
+        lines.append("\n</details>\n")
     return "\n".join(lines) + "\n"
+
+
+_RENDER_SCRIPT = """
+import sys
+import mujoco
+import numpy as np
+xml, poses, out = sys.argv[1], sys.argv[2], sys.argv[3]
+lookat = [float(v) for v in sys.argv[4:7]]
+model = mujoco.MjModel.from_xml_path(xml)
+data = mujoco.MjData(model)
+renderer = mujoco.Renderer(model, 360, 480)
+camera = mujoco.MjvCamera()
+camera.lookat[:] = lookat
+camera.distance, camera.azimuth, camera.elevation = 0.32, 135.0, -20.0
+saved = np.load(poses)
+images = []
+for q in saved["q"]:
+    data.qpos[: len(q)] = q
+    mujoco.mj_forward(model, data)
+    renderer.update_scene(data, camera)
+    images.append(renderer.render().copy())
+np.save(out, np.stack(images))
+"""
+
+
+def render_stills(scenario: Scenario, runs: list[LearningRun], path: Path, lookat: tuple[float, float, float]) -> str:
+    """A rendered still of the tool at the end of iteration 0 and of the first success (cf. Figs. 4, 9).
+
+    Rendering runs in a child process with ``MUJOCO_GL=egl`` (an off-screen context; set
+    ``MUJOCO_GL=osmesa`` to use OSMesa instead). Without one it returns a note, never raises.
+    """
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    poses, titles = [], []
+    for run in runs:
+        for i, label in ((0, "iteration 0"), (run.iterations_to_success, "first success")):
+            if i is not None:
+                poses.append(run.trial(i)["q_true"][-1])
+                titles.append(f"{run.name}: {label} ({i})")
+    with tempfile.TemporaryDirectory() as tmp:
+        xml, saved, images = Path(tmp) / "scene.xml", Path(tmp) / "q.npz", Path(tmp) / "images.npy"
+        xml.write_text(scenario.plant.xml)
+        np.savez(saved, q=np.array(poses))
+        env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+        command = [sys.executable, "-c", _RENDER_SCRIPT, str(xml), str(saved), str(images), *map(str, lookat)]
+        try:
+            done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=180, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            return f"no rendered still: the renderer did not run ({exc})"
+        if done.returncode != 0 or not images.exists():
+            reason = (done.stderr.strip().splitlines() or ["unknown"])[-1]
+            return f"no rendered still: no off-screen OpenGL context here ({reason})"
+        stills = np.load(images)
+    fig, axes = plt.subplots(1, len(stills), figsize=(4 * len(stills), 3.4), squeeze=False)
+    for ax, image, title in zip(axes[0], stills, titles, strict=True):
+        ax.imshow(image)
+        ax.set_title(title, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return str(path)
