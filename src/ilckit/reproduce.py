@@ -229,6 +229,9 @@ def write_report(out: Path, results: dict[str, dict[str, object]]) -> Path:
         for plot in summary["plots"]:  # type: ignore[attr-defined]
             parts.append(f"![{Path(plot).stem}]({Path(plot).relative_to(out)})\n")
         parts.append(_paragraph_table1(summary) + "\n")
+        parts.append("<details><summary>set-up parameters</summary>\n")
+        parts += [f"- `{k}`: {v}" for k, v in summary["parameters"].items()]  # type: ignore[attr-defined]
+        parts.append("\n</details>\n")
     path = out / "REPORT.md"
     path.write_text("\n".join(parts))
     return path

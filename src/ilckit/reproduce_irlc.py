@@ -348,6 +348,12 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
             f"reference moves up to {1000 * max(zsteps):.1f} mm deeper per failed trial (windup), which presses the "
             "peg onto the face and drives the contact forces up. "
         )
+    if any(d >= 0 for d in dv_rec):
+        text += (
+            "Delta V is not negative at every iteration of the recommended settings: beta 0.75 with R = K/D lies "
+            "outside conditions (18)-(20) once the plant's rotor inertia enters M_xi, so the theorem's monotone "
+            "decrease of V is not guaranteed there; they trade it for faster success and bounded contact forces. "
+        )
     if (
         name == "irlc-snap-fit"
         and recommended["iterations_to_success"] is None
