@@ -144,3 +144,14 @@ def test_sensor_and_plant_errors(ra605) -> None:
         Plant(
             ra605, mismatch=dataclasses.replace(Mismatch(), sigmoid_friction={"phi1": (1,), "phi2": (1,), "phi3": (1,)})
         )
+
+
+def test_friction_loss_is_not_an_external_torque(ra605, ra605_model) -> None:
+    """With MuJoCo friction loss on every joint and no contact, tau_ext reads zero while qfrc_constraint does not."""
+    from ilckit.references import sinusoid_mixture
+
+    mismatch = Mismatch(coulomb=(12.0, 12.0, 8.0, 1.5, 1.2, 0.8))
+    plant = Plant(ra605, mismatch=mismatch)
+    trial = run_trial(plant, ComputedTorque(ra605_model), sinusoid_mixture(ra605.q_home, 1.5, H))
+    assert np.abs(plant.data.qfrc_constraint[:6]).max() > 0.1
+    np.testing.assert_allclose(trial["tau_ext"], 0.0, atol=1e-9)

@@ -253,6 +253,10 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
     ctrl.torque(sensors.q, sensors.qd, k, tau);
     plant_step(plant, sensors, tau, k, n);
     for (int i = 0; i < n; ++i) rec.tau_ext[row + i] = d->qfrc_constraint[i] + plant.external[i];
+    // joint friction loss is a constraint too but not an external torque: remove its rows (unit Jacobian)
+    for (int r = 0; r < d->nefc; ++r) {
+      if (d->efc_type[r] == mjCNSTR_FRICTION_DOF && d->efc_id[r] < n) rec.tau_ext[row + d->efc_id[r]] -= d->efc_force[r];
+    }
     if (progress.fn && k % progress.chunk == 0) progress.fn(progress.ctx, k);
   }
 }

@@ -73,6 +73,7 @@ class Plant:
         self._base = np.zeros(n)
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
+        self._frictionloss = bool(np.any(self.model.dof_frictionloss[:n] > 0))
         self._disturbance = self._offset.copy()
         self._friction = np.zeros(n)
         if self._sigmoid is not None:
@@ -148,8 +149,19 @@ class Plant:
 
     @property
     def tau_ext(self) -> np.ndarray:
-        """Joint torques from contacts and the applied external wrench [N m], (n,), new array."""
-        return self.data.qfrc_constraint[: self.n] + self._external
+        """Joint torques from contacts and the applied external wrench [N m], (n,), new array.
+
+        MuJoCo's joint friction loss is a constraint too; its rows (a unit Jacobian on their
+        DOF) are removed, so free motion reads zero external torque.
+        """
+        out = self.data.qfrc_constraint[: self.n] + self._external
+        if self._frictionloss:
+            d = self.data
+            rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+            ids = d.efc_id[rows]
+            keep = ids < self.n
+            np.subtract.at(out, ids[keep], d.efc_force[rows[keep]])
+        return out
 
     def tcp_pose_true(self) -> tuple[np.ndarray, np.ndarray]:
         """True TCP position [m] and rotation (base <- TCP) from the simulator."""
