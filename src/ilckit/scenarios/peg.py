@@ -60,9 +60,8 @@ and before the tip entered the hole the peg never pressed the top face: the vert
 external force, averaged over 20 ms to drop the impact spike, stayed below
 ``TOP_FORCE`` = 5 N while the tip was above TOP_Z - 2 mm [a peg resting on the face under
 the impedance presses with about 4 N and more as the reference descends; a strike peaks at
-tens of newtons]. With ``friction="coulomb"`` the external wrench also contains MuJoCo's
-joint friction-loss forces (about 5 N in free space), so that variant's force signals are
-biased until the plant reports contact forces alone.
+tens of newtons]. With ``friction="coulomb"`` the joint friction loss is not counted as an external force
+(the plant removes its constraint rows from ``tau_ext``).
 """
 
 from __future__ import annotations
