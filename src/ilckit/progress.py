@@ -24,18 +24,21 @@ class Progress:
         self.enabled = enabled
         self._start = time.perf_counter()
         self._last = -1.0
+        self._done = -1
 
     def update(self, done: int) -> None:
         """Report that ``done`` units are finished."""
         if not self.enabled:
             return
         now = time.perf_counter()
-        if now - self._last < 0.2 and done < self.total:
+        if now - self._last < 0.2 and done < self.total and done != self._done + 1:
             return
+        self._done = done
         self._last = now
         frac = min(done / self.total, 1.0)
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:3.0f}% {now - self._start:5.1f} s")
+        clear = "\033[K" if getattr(self.stream, "isatty", lambda: False)() else ""
+        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:3.0f}% {now - self._start:5.1f} s{clear}")
         self.stream.flush()
 
     def close(self) -> None:

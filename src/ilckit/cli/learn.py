@@ -106,13 +106,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
     )
     bar = Progress(args.iterations, f"learn {args.method}", enabled=not args.quiet)
 
+    unit = "mm" if setup.controller_kind == "impedance" else "mrad"
+
     def report(row: dict[str, object]) -> None:
+        error = 1000 * float(row["error_norm"])  # type: ignore[arg-type]
+        bar.label = f"learn {args.method}: iteration {row['iteration']}, RMS error {error:.2f} {unit}"
         bar.update(int(row["iteration"]) + 1)  # type: ignore[call-overload]
-        if not args.quiet:
-            print(
-                f"\n  iteration {row['iteration']}: error norm {1000 * float(row['error_norm']):.3f} (mm or mrad)",
-                end="",
-            )  # type: ignore[arg-type]
 
     session = Session(
         setup.plant, setup.controller, law, setup.reference, rules=rules, out_dir=out, on_iteration=report
