@@ -313,3 +313,10 @@ def test_contact_aware_update_stops_at_a_wall(panda, panda_model) -> None:
     paper, contact = depth["paper"], depth["contact"]
     assert paper[-1] > paper[0] + 0.01  # winds up: > 1 cm deeper than after the first update
     assert contact[-1] < contact[0] + 0.001
+
+
+def test_lowpass_does_not_leak_into_frozen_samples() -> None:
+    trial = hand_trial(11, samples=1000)
+    trial.arrays["wrench_ext"][400:600, 2] = 30.0
+    step = IRLC(K, D, beta=0.5, r_gain=R, contact_threshold=10.0, lowpass_hz=5.0).update(trial).step
+    assert np.abs(step[400:600]).max() < 1e-15 and np.abs(step[:400]).max() > 0

@@ -96,7 +96,7 @@ def test_convergence_criterion_with_paper_filters() -> None:
     """||Q (1 - z L G)||_inf per joint: ~0 on the law's own model, < 1 against the ZOH discretization."""
     for kind in ("control", "command"):
         report = JointILC(PAPER_KP, PAPER_KD, H, kind=kind).convergence()
-        assert all(v < 1e-6 for v in report.model) or kind == "command"
+        assert all(v < 1e-6 for v in report.model)  # exact inversion of the law's own model
         assert all(report.holds) and max(report.zoh) < 0.2
 
 

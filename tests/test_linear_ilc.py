@@ -111,3 +111,20 @@ def test_bad_parameters() -> None:
     law = QLILC(q_cutoff_hz=600.0, fits=[PAPER_POSITION] * 6)
     with pytest.raises(ConfigError, match="Nyquist"):
         law.design(H)
+
+
+def test_criterion_uses_g_with_its_delay() -> None:
+    """Eq. (40) margin against an independent evaluation with scipy.signal.freqz of the full ZOH G(z)."""
+    law = QLILC(fits=[PAPER_POSITION] * 6)
+    law.design(H)
+    f = law.filters[0]
+    b, a, _ = signal.cont2discrete(PAPER_POSITION.transfer_function(), H, method="zoh")
+    w = np.linspace(1e-3, 0.5 / H, 4000) * 2 * np.pi * H
+    _, g = signal.freqz(np.ravel(b), np.ravel(a), worN=w)
+    _, inv = signal.freqz(*f.inverse, worN=w)
+    _, hp = signal.freqz(*f.high_pass, worN=w)
+    _, q = signal.freqz(*f.low_pass, worN=w)
+    z = np.exp(1j * w)
+    expected = np.min(1 / np.abs(q) ** 2 - np.abs(1 - g * z**f.lead * inv * (1 - hp)))
+    assert law.criterion()[0] == pytest.approx(expected, abs=1e-9)
+    assert law.criterion()[0] == pytest.approx(0.0612, abs=5e-4)  # the paper's model: the worst point near 8 Hz

@@ -89,3 +89,13 @@ def test_stop_rules(panda, panda_model) -> None:
         StopRules(max_iterations=0)
     with pytest.raises(ConfigError, match="divergence_factor"):
         StopRules(divergence_factor=1.0)
+
+
+def test_resume_keeps_only_a_consecutive_prefix(panda, panda_model, tmp_path) -> None:
+    """A missing trial file in the middle: later rows are dropped and rerun, as if killed there."""
+    whole = session(panda, panda_model, tmp_path / "a", 3).run()
+    session(panda, panda_model, tmp_path / "b", 3).run()
+    (tmp_path / "b" / "trial_001.npz").unlink()
+    resumed = session(panda, panda_model, tmp_path / "b", 3).run(resume=True)
+    assert [r["iteration"] for r in resumed.rows] == [0, 1, 2]
+    assert [r["error_norm"] for r in resumed.rows] == [r["error_norm"] for r in whole.rows]

@@ -117,6 +117,7 @@ class Session:
 
     def run(self, *, resume: bool = False) -> SessionResult:
         """Run (or continue) the session; see the module docstring."""
+        self.law.reset()
         rows: list[dict[str, object]] = []
         reference: CartesianReference | JointReference = self.first_reference or self.desired
         previous: Trial | None = None
@@ -215,7 +216,12 @@ class Session:
                 rows.append(json.loads(line))
             except json.JSONDecodeError:
                 break  # a line cut by a kill: that iteration reruns
-        rows = [r for i, r in enumerate(rows) if r.get("iteration") == i and self._trial_path(i).exists()]
+        kept = []
+        for i, row in enumerate(rows):  # a consecutive prefix only: a gap ends what can be trusted
+            if row.get("iteration") != i or not self._trial_path(i).exists():
+                break
+            kept.append(row)
+        rows = kept
         summary.write_text("".join(json.dumps(r) + "\n" for r in rows))
         reference: CartesianReference | JointReference = self.first_reference or self.desired
         previous = first = None

@@ -4,7 +4,8 @@ Arrays (N samples, n joints):
 
 - ``t`` (N,) [s]; ``q``, ``qd`` (N, n) measured joint positions [rad] and velocities
   [rad/s]; ``tau`` (N, n) commanded torques [N m]; ``q_true`` (N, n) simulator truth;
-  ``tau_ext`` (N, n) joint torques from contacts and applied wrenches [N m];
+  ``tau_ext`` (N, n) joint torques from contacts and applied wrenches [N m], as MuJoCo
+  computed them in the last physics substep of period k (at t_k with one substep);
 - ``pose`` (N, 7) TCP (x, y, z, qx, qy, qz, qw) from the measured joints and the
   nominal kinematics, as a robot reports it; ``twist`` (N, 6) (v, omega) = J qd;
   ``wrench_ext`` (N, 6) external wrench at the TCP in the base frame, J^-T tau_ext;

@@ -93,7 +93,12 @@ class ConditionReport:
 
     @property
     def satisfied(self) -> bool:
-        """True if the per-group conditions hold for translation and rotation."""
+        """True if the per-group conditions hold for translation and rotation.
+
+        The per-group test drops the blocks of M_xi and C_xi that couple translation and
+        rotation: it is necessary, not sufficient, for Omega >= 0 of the whole 6x6 matrices
+        (``holds["whole"]``, which mixes [m] and [rad] and fails for most practical gains).
+        """
         return self.holds["translation"] and self.holds["rotation"]
 
     def as_dict(self) -> dict[str, object]:

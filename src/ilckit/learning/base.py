@@ -51,6 +51,9 @@ class LearningLaw(abc.ABC):
     def update(self, trial: Trial) -> Correction:
         """The correction for the next trial, from the record of this one."""
 
+    def reset(self) -> None:  # noqa: B027 - a hook; stateless laws have nothing to forget
+        """Forget what was learned from earlier trials (a session calls this before it starts)."""
+
     def settings(self) -> dict[str, object]:
         """The law's parameters, JSON-ready."""
         return {"method": self.name}

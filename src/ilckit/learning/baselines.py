@@ -184,6 +184,7 @@ class NormOptimalILC(LearningLaw):
             if models is None
             else [(np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))) for b, a in models]
         )
+        self._identified = models is None
         self.we, self.wu, self.wd = float(weight_error), float(weight_input), float(weight_change)
         self.target, self.tol = target, tol
 
@@ -196,6 +197,11 @@ class NormOptimalILC(LearningLaw):
             "weight_change": self.wd,
             "target": self.target,
         }
+
+    def reset(self) -> None:
+        """Forget models identified from an earlier session's first trial (given models are kept)."""
+        if self._identified:
+            self.models = None
 
     @staticmethod
     def apply(model: tuple[np.ndarray, np.ndarray], x: np.ndarray, *, transpose: bool = False) -> np.ndarray:

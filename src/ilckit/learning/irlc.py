@@ -133,6 +133,8 @@ class IRLC(LearningLaw):
         z = zeta(trial, self.r_gain, error_rate=self.error_rate)
         gain = self.beta * self.damping if self.form == "feedforward" else self.beta * self.damping / self.stiffness
         step = gain * z
+        if self.lowpass_hz is not None:  # before the contact mask, so frozen samples stay frozen
+            step = zero_phase_lowpass(step, self.lowpass_hz, trial.dt)
         cmd, ref = trial["cmd_pose"], trial["ref_pose"]
         in_contact = np.zeros(len(step), dtype=bool)
         if self.contact_threshold is not None:
@@ -142,8 +144,6 @@ class IRLC(LearningLaw):
             else:
                 offset = pose_error_series(cmd, ref)  # xi_d - xi_R
                 step[in_contact] = -self.leak * offset[in_contact]
-        if self.lowpass_hz is not None:
-            step = zero_phase_lowpass(step, self.lowpass_hz, trial.dt)
         if self.max_step is not None and self.form == "reference":
             step = np.clip(step, -self.max_step, self.max_step)
         if self.form == "feedforward":

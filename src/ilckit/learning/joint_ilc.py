@@ -201,6 +201,8 @@ class JointILC(LearningLaw):
                 bq, aq = signal.butter(self.order, self.q_cutoff[j] / (0.5 / self.dt))
                 q = np.abs(frequency_response(bq, aq, self.dt, freqs)) ** 2  # forwards and backwards
             g_model = frequency_response(*self.models[j], self.dt, freqs)
+            if self.kind == "command":  # the law models the sampled loop as z^-lead G_r_bar (see LEAD)
+                g_model = g_model * z ** (-self.lead)
             g_zoh = frequency_response(*self._zoh(j), self.dt, freqs)
             lead = z**self.lead
             model.append(float(np.max(np.abs(q * (1 + self.sign * lead * lz * g_model)))))

@@ -36,7 +36,7 @@ class QLFilters:
     """One DOF's discrete filters, all as (b, a) in powers of z^-1.
 
     Attributes:
-        plant: G(z), ZOH of G_c(s).
+        plant: G(z), ZOH of G_c(s), with its one-sample delay (b[0] = 0).
         inverse: G~^-1(z) after the lead, as (b, a) in powers of z^-1, applied to e(k + lead).
         lead: Samples of lead of the inverse (the relative degree of G~).
         high_pass: H(z).
@@ -55,9 +55,9 @@ def design_filters(
 ) -> QLFilters:
     """G(z), G~^-1, H(z) and Q(z) of one DOF (see the module docstring)."""
     num, den = fit.transfer_function()
-    b, a, _ = signal.cont2discrete((num, den), dt, method="zoh")
-    b = np.trim_zeros(np.ravel(b), "f")
-    a = np.ravel(a)
+    b_full, a, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    b_full, a = np.ravel(b_full), np.ravel(a)  # powers of z^-1; b_full[0] = 0 is G's delay
+    b = np.trim_zeros(b_full, "f")
     zeros = np.roots(b) if len(b) > 1 else np.array([])
     kept = zeros[np.abs(zeros) <= zero_radius]
     gain = b[0] * np.prod([1 - z for z in zeros if abs(z) > zero_radius]).real
@@ -69,7 +69,7 @@ def design_filters(
     high_pass = ((1 + ah) / 2 * np.array([1.0, -1.0]), np.array([1.0, -ah]))
     aq = np.exp(-2 * np.pi * q_cutoff_hz * dt)
     low_pass = (np.array([1 - aq]), np.array([1.0, -aq]))
-    return QLFilters(plant=(b, a), inverse=inverse, lead=lead, high_pass=high_pass, low_pass=low_pass)
+    return QLFilters(plant=(b_full, a), inverse=inverse, lead=lead, high_pass=high_pass, low_pass=low_pass)
 
 
 def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
@@ -108,6 +108,7 @@ class QLILC(LearningLaw):
         if fits is not None and len(fits) != 6:
             raise ConfigError(f"Q/L ILC needs 6 per-DOF models, got {len(fits)}")
         self.fits = fits
+        self._identified = fits is None
         self.filters: list[QLFilters] | None = None
         self.dt: float | None = None
 
@@ -120,6 +121,11 @@ class QLILC(LearningLaw):
             "zero_radius": self.zero_radius,
             "identified": None if self.fits is None else [dataclasses.asdict(f) for f in self.fits],
         }
+
+    def reset(self) -> None:
+        """Forget a model identified from an earlier session's first trial (given fits are kept)."""
+        if self._identified:
+            self.fits, self.filters, self.dt = None, None, None
 
     def design(self, dt: float) -> None:
         """Design the per-DOF filters for sample period ``dt`` from :attr:`fits`."""
@@ -173,7 +179,7 @@ class QLILC(LearningLaw):
             b, a = f.plant
             if plant is not None:
                 b, a, _ = signal.cont2discrete(plant[i].transfer_function(), self.dt, method="zoh")
-                b = np.trim_zeros(np.ravel(b), "f")
+                b = np.ravel(b)  # keep the leading zero: it is G's one-sample delay
             g = np.polyval(b[::-1], 1 / z) / np.polyval(np.ravel(a)[::-1], 1 / z)
             h = np.polyval(f.high_pass[0][::-1], 1 / z) / np.polyval(f.high_pass[1][::-1], 1 / z)
             inv = z**f.lead * np.polyval(f.inverse[0][::-1], 1 / z) / np.polyval(f.inverse[1][::-1], 1 / z)
