@@ -389,9 +389,12 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         "paper: 3.78 rad/s, 0.64 (position), 2.58 rad/s, 1.44 (orientation).\n"
     )
     ilc = summary["ilc"]  # type: ignore[index]
-    if ilc["iterations_to_success"] is None and ilc["mean_force_change_N"] > 100:
+    worst = max(ilc["mean_force_change_per_iteration_N"])
+    if worst > 100:
+        first = ilc["iterations_to_success"]
+        opening = f"first succeeds at iteration {first} and then diverges" if first is not None else "diverges"
         lines.append(
-            f"\nThe Q/L ILC diverged here (mean ||Delta F|| {ilc['mean_force_change_N']:.0f} N by its last iteration): "
+            f"\nThe Q/L ILC {opening} (mean ||Delta F|| up to {worst:.3g} N): "
             "its "
             "criterion (40) holds on the identified model, but the model identified from iteration 0 is not the plant. "
             "With the rotor inertia the impedance is underdamped, the uncompensated joint friction shapes the "
