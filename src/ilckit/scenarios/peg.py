@@ -76,7 +76,7 @@ from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, minimum_jerk
 from ilckit.robots import get_robot
-from ilckit.robots.panda import GAZ_FRICTION
+from ilckit.robots.panda import GAZ_FRICTION, GAZ_LINEAR_FRICTION
 from ilckit.scenarios.base import Scenario
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant
@@ -131,23 +131,54 @@ def hole_scene(clearance: float = CLEARANCE) -> Scene:
     return scene
 
 
-def demonstration(dt: float = 1e-3) -> CartesianReference:
-    """The kinesthetic-like demonstration xi_R (see the module docstring)."""
+def insertion_demonstration(
+    target_xy: tuple[float, float], top_z: float, tool_tip: float, insert_depth: float, dt: float = 1e-3
+) -> CartesianReference:
+    """Rest at START, approach to 15 mm above ``top_z``, pause, descend ``insert_depth`` below it, hold.
+
+    Timing 0.3 + 2.2 + 1.0 + 1.5 + 1.0 = 6 s (see the module docstring); the tool's tip is
+    ``tool_tip`` below the TCP and the hand points down throughout.
+    """
     rest, approach, pause, descent, hold = 0.3, 2.2, 1.0, 1.5, 1.0
     t = np.arange(int(round((rest + approach + pause + descent + hold) / dt)) + 1) * dt
-    above = np.array([HOLE_XY[0], HOLE_XY[1], TOP_Z + 0.015 + PEG_TIP])
-    inside = np.array([HOLE_XY[0], HOLE_XY[1], TOP_Z - INSERT_DEPTH + PEG_TIP])
+    above = np.array([target_xy[0], target_xy[1], top_z + 0.015 + tool_tip])
+    inside = np.array([target_xy[0], target_xy[1], top_z - insert_depth + tool_tip])
     s1 = minimum_jerk((t - rest) / approach)[:, None]
     s2 = minimum_jerk((t - rest - approach - pause) / descent)[:, None]
     position = np.asarray(START) + s1 * (above - np.asarray(START)) + s2 * (inside - above)
     return CartesianReference(t, position, np.repeat(DOWN[None], len(t), 0))
 
 
+def demonstration(dt: float = 1e-3) -> CartesianReference:
+    """The kinesthetic-like demonstration xi_R (see the module docstring)."""
+    return insertion_demonstration(HOLE_XY, TOP_Z, PEG_TIP, INSERT_DEPTH, dt)
+
+
+def tool_point(model: NominalModel, trial: Trial, below_tcp: float) -> np.ndarray:
+    """True positions of the point ``below_tcp`` [m] along the TCP's z axis, from the true joints, (N, 3)."""
+    poses, _ = model.pose_trajectory(trial["q_true"])
+    return poses[:, :3] + quat_to_matrix(poses[:, 3:])[:, :, 2] * below_tcp
+
+
 def tip_positions(model: NominalModel, trial: Trial) -> np.ndarray:
     """True peg-tip positions of a trial from its true joints and the kinematics, (N, 3)."""
-    poses, _ = model.pose_trajectory(trial["q_true"])
-    rotation = quat_to_matrix(poses[:, 3:])
-    return poses[:, :3] + rotation[:, :, 2] * PEG_TIP
+    return tool_point(model, trial, PEG_TIP)
+
+
+def panda_mismatch(seed: int, friction: str = "sigmoid") -> Mismatch:
+    """The insertion tasks' plant: masses and inertias within +-10 %, ARMATURE, and the joint friction.
+
+    ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` (their linear model's Coulomb levels as
+    MuJoCo friction loss) or ``none``.
+    """
+    rng = np.random.default_rng(seed)
+    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
+    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()} if friction == "sigmoid" else None
+    coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6]) if friction == "coulomb" else None
+    return Mismatch(
+        mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, coulomb=coulomb, seed=seed
+    )
 
 
 def make_success(model: NominalModel):  # type: ignore[no-untyped-def]
@@ -178,16 +209,7 @@ def peg_in_hole(
     """The peg-in-hole scenario; ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` or ``none``."""
     robot = get_robot("panda")
     model = NominalModel(robot)
-    rng = np.random.default_rng(seed)
-    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
-    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()} if friction == "sigmoid" else None
-    from ilckit.robots.panda import GAZ_LINEAR_FRICTION
-
-    coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6]) if friction == "coulomb" else None
-    mismatch = Mismatch(
-        mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, coulomb=coulomb, seed=seed
-    )
+    mismatch = panda_mismatch(seed, friction)
     plant = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     controller = CartesianImpedance(model, stiffness, damping, dt=dt)

@@ -26,14 +26,11 @@ import numpy as np
 
 from ilckit.control import CartesianImpedance
 from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
-from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
-from ilckit.references import CartesianReference, minimum_jerk
+from ilckit.references import CartesianReference
 from ilckit.robots import get_robot
-from ilckit.robots.panda import GAZ_FRICTION
 from ilckit.scenarios.base import Scenario
-from ilckit.scenarios.peg import ARMATURE, CONTACT_SOLREF, DOWN, START
-from ilckit.sim.mismatch import Mismatch
+from ilckit.scenarios.peg import ARMATURE, CONTACT_SOLREF, insertion_demonstration, panda_mismatch, tool_point
 from ilckit.sim.plant import Plant
 from ilckit.sim.scene import Scene, Shape
 from ilckit.trial import Trial
@@ -128,20 +125,12 @@ def fixture_scene() -> Scene:
 
 def demonstration(dt: float = 1e-3) -> CartesianReference:
     """As the peg-in-hole's: rest, approach to 15 mm above the socket, pause, descent, hold (6 s)."""
-    rest, approach, pause, descent, hold = 0.3, 2.2, 1.0, 1.5, 1.0
-    t = np.arange(int(round((rest + approach + pause + descent + hold) / dt)) + 1) * dt
-    above = np.array([FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z + 0.015 + SWITCH_TIP])
-    inside = np.array([FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z - INSERT_DEPTH + SWITCH_TIP])
-    s1 = minimum_jerk((t - rest) / approach)[:, None]
-    s2 = minimum_jerk((t - rest - approach - pause) / descent)[:, None]
-    position = np.asarray(START) + s1 * (above - np.asarray(START)) + s2 * (inside - above)
-    return CartesianReference(t, position, np.repeat(DOWN[None], len(t), 0))
+    return insertion_demonstration(FIXTURE_XY, TOP_Z, SWITCH_TIP, INSERT_DEPTH, dt)
 
 
 def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
     """Depth of the tabs' upper edge below the socket's top per sample [m] (from the true joints)."""
-    poses, _ = model.pose_trajectory(trial["q_true"])
-    bottom = (poses[:, :3] + quat_to_matrix(poses[:, 3:])[:, :, 2] * SWITCH_TIP)[:, 2]
+    bottom = tool_point(model, trial, SWITCH_TIP)[:, 2]
     return TOP_Z - (bottom + TAB_ABOVE_BOTTOM + TAB_HALF_HEIGHT)
 
 
@@ -149,11 +138,7 @@ def snap_fit(*, seed: int = 0, dt: float = 1e-3, substeps: int = 2) -> Scenario:
     """The snap-fit scenario (see the module docstring)."""
     robot = get_robot("panda")
     model = NominalModel(robot)
-    rng = np.random.default_rng(seed)
-    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
-    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
-    mismatch = Mismatch(mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, seed=seed)
+    mismatch = panda_mismatch(seed)
     plant = Plant(robot, mismatch=mismatch, scene=fixture_scene(), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     controller = CartesianImpedance(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
