@@ -23,7 +23,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    from ilckit.cli import check, learn, reproduce, simulate
+    from ilckit.cli import check, learn, reproduce, simulate, update
 
     parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_parsers(sub)
     check.add_parsers(sub)
     reproduce.add_parsers(sub)
+    update.add_parsers(sub)
     return parser
 
 

@@ -1,0 +1,68 @@
+"""Writing the next reference: CSV on the trial's time base plus a JSON sidecar, atomically."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import ConfigError
+
+
+def sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def continuous_quaternions(poses: np.ndarray) -> np.ndarray:
+    """Poses (x, y, z, qx, qy, qz, qw) with each quaternion's sign chosen to continue the previous row's."""
+    out = np.array(poses, dtype=float)
+    for k in range(1, len(out)):
+        if out[k, 3:] @ out[k - 1, 3:] < 0:
+            out[k, 3:] *= -1.0
+    return out
+
+
+def sidecar_path(out: Path) -> Path:
+    """The JSON sidecar next to ``out`` (``next.csv`` -> ``next.json``)."""
+    return out.with_suffix(".json")
+
+
+def write_reference(
+    out: str | Path, t: np.ndarray, columns: dict[str, np.ndarray], sidecar: dict[str, object], *, force: bool
+) -> Path:
+    """Write ``t`` and the columns as CSV, and the sidecar, each to a temporary file renamed into place.
+
+    Raises:
+        ConfigError: ``out`` exists and ``force`` is False (nothing is written then).
+    """
+    out = Path(out)
+    side = sidecar_path(out)
+    for target in (out, side):
+        if target.exists() and not force:
+            raise ConfigError(f"--out '{target}' exists; pass --force to replace it, or choose another name")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    names = ["t", *columns]
+    table = np.column_stack([t, *columns.values()])
+    text = ",".join(names) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n"
+    pending = []
+    try:
+        for target, content in ((out, text), (side, json.dumps(sidecar, indent=1) + "\n")):
+            fd, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=target.parent)
+            with os.fdopen(fd, "w") as handle:
+                handle.write(content)
+            pending.append((tmp, target))
+        for tmp, target in pending:
+            os.replace(tmp, target)
+    finally:
+        for tmp, _ in pending:
+            Path(tmp).unlink(missing_ok=True)
+    return out
