@@ -135,3 +135,31 @@ def test_quaternions_renormalized_or_refused(logged, tmp_path) -> None:
     millimetres["pose"][:, :3] *= 1000
     with pytest.raises(Exception, match="millimetres"):
         read_cartesian_log(write_cartesian_log(Trial(arrays=millimetres, metadata={}), tmp_path / "mm.csv"))
+
+
+@pytest.mark.parametrize("method", ["ctrl-ilc", "cmd-ilc"])
+def test_joint_update_equals_the_in_process_law(capsys, ra605, ra605_model, tmp_path, method: str) -> None:
+    from ilckit.control import ComputedTorque, DisturbanceObserver
+    from ilckit.io.csv_log import write_joint_log
+    from ilckit.learning import JointILC
+    from ilckit.references import sinusoid_mixture
+
+    controller = ComputedTorque(ra605_model, dob=DisturbanceObserver())
+    trial = run_trial(
+        Plant(ra605, mismatch=typical_mismatch(ra605, 0)), controller, sinusoid_mixture(ra605.q_home, 2.0, 1e-3)
+    )
+    log = write_joint_log(trial, tmp_path / "joint0.csv")
+    config = tmp_path / "gains.toml"
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", method]) == 0
+    config.write_text(capsys.readouterr()[0])
+    out = tmp_path / "next.csv"
+    code = cli.main(
+        ["update", "--method", method, "--log", str(log), "--config", str(config), "--out", str(out), "--json"]
+    )
+    assert code == 0 and {"V", "dV", "max_step", "warnings"} <= set(json.loads(capsys.readouterr()[0]))
+    kind = "control" if method == "ctrl-ilc" else "command"
+    expected = JointILC(controller.kp, controller.kd, 1e-3, kind=kind).update(trial).reference
+    learned = expected.feedforward if kind == "control" else expected.offset
+    written = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(written[:, 1:], learned, atol=1e-9)

@@ -36,7 +36,26 @@ workspace_min = [-1.0, -1.0, 0.0]            # [m], base frame
 workspace_max = [1.0, 1.0, 1.3]
 """
 
-TEMPLATES = {"irlc": IRLC_TEMPLATE}
+JOINT_TEMPLATE = """# ilckit gains for `ilckit update --method {method}` (values: the DOB paper, RA605)
+# Vector values are per joint; one number applies to all.
+
+[controller]                                 # the robot's computed-torque PD gains (eq. 4)
+kp = [3600, 1600, 1225, 2500, 5625, 11025]   # [1/s^2]
+kd = [120, 80, 70, 100, 150, 210]            # [1/s]
+
+[ilc]
+q_cutoff = [20, 13, 20, 10, 13, 13]          # robust filter cut-offs [Hz], zero phase
+lead = 1                                     # samples of lead on the error
+
+[safety]
+max_step = {max_step}                        # per iteration, per joint [{unit}]
+"""
+
+TEMPLATES = {
+    "irlc": IRLC_TEMPLATE,
+    "ctrl-ilc": JOINT_TEMPLATE.format(method="ctrl-ilc", max_step=50.0, unit="rad/s^2"),
+    "cmd-ilc": JOINT_TEMPLATE.format(method="cmd-ilc", max_step=0.01, unit="rad"),
+}
 SAFETY_DEFAULTS = {
     "max_step": [0.01, 0.01, 0.01, 0.05, 0.05, 0.05],
     "workspace_min": [-1.0, -1.0, 0.0],
@@ -156,8 +175,10 @@ def cmd_update(args: argparse.Namespace) -> int:
     from ilckit.io.csv_log import read_cartesian_log
     from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path, write_reference
 
+    if args.method in ("ctrl-ilc", "cmd-ilc"):
+        return update_joint(args)
     if args.method != "irlc":
-        raise ConfigError(f"update --method {args.method}: this version updates irlc from Cartesian CSV logs only")
+        raise ConfigError(f"update --method {args.method}: this version updates irlc, ctrl-ilc and cmd-ilc")
     out = Path(args.out)
     if not args.force and (out.exists() or sidecar_path(out).exists()):
         raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
@@ -202,6 +223,60 @@ def cmd_update(args: argparse.Namespace) -> int:
         )
         for warning in warnings:
             print(f"warning: {warning}")
+    return 0
+
+
+def update_joint(args: argparse.Namespace) -> int:
+    """Control- or command-based ILC (DOB paper) from a joint log: the next u_ILC or r."""
+    from ilckit.io.csv_log import read_joint_log
+    from ilckit.io.outputs import sha256, sidecar_path, write_reference
+    from ilckit.learning import JointILC
+
+    out = Path(args.out)
+    if not args.force and (out.exists() or sidecar_path(out).exists()):
+        raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
+    config = _load_config(args.config)
+    trial = read_joint_log(args.log).trial
+    n = trial["q"].shape[1]
+    controller, ilc, safety = (config.get(k, {}) for k in ("controller", "ilc", "safety"))
+    if not all(isinstance(x, dict) for x in (controller, ilc, safety)):
+        raise ConfigError("--config: [controller], [ilc] and [safety] must be tables")
+    kp, kd = _vector(controller, "kp", n, "[controller]"), _vector(controller, "kd", n, "[controller]")  # type: ignore[arg-type]
+    if kp is None or kd is None:
+        raise ConfigError(f"--config [controller] needs kp and kd ({n} values, the robot's PD gains)")
+    kind = "control" if args.method == "ctrl-ilc" else "command"
+    cutoff = _vector(ilc, "q_cutoff", n, "[ilc]")  # type: ignore[arg-type]
+    law = JointILC(kp, kd, trial.dt, kind=kind, q_cutoff_hz=cutoff, lead=int(ilc.get("lead", 1)))  # type: ignore[union-attr]
+    correction = law.update(trial)
+    learned = correction.reference.feedforward if kind == "control" else correction.reference.offset
+    bound = _vector(safety, "max_step", n, "[safety]")  # type: ignore[arg-type]
+    bound = np.full(n, 50.0 if kind == "control" else 0.01) if bound is None else bound
+    warnings: list[str] = []
+    over = np.abs(correction.step) > bound
+    if np.any(over):
+        k, j = np.argwhere(over)[0]
+        size, when = correction.step[k, j], trial.t[k]
+        message = f"step on joint {j + 1} of {size:.4g} at t = {when:.3f} s exceeds [safety].max_step {bound[j]:.4g}"
+        if not args.clip:
+            raise ConfigError(message + "; pass --clip to clip it, or raise the bound")
+        warnings.append("clipped: " + message)
+        previous = trial["u_ilc"] if kind == "control" else trial["r"]
+        learned = previous + np.clip(correction.step, -bound, bound)
+    error = trial["q_des"] - trial["q"]
+    summary = {
+        "V": None,
+        "dV": None,
+        "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
+        "final_error": np.abs(error[-1]).tolist(),
+        "max_step": np.abs(learned - (trial["u_ilc"] if kind == "control" else trial["r"])).max(axis=0).tolist(),
+        "convergence": correction.info.get("convergence_zoh"),
+        "warnings": warnings,
+    }
+    prefix = "u" if kind == "control" else "r"
+    columns = {f"{prefix}{j + 1}": learned[:, j] for j in range(n)}
+    sidecar = {"law": law.settings(), "input": str(args.log), "input_sha256": sha256(args.log), "summary": summary}
+    write_reference(out, trial.t, columns, sidecar, force=args.force)
+    print(json.dumps(summary) if args.json else f"wrote {out} and {sidecar_path(out)}")
     return 0
 
 

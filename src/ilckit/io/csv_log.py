@@ -116,15 +116,8 @@ def _unit_quaternions(path: Path, pose: np.ndarray, label: str, warnings: list[s
     return pose
 
 
-def read_cartesian_log(path: str | Path) -> CartesianLog:
-    """Read a Cartesian trial log (see the module docstring).
-
-    Raises:
-        TrajectoryError: One message naming the file, the row or column, and the fix.
-    """
-    path = Path(path)
-    header, data = _read_table(path)
-    index = {name: i for i, name in enumerate(header)}
+def _time(path: Path, index: dict[str, int], data: np.ndarray) -> tuple[np.ndarray, float]:
+    """The time column and its mean sample period, checked increasing and uniform."""
     if "t" not in index:
         raise TrajectoryError(f"log '{path}': no 't' column; the first column should be the time [s]")
     t = data[:, index["t"]]
@@ -141,6 +134,49 @@ def read_cartesian_log(path: str | Path) -> CartesianLog:
             f"log '{path}' line {k + 3}: sample period {steps[k]:.6g} s against a mean of {h:.6g} s; "
             "resample the log to a uniform time base (or pass --resample)"
         )
+    return t, h
+
+
+def read_joint_log(path: str | Path) -> CartesianLog:
+    """Read a joint trial log.
+
+    Columns: ``t``, ``qd1..qdn`` desired, ``q1..qn`` measured, optional ``r1..rn`` (command
+    offset) or ``u1..un`` (feedforward) used in the trial [rad, rad/s^2].
+
+    Raises:
+        TrajectoryError: One message naming the file, the row or column, and the fix.
+    """
+    path = Path(path)
+    header, data = _read_table(path)
+    index = {name: i for i, name in enumerate(header)}
+    t, h = _time(path, index, data)
+    n = len([c for c in header if c.startswith("qd") and c[2:].isdigit()])
+    if n == 0:
+        raise TrajectoryError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
+    desired = _columns(path, index, data, tuple(f"qd{i}" for i in range(1, n + 1)), required=True)
+    measured = _columns(path, index, data, tuple(f"q{i}" for i in range(1, n + 1)), required=True)
+    offset = _columns(path, index, data, tuple(f"r{i}" for i in range(1, n + 1)), required=False)
+    feedforward = _columns(path, index, data, tuple(f"u{i}" for i in range(1, n + 1)), required=False)
+    zeros = np.zeros((len(t), n))
+    qd_des = np.gradient(desired, h, axis=0)  # type: ignore[arg-type]
+    arrays = {
+        "t": t, "q": measured, "qd": np.gradient(measured, h, axis=0), "tau": zeros, "q_des": desired,  # type: ignore[arg-type]
+        "qd_des": qd_des, "qdd_des": np.gradient(qd_des, h, axis=0),
+        "r": zeros if offset is None else offset, "u_ilc": zeros if feedforward is None else feedforward,
+    }  # fmt: skip
+    return CartesianLog(Trial(arrays=arrays, metadata={"source": str(path), "reference_kind": "joint", "dt": h}), [])
+
+
+def read_cartesian_log(path: str | Path) -> CartesianLog:
+    """Read a Cartesian trial log (see the module docstring).
+
+    Raises:
+        TrajectoryError: One message naming the file, the row or column, and the fix.
+    """
+    path = Path(path)
+    header, data = _read_table(path)
+    index = {name: i for i, name in enumerate(header)}
+    t, h = _time(path, index, data)
     warnings: list[str] = []
     pose = _unit_quaternions(path, _columns(path, index, data, POSE, required=True), "measured", warnings)  # type: ignore[arg-type]
     ref = _unit_quaternions(
@@ -185,6 +221,20 @@ def write_cartesian_log(trial: Trial, path: str | Path) -> Path:
     if "wrench_ext" in trial:
         for i, col in enumerate(WRENCH):
             columns[col] = trial["wrench_ext"][:, i]
+    table = np.column_stack(list(columns.values()))
+    lines = [",".join(columns)] + [",".join(repr(float(v)) for v in row) for row in table]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def write_joint_log(trial: Trial, path: str | Path) -> Path:
+    """Export a joint trial as a CSV log of :func:`read_joint_log`'s format (full double precision)."""
+    path = Path(path)
+    n = trial["q"].shape[1]
+    columns: dict[str, np.ndarray] = {"t": trial.t}
+    for prefix, name in (("qd", "q_des"), ("q", "q"), ("r", "r"), ("u", "u_ilc")):
+        for j in range(n):
+            columns[f"{prefix}{j + 1}"] = trial[name][:, j]
     table = np.column_stack(list(columns.values()))
     lines = [",".join(columns)] + [",".join(repr(float(v)) for v in row) for row in table]
     path.write_text("\n".join(lines) + "\n")
