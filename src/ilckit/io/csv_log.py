@@ -38,7 +38,7 @@ MAX_POSITION = 5.0  # [m]: larger positions look like millimetres
 
 
 @dataclasses.dataclass
-class CartesianLog:
+class TrialLog:
     """A parsed log: the trial and the warnings raised while reading it."""
 
     trial: Trial
@@ -116,6 +116,13 @@ def _unit_quaternions(path: Path, pose: np.ndarray, label: str, warnings: list[s
     return pose
 
 
+def _open(path: Path) -> tuple[list[str], dict[str, int], np.ndarray, np.ndarray, float]:
+    """Header, column index, values, time column and mean sample period of a checked log."""
+    header, data = _read_table(path)
+    index = {name: i for i, name in enumerate(header)}
+    return (header, index, data, *_time(path, index, data))
+
+
 def _time(path: Path, index: dict[str, int], data: np.ndarray) -> tuple[np.ndarray, float]:
     """The time column and its mean sample period, checked increasing and uniform."""
     if "t" not in index:
@@ -137,7 +144,7 @@ def _time(path: Path, index: dict[str, int], data: np.ndarray) -> tuple[np.ndarr
     return t, h
 
 
-def read_joint_log(path: str | Path) -> CartesianLog:
+def read_joint_log(path: str | Path) -> TrialLog:
     """Read a joint trial log.
 
     Columns: ``t``, ``qd1..qdn`` desired, ``q1..qn`` measured, optional ``r1..rn`` (command
@@ -147,9 +154,7 @@ def read_joint_log(path: str | Path) -> CartesianLog:
         TrajectoryError: One message naming the file, the row or column, and the fix.
     """
     path = Path(path)
-    header, data = _read_table(path)
-    index = {name: i for i, name in enumerate(header)}
-    t, h = _time(path, index, data)
+    header, index, data, t, h = _open(path)
     n = len([c for c in header if c.startswith("qd") and c[2:].isdigit()])
     if n == 0:
         raise TrajectoryError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
@@ -164,19 +169,17 @@ def read_joint_log(path: str | Path) -> CartesianLog:
         "qd_des": qd_des, "qdd_des": np.gradient(qd_des, h, axis=0),
         "r": zeros if offset is None else offset, "u_ilc": zeros if feedforward is None else feedforward,
     }  # fmt: skip
-    return CartesianLog(Trial(arrays=arrays, metadata={"source": str(path), "reference_kind": "joint", "dt": h}), [])
+    return TrialLog(Trial(arrays=arrays, metadata={"source": str(path), "reference_kind": "joint", "dt": h}), [])
 
 
-def read_cartesian_log(path: str | Path) -> CartesianLog:
+def read_cartesian_log(path: str | Path) -> TrialLog:
     """Read a Cartesian trial log (see the module docstring).
 
     Raises:
         TrajectoryError: One message naming the file, the row or column, and the fix.
     """
     path = Path(path)
-    header, data = _read_table(path)
-    index = {name: i for i, name in enumerate(header)}
-    t, h = _time(path, index, data)
+    header, index, data, t, h = _open(path)
     warnings: list[str] = []
     pose = _unit_quaternions(path, _columns(path, index, data, POSE, required=True), "measured", warnings)  # type: ignore[arg-type]
     ref = _unit_quaternions(
@@ -206,7 +209,7 @@ def read_cartesian_log(path: str | Path) -> CartesianLog:
         "wrench_ext": np.zeros((len(t), 6)) if wrench is None else wrench,
     }
     metadata = {"source": str(path), "reference_kind": "cartesian", "dt": h, "has_wrench": wrench is not None}
-    return CartesianLog(Trial(arrays=arrays, metadata=metadata), warnings)
+    return TrialLog(Trial(arrays=arrays, metadata=metadata), warnings)
 
 
 def write_cartesian_log(trial: Trial, path: str | Path) -> Path:

@@ -9,11 +9,13 @@ stopping them) and torque-driven by one motor each.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from ilckit.geometry import matrix_to_quat
 from ilckit.robots.base import Robot
 from ilckit.robots.urdf import Joint, Link
 from ilckit.sim.mismatch import Mismatch
@@ -25,8 +27,6 @@ def _fmt(values: object) -> str:
 
 
 def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
-    from ilckit.geometry import matrix_to_quat
-
     x, y, z, w = matrix_to_quat(rotation)
     return np.array([w, x, y, z])
 
@@ -53,7 +53,6 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
             world, "geom", name="floor", type="plane", size="2 2 0.1", contype=str(WORLD), conaffinity=str(ROBOT | TOOL)
         )
 
-    n = robot.dof
     armature = mismatch.per_joint("armature", robot.armature)
     viscous = mismatch.per_joint("viscous", robot.viscous)
     coulomb = mismatch.per_joint("coulomb", robot.coulomb)
@@ -116,8 +115,6 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
         if math.isfinite(limit):
             attrs.update(ctrllimited="true", ctrlrange=_fmt([-limit, limit]))
         ET.SubElement(actuators, "motor", attrs)
-    if n != len(robot.joint_names):  # pragma: no cover - guarded by Robot
-        raise AssertionError("joint bookkeeping")
     return ET.tostring(root, encoding="unicode")
 
 
@@ -148,7 +145,8 @@ def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch) -> None:
             ET.SubElement(
                 tool, "inertial", pos="0 0 0", mass=repr(shape.mass), diaginertia=_fmt([0.4 * shape.mass * r * r] * 3)
             )
-        attrs = _shape_attrs(dataclasses_replace_pos(shape), TOOL, WORLD, scene)
+        # the tool body carries the pose, so the geom sits at its origin
+        attrs = _shape_attrs(dataclasses.replace(shape, pos=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)), TOOL, WORLD, scene)
         ET.SubElement(tool, "geom", attrs)
     if mismatch.payload_mass > 0:
         payload = ET.SubElement(body, "body", name="payload", pos=_fmt(mismatch.payload_com))
@@ -156,10 +154,3 @@ def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch) -> None:
         ET.SubElement(
             payload, "inertial", pos="0 0 0", mass=repr(mismatch.payload_mass), diaginertia=_fmt([inertia] * 3)
         )
-
-
-def dataclasses_replace_pos(shape: Shape) -> Shape:
-    """The shape placed at its body's origin (the body carries the pose)."""
-    import dataclasses
-
-    return dataclasses.replace(shape, pos=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0))
