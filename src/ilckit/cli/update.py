@@ -1,7 +1,14 @@
 """``ilckit update`` and ``ilckit init-config``: learning between real trials.
 
-Reads one trial's log, computes the next reference with the named law, checks it against the
-``[safety]`` bounds, and writes it (CSV + JSON sidecar) for the robot's controller to stream.
+Reads one trial's log (CSV, rosbag2 directory or MCAP file), computes the next reference with
+the named law, checks it against the ``[safety]`` bounds, and writes it (CSV or MCAP, plus a
+JSON sidecar) for the robot's controller to stream.
+
+State between calls: the sidecar keeps the law's state under ``"state"`` (the Q/L ILC's
+identified model; for every law the file it wrote, i.e. the correction the next trial runs).
+The next call reads it from ``--state PREVIOUS.json``, or else from the sidecar of an existing
+``--out`` that it replaces (with ``--force``). The correction a trial ran is taken from the
+log's ``cmd_*`` / ``r*`` / ``u*`` columns when present, else from the state's file.
 """
 
 from __future__ import annotations
@@ -16,13 +23,19 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 
-IRLC_TEMPLATE = """# ilckit gains for `ilckit update --method irlc` (values: the IRLC paper, Panda peg-in-hole)
-# Vector values are per DOF in base-frame order x, y, z, rx, ry, rz; one number applies to all.
-
-[impedance]                                  # the robot's Cartesian impedance (eq. 8)
+IMPEDANCE = """[impedance]                                  # the robot's Cartesian impedance (eq. 8)
 stiffness = [150, 150, 150, 15, 15, 15]      # K [N/m, N m/rad]
 damping = [50, 50, 50, 10, 10, 10]           # D [N s/m, N m s/rad]
+"""
+CARTESIAN_SAFETY = """[safety]                                     # refuse (or --clip) corrections beyond these
+max_step = [0.03, 0.03, 0.03, 0.1, 0.1, 0.1]      # per iteration [m, rad]
+workspace_min = [-1.0, -1.0, 0.0]            # [m], base frame
+workspace_max = [1.0, 1.0, 1.3]
+"""
+IRLC_TEMPLATE = f"""# ilckit gains for `ilckit update --method irlc` (values: the IRLC paper, Panda peg-in-hole)
+# Vector values are per DOF in base-frame order x, y, z, rx, ry, rz; one number applies to all.
 
+{IMPEDANCE}
 [irlc]                                       # the update law (eq. 16)
 beta = 0.5                                   # learning gain
 R = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]        # [1/s]; or give upsilon = [...] (R = D^-1 (K - Upsilon))
@@ -30,11 +43,23 @@ error_rate = "paper"                         # "paper": e_dot = -xi_dot; "full":
 # contact_threshold = 3.0                    # [N] freeze/leak the update where the measured force exceeds it
 # contact_mode = "leak"
 
-[safety]                                     # refuse (or --clip) corrections beyond these
-max_step = [0.03, 0.03, 0.03, 0.1, 0.1, 0.1]      # per iteration [m, rad]
-workspace_min = [-1.0, -1.0, 0.0]            # [m], base frame
-workspace_max = [1.0, 1.0, 1.3]
-"""
+{CARTESIAN_SAFETY}"""
+
+ILC_TEMPLATE = f"""# ilckit gains for `ilckit update --method ilc` (the IRLC paper's Q/L-filter ILC, eqs. 37-40)
+# The per-DOF model G_c(s) (eq. 38) is identified from the first trial and kept in the output's
+# sidecar: pass it to the next call with --state NEXT.json.
+
+{IMPEDANCE}
+[irlc]                                       # only for the performance index V (eq. 21) in the summary
+beta = 0.5
+R = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
+
+[ilc]
+h_cutoff_hz = 2.0                            # high-pass H(z) cut-off: the convergence rate
+q_cutoff_hz = 50.0                           # low-pass Q(z), zero phase (the paper's 50 Hz)
+zero_radius = 0.9                            # zeros of G(z) beyond this radius are replaced by their gain
+
+{CARTESIAN_SAFETY}"""
 
 JOINT_TEMPLATE = """# ilckit gains for `ilckit update --method {method}` (values: the DOB paper, RA605)
 # Vector values are per joint; one number applies to all.
@@ -53,43 +78,49 @@ max_step = {max_step}                        # per iteration, per joint [{unit}]
 
 TEMPLATES = {
     "irlc": IRLC_TEMPLATE,
+    "ilc": ILC_TEMPLATE,
     "ctrl-ilc": JOINT_TEMPLATE.format(method="ctrl-ilc", max_step=50.0, unit="rad/s^2"),
     "cmd-ilc": JOINT_TEMPLATE.format(method="cmd-ilc", max_step=0.01, unit="rad"),
 }
 SAFETY_DEFAULTS = {
-    "max_step": [0.01, 0.01, 0.01, 0.05, 0.05, 0.05],
+    "max_step": [0.03, 0.03, 0.03, 0.1, 0.1, 0.1],
     "workspace_min": [-1.0, -1.0, 0.0],
     "workspace_max": [1.0, 1.0, 1.3],
 }
+JOINT_STEP_DEFAULTS = {"ctrl-ilc": 50.0, "cmd-ilc": 0.01}
 DOF = ("x", "y", "z", "rx", "ry", "rz")
+POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 
 
 def cmd_init_config(args: argparse.Namespace) -> int:
     """Print a commented gains template with the paper's values."""
-    if args.method not in TEMPLATES:
-        raise ConfigError(
-            f"init-config --method {args.method}: templates exist for {', '.join(TEMPLATES)} in this version"
-        )
     sys.stdout.write(TEMPLATES[args.method])
     return 0
 
 
-def _load_config(path: str) -> dict[str, object]:
+def _load_config(path: str, method: str) -> dict[str, object]:
     file = Path(path)
     if not file.is_file():
         raise ConfigError(
-            f"--config '{path}' does not exist; write one with: ilckit init-config --method irlc > gains.toml"
+            f"--config '{path}' does not exist; write one with: ilckit init-config --method {method} > gains.toml"
         )
     try:
-        return tomllib.loads(file.read_text())
-    except tomllib.TOMLDecodeError as exc:
+        config = tomllib.loads(file.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"--config '{path}': not valid TOML ({exc})") from exc
+    for name, section in config.items():
+        if not isinstance(section, dict):
+            raise ConfigError(f"--config '{path}': '{name}' must be a [table]; see ilckit init-config")
+    return config
 
 
 def _vector(section: dict[str, object], key: str, n: int, where: str) -> np.ndarray | None:
     if key not in section:
         return None
-    value = np.atleast_1d(np.asarray(section[key], dtype=float))
+    try:
+        value = np.atleast_1d(np.asarray(section[key], dtype=float))
+    except (TypeError, ValueError):
+        value = np.array([np.nan])
     if value.size == 1:
         value = np.full(n, float(value[0]))
     if value.shape != (n,) or not np.all(np.isfinite(value)):
@@ -97,48 +128,172 @@ def _vector(section: dict[str, object], key: str, n: int, where: str) -> np.ndar
     return value
 
 
+def _number(section: dict[str, object], key: str, default: float, where: str) -> float:
+    value = section.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise ConfigError(f"{where}.{key}: give a finite number, got {value!r}")
+    return float(value)
+
+
+def _impedance(config: dict[str, object]) -> tuple[np.ndarray, np.ndarray]:
+    impedance = config.get("impedance", {})
+    stiffness = _vector(impedance, "stiffness", 6, "[impedance]")  # type: ignore[arg-type]
+    damping = _vector(impedance, "damping", 6, "[impedance]")  # type: ignore[arg-type]
+    if stiffness is None or damping is None:
+        raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
+    return stiffness, damping
+
+
 def _irlc_law(config: dict[str, object], lowpass: float | None):  # type: ignore[no-untyped-def]
     from ilckit.learning import IRLC
 
-    impedance = config.get("impedance", {})
+    stiffness, damping = _impedance(config)
     irlc = config.get("irlc", {})
-    if not isinstance(impedance, dict) or not isinstance(irlc, dict):
-        raise ConfigError("--config: [impedance] and [irlc] must be tables")
-    stiffness = _vector(impedance, "stiffness", 6, "[impedance]")
-    damping = _vector(impedance, "damping", 6, "[impedance]")
-    if stiffness is None or damping is None:
-        raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
     allowed = {"beta", "R", "upsilon", "error_rate", "contact_threshold", "contact_mode", "leak", "max_offset"}
-    unknown = sorted(set(irlc) - allowed)
+    unknown = sorted(set(irlc) - allowed)  # type: ignore[arg-type]
     if unknown:
         raise ConfigError(f"--config [irlc]: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+    threshold = irlc.get("contact_threshold")  # type: ignore[union-attr]
     return IRLC(
         stiffness,
         damping,
-        beta=float(irlc.get("beta", 0.5)),  # type: ignore[arg-type]
-        r_gain=_vector(irlc, "R", 6, "[irlc]"),
-        upsilon=_vector(irlc, "upsilon", 6, "[irlc]"),
-        error_rate=str(irlc.get("error_rate", "paper")),
-        contact_threshold=irlc.get("contact_threshold"),  # type: ignore[arg-type]
-        contact_mode=str(irlc.get("contact_mode", "freeze")),
-        leak=float(irlc.get("leak", 0.5)),  # type: ignore[arg-type]
-        max_offset=_vector(irlc, "max_offset", 6, "[irlc]"),
+        beta=_number(irlc, "beta", 0.5, "[irlc]"),  # type: ignore[arg-type]
+        r_gain=_vector(irlc, "R", 6, "[irlc]"),  # type: ignore[arg-type]
+        upsilon=_vector(irlc, "upsilon", 6, "[irlc]"),  # type: ignore[arg-type]
+        error_rate=str(irlc.get("error_rate", "paper")),  # type: ignore[union-attr]
+        contact_threshold=None if threshold is None else _number(irlc, "contact_threshold", 0, "[irlc]"),  # type: ignore[arg-type]
+        contact_mode=str(irlc.get("contact_mode", "freeze")),  # type: ignore[union-attr]
+        leak=_number(irlc, "leak", 0.5, "[irlc]"),  # type: ignore[arg-type]
+        max_offset=_vector(irlc, "max_offset", 6, "[irlc]"),  # type: ignore[arg-type]
         lowpass_hz=lowpass,
     )
 
 
+def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warnings: list[str]):  # type: ignore[no-untyped-def]
+    from ilckit.analysis.identify import SecondOrderFit
+    from ilckit.learning import QLILC
+
+    ilc = config.get("ilc", {})
+    allowed = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius"}
+    unknown = sorted(set(ilc) - allowed)  # type: ignore[arg-type]
+    if unknown:
+        raise ConfigError(f"--config [ilc]: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+    fits = None
+    if state and state.get("identified"):
+        try:
+            fits = [SecondOrderFit(**f) for f in state["identified"]]  # type: ignore[union-attr, arg-type]
+        except TypeError as exc:
+            raise ConfigError(
+                f"--state: the identified model is damaged ({exc}); start again without --state"
+            ) from None
+    else:
+        warnings.append(
+            "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"
+        )
+    return QLILC(
+        h_cutoff_hz=_number(ilc, "h_cutoff_hz", 2.0, "[ilc]"),  # type: ignore[arg-type]
+        q_cutoff_hz=_number(ilc, "q_cutoff_hz", 50.0, "[ilc]"),  # type: ignore[arg-type]
+        zero_radius=_number(ilc, "zero_radius", 0.9, "[ilc]"),  # type: ignore[arg-type]
+        fits=fits,
+    )
+
+
+def _check_out(args: argparse.Namespace, cartesian: bool) -> Path:
+    from ilckit.io.outputs import sidecar_path
+
+    out = Path(args.out)
+    allowed = (".csv", ".mcap") if cartesian else (".csv",)
+    if out.suffix not in allowed:
+        kinds = "a .csv (reference CSV) or a .mcap (ROS 2 bag of PoseStamped)" if cartesian else "a .csv"
+        raise ConfigError(f"--out '{out}': give {kinds} file name")
+    if not args.force and (out.exists() or sidecar_path(out).exists()):
+        raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
+    return out
+
+
+def _load_state(args: argparse.Namespace, out: Path) -> tuple[dict[str, object] | None, Path | None]:
+    """The previous update's state: from --state, or from the sidecar of the --out being replaced."""
+    from ilckit.io.outputs import sidecar_path
+
+    path = Path(args.state) if args.state else sidecar_path(out) if sidecar_path(out).is_file() else None
+    if path is None:
+        return None, None
+    if not path.is_file():
+        raise ConfigError(f"--state '{path}' does not exist; give the .json sidecar the previous update wrote")
+    try:
+        sidecar = json.loads(path.read_text())
+        state = sidecar["state"]
+        method = state["method"]
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        if not args.state:
+            return None, None  # an unrelated file next to --out: no state to continue
+        raise ConfigError(f"--state '{path}': not an ilckit update sidecar ({exc!r} missing or invalid)") from None
+    if method != args.method:
+        if not args.state:
+            return None, None
+        raise ConfigError(f"--state '{path}' is the state of --method {method}, not {args.method}")
+    return state, path
+
+
+def _state_reference(state: dict[str, object], path: Path, columns: tuple[str, ...], warnings: list[str]):  # type: ignore[no-untyped-def]
+    """(t, values) of the file a previous update wrote (the correction this trial ran)."""
+    from ilckit.io.outputs import sha256
+
+    file = path.parent / str(state["file"])
+    if not file.is_file():
+        raise ConfigError(f"--state '{path}': its reference file '{file}' is gone; give the log's commanded columns")
+    if sha256(file) != state.get("sha256"):
+        warnings.append(f"'{file}' changed since ilckit wrote it: using it as it is now")
+    if file.suffix == ".mcap":
+        from ilckit.io.bag import read_topics
+
+        topic = str(state.get("topic"))
+        data = read_topics(file, [topic], required={topic})[topic]
+        return (data["t_ns"] - data["t_ns"][0]) * 1e-9, data["pose"]
+    table = np.loadtxt(file, delimiter=",", skiprows=1, ndmin=2)
+    header = file.read_text().splitlines()[0].split(",")
+    if header[1:] != list(columns):
+        raise ConfigError(f"--state '{path}': '{file}' has columns {header}, expected t,{','.join(columns)}")
+    return table[:, 0], table[:, 1:]
+
+
+def _desired(args: argparse.Namespace, cartesian: bool):  # type: ignore[no-untyped-def]
+    """The --reference file (the task's desired reference and time base), or None."""
+    if not args.reference:
+        return None
+    from ilckit.references import CartesianReference, load_reference_csv
+
+    reference = load_reference_csv(args.reference)
+    if cartesian != isinstance(reference, CartesianReference):
+        kind = "Cartesian (t,x,y,z,qx,qy,qz,qw)" if cartesian else "joint (t,q1..qn)"
+        raise ConfigError(f"--reference '{args.reference}': --method {args.method} needs a {kind} reference")
+    return reference
+
+
+def _read_cartesian(args: argparse.Namespace, path: str, desired):  # type: ignore[no-untyped-def]
+    from ilckit.errors import TrajectoryError
+    from ilckit.io.bag import BagTopics, is_bag, read_cartesian_bag
+    from ilckit.io.csv_log import read_cartesian_log
+
+    if is_bag(path):
+        topics = BagTopics(args.pose_topic, args.cmd_topic, args.desired_topic)
+        return read_cartesian_bag(path, topics, desired=desired, resample=args.resample)
+    if Path(path).is_dir():
+        raise TrajectoryError(
+            f"log '{path}' is a directory without metadata.yaml; give a CSV log, a rosbag2 directory or an .mcap file"
+        )
+    return read_cartesian_log(path, desired=desired, resample=args.resample)
+
+
 def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: list[str]):  # type: ignore[no-untyped-def]
     """Check the step and the workspace box; refuse (ConfigError) or clip with a warning."""
+    from ilckit.geometry import quat_to_matrix, so3_exp
     from ilckit.references import CartesianReference
 
     section = config.get("safety", {})
-    if not isinstance(section, dict):
-        raise ConfigError("--config: [safety] must be a table")
-    limits = {k: _vector(section, k, 6 if k == "max_step" else 3, "[safety]") for k in SAFETY_DEFAULTS}
+    limits = {k: _vector(section, k, 6 if k == "max_step" else 3, "[safety]") for k in SAFETY_DEFAULTS}  # type: ignore[arg-type]
     limits = {k: (np.asarray(SAFETY_DEFAULTS[k]) if v is None else v) for k, v in limits.items()}
-    reference = correction.reference
-    step = correction.step
-    t = trial.t
+    reference, step, t = correction.reference, correction.step, trial.t
     over = np.abs(step) > limits["max_step"]
     if np.any(over):
         k, j = np.argwhere(over)[0]
@@ -147,8 +302,6 @@ def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: 
         if not clip:
             raise ConfigError(message + "; pass --clip to clip it, or raise the bound")
         warnings.append("clipped: " + message)
-        from ilckit.geometry import quat_to_matrix, so3_exp
-
         clipped = np.clip(step, -limits["max_step"], limits["max_step"])
         cmd = trial["cmd_pose"]
         reference = CartesianReference(
@@ -169,38 +322,150 @@ def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: 
     return reference, step
 
 
-def cmd_update(args: argparse.Namespace) -> int:
-    """Compute the next reference from one real trial's log."""
-    from ilckit.analysis.irlc import performance_index, pose_error_series
-    from ilckit.io.csv_log import read_cartesian_log
-    from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path, write_reference
+def _conditions(args: argparse.Namespace, trial, law, warnings: list[str]) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """Theorem III.1's conditions (18)-(20) along the logged trajectory, for --robot."""
+    from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
+    from ilckit.cli.check import joint_trajectory
+    from ilckit.model import NominalModel
+    from ilckit.references import CartesianReference
+    from ilckit.robots import get_robot
 
+    robot = get_robot(args.robot, ee_frame=args.ee_frame)
+    model = NominalModel(robot)
+    every = max(1, len(trial.t) // 400)
+    q = trial["q"]
+    if q.shape[1] == 0:
+        source = "inverse kinematics of the measured pose"
+        warnings.append("the log has no joint columns q1..qn: the conditions use inverse kinematics of the pose")
+        measured = CartesianReference.from_poses(trial.t, trial["pose"])
+        q, qd = joint_trajectory(model, measured, every)
+    else:
+        if q.shape[1] < model.nq:
+            raise ConfigError(f"--robot {args.robot} has {model.nq} joints, the log {q.shape[1]}; give the log's robot")
+        if q.shape[1] > model.nq:
+            warnings.append(
+                f"--robot {args.robot}: joints {model.nq + 1}..{q.shape[1]} of the log are locked in the model"
+            )
+        source = "logged joints"
+        q = q[::every, : model.nq]
+        qd = trial["qd"][::every, : model.nq]
+        if not np.any(qd):
+            qd = np.gradient(q, trial.t[::every], axis=0)
+    m_xi, c_xi = cartesian_dynamics_along(model, q, qd)
+    report = check_conditions(m_xi, c_xi, law.damping, law.stiffness, law.beta, law.r_gain)
+    if not report.satisfied:
+        warnings.append(
+            f"IRLC conditions (18)-(20) fail along the logged trajectory (beta_max {report.as_dict()['beta_max']:.3g} "
+            f"for beta {law.beta}): convergence is not guaranteed"
+        )
+    return {**report.as_dict(), "samples": len(q), "from": source, "robot": args.robot}
+
+
+def _write(args, out: Path, trial, columns, sidecar, *, poses=None, desired=None):  # type: ignore[no-untyped-def]
+    """Write NEXT (CSV or MCAP) and its sidecar; a refused update has written nothing."""
+    import os
+    import tempfile
+
+    from ilckit.io.outputs import sha256, sidecar_path, write_reference
+
+    if out.suffix == ".csv":
+        write_reference(out, trial.t, columns, sidecar, force=args.force)
+        return
+    from ilckit.io.bag import write_reference_mcap
+
+    # the bag first, under a temporary name; then the sidecar (with the bag's hash), then both renamed
+    scratch = out.with_name(out.stem + ".partial.mcap")
+    stamp0 = int(trial.metadata.get("stamp0_ns", 0))
+    write_reference_mcap(
+        scratch, trial.t, poses, stamp0_ns=stamp0, topic=args.cmd_topic, frame_id=args.frame_id,
+        desired=desired, desired_topic=args.desired_topic,
+    )  # fmt: skip
+    try:
+        sidecar["state"]["sha256"] = sha256(scratch)
+        fd, tmp = tempfile.mkstemp(prefix=out.name, suffix=".tmp", dir=out.parent)
+        with os.fdopen(fd, "w") as handle:
+            handle.write(json.dumps(sidecar, indent=1) + "\n")
+        os.replace(scratch, out)
+        os.replace(tmp, sidecar_path(out))
+    finally:
+        scratch.unlink(missing_ok=True)
+
+
+def _previous_v(args: argparse.Namespace, read, index, v: float, n: int, warnings: list[str]):  # type: ignore[no-untyped-def]
+    if not args.previous_log:
+        return None
+    previous = read(args.previous_log).trial
+    if len(previous.t) != n:
+        raise ConfigError(
+            f"--previous-log has {len(previous.t)} samples, --log {n}; give logs of the same task (or --resample both "
+            "onto one --reference)"
+        )
+    dv = v - index(previous)
+    if dv > 0:
+        warnings.append(f"V grew against the previous log (Delta V = {dv:.4g}): the learning may be diverging")
+    return dv
+
+
+def _print(args: argparse.Namespace, out: Path, summary: dict[str, object], dof: tuple[str, ...]) -> None:
+    from ilckit.io.outputs import sidecar_path
+
+    if args.json:
+        print(json.dumps(summary))
+        return
+    print(f"wrote {out} and {sidecar_path(out)}")
+    dv = summary["dV"]
+    print(f"V = {summary['V']:.6g}" + ("" if dv is None else f", Delta V = {dv:.4g}"))
+    for key, label in (("rms_error", "RMS error"), ("final_error", "final error"), ("max_step", "largest step")):
+        values = summary[key]
+        print(f"{label:13s} " + ", ".join(f"{d} {s:.3g}" for d, s in zip(dof, values, strict=True)))  # type: ignore[arg-type]
+    conditions = summary.get("conditions")
+    if isinstance(conditions, dict):
+        verdict = "hold" if conditions["satisfied"] else "FAIL"
+        print(f"IRLC conditions (18)-(20) along the log: {verdict} (beta_max {conditions['beta_max']:.4g})")
+    for warning in summary["warnings"]:  # type: ignore[attr-defined]
+        print(f"warning: {warning}")
+
+
+def cmd_update(args: argparse.Namespace) -> int:
+    """Compute the next correction from one real trial's log."""
     if args.method in ("ctrl-ilc", "cmd-ilc"):
         return update_joint(args)
-    if args.method != "irlc":
-        raise ConfigError(f"update --method {args.method}: this version updates irlc, ctrl-ilc and cmd-ilc")
-    out = Path(args.out)
-    if not args.force and (out.exists() or sidecar_path(out).exists()):
-        raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
-    config = _load_config(args.config)
-    law = _irlc_law(config, args.filter)
-    log = read_cartesian_log(args.log)
-    trial, warnings = log.trial, list(log.warnings)
+    return update_cartesian(args)
+
+
+def update_cartesian(args: argparse.Namespace) -> int:
+    """IRLC (eq. 16) or the Q/L ILC (eq. 37) from a Cartesian log: the next impedance reference."""
+    from ilckit.analysis.irlc import performance_index, pose_error_series
+    from ilckit.io.outputs import continuous_quaternions, sha256
+
+    out = _check_out(args, cartesian=True)
+    config = _load_config(args.config, args.method)
+    state, state_path = _load_state(args, out)
+    desired = _desired(args, cartesian=True)
+    warnings: list[str] = []
+    irlc = _irlc_law(config, args.filter if args.method == "irlc" else None)
+    law = irlc if args.method == "irlc" else _ilc_log_law(args, config, state, warnings)
+    log = _read_cartesian(args, args.log, desired)
+    trial = log.trial
+    warnings[:0] = log.warnings
+    if not trial.metadata.get("has_cmd") and state is not None and state_path is not None:
+        t_state, poses = _state_reference(state, state_path, POSE_COLUMNS, warnings)
+        if len(t_state) != len(trial.t):
+            raise ConfigError(
+                f"--state reference has {len(t_state)} samples, the log {len(trial.t)}; log the commanded reference"
+            )
+        trial.arrays["cmd_pose"] = continuous_quaternions(poses)
+        warnings.append("the log has no commanded reference: taken from the previous update's output")
     correction = law.update(trial)
     reference, step = _safety(config, correction, trial, args.clip, warnings)
-    v = performance_index(trial, law.damping, law.beta, law.r_gain, error_rate=law.error_rate)
-    dv = None
-    if args.previous_log:
-        previous = read_cartesian_log(args.previous_log).trial
-        if len(previous.t) != len(trial.t):
-            raise ConfigError(
-                f"--previous-log has {len(previous.t)} samples, --log {len(trial.t)}; give logs of the same task"
-            )
-        dv = v - performance_index(previous, law.damping, law.beta, law.r_gain, error_rate=law.error_rate)
-        if dv > 0:
-            warnings.append(f"V grew against the previous log (Delta V = {dv:.4g}): the learning may be diverging")
+
+    def index(tr) -> float:  # type: ignore[no-untyped-def]
+        return performance_index(tr, irlc.damping, irlc.beta, irlc.r_gain, error_rate=irlc.error_rate)
+
+    v = index(trial)
+    dv = _previous_v(args, lambda p: _read_cartesian(args, p, desired), index, v, len(trial.t), warnings)
     error = pose_error_series(trial["ref_pose"], trial["pose"])
-    summary = {
+    summary: dict[str, object] = {
         "V": v,
         "dV": dv,
         "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
@@ -208,50 +473,79 @@ def cmd_update(args: argparse.Namespace) -> int:
         "max_step": np.abs(step).max(axis=0).tolist(),
         "warnings": warnings,
     }
+    if args.method == "ilc":
+        summary["criterion_margin"] = correction.info["criterion_margin"]
+    if args.robot:
+        summary["conditions"] = _conditions(args, trial, irlc, warnings)
     poses = continuous_quaternions(reference.poses)
-    columns = {name: poses[:, i] for i, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw"))}
-    sidecar = {"law": law.settings(), "input": str(args.log), "input_sha256": sha256(args.log), "summary": summary}
-    write_reference(out, trial.t, columns, sidecar, force=args.force)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(f"wrote {out} and {sidecar_path(out)}")
-        print(f"V = {v:.6g}" + ("" if dv is None else f", Delta V = {dv:.4g}"))
-        print(
-            "largest step per DOF [m, rad]: "
-            + ", ".join(f"{d} {s:.3g}" for d, s in zip(DOF, summary["max_step"], strict=True))
-        )
-        for warning in warnings:
-            print(f"warning: {warning}")
+    columns = {name: poses[:, i] for i, name in enumerate(POSE_COLUMNS)}
+    settings = law.settings()
+    sidecar = {
+        "law": settings,
+        "input": str(args.log),
+        "input_sha256": sha256(args.log),
+        "summary": summary,
+        "state": {
+            "method": args.method,
+            "file": out.name,
+            "topic": args.cmd_topic if out.suffix == ".mcap" else None,
+            "identified": settings.get("identified"),
+        },
+    }
+    _write(args, out, trial, columns, sidecar, poses=poses, desired=trial["ref_pose"])
+    _print(args, out, summary, DOF)
     return 0
+
+
+def _ilc_log_law(args: argparse.Namespace, config, state, warnings):  # type: ignore[no-untyped-def]
+    law = _ilc_law(config, state, warnings)
+    if args.filter is not None:
+        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
+    return law
 
 
 def update_joint(args: argparse.Namespace) -> int:
     """Control- or command-based ILC (DOB paper) from a joint log: the next u_ILC or r."""
     from ilckit.io.csv_log import read_joint_log
-    from ilckit.io.outputs import sha256, sidecar_path, write_reference
+    from ilckit.io.outputs import sha256
     from ilckit.learning import JointILC
 
-    out = Path(args.out)
-    if not args.force and (out.exists() or sidecar_path(out).exists()):
-        raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
-    config = _load_config(args.config)
-    trial = read_joint_log(args.log).trial
+    out = _check_out(args, cartesian=False)
+    config = _load_config(args.config, args.method)
+    state, state_path = _load_state(args, out)
+    desired = _desired(args, cartesian=False)
+    log = read_joint_log(args.log, desired=None if desired is None else desired.t, resample=args.resample)
+    trial, warnings = log.trial, list(log.warnings)
+    if desired is not None:
+        if desired.q.shape[1] != trial["q"].shape[1]:
+            raise ConfigError(f"--reference has {desired.q.shape[1]} joints, the log {trial['q'].shape[1]}")
+        trial.arrays["q_des"] = desired.q
     n = trial["q"].shape[1]
+    kind = "control" if args.method == "ctrl-ilc" else "command"
+    previous_name = "u_ilc" if kind == "control" else "r"
+    prefix = "u" if kind == "control" else "r"
+    columns_names = tuple(f"{prefix}{j + 1}" for j in range(n))
+    if not trial.metadata.get(f"has_{prefix}") and state is not None and state_path is not None:
+        t_state, values = _state_reference(state, state_path, columns_names, warnings)
+        if len(t_state) != len(trial.t):
+            raise ConfigError(
+                f"--state file has {len(t_state)} samples, the log {len(trial.t)}; log {prefix}1..{prefix}{n}"
+            )
+        trial.arrays[previous_name] = values
+        warnings.append(
+            f"the log has no {prefix}1..{prefix}{n}: the trial's correction is the previous update's output"
+        )
     controller, ilc, safety = (config.get(k, {}) for k in ("controller", "ilc", "safety"))
-    if not all(isinstance(x, dict) for x in (controller, ilc, safety)):
-        raise ConfigError("--config: [controller], [ilc] and [safety] must be tables")
     kp, kd = _vector(controller, "kp", n, "[controller]"), _vector(controller, "kd", n, "[controller]")  # type: ignore[arg-type]
     if kp is None or kd is None:
         raise ConfigError(f"--config [controller] needs kp and kd ({n} values, the robot's PD gains)")
-    kind = "control" if args.method == "ctrl-ilc" else "command"
     cutoff = _vector(ilc, "q_cutoff", n, "[ilc]")  # type: ignore[arg-type]
-    law = JointILC(kp, kd, trial.dt, kind=kind, q_cutoff_hz=cutoff, lead=int(ilc.get("lead", 1)))  # type: ignore[union-attr]
+    lead = _number(ilc, "lead", 1, "[ilc]")  # type: ignore[arg-type]
+    law = JointILC(kp, kd, trial.dt, kind=kind, q_cutoff_hz=cutoff, lead=int(lead))
     correction = law.update(trial)
     learned = correction.reference.feedforward if kind == "control" else correction.reference.offset
     bound = _vector(safety, "max_step", n, "[safety]")  # type: ignore[arg-type]
-    bound = np.full(n, 50.0 if kind == "control" else 0.01) if bound is None else bound
-    warnings: list[str] = []
+    bound = np.full(n, JOINT_STEP_DEFAULTS[args.method]) if bound is None else bound
     over = np.abs(correction.step) > bound
     if np.any(over):
         k, j = np.argwhere(over)[0]
@@ -260,40 +554,66 @@ def update_joint(args: argparse.Namespace) -> int:
         if not args.clip:
             raise ConfigError(message + "; pass --clip to clip it, or raise the bound")
         warnings.append("clipped: " + message)
-        previous = trial["u_ilc"] if kind == "control" else trial["r"]
-        learned = previous + np.clip(correction.step, -bound, bound)
+        learned = trial[previous_name] + np.clip(correction.step, -bound, bound)
+
+    def index(tr) -> float:  # type: ignore[no-untyped-def]
+        return float(np.trapezoid(np.sum((tr["q_des"] - tr["q"]) ** 2, axis=1), tr.t))
+
+    v = index(trial)
+    read = lambda p: read_joint_log(p, desired=None if desired is None else desired.t, resample=args.resample)  # noqa: E731
+    dv = _previous_v(args, read, index, v, len(trial.t), warnings)
     error = trial["q_des"] - trial["q"]
     summary = {
-        "V": None,
-        "dV": None,
+        "V": v,
+        "dV": dv,
         "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
         "final_error": np.abs(error[-1]).tolist(),
-        "max_step": np.abs(learned - (trial["u_ilc"] if kind == "control" else trial["r"])).max(axis=0).tolist(),
+        "max_step": np.abs(learned - trial[previous_name]).max(axis=0).tolist(),
         "convergence": correction.info.get("convergence_zoh"),
         "warnings": warnings,
     }
-    prefix = "u" if kind == "control" else "r"
-    columns = {f"{prefix}{j + 1}": learned[:, j] for j in range(n)}
-    sidecar = {"law": law.settings(), "input": str(args.log), "input_sha256": sha256(args.log), "summary": summary}
-    write_reference(out, trial.t, columns, sidecar, force=args.force)
-    print(json.dumps(summary) if args.json else f"wrote {out} and {sidecar_path(out)}")
+    columns = {name: learned[:, j] for j, name in enumerate(columns_names)}
+    sidecar = {
+        "law": law.settings(),
+        "input": str(args.log),
+        "input_sha256": sha256(args.log),
+        "summary": summary,
+        "state": {"method": args.method, "file": out.name},
+    }
+    _write(args, out, trial, columns, sidecar)
+    _print(args, out, summary, tuple(f"joint {j + 1}" for j in range(n)))
     return 0
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``update`` and ``init-config``."""
+    from ilckit.io.bag import BagTopics
+
     p = sub.add_parser("update", help="compute the next reference from a real trial's log")
     p.add_argument("--method", required=True, choices=("irlc", "ilc", "ctrl-ilc", "cmd-ilc"))
-    p.add_argument("--log", required=True, help="the trial's log (CSV)")
+    p.add_argument("--log", required=True, help="the trial's log: CSV, rosbag2 directory or .mcap file")
     p.add_argument("--config", required=True, help="gains (TOML; see ilckit init-config)")
-    p.add_argument("--out", required=True, help="the next reference (CSV; a .json sidecar is written beside it)")
+    p.add_argument("--out", required=True, help="the next reference: .csv, or .mcap for a Cartesian law (+ .json)")
     p.add_argument("--previous-log", help="the trial before, for Delta V and the divergence warning")
-    p.add_argument("--robot", help="panda, ra605 or a URDF (for the convergence conditions; not used yet)")
-    p.add_argument("--filter", type=float, help="zero-phase low-pass on the correction [Hz] (off by default)")
+    p.add_argument("--state", help="the previous update's .json sidecar (its law state; default: --out's, if any)")
+    p.add_argument("--robot", help="panda, ra605 or a URDF: IRLC conditions (18)-(20) along the logged trajectory")
+    p.add_argument("--ee-frame", help="end-effector link of a --robot URDF")
+    p.add_argument("--reference", help="the task's desired reference CSV (t,x..qw or t,q1..qn): its time base")
+    p.add_argument(
+        "--resample", action="store_true", help="resample a log on another time base (linear, slerp for rotations)"
+    )
+    p.add_argument("--filter", type=float, help="irlc: zero-phase low-pass on the correction [Hz] (off by default)")
     p.add_argument("--clip", action="store_true", help="clip a correction that breaks [safety] instead of refusing it")
     p.add_argument("--force", action="store_true", help="replace an existing --out")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    topics = BagTopics()
+    p.add_argument("--pose-topic", default=topics.pose, help=f"bag: measured pose (default {topics.pose})")
+    p.add_argument(
+        "--cmd-topic", default=topics.cmd, help=f"bag: commanded reference, also --out's (default {topics.cmd})"
+    )
+    p.add_argument("--desired-topic", default=topics.desired, help=f"bag: desired pose (default {topics.desired})")
+    p.add_argument("--frame-id", default="panda_link0", help="frame_id of a .mcap output's poses (default panda_link0)")
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")
-    c.add_argument("--method", required=True, choices=("irlc", "ilc", "ctrl-ilc", "cmd-ilc"))
+    c.add_argument("--method", required=True, choices=tuple(TEMPLATES))
     c.set_defaults(func=cmd_init_config)

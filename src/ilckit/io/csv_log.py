@@ -27,6 +27,8 @@ import numpy as np
 
 from ilckit.analysis.irlc import reference_twist
 from ilckit.errors import TrajectoryError
+from ilckit.io.resample import check_span, resample_linear, resample_poses
+from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
 POSE = ("x", "y", "z", "qx", "qy", "qz", "qw")
@@ -91,14 +93,26 @@ def _columns(
     return data[:, [index[n] for n in names]]
 
 
-def _unit_quaternions(path: Path, pose: np.ndarray, label: str, warnings: list[str]) -> np.ndarray:
+def unit_quaternions(
+    source: str, pose: np.ndarray, label: str, warnings: list[str], row: str = "line {}", first_row: int = 2
+) -> np.ndarray:
+    """Checked poses: unit quaternions (renormalized within tolerance), continuous signs, metres.
+
+    Args:
+        source: How messages name the input, e.g. ``log 'trial.csv'``.
+        pose: (N, 7) positions and ROS-order quaternions.
+        label: Which pose this is (``measured``, ``desired``, ``commanded``).
+        warnings: Appended to for renormalized quaternions and sign flips.
+        row: How a sample is named in messages, with ``{}`` for its number.
+        first_row: The number of the first sample (2 for a CSV file's first data line).
+    """
     pose = pose.copy()
     norm = np.linalg.norm(pose[:, 3:], axis=1)
     worst = int(np.argmax(np.abs(norm - 1.0)))
     if abs(norm[worst] - 1.0) > QUAT_TOLERANCE:
         raise TrajectoryError(
-            f"log '{path}' line {worst + 2}: the {label} quaternion has norm {norm[worst]:.6g}; give unit quaternions "
-            f"(within {QUAT_TOLERANCE})"
+            f"{source} {row.format(worst + first_row)}: the {label} quaternion has norm {norm[worst]:.6g}; give unit "
+            f"quaternions (within {QUAT_TOLERANCE})"
         )
     if np.any(np.abs(norm - 1.0) > 1e-9):
         warnings.append(f"{label} quaternions renormalized (largest deviation {abs(norm[worst] - 1.0):.2e})")
@@ -110,106 +124,225 @@ def _unit_quaternions(path: Path, pose: np.ndarray, label: str, warnings: list[s
         warnings.append(f"{label} quaternion sign flips at {int(flips.sum())} row(s) made continuous")
     if np.abs(pose[:, :3]).max() > MAX_POSITION:
         raise TrajectoryError(
-            f"log '{path}': {label} positions reach {np.abs(pose[:, :3]).max():.4g}; positions are in metres "
+            f"{source}: {label} positions reach {np.abs(pose[:, :3]).max():.4g}; positions are in metres "
             "(did the log store millimetres?)"
         )
     return pose
 
 
-def _open(path: Path) -> tuple[list[str], dict[str, int], np.ndarray, np.ndarray, float]:
+def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int], np.ndarray, np.ndarray, float]:
     """Header, column index, values, time column and mean sample period of a checked log."""
     header, data = _read_table(path)
     index = {name: i for i, name in enumerate(header)}
-    return (header, index, data, *_time(path, index, data))
-
-
-def _time(path: Path, index: dict[str, int], data: np.ndarray) -> tuple[np.ndarray, float]:
-    """The time column and its mean sample period, checked increasing and uniform."""
     if "t" not in index:
         raise TrajectoryError(f"log '{path}': no 't' column; the first column should be the time [s]")
-    t = data[:, index["t"]]
+    return (header, index, data, *check_time(f"log '{path}'", data[:, index["t"]], uniform=uniform))
+
+
+def check_time(source: str, t: np.ndarray, *, uniform: bool = True, row: str = "line {}", first_row: int = 2):  # type: ignore[no-untyped-def]
+    """The time column and its mean sample period, checked increasing and (if ``uniform``) evenly sampled."""
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0])
         raise TrajectoryError(
-            f"log '{path}' line {k + 3}: time {t[k + 1]} does not increase after {t[k]}; timestamps must increase"
+            f"{source} {row.format(k + first_row + 1)}: time {t[k + 1]} does not increase after {t[k]}; "
+            "timestamps must increase"
         )
     h = float(np.mean(steps))
-    if np.max(np.abs(steps - h)) > TIME_TOLERANCE * h:
+    if uniform and np.max(np.abs(steps - h)) > TIME_TOLERANCE * h:
         k = int(np.argmax(np.abs(steps - h)))
         raise TrajectoryError(
-            f"log '{path}' line {k + 3}: sample period {steps[k]:.6g} s against a mean of {h:.6g} s; "
+            f"{source} {row.format(k + first_row + 1)}: sample period {steps[k]:.6g} s against a mean of {h:.6g} s; "
             "resample the log to a uniform time base (or pass --resample)"
         )
     return t, h
 
 
-def read_joint_log(path: str | Path) -> TrialLog:
+@dataclasses.dataclass(frozen=True)
+class Stream:
+    """One logged signal on its own time base: ``kind`` is ``"pose"`` (slerp) or ``"linear"``."""
+
+    t: np.ndarray
+    values: np.ndarray
+    kind: str = "linear"
+
+
+def time_base(source: str, streams: dict[str, Stream], base: str, target: np.ndarray | None, resample: bool):  # type: ignore[no-untyped-def]
+    """The time base every stream goes onto, and its period.
+
+    ``target`` (a reference's time base) if given, else the stream ``base``'s time; with
+    ``resample`` an irregular base becomes the uniform grid of its mean period.
+    """
+    t = streams[base].t if target is None else np.asarray(target, dtype=float)
+    label = f"{source} ({base})" if target is None else f"{source}: the reference"
+    if not resample:
+        return check_time(label, t, row="sample {}", first_row=1)
+    t, h = check_time(label, t, uniform=False, row="sample {}", first_row=1)
+    if np.max(np.abs(np.diff(t) - h)) > TIME_TOLERANCE * h:
+        t = t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1)
+    return t, h
+
+
+def on_time_base(source: str, name: str, stream: Stream, t: np.ndarray, h: float, resample: bool) -> np.ndarray:
+    """A stream's values at ``t``: as logged when its samples are at ``t`` (1 % of a period), else resampled.
+
+    Raises:
+        TrajectoryError: The stream is on another time base and ``resample`` is False (with the numbers).
+    """
+    if len(stream.t) == len(t) and np.max(np.abs(stream.t - t)) <= TIME_TOLERANCE * h:
+        return stream.values
+    if not resample:
+        period = float(np.mean(np.diff(stream.t))) if len(stream.t) > 1 else float("nan")
+        raise TrajectoryError(
+            f"{source}: {name} has {len(stream.t)} samples every {period:.6g} s over "
+            f"{stream.t[-1] - stream.t[0]:.6g} s, the reference {len(t)} every {h:.6g} s over "
+            f"{t[-1] - t[0]:.6g} s; pass --resample to resample it onto the reference's time base"
+        )
+    check_span(stream.t, t, f"{source}: {name}")
+    if stream.kind == "pose":
+        return resample_poses(stream.t, stream.values, t)
+    return resample_linear(stream.t, stream.values, t)
+
+
+def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resample: bool = False) -> TrialLog:
     """Read a joint trial log.
 
     Columns: ``t``, ``qd1..qdn`` desired, ``q1..qn`` measured, optional ``r1..rn`` (command
     offset) or ``u1..un`` (feedforward) used in the trial [rad, rad/s^2].
 
+    Args:
+        path: The CSV file.
+        desired: A reference's time base (N,) to put the trial on (see ``resample``).
+        resample: Resample a log on another or an irregular time base (linear); otherwise refuse it.
+
     Raises:
         TrajectoryError: One message naming the file, the row or column, and the fix.
     """
     path = Path(path)
-    header, index, data, t, h = _open(path)
+    header, index, data, t_log, _ = _open(path, uniform=not resample)
+    source = f"log '{path}'"
     n = len([c for c in header if c.startswith("qd") and c[2:].isdigit()])
     if n == 0:
         raise TrajectoryError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
-    desired = _columns(path, index, data, tuple(f"qd{i}" for i in range(1, n + 1)), required=True)
-    measured = _columns(path, index, data, tuple(f"q{i}" for i in range(1, n + 1)), required=True)
-    offset = _columns(path, index, data, tuple(f"r{i}" for i in range(1, n + 1)), required=False)
-    feedforward = _columns(path, index, data, tuple(f"u{i}" for i in range(1, n + 1)), required=False)
+    streams = {}
+    for prefix, name in (("qd", "q_des"), ("q", "q"), ("r", "r"), ("u", "u_ilc")):
+        values = _columns(path, index, data, tuple(f"{prefix}{i}" for i in range(1, n + 1)), required=prefix[0] == "q")
+        if values is not None:
+            streams[name] = Stream(t_log, values)
+    t, h = time_base(source, streams, "q", desired, resample)
+    arrays = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
     zeros = np.zeros((len(t), n))
-    qd_des = np.gradient(desired, h, axis=0)  # type: ignore[arg-type]
+    qd_des = np.gradient(arrays["q_des"], h, axis=0)
     arrays = {
-        "t": t, "q": measured, "qd": np.gradient(measured, h, axis=0), "tau": zeros, "q_des": desired,  # type: ignore[arg-type]
-        "qd_des": qd_des, "qdd_des": np.gradient(qd_des, h, axis=0),
-        "r": zeros if offset is None else offset, "u_ilc": zeros if feedforward is None else feedforward,
+        "t": t, "qd": np.gradient(arrays["q"], h, axis=0), "tau": zeros, "qd_des": qd_des,
+        "qdd_des": np.gradient(qd_des, h, axis=0), "r": zeros, "u_ilc": zeros, **arrays,
     }  # fmt: skip
-    return TrialLog(Trial(arrays=arrays, metadata={"source": str(path), "reference_kind": "joint", "dt": h}), [])
+    warnings = [] if len(t) == len(t_log) and np.allclose(t, t_log) else [f"resampled onto {len(t)} samples"]
+    metadata = {
+        "source": str(path),
+        "reference_kind": "joint",
+        "dt": h,
+        "has_r": "r" in streams,
+        "has_u": "u_ilc" in streams,
+    }
+    return TrialLog(Trial(arrays=arrays, metadata=metadata), warnings)
 
 
-def read_cartesian_log(path: str | Path) -> TrialLog:
+def cartesian_trial(
+    source: str,
+    streams: dict[str, Stream],
+    warnings: list[str],
+    *,
+    desired: CartesianReference | None = None,
+    resample: bool = False,
+    metadata: dict[str, object] | None = None,
+) -> TrialLog:
+    """A Cartesian trial from checked logged streams, all put on one time base.
+
+    Args:
+        source: How messages name the input.
+        streams: ``pose`` (measured, required), ``ref_pose`` (desired; required without
+            ``desired``), ``cmd_pose`` (commanded; absent: the desired pose, iteration 0),
+            ``twist``, ``q``, ``qd``, ``tau``, ``wrench_ext`` (optional).
+        warnings: The reader's warnings so far; resampling adds one.
+        desired: A reference whose time base and poses are the trial's desired pose.
+        resample: Resample streams on another time base onto the reference's; otherwise refuse them.
+        metadata: Extra metadata for the trial.
+    """
+    base = "cmd_pose" if "cmd_pose" in streams else "ref_pose" if "ref_pose" in streams else "pose"
+    t, h = time_base(source, streams, base, None if desired is None else desired.t, resample)
+    values = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
+    if any(len(s.t) != len(t) or np.max(np.abs(s.t - t)) > TIME_TOLERANCE * h for s in streams.values()):
+        warnings.append(f"resampled onto the reference's time base ({len(t)} samples every {h:.6g} s)")
+    ref = desired.poses if desired is not None else values["ref_pose"]
+    pose = values["pose"]
+    if "twist" not in values:
+        values["twist"] = reference_twist(pose, h)  # central differences of the measured pose
+        warnings.append("no twist columns: velocities from central differences of the pose")
+    n = values["q"].shape[1] if "q" in values else 0
+    arrays = {
+        "t": t,
+        **{name: values.get(name, np.zeros((len(t), n))) for name in ("q", "qd", "tau")},
+        "pose": pose,
+        "twist": values["twist"],
+        "ref_pose": ref,
+        "cmd_pose": values.get("cmd_pose", ref.copy()),
+        "cmd_wrench": np.zeros((len(t), 6)),
+        "wrench_ext": values.get("wrench_ext", np.zeros((len(t), 6))),
+    }
+    info = {
+        "source": source,
+        "reference_kind": "cartesian",
+        "dt": h,
+        "has_wrench": "wrench_ext" in values,
+        "has_cmd": "cmd_pose" in values,
+    }
+    return TrialLog(Trial(arrays=arrays, metadata={**info, **(metadata or {})}), warnings)
+
+
+def read_cartesian_log(
+    path: str | Path, *, desired: CartesianReference | None = None, resample: bool = False
+) -> TrialLog:
     """Read a Cartesian trial log (see the module docstring).
+
+    Args:
+        path: The CSV file.
+        desired: The task's reference: its time base and poses are the trial's desired pose
+            (the log's ``ref_*`` columns are then optional and unused).
+        resample: Resample a log with another sample period or length than ``desired``, or an
+            irregular one, onto the reference's time base (linear positions, slerp orientations);
+            otherwise such a log is refused with the numbers.
 
     Raises:
         TrajectoryError: One message naming the file, the row or column, and the fix.
     """
     path = Path(path)
-    header, index, data, t, h = _open(path)
+    header, index, data, t, _ = _open(path, uniform=not resample)
+    source = f"log '{path}'"
     warnings: list[str] = []
-    pose = _unit_quaternions(path, _columns(path, index, data, POSE, required=True), "measured", warnings)  # type: ignore[arg-type]
-    ref = _unit_quaternions(
-        path, _columns(path, index, data, tuple(f"ref_{n}" for n in POSE), required=True), "desired", warnings
-    )  # type: ignore[arg-type]
-    cmd_raw = _columns(path, index, data, tuple(f"cmd_{n}" for n in POSE), required=False)
-    cmd = ref.copy() if cmd_raw is None else _unit_quaternions(path, cmd_raw, "commanded", warnings)
-    twist = _columns(path, index, data, TWIST, required=False)
-    if twist is None:
-        twist = reference_twist(pose, h)  # central differences of the measured pose
-        warnings.append("no twist columns: velocities from central differences of the pose")
-    wrench = _columns(path, index, data, WRENCH, required=False)
+    streams = {
+        "pose": Stream(
+            t, unit_quaternions(source, _columns(path, index, data, POSE, required=True), "measured", warnings), "pose"
+        )
+    }  # type: ignore[arg-type]
+    for prefix, name, label in (("ref_", "ref_pose", "desired"), ("cmd_", "cmd_pose", "commanded")):
+        raw = _columns(
+            path, index, data, tuple(f"{prefix}{n}" for n in POSE), required=name == "ref_pose" and desired is None
+        )
+        if raw is not None and not (name == "ref_pose" and desired is not None):
+            streams[name] = Stream(t, unit_quaternions(source, raw, label, warnings), "pose")
+    for names, name in ((TWIST, "twist"), (WRENCH, "wrench_ext")):
+        raw = _columns(path, index, data, names, required=False)
+        if raw is not None:
+            streams[name] = Stream(t, raw)
     n = len([c for c in header if c.startswith("q") and c[1:].isdigit()])
-    joints = {}
     for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
-        cols = tuple(f"{prefix}{i}" for i in range(1, n + 1))
-        values = _columns(path, index, data, cols, required=False) if n else None
-        joints[name] = np.zeros((len(t), n)) if values is None else values
-    arrays = {
-        "t": t,
-        **joints,
-        "pose": pose,
-        "twist": twist,
-        "ref_pose": ref,
-        "cmd_pose": cmd,
-        "cmd_wrench": np.zeros((len(t), 6)),
-        "wrench_ext": np.zeros((len(t), 6)) if wrench is None else wrench,
-    }
-    metadata = {"source": str(path), "reference_kind": "cartesian", "dt": h, "has_wrench": wrench is not None}
-    return TrialLog(Trial(arrays=arrays, metadata=metadata), warnings)
+        raw = _columns(path, index, data, tuple(f"{prefix}{i}" for i in range(1, n + 1)), required=False) if n else None
+        if raw is not None:
+            streams[name] = Stream(t, raw)
+    return cartesian_trial(
+        source, streams, warnings, desired=desired, resample=resample, metadata={"source": str(path)}
+    )
 
 
 def write_cartesian_log(trial: Trial, path: str | Path) -> Path:

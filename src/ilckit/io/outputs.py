@@ -14,11 +14,13 @@ from ilckit.errors import ConfigError
 
 
 def sha256(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
+    """SHA-256 (hex) of a file's bytes, or of a directory's files (a rosbag2 bag) in name order."""
+    path = Path(path)
     digest = hashlib.sha256()
-    with Path(path).open("rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
+    for file in sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]:
+        with file.open("rb") as handle:
+            for chunk in iter(lambda: handle.read(1 << 20), b""):  # noqa: B023 - used at once
+                digest.update(chunk)
     return digest.hexdigest()
 
 
@@ -41,6 +43,8 @@ def write_reference(
 ) -> Path:
     """Write ``t`` and the columns as CSV, and the sidecar, each to a temporary file renamed into place.
 
+    A ``sidecar["state"]`` table gets the CSV's SHA-256 as ``sha256``.
+
     Raises:
         ConfigError: ``out`` exists and ``force`` is False (nothing is written then).
     """
@@ -53,6 +57,8 @@ def write_reference(
     names = ["t", *columns]
     table = np.column_stack([t, *columns.values()])
     text = ",".join(names) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n"
+    if isinstance(sidecar.get("state"), dict):
+        sidecar["state"]["sha256"] = hashlib.sha256(text.encode()).hexdigest()  # type: ignore[index]
     pending = []
     try:
         for target, content in ((out, text), (side, json.dumps(sidecar, indent=1) + "\n")):
