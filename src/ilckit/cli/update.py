@@ -322,33 +322,56 @@ def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: 
     return reference, step
 
 
-def _conditions(args: argparse.Namespace, trial, law, warnings: list[str]) -> dict[str, object]:  # type: ignore[no-untyped-def]
+def _robot_model(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+
+    return NominalModel(get_robot(args.robot, ee_frame=args.ee_frame))
+
+
+def _logged_joints(args: argparse.Namespace, model, trial, warnings: list[str]):  # type: ignore[no-untyped-def]
+    """The log's joints for the model (a model with locked joints takes the first nq), or None."""
+    q = trial["q"]
+    if q.shape[1] == 0:
+        return None
+    if q.shape[1] < model.nq:
+        raise ConfigError(f"--robot {args.robot} has {model.nq} joints, the log {q.shape[1]}; give the log's robot")
+    if q.shape[1] > model.nq:
+        note = f"--robot {args.robot}: the log's joints beyond {model.nq} are locked in the model (ignored)"
+        if note not in warnings:
+            warnings.append(note)
+    return q[:, : model.nq], trial["qd"][:, : model.nq]
+
+
+def _twist_from_joints(args: argparse.Namespace, model, trial, warnings: list[str]) -> None:  # type: ignore[no-untyped-def]
+    """Without logged twist: J(q) dq of the logged joints (as the robot's controller computes it)."""
+    from ilckit.runner import cartesian_signals
+
+    joints = _logged_joints(args, model, trial, warnings)
+    if trial.metadata.get("has_twist") or joints is None or not np.any(joints[1]):
+        return
+    q, qd = joints
+    trial.arrays["twist"] = cartesian_signals(model, q, qd, np.zeros_like(q))["twist"]
+    warnings[:] = [w for w in warnings if not w.startswith("no twist columns")]
+    warnings.append("no twist in the log: velocities J(q) dq from the logged joints and --robot")
+
+
+def _conditions(args: argparse.Namespace, model, trial, law, warnings: list[str]) -> dict[str, object]:  # type: ignore[no-untyped-def]
     """Theorem III.1's conditions (18)-(20) along the logged trajectory, for --robot."""
     from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
     from ilckit.cli.check import joint_trajectory
-    from ilckit.model import NominalModel
     from ilckit.references import CartesianReference
-    from ilckit.robots import get_robot
 
-    robot = get_robot(args.robot, ee_frame=args.ee_frame)
-    model = NominalModel(robot)
     every = max(1, len(trial.t) // 400)
-    q = trial["q"]
-    if q.shape[1] == 0:
+    joints = _logged_joints(args, model, trial, warnings)
+    if joints is None:
         source = "inverse kinematics of the measured pose"
         warnings.append("the log has no joint columns q1..qn: the conditions use inverse kinematics of the pose")
         measured = CartesianReference.from_poses(trial.t, trial["pose"])
         q, qd = joint_trajectory(model, measured, every)
     else:
-        if q.shape[1] < model.nq:
-            raise ConfigError(f"--robot {args.robot} has {model.nq} joints, the log {q.shape[1]}; give the log's robot")
-        if q.shape[1] > model.nq:
-            warnings.append(
-                f"--robot {args.robot}: joints {model.nq + 1}..{q.shape[1]} of the log are locked in the model"
-            )
         source = "logged joints"
-        q = q[::every, : model.nq]
-        qd = trial["qd"][::every, : model.nq]
+        q, qd = joints[0][::every], joints[1][::every]
         if not np.any(qd):
             qd = np.gradient(q, trial.t[::every], axis=0)
     m_xi, c_xi = cartesian_dynamics_along(model, q, qd)
@@ -448,6 +471,9 @@ def update_cartesian(args: argparse.Namespace) -> int:
     log = _read_cartesian(args, args.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
+    model = _robot_model(args) if args.robot else None
+    if model is not None:
+        _twist_from_joints(args, model, trial, warnings)
     if not trial.metadata.get("has_cmd") and state is not None and state_path is not None:
         t_state, poses = _state_reference(state, state_path, POSE_COLUMNS, warnings)
         if len(t_state) != len(trial.t):
@@ -476,7 +502,7 @@ def update_cartesian(args: argparse.Namespace) -> int:
     if args.method == "ilc":
         summary["criterion_margin"] = correction.info["criterion_margin"]
     if args.robot:
-        summary["conditions"] = _conditions(args, trial, irlc, warnings)
+        summary["conditions"] = _conditions(args, model, trial, irlc, warnings)
     poses = continuous_quaternions(reference.poses)
     columns = {name: poses[:, i] for i, name in enumerate(POSE_COLUMNS)}
     settings = law.settings()

@@ -276,7 +276,8 @@ def cartesian_trial(
         warnings.append(f"resampled onto the reference's time base ({len(t)} samples every {h:.6g} s)")
     ref = desired.poses if desired is not None else values["ref_pose"]
     pose = values["pose"]
-    if "twist" not in values:
+    has_twist = "twist" in values
+    if not has_twist:
         values["twist"] = reference_twist(pose, h)  # central differences of the measured pose
         warnings.append("no twist columns: velocities from central differences of the pose")
     n = values["q"].shape[1] if "q" in values else 0
@@ -296,6 +297,7 @@ def cartesian_trial(
         "dt": h,
         "has_wrench": "wrench_ext" in values,
         "has_cmd": "cmd_pose" in values,
+        "has_twist": has_twist,
     }
     return TrialLog(Trial(arrays=arrays, metadata={**info, **(metadata or {})}), warnings)
 
