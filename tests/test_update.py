@@ -163,3 +163,113 @@ def test_joint_update_equals_the_in_process_law(capsys, ra605, ra605_model, tmp_
     learned = expected.feedforward if kind == "control" else expected.offset
     written = np.loadtxt(out, delimiter=",", skiprows=1)
     np.testing.assert_allclose(written[:, 1:], learned, atol=1e-9)
+
+
+def run_cli(capsys, argv: list[str]) -> tuple[int, dict | None, str]:
+    capsys.readouterr()
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    return code, (json.loads(out) if code == 0 and "--json" in argv else None), err
+
+
+def test_ilc_keeps_its_identified_model_in_the_sidecar(capsys, logged, panda, panda_model, tmp_path) -> None:
+    from ilckit.learning import QLILC
+
+    trial0, log0, config = logged
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", "ilc"]) == 0
+    # the Q/L law inverts a poorly identified model of this trial (x: wn 3.3 rad/s, delta 0.05, fit error 27 %) and
+    # its second step is metres: this test is about its state, so [safety] is opened wide
+    text = capsys.readouterr()[0].split("[safety]")[0]
+    config.write_text(
+        text + "[safety]\nmax_step = 1e3\nworkspace_min = [-1e3, -1e3, -1e3]\nworkspace_max = [1e3, 1e3, 1e3]\n"
+    )
+    base = ["update", "--method", "ilc", "--config", str(config), "--json"]
+    code, summary, err = run_cli(capsys, [*base, "--log", str(log0), "--out", str(tmp_path / "next1.csv")])
+    assert code == 0, err
+    assert any("identified from this log" in w for w in summary["warnings"])
+    assert len(summary["criterion_margin"]) == 6
+    law = QLILC()  # the in-process loop: one law object across iterations
+    first = law.update(trial0)
+    written = np.loadtxt(tmp_path / "next1.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(written[:, 1:4], first.reference.poses[:, :3], atol=1e-9)
+    # trial 1 runs the written reference; its log has the commanded columns
+    trial1 = run_trial(
+        Plant(panda, mismatch=typical_mismatch(panda, 0)), CartesianImpedance(panda_model), first.reference
+    )
+    trial1.arrays["ref_pose"] = trial0["ref_pose"]
+    log1 = write_cartesian_log(trial1, tmp_path / "trial1.csv")
+    state = ["--state", str(tmp_path / "next1.json")]
+    code, summary, err = run_cli(capsys, [*base, "--log", str(log1), "--out", str(tmp_path / "next2.csv"), *state])
+    assert code == 0, err
+    assert code == 0 and not any("identified" in w for w in summary["warnings"])
+    second = law.update(trial1)
+    written = np.loadtxt(tmp_path / "next2.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(written[:, 1:4], second.reference.poses[:, :3], atol=1e-9)
+    fits = [json.loads((tmp_path / f"next{i}.json").read_text())["state"]["identified"] for i in (1, 2)]
+    assert fits[0] == fits[1] and fits[0][0]["wn"] == pytest.approx(law.fits[0].wn, rel=1e-12)
+    # without the state, the law would re-identify from trial 1: a different model
+    assert QLILC().update(trial1).reference.poses[:, :3] != pytest.approx(second.reference.poses[:, :3], abs=1e-9)
+    # a state of another law is refused
+    code, _, err = run_cli(
+        capsys, [*base, "--log", str(log1), "--out", str(tmp_path / "n3.csv"), "--state", str(tmp_path / "n.json")]
+    )
+    assert code == 2 and "does not exist" in err
+
+
+def test_robot_gives_the_conditions_along_the_log(capsys, logged, tmp_path) -> None:
+    trial, log, config = logged
+    write_config(capsys, config)
+    base = ["update", "--method", "irlc", "--log", str(log), "--robot", "panda", "--json", "--force"]
+    code, summary, _ = run_cli(capsys, [*base, "--config", str(config), "--out", str(tmp_path / "n.csv")])
+    conditions = summary["conditions"]
+    assert code == 0 and conditions["from"] == "logged joints" and conditions["samples"] >= 400
+    beta_max = conditions["beta_max"]
+    assert 0 < beta_max < 2
+    # the closed-form beta_max is the edge: the conditions hold just below it and fail just above
+    for factor, holds in ((0.95, True), (1.05, False)):
+        text = config.read_text().replace("beta = 0.5", f"beta = {factor * beta_max}")
+        (tmp_path / "b.toml").write_text(text)
+        code, summary, _ = run_cli(
+            capsys, [*base, "--config", str(tmp_path / "b.toml"), "--out", str(tmp_path / "n.csv")]
+        )
+        assert code == 0 and summary["conditions"]["satisfied"] is holds
+        assert any("conditions (18)-(20) fail" in w for w in summary["warnings"]) is not holds
+    # without joint columns: inverse kinematics of the measured pose gives the same joints, so the same bound
+    header, *rows = log.read_text().splitlines()
+    keep = [i for i, name in enumerate(header.split(",")) if not name[:1] == "q" or not name[1:].isdigit()]
+    stripped = tmp_path / "no_joints.csv"
+    stripped.write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in [header, *rows]) + "\n")
+    base[4] = str(stripped)
+    code, summary, _ = run_cli(capsys, [*base, "--config", str(config), "--out", str(tmp_path / "n.csv")])
+    assert summary["conditions"]["from"].startswith("inverse kinematics")
+    assert summary["conditions"]["beta_max"] == pytest.approx(beta_max, rel=0.02)
+
+
+def test_resample_onto_the_reference_time_base(capsys, logged, tmp_path) -> None:
+    trial, log, config = logged
+    write_config(capsys, config)
+    reference = tmp_path / "reference.csv"  # the task's reference at 1 kHz
+    ref = trial["ref_pose"]
+    reference.write_text(
+        "t,x,y,z,qx,qy,qz,qw\n"
+        + "\n".join(",".join(repr(float(v)) for v in [t, *p]) for t, p in zip(trial.t, ref, strict=True))
+    )
+    header, *rows = log.read_text().splitlines()
+    coarse = tmp_path / "coarse.csv"  # the robot logged at 500 Hz
+    coarse.write_text("\n".join([header, *rows[::2]]) + "\n")
+    argv = ["update", "--method", "irlc", "--log", str(coarse), "--config", str(config), "--reference", str(reference)]
+    code, _, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "n.csv")])
+    assert code == 2 and "1001 samples every 0.002 s" in err and "2001 every 0.001 s" in err and "--resample" in err
+    assert not (tmp_path / "n.csv").exists()
+    code, summary, _ = run_cli(capsys, [*argv, "--out", str(tmp_path / "n.csv"), "--resample", "--json"])
+    assert code == 0 and any("resampled" in w for w in summary["warnings"])
+    written = np.loadtxt(tmp_path / "n.csv", delimiter=",", skiprows=1)
+    expected = IRLC(beta=0.5, r_gain=[2.5] * 3 + [0.92] * 3).update(trial).reference.poses
+    np.testing.assert_allclose(written[:, 0], trial.t, atol=1e-12)
+    # the even samples are the logged ones: the next reference there is the same to the twist's interpolation
+    np.testing.assert_allclose(written[::2, 1:4], expected[::2, :3], atol=1e-9)
+    # odd samples: linear interpolation between logged ones; the largest error (about 10 um) is at the first
+    # millisecond, where the impedance controller jerks the arm into motion; elsewhere below 5 um
+    np.testing.assert_allclose(written[:, 1:4], expected[:, :3], atol=1.5e-5)
+    np.testing.assert_allclose(written[3:, 1:4], expected[3:, :3], atol=5e-6)

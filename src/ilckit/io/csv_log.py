@@ -356,6 +356,10 @@ def write_cartesian_log(trial: Trial, path: str | Path) -> Path:
             columns[f"{prefix}{col}"] = trial[name][:, i]
     for i, col in enumerate(TWIST):
         columns[col] = trial["twist"][:, i]
+    for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
+        if name in trial:
+            for j in range(trial[name].shape[1]):
+                columns[f"{prefix}{j + 1}"] = trial[name][:, j]
     if "wrench_ext" in trial:
         for i, col in enumerate(WRENCH):
             columns[col] = trial["wrench_ext"][:, i]
