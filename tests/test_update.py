@@ -273,3 +273,42 @@ def test_resample_onto_the_reference_time_base(capsys, logged, tmp_path) -> None
     # millisecond, where the impedance controller jerks the arm into motion; elsewhere below 5 um
     np.testing.assert_allclose(written[:, 1:4], expected[:, :3], atol=1.5e-5)
     np.testing.assert_allclose(written[3:, 1:4], expected[3:, :3], atol=5e-6)
+
+
+def test_joint_laws_continue_from_the_state_when_the_log_lacks_the_correction(
+    capsys, ra605, ra605_model, tmp_path
+) -> None:
+    from ilckit.control import ComputedTorque, DisturbanceObserver
+    from ilckit.io.csv_log import write_joint_log
+    from ilckit.learning import JointILC
+    from ilckit.references import sinusoid_mixture
+
+    controller = ComputedTorque(ra605_model, dob=DisturbanceObserver())
+    plant = Plant(ra605, mismatch=typical_mismatch(ra605, 0))
+    reference = sinusoid_mixture(ra605.q_home, 1.5, 1e-3)
+    trial0 = run_trial(plant, controller, reference)
+    config = tmp_path / "gains.toml"
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", "cmd-ilc"]) == 0
+    config.write_text(capsys.readouterr()[0])
+    base = ["update", "--method", "cmd-ilc", "--config", str(config), "--json"]
+    log0 = write_joint_log(trial0, tmp_path / "trial0.csv")
+    assert run_cli(capsys, [*base, "--log", str(log0), "--out", str(tmp_path / "r1.csv")])[0] == 0
+    law = JointILC(controller.kp, controller.kd, 1e-3, kind="command")
+    first = law.update(trial0).reference
+    trial1 = run_trial(plant, controller, first)
+    # the robot's log of trial 1 has t, qd, q but not the offset it ran: the state's file supplies it
+    header, *rows = write_joint_log(trial1, tmp_path / "full.csv").read_text().splitlines()
+    keep = [i for i, name in enumerate(header.split(",")) if not (name[:1] in "ru" and name[1:].isdigit())]
+    log1 = tmp_path / "trial1.csv"
+    log1.write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in [header, *rows]) + "\n")
+    argv = [*base, "--log", str(log1), "--out", str(tmp_path / "r2.csv"), "--state", str(tmp_path / "r1.json")]
+    code, summary, err = run_cli(capsys, argv)
+    assert code == 0, err
+    assert any("previous update's output" in w for w in summary["warnings"])
+    expected = law.update(trial1).reference.offset
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "r2.csv", delimiter=",", skiprows=1)[:, 1:], expected, atol=1e-9)
+    # without the state the log would read as iteration 0 (no offset): a different, wrong next offset
+    code, summary, _ = run_cli(capsys, [*base, "--log", str(log1), "--out", str(tmp_path / "r3.csv")])
+    wrong = np.loadtxt(tmp_path / "r3.csv", delimiter=",", skiprows=1)[:, 1:]
+    assert np.abs(wrong - expected).max() > 1e-4
