@@ -181,8 +181,11 @@ def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warning
     fits = None
     if state and state.get("identified"):
         try:
-            fits = [SecondOrderFit(**f) for f in state["identified"]]  # type: ignore[union-attr, arg-type]
-        except TypeError as exc:
+            fits = [  # strict JSON stores an unexcited DOF's NaN fit error as null
+                SecondOrderFit(**{**f, "fit_error": float("nan") if f["fit_error"] is None else f["fit_error"]})
+                for f in state["identified"]  # type: ignore[union-attr]
+            ]
+        except (TypeError, KeyError) as exc:
             raise ConfigError(
                 f"--state: the identified model is damaged ({exc}); start again without --state"
             ) from None
@@ -206,8 +209,10 @@ def _check_out(args: argparse.Namespace, cartesian: bool) -> Path:
     if out.suffix not in allowed:
         kinds = "a .csv (reference CSV) or a .mcap (ROS 2 bag of PoseStamped)" if cartesian else "a .csv"
         raise ConfigError(f"--out '{out}': give {kinds} file name")
-    if not args.force and (out.exists() or sidecar_path(out).exists()):
-        raise ConfigError(f"--out '{out}' exists; pass --force to replace it, or choose another name")
+    for target in (out, sidecar_path(out)):
+        if target.exists() and not args.force:
+            what = "exists" if target == out else f"has a sidecar '{target}' already"
+            raise ConfigError(f"--out '{out}' {what}; pass --force to replace it, or choose another name")
     return out
 
 
@@ -389,7 +394,7 @@ def _write(args, out: Path, trial, columns, sidecar, *, poses=None, desired=None
     import os
     import tempfile
 
-    from ilckit.io.outputs import sha256, sidecar_path, write_reference
+    from ilckit.io.outputs import sha256, sidecar_path, strict_json, write_reference
 
     if out.suffix == ".csv":
         write_reference(out, trial.t, columns, sidecar, force=args.force)
@@ -407,7 +412,7 @@ def _write(args, out: Path, trial, columns, sidecar, *, poses=None, desired=None
         sidecar["state"]["sha256"] = sha256(scratch)
         fd, tmp = tempfile.mkstemp(prefix=out.name, suffix=".tmp", dir=out.parent)
         with os.fdopen(fd, "w") as handle:
-            handle.write(json.dumps(sidecar, indent=1) + "\n")
+            handle.write(strict_json(sidecar, indent=1) + "\n")
         os.replace(scratch, out)
         os.replace(tmp, sidecar_path(out))
     finally:
@@ -430,10 +435,10 @@ def _previous_v(args: argparse.Namespace, read, index, v: float, n: int, warning
 
 
 def _print(args: argparse.Namespace, out: Path, summary: dict[str, object], dof: tuple[str, ...]) -> None:
-    from ilckit.io.outputs import sidecar_path
+    from ilckit.io.outputs import sidecar_path, strict_json
 
     if args.json:
-        print(json.dumps(summary))
+        print(strict_json(summary))
         return
     print(f"wrote {out} and {sidecar_path(out)}")
     dv = summary["dV"]

@@ -33,6 +33,23 @@ def continuous_quaternions(poses: np.ndarray) -> np.ndarray:
     return out
 
 
+def strict_json(value: object, **kwargs: object) -> str:
+    """JSON text with NaN and infinities as null (strict JSON has no NaN), numpy scalars as numbers."""
+
+    def clean(v: object) -> object:
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        if isinstance(v, float | np.floating):
+            return float(v) if np.isfinite(v) else None
+        if isinstance(v, np.integer | np.bool_):
+            return v.item()
+        return v
+
+    return json.dumps(clean(value), allow_nan=False, **kwargs)  # type: ignore[arg-type]
+
+
 def sidecar_path(out: Path) -> Path:
     """The JSON sidecar next to ``out`` (``next.csv`` -> ``next.json``)."""
     return out.with_suffix(".json")
@@ -61,7 +78,7 @@ def write_reference(
         sidecar["state"]["sha256"] = hashlib.sha256(text.encode()).hexdigest()  # type: ignore[index]
     pending = []
     try:
-        for target, content in ((out, text), (side, json.dumps(sidecar, indent=1) + "\n")):
+        for target, content in ((out, text), (side, strict_json(sidecar, indent=1) + "\n")):
             fd, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=target.parent)
             with os.fdopen(fd, "w") as handle:
                 handle.write(content)
