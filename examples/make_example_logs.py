@@ -75,7 +75,7 @@ def main() -> None:
     trial0 = as_logged(run_trial(Plant(panda, mismatch=typical_mismatch(panda, 0)), controller, desired))
     write_log(trial0, out / "panda_trial_000.csv", commanded=False)
     (out / "panda_trial_000.mcap").unlink(missing_ok=True)
-    write_cartesian_bag(trial0, out / "panda_trial_000.mcap")
+    write_cartesian_bag(trial0, out / "panda_trial_000.mcap", twist=False)  # a Franka state has dq, no twist
 
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()) as text:
         assert cli.main(["init-config", "--method", "irlc"]) == 0

@@ -71,9 +71,8 @@ def test_bag_round_trip_is_exact(trial, tmp_path, franka_state) -> None:
 def test_update_on_a_bag_equals_the_in_process_law(trial, config, tmp_path, capsys, layout) -> None:
     bag = write_cartesian_bag(trial, tmp_path / ("trial.mcap" if layout == "mcap" else "trial_bag"))
     out = tmp_path / "next.mcap"
-    # a Franka state has q and dq but no twist: --robot gives J(q) dq, as the simulation computed it
     argv = ["update", "--method", "irlc", "--log", str(bag), "--config", str(config), "--out", str(out), "--json"]
-    code = cli.main([*argv, "--robot", "panda"])
+    code = cli.main(argv)  # the bag's twist topic is the trial's twist
     summary = json.loads(capsys.readouterr()[0])
     assert code == 0 and summary["dV"] is None
     expected = IRLC(**PAPER).update(trial).reference.poses
@@ -99,22 +98,34 @@ def test_csv_and_bag_logs_give_the_in_process_next_reference(trial, config, tmp_
     for kind, log in logs.items():
         out = tmp_path / f"next_{kind}.csv"
         argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(out)]
-        assert cli.main(argv + (["--robot", "panda"] if kind == "mcap" else [])) == 0
+        assert cli.main(argv) == 0
         written = np.loadtxt(out, delimiter=",", skiprows=1)
         np.testing.assert_allclose(written[:, 0], trial.t, atol=1e-12)
         same_poses(written[:, 1:], expected, 1e-9)
 
 
-def test_without_twist_or_robot_velocities_are_central_differences(trial, config, tmp_path, capsys) -> None:
+@pytest.mark.parametrize("twist_from_joints", [False, True], ids=["central-differences", "J-dq"])
+def test_without_twist_velocities_are_central_differences_or_j_dq(trial, config, tmp_path, capsys, twist_from_joints):
     from ilckit.analysis.irlc import reference_twist
 
-    bag = write_cartesian_bag(trial, tmp_path / "t.mcap")
+    bag = write_cartesian_bag(trial, tmp_path / "t.mcap", twist=False)  # a Franka state has q and dq, no twist
     out = tmp_path / "next.csv"
-    assert cli.main(["update", "--method", "irlc", "--log", str(bag), "--config", str(config), "--out", str(out)]) == 0
-    assert "central differences" in capsys.readouterr()[0]
-    trial.arrays["twist"] = reference_twist(trial["pose"], trial.dt)  # what the reader must have done
+    argv = ["update", "--method", "irlc", "--log", str(bag), "--config", str(config), "--out", str(out)]
+    assert cli.main(argv + (["--twist-from-joints", "--robot", "panda"] if twist_from_joints else [])) == 0
+    printed = capsys.readouterr()[0]
+    if twist_from_joints:  # J(q) dq of the logged joints: what the simulation recorded as the twist
+        assert "J(q) dq" in printed
+    else:
+        assert "central differences" in printed
+        trial.arrays["twist"] = reference_twist(trial["pose"], trial.dt)  # what the reader must have done
     expected = IRLC(**PAPER).update(trial).reference.poses
     same_poses(np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:], expected, 1e-9)
+
+
+def test_twist_from_joints_needs_a_robot(trial, config, tmp_path, capsys) -> None:
+    bag = write_cartesian_bag(trial, tmp_path / "t.mcap", twist=False)
+    argv = ["update", "--method", "irlc", "--log", str(bag), "--config", str(config), "--out", str(tmp_path / "n.csv")]
+    assert cli.main([*argv, "--twist-from-joints"]) == 2 and "--robot" in capsys.readouterr()[1]
 
 
 def test_the_next_iteration_reads_the_played_back_recording(trial, config, tmp_path, capsys) -> None:

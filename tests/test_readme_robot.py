@@ -48,7 +48,7 @@ def test_the_walkthrough_runs_as_written(tmp_path, monkeypatch, capsys) -> None:
         assert (tmp_path / name).is_file(), name
     # the numbers the README quotes
     step2 = next(v for k, v in outputs.items() if "--out next_001.csv" in k)
-    assert "V = 0.2687" in step2 and "hold (beta_max 0.797" in step2
+    assert "V = 0.2686" in step2 and "hold (beta_max 0.797" in step2
     step4 = json.loads(next(v for k, v in outputs.items() if "--out next_002.csv" in k))
     assert step4["dV"] == pytest.approx(-0.105, abs=5e-4) and step4["conditions"]["satisfied"]
     first = json.loads((tmp_path / "next_001.json").read_text())["summary"]["rms_error"][0]

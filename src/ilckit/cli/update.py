@@ -281,7 +281,7 @@ def _read_cartesian(args: argparse.Namespace, path: str, desired):  # type: igno
     from ilckit.io.csv_log import read_cartesian_log
 
     if is_bag(path):
-        topics = BagTopics(args.pose_topic, args.cmd_topic, args.desired_topic)
+        topics = BagTopics(args.pose_topic, args.cmd_topic, args.desired_topic, args.twist_topic)
         return read_cartesian_bag(path, topics, desired=desired, resample=args.resample)
     if Path(path).is_dir():
         raise TrajectoryError(
@@ -353,8 +353,10 @@ def _twist_from_joints(args: argparse.Namespace, model, trial, warnings: list[st
     from ilckit.runner import cartesian_signals
 
     joints = _logged_joints(args, model, trial, warnings)
-    if trial.metadata.get("has_twist") or joints is None or not np.any(joints[1]):
+    if trial.metadata.get("has_twist"):
         return
+    if joints is None or not np.any(joints[1]):
+        raise ConfigError("--twist-from-joints: the log has no joint velocities dq1..dqn (or a Franka state's dq)")
     q, qd = joints
     trial.arrays["twist"] = cartesian_signals(model, q, qd, np.zeros_like(q))["twist"]
     warnings[:] = [w for w in warnings if not w.startswith("no twist columns")]
@@ -476,8 +478,10 @@ def update_cartesian(args: argparse.Namespace) -> int:
     log = _read_cartesian(args, args.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
+    if args.twist_from_joints and not args.robot:
+        raise ConfigError("--twist-from-joints needs --robot (the kinematics for J(q) dq)")
     model = _robot_model(args) if args.robot else None
-    if model is not None:
+    if args.twist_from_joints:
         _twist_from_joints(args, model, trial, warnings)
     if not trial.metadata.get("has_cmd") and state is not None and state_path is not None:
         t_state, poses = _state_reference(state, state_path, POSE_COLUMNS, warnings)
@@ -643,6 +647,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--cmd-topic", default=topics.cmd, help=f"bag: commanded reference, also --out's (default {topics.cmd})"
     )
     p.add_argument("--desired-topic", default=topics.desired, help=f"bag: desired pose (default {topics.desired})")
+    p.add_argument(
+        "--twist-topic", default=topics.twist, help=f"bag: measured twist, optional (default {topics.twist})"
+    )
+    p.add_argument(
+        "--twist-from-joints",
+        action="store_true",
+        help="no twist in the log: J(q) dq of the logged joints (needs --robot), not central differences of the pose",
+    )
     p.add_argument("--frame-id", default="panda_link0", help="frame_id of a .mcap output's poses (default panda_link0)")
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")

@@ -9,6 +9,8 @@ Reading a Cartesian trial takes three topics (names are options; the defaults ar
 - the reference commanded during the trial (xi_d^i), PoseStamped. Default
   ``/cartesian_impedance_example_controller/equilibrium_pose``; its stamps are the trial's
   time base.
+- optionally the measured twist, ``geometry_msgs/msg/TwistStamped`` [m/s, rad/s, base frame].
+  Default ``/ilckit/measured_twist``; without it, the twist is the central difference of the pose.
 - the desired pose (xi_R), PoseStamped. Default ``/ilckit/desired_pose``. A bag without it is
   taken as iteration 0 (desired = commanded), with a warning; the MCAP files ilckit writes carry
   the desired pose on this topic, so recording a played-back reference records it too.
@@ -39,6 +41,7 @@ from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 FRANKA_STATE = "franka_msgs/msg/FrankaState"
 # The fields of franka_ros's FrankaState that ilckit reads (the real message has many more).
 FRANKA_STATE_MSG = """std_msgs/Header header
@@ -57,6 +60,7 @@ class BagTopics:
     pose: str = "/franka_state_controller/franka_states"
     cmd: str = "/cartesian_impedance_example_controller/equilibrium_pose"
     desired: str = "/ilckit/desired_pose"
+    twist: str = "/ilckit/measured_twist"
 
 
 def is_bag(path: str | Path) -> bool:
@@ -95,6 +99,15 @@ def _pose_of(msg: object) -> np.ndarray | None:
         matrix = np.asarray(value, dtype=float).reshape(4, 4, order="F")  # libfranka: column-major
         return np.concatenate([matrix[:3, 3], matrix_to_quat(matrix[:3, :3])])
     return None
+
+
+def _twist_of(msg: object) -> np.ndarray | None:
+    """(vx, vy, vz, wx, wy, wz) of a TwistStamped (or Twist); None for other messages."""
+    twist = getattr(msg, "twist", msg)
+    linear, angular = getattr(twist, "linear", None), getattr(twist, "angular", None)
+    if linear is None or angular is None:
+        return None
+    return np.array([linear.x, linear.y, linear.z, angular.x, angular.y, angular.z], dtype=float)
 
 
 def _extras_of(msg: object) -> dict[str, np.ndarray]:
@@ -139,32 +152,34 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
         for name in topics:
             if name not in present:
                 continue
-            stamps, poses, extras = [], [], {}
+            stamps, values, extras, kind = [], [], {}, "pose"
             for connection, timestamp, raw in reader.messages(connections=[present[name]]):
                 msg = reader.deserialize(raw, connection.msgtype)
-                pose = _pose_of(msg)
-                if pose is None:
+                twist = _twist_of(msg)
+                value = _pose_of(msg) if twist is None else twist
+                if value is None:
                     raise TrajectoryError(
                         f"bag '{path}' topic '{name}' ({connection.msgtype}) carries no pose; give a "
-                        f"{POSE_STAMPED} topic or a Franka state topic with O_T_EE"
+                        f"{POSE_STAMPED} topic, a Franka state topic with O_T_EE, or a {TWIST_STAMPED} topic"
                     )
+                kind = "pose" if twist is None else "twist"
                 stamps.append(_stamp_ns(msg, timestamp))
-                poses.append(pose)
-                for key, value in _extras_of(msg).items():
-                    extras.setdefault(key, []).append(value)
+                values.append(value)
+                for key, extra in _extras_of(msg).items():
+                    extras.setdefault(key, []).append(extra)
             if len(stamps) < 2:
                 raise TrajectoryError(
                     f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
                 )
             order = np.argsort(np.asarray(stamps), kind="stable")  # bags store in receive order
-            poses = np.asarray(poses)[order]
-            if not hasattr(getattr(msg, "pose", None), "position"):  # from rotation matrices: no sign to keep
-                poses[1:, 3:] *= np.cumprod(np.sign(np.einsum("ij,ij->i", poses[1:, 3:], poses[:-1, 3:]) + 0.5))[
-                    :, None
-                ]
+            array = np.asarray(values)[order]
+            if kind == "pose" and not hasattr(getattr(msg, "pose", None), "position"):
+                # from rotation matrices: no quaternion sign to keep, so make it continuous
+                flips = np.sign(np.einsum("ij,ij->i", array[1:, 3:], array[:-1, 3:]) + 0.5)
+                array[1:, 3:] *= np.cumprod(flips)[:, None]
             out[name] = {
                 "t_ns": np.asarray(stamps, dtype=np.int64)[order],
-                "pose": poses,
+                kind: array,
                 **{k: np.asarray(v)[order] for k, v in extras.items()},
             }
         return out
@@ -192,7 +207,11 @@ def read_cartesian_bag(
         TrajectoryError: One message naming the bag, the topic and the fix.
     """
     path = Path(path)
-    data = read_topics(path, [topics.pose, topics.cmd, topics.desired], required={topics.pose, topics.cmd})
+    names = [topics.pose, topics.cmd, topics.desired, topics.twist]
+    data = read_topics(path, names, required={topics.pose, topics.cmd})
+    for topic in names[:3]:
+        if topic in data and "pose" not in data[topic]:
+            raise TrajectoryError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
     warnings: list[str] = []
     start = int(data[topics.cmd]["t_ns"][0])
     source = f"bag '{path}'"
@@ -211,6 +230,10 @@ def read_cartesian_bag(
         )
         if name == "pose":
             streams.update({k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose")})
+    if topics.twist in data:
+        if "twist" not in data[topics.twist]:
+            raise TrajectoryError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
+        streams["twist"] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist]["twist"])
     if "ref_pose" not in streams and desired is None:
         streams["ref_pose"] = streams["cmd_pose"]
         warnings.append(
@@ -232,6 +255,23 @@ def _pose_messages(typestore, t_ns: np.ndarray, poses: np.ndarray, frame_id: str
                 orientation=types["geometry_msgs/msg/Quaternion"](
                     x=float(p[3]), y=float(p[4]), z=float(p[5]), w=float(p[6])
                 ),
+            ),
+        )
+        out.append((int(ns), msg))
+    return out
+
+
+def _twist_messages(typestore, t_ns: np.ndarray, twists: np.ndarray, frame_id: str) -> list[tuple[int, object]]:  # type: ignore[no-untyped-def]
+    types = typestore.types
+    vector = types["geometry_msgs/msg/Vector3"]
+    out = []
+    for ns, v in zip(t_ns, twists, strict=True):
+        stamp = types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+        msg = types[TWIST_STAMPED](
+            header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id),
+            twist=types["geometry_msgs/msg/Twist"](
+                linear=vector(x=float(v[0]), y=float(v[1]), z=float(v[2])),
+                angular=vector(x=float(v[3]), y=float(v[4]), z=float(v[5])),
             ),
         )
         out.append((int(ns), msg))
@@ -298,6 +338,7 @@ def write_cartesian_bag(
     topics: BagTopics = BagTopics(),  # noqa: B008 - a frozen dataclass
     *,
     franka_state: bool = True,
+    twist: bool = True,
     stamp0_ns: int = 1_700_000_000_000_000_000,
     frame_id: str = "panda_link0",
 ) -> Path:
@@ -305,7 +346,7 @@ def write_cartesian_bag(
 
     The measured pose goes on ``topics.pose`` as a Franka state (O_T_EE column-major, with q,
     dq, tau_J and the external wrench) or as PoseStamped; the commanded and the desired poses
-    as PoseStamped.
+    as PoseStamped; with ``twist``, the measured twist as TwistStamped on ``topics.twist``.
     """
     from rosbags.typesys import get_types_from_msg
 
@@ -315,6 +356,8 @@ def write_cartesian_bag(
         topics.cmd: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["cmd_pose"], frame_id)),
         topics.desired: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["ref_pose"], frame_id)),
     }
+    if twist and "twist" in trial:
+        messages[topics.twist] = (TWIST_STAMPED, _twist_messages(typestore, t_ns, trial["twist"], frame_id))
     if not franka_state:
         messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["pose"], frame_id))
         return write_bag(out, messages, typestore)
