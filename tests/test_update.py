@@ -312,3 +312,52 @@ def test_joint_laws_continue_from_the_state_when_the_log_lacks_the_correction(
     code, summary, _ = run_cli(capsys, [*base, "--log", str(log1), "--out", str(tmp_path / "r3.csv")])
     wrong = np.loadtxt(tmp_path / "r3.csv", delimiter=",", skiprows=1)[:, 1:]
     assert np.abs(wrong - expected).max() > 1e-4
+
+
+@pytest.mark.parametrize(
+    ("case", "expected"),
+    [
+        ("missing config", "does not exist; write one with: ilckit init-config"),
+        ("bad toml", "not valid TOML"),
+        ("unknown key", "unknown key(s) ['gamma']"),
+        ("wrong length", "[impedance].stiffness: give 1 or 6 finite numbers"),
+        ("non-positive gain", "positive definite"),
+        ("bad out suffix", "give a .csv (reference CSV) or a .mcap"),
+        ("state of another law", "is the state of --method cmd-ilc"),
+        ("damaged bag", "cannot be read"),
+        ("directory", "directory without metadata.yaml"),
+    ],
+)
+def test_bad_configs_states_and_paths_fail_with_one_line(capsys, logged, tmp_path, case, expected) -> None:
+    _, log, config = logged
+    write_config(capsys, config)
+    text = config.read_text()
+    out, extra = tmp_path / "next.csv", []
+    if case == "missing config":
+        config = tmp_path / "none.toml"
+    elif case == "bad toml":
+        config.write_text(text + "\n[irlc\n")
+    elif case == "unknown key":
+        config.write_text(text.replace("beta = 0.5", "beta = 0.5\ngamma = 1"))
+    elif case == "wrong length":
+        config.write_text(text.replace("stiffness = [150, 150, 150, 15, 15, 15]", "stiffness = [150, 150]"))
+    elif case == "non-positive gain":
+        config.write_text(
+            text.replace("stiffness = [150, 150, 150, 15, 15, 15]", "stiffness = [150, -1, 150, 15, 15, 15]")
+        )
+    elif case == "bad out suffix":
+        out = tmp_path / "next.txt"
+    elif case == "state of another law":
+        (tmp_path / "other.json").write_text(json.dumps({"state": {"method": "cmd-ilc", "file": "r.csv"}}))
+        extra = ["--state", str(tmp_path / "other.json")]
+    elif case == "damaged bag":
+        log = tmp_path / "broken.mcap"
+        log.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
+    elif case == "directory":
+        log = tmp_path / "a_directory"
+        log.mkdir()
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(out), *extra]
+    code = cli.main(argv)
+    err = capsys.readouterr()[1].strip().splitlines()
+    assert code == 2 and len(err) == 1 and expected in err[0], err
+    assert not out.exists()
