@@ -361,3 +361,117 @@ def test_bad_configs_states_and_paths_fail_with_one_line(capsys, logged, tmp_pat
     err = capsys.readouterr()[1].strip().splitlines()
     assert code == 2 and len(err) == 1 and expected in err[0], err
     assert not out.exists()
+
+
+def test_safety_bounds_must_be_positive_and_the_box_ordered(capsys, logged, tmp_path) -> None:
+    _, log, config = logged
+    write_config(capsys, config)
+    text = config.read_text()
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(tmp_path / "n.csv")]
+    for old, new, expected in (
+        ("max_step = [0.03, 0.03, 0.03, 0.1, 0.1, 0.1]", "max_step = -0.5", "must be > 0"),
+        ("workspace_max = [1.0, 1.0, 1.3]", "workspace_max = [1.0, 1.0, -1]", "below workspace_max"),
+        ("max_step = [0.03, 0.03, 0.03, 0.1, 0.1, 0.1]", "max_stp = 1", "unknown key(s) ['max_stp']"),
+        ("max_step = [0.03, 0.03, 0.03, 0.1, 0.1, 0.1]", "max_step = true", "finite numbers"),
+        ("[safety]", "[safetyy]", "unknown section(s) ['safetyy']"),
+    ):
+        config.write_text(text.replace(old, new))
+        code, _, err = run_cli(capsys, [*argv, "--clip"])
+        assert code == 2 and expected in err, err
+        assert not (tmp_path / "n.csv").exists()
+
+
+def test_clipping_to_the_workspace_keeps_the_step_bound(capsys, logged, tmp_path) -> None:
+    trial, log, config = logged
+    write_config(capsys, config)
+    top = float(trial["ref_pose"][:, 2].min())  # a box that cuts every commanded z below the lowest point
+    config.write_text(config.read_text().replace("workspace_max = [1.0, 1.0, 1.3]", f"workspace_max = [1, 1, {top}]"))
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(tmp_path / "n.csv")]
+    code, summary, err = run_cli(capsys, [*argv, "--clip", "--json"])
+    if code == 0:  # every clipped sample is within max_step of the commanded reference
+        written = np.loadtxt(tmp_path / "n.csv", delimiter=",", skiprows=1)
+        assert np.all(written[:, 3] <= top + 1e-12)
+        assert np.abs(written[:, 1:4] - trial["cmd_pose"][:, :3]).max() <= 0.03 + 1e-9
+        assert max(summary["max_step"][:3]) <= 0.03 + 1e-9
+    else:
+        assert "the commanded reference itself leaves the workspace" in err
+
+
+def test_out_never_overwrites_an_input_and_reruns_do_not_wind_up(capsys, logged, tmp_path) -> None:
+    _, log, config = logged
+    write_config(capsys, config)
+    before = log.read_bytes()
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config)]
+    code, _, err = run_cli(capsys, [*argv, "--out", str(log), "--force"])
+    assert code == 2 and "would overwrite --log" in err and log.read_bytes() == before
+    out = tmp_path / "next.csv"
+    results = []
+    for _ in range(3):  # the same update rerun with --force is the same update
+        assert run_cli(capsys, [*argv, "--out", str(out), "--force"])[0] == 0
+        results.append(out.read_bytes())
+    assert results[0] == results[1] == results[2]
+    mode = out.stat().st_mode & 0o777
+    assert mode & 0o044 == 0o044 or mode == 0o666 & ~_umask()  # readable like any file the user writes
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_inputs_a_robot_cannot_have_made_are_refused(capsys, logged, tmp_path) -> None:
+    _, log, config = logged
+    write_config(capsys, config)
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(tmp_path / "n.csv")]
+    code, _, err = run_cli(capsys, [*argv, "--robot", "ra605"])
+    assert code == 2 and "forward kinematics" in err
+    code, _, err = run_cli(capsys, [*argv, "--robot", "panda", "--ee-frame", "panda_link8"])
+    assert code == 2 and "--ee-frame applies to a URDF" in err
+    for value, expected in (("-1", "must be a number > 0"), ("1e-9", "1/duration"), ("600", "Nyquist")):
+        code, _, err = run_cli(capsys, [*argv, "--filter", value])
+        assert code == 2 and expected in err, err
+    header, *rows = log.read_text().splitlines()
+    index = header.split(",").index("wx")
+    cells = rows[5].split(",")
+    cells[index] = "1e200"
+    rows[5] = ",".join(cells)
+    fast = tmp_path / "fast.csv"
+    fast.write_text("\n".join([header, *rows]) + "\n")
+    code, _, err = run_cli(capsys, [*argv[:4], str(fast), *argv[5:]])
+    assert code == 2 and "twist wx = 1e+200 at sample 6" in err
+    assert not (tmp_path / "n.csv").exists()
+
+
+def test_text_encodings_and_trailing_commas(capsys, logged, tmp_path) -> None:
+    _, log, config = logged
+    write_config(capsys, config)
+    text = log.read_text()
+    variants = {
+        "bom.csv": ("\ufeff" + text).encode(),
+        "crlf.csv": text.replace("\n", "\r\n").encode(),
+        "trailing.csv": text.replace("\n", ",\n").encode(),
+    }
+    for name, content in variants.items():
+        (tmp_path / name).write_bytes(content)
+        argv = ["update", "--method", "irlc", "--log", str(tmp_path / name), "--config", str(config)]
+        assert run_cli(capsys, [*argv, "--out", str(tmp_path / f"n_{name}")])[0] == 0, name
+    assert (tmp_path / "n_bom.csv").read_bytes() == (tmp_path / "n_crlf.csv").read_bytes()
+    (tmp_path / "latin.csv").write_bytes(text.replace("t,x", "t\xe9,x", 1).encode("latin-1"))
+    argv = ["update", "--method", "irlc", "--log", str(tmp_path / "latin.csv"), "--config", str(config)]
+    code, _, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "n.csv")])
+    assert code == 2 and "not a UTF-8 text file" in err
+
+
+def test_joint_laws_refuse_cartesian_options(capsys, tmp_path) -> None:
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", "ctrl-ilc"]) == 0
+    (tmp_path / "j.toml").write_text(capsys.readouterr()[0])
+    log = tmp_path / "j.csv"
+    log.write_text("t,qd1,q1\n0,0,0\n0.001,0,0\n0.002,0,0\n")
+    argv = ["update", "--method", "ctrl-ilc", "--log", str(log), "--config", str(tmp_path / "j.toml")]
+    for extra, flag in ((["--filter", "5"], "--filter"), (["--robot", "ra605"], "--robot")):
+        code, _, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "u.csv"), *extra])
+        assert code == 2 and f"{flag} applies to the Cartesian laws" in err

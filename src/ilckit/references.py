@@ -272,8 +272,11 @@ def load_reference_csv(path: str | Path) -> CartesianReference | JointReference:
     path = Path(path)
     if not path.is_file():
         raise TrajectoryError(f"reference file '{path}' does not exist; give a CSV path or a built-in name")
-    with path.open(newline="") as handle:
-        rows = list(csv.reader(handle))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as handle:  # utf-8-sig: a spreadsheet's BOM is dropped
+            rows = [row for row in csv.reader(handle) if row]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"reference file '{path}' is not a UTF-8 CSV file ({exc})") from None
     if len(rows) < 3:
         raise TrajectoryError(f"reference file '{path}': need a header row and at least 2 samples")
     header = [h.strip() for h in rows[0]]

@@ -88,8 +88,15 @@ SAFETY_DEFAULTS = {
     "workspace_max": [1.0, 1.0, 1.3],
 }
 JOINT_STEP_DEFAULTS = {"ctrl-ilc": 50.0, "cmd-ilc": 0.01}
+SECTIONS = {
+    "irlc": {"impedance", "irlc", "safety"},
+    "ilc": {"impedance", "irlc", "ilc", "safety"},
+    "ctrl-ilc": {"controller", "ilc", "safety"},
+    "cmd-ilc": {"controller", "ilc", "safety"},
+}
 DOF = ("x", "y", "z", "rx", "ry", "rz")
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+MIN_ILC_SAMPLES = 50
 
 
 def cmd_init_config(args: argparse.Namespace) -> int:
@@ -111,16 +118,26 @@ def _load_config(path: str, method: str) -> dict[str, object]:
     for name, section in config.items():
         if not isinstance(section, dict):
             raise ConfigError(f"--config '{path}': '{name}' must be a [table]; see ilckit init-config")
+    unknown = sorted(set(config) - SECTIONS[method])
+    if unknown:
+        raise ConfigError(
+            f"--config '{path}': unknown section(s) {unknown} for --method {method}; allowed: "
+            f"{sorted(SECTIONS[method])}"
+        )
+    keys = set(config.get("safety", {})) - ({"max_step"} if method in JOINT_STEP_DEFAULTS else set(SAFETY_DEFAULTS))
+    if keys:
+        raise ConfigError(f"--config '{path}': unknown key(s) {sorted(keys)} in [safety]; see ilckit init-config")
     return config
 
 
 def _vector(section: dict[str, object], key: str, n: int, where: str) -> np.ndarray | None:
     if key not in section:
         return None
-    try:
-        value = np.atleast_1d(np.asarray(section[key], dtype=float))
-    except (TypeError, ValueError):
-        value = np.array([np.nan])
+    raw = section[key]
+    items = raw if isinstance(raw, list) else [raw]
+    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in items):
+        raise ConfigError(f"{where}.{key}: give 1 or {n} finite numbers, got {raw!r}")
+    value = np.asarray(items, dtype=float)
     if value.size == 1:
         value = np.full(n, float(value[0]))
     if value.shape != (n,) or not np.all(np.isfinite(value)):
@@ -209,20 +226,39 @@ def _check_out(args: argparse.Namespace, cartesian: bool) -> Path:
     if out.suffix not in allowed:
         kinds = "a .csv (reference CSV) or a .mcap (ROS 2 bag of PoseStamped)" if cartesian else "a .csv"
         raise ConfigError(f"--out '{out}': give {kinds} file name")
+    inputs = {
+        flag: Path(value).resolve()
+        for flag, value in (
+            ("--log", args.log), ("--previous-log", args.previous_log), ("--reference", args.reference),
+            ("--state", args.state), ("--config", args.config),
+        )
+        if value
+    }  # fmt: skip
     for target in (out, sidecar_path(out)):
+        for flag, path in inputs.items():
+            if target.resolve() == path or path in target.resolve().parents:
+                raise ConfigError(f"--out '{out}' would overwrite {flag} '{path}'; write the next reference elsewhere")
+        if target.is_dir():
+            raise ConfigError(f"--out '{out}': '{target}' is a directory; give a file name")
         if target.exists() and not args.force:
             what = "exists" if target == out else f"has a sidecar '{target}' already"
             raise ConfigError(f"--out '{out}' {what}; pass --force to replace it, or choose another name")
+    side = sidecar_path(out)
+    if side.exists():
+        try:
+            owner = json.loads(side.read_text())["state"]["file"]
+        except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+            owner = out.name
+        if owner != out.name:
+            raise ConfigError(f"--out '{out}': the sidecar '{side}' belongs to '{owner}'; choose another name")
     return out
 
 
-def _load_state(args: argparse.Namespace, out: Path) -> tuple[dict[str, object] | None, Path | None]:
-    """The previous update's state: from --state, or from the sidecar of the --out being replaced."""
-    from ilckit.io.outputs import sidecar_path
-
-    path = Path(args.state) if args.state else sidecar_path(out) if sidecar_path(out).is_file() else None
-    if path is None:
+def _load_state(args: argparse.Namespace) -> tuple[dict[str, object] | None, Path | None]:
+    """The previous update's state, from --state (never implicitly: rerunning an update must not wind it up)."""
+    if not args.state:
         return None, None
+    path = Path(args.state)
     if not path.is_file():
         raise ConfigError(f"--state '{path}' does not exist; give the .json sidecar the previous update wrote")
     try:
@@ -230,12 +266,10 @@ def _load_state(args: argparse.Namespace, out: Path) -> tuple[dict[str, object] 
         state = sidecar["state"]
         method = state["method"]
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
-        if not args.state:
-            return None, None  # an unrelated file next to --out: no state to continue
         raise ConfigError(f"--state '{path}': not an ilckit update sidecar ({exc!r} missing or invalid)") from None
+    if not isinstance(state, dict) or not isinstance(state.get("file"), str):
+        raise ConfigError(f"--state '{path}': its state has no 'file'; give the .json the previous update wrote")
     if method != args.method:
-        if not args.state:
-            return None, None
         raise ConfigError(f"--state '{path}' is the state of --method {method}, not {args.method}")
     return state, path
 
@@ -254,10 +288,13 @@ def _state_reference(state: dict[str, object], path: Path, columns: tuple[str, .
 
         topic = str(state.get("topic"))
         data = read_topics(file, [topic], required={topic})[topic]
+        if "pose" not in data:
+            raise ConfigError(f"--state '{path}': '{file}' topic '{topic}' has no poses")
         return (data["t_ns"] - data["t_ns"][0]) * 1e-9, data["pose"]
-    table = np.loadtxt(file, delimiter=",", skiprows=1, ndmin=2)
-    header = file.read_text().splitlines()[0].split(",")
-    if header[1:] != list(columns):
+    from ilckit.io.csv_log import read_table
+
+    header, table = read_table(file)
+    if header != ["t", *columns]:
         raise ConfigError(f"--state '{path}': '{file}' has columns {header}, expected t,{','.join(columns)}")
     return table[:, 0], table[:, 1:]
 
@@ -266,9 +303,16 @@ def _desired(args: argparse.Namespace, cartesian: bool):  # type: ignore[no-unty
     """The --reference file (the task's desired reference and time base), or None."""
     if not args.reference:
         return None
+    from ilckit.io.csv_log import check_time, read_table, unit_quaternions
     from ilckit.references import CartesianReference, load_reference_csv
 
     reference = load_reference_csv(args.reference)
+    if isinstance(reference, CartesianReference):  # checked like a log: unit quaternions, metres, uniform time
+        header, data = read_table(Path(args.reference))
+        raw = data[:, [header.index(c) for c in POSE_COLUMNS]]
+        poses = unit_quaternions(f"--reference '{args.reference}'", raw, "reference", [])
+        t, _ = check_time(f"--reference '{args.reference}'", data[:, header.index("t")])
+        reference = CartesianReference.from_poses(t, poses)
     if cartesian != isinstance(reference, CartesianReference):
         kind = "Cartesian (t,x,y,z,qx,qy,qz,qw)" if cartesian else "joint (t,q1..qn)"
         raise ConfigError(f"--reference '{args.reference}': --method {args.method} needs a {kind} reference")
@@ -290,31 +334,42 @@ def _read_cartesian(args: argparse.Namespace, path: str, desired):  # type: igno
     return read_cartesian_log(path, desired=desired, resample=args.resample)
 
 
+def _limits(config: dict[str, object]) -> dict[str, np.ndarray]:
+    section = config.get("safety", {})
+    limits = {k: _vector(section, k, 6 if k == "max_step" else 3, "[safety]") for k in SAFETY_DEFAULTS}  # type: ignore[arg-type]
+    limits = {k: (np.asarray(SAFETY_DEFAULTS[k], dtype=float) if v is None else v) for k, v in limits.items()}
+    if np.any(limits["max_step"] <= 0):
+        raise ConfigError(f"[safety].max_step = {limits['max_step'].tolist()}: every bound must be > 0 [m, rad]")
+    if np.any(limits["workspace_min"] >= limits["workspace_max"]):
+        raise ConfigError("[safety]: workspace_min must be below workspace_max on every axis [m]")
+    return limits
+
+
 def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: list[str]):  # type: ignore[no-untyped-def]
-    """Check the step and the workspace box; refuse (ConfigError) or clip with a warning."""
+    """Check the step per iteration and the workspace box; refuse (ConfigError) or clip with a warning.
+
+    Clipping clips the step, then the positions to the box; the final reference is checked
+    against both bounds again (a commanded reference outside the box cannot satisfy both).
+    """
+    from ilckit.analysis.irlc import pose_error_series
     from ilckit.geometry import quat_to_matrix, so3_exp
     from ilckit.references import CartesianReference
 
-    section = config.get("safety", {})
-    limits = {k: _vector(section, k, 6 if k == "max_step" else 3, "[safety]") for k in SAFETY_DEFAULTS}  # type: ignore[arg-type]
-    limits = {k: (np.asarray(SAFETY_DEFAULTS[k]) if v is None else v) for k, v in limits.items()}
-    reference, step, t = correction.reference, correction.step, trial.t
-    over = np.abs(step) > limits["max_step"]
+    limits = _limits(config)
+    bound, low, high = limits["max_step"], limits["workspace_min"], limits["workspace_max"]
+    reference, step, t, cmd = correction.reference, correction.step, trial.t, trial["cmd_pose"]
+    if not (np.all(np.isfinite(step)) and np.all(np.isfinite(reference.position))):
+        raise ConfigError(f"log '{args_log(trial)}': the update is not finite; check the log's values (twist, poses)")
+    over = np.abs(step) > bound
     if np.any(over):
         k, j = np.argwhere(over)[0]
-        bound = limits["max_step"][j]
-        message = f"step on {DOF[j]} of {step[k, j]:.4g} at t = {t[k]:.3f} s exceeds [safety].max_step {bound:.4g}"
+        message = f"step on {DOF[j]} of {step[k, j]:.4g} at t = {t[k]:.3f} s exceeds [safety].max_step {bound[j]:.4g}"
         if not clip:
             raise ConfigError(message + "; pass --clip to clip it, or raise the bound")
         warnings.append("clipped: " + message)
-        clipped = np.clip(step, -limits["max_step"], limits["max_step"])
-        cmd = trial["cmd_pose"]
-        reference = CartesianReference(
-            t, cmd[:, :3] + clipped[:, :3], so3_exp(clipped[:, 3:]) @ quat_to_matrix(cmd[:, 3:])
-        )
-        step = clipped
+        step = np.clip(step, -bound, bound)
+        reference = CartesianReference(t, cmd[:, :3] + step[:, :3], so3_exp(step[:, 3:]) @ quat_to_matrix(cmd[:, 3:]))
     position = reference.position
-    low, high = limits["workspace_min"], limits["workspace_max"]
     outside = (position < low) | (position > high)
     if np.any(outside):
         k, j = np.argwhere(outside)[0]
@@ -324,13 +379,29 @@ def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: 
             raise ConfigError(message + "; pass --clip to clip it, or widen the workspace")
         warnings.append("clipped: " + message)
         reference = CartesianReference(t, np.clip(position, low, high), reference.rotation)
+        step = pose_error_series(reference.poses, cmd)
+        over = np.abs(step) > bound * (1 + 1e-9)
+        if np.any(over):
+            k, j = np.argwhere(over)[0]
+            raise ConfigError(
+                f"clipping to the workspace makes the step on {DOF[j]} {step[k, j]:.4g} at t = {t[k]:.3f} s, beyond "
+                f"[safety].max_step {bound[j]:.4g}: the commanded reference itself leaves the workspace; fix the log "
+                "or the box"
+            )
     return reference, step
+
+
+def args_log(trial) -> str:  # type: ignore[no-untyped-def]
+    """The trial's source, for messages."""
+    return str(trial.metadata.get("source", "?"))
 
 
 def _robot_model(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from ilckit.model import NominalModel
-    from ilckit.robots import get_robot
+    from ilckit.robots import BUILTIN, get_robot
 
+    if args.ee_frame and args.robot in BUILTIN:
+        raise ConfigError(f"--ee-frame applies to a URDF --robot; the built-in {args.robot} has its own TCP")
     return NominalModel(get_robot(args.robot, ee_frame=args.ee_frame))
 
 
@@ -339,13 +410,35 @@ def _logged_joints(args: argparse.Namespace, model, trial, warnings: list[str]):
     q = trial["q"]
     if q.shape[1] == 0:
         return None
-    if q.shape[1] < model.nq:
-        raise ConfigError(f"--robot {args.robot} has {model.nq} joints, the log {q.shape[1]}; give the log's robot")
-    if q.shape[1] > model.nq:
-        note = f"--robot {args.robot}: the log's joints beyond {model.nq} are locked in the model (ignored)"
-        if note not in warnings:
-            warnings.append(note)
-    return q[:, : model.nq], trial["qd"][:, : model.nq]
+    locked = len(model.robot.locked)
+    if not model.nq <= q.shape[1] <= model.nq + locked:
+        raise ConfigError(
+            f"--robot {args.robot} has {model.nq} joints ({locked} more locked), the log {q.shape[1]}; give the log's "
+            "robot"
+        )
+    q, qd = q[:, : model.nq], trial["qd"][:, : model.nq]
+    # the logged pose must be the model's forward kinematics of the logged joints
+    from ilckit.geometry import quat_to_matrix, so3_log
+
+    worst, turn = 0.0, 0.0
+    for k in np.linspace(0, len(q) - 1, 5).astype(int):
+        position, rotation = model.pose(q[k])
+        worst = max(worst, float(np.linalg.norm(position - trial["pose"][k, :3])))
+        turn = max(turn, float(np.linalg.norm(so3_log(rotation @ quat_to_matrix(trial["pose"][k, 3:]).T))))
+    if worst > 0.01:
+        raise ConfigError(
+            f"--robot {args.robot}: its forward kinematics of the logged joints is {worst * 1000:.0f} mm from the "
+            "logged pose; give the log's robot (and --ee-frame), with the pose in its base frame"
+        )
+    note = None
+    if q.shape[1] < trial["q"].shape[1] or turn > 0.02:
+        note = (
+            f"--robot {args.robot}: the log's joints beyond {model.nq} are locked in the model (ignored); the model's "
+            f"orientation differs from the logged one by up to {turn:.3g} rad, so the conditions are approximate"
+        )
+    if note and note not in warnings:
+        warnings.append(note)
+    return q, qd
 
 
 def _twist_from_joints(args: argparse.Namespace, model, trial, warnings: list[str]) -> None:  # type: ignore[no-untyped-def]
@@ -393,32 +486,21 @@ def _conditions(args: argparse.Namespace, model, trial, law, warnings: list[str]
 
 def _write(args, out: Path, trial, columns, sidecar, *, poses=None, desired=None):  # type: ignore[no-untyped-def]
     """Write NEXT (CSV or MCAP) and its sidecar; a refused update has written nothing."""
-    import os
-    import tempfile
-
-    from ilckit.io.outputs import sha256, sidecar_path, strict_json, write_reference
+    from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json, write_reference
 
     if out.suffix == ".csv":
         write_reference(out, trial.t, columns, sidecar, force=args.force)
         return
     from ilckit.io.bag import write_reference_mcap
 
-    # the bag first, under a temporary name; then the sidecar (with the bag's hash), then both renamed
-    scratch = out.with_name(out.stem + ".partial.mcap")
-    stamp0 = int(trial.metadata.get("stamp0_ns", 0))
-    write_reference_mcap(
-        scratch, trial.t, poses, stamp0_ns=stamp0, topic=args.cmd_topic, frame_id=args.frame_id,
-        desired=desired, desired_topic=args.desired_topic,
-    )  # fmt: skip
-    try:
-        sidecar["state"]["sha256"] = sha256(scratch)
-        fd, tmp = tempfile.mkstemp(prefix=out.name, suffix=".tmp", dir=out.parent)
-        with os.fdopen(fd, "w") as handle:
-            handle.write(strict_json(sidecar, indent=1) + "\n")
-        os.replace(scratch, out)
-        os.replace(tmp, sidecar_path(out))
-    finally:
-        scratch.unlink(missing_ok=True)
+    def bag(path: Path) -> None:
+        write_reference_mcap(
+            path, trial.t, poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)), topic=args.cmd_topic,
+            frame_id=args.frame_id, desired=desired, desired_topic=args.desired_topic,
+        )  # fmt: skip
+        sidecar["state"]["sha256"] = sha256(path)
+
+    commit_files([(out, bag), (sidecar_path(out), lambda p: p.write_text(strict_json(sidecar, indent=1) + "\n"))])
 
 
 def _previous_v(args: argparse.Namespace, read, index, v: float, n: int, warnings: list[str]):  # type: ignore[no-untyped-def]
@@ -470,14 +552,32 @@ def update_cartesian(args: argparse.Namespace) -> int:
 
     out = _check_out(args, cartesian=True)
     config = _load_config(args.config, args.method)
-    state, state_path = _load_state(args, out)
+    state, state_path = _load_state(args)
     desired = _desired(args, cartesian=True)
     warnings: list[str] = []
+    if args.filter is not None and not (np.isfinite(args.filter) and args.filter > 0):
+        raise ConfigError(f"--filter {args.filter}: the low-pass cut-off must be a number > 0 [Hz], e.g. 20")
     irlc = _irlc_law(config, args.filter if args.method == "irlc" else None)
     law = irlc if args.method == "irlc" else _ilc_log_law(args, config, state, warnings)
     log = _read_cartesian(args, args.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
+    duration = trial.t[-1] - trial.t[0]
+    if args.filter is not None and not 1.0 / duration <= args.filter < 0.5 / trial.dt:
+        raise ConfigError(
+            f"--filter {args.filter} Hz: give a cut-off between 1/duration = {1 / duration:.3g} Hz and the Nyquist "
+            f"frequency {0.5 / trial.dt:.4g} Hz of this log"
+        )
+    if args.method == "ilc" and len(trial.t) < MIN_ILC_SAMPLES:
+        raise ConfigError(
+            f"--method ilc: the log has {len(trial.t)} samples; identifying its model needs a whole trial "
+            f"(at least {MIN_ILC_SAMPLES})"
+        )
+    if state is not None and trial.metadata.get("desired_is_commanded"):
+        raise ConfigError(
+            f"log '{args.log}' has no desired-pose topic '{args.desired_topic}', and with --state this is not "
+            "iteration 0: record the desired pose (the MCAP ilckit writes carries it) or give --reference"
+        )
     if args.twist_from_joints and not args.robot:
         raise ConfigError("--twist-from-joints needs --robot (the kinematics for J(q) dq)")
     model = _robot_model(args) if args.robot else None
@@ -544,10 +644,18 @@ def update_joint(args: argparse.Namespace) -> int:
     from ilckit.io.csv_log import read_joint_log
     from ilckit.io.outputs import sha256
     from ilckit.learning import JointILC
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
 
+    for flag, value in (
+        ("--filter", args.filter),
+        ("--robot", args.robot),
+        ("--twist-from-joints", args.twist_from_joints),
+    ):
+        if value:
+            raise ConfigError(f"{flag} applies to the Cartesian laws (irlc, ilc), not --method {args.method}")
     out = _check_out(args, cartesian=False)
     config = _load_config(args.config, args.method)
-    state, state_path = _load_state(args, out)
+    state, state_path = _load_state(args)
     desired = _desired(args, cartesian=False)
     log = read_joint_log(args.log, desired=None if desired is None else desired.t, resample=args.resample)
     trial, warnings = log.trial, list(log.warnings)
@@ -574,8 +682,18 @@ def update_joint(args: argparse.Namespace) -> int:
     kp, kd = _vector(controller, "kp", n, "[controller]"), _vector(controller, "kd", n, "[controller]")  # type: ignore[arg-type]
     if kp is None or kd is None:
         raise ConfigError(f"--config [controller] needs kp and kd ({n} values, the robot's PD gains)")
-    cutoff = _vector(ilc, "q_cutoff", n, "[ilc]")  # type: ignore[arg-type]
-    lead = _number(ilc, "lead", 1, "[ilc]")  # type: ignore[arg-type]
+    unknown = sorted(set(ilc) - {"q_cutoff", "lead"})  # type: ignore[arg-type]
+    if unknown:
+        raise ConfigError(f"--config [ilc]: unknown key(s) {unknown}; allowed: ['lead', 'q_cutoff']")
+    no_filter = ilc.get("q_cutoff") == "none"  # type: ignore[union-attr]
+    cutoff = None if no_filter else _vector(ilc, "q_cutoff", n, "[ilc]")  # type: ignore[arg-type]
+    if cutoff is None and not no_filter:
+        if n != len(PAPER_Q_CUTOFFS):
+            raise ConfigError(f'--config [ilc] needs q_cutoff ({n} values [Hz], or "none" for no robust filter)')
+        cutoff = np.asarray(PAPER_Q_CUTOFFS, dtype=float)
+    lead = ilc.get("lead", 1)  # type: ignore[union-attr]
+    if lead not in (0, 1) or isinstance(lead, bool):
+        raise ConfigError(f"[ilc].lead = {lead!r}: give 0 or 1 samples")
     law = JointILC(kp, kd, trial.dt, kind=kind, q_cutoff_hz=cutoff, lead=int(lead))
     correction = law.update(trial)
     learned = correction.reference.feedforward if kind == "control" else correction.reference.offset

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.errors import ConfigError, TrajectoryError
+from ilckit.errors import TrajectoryError
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.io.csv_log import Stream, TrialLog, cartesian_trial, unit_quaternions
 from ilckit.references import CartesianReference
@@ -154,7 +154,13 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 continue
             stamps, values, extras, kind = [], [], {}, "pose"
             for connection, timestamp, raw in reader.messages(connections=[present[name]]):
-                msg = reader.deserialize(raw, connection.msgtype)
+                try:
+                    msg = reader.deserialize(raw, connection.msgtype)
+                except (AnyReaderError, KeyError, ValueError, TypeError, IndexError) as exc:
+                    raise TrajectoryError(
+                        f"bag '{path}' topic '{name}': cannot decode {connection.msgtype} ({exc!r}); the bag lacks its "
+                        "message definition: record with ROS 2 Iron or later (MCAP stores definitions), or convert it"
+                    ) from None
                 twist = _twist_of(msg)
                 value = _pose_of(msg) if twist is None else twist
                 if value is None:
@@ -216,6 +222,7 @@ def read_cartesian_bag(
     start = int(data[topics.cmd]["t_ns"][0])
     source = f"bag '{path}'"
     streams: dict[str, Stream] = {}
+    iteration_zero = False
     for topic, name, label in (
         (topics.pose, "pose", "measured"),
         (topics.cmd, "cmd_pose", "commanded"),
@@ -236,10 +243,16 @@ def read_cartesian_bag(
         streams["twist"] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist]["twist"])
     if "ref_pose" not in streams and desired is None:
         streams["ref_pose"] = streams["cmd_pose"]
+        iteration_zero = True
         warnings.append(
             f"no desired-pose topic '{topics.desired}': the commanded reference is taken as desired (iteration 0 only)"
         )
-    metadata = {"source": str(path), "stamp0_ns": start, "topics": dataclasses.asdict(topics)}
+    metadata = {
+        "source": str(path),
+        "stamp0_ns": start,
+        "topics": dataclasses.asdict(topics),
+        "desired_is_commanded": iteration_zero,
+    }
     return cartesian_trial(source, streams, warnings, desired=desired, resample=resample, metadata=metadata)
 
 
@@ -383,9 +396,3 @@ def write_cartesian_bag(
         items.append((int(ns), msg))
     messages[topics.pose] = (FRANKA_STATE, items)
     return write_bag(out, messages, typestore)
-
-
-def check_bag_out(out: Path) -> None:
-    """Refuse an output name that is neither ``.csv`` nor ``.mcap``."""
-    if out.suffix not in (".csv", ".mcap"):
-        raise ConfigError(f"--out '{out}': give a .csv (CSV reference) or a .mcap (ROS 2 bag of PoseStamped) name")

@@ -37,6 +37,7 @@ WRENCH = ("fx", "fy", "fz", "mx", "my", "mz")
 QUAT_TOLERANCE = 1e-3
 TIME_TOLERANCE = 0.01  # sample periods may vary by 1 % of the mean
 MAX_POSITION = 5.0  # [m]: larger positions look like millimetres
+MAX_SPEED, MAX_RATE = 10.0, 100.0  # [m/s], [rad/s]: a faster twist is a unit or logging error
 
 
 @dataclasses.dataclass
@@ -47,37 +48,54 @@ class TrialLog:
     warnings: list[str]
 
 
-def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
+def read_table(path: Path) -> tuple[list[str], np.ndarray]:
+    """The header and the values of a checked CSV file (finite numbers, rows as long as the header)."""
     if not path.is_file():
         raise TrajectoryError(f"log '{path}' does not exist; give the CSV file of one trial")
-    with path.open(newline="") as handle:
-        rows = [row for row in csv.reader(handle) if row and any(cell.strip() for cell in row)]
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as handle:  # utf-8-sig: a spreadsheet's BOM is dropped
+            reader = csv.reader(handle)
+            rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
+    except UnicodeDecodeError:
+        raise TrajectoryError(
+            f"log '{path}' is not a UTF-8 text file; give the trial as CSV (or a bag: .mcap or a rosbag2 directory)"
+        ) from None
+    except csv.Error as exc:
+        raise TrajectoryError(f"log '{path}': not a CSV file ({exc})") from None
     if not rows:
         raise TrajectoryError(f"log '{path}' is empty; it needs a header row and at least 2 samples")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
+    while header and not header[-1]:  # trailing commas
+        header.pop()
+    if "" in header:
+        raise TrajectoryError(f"log '{path}' line {rows[0][0]}: column {header.index('') + 1} has no name")
     duplicated = sorted({h for h in header if header.count(h) > 1})
     if duplicated:
         raise TrajectoryError(f"log '{path}': column(s) {duplicated} appear twice in the header; keep one of each")
     if len(rows) < 3:
         raise TrajectoryError(f"log '{path}': only {len(rows) - 1} data row(s); a trial needs at least 2 samples")
     data = np.empty((len(rows) - 1, len(header)))
-    for line, row in enumerate(rows[1:], start=2):
+    for k, (line, row) in enumerate(rows[1:]):
+        if len(row) > len(header) and not any(cell.strip() for cell in row[len(header) :]):
+            row = row[: len(header)]  # trailing commas
         if len(row) != len(header):
             raise TrajectoryError(
                 f"log '{path}' line {line}: {len(row)} values, the header has {len(header)}; fix the row"
             )
         for col, cell in enumerate(row):
             try:
-                data[line - 2, col] = float(cell)
+                if "_" in cell:
+                    raise ValueError(cell)  # float() would read 1_0 as 10
+                data[k, col] = float(cell)
             except ValueError:
                 raise TrajectoryError(
                     f"log '{path}' line {line}, column '{header[col]}': '{cell.strip()}' is not a number"
                 ) from None
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
-        line, col = bad[0]
+        k, col = bad[0]
         raise TrajectoryError(
-            f"log '{path}' line {line + 2}, column '{header[col]}': {data[line, col]}; values must be finite"
+            f"log '{path}' line {rows[k + 1][0]}, column '{header[col]}': {data[k, col]}; values must be finite"
         )
     return header, data
 
@@ -132,7 +150,7 @@ def unit_quaternions(
 
 def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int], np.ndarray, np.ndarray, float]:
     """Header, column index, values, time column and mean sample period of a checked log."""
-    header, data = _read_table(path)
+    header, data = read_table(path)
     index = {name: i for i, name in enumerate(header)}
     if "t" not in index:
         raise TrajectoryError(f"log '{path}': no 't' column; the first column should be the time [s]")
@@ -191,6 +209,12 @@ def on_time_base(source: str, name: str, stream: Stream, t: np.ndarray, h: float
     """
     if len(stream.t) == len(t) and np.max(np.abs(stream.t - t)) <= TIME_TOLERANCE * h:
         return stream.values
+    if not resample and len(stream.t) == len(t):
+        raise TrajectoryError(
+            f"{source}: {name}'s {len(t)} samples are up to {np.max(np.abs(stream.t - t)):.3g} s off the reference's "
+            f"times (tolerance {TIME_TOLERANCE * h:.3g} s); pass --resample to resample it onto the reference's "
+            "time base"
+        )
     if not resample:
         period = float(np.mean(np.diff(stream.t))) if len(stream.t) > 1 else float("nan")
         raise TrajectoryError(
@@ -270,6 +294,19 @@ def cartesian_trial(
         metadata: Extra metadata for the trial.
     """
     base = "cmd_pose" if "cmd_pose" in streams else "ref_pose" if "ref_pose" in streams else "pose"
+    for name, stream in streams.items():
+        bad = np.flatnonzero(~np.all(np.isfinite(stream.values), axis=1))
+        if bad.size:
+            raise TrajectoryError(f"{source}: {name} sample {bad[0] + 1} is NaN or infinite; values must be finite")
+    if "twist" in streams:
+        speed = np.abs(streams["twist"].values)
+        limit = np.array([MAX_SPEED] * 3 + [MAX_RATE] * 3)
+        if np.any(speed > limit):
+            k, j = np.argwhere(speed > limit)[0]
+            raise TrajectoryError(
+                f"{source}: twist {TWIST[j]} = {streams['twist'].values[k, j]:.4g} at sample {k + 1} is beyond "
+                f"{limit[j]:g} {'m/s' if j < 3 else 'rad/s'}; the twist is in m/s and rad/s"
+            )
     t, h = time_base(source, streams, base, None if desired is None else desired.t, resample)
     values = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
     if any(len(s.t) != len(t) or np.max(np.abs(s.t - t)) > TIME_TOLERANCE * h for s in streams.values()):
@@ -331,7 +368,9 @@ def read_cartesian_log(
         raw = _columns(
             path, index, data, tuple(f"{prefix}{n}" for n in POSE), required=name == "ref_pose" and desired is None
         )
-        if raw is not None and not (name == "ref_pose" and desired is not None):
+        if raw is not None and name == "ref_pose" and desired is not None:
+            warnings.append("the log's ref_* columns are not used: --reference is the desired pose")
+        elif raw is not None:
             streams[name] = Stream(t, unit_quaternions(source, raw, label, warnings), "pose")
     for names, name in ((TWIST, "twist"), (WRENCH, "wrench_ext")):
         raw = _columns(path, index, data, names, required=False)

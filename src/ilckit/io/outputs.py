@@ -6,6 +6,7 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,45 @@ def sidecar_path(out: Path) -> Path:
     return out.with_suffix(".json")
 
 
+def commit_files(contents: list[tuple[Path, Callable[[Path], None]]]) -> None:
+    """Write each file to a fresh temporary file beside its target, then rename them all into place.
+
+    ``contents`` pairs a target with a function that writes a given path. A failure at any
+    point removes every temporary file and leaves the targets as they were. The files get the
+    permissions of a file created normally (0666 less the umask), not mkstemp's 0600.
+
+    Raises:
+        ConfigError: A target's directory cannot be created or written (the reason in the message).
+    """
+    umask = os.umask(0)
+    os.umask(umask)
+    pending: list[tuple[Path, Path]] = []
+    target = contents[0][0] if contents else Path()
+    try:
+        for target, write in contents:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+            os.close(fd)
+            pending.append((Path(name), target))
+            write(Path(name))
+            os.chmod(name, 0o666 & ~umask)
+        for tmp, target in pending:
+            os.replace(tmp, target)
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot write '{target}': {exc.strerror or exc}; check the path and its permissions"
+        ) from None
+    finally:
+        for tmp, _ in pending:
+            tmp.unlink(missing_ok=True)
+
+
+def csv_text(t: np.ndarray, columns: dict[str, np.ndarray]) -> str:
+    """``t`` and the columns as CSV text with a header row, full double precision."""
+    table = np.column_stack([t, *columns.values()])
+    return ",".join(["t", *columns]) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n"
+
+
 def write_reference(
     out: str | Path, t: np.ndarray, columns: dict[str, np.ndarray], sidecar: dict[str, object], *, force: bool
 ) -> Path:
@@ -63,29 +103,17 @@ def write_reference(
     A ``sidecar["state"]`` table gets the CSV's SHA-256 as ``sha256``.
 
     Raises:
-        ConfigError: ``out`` exists and ``force`` is False (nothing is written then).
+        ConfigError: ``out`` exists and ``force`` is False (nothing is written then), or it cannot be written.
     """
     out = Path(out)
     side = sidecar_path(out)
     for target in (out, side):
         if target.exists() and not force:
             raise ConfigError(f"--out '{target}' exists; pass --force to replace it, or choose another name")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    names = ["t", *columns]
-    table = np.column_stack([t, *columns.values()])
-    text = ",".join(names) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n"
+    text = csv_text(t, columns)
     if isinstance(sidecar.get("state"), dict):
         sidecar["state"]["sha256"] = hashlib.sha256(text.encode()).hexdigest()  # type: ignore[index]
-    pending = []
-    try:
-        for target, content in ((out, text), (side, strict_json(sidecar, indent=1) + "\n")):
-            fd, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=target.parent)
-            with os.fdopen(fd, "w") as handle:
-                handle.write(content)
-            pending.append((tmp, target))
-        for tmp, target in pending:
-            os.replace(tmp, target)
-    finally:
-        for tmp, _ in pending:
-            Path(tmp).unlink(missing_ok=True)
+    commit_files(
+        [(out, lambda p: p.write_text(text)), (side, lambda p: p.write_text(strict_json(sidecar, indent=1) + "\n"))]
+    )
     return out
