@@ -7,6 +7,7 @@ import pytest
 from scipy import linalg, signal
 
 from ilckit.errors import ConfigError
+from ilckit.learning import baselines
 from ilckit.learning.baselines import NormOptimalILC, PDTypeILC, PTypeILC
 from ilckit.references import minimum_jerk
 from tests.test_linear_ilc import PAPER_POSITION, PAPER_ROTATION, linear_trial
@@ -105,3 +106,24 @@ def test_bad_parameters() -> None:
     with pytest.raises(ConfigError, match="gain"):
         t = np.arange(10) * H
         PTypeILC(-1.0).update(linear_trial(PLANTS, np.zeros((10, 6)), np.zeros((10, 6)), t))
+
+
+def test_norm_optimal_preconditioning_cuts_iterations_not_accuracy(monkeypatch) -> None:
+    """Unit-gain models with wd = 1e-3: the normal matrix spans a factor ~1000, the circulant preconditioner
+    brings the solve from hundreds of iterations to a few tens, to the same solution (1e-8 of the input)."""
+    samples = 4000
+    t = np.arange(samples) * H
+    desired = np.zeros((samples, 6))
+    desired[:, :3] = 0.2 * minimum_jerk((t - 0.2) / 2.0)[:, None] * np.array([1.0, 0.5, -0.3])
+    trial = linear_trial(PLANTS, np.zeros_like(desired), desired, t)
+    law = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
+    assert all(law.preconditioner(m, samples) is not None for m in law.models)
+    fast = law.update(trial)
+    monkeypatch.setattr(baselines, "PRECONDITION_ABOVE", np.inf)
+    plain = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
+    slow = plain.update(trial)
+    assert sum(fast.info["cg_iterations"]) * 4 < sum(slow.info["cg_iterations"])
+    np.testing.assert_allclose(fast.step, slow.step, atol=1e-8 * np.abs(slow.step).max())
+    # joint feedforward models (|G| ~ 1 / kp): the diagonal is flat and plain gradients converge at once
+    joint = NormOptimalILC([(np.array([0.0, 5e-7, 5e-7]), np.array([1.0, -1.9, 0.9025]))], target="feedforward")
+    assert joint.preconditioner(joint.models[0], samples) is None

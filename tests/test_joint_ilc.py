@@ -9,7 +9,7 @@ from scipy import signal
 from ilckit.analysis.discretize import impulse_invariant, is_minimum_phase, joint_models, relative_degree
 from ilckit.control.computed_torque import PAPER_KD, PAPER_KP
 from ilckit.errors import ConfigError
-from ilckit.learning.joint_ilc import JointILC
+from ilckit.learning.joint_ilc import JointILC, zero_phase
 from ilckit.trial import Trial
 
 H = 1e-3
@@ -108,6 +108,22 @@ def test_robust_filter_is_zero_phase() -> None:
     inner = slice(400, -400)
     for j in range(6):  # at 1 Hz, far below every cut-off: no lag, magnitude within 0.1 %
         np.testing.assert_allclose(out[inner, j], slow[inner], atol=1e-3)
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_zero_phase_is_sosfiltfilt_to_the_bit(order: int) -> None:
+    """The robust filter runs scipy's sosfiltfilt arithmetic with zi designed once, on several rows at a time."""
+    sos = signal.butter(order, 13.0 / 500.0, output="sos")
+    rows = np.random.default_rng(2).normal(size=(3, 2000)).cumsum(axis=1)
+    for padlen in (3 * (2 * len(sos) + 1), 0):
+        expected = signal.sosfiltfilt(sos, rows, axis=-1, padlen=padlen)
+        assert np.array_equal(zero_phase(sos, signal.sosfilt_zi(sos), rows, padlen), expected)
+    law = JointILC(PAPER_KP, PAPER_KD, H, kind="command")  # cut-offs 20, 13, 20, 10, 13, 13 Hz: 3 groups of joints
+    values = rows[:2].T @ np.random.default_rng(3).normal(size=(2, 6))
+    for j, cutoff in enumerate(law.q_cutoff):
+        single = signal.butter(3, cutoff / 500.0, output="sos")
+        padlen = 3 * (2 * len(single) + 1)
+        assert np.array_equal(law.robust_filter(values)[:, j], signal.sosfiltfilt(single, values[:, j], padlen=padlen))
 
 
 def test_bad_parameters() -> None:

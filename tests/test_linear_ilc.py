@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ilckit.analysis.identify import SecondOrderFit, fit_second_order, simulate_second_order
+from ilckit.analysis.identify import SecondOrderFit, fit_second_order, simulate_second_order, zoh_second_order
 from ilckit.errors import ConfigError
 from ilckit.learning.linear_ilc import QLILC
 from ilckit.references import minimum_jerk
@@ -27,6 +27,21 @@ def test_identification_recovers_a_known_model() -> None:
     assert fit.gain == pytest.approx(0.9, rel=1e-6) and fit.fit_error < 1e-6
     flat = fit_second_order(np.zeros(100), np.zeros(100), H)
     assert not flat.excited and (flat.wn, flat.delta) == (3.78, 0.64)
+
+
+@pytest.mark.parametrize("wn", [0.1, 3.78, 200.0])
+@pytest.mark.parametrize("delta", [0.05, 0.64, 1.0, 20.0])
+def test_zoh_discretization_equals_cont2discrete(wn: float, delta: float) -> None:
+    """The closed-form transfer function of expm's state-space ZOH, against scipy's (whose numerator loses up to
+    1e-7 relative for slow models: it is a difference of two determinants near 1) and against the step response."""
+    b, a = zoh_second_order(wn, delta, 0.8, H)
+    b_ref, a_ref, _ = signal.cont2discrete(SecondOrderFit(wn, delta, 0.8, 0.0, True).transfer_function(), H, "zoh")
+    np.testing.assert_allclose(a, np.ravel(a_ref), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(b, np.ravel(b_ref), rtol=2e-7, atol=0)
+    # the sampled step response of the continuous system, 0.8 (1 - e^{-A t} ...) at t = h, 2h, from scipy's lsim
+    system = signal.lti(*SecondOrderFit(wn, delta, 0.8, 0.0, True).transfer_function())
+    _, step = signal.step(system, T=np.array([0.0, H, 2 * H]))
+    np.testing.assert_allclose(signal.lfilter(b, a, np.ones(3)), step, rtol=1e-9, atol=1e-300)
 
 
 def linear_trial(plants: list[SecondOrderFit], offset: np.ndarray, desired: np.ndarray, t: np.ndarray) -> Trial:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import weakref
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
+from ilckit.trial import Trial
 
 R_PAPER = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
 
@@ -99,3 +101,31 @@ def test_resume_keeps_only_a_consecutive_prefix(panda, panda_model, tmp_path) ->
     resumed = session(panda, panda_model, tmp_path / "b", 3).run(resume=True)
     assert [r["iteration"] for r in resumed.rows] == [0, 1, 2]
     assert [r["error_norm"] for r in resumed.rows] == [r["error_norm"] for r in whole.rows]
+
+
+def test_session_keeps_at_most_two_trials(panda, panda_model, monkeypatch, tmp_path) -> None:
+    """Trials alive at once, counted at every Trial created (the only moment the count grows): the one
+    just run and the one before, never more, also when a resumed run replays saved trials."""
+    live, peak = [0], [0]  # Trial is an unhashable dataclass: count with finalizers, not a WeakSet
+    init = Trial.__init__
+
+    def counting_init(self: Trial, *args: object, **kwargs: object) -> None:
+        init(self, *args, **kwargs)
+        live[0] += 1
+        weakref.finalize(self, lambda: live.__setitem__(0, live[0] - 1))
+        peak[0] = max(peak[0], live[0])
+
+    monkeypatch.setattr(Trial, "__init__", counting_init)
+    position, rotation = panda_model.pose(panda.q_home)
+    short = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 0.3, 1e-3, hold=0.05)
+
+    def run(iterations: int, resume: bool = False) -> list[dict[str, object]]:
+        law = IRLC(beta=0.5, r_gain=R_PAPER)
+        rules = StopRules(max_iterations=iterations)
+        plant, controller = Plant(panda), CartesianImpedance(panda_model)
+        return Session(plant, controller, law, short, rules=rules, out_dir=tmp_path / "run").run(resume=resume).rows
+
+    rows = run(2) + run(4, resume=True)[2:]
+    assert [row["iteration"] for row in rows] == [0, 1, 2, 3]
+    assert all("mean_force_change_from_0_N" in row for row in rows[1:])
+    assert peak[0] == 2

@@ -18,21 +18,152 @@ import numpy as np
 
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices of unit quaternions (x, y, z, w), (..., 4) -> (..., 3, 3)."""
+    """Rotation matrices of unit quaternions (x, y, z, w), (..., 4) -> (..., 3, 3).
+
+    The quaternions are normalized first. Products are formed once on contiguous
+    components (the same IEEE operations as the textbook formula, so the same bits).
+    """
     q = np.asarray(quat, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    x, y, z, w = _components(q)
+    norm = x * x
+    norm += y * y
+    norm += z * z
+    norm += w * w
+    np.sqrt(norm, out=norm)
+    for c in (x, y, z, w):
+        c /= norm
+    xx, yy, zz = x * x, y * y, z * z
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    out = np.empty((len(x), 3, 3))
+    out[:, 0, 0] = 1 - 2 * (yy + zz)
+    out[:, 0, 1] = 2 * (xy - zw)
+    out[:, 0, 2] = 2 * (xz + yw)
+    out[:, 1, 0] = 2 * (xy + zw)
+    out[:, 1, 1] = 1 - 2 * (xx + zz)
+    out[:, 1, 2] = 2 * (yz - xw)
+    out[:, 2, 0] = 2 * (xz - yw)
+    out[:, 2, 1] = 2 * (yz + xw)
+    out[:, 2, 2] = 1 - 2 * (xx + yy)
+    return out.reshape(q.shape[:-1] + (3, 3))
+
+
+def _components(q: np.ndarray) -> list[np.ndarray]:
+    """The last axis of ``q`` as contiguous 1-D copies (arithmetic on them is faster than on strided views)."""
+    flat = q.reshape(-1, q.shape[-1])
+    return [np.array(flat[:, i]) for i in range(q.shape[-1])]
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products a b of quaternions (x, y, z, w), (..., 4) -> (..., 4): R(a b) = R(a) R(b)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    x1, y1, z1, w1 = _components(np.broadcast_to(a, shape))
+    x2, y2, z2, w2 = _components(np.broadcast_to(b, shape))
+    out = np.empty((4, len(x1)))
+    x, y, z, w = out
+    np.multiply(w1, x2, out=x)
+    x += x1 * w2
+    x += y1 * z2
+    x -= z1 * y2
+    np.multiply(w1, y2, out=y)
+    y += y1 * w2
+    y += z1 * x2
+    y -= x1 * z2
+    np.multiply(w1, z2, out=z)
+    z += z1 * w2
+    z += x1 * y2
+    z -= y1 * x2
+    np.multiply(w1, w2, out=w)
+    w -= x1 * x2
+    w -= y1 * y2
+    w -= z1 * z2
+    return out.T.reshape(shape)
+
+
+def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of rotation vectors, (..., 3) -> (..., 4); the rotation is :func:`so3_exp`'s."""
+    v = np.asarray(rotvec, dtype=float)
+    x, y, z = _components(v)
+    angle = x * x
+    angle += y * y
+    angle += z * z
+    np.sqrt(angle, out=angle)
+    np.maximum(angle, _TINY, out=angle)  # sin(angle / 2) / angle -> 1/2 (exactly) as angle -> 0
+    half = 0.5 * angle
+    out = np.empty((4, len(x)))
+    scale = np.sin(half)
+    scale /= angle
+    np.multiply(x, scale, out=out[0])
+    np.multiply(y, scale, out=out[1])
+    np.multiply(z, scale, out=out[2])
+    np.cos(half, out=out[3])
+    return out.T.reshape(v.shape[:-1] + (4,))
+
+
+def quat_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """log(R_t R^T) from quaternions (x, y, z, w), (..., 4) -> (..., 3), as :func:`so3_log` of the matrices.
+
+    The quaternion of R_t R^T is q_t q^*, taken with w >= 0; its rotation vector is
+    2 atan(|v| / w) v / |v| (|v| -> 0: 2 v / w). Neither input needs to be normalized.
+    """
+    target, actual = np.asarray(target, dtype=float), np.asarray(actual, dtype=float)
+    shape = np.broadcast_shapes(target.shape, actual.shape)
+    xt, yt, zt, wt = _components(np.broadcast_to(target, shape))
+    xa, ya, za, wa = _components(np.broadcast_to(actual, shape))
+    w = wt * wa
+    w += xt * xa
+    w += yt * ya
+    w += zt * za
+    v = np.empty((3, len(w)))
+    x, y, z = v
+    np.multiply(wa, xt, out=x)
+    x -= wt * xa
+    x -= yt * za
+    x += zt * ya
+    np.multiply(wa, yt, out=y)
+    y -= wt * ya
+    y -= zt * xa
+    y += xt * za
+    np.multiply(wa, zt, out=z)
+    z -= wt * za
+    z -= xt * ya
+    z += yt * xa
+    norm = x * x
+    norm += y * y
+    norm += z * z
+    np.sqrt(norm, out=norm)
+    np.maximum(norm, _TINY, out=norm)  # atan(n / w) / n -> 1 / w (to rounding) as n -> 0
+    sign = (w < 0).astype(float)  # q and -q are one rotation: take w >= 0, as matrix_to_quat does
+    sign *= -2.0
+    sign += 1.0
+    with np.errstate(divide="ignore"):  # w = 0 is a half turn: atan(inf) = pi / 2
+        half = np.abs(w)
+        np.divide(norm, half, out=half)
+    np.arctan(half, out=half)
+    half *= 2.0
+    half /= norm
+    half *= sign
+    v *= half
+    return v.T.reshape(shape[:-1] + (3,))
+
+
+def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Poses moved by a pose offset, (p + d_p, Exp(d_r) R) per sample, (N, 7) and (N, 6) -> (N, 7).
+
+    The inverse of the pose error: the error of the result against ``poses`` is ``offset``
+    (for rotations below a half turn). Quaternions come out unit but with either sign of w.
+    """
+    out = np.empty((len(poses), 7))
+    for i in range(3):  # column by column: numpy is slow on arrays only 3 wide
+        np.add(poses[:, i], offset[:, i], out=out[:, i])
+    quat = quat_multiply(rotvec_to_quat(offset[:, 3:]), poses[:, 3:]).T  # (4, N), contiguous rows
+    for i in range(4):
+        out[:, 3 + i] = quat[i]
     return out
+
+
+#: Lower bound on the angles divided by above: small enough to be exact, large enough not to underflow.
+_TINY = 1e-150
 
 
 def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:

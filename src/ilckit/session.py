@@ -1,7 +1,9 @@
 """The learning loop: trial, update, trial, ... with stop rules and a run directory.
 
 Every finished iteration is written at once: ``trial_NNN.npz`` and one line of
-``summary.jsonl``. A killed run loses nothing already finished, and
+``summary.jsonl``. Of earlier trials a session keeps only their input forces (for the
+force-change columns), so at most two trials are in memory at once: the one just run and,
+while it runs, the one before. A killed run loses nothing already finished, and
 :meth:`Session.run` with ``resume=True`` continues it: the law's state is rebuilt by
 replaying its updates on the saved trials, and the plant's random stream is restored
 from the state saved with the last line, so a resumed run equals an uninterrupted one.
@@ -17,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.analysis.metrics import error_summary, force_change, peak_contact_force
+from ilckit.analysis.metrics import error_summary, force_change, input_force, peak_contact_force
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
@@ -120,8 +122,7 @@ class Session:
         self.law.reset()
         rows: list[dict[str, object]] = []
         reference: CartesianReference | JointReference = self.first_reference or self.desired
-        previous: Trial | None = None
-        first: Trial | None = None
+        forces: _Forces = _Forces()
         start = 0
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -129,16 +130,15 @@ class Session:
             if summary.exists() and not resume:
                 raise ConfigError(f"run directory '{self.out_dir}' already has a run; pass --resume or a new --out")
             if resume and summary.exists():
-                rows, reference, previous, first = self._replay(summary)
+                rows, reference, forces = self._replay(summary)
                 start = len(rows)
                 last = str(rows[-1].get("stop_reason") or "") if rows else ""
                 if last and (last != "max_iterations" or start >= self.rules.max_iterations):
                     return self._result(rows, last)
         for i in range(start, self.rules.max_iterations):
             trial = run_trial(self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False)
-            first = first or trial
             correction = self.law.update(trial)
-            row = self._row(i, trial, previous, first, correction, rows)
+            row = self._row(i, trial, forces, correction, rows)
             reason = self._stop_reason(i, row, rows, correction)
             row["stop_reason"] = reason
             rows.append(row)
@@ -147,15 +147,14 @@ class Session:
                 self.on_iteration(row)
             if reason:
                 return self._result(rows, reason)
-            previous, reference = trial, correction.reference
+            forces, reference = forces.after(trial), correction.reference
         return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
 
     def _row(
         self,
         i: int,
         trial: Trial,
-        previous: Trial | None,
-        first: Trial,
+        forces: _Forces,
         correction: Correction,
         rows: list[dict[str, object]],
     ) -> dict[str, object]:
@@ -166,9 +165,9 @@ class Session:
             row["dV"] = None if not rows else float(correction.info["V"]) - float(rows[-1]["V"])  # type: ignore[arg-type]
         if "wrench_ext" in trial:
             row["peak_contact_force_N"] = peak_contact_force(trial)
-        if "term_force" in trial and previous is not None:
-            row["mean_force_change_N"] = float(force_change(previous, trial).mean())
-            row["mean_force_change_from_0_N"] = float(force_change(first, trial).mean())
+        if "term_force" in trial and forces.previous is not None and forces.first is not None:
+            row["mean_force_change_N"] = float(force_change(forces.previous, trial).mean())
+            row["mean_force_change_from_0_N"] = float(force_change(forces.first, trial).mean())
         for key in ("convergence_zoh", "criterion_margin"):
             if key in correction.info:
                 row[key] = correction.info[key]
@@ -206,9 +205,7 @@ class Session:
             handle.write(json.dumps(row) + "\n")
             handle.flush()
 
-    def _replay(
-        self, summary: Path
-    ) -> tuple[list[dict[str, object]], CartesianReference | JointReference, Trial | None, Trial | None]:
+    def _replay(self, summary: Path) -> tuple[list[dict[str, object]], CartesianReference | JointReference, _Forces]:
         """Rebuild rows, the law's state, the next reference and the plant's RNG from a run directory."""
         rows = []
         for line in summary.read_text().splitlines():
@@ -224,20 +221,39 @@ class Session:
         rows = kept
         summary.write_text("".join(json.dumps(r) + "\n" for r in rows))
         reference: CartesianReference | JointReference = self.first_reference or self.desired
-        previous = first = None
+        forces = _Forces()
         for row in rows:
             trial = Trial.load(self._trial_path(int(row["iteration"])))  # type: ignore[arg-type]
-            first = first or trial
             reference = self.law.update(trial).reference
-            previous = trial
+            forces = forces.after(trial)
         if rows:
             self.plant._rng.bit_generator.state = rows[-1]["rng_state"]
-        return rows, reference, previous, first
+        return rows, reference, forces
 
     def _result(self, rows: list[dict[str, object]], reason: str) -> SessionResult:
         norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
         best = int(np.argmin(norms)) if norms else 0
         return SessionResult(rows=rows, stop_reason=reason, best_iteration=best, out_dir=self.out_dir)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Forces:
+    """What a session keeps of its earlier trials: their input forces F, (N, 6) each, or None.
+
+    Attributes:
+        started: At least one trial has run.
+        first: Trial 0's input force (None for trials without ``term_force``).
+        previous: The last trial's input force.
+    """
+
+    started: bool = False
+    first: np.ndarray | None = None
+    previous: np.ndarray | None = None
+
+    def after(self, trial: Trial) -> _Forces:
+        """The record once ``trial`` has run."""
+        force = input_force(trial) if "term_force" in trial else None
+        return _Forces(True, force if not self.started else self.first, force)
 
 
 def _jsonable(value: object) -> object:

@@ -28,18 +28,24 @@ import dataclasses
 
 import numpy as np
 
-from ilckit.geometry import quat_to_matrix, so3_log
+from ilckit.geometry import quat_error
 from ilckit.trial import Trial
 
 GROUPS = {"translation": slice(0, 3), "rotation": slice(3, 6), "whole": slice(0, 6)}
 
 
 def pose_error_series(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
-    """(p_t - p, log(R_t R^T)) per sample of two (N, 7) pose arrays, (N, 6)."""
+    """(p_t - p, log(R_t R^T)) per sample of two (N, 7) pose arrays, (N, 6).
+
+    The rotation error is taken on the quaternions (:func:`~ilckit.geometry.quat_error`),
+    which equals :func:`~ilckit.geometry.so3_log` of the matrices to rounding.
+    """
     out = np.empty((len(target), 6))
-    out[:, :3] = target[:, :3] - actual[:, :3]
-    rt, ra = quat_to_matrix(target[:, 3:]), quat_to_matrix(actual[:, 3:])
-    out[:, 3:] = so3_log(rt @ np.swapaxes(ra, 1, 2))
+    for i in range(3):  # column by column: numpy is slow on arrays only 3 wide
+        np.subtract(target[:, i], actual[:, i], out=out[:, i])
+    rotation = quat_error(target[:, 3:], actual[:, 3:]).T  # (3, N), contiguous rows
+    for i in range(3):
+        out[:, 3 + i] = rotation[i]
     return out
 
 
@@ -47,29 +53,39 @@ def reference_twist(poses: np.ndarray, dt: float) -> np.ndarray:
     """Twist (v, omega) of a pose trajectory by central differences (one-sided at the ends), (N, 6)."""
     out = np.zeros((len(poses), 6))
     out[:, :3] = np.gradient(poses[:, :3], dt, axis=0)
-    rot = quat_to_matrix(poses[:, 3:])
+    quat = poses[:, 3:]
     if len(poses) > 2:
-        out[1:-1, 3:] = so3_log(rot[2:] @ np.swapaxes(rot[:-2], 1, 2)) / (2 * dt)
-    out[0, 3:] = so3_log(rot[1] @ rot[0].T) / dt
-    out[-1, 3:] = so3_log(rot[-1] @ rot[-2].T) / dt
+        out[1:-1, 3:] = quat_error(quat[2:], quat[:-2]) / (2 * dt)
+    out[0, 3:] = quat_error(quat[1], quat[0]) / dt
+    out[-1, 3:] = quat_error(quat[-1], quat[-2]) / dt
     return out
 
 
 def zeta(trial: Trial, r_gain: np.ndarray, *, error_rate: str = "paper") -> np.ndarray:
     """The learning signal zeta = e_dot + R e (eq. 14) of a Cartesian trial, (N, 6)."""
-    e = pose_error_series(trial["ref_pose"], trial["pose"])
-    rate = -trial["twist"]
+    out = pose_error_series(trial["ref_pose"], trial["pose"])
+    out *= r_gain
     if error_rate == "full":
-        rate = rate + reference_twist(trial["ref_pose"], trial.dt)
-    return rate + r_gain * e
+        out += reference_twist(trial["ref_pose"], trial.dt) - trial["twist"]
+    else:
+        out -= trial["twist"]
+    return out
 
 
 def performance_index(
     trial: Trial, damping: np.ndarray, beta: float, r_gain: np.ndarray, *, error_rate: str = "paper"
 ) -> float:
     """V = beta * integral zeta^T D zeta dt (eq. 21), trapezoidal rule over the trial."""
-    z = zeta(trial, r_gain, error_rate=error_rate)
-    return float(beta * np.trapezoid(np.sum(z * z * damping, axis=1), trial.t))
+    return index_of_zeta(zeta(trial, r_gain, error_rate=error_rate), trial.t, damping, beta)
+
+
+def index_of_zeta(z: np.ndarray, t: np.ndarray, damping: np.ndarray, beta: float) -> float:
+    """V of eq. (21) from a learning signal zeta already computed, (N, 6) on times ``t`` [s]."""
+    d = np.broadcast_to(np.asarray(damping, dtype=float), (z.shape[1],))
+    weighted = z[:, 0] * z[:, 0] * d[0]  # zeta^T D zeta, summed DOF by DOF (numpy's order for short rows)
+    for j in range(1, z.shape[1]):
+        weighted += z[:, j] * z[:, j] * d[j]
+    return float(beta * np.trapezoid(weighted, t))
 
 
 @dataclasses.dataclass(frozen=True)

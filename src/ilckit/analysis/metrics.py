@@ -41,11 +41,30 @@ def input_force(trial: Trial) -> np.ndarray:
     return trial["term_force"]
 
 
-def force_change(previous: Trial, current: Trial) -> np.ndarray:
-    """||Delta F|| per sample between two trials' input forces (the paper's Fig. 7), (N,)."""
-    return np.linalg.norm(input_force(current) - input_force(previous), axis=1)
+def force_change(previous: Trial | np.ndarray, current: Trial) -> np.ndarray:
+    """||Delta F|| per sample between two trials' input forces (the paper's Fig. 7), (N,).
+
+    Args:
+        previous: The earlier trial, or its :func:`input_force` (N, 6) (all a learning
+            session keeps of an earlier trial).
+        current: The later trial.
+    """
+    before = previous if isinstance(previous, np.ndarray) else input_force(previous)
+    return row_norms(input_force(current) - before)
 
 
 def peak_contact_force(trial: Trial) -> float:
     """Largest external force norm ||F_ext[:3]|| over the trial [N]."""
-    return float(np.linalg.norm(trial["wrench_ext"][:, :3], axis=1).max())
+    return float(row_norms(trial["wrench_ext"][:, :3]).max())
+
+
+def row_norms(values: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of a (N, m) array, (N,): ``np.linalg.norm(values, axis=1)``, several times faster.
+
+    The squares are summed column by column, the order in which numpy sums rows of fewer than
+    8 entries, so for those the result is the same to the bit.
+    """
+    total = values[:, 0] * values[:, 0]
+    for j in range(1, values.shape[1]):
+        total += values[:, j] * values[:, j]
+    return np.sqrt(total, out=total)

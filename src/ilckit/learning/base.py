@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 
 from ilckit.errors import ConfigError
+from ilckit.geometry import quat_to_matrix
 from ilckit.references import CartesianReference, JointReference
 from ilckit.trial import Trial
 
@@ -39,7 +40,8 @@ class Correction:
     @property
     def max_step(self) -> np.ndarray:
         """Largest absolute change per DOF over the trial, (dof,)."""
-        return np.abs(self.step).max(axis=0)
+        # per DOF on contiguous rows: numpy reduces a long (N, dof) array along axis 0 many times slower
+        return np.abs(np.ascontiguousarray(self.step.T)).max(axis=1)
 
 
 class LearningLaw(abc.ABC):
@@ -77,3 +79,13 @@ def positive_scalar(name: str, value: float) -> float:
     if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
         raise ConfigError(f"{name} = {value}: must be a finite number > 0")
     return float(value)
+
+
+def reference_through(t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray) -> CartesianReference:
+    """The Cartesian reference through (N, 7) poses (x, y, z, qx, qy, qz, qw) with a feedforward wrench (N, 6)."""
+    return CartesianReference(t, poses[:, :3], quat_to_matrix(poses[:, 3:]), feedforward=feedforward)
+
+
+def matched_denominator(b: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``a`` padded with trailing zeros to the length of ``b`` (``np.pad``'s result, without its overhead)."""
+    return np.concatenate([a, np.zeros(len(b) - len(a))]) if len(b) > len(a) else a

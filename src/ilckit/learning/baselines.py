@@ -7,7 +7,10 @@
   i.e. (we G^T G + (wu + wd) I) du = we s G^T e^i - wu u^i, for a linear plant model G (lower-
   triangular Toeplitz of its impulse response). ilckit never forms G: it applies G and G^T as
   causal and anti-causal filters and solves by conjugate gradients, so a 10 s, 1 kHz trial costs
-  milliseconds and no N x N matrix.
+  milliseconds and no N x N matrix. Where |G| spans more than a decade against wu + wd (an
+  identified Cartesian model: |G| = 1 at low frequency), the normal matrix is ill-conditioned and
+  the gradients are preconditioned by its circulant approximation, the filter
+  1 / (we |G(e^{jw})|^2 + wu + wd) applied by FFT: 29 instead of 372 iterations on a 10 s trial.
 
 Each acts on one of two inputs through an adapter: the impedance reference offset
 xi_d - xi_R per Cartesian DOF (error e = xi_R - xi, s = +1), or the joint command offset r
@@ -18,18 +21,20 @@ or feedforward u_ILC (error q~ = q_d - q, s = -1 because a positive input raises
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
+from scipy import fft, signal
 from scipy.sparse.linalg import LinearOperator, cg
 
 from ilckit.analysis.identify import identify_cartesian
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import quat_to_matrix, so3_exp
-from ilckit.learning.base import Correction, LearningLaw, require_arrays
+from ilckit.geometry import offset_poses
+from ilckit.learning.base import Correction, LearningLaw, reference_through, require_arrays
 from ilckit.references import CartesianReference, JointReference
 from ilckit.trial import Trial
 
 TARGETS = ("reference", "offset", "feedforward")
+#: Norm-optimal ILC preconditions its solve when we |G|^2 + wu + wd varies more than this over frequency.
+PRECONDITION_ABOVE = 10.0
 
 
 def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
@@ -48,12 +53,9 @@ def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
 
 def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray, info: dict[str, object]) -> Correction:
     if target == "reference":
-        ref = trial["ref_pose"]
-        rotation = so3_exp(u_new[:, 3:]) @ quat_to_matrix(ref[:, 3:])
-        reference: CartesianReference | JointReference = CartesianReference(
-            trial.t, ref[:, :3] + u_new[:, :3], rotation, feedforward=trial["cmd_wrench"]
-        )
-        step = pose_error_series(reference.poses, trial["cmd_pose"])  # type: ignore[union-attr]
+        poses = offset_poses(trial["ref_pose"], u_new)
+        reference: CartesianReference | JointReference = reference_through(trial.t, poses, trial["cmd_wrench"])
+        step = pose_error_series(poses, trial["cmd_pose"])
         return Correction(reference=reference, step=step, kind="reference", info=info)
     offset = u_new if target == "offset" else trial["r"]
     feedforward = u_new if target == "feedforward" else trial["u_ilc"]
@@ -187,6 +189,7 @@ class NormOptimalILC(LearningLaw):
         self._identified = models is None
         self.we, self.wu, self.wd = float(weight_error), float(weight_input), float(weight_change)
         self.target, self.tol = target, tol
+        self._spectra: dict[tuple[bytes, bytes, int, float, float], tuple[int, np.ndarray] | None] = {}
 
     def settings(self) -> dict[str, object]:
         """The law's parameters, JSON-ready."""
@@ -210,6 +213,29 @@ class NormOptimalILC(LearningLaw):
         if transpose:
             return signal.lfilter(b, a, x[::-1])[::-1]
         return signal.lfilter(b, a, x)
+
+    def preconditioner(self, model: tuple[np.ndarray, np.ndarray], samples: int) -> LinearOperator | None:
+        """The circulant approximation's inverse, x -> IFFT(FFT(x) / (we |G|^2 + wu + wd)); None if not needed.
+
+        Not needed (plain conjugate gradients converge in a few iterations) when the diagonal
+        we |G|^2 + wu + wd varies by less than ``PRECONDITION_ABOVE`` over frequency.
+        """
+        b, a = model
+        key = (b.tobytes(), a.tobytes(), samples, self.we, self.wu + self.wd)
+        if key not in self._spectra:
+            length = fft.next_fast_len(samples, real=True)
+            diagonal = self.we * np.abs(fft.rfft(b, length) / fft.rfft(a, length)) ** 2 + (self.wu + self.wd)
+            needed = diagonal.max() > PRECONDITION_ABOVE * diagonal.min()
+            self._spectra[key] = (length, 1.0 / diagonal) if needed else None
+        spectrum = self._spectra[key]
+        if spectrum is None:
+            return None
+        length, inverse = spectrum
+
+        def matvec(x: np.ndarray) -> np.ndarray:
+            return fft.irfft(fft.rfft(x, length) * inverse, length)[:samples]
+
+        return LinearOperator((samples, samples), matvec=matvec, dtype=float)
 
     def update(self, trial: Trial) -> Correction:
         """Solve the lifted normal equations per DOF."""
@@ -235,7 +261,9 @@ class NormOptimalILC(LearningLaw):
             def tick(_x: np.ndarray, count: list[int] = count) -> None:
                 count[0] += 1
 
-            solution, status = cg(operator, rhs, rtol=self.tol, maxiter=20 * samples, callback=tick)
+            solution, status = cg(
+                operator, rhs, rtol=self.tol, maxiter=20 * samples, M=self.preconditioner(model, samples), callback=tick
+            )
             if status != 0:
                 raise ConfigError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
             du[:, i] = solution

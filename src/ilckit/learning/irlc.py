@@ -30,11 +30,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from ilckit.analysis.irlc import performance_index, pose_error_series, zeta
+from ilckit.analysis.irlc import index_of_zeta, pose_error_series, zeta
+from ilckit.analysis.metrics import peak_contact_force, row_norms
 from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
-from ilckit.geometry import quat_to_matrix, so3_exp, so3_log
-from ilckit.learning.base import Correction, LearningLaw, positive_scalar, require_arrays
+from ilckit.geometry import offset_poses
+from ilckit.learning.base import Correction, LearningLaw, positive_scalar, reference_through, require_arrays
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
@@ -138,7 +139,7 @@ class IRLC(LearningLaw):
         cmd, ref = trial["cmd_pose"], trial["ref_pose"]
         in_contact = np.zeros(len(step), dtype=bool)
         if self.contact_threshold is not None:
-            in_contact = np.linalg.norm(trial["wrench_ext"][:, :3], axis=1) > self.contact_threshold
+            in_contact = row_norms(trial["wrench_ext"][:, :3]) > self.contact_threshold
             if self.contact_mode == "freeze" or self.form == "feedforward":
                 step[in_contact] = 0.0
             else:
@@ -149,32 +150,22 @@ class IRLC(LearningLaw):
         if self.form == "feedforward":
             reference = CartesianReference.from_poses(trial.t, cmd, feedforward=trial["cmd_wrench"] + step)
         else:
-            position = cmd[:, :3] + step[:, :3]
-            rotation = so3_exp(step[:, 3:]) @ quat_to_matrix(cmd[:, 3:])
+            poses = offset_poses(cmd, step)  # xi_d^{i+1}: position + step, rotation Exp(step) R_d
             if self.max_offset is not None:
-                position, rotation = self._bound_offset(position, rotation, ref)
-            reference = CartesianReference(trial.t, position, rotation, feedforward=trial["cmd_wrench"])
-            step = pose_error_series(reference.poses, cmd)
+                offset = np.clip(pose_error_series(poses, ref), -self.max_offset, self.max_offset)
+                poses = offset_poses(ref, offset)
+                step = pose_error_series(poses, cmd)  # what the bound left of the step
+            reference = reference_through(trial.t, poses, trial["cmd_wrench"])
         info: dict[str, object] = {
-            "V": performance_index(trial, self.damping, self.beta, self.r_gain, error_rate=self.error_rate),
+            "V": index_of_zeta(z, trial.t, self.damping, self.beta),
             "contact_fraction": float(in_contact.mean()),
         }
         if "wrench_ext" in trial:
-            info["peak_contact_force_N"] = float(np.linalg.norm(trial["wrench_ext"][:, :3], axis=1).max())
+            info["peak_contact_force_N"] = peak_contact_force(trial)
         kind = "wrench" if self.form == "feedforward" else "reference"
         correction = Correction(reference=reference, step=step, kind=kind, info=info)
         info["max_step"] = correction.max_step.tolist()
         return correction
-
-    def _bound_offset(
-        self, position: np.ndarray, rotation: np.ndarray, ref: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Clip xi_d - xi_R per DOF to +-max_offset (rotation offset as a base-frame rotation vector)."""
-        assert self.max_offset is not None
-        ref_rot = quat_to_matrix(ref[:, 3:])
-        position = ref[:, :3] + np.clip(position - ref[:, :3], -self.max_offset[:3], self.max_offset[:3])
-        offset = np.clip(so3_log(rotation @ np.swapaxes(ref_rot, 1, 2)), -self.max_offset[3:], self.max_offset[3:])
-        return position, so3_exp(offset) @ ref_rot
 
 
 def zero_phase_lowpass(values: np.ndarray, cutoff_hz: float, dt: float, order: int = 2) -> np.ndarray:

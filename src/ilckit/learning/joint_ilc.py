@@ -34,7 +34,7 @@ from scipy import signal
 from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joint_models
 from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
-from ilckit.learning.base import Correction, LearningLaw, require_arrays
+from ilckit.learning.base import Correction, LearningLaw, matched_denominator, require_arrays
 from ilckit.references import JointReference
 from ilckit.trial import Trial
 
@@ -103,6 +103,8 @@ class JointILC(LearningLaw):
         self.order = 2 if kind == "control" else 3
         self.models = [joint_models(p, d, dt)[kind] for p, d in zip(self.kp, self.kd, strict=True)]
         self._convergence: JointConvergence | None = None
+        self._filters: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}  # Q's (sos, zi)
+        self._inverses: dict[tuple[int, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         for j, (num, den) in enumerate(self.models):
             if not is_minimum_phase(num, den):
                 raise ConfigError(
@@ -125,32 +127,46 @@ class JointILC(LearningLaw):
     def inverse(self, j: int) -> tuple[np.ndarray, np.ndarray]:
         """L of joint j as (b, a) in powers of z^-1: the inverse of the model with its delay removed."""
         num, den = self.models[j]
-        num = np.trim_zeros(num, "f")
-        num = np.trim_zeros(num, "b")  # zeros at z = 0 are the model's delay, covered by the lead
-        return np.asarray(den, float) / num[0], num / num[0]
+        key = (j, np.asarray(num, float).tobytes(), np.asarray(den, float).tobytes())
+        if key not in self._inverses:
+            num = np.trim_zeros(num, "f")
+            num = np.trim_zeros(num, "b")  # zeros at z = 0 are the model's delay, covered by the lead
+            self._inverses[key] = np.asarray(den, float) / num[0], num / num[0]
+        return self._inverses[key]
 
     def learn_filter(self, error: np.ndarray) -> np.ndarray:
         """L applied to the error advanced by the lead, per joint, (N, n)."""
-        advanced = np.vstack([error[self.lead :], np.repeat(error[-1:], self.lead, axis=0)]) if self.lead else error
-        out = np.empty_like(error)
-        for j in range(error.shape[1]):
+        rows = np.ascontiguousarray(error.T)  # per joint along contiguous memory
+        advanced = np.hstack([rows[:, self.lead :], np.repeat(rows[:, -1:], self.lead, axis=1)]) if self.lead else rows
+        out = np.empty_like(rows)
+        for j in range(rows.shape[0]):
             b, a = self.inverse(j)
             # the inverse is biproper after removing the delay: lfilter with matched lengths
-            out[:, j] = signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced[:, j])
+            out[j] = signal.lfilter(b, matched_denominator(b, a), advanced[j])
         if self.lead:
             # the last `lead` samples have no measured error ahead of them: hold the last learned value
-            out[-self.lead :] = out[-self.lead - 1]
-        return out
+            out[:, -self.lead :] = out[:, -self.lead - 1 : -self.lead]
+        return out.T
 
     def robust_filter(self, values: np.ndarray) -> np.ndarray:
-        """Q per joint, zero phase (forwards and backwards)."""
+        """Q per joint, zero phase (forwards and backwards): :func:`scipy.signal.sosfiltfilt`'s arithmetic."""
         if self.q_cutoff is None:
             return values
-        out = np.empty_like(values)
-        for j, cutoff in enumerate(self.q_cutoff):
+        rows = np.ascontiguousarray(values.T)
+        out = np.empty_like(rows)
+        for cutoff in np.unique(self.q_cutoff):  # joints with one cut-off are filtered together
+            joints = np.flatnonzero(self.q_cutoff == cutoff)
+            sos, zi = self._filter(float(cutoff))
+            out[joints] = zero_phase(sos, zi, rows[joints], min(3 * (2 * len(sos) + 1), rows.shape[1] - 1))
+        return out.T
+
+    def _filter(self, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+        """Q's second-order sections and their steady-state initial conditions, designed once per cut-off."""
+        key = (self.order, cutoff, self.dt)
+        if key not in self._filters:
             sos = signal.butter(self.order, cutoff / (0.5 / self.dt), output="sos")
-            out[:, j] = signal.sosfiltfilt(sos, values[:, j], padlen=min(3 * (2 * len(sos) + 1), len(values) - 1))
-        return out
+            self._filters[key] = sos, signal.sosfilt_zi(sos)
+        return self._filters[key]
 
     def update(self, trial: Trial) -> Correction:
         """One iteration of the law from a joint trial (needs q_des, q, r, u_ilc)."""
@@ -214,3 +230,20 @@ class JointILC(LearningLaw):
         num = np.array([1.0]) if self.kind == "control" else np.array([self.kd[j], self.kp[j]])
         numd, dend, _ = signal.cont2discrete((num, den), self.dt, method="zoh")
         return np.atleast_1d(np.squeeze(numd)), dend
+
+
+def zero_phase(sos: np.ndarray, zi: np.ndarray, rows: np.ndarray, padlen: int) -> np.ndarray:
+    """:func:`scipy.signal.sosfiltfilt` of every row of ``rows`` (odd padding by ``padlen``), with its zi given.
+
+    The same operations in the same order (tested against scipy), without designing the
+    initial conditions ``zi = sosfilt_zi(sos)`` again at every call.
+    """
+    if padlen > 0:
+        left = 2 * rows[:, :1] - rows[:, padlen:0:-1]
+        right = 2 * rows[:, -1:] - rows[:, -2 : -(padlen + 2) : -1]
+        rows = np.concatenate((left, rows, right), axis=1)
+    zi = zi.reshape(len(sos), 1, 2)
+    y, _ = signal.sosfilt(sos, rows, axis=-1, zi=zi * rows[:, :1])
+    y, _ = signal.sosfilt(sos, y[:, ::-1], axis=-1, zi=zi * y[:, -1:])
+    y = y[:, ::-1]
+    return y[:, padlen:-padlen] if padlen > 0 else y

@@ -25,9 +25,15 @@ from scipy import signal
 from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import quat_to_matrix, so3_exp
-from ilckit.learning.base import Correction, LearningLaw, positive_scalar, require_arrays
-from ilckit.references import CartesianReference
+from ilckit.geometry import offset_poses
+from ilckit.learning.base import (
+    Correction,
+    LearningLaw,
+    matched_denominator,
+    positive_scalar,
+    reference_through,
+    require_arrays,
+)
 from ilckit.trial import Trial
 
 
@@ -76,7 +82,7 @@ def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
     """G~^-1 e: the error advanced by the lead, through A / N~; the last ``lead`` samples hold."""
     advanced = np.concatenate([error[filters.lead :], np.repeat(error[-1:], filters.lead)])
     b, a = filters.inverse
-    out = signal.lfilter(b, np.pad(a, (0, max(0, len(b) - len(a)))), advanced)
+    out = signal.lfilter(b, matched_denominator(b, a), advanced)
     if filters.lead:
         out[-filters.lead :] = out[-filters.lead - 1]  # no measured error ahead of the last samples: hold
     return out
@@ -111,6 +117,7 @@ class QLILC(LearningLaw):
         self._identified = fits is None
         self.filters: list[QLFilters] | None = None
         self.dt: float | None = None
+        self._margins: list[float] | None = None  # criterion() of the designed filters
 
     def settings(self) -> dict[str, object]:
         """The law's parameters and the identified models, JSON-ready."""
@@ -125,7 +132,7 @@ class QLILC(LearningLaw):
     def reset(self) -> None:
         """Forget a model identified from an earlier session's first trial (given fits are kept)."""
         if self._identified:
-            self.fits, self.filters, self.dt = None, None, None
+            self.fits, self.filters, self.dt, self._margins = None, None, None, None
 
     def design(self, dt: float) -> None:
         """Design the per-DOF filters for sample period ``dt`` from :attr:`fits`."""
@@ -133,7 +140,7 @@ class QLILC(LearningLaw):
             raise ConfigError("Q/L ILC: no model yet; call update on a first trial or pass fits")
         if self.q_cutoff_hz >= 0.5 / dt:
             raise ConfigError(f"q_cutoff_hz {self.q_cutoff_hz} Hz must be below the Nyquist frequency {0.5 / dt} Hz")
-        self.dt = dt
+        self.dt, self._margins = dt, None
         self.filters = [
             design_filters(
                 f, dt, h_cutoff_hz=self.h_cutoff_hz, q_cutoff_hz=self.q_cutoff_hz, zero_radius=self.zero_radius
@@ -149,19 +156,23 @@ class QLILC(LearningLaw):
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
         assert self.filters is not None
-        error = pose_error_series(trial["ref_pose"], trial["pose"])
-        offset = pose_error_series(trial["cmd_pose"], trial["ref_pose"])
-        new = np.empty_like(offset)
-        for i, f in enumerate(self.filters):
-            learned = signal.lfilter(*f.high_pass, error[:, i])
-            raw = offset[:, i] + apply_inverse(f, error[:, i] - learned)
-            new[:, i] = signal.filtfilt(*f.low_pass, raw, padlen=min(6, len(raw) - 1))
         ref = trial["ref_pose"]
-        position = ref[:, :3] + new[:, :3]
-        rotation = so3_exp(new[:, 3:]) @ quat_to_matrix(ref[:, 3:])
-        reference = CartesianReference(trial.t, position, rotation, feedforward=trial["cmd_wrench"])
-        step = pose_error_series(reference.poses, trial["cmd_pose"])
-        return Correction(reference=reference, step=step, kind="reference", info={"criterion_margin": self.criterion()})
+        # per DOF in rows: the filters run along contiguous memory; H and Q are the same for every DOF
+        error = np.ascontiguousarray(pose_error_series(ref, trial["pose"]).T)
+        offset = np.ascontiguousarray(pose_error_series(trial["cmd_pose"], ref).T)
+        error -= signal.lfilter(*self.filters[0].high_pass, error)  # (1 - H) e
+        raw = np.empty_like(offset)
+        for i, f in enumerate(self.filters):
+            np.add(offset[i], apply_inverse(f, error[i]), out=raw[i])
+        new = signal.filtfilt(*self.filters[0].low_pass, raw, padlen=min(6, raw.shape[1] - 1)).T
+        poses = offset_poses(ref, new)
+        reference = reference_through(trial.t, poses, trial["cmd_wrench"])
+        step = pose_error_series(poses, trial["cmd_pose"])
+        if self._margins is None:
+            self._margins = self.criterion()
+        return Correction(
+            reference=reference, step=step, kind="reference", info={"criterion_margin": list(self._margins)}
+        )
 
     def criterion(self, plant: list[SecondOrderFit] | None = None, points: int = 4000) -> list[float]:
         """Worst margin of eq. (40) per DOF: min over w of |Q|^-1 - |1 - G L| (> 0 holds).
