@@ -140,3 +140,19 @@ def test_bad_parameters() -> None:
     trial.arrays["t"] = trial.arrays["t"] * 2
     with pytest.raises(ConfigError, match="sample period"):
         law.update(trial)
+
+
+@pytest.mark.parametrize("kind", ["control", "command"])
+def test_a_constant_error_gives_a_constant_step_without_a_start_up_spike(kind: str) -> None:
+    """Steady-state initial conditions: for q~ = const, step = sign q~ / G(1) (the model's DC gain) at every sample."""
+    law = JointILC(PAPER_KP, PAPER_KD, H, kind=kind, q_cutoff_hz=None)
+    samples, n = 1500, len(PAPER_KP)
+    error = np.tile(np.linspace(1e-3, -2e-3, n), (samples, 1))
+    zeros = np.zeros((samples, n))
+    t = np.arange(samples) * H
+    arrays = {"t": t, "q": -error, "qd": zeros, "tau": zeros, "q_des": zeros, "qd_des": zeros, "qdd_des": zeros}
+    step = law.update(Trial(arrays={**arrays, "r": zeros, "u_ilc": zeros}, metadata={})).step
+    for j in range(n):
+        num, den = joint_models(law.kp[j], law.kd[j], H)[kind]
+        dc = np.sum(num) / np.sum(den)  # G(z = 1)
+        np.testing.assert_allclose(step[:, j], law.sign * error[0, j] / dc, rtol=1e-9)

@@ -143,3 +143,20 @@ def test_criterion_uses_g_with_its_delay() -> None:
     expected = np.min(1 / np.abs(q) ** 2 - np.abs(1 - g * z**f.lead * inv * (1 - hp)))
     assert law.criterion()[0] == pytest.approx(expected, abs=1e-9)
     assert law.criterion()[0] == pytest.approx(0.0612, abs=5e-4)  # the paper's model: the worst point near 8 Hz
+
+
+def test_a_constant_error_gives_a_constant_step_without_a_start_up_spike() -> None:
+    """Steady-state initial conditions: for e = const, every filter sits at its DC gain, so step = e / gain."""
+    t = np.arange(2000) * H
+    plants = [SecondOrderFit(3.78, 0.64, 0.8, 0.0, True)] * 3 + [SecondOrderFit(2.58, 1.44, 1.0, 0.0, True)] * 3
+    law = QLILC(fits=plants)
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
+    ref = np.hstack([np.tile([0.4, 0.0, 0.3], (len(t), 1)), quat])
+    pose = ref.copy()
+    pose[:, :3] -= [1e-3, -2e-3, 5e-4]  # the robot sits a constant distance from its reference
+    zeros = np.zeros((len(t), 6))
+    arrays = {"t": t, "q": zeros, "qd": zeros, "tau": zeros, "pose": pose, "ref_pose": ref, "cmd_pose": ref}
+    step = law.update(Trial(arrays={**arrays, "cmd_wrench": zeros, "twist": zeros}, metadata={})).step
+    # (1 - H) passes a constant, G~^-1 has DC gain 1 / gain, Q has DC gain 1
+    np.testing.assert_allclose(step[:, :3], np.tile([1e-3, -2e-3, 5e-4], (len(t), 1)) / 0.8, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(step[:, 3:], 0.0, atol=1e-15)

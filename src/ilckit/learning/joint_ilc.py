@@ -141,8 +141,10 @@ class JointILC(LearningLaw):
         out = np.empty_like(rows)
         for j in range(rows.shape[0]):
             b, a = self.inverse(j)
-            # the inverse is biproper after removing the delay: lfilter with matched lengths
-            out[j] = signal.lfilter(b, matched_denominator(b, a), advanced[j])
+            a = matched_denominator(b, a)  # the inverse is biproper after removing the delay
+            # steady state for the error held at e[0] before the trial: zero initial conditions would
+            # treat an initial error as a step, which the inverse turns into a spike at t = 0
+            out[j] = signal.lfilter(b, a, advanced[j], zi=signal.lfilter_zi(b, a) * advanced[j, 0])[0]
         if self.lead:
             # the last `lead` samples have no measured error ahead of them: hold the last learned value
             out[:, -self.lead :] = out[:, -self.lead - 1 : -self.lead]

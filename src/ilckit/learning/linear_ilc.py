@@ -82,7 +82,10 @@ def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
     """G~^-1 e: the error advanced by the lead, through A / N~; the last ``lead`` samples hold."""
     advanced = np.concatenate([error[filters.lead :], np.repeat(error[-1:], filters.lead)])
     b, a = filters.inverse
-    out = signal.lfilter(b, matched_denominator(b, a), advanced)
+    a = matched_denominator(b, a)
+    # before the trial the error is taken as held at e[0] (steady state), not zero: zero initial
+    # conditions would treat an initial error as a step, which the inverse turns into a spike at t = 0
+    out, _ = signal.lfilter(b, a, advanced, zi=signal.lfilter_zi(b, a) * advanced[0])
     if filters.lead:
         out[-filters.lead :] = out[-filters.lead - 1]  # no measured error ahead of the last samples: hold
     return out
@@ -160,7 +163,8 @@ class QLILC(LearningLaw):
         # per DOF in rows: the filters run along contiguous memory; H and Q are the same for every DOF
         error = np.ascontiguousarray(pose_error_series(ref, trial["pose"]).T)
         offset = np.ascontiguousarray(pose_error_series(trial["cmd_pose"], ref).T)
-        error -= signal.lfilter(*self.filters[0].high_pass, error)  # (1 - H) e
+        high_pass = self.filters[0].high_pass  # (1 - H) e, H in steady state for e[0] before the trial
+        error -= signal.lfilter(*high_pass, error, zi=signal.lfilter_zi(*high_pass)[None, :] * error[:, :1])[0]
         raw = np.empty_like(offset)
         for i, f in enumerate(self.filters):
             np.add(offset[i], apply_inverse(f, error[i]), out=raw[i])
