@@ -6,8 +6,8 @@ JSON sidecar) for the robot's controller to stream.
 
 State between calls: the sidecar keeps the law's state under ``"state"`` (the Q/L ILC's
 identified model; for every law the file it wrote, i.e. the correction the next trial runs).
-The next call reads it from ``--state PREVIOUS.json``, or else from the sidecar of an existing
-``--out`` that it replaces (with ``--force``). The correction a trial ran is taken from the
+The next call reads it from ``--state PREVIOUS.json`` only (never implicitly: rerunning an
+update must not wind it up). The correction a trial ran is taken from the
 log's ``cmd_*`` / ``r*`` / ``u*`` columns when present, else from the state's file.
 """
 
@@ -748,7 +748,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", required=True, help="gains (TOML; see ilckit init-config)")
     p.add_argument("--out", required=True, help="the next reference: .csv, or .mcap for a Cartesian law (+ .json)")
     p.add_argument("--previous-log", help="the trial before, for Delta V and the divergence warning")
-    p.add_argument("--state", help="the previous update's .json sidecar (its law state; default: --out's, if any)")
+    p.add_argument(
+        "--state", help="the previous update's .json sidecar: the law's state to continue (Q/L model, last correction)"
+    )
     p.add_argument("--robot", help="panda, ra605 or a URDF: IRLC conditions (18)-(20) along the logged trajectory")
     p.add_argument("--ee-frame", help="end-effector link of a --robot URDF")
     p.add_argument("--reference", help="the task's desired reference CSV (t,x..qw or t,q1..qn): its time base")
