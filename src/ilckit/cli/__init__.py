@@ -7,11 +7,17 @@ field and the fix, and exits with code 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from ilckit.errors import IlckitError
+from ilckit.errors import IlckitError  # imports no numpy
+
+# ilckit's linear algebra is many small problems (per-DOF fits, 6x6 matrices): OpenBLAS threads
+# only contend for the cores (the Q/L identification of a 3 s log: 2.2 s on one thread, 12 s on
+# two). Set before numpy loads; an explicit setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    from ilckit.cli import check, learn, reproduce, simulate, update
+    from ilckit.cli import check, learn, reproduce, simulate, sweep, update
 
     parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -32,6 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_parsers(sub)
     reproduce.add_parsers(sub)
     update.add_parsers(sub)
+    sweep.add_parsers(sub)
     return parser
 
 

@@ -1,0 +1,228 @@
+"""One sweep setting: its configuration, its learning session (run in a worker), and its results row."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import os
+import resource
+import time
+from collections.abc import Sequence
+from typing import NamedTuple
+
+from ilckit.errors import ConfigError
+from ilckit.sweep.grid import DEFAULT_ITERATIONS, IRLC_SCENARIOS, JOINT_SUCCESS_RMS_MRAD, SCENARIOS, Axis, option_flag
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """What every setting of a sweep shares; :meth:`for_scenario` fills the defaults.
+
+    Attributes:
+        scenario: ``peg-in-hole``, ``snap-fit`` or ``joint-tracking``.
+        iterations: Trials per setting at most.
+        seed: Plant seed of every setting unless ``seed`` is a grid axis.
+        base: IRLC scenarios: the law the grid varies, ``recommended`` or ``paper``.
+        contact_mode: IRLC scenarios: ``leak`` or ``freeze`` above the contact threshold.
+        method: joint-tracking: ``ctrl-ilc`` or ``cmd-ilc``.
+        duration: joint-tracking: trial length [s].
+        success_rms_mrad: joint-tracking: success when the RMS joint-error norm is at most this [mrad].
+        divergence_factor: A session stops as diverged when its error norm grows this much over its best.
+        stop_on_success: Stop each session at its first success.
+    """
+
+    scenario: str
+    iterations: int
+    seed: int = 0
+    base: str | None = None
+    contact_mode: str | None = None
+    method: str | None = None
+    duration: float | None = None
+    success_rms_mrad: float | None = None
+    divergence_factor: float = 3.0
+    stop_on_success: bool = False
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ConfigError(f"--scenario '{self.scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
+        if self.iterations < 1:
+            raise ConfigError(f"--iterations {self.iterations}: run at least 1 trial per setting")
+        if self.seed < 0:
+            raise ConfigError(f"--seed {self.seed}: must be an integer >= 0")
+        if not self.divergence_factor > 1:
+            raise ConfigError(f"--divergence-factor {self.divergence_factor}: must be > 1")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 1.0):
+            raise ConfigError(f"--duration {self.duration}: must exceed 1 s (the trajectory ramps in and out 0.5 s)")
+        if self.success_rms_mrad is not None and not self.success_rms_mrad > 0:
+            raise ConfigError(f"--success-rms {self.success_rms_mrad}: must be > 0 [mrad]")
+        choices = {
+            "base": ("recommended", "paper"),
+            "contact_mode": ("leak", "freeze"),
+            "method": ("ctrl-ilc", "cmd-ilc"),
+        }
+        for name, allowed in choices.items():
+            value = getattr(self, name)
+            if value is not None and value not in allowed:
+                raise ConfigError(f"{option_flag(name)} {value}: choose {' or '.join(allowed)}")
+
+    @classmethod
+    def for_scenario(cls, scenario: str, *, iterations: int | None = None, **options: object) -> SweepConfig:
+        """A configuration with the scenario's defaults; options of the other scenarios are refused."""
+        if scenario not in SCENARIOS:
+            raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
+        joint_only, irlc_only = ("method", "duration", "success_rms_mrad"), ("base", "contact_mode")
+        wrong = irlc_only if scenario == "joint-tracking" else joint_only
+        where = "the IRLC scenarios (peg-in-hole, snap-fit)" if scenario == "joint-tracking" else "joint-tracking"
+        for name in wrong:
+            if options.get(name) is not None:
+                raise ConfigError(f"{option_flag(name)} applies to --scenario {where}, not to {scenario}")
+        if scenario == "joint-tracking":
+            defaults = {"method": "ctrl-ilc", "duration": 10.0, "success_rms_mrad": JOINT_SUCCESS_RMS_MRAD}
+        else:
+            base = options.get("base") or "recommended"
+            defaults = {"base": base, "contact_mode": "leak" if base == "recommended" else "freeze"}
+        resolved = {**options, **{k: v for k, v in defaults.items() if options.get(k) is None}}
+        return cls(scenario, DEFAULT_ITERATIONS[scenario] if iterations is None else iterations, **resolved)  # type: ignore[arg-type]
+
+    def identity(self) -> dict[str, object]:
+        """What a resumed sweep must share with the sweep in its folder (all but the seed)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k != "seed"}
+
+    @property
+    def error_column(self) -> str:
+        """``final_error_mm`` (position) or ``final_error_mrad`` (joints)."""
+        return "final_error_mrad" if self.scenario == "joint-tracking" else "final_error_mm"
+
+    def result_columns(self) -> list[str]:
+        """The columns after the parameters and the seed."""
+        return ["iterations_to_success", self.error_column, "mean_delta_force_N", "diverged", "peak_force_N",
+                "iterations", "stop_reason", "seconds"]  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class Setting:
+    """One point of the grid: the parameter values (grid order, without the seed) and the plant seed."""
+
+    parameters: tuple[tuple[str, float], ...]
+    seed: int
+
+    @property
+    def key(self) -> tuple[object, ...]:
+        """What identifies the setting's row in ``results.csv``."""
+        return (*self.parameters, ("seed", self.seed))
+
+    def label(self) -> str:
+        """``beta=0.5 R=3 seed=0``."""
+        return " ".join(f"{k}={v:g}" for k, v in self.key)  # type: ignore[str-format]
+
+
+def settings_of(axes: Sequence[Axis], seed: int) -> list[Setting]:
+    """Every setting of the grid, the first axis varying slowest."""
+    out = []
+    for values in itertools.product(*(axis.values for axis in axes)):
+        chosen = dict(zip((axis.name for axis in axes), values, strict=True))
+        setting_seed = int(chosen.pop("seed", seed))
+        out.append(Setting(tuple(chosen.items()), setting_seed))
+    return out
+
+
+class Outcome(NamedTuple):
+    """What a worker returns: the row, its process id, its peak resident memory [MiB], the setting's CPU time [s]."""
+
+    row: dict[str, object]
+    pid: int
+    peak_rss_mib: float
+    cpu_seconds: float
+
+
+def run_setting(config: SweepConfig, setting: Setting) -> Outcome:
+    """Run one setting's learning session (in a worker) and summarize it as a results row."""
+    from ilckit.session import Session, StopRules
+
+    start, cpu = time.perf_counter(), time.process_time()
+    plant, controller, law, desired, q0, success = _build(config, setting)
+    rules = StopRules(
+        max_iterations=config.iterations, success=success, stop_on_success=config.stop_on_success,
+        divergence_factor=config.divergence_factor,
+    )  # fmt: skip
+    result = Session(plant, controller, law, desired, rules=rules, q0=q0).run()  # type: ignore[arg-type]
+    row = summarize(config, setting, result.rows, result.stop_reason, time.perf_counter() - start)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+    return Outcome(row, os.getpid(), peak, time.process_time() - cpu)
+
+
+def summarize(
+    config: SweepConfig, setting: Setting, rows: Sequence[dict[str, object]], stop_reason: str, seconds: float
+) -> dict[str, object]:
+    """A results row from a session's summary rows (see the README's column list)."""
+    norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
+    first = next((i for i, r in enumerate(rows) if r["success"]), None)
+    final = first if first is not None else len(rows) - 1
+    cartesian = config.scenario in IRLC_SCENARIOS
+    row: dict[str, object] = {**dict(setting.parameters), "seed": setting.seed}
+    row.update({
+        "iterations_to_success": first,
+        config.error_column: 1000 * norms[-1],
+        "mean_delta_force_N": float(rows[final].get("mean_force_change_from_0_N", 0.0)) if cartesian else None,  # type: ignore[arg-type]
+        "diverged": stop_reason.startswith("diverged") or not all(math.isfinite(n) for n in norms),
+        "peak_force_N": max(float(r["peak_contact_force_N"]) for r in rows) if cartesian else None,  # type: ignore[arg-type]
+        "iterations": len(rows),
+        "stop_reason": stop_reason,
+        "seconds": round(seconds, 3),
+    })  # fmt: skip
+    return row
+
+
+def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
+    """Plant, controller, law, desired reference, q0 and success predicate of one setting."""
+    chosen = dict(setting.parameters)
+    if config.scenario == "joint-tracking":
+        from ilckit.learning import JointILC
+        from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
+        from ilckit.scenarios.joint_tracking import JointTracking
+        from ilckit.session import error_norm
+
+        task = JointTracking(seed=setting.seed, duration=config.duration or 10.0)
+        controller = task.controller(dob=True)
+        cutoffs = [chosen["q_cutoff"]] * 6 if "q_cutoff" in chosen else PAPER_Q_CUTOFFS
+        kind = "control" if config.method == "ctrl-ilc" else "command"
+        law = JointILC(controller.kp, controller.kd, task.dt, kind=kind, q_cutoff_hz=cutoffs,
+                       lead=int(chosen.get("lead", 1)))  # fmt: skip
+        tolerance = (config.success_rms_mrad or JOINT_SUCCESS_RMS_MRAD) / 1000
+
+        def success(trial: object) -> bool:
+            return error_norm(trial) <= tolerance  # type: ignore[arg-type]
+
+        return task.plant(), controller, law, task.reference, None, success
+    from ilckit.control import CartesianImpedance
+    from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+    from ilckit.learning import IRLC
+    from ilckit.reproduce_irlc import PAPER_LAW, RECOMMENDED
+    from ilckit.scenarios import peg_in_hole
+    from ilckit.scenarios.peg import CLEARANCE
+    from ilckit.scenarios.snap_fit import snap_fit
+
+    stiffness = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
+    damping = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
+    if config.scenario == "peg-in-hole":
+        clearance = chosen["clearance"] / 1000 if "clearance" in chosen else CLEARANCE
+        scenario = peg_in_hole(seed=setting.seed, stiffness=stiffness, damping=damping, clearance=clearance)
+    else:
+        scenario = snap_fit(seed=setting.seed)
+        if "stiffness" in chosen or "damping" in chosen:
+            model, dt = scenario.controller.model, scenario.controller.dt
+            scenario.controller = CartesianImpedance(model, stiffness, damping, dt=dt)
+    options = dict(RECOMMENDED if config.base == "recommended" else PAPER_LAW)
+    r_gain = list(options["r_gain"])  # type: ignore[call-overload]
+    r_gain[:3] = [chosen.get("R", r_gain[0])] * 3
+    r_gain[3:] = [chosen.get("R_rot", r_gain[3])] * 3
+    options.update(r_gain=r_gain, contact_mode=config.contact_mode)
+    for name in ("beta", "leak"):
+        if name in chosen:
+            options[name] = chosen[name]
+    if "contact_threshold" in chosen:
+        options["contact_threshold"] = chosen["contact_threshold"] or None
+    controller = scenario.controller
+    law = IRLC(controller.stiffness, controller.damping, **options)  # type: ignore[attr-defined,arg-type]
+    return scenario.plant, controller, law, scenario.desired, scenario.q0, scenario.success
