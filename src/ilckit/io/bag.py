@@ -256,39 +256,46 @@ def read_cartesian_bag(
     return cartesian_trial(source, streams, warnings, desired=desired, resample=resample, metadata=metadata)
 
 
+def _header(types, ns: int, frame_id: str):  # type: ignore[no-untyped-def]
+    """A std_msgs/Header stamped ``ns`` nanoseconds."""
+    stamp = types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
 def _pose_messages(typestore, t_ns: np.ndarray, poses: np.ndarray, frame_id: str) -> list[tuple[int, object]]:  # type: ignore[no-untyped-def]
     types = typestore.types
-    out = []
-    for ns, p in zip(t_ns, poses, strict=True):
-        stamp = types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
-        msg = types[POSE_STAMPED](
-            header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id),
-            pose=types["geometry_msgs/msg/Pose"](
-                position=types["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                orientation=types["geometry_msgs/msg/Quaternion"](
-                    x=float(p[3]), y=float(p[4]), z=float(p[5]), w=float(p[6])
+    point, quaternion = types["geometry_msgs/msg/Point"], types["geometry_msgs/msg/Quaternion"]
+    return [
+        (
+            int(ns),
+            types[POSE_STAMPED](
+                header=_header(types, ns, frame_id),
+                pose=types["geometry_msgs/msg/Pose"](
+                    position=point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                    orientation=quaternion(x=float(p[3]), y=float(p[4]), z=float(p[5]), w=float(p[6])),
                 ),
             ),
         )
-        out.append((int(ns), msg))
-    return out
+        for ns, p in zip(t_ns, poses, strict=True)
+    ]
 
 
 def _twist_messages(typestore, t_ns: np.ndarray, twists: np.ndarray, frame_id: str) -> list[tuple[int, object]]:  # type: ignore[no-untyped-def]
     types = typestore.types
     vector = types["geometry_msgs/msg/Vector3"]
-    out = []
-    for ns, v in zip(t_ns, twists, strict=True):
-        stamp = types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
-        msg = types[TWIST_STAMPED](
-            header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id),
-            twist=types["geometry_msgs/msg/Twist"](
-                linear=vector(x=float(v[0]), y=float(v[1]), z=float(v[2])),
-                angular=vector(x=float(v[3]), y=float(v[4]), z=float(v[5])),
+    return [
+        (
+            int(ns),
+            types[TWIST_STAMPED](
+                header=_header(types, ns, frame_id),
+                twist=types["geometry_msgs/msg/Twist"](
+                    linear=vector(x=float(v[0]), y=float(v[1]), z=float(v[2])),
+                    angular=vector(x=float(v[3]), y=float(v[4]), z=float(v[5])),
+                ),
             ),
         )
-        out.append((int(ns), msg))
-    return out
+        for ns, v in zip(t_ns, twists, strict=True)
+    ]
 
 
 def write_bag(out: str | Path, messages: dict[str, tuple[str, list[tuple[int, object]]]], typestore) -> Path:  # type: ignore[no-untyped-def]
@@ -375,9 +382,7 @@ def write_cartesian_bag(
         messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["pose"], frame_id))
         return write_bag(out, messages, typestore)
     typestore.register(get_types_from_msg(FRANKA_STATE_MSG, FRANKA_STATE))
-    state, header, time = (
-        typestore.types[n] for n in (FRANKA_STATE, "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
-    )
+    state = typestore.types[FRANKA_STATE]
     # a Franka state has 7 joints: a model with joint 7 locked is padded with zeros
     q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
     wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
@@ -387,9 +392,8 @@ def write_cartesian_bag(
         matrix = np.eye(4)
         matrix[:3, :3] = quat_to_matrix(trial["pose"][k, 3:])
         matrix[:3, 3] = trial["pose"][k, :3]
-        stamp = time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
         msg = state(
-            header=header(stamp=stamp, frame_id=frame_id),
+            header=_header(typestore.types, ns, frame_id),
             q=q[k].copy(), dq=qd[k].copy(), tau_J=tau[k].copy(), O_F_ext_hat_K=wrench[k].copy(),
             O_T_EE=matrix.reshape(16, order="F").copy(),
         )  # fmt: skip
