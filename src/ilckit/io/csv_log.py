@@ -125,7 +125,8 @@ def unit_quaternions(
         first_row: The number of the first sample (2 for a CSV file's first data line).
     """
     pose = pose.copy()
-    norm = np.linalg.norm(pose[:, 3:], axis=1)
+    with np.errstate(over="ignore"):  # a 1e300 cell overflows to inf: refused below, without a RuntimeWarning
+        norm = np.linalg.norm(pose[:, 3:], axis=1)
     worst = int(np.argmax(np.abs(norm - 1.0)))
     if abs(norm[worst] - 1.0) > QUAT_TOLERANCE:
         raise TrajectoryError(
