@@ -314,3 +314,54 @@ def test_ray_backend_rows_equal_the_process_backend(capsys, joint_sweep, tmp_pat
     assert code == 0 and "ran 4 of 4 settings (0 already in results.csv) with 2 ray worker(s)" in text
     assert without_seconds(read_rows(out)) == without_seconds(read_rows(joint_sweep))
     assert not ray.is_initialized()
+
+
+# --- limits and damaged folders (nothing already written is changed by a refused run) -------------------------------
+
+
+def test_huge_grids_are_refused_at_once_and_seeds_stay_exact(capsys, tmp_path) -> None:
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match=r"4000000 settings \(2000 x 2000\); at most 10000"):
+        parse_grid(["beta=0.2:1.5:2000", "R=1:4:2000"], "peg-in-hole")
+    code, _, err = run(capsys, "sweep", "--scenario", "peg-in-hole", "--grid", "beta=0.2:1.5:100000000",
+                       "--out", str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and "at most 10000" in err and time.monotonic() - start < 5
+    assert not (tmp_path / "o").exists()
+    assert parse_grid(["seed=123456789012345"], "peg-in-hole")[0].values == (123456789012345,)
+
+
+def damaged_copy(joint_sweep, tmp_path, edit) -> tuple[object, bytes]:
+    out = tmp_path / "copy"
+    shutil.copytree(joint_sweep, out)
+    path = out / "results.csv"
+    path.write_bytes(edit(path.read_bytes()))
+    return out, path.read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda b: b.replace(b"\n10", b"\nabc", 1), "line 2: column q_cutoff: 'abc.0' is not a number"),
+        (lambda b: b.replace(b"\n10", b"\n\xff0", 1), "line 2 is not text"),
+        (lambda b: b + b.splitlines(keepends=True)[1], "are the same setting"),
+        # an unterminated last line (a kill) and an edited header: refused, and the last row is kept
+        (lambda b: b.replace(b"q_cutoff", b"cutoff", 1).rstrip(b"\n"), "has the columns cutoff"),
+    ],
+    ids=["not-a-number", "not-text", "duplicate-row", "header-and-cut-line"],
+)
+def test_a_damaged_results_file_is_refused_and_left_as_it_was(capsys, joint_sweep, tmp_path, edit, message) -> None:
+    out, before = damaged_copy(joint_sweep, tmp_path, edit)
+    code, _, err = run(capsys, *JOINT, "--out", str(out))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
+    assert (out / "results.csv").read_bytes() == before
+
+
+def test_a_write_failure_is_one_line(capsys, joint_sweep, tmp_path, monkeypatch) -> None:
+    import errno
+
+    def full(self, row) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(self.path))
+
+    monkeypatch.setattr(ResultsFile, "append", full)
+    code, _, err = run(capsys, *JOINT, "--out", str(tmp_path / "o"))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "No space left on device" in err, err

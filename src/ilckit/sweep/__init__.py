@@ -115,12 +115,7 @@ def run_sweep(
     Raises:
         ConfigError: Bad options, a folder holding another sweep or in use, Ray missing.
     """
-    import fcntl
     import importlib.util
-    import json
-    import threading
-
-    from ilckit.progress import Progress
 
     if workers < 1:
         raise ConfigError(f"--workers {workers}: use at least 1")
@@ -141,6 +136,23 @@ def run_sweep(
         if axis.name not in PARAMETERS[config.scenario]:
             raise ConfigError(f"--grid: scenario {config.scenario} has no parameter '{axis.name}'")
     out = Path(out)
+    try:
+        return _run(config, axes, out, workers, backend, ray_address, progress, heatmap, reduce)
+    except OSError as exc:  # the folder cannot be made or written (permissions, a full disk)
+        where = exc.filename or out
+        raise ConfigError(
+            f"--out '{out}': cannot write '{where}' ({exc.strerror or exc}); choose a writable folder"
+        ) from None
+
+
+def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, reduce) -> SweepResult:  # type: ignore[no-untyped-def]
+    """:func:`run_sweep` after its checks."""
+    import fcntl
+    import json
+    import threading
+
+    from ilckit.progress import Progress
+
     out.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
         lock = stack.enter_context((out / ".sweep.lock").open("w"))
@@ -155,7 +167,14 @@ def run_sweep(
         results = ResultsFile(out / "results.csv", columns)
         rows = [parse_row(r) for r in results.load()]
         settings = settings_of(axes, config.seed)
-        done = {row_key(r, axes) for r in rows}
+        done: dict[tuple[object, ...], int] = {}
+        for line, row in enumerate(rows, start=2):
+            key = row_key(row, axes)
+            if key in done:
+                raise ConfigError(
+                    f"'{results.path}' lines {done[key]} and {line} are the same setting; delete one and rerun"
+                )
+            done[key] = line
         todo = [s for s in settings if s.key not in done]
         if backend == "ray" and todo:  # connect (or start) before writing anything
             stack.enter_context(ray_connection(workers, ray_address))
@@ -175,11 +194,14 @@ def run_sweep(
         if todo:
             # the heat map's imports (about 0.6 s) while the workers start, not after the last one
             threading.Thread(target=import_plotting, daemon=True).start()
-            bar = Progress(len(todo), f"sweep {config.scenario}", enabled=progress)
+            bar = Progress(len(todo), f"sweep {config.scenario}: {len(todo)} settings", enabled=progress)
+            bar.update(0)  # show the bar before the first setting finishes
             if backend == "ray":
                 runner = run_ray(config, todo, workers, ray_address)
             else:
                 runner = run_processes(config, todo, workers)
+            stack.enter_context(contextlib.closing(runner))  # a failure below stops the workers too
+            stack.callback(bar.close)
             for count, (setting, outcome) in enumerate(runner, start=1):
                 if isinstance(outcome, Outcome):
                     results.append(outcome.row)
@@ -188,11 +210,10 @@ def run_sweep(
                     cpu_seconds += outcome.cpu_seconds
                     first = outcome.row["iterations_to_success"]
                     result = "no success" if first is None else f"success at {first}"
-                    bar.label = f"sweep {config.scenario}: {count}/{len(todo)}, {setting.label()}: {result}"
+                    bar.label = f"sweep {config.scenario}: {count}/{len(todo)} done, last {result}"
                 else:
                     failures.append(failure_message(setting, outcome))  # type: ignore[arg-type]
                 bar.update(count)
-            bar.close()
         seconds = time.perf_counter() - start
         order = {s.key: i for i, s in enumerate(settings)}
         keyed = [(order.get(row_key(r, axes), len(order)), i, r) for i, r in enumerate(rows)]

@@ -9,6 +9,8 @@ from typing import NamedTuple
 from ilckit.errors import ConfigError
 
 IRLC_SCENARIOS = ("peg-in-hole", "snap-fit")
+#: The most settings one sweep may have (a bigger grid is a typo or wants several sweeps).
+MAX_SETTINGS = 10_000
 SCENARIOS = (*IRLC_SCENARIOS, "joint-tracking")
 #: Iterations per setting when not given (as ``ilckit reproduce``: 16, 12; the DOB paper's 5).
 DEFAULT_ITERATIONS = {"peg-in-hole": 16, "snap-fit": 12, "joint-tracking": 5}
@@ -89,18 +91,24 @@ def parse_grid(items: Sequence[str], scenario: str) -> list[Axis]:
         if any(axis.name == name for axis in axes):
             raise ConfigError(f"--grid names '{name}' twice; give each parameter once")
         parameter = allowed[name]
-        values = [_checked(item, name, parameter, v) for v in _values(item, spec)]
+        values = [_checked(item, name, parameter, v) for v in _values(item, spec, parameter.integer)]
         if len(set(values)) != len(values):
             raise ConfigError(f"--grid '{item}' repeats a value; give each value once")
         axes.append(Axis(name, tuple(values)))
     if not axes:
         raise ConfigError("--grid is empty; give at least one NAME=START:STOP:COUNT")
+    total = math.prod(len(axis.values) for axis in axes)
+    if total > MAX_SETTINGS:
+        sizes = " x ".join(str(len(axis.values)) for axis in axes)
+        raise ConfigError(
+            f"--grid has {total} settings ({sizes}); at most {MAX_SETTINGS}: split the sweep or coarsen it"
+        )
     return axes
 
 
-def _number(item: str, text: str) -> float:
+def _number(item: str, text: str, integer: bool = False) -> float:
     try:
-        value = float(text)
+        value = int(text) if integer and text.lstrip("+-").isdigit() else float(text)
     except ValueError:
         raise ConfigError(f"--grid '{item}': '{text}' is not a number") from None
     if not math.isfinite(value):
@@ -108,9 +116,12 @@ def _number(item: str, text: str) -> float:
     return value
 
 
-def _values(item: str, spec: str) -> list[float]:
+def _values(item: str, spec: str, integer: bool = False) -> list[float]:
     if ":" not in spec:
-        return [_number(item, v.strip()) for v in spec.split(",")]
+        values = [_number(item, v.strip(), integer) for v in spec.split(",")]
+        if len(values) > MAX_SETTINGS:
+            raise ConfigError(f"--grid '{item}': {len(values)} values; at most {MAX_SETTINGS} settings in a sweep")
+        return values
     parts = spec.split(":")
     if len(parts) != 3:
         raise ConfigError(f"--grid '{item}': a range is START:STOP:COUNT, e.g. beta=0.2:1.5:8")
@@ -121,6 +132,8 @@ def _values(item: str, spec: str) -> list[float]:
         count = 0
     if count < 1:
         raise ConfigError(f"--grid '{item}': COUNT '{parts[2]}' must be an integer >= 1")
+    if count > MAX_SETTINGS:
+        raise ConfigError(f"--grid '{item}': COUNT {count}; at most {MAX_SETTINGS} settings in a sweep")
     if count == 1 and start != stop:
         raise ConfigError(f"--grid '{item}': COUNT 1 needs START == STOP; give COUNT >= 2 or one value")
     step = (stop - start) / (count - 1) if count > 1 else 0.0
@@ -128,7 +141,8 @@ def _values(item: str, spec: str) -> list[float]:
 
 
 def _checked(item: str, name: str, parameter: Parameter, value: float) -> float:
-    value = float(f"{value:.12g}")
+    if not isinstance(value, int):  # integers (seeds) stay exact; floats print and read back exactly
+        value = float(f"{value:.12g}")
     if parameter.integer:
         if value != round(value):
             raise ConfigError(f"--grid '{item}': {name} = {value:g} must be {parameter.allowed()}")

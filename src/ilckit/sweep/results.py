@@ -26,29 +26,46 @@ class ResultsFile:
         self.columns = list(columns)
 
     def load(self) -> list[dict[str, str]]:
-        """The finished rows (none for a missing file); drops a trailing line cut by a kill."""
+        """The finished rows (none for a missing file), each checked; drops a trailing line cut by a kill.
+
+        Nothing is changed before every check has passed: a refused file stays as it was.
+        """
         if not self.path.exists() or self.path.stat().st_size == 0:
             return []
         data = self.path.read_bytes()
-        if not data.endswith(b"\n"):  # a line cut by a kill: that setting reruns
-            data = data[: data.rfind(b"\n") + 1]
-            with self.path.open("r+b") as handle:
-                handle.truncate(len(data))
-        lines = list(csv.reader(io.StringIO(data.decode())))
+        complete = data[: data.rfind(b"\n") + 1]  # an unterminated last line was cut by a kill: it reruns
+        try:
+            text = complete.decode()
+        except UnicodeDecodeError as exc:
+            line = complete[: exc.start].count(b"\n") + 1
+            raise ConfigError(
+                f"'{self.path}' line {line} is not text (byte {exc.object[exc.start]:#x}); repair or delete that "
+                "line and rerun"
+            ) from None
+        lines = list(csv.reader(io.StringIO(text)))
         if not lines:
-            return []
+            lines = [next(csv.reader(io.StringIO(data.decode(errors="replace"))), [])]
         if set(lines[0]) != set(self.columns) or len(lines[0]) != len(self.columns):
             raise ConfigError(
                 f"'{self.path}' has the columns {', '.join(lines[0])}, this sweep writes {', '.join(self.columns)}; "
                 "choose a new --out"
             )
-        self.columns = lines[0]
         for number, fields in enumerate(lines[1:], start=2):
             if len(fields) != len(self.columns):
                 raise ConfigError(
                     f"'{self.path}' line {number} has {len(fields)} fields, not {len(self.columns)}: the file was "
                     "edited; repair or delete that line and rerun"
                 )
+            try:
+                parse_row(dict(zip(lines[0], fields, strict=True)))
+            except ValueError as exc:
+                raise ConfigError(
+                    f"'{self.path}' line {number}: {exc}; the file was edited: repair or delete that line and rerun"
+                ) from None
+        self.columns = lines[0]
+        if len(complete) < len(data):
+            with self.path.open("r+b") as handle:
+                handle.truncate(len(complete))
         return [dict(zip(self.columns, fields, strict=True)) for fields in lines[1:]]
 
     def _line(self, row: dict[str, object]) -> str:
@@ -107,10 +124,11 @@ def parse_row(row: dict[str, str]) -> dict[str, object]:
             out[name] = text == "True"
         elif name == "stop_reason":
             out[name] = text
-        elif name in INTEGER_COLUMNS:
-            out[name] = int(text)
         else:
-            out[name] = float(text)
+            try:
+                out[name] = int(text) if name in INTEGER_COLUMNS else float(text)
+            except ValueError:
+                raise ValueError(f"column {name}: '{text}' is not a number") from None
     return out
 
 
