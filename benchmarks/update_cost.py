@@ -9,8 +9,9 @@ trial); the per-iteration update is every later one. Times are the fastest of ``
 For scale, the Cartesian rows also give the update against a peg-in-hole trial of the same
 length (contact, 2 physics substeps: the scenario the IRLC paper's laws learn on), timed per
 period on the scenario's 6 s demonstration. The identification runs ``least_squares``, whose
-small dense products go through BLAS: set ``OPENBLAS_NUM_THREADS=1`` on a loaded machine
-(OpenBLAS's threads then wait on each other; see the line printed first).
+small dense products go through BLAS: like the ``ilckit`` command, this benchmark runs OpenBLAS
+on one thread unless ``OPENBLAS_NUM_THREADS`` is set (its threads only wait on each other here;
+see the line printed first).
 
     python benchmarks/update_cost.py [--repeats 5] [--seconds 10] [--laws irlc,ilc,...]
 """
@@ -22,7 +23,9 @@ import os
 import time
 from collections.abc import Callable
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the ilckit command; before numpy loads
+
+import numpy as np  # noqa: E402
 
 from ilckit.control import CartesianImpedance
 from ilckit.learning import LearningLaw, make_law
