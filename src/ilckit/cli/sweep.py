@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -47,6 +46,7 @@ def _listing(scenario: str, only: dict[str, str] | None = None) -> str:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run or resume the sweep and print where its results are."""
     from ilckit.sweep import SweepConfig, parse_grid, run_sweep
+    from ilckit.sweep.backends import usable_cpus
 
     config = SweepConfig.for_scenario(
         args.scenario, iterations=args.iterations, seed=args.seed, base=args.base, contact_mode=args.contact_mode,
@@ -60,9 +60,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         heatmap=args.heatmap, reduce=args.reduce, progress=not args.quiet,
     )  # fmt: skip
     total = result.ran + result.skipped + len(result.failures)
+    workers = args.workers if args.backend == "ray" and args.ray_address else min(args.workers, usable_cpus())
     peak = f"; peak worker RSS {max(result.peak_rss_mib.values()):.0f} MiB" if result.peak_rss_mib else ""
     print(
-        f"ran {result.ran} of {total} settings ({result.skipped} already in results.csv) with {args.workers} "
+        f"ran {result.ran} of {total} settings ({result.skipped} already in results.csv) with {workers} "
         f"{args.backend} worker(s) in {result.seconds:.1f} s{peak}"
     )
     done = [r for r in result.rows if r["iterations_to_success"] is not None]
@@ -89,6 +90,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``sweep``."""
     from ilckit.sweep import SCENARIOS
+    from ilckit.sweep.backends import usable_cpus
 
     epilog = EPILOG.format(
         irlc=_listing("peg-in-hole", {"clearance": " (peg-in-hole only)"}), joint=_listing("joint-tracking")
@@ -104,9 +106,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--grid", required=True, nargs="+", action="extend", metavar="NAME=START:STOP:COUNT",
         help="grid axes: NAME=START:STOP:COUNT or NAME=v1,v2,... (see below)",
     )  # fmt: skip
-    p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="settings run at once (default: the CPU count)"
-    )
+    p.add_argument("--workers", type=int, default=usable_cpus(), help="settings run at once (default: the usable CPUs)")
     p.add_argument("--out", required=True, help="sweep folder: results.csv, sweep.json, heatmap.png")
     p.add_argument("--backend", choices=("process", "ray"), default="process", help="local processes or Ray")
     p.add_argument("--ray-address", help="Ray cluster to use (default: start a local instance with --workers CPUs)")

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ilckit.errors import ConfigError
-from ilckit.sweep.backends import ray_connection, run_processes, run_ray
+from ilckit.sweep.backends import ray_connection, run_processes, run_ray, usable_cpus
 from ilckit.sweep.grid import PARAMETERS, SCENARIOS, Axis, option_flag, parse_grid
 from ilckit.sweep.heatmap import heatmap_table, import_plotting, plot_heatmap
 from ilckit.sweep.results import ResultsFile, failure_message, format_value, parse_row, row_key, write_atomic
@@ -183,7 +183,7 @@ def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, re
             "grid": [{"name": a.name, "unit": PARAMETERS[config.scenario][a.name].unit, "values": list(a.values)}
                      for a in axes],
             "columns": results.columns, "settings": [dict(s.key) for s in settings], "status": "running",
-            "backend": backend, "workers": workers,
+            "backend": backend, "workers": workers if backend == "ray" and ray_address else min(workers, usable_cpus()),
             "heatmap": {"path": "heatmap.png", "metric": heatmap, "reduce": reduce},
         }  # fmt: skip
         write_atomic(out / "sweep.json", json.dumps(meta, indent=1) + "\n")

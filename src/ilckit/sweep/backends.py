@@ -4,22 +4,55 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import sys
 import time
 from collections.abc import Iterator, Sequence
 
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, IlckitError
 from ilckit.sweep.settings import Setting, SweepConfig, run_setting
+
+
+class WorkerDied(IlckitError):
+    """The worker process running a setting died (killed, out of memory) before the setting finished."""
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the OS has one, else the CPU count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def capped_workers(workers: int) -> int:
+    """``workers``, at most :func:`usable_cpus`; a one-line warning on stderr when it caps."""
+    cpus = usable_cpus()
+    if workers <= cpus:
+        return workers
+    print(
+        f"ilckit: warning: --workers {workers}: this machine has {cpus} usable CPU(s); running {cpus}",
+        file=sys.stderr,
+    )
+    return cpus
 
 
 def run_processes(config: SweepConfig, settings: Sequence[Setting], workers: int) -> Iterator[tuple[Setting, object]]:
     """Run ``settings`` in a pool of ``workers`` processes; yield (setting, Outcome or exception) as each ends.
 
-    The pool uses the forkserver start method (spawn where there is none) with ilckit's modules
-    preloaded in the server: workers start without re-importing, and build their MuJoCo and
-    Pinocchio objects themselves. A worker exits on its own if the sweep's process dies.
+    ``workers`` is capped at the usable CPUs (:func:`capped_workers`). The pool uses the forkserver
+    start method (spawn where there is none) with ilckit's modules preloaded in the server: workers
+    start without re-importing, and build their MuJoCo and Pinocchio objects themselves. Workers
+    ignore Ctrl-C (the sweep's process handles it), and exit on their own if the sweep's process dies.
+
+    At most one setting per worker is in the pool at a time, so the settings in the pool are the
+    running ones. If a worker process dies (killed, out of memory), the pool breaks: the settings
+    running in it at that moment are yielded with a :class:`WorkerDied`, and the settings not yet
+    started run in a fresh pool.
     """
     import concurrent.futures
     import multiprocessing
+    from concurrent.futures.process import BrokenProcessPool
 
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
@@ -27,28 +60,61 @@ def run_processes(config: SweepConfig, settings: Sequence[Setting], workers: int
                                         "ilckit.scenarios.snap_fit", "ilckit.scenarios.joint_tracking"])  # fmt: skip
     else:  # pragma: no cover - not on Linux
         context = multiprocessing.get_context("spawn")
-    pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=max(1, min(workers, len(settings))), mp_context=context,
-        initializer=_exit_with_parent, initargs=(os.getpid(),),
-    )  # fmt: skip
-    with one_thread_per_worker():  # the workers (and the forkserver) start at the first submits
-        futures = {pool.submit(run_setting, config, s): s for s in settings}
-    finished = False
-    try:
-        for future in concurrent.futures.as_completed(futures):
-            try:
-                outcome: object = future.result()
-            except Exception as exc:  # a worker's error or a crashed pool: that setting reruns on resume
-                outcome = exc
-            yield futures[future], outcome
-        finished = True
-    finally:
-        if not finished:  # interrupted: stop the workers we started
-            for future in futures:
-                future.cancel()
-            for process in list((getattr(pool, "_processes", None) or {}).values()):  # private: no public API
-                process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+    count = max(1, min(capped_workers(workers), len(settings)))
+    waiting = list(settings)
+    while waiting:
+        pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=count, mp_context=context, initializer=_init_worker, initargs=(os.getpid(),)
+        )
+        running: dict[concurrent.futures.Future[object], Setting] = {}
+        finished = broken = False
+        try:
+            if context.get_start_method() == "forkserver":
+                with one_thread_per_worker():  # the server's environment is the workers'
+                    _start_forkserver()
+            while waiting or running:
+                with one_thread_per_worker(), _sigint_deferred():  # the workers start at the submits
+                    while waiting and len(running) < count:
+                        try:
+                            future = pool.submit(run_setting, config, waiting[0])
+                        except BrokenProcessPool:  # broke since the last wait: the setting goes to the next pool
+                            broken = True
+                            break
+                        running[future] = waiting.pop(0)
+                if broken:
+                    break
+                done, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    try:
+                        outcome: object = future.result()
+                    except BrokenProcessPool:  # a worker died: the settings in the pool are reported below
+                        broken = True
+                        continue
+                    except Exception as exc:  # the setting's own error: it reruns on resume
+                        outcome = exc
+                    yield running.pop(future), outcome
+                if broken:
+                    break
+            finished = True
+        finally:
+            if not finished:  # interrupted: stop the workers we started
+                for future in running:
+                    future.cancel()
+                for process in list((getattr(pool, "_processes", None) or {}).values()):  # private: no public API
+                    process.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+        if broken:  # every setting left in the broken pool was running in it: they fail, the others go on
+            for future, setting in running.items():
+                try:
+                    outcome = future.result(timeout=0)  # one may have finished just before the pool broke
+                except (BrokenProcessPool, concurrent.futures.CancelledError, concurrent.futures.TimeoutError):
+                    outcome = WorkerDied(
+                        "its worker process died (killed, or out of memory) while it ran; "
+                        "rerun the same command to retry it"
+                    )
+                except Exception as exc:
+                    outcome = exc
+                yield setting, outcome
 
 
 #: Thread-count variables of OpenBLAS, OpenMP and MKL.
@@ -70,10 +136,62 @@ def one_thread_per_worker() -> Iterator[None]:
             os.environ.pop(name, None)
 
 
-def _exit_with_parent(parent: int) -> None:
-    """Worker initializer: a daemon thread that ends the worker once the sweep's process is gone."""
+def _start_forkserver() -> None:
+    """Start multiprocessing's forkserver (unless it runs) ignoring Ctrl-C from its first instruction.
+
+    A process started with SIGINT ignored keeps it ignored (Python installs its KeyboardInterrupt
+    handler only over the default action), and so do the workers it forks: a Ctrl-C while it
+    preloads ilckit (about 1 s) prints no traceback from it; the sweep's process handles the
+    interruption. SIGINT is ignored here only for the few milliseconds of the server's fork and exec.
+    """
+    import threading
+    from multiprocessing import forkserver
+
+    if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
+        forkserver.ensure_running()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Within the block, Ctrl-C is noted, not raised: the KeyboardInterrupt comes once the block ends.
+
+    A submit waits for the forkserver to fork the new worker (for the first one, to preload ilckit). Interrupted
+    there, the pool would shut down before it knew the worker, and the worker, started after the pool's queues
+    were gone, would print a traceback. Deferred, the interruption stops a pool that knows all its workers.
+    Only the main thread can set signal handlers: elsewhere the block changes nothing.
+    """
     import threading
 
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    noted: list[object] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: noted.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if noted:
+            if callable(previous):
+                previous(signal.SIGINT, noted[0])  # the default handler raises KeyboardInterrupt
+            elif previous != signal.SIG_IGN:
+                raise KeyboardInterrupt
+
+
+def _init_worker(parent: int) -> None:
+    """Worker initializer: ignore Ctrl-C (the sweep's process handles it), and end once that process is gone.
+
+    The end comes from a daemon thread that checks the sweep's process (and this worker's parent) every second.
+    """
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     ppid = os.getppid()
 
     def watch() -> None:
@@ -89,8 +207,15 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _check_reachable(address: str) -> None:
-    """Refuse at once a ``HOST:PORT`` (or ``ray://HOST:PORT``) where nothing listens: Ray would retry for minutes."""
+#: Seconds ``ray.init`` may take to connect to a cluster before the sweep gives up.
+RAY_CONNECT_SECONDS = 30.0
+
+
+def _check_reachable(address: str, source: str) -> None:
+    """Refuse at once a ``HOST:PORT`` (or ``ray://HOST:PORT``) where nothing listens: Ray would retry for minutes.
+
+    ``source`` names where the address came from (``--ray-address ADDRESS`` or ``RAY_ADDRESS=ADDRESS``).
+    """
     import socket
 
     host, sep, port = address.removeprefix("ray://").rpartition(":")
@@ -100,16 +225,75 @@ def _check_reachable(address: str) -> None:
         socket.create_connection((host, int(port)), timeout=5.0).close()
     except OSError as exc:
         raise ConfigError(
-            f"--ray-address {address}: nothing answers at {host}:{port} ({exc.strerror or exc}); "
-            "start the cluster (ray start --head) or fix the address"
+            f"{source}: nothing answers at {host}:{port} ({exc.strerror or exc}); "
+            f"start the cluster (ray start --head) or {_address_fix(source)}"
         ) from None
+
+
+def _address_fix(source: str) -> str:
+    """How to fix a bad address, by where it came from."""
+    if source.startswith("RAY_ADDRESS"):
+        return "fix RAY_ADDRESS (or unset it to start a local instance, or pass --ray-address)"
+    return "fix the address"
+
+
+class _DropSigtermNotice:
+    """Logging filter: Ray's notice that ``ray.init`` outside the main thread sets no SIGTERM handler."""
+
+    def filter(self, record: object) -> bool:  # noqa: D102
+        return "SIGTERM handler is not set" not in str(getattr(record, "msg", ""))
+
+
+def _connect(ray: object, address: str, source: str) -> None:
+    """``ray.init(address)``, given up after :data:`RAY_CONNECT_SECONDS`.
+
+    Ray retries a connection for minutes (a port that is open but not a Ray cluster's, a cluster
+    still starting), and ``ray.init`` has no timeout: it runs in a daemon thread the sweep stops
+    waiting for.
+
+    Raises:
+        ConfigError: The cluster refused the connection, or did not answer within the deadline.
+    """
+    import logging
+    import threading
+
+    failure: list[BaseException] = []
+
+    def connect() -> None:
+        try:
+            ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)  # type: ignore[attr-defined]
+        except BaseException as exc:  # handed to the sweep's thread
+            failure.append(exc)
+
+    notices = logging.getLogger("ray._private.worker")
+    quiet = _DropSigtermNotice()
+    notices.addFilter(quiet)  # type: ignore[arg-type]
+    try:
+        thread = threading.Thread(target=connect, name="ray.init", daemon=True)
+        thread.start()
+        thread.join(RAY_CONNECT_SECONDS)
+    finally:
+        notices.removeFilter(quiet)  # type: ignore[arg-type]
+    if thread.is_alive():
+        raise ConfigError(
+            f"{source}: no Ray cluster answered within {RAY_CONNECT_SECONDS:g} s (is it a Ray head's GCS port, "
+            f"6379 by default?); check the cluster (ray status) or {_address_fix(source)}"
+        )
+    if failure:
+        exc = failure[0]
+        if isinstance(exc, (ConnectionError, RuntimeError, ValueError, TimeoutError)):
+            raise ConfigError(f"{source}: cannot reach a Ray cluster ({exc})".splitlines()[0]) from None
+        raise exc
 
 
 @contextlib.contextmanager
 def ray_connection(workers: int, address: str | None = None) -> Iterator[object]:
-    """The ``ray`` module, initialized: as it is, or connected to ``address``, or a local instance of ``workers`` CPUs.
+    """The ``ray`` module, initialized: as it is, or connected to a cluster, or a local instance.
 
-    What it starts or connects, it shuts down at the end of the block.
+    The cluster is ``address`` (``--ray-address``), else the one ``RAY_ADDRESS`` names (as in
+    ``ray job submit`` or on a head node). With neither, a local instance of ``workers`` CPUs
+    starts, ``workers`` capped at the usable CPUs (:func:`capped_workers`). What it starts or
+    connects, it shuts down at the end of the block.
 
     Raises:
         ConfigError: Ray is not installed, or the cluster cannot be reached.
@@ -123,17 +307,23 @@ def ray_connection(workers: int, address: str | None = None) -> Iterator[object]
     started = not ray.is_initialized()
     if started:
         if address:
-            _check_reachable(address)
-        try:
-            if address:
-                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
-            else:
-                with one_thread_per_worker():
+            source = f"--ray-address {address}"
+        elif os.environ.get("RAY_ADDRESS"):
+            address = os.environ["RAY_ADDRESS"]
+            source = f"RAY_ADDRESS={address}"
+        if address:
+            _check_reachable(address, source)
+            _connect(ray, address, source)
+        else:
+            cpus = capped_workers(workers)
+            try:
+                with one_thread_per_worker():  # "local": a new instance, whatever the environment says
                     ray.init(
-                        num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
-                    )
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise ConfigError(f"--ray-address {address}: cannot reach a Ray cluster ({exc})".splitlines()[0]) from None
+                        address="local", num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                        logging_level=logging.WARNING,
+                    )  # fmt: skip
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise ConfigError(f"--backend ray: cannot start a local Ray instance ({exc})".splitlines()[0]) from None
     try:
         yield ray
     finally:
