@@ -150,11 +150,15 @@ def _start_forkserver() -> None:
     if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
         forkserver.ensure_running()
         return
+    # blocked as well as ignored: a Ctrl-C in this window stays pending (Linux never discards a blocked
+    # signal) and is delivered to the sweep's handler once unblocked, instead of being lost
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         forkserver.ensure_running()
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 @contextlib.contextmanager
