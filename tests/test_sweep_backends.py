@@ -5,7 +5,6 @@ The Ray tests run against a local cluster the test starts itself (``ray start --
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 import socket
@@ -19,24 +18,16 @@ import pytest
 
 from ilckit import cli
 from ilckit.sweep import backends
+from tests.test_sweep import read_rows as read_sweep_rows
+from tests.test_sweep import run, without_seconds
 
 #: 2 cut-offs on the RA605, 1.5 s trials, 2 iterations: about 1 s of simulation in all.
 TINY = ["sweep", "--scenario", "joint-tracking", "--grid", "q_cutoff=10,20", "--duration", "1.5",
         "--iterations", "2", "--quiet"]  # fmt: skip
 
 
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = cli.main(list(argv))
-    except SystemExit as exc:  # argparse's own errors
-        code = int(exc.code)  # type: ignore[arg-type]
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def read_rows(path: Path) -> list[dict[str, str]]:
-    with open(path / "results.csv", newline="") as handle:
-        return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
+    return without_seconds(read_sweep_rows(path))
 
 
 def free_port() -> int:
