@@ -186,9 +186,12 @@ def _irlc_law(config: dict[str, object], lowpass: float | None):  # type: ignore
     )
 
 
-def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warnings: list[str]):  # type: ignore[no-untyped-def]
+def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warnings: list[str], lowpass: float | None):  # type: ignore[no-untyped-def]
     from ilckit.analysis.identify import SecondOrderFit
     from ilckit.learning import QLILC
+
+    if lowpass is not None:
+        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
 
     ilc = config.get("ilc", {})
     allowed = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius"}
@@ -558,7 +561,7 @@ def update_cartesian(args: argparse.Namespace) -> int:
     if args.filter is not None and not (np.isfinite(args.filter) and args.filter > 0):
         raise ConfigError(f"--filter {args.filter}: the low-pass cut-off must be a number > 0 [Hz], e.g. 20")
     irlc = _irlc_law(config, args.filter if args.method == "irlc" else None)
-    law = irlc if args.method == "irlc" else _ilc_log_law(args, config, state, warnings)
+    law = irlc if args.method == "irlc" else _ilc_law(config, state, warnings, args.filter)
     log = _read_cartesian(args, args.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
@@ -630,13 +633,6 @@ def update_cartesian(args: argparse.Namespace) -> int:
     _write(args, out, trial, columns, sidecar, poses=poses, desired=trial["ref_pose"])
     _print(args, out, summary, DOF)
     return 0
-
-
-def _ilc_log_law(args: argparse.Namespace, config, state, warnings):  # type: ignore[no-untyped-def]
-    law = _ilc_law(config, state, warnings)
-    if args.filter is not None:
-        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
-    return law
 
 
 def update_joint(args: argparse.Namespace) -> int:
