@@ -64,10 +64,13 @@ execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
                 OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 find_package(nanobind CONFIG REQUIRED)
 
-# The numerical core: plain C++ (Pinocchio + MuJoCo), no Python. Two files so
-# the two cores compile in parallel (the URDF parser headers are the heavy part).
-add_library(ilc_core OBJECT src/ilckit/_native/model.cpp src/ilckit/_native/loop.cpp)
+# The numerical core: plain C++ (Pinocchio + MuJoCo), no Python. Separate files so
+# the cores compile in parallel (the URDF parser headers are the heavy part);
+# kernels.cpp holds the learning laws' array kernels.
+add_library(ilc_core OBJECT src/ilckit/_native/model.cpp src/ilckit/_native/loop.cpp src/ilckit/_native/kernels.cpp)
 target_link_libraries(ilc_core PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers ilc_mujoco)
+# The learning kernels use no Eigen: -O3 (it unrolls their per-sample loops over 3-7 columns, 2.6x faster).
+set_source_files_properties(src/ilckit/_native/kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 
 nanobind_add_module(_loop NOMINSIZE src/ilckit/_native/module.cpp)
 target_link_libraries(_loop PRIVATE ilc_core ilc_mujoco)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ilckit import kernels
 from ilckit.geometry import (
     matrix_to_quat,
     offset_poses,
@@ -54,8 +55,11 @@ def test_quat_to_matrix_is_the_textbook_formula_to_the_bit() -> None:
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ]
     expected = np.stack([np.stack(row, -1) for row in rows], -2)
-    assert np.array_equal(quat_to_matrix(quat), expected)
-    assert np.array_equal(quat_to_matrix(quat[0]), expected[0])
+    with kernels.reference():  # the numpy code: the same operations, so the same bits
+        assert np.array_equal(quat_to_matrix(quat), expected)
+        assert np.array_equal(quat_to_matrix(quat[0]), expected[0])
+    # the compiled kernel scales by 2 / |q|^2 instead of normalizing: equal to rounding (entries are <= 1)
+    np.testing.assert_allclose(quat_to_matrix(quat), expected, rtol=0, atol=2e-15)
     assert quat_to_matrix(quat.reshape(5, 100, 4)).shape == (5, 100, 3, 3)
 
 

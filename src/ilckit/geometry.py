@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ilckit import kernels
+
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices of unit quaternions (x, y, z, w), (..., 4) -> (..., 3, 3).
@@ -24,6 +26,9 @@ def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
     components (the same IEEE operations as the textbook formula, so the same bits).
     """
     q = np.asarray(quat, dtype=float)
+    fast = kernels.quat_to_matrix(q.reshape(-1, 4)) if q.ndim >= 1 and q.shape[-1] == 4 else None
+    if fast is not None:
+        return fast.reshape(q.shape[:-1] + (3, 3))
     x, y, z, w = _components(q)
     norm = x * x
     norm += y * y
@@ -153,6 +158,9 @@ def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
     The inverse of the pose error: the error of the result against ``poses`` is ``offset``
     (for rotations below a half turn). Quaternions come out unit but with either sign of w.
     """
+    fast = kernels.offset_poses(poses, offset)
+    if fast is not None:
+        return fast
     out = np.empty((len(poses), 7))
     for i in range(3):  # column by column: numpy is slow on arrays only 3 wide
         np.add(poses[:, i], offset[:, i], out=out[:, i])

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit import kernels
 from ilckit.errors import TrajectoryError
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 
@@ -37,6 +38,11 @@ def check_time(t: np.ndarray, field: str = "t") -> float:
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise TrajectoryError(f"{field}: need at least 2 samples in a 1-D time column, got shape {t.shape}")
+    passes = kernels.time_steps(t)
+    if passes is not None and passes[0] < 0 and passes[1] < 0:  # valid so far: only uniformity to check
+        h = float(np.mean(np.diff(t)))
+        if max(passes[3] - h, h - passes[2]) <= TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
+            return h
     if not np.all(np.isfinite(t)):
         bad = int(np.flatnonzero(~np.isfinite(t))[0])
         raise TrajectoryError(f"{field}: sample {bad} is {t[bad]}; times must be finite numbers [s]")
@@ -58,9 +64,11 @@ def _finite(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     array = np.asarray(array, dtype=float)
     if array.shape != shape:
         raise TrajectoryError(f"{name} has shape {array.shape}, expected {shape}")
-    if not np.all(np.isfinite(array)):
+    if not kernels.all_finite(array):
         row = int(np.flatnonzero(~np.all(np.isfinite(array.reshape(len(array), -1)), axis=1))[0])
         raise TrajectoryError(f"{name} has NaN or infinite values at sample {row}; every value must be finite")
+    if not array.flags.writeable and array.flags.owndata:
+        return array  # read-only and nobody else's: no one can change it under the reference
     array = array.copy()
     array.setflags(write=False)
     return array

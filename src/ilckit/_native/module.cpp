@@ -6,12 +6,15 @@
 // loop reads and writes the Python objects' own memory.
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
+#include "kernels.hpp"
 #include "loop.hpp"
 
 namespace nb = nanobind;
@@ -194,6 +197,139 @@ void run_computed_torque(const Model& model, std::uintptr_t mj_model, std::uintp
   });
 }
 
+
+// --- learning kernels (kernels.hpp): 2-D float64 arrays of any strides, outputs written in place
+using Any2 = nb::ndarray<const double, nb::ndim<2>, nb::device::cpu>;
+using Out2 = nb::ndarray<double, nb::ndim<2>, nb::device::cpu>;
+using Vec = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using OutVec = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+ilc::kernels::View view(const Any2& a, long cols, const char* name, long rows = -1) {
+  if ((cols >= 0 && a.shape(1) != static_cast<size_t>(cols)) || (rows >= 0 && a.shape(0) != static_cast<size_t>(rows)))
+    throw nb::value_error((std::string(name) + " has the wrong shape").c_str());
+  return {a.data(), static_cast<long>(a.shape(0)), static_cast<long>(a.shape(1)), static_cast<long>(a.stride(0)),
+          static_cast<long>(a.stride(1))};
+}
+ilc::kernels::OutView out_view(Out2& a, long rows, long cols, const char* name) {
+  if (a.shape(0) != static_cast<size_t>(rows) || a.shape(1) != static_cast<size_t>(cols))
+    throw nb::value_error((std::string(name) + " has the wrong shape").c_str());
+  return {a.data(), rows, cols, static_cast<long>(a.stride(0)), static_cast<long>(a.stride(1))};
+}
+const double* vec(const Vec& v, size_t size, const char* name) {
+  if (v.size() != size) throw nb::value_error((std::string(name) + " must have " + std::to_string(size) + " values").c_str());
+  return v.data();
+}
+
+void bind_kernels(nb::module_& m) {
+  m.def(
+      "pose_error",
+      [](Any2 target, Any2 actual, Out2 out) {
+        auto t = view(target, 7, "target");
+        auto a = view(actual, 7, "actual", t.rows);
+        auto o = out_view(out, t.rows, 6, "out");
+        nb::gil_scoped_release release;
+        ilc::kernels::pose_error(t, a, o);
+      },
+      nb::arg("target"), nb::arg("actual"), nb::arg("out").noconvert(),
+      "pose_error(target (N, 7), actual (N, 7), out (N, 6)): analysis.irlc.pose_error_series.");
+  m.def(
+      "offset_poses",
+      [](Any2 poses, Any2 offset, Out2 out) {
+        auto p = view(poses, 7, "poses");
+        auto d = view(offset, 6, "offset", p.rows);
+        auto o = out_view(out, p.rows, 7, "out");
+        nb::gil_scoped_release release;
+        ilc::kernels::offset_poses(p, d, o);
+      },
+      nb::arg("poses"), nb::arg("offset"), nb::arg("out").noconvert(),
+      "offset_poses(poses (N, 7), offset (N, 6), out (N, 7)): geometry.offset_poses.");
+  m.def(
+      "quat_to_matrix",
+      [](Any2 quat, Out2 out) {
+        auto q = view(quat, 4, "quat");
+        auto o = out_view(out, q.rows, 9, "out");
+        nb::gil_scoped_release release;
+        ilc::kernels::quat_to_matrix(q, o);
+      },
+      nb::arg("quat"), nb::arg("out").noconvert(), "quat_to_matrix(quat (N, 4), out (N, 9)): geometry.quat_to_matrix.");
+  m.def(
+      "offset_reference",
+      [](Any2 base, Any2 offset, Out2 position, Out2 rotation, std::optional<Out2> poses, std::optional<Any2> against,
+         std::optional<Out2> step) {
+        auto b = view(base, 7, "base");
+        const long n = b.rows;
+        auto d = view(offset, 6, "offset", n);
+        auto p = out_view(position, n, 3, "position");
+        auto r = out_view(rotation, n, 9, "rotation");
+        std::optional<ilc::kernels::OutView> pv, sv;
+        std::optional<ilc::kernels::View> av;
+        if (poses) pv = out_view(*poses, n, 7, "poses");
+        if (against.has_value() != step.has_value()) throw nb::value_error("offset_reference: give against and step together");
+        if (against) av = view(*against, 7, "against", n), sv = out_view(*step, n, 6, "step");
+        nb::gil_scoped_release release;
+        ilc::kernels::offset_reference(b, d, p, r, pv ? &*pv : nullptr, av ? &*av : nullptr, sv ? &*sv : nullptr);
+      },
+      nb::arg("base"), nb::arg("offset"), nb::arg("position").noconvert(), nb::arg("rotation").noconvert(),
+      nb::arg("poses").noconvert().none(), nb::arg("against").none(), nb::arg("step").noconvert().none(),
+      "offset_reference(base, offset, position, rotation, poses, against, step): see kernels.hpp.");
+  m.def(
+      "irlc_step",
+      [](Any2 ref, Any2 pose, Any2 twist, std::optional<Any2> ref_rate, Vec r_gain, Vec gain, Vec damping, Vec t,
+         Out2 step) {
+        auto rv = view(ref, 7, "ref_pose");
+        const long n = rv.rows;
+        auto pv = view(pose, 7, "pose", n);
+        auto tw = view(twist, 6, "twist", n);
+        std::optional<ilc::kernels::View> rr;
+        if (ref_rate) rr = view(*ref_rate, 6, "ref_rate", n);
+        const double *r = vec(r_gain, 6, "r_gain"), *g = vec(gain, 6, "gain"), *d = vec(damping, 6, "damping");
+        const double* tt = vec(t, n, "t");
+        auto s = out_view(step, n, 6, "step");
+        nb::gil_scoped_release release;
+        return ilc::kernels::irlc_step(rv, pv, tw, rr ? &*rr : nullptr, r, g, d, tt, s);
+      },
+      nb::arg("ref_pose"), nb::arg("pose"), nb::arg("twist"), nb::arg("ref_rate").none(), nb::arg("r_gain"),
+      nb::arg("gain"), nb::arg("damping"), nb::arg("t"), nb::arg("step").noconvert(),
+      "irlc_step(...) -> integral of zeta^T D zeta; step = gain zeta: see kernels.hpp.");
+  m.def(
+      "lfilter",
+      [](Vec b, Vec a, Any2 x, Any2 zi, Out2 out, bool reverse) {
+        const long taps = static_cast<long>(b.size());
+        if (a.size() != b.size() || taps < 1 || a.data()[0] == 0.0)
+          throw nb::value_error("lfilter: b and a of one length, a[0] != 0");
+        auto xv = view(x, -1, "x");
+        auto z = view(zi, taps - 1, "zi", xv.rows);
+        auto o = out_view(out, xv.rows, xv.cols, "out");
+        nb::gil_scoped_release release;
+        ilc::kernels::lfilter(b.data(), a.data(), taps, xv, z, o, reverse);
+      },
+      nb::arg("b"), nb::arg("a"), nb::arg("x"), nb::arg("zi"), nb::arg("out").noconvert(), nb::arg("reverse"),
+      "lfilter(b, a, x (m, N), zi (m, taps - 1), out (m, N), reverse): scipy.signal.lfilter per row.");
+  m.def(
+      "abs_max_columns",
+      [](Any2 x, OutVec out) {
+        auto xv = view(x, -1, "x");
+        if (out.size() != static_cast<size_t>(xv.cols)) throw nb::value_error("abs_max_columns: out needs one value per column");
+        ilc::kernels::abs_max_columns(xv, out.data());
+      },
+      nb::arg("x"), nb::arg("out").noconvert(), "abs_max_columns(x (N, m), out (m,)): max |x| per column.");
+  m.def(
+      "all_finite",
+      [](nb::ndarray<const double, nb::c_contig, nb::device::cpu> a) {
+        return ilc::kernels::all_finite(a.data(), static_cast<long>(a.size()));
+      },
+      nb::arg("array"), "all_finite(array): True if every value of a C-contiguous float64 array is finite.");
+  m.def(
+      "time_steps",
+      [](Vec t) {
+        long nonfinite, nonpositive;
+        double lo, hi;
+        ilc::kernels::time_steps(t.data(), static_cast<long>(t.size()), &nonfinite, &nonpositive, &lo, &hi);
+        return nb::make_tuple(nonfinite, nonpositive, lo, hi);
+      },
+      nb::arg("t"), "time_steps(t) -> (first non-finite, first step <= 0, min step, max step); -1: none.");
+}
+
 }  // namespace
 
 NB_MODULE(_loop, m) {
@@ -201,6 +337,7 @@ NB_MODULE(_loop, m) {
   m.attr("MUJOCO_HEADER_VERSION") = mjVERSION_HEADER;
   m.attr("PINOCCHIO_VERSION") = ilc::pinocchio_version();
   nb::exception<ilc::MujocoError>(m, "MujocoError", PyExc_RuntimeError);
+  bind_kernels(m);
   m.def("mujoco_version", []() { return mj_version(); }, "mj_version() of the loaded libmujoco.");
 
   nb::class_<Model>(m, "Model", "Pinocchio model built from URDF XML with the given armature (as NominalModel).")

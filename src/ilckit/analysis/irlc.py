@@ -28,6 +28,7 @@ import dataclasses
 
 import numpy as np
 
+from ilckit import kernels
 from ilckit.geometry import quat_error
 from ilckit.trial import Trial
 
@@ -40,6 +41,9 @@ def pose_error_series(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
     The rotation error is taken on the quaternions (:func:`~ilckit.geometry.quat_error`),
     which equals :func:`~ilckit.geometry.so3_log` of the matrices to rounding.
     """
+    fast = kernels.pose_error(target, actual)
+    if fast is not None:
+        return fast
     out = np.empty((len(target), 6))
     for i in range(3):  # column by column: numpy is slow on arrays only 3 wide
         np.subtract(target[:, i], actual[:, i], out=out[:, i])

@@ -11,8 +11,10 @@ import dataclasses
 
 import numpy as np
 
+from ilckit import kernels
+from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import quat_to_matrix
+from ilckit.geometry import offset_poses, quat_to_matrix
 from ilckit.references import CartesianReference, JointReference
 from ilckit.trial import Trial
 
@@ -40,8 +42,7 @@ class Correction:
     @property
     def max_step(self) -> np.ndarray:
         """Largest absolute change per DOF over the trial, (dof,)."""
-        # per DOF on contiguous rows: numpy reduces a long (N, dof) array along axis 0 many times slower
-        return np.abs(np.ascontiguousarray(self.step.T)).max(axis=1)
+        return kernels.abs_max_columns(self.step)
 
 
 class LearningLaw(abc.ABC):
@@ -70,7 +71,7 @@ def require_arrays(trial: Trial, names: tuple[str, ...], law: str) -> None:
     for name in names:
         if len(trial[name]) != samples:
             raise ConfigError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
-        if not np.all(np.isfinite(trial[name])):
+        if not kernels.all_finite(trial[name]):
             raise ConfigError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
 
 
@@ -84,6 +85,31 @@ def positive_scalar(name: str, value: float) -> float:
 def reference_through(t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray) -> CartesianReference:
     """The Cartesian reference through (N, 7) poses (x, y, z, qx, qy, qz, qw) with a feedforward wrench (N, 6)."""
     return CartesianReference(t, poses[:, :3], quat_to_matrix(poses[:, 3:]), feedforward=feedforward)
+
+
+def offset_reference(
+    t: np.ndarray,
+    base: np.ndarray,
+    offset: np.ndarray,
+    feedforward: np.ndarray,
+    *,
+    against: np.ndarray | None = None,
+    poses: bool = False,
+) -> tuple[CartesianReference, np.ndarray | None, np.ndarray | None]:
+    """The reference through ``offset_poses(base, offset)`` (N, 7) and (N, 6), with its feedforward wrench.
+
+    Returns:
+        (reference, step, moved): ``step`` = ``pose_error_series(moved, against)`` if ``against``
+        is given (else None), ``moved`` the (N, 7) poses if ``poses`` (else None). One compiled
+        pass (:func:`ilckit.kernels.offset_reference`) when the kernels are available.
+    """
+    fast = kernels.offset_reference(base, offset, against=against, poses=poses)
+    if fast is None:
+        moved = offset_poses(base, offset)
+        step = None if against is None else pose_error_series(moved, against)
+        return reference_through(t, moved, feedforward), step, moved if poses else None
+    reference = CartesianReference(t, fast["position"], fast["rotation"], feedforward=feedforward)
+    return reference, fast.get("step"), fast.get("poses")
 
 
 def matched_denominator(b: np.ndarray, a: np.ndarray) -> np.ndarray:

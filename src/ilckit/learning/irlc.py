@@ -30,12 +30,13 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from ilckit.analysis.irlc import index_of_zeta, pose_error_series, zeta
+from ilckit import kernels
+from ilckit.analysis.irlc import index_of_zeta, pose_error_series, reference_twist, zeta
 from ilckit.analysis.metrics import peak_contact_force, row_norms
 from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
 from ilckit.geometry import offset_poses
-from ilckit.learning.base import Correction, LearningLaw, positive_scalar, reference_through, require_arrays
+from ilckit.learning.base import Correction, LearningLaw, offset_reference, positive_scalar, require_arrays
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
@@ -131,9 +132,14 @@ class IRLC(LearningLaw):
         """Eq. (16) (or eq. 13) from one Cartesian trial; see the module docstring."""
         needed = CARTESIAN + (("wrench_ext",) if self.contact_threshold is not None else ())
         require_arrays(trial, needed, "irlc")
-        z = zeta(trial, self.r_gain, error_rate=self.error_rate)
         gain = self.beta * self.damping if self.form == "feedforward" else self.beta * self.damping / self.stiffness
-        step = gain * z
+        rate = reference_twist(trial["ref_pose"], trial.dt) if self.error_rate == "full" else None
+        fast = kernels.irlc_step(trial, self.r_gain, gain, self.damping, rate)  # the lines below in one pass
+        if fast is None:
+            z = zeta(trial, self.r_gain, error_rate=self.error_rate)
+            step, index = gain * z, index_of_zeta(z, trial.t, self.damping, self.beta)
+        else:
+            step, index = fast[0], self.beta * fast[1]
         if self.lowpass_hz is not None:  # before the contact mask, so frozen samples stay frozen
             step = zero_phase_lowpass(step, self.lowpass_hz, trial.dt)
         cmd, ref = trial["cmd_pose"], trial["ref_pose"]
@@ -149,15 +155,15 @@ class IRLC(LearningLaw):
             step = np.clip(step, -self.max_step, self.max_step)
         if self.form == "feedforward":
             reference = CartesianReference.from_poses(trial.t, cmd, feedforward=trial["cmd_wrench"] + step)
+        elif self.max_offset is None:  # xi_d^{i+1}: position + step, rotation Exp(step) R_d
+            reference, _, _ = offset_reference(trial.t, cmd, step, trial["cmd_wrench"])
         else:
-            poses = offset_poses(cmd, step)  # xi_d^{i+1}: position + step, rotation Exp(step) R_d
-            if self.max_offset is not None:
-                offset = np.clip(pose_error_series(poses, ref), -self.max_offset, self.max_offset)
-                poses = offset_poses(ref, offset)
-                step = pose_error_series(poses, cmd)  # what the bound left of the step
-            reference = reference_through(trial.t, poses, trial["cmd_wrench"])
+            poses = offset_poses(cmd, step)
+            offset = np.clip(pose_error_series(poses, ref), -self.max_offset, self.max_offset)
+            reference, step, _ = offset_reference(trial.t, ref, offset, trial["cmd_wrench"], against=cmd)
+            # step: what the bound left of it
         info: dict[str, object] = {
-            "V": index_of_zeta(z, trial.t, self.damping, self.beta),
+            "V": index,
             "contact_fraction": float(in_contact.mean()),
         }
         if "wrench_ext" in trial:

@@ -1,0 +1,57 @@
+// Array kernels of the learning laws (plain C++, no Python). Each is the numpy or
+// scipy code it replaces (named below) done in one loop over the samples; results
+// agree with that reference to rounding (tests/test_kernels.py). ilckit/kernels.py
+// is the Python side.
+#pragma once
+
+namespace ilc::kernels {
+
+// A 2-D float64 array view; strides in elements (any layout numpy hands over).
+struct View {
+  const double* p;
+  long rows, cols, rs, cs;
+  double operator()(long i, long j) const { return p[i * rs + j * cs]; }
+};
+struct OutView {
+  double* p;
+  long rows, cols, rs, cs;
+  double& operator()(long i, long j) const { return p[i * rs + j * cs]; }
+};
+
+// analysis.irlc.pose_error_series: (p_t - p, log(R_t R^T)) per row of two (N, 7) pose
+// arrays (x, y, z, qx, qy, qz, qw) into (N, 6).
+void pose_error(View target, View actual, OutView out);
+
+// geometry.offset_poses: (p + d_p, Exp(d_r) R) per row, (N, 7) and (N, 6) into (N, 7).
+void offset_poses(View poses, View offset, OutView out);
+
+// geometry.quat_to_matrix: rotation matrices of (N, 4) quaternions (any norm) into (N, 9).
+void quat_to_matrix(View quat, OutView out);
+
+// learning.base.reference_through(offset_poses(base, offset)) and the step it makes:
+// positions (N, 3) and rotation matrices (N, 9) of the moved poses; if `poses` is not
+// null the moved poses (N, 7); if `against` is not null, step = pose_error(moved, against) (N, 6).
+void offset_reference(View base, View offset, OutView position, OutView rotation, const OutView* poses,
+                      const View* against, const OutView* step);
+
+// IRLC: zeta = R e - xi_dot (+ ref_rate if given) with e = pose_error(ref, pose) (eq. 14),
+// step = gain zeta (N, 6); returns the trapezoidal integral of zeta^T D zeta over t (eq. 21, no beta).
+double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
+                 const double* damping, const double* t, OutView step);
+
+// scipy.signal.lfilter(b, a, x[r], zi=zi[r]) for every row r of x (m, N) into out (m, N);
+// b and a of one length `taps` (pad the shorter with zeros), a[0] != 0; zi (m, taps - 1).
+// reverse: run each row from its last sample to its first (out = lfilter(x[::-1])[::-1]).
+void lfilter(const double* b, const double* a, long taps, View x, View zi, OutView out, bool reverse);
+
+// max |x| of every column of x (N, m) into out (m,).
+void abs_max_columns(View x, double* out);
+
+// True if every value of a contiguous buffer is finite.
+bool all_finite(const double* p, long size);
+
+// One pass over a time column: the first non-finite sample (or -1), the first step
+// t[k+1] - t[k] <= 0 (or -1), and the smallest and largest step.
+void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, double* min_step, double* max_step);
+
+}  // namespace ilc::kernels

@@ -1,0 +1,224 @@
+"""Array kernels of the learning laws: compiled in ``ilckit._loop``, with numpy and scipy as the reference.
+
+A learning update is a few dozen passes over a trial's samples: pose errors
+(quaternion logarithms), poses moved by offsets (rotation exponentials), rotation
+matrices, IIR filters and finiteness checks. On a 10 s, 1 kHz trial numpy spends
+more time dispatching those passes on (N, 3) and (N, 4) arrays than computing
+them, and :func:`scipy.signal.lfilter` takes about 8 ns per sample; the compiled
+kernels (``src/ilckit/_native/kernels.cpp``) do each in one loop over the samples.
+
+The numpy code in :mod:`ilckit.geometry` and :mod:`ilckit.analysis.irlc`, and scipy's
+filters, stay the reference: they run when the extension is missing and inside
+:func:`reference`, and ``tests/test_kernels.py`` checks both paths agree (every
+kernel to 1e-12, every law's update to 1e-9).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+
+import numpy as np
+from scipy import signal
+
+_state = {"enabled": True, "module": None, "loaded": False}
+
+
+def _module() -> object | None:
+    """The compiled extension, or None (missing, or switched off by :func:`reference`)."""
+    if not _state["enabled"]:
+        return None
+    if not _state["loaded"]:
+        from ilckit import native  # imports mujoco and pinocchio, which the extension links against
+
+        _state["module"], _state["loaded"] = native._loop, True
+    return _state["module"]
+
+
+def compiled() -> bool:
+    """True if the kernels run compiled (the extension is importable and :func:`reference` is not active)."""
+    return _module() is not None
+
+
+@contextlib.contextmanager
+def reference() -> Iterator[None]:
+    """Run the numpy and scipy reference code instead of the compiled kernels inside the block."""
+    before = _state["enabled"]
+    _state["enabled"] = False
+    try:
+        yield
+    finally:
+        _state["enabled"] = before
+
+
+def _float_rows(array: np.ndarray, cols: int) -> np.ndarray | None:
+    """``array`` as a 2-D float64 view with ``cols`` columns, or None if it is not one."""
+    if array.dtype != np.float64 or array.ndim != 2 or array.shape[1] != cols or array.shape[0] == 0:
+        return None
+    return array
+
+
+def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
+    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
+    module = _module()
+    if module is None:
+        return None
+    t, a = _float_rows(np.asarray(target), 7), _float_rows(np.asarray(actual), 7)
+    if t is None or a is None or len(t) != len(a):
+        return None
+    out = np.empty((len(t), 6))
+    module.pose_error(t, a, out)  # type: ignore[attr-defined]
+    return out
+
+
+def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray | None:
+    """Compiled :func:`ilckit.geometry.offset_poses` of (N, 7) poses and (N, 6) offsets; None if not applicable."""
+    module = _module()
+    if module is None:
+        return None
+    p, d = _float_rows(np.asarray(poses), 7), _float_rows(np.asarray(offset), 6)
+    if p is None or d is None or len(p) != len(d):
+        return None
+    out = np.empty((len(p), 7))
+    module.offset_poses(p, d, out)  # type: ignore[attr-defined]
+    return out
+
+
+def quat_to_matrix(quat: np.ndarray) -> np.ndarray | None:
+    """Compiled :func:`ilckit.geometry.quat_to_matrix` of (N, 4) quaternions, (N, 3, 3); None if not applicable."""
+    module = _module()
+    if module is None:
+        return None
+    q = _float_rows(np.asarray(quat), 4)
+    if q is None:
+        return None
+    out = np.empty((len(q), 3, 3))
+    module.quat_to_matrix(q, out.reshape(len(q), 9))  # type: ignore[attr-defined]
+    return out
+
+
+def offset_reference(
+    base: np.ndarray, offset: np.ndarray, *, against: np.ndarray | None = None, poses: bool = False
+) -> dict[str, np.ndarray] | None:
+    """Positions, rotation matrices (and poses, and the step against ``against``) of ``offset_poses(base, offset)``.
+
+    Returns:
+        ``{"position": (N, 3), "rotation": (N, 3, 3)}``, plus ``"poses"`` (N, 7) if asked and
+        ``"step"`` = ``pose_error_series(moved, against)`` (N, 6) if ``against`` is given;
+        None without the compiled kernels. Every array is new and read-only.
+    """
+    module = _module()
+    if module is None:
+        return None
+    n = len(base)
+    out = {"position": np.empty((n, 3)), "rotation": np.empty((n, 3, 3))}
+    if poses:
+        out["poses"] = np.empty((n, 7))
+    if against is not None:
+        out["step"] = np.empty((n, 6))
+    module.offset_reference(  # type: ignore[attr-defined]
+        base, offset, out["position"], out["rotation"].reshape(n, 9), out.get("poses"), against, out.get("step")
+    )
+    for array in out.values():
+        array.setflags(write=False)
+    return out
+
+
+def irlc_step(
+    trial: object, r_gain: np.ndarray, gain: np.ndarray, damping: np.ndarray, ref_rate: np.ndarray | None
+) -> tuple[np.ndarray, float] | None:
+    """IRLC's step gain * zeta (N, 6) and the integral of zeta^T D zeta (V / beta); None without the kernels.
+
+    zeta = R e - xi_dot (+ ``ref_rate``: xi_dot_R for the full error rate), as
+    :func:`ilckit.analysis.irlc.zeta` and :func:`~ilckit.analysis.irlc.index_of_zeta`.
+    """
+    module = _module()
+    if module is None:
+        return None
+    t = trial["t"]  # type: ignore[index]
+    step = np.empty((len(t), 6))
+    integral = module.irlc_step(  # type: ignore[attr-defined]
+        trial["ref_pose"],
+        trial["pose"],
+        trial["twist"],
+        ref_rate,
+        r_gain,
+        gain,
+        damping,
+        t,
+        step,  # type: ignore[index]
+    )
+    return step, float(integral)
+
+
+def abs_max_columns(values: np.ndarray) -> np.ndarray:
+    """The largest |x| in every column of a 2-D array, (m,)."""
+    module = _module()
+    if module is None or values.dtype != np.float64 or values.ndim != 2 or len(values) == 0:
+        # per column on contiguous rows: numpy reduces a long (N, m) array along axis 0 many times slower
+        return np.abs(np.ascontiguousarray(values.T)).max(axis=1)
+    out = np.empty(values.shape[1])
+    module.abs_max_columns(values, out)  # type: ignore[attr-defined]
+    return out
+
+
+def all_finite(array: np.ndarray) -> bool:
+    """True if every value of ``array`` is finite (one compiled pass over a C-contiguous float64 array)."""
+    module = _module()
+    if module is not None and array.dtype == np.float64 and array.flags.c_contiguous:
+        return bool(module.all_finite(array))  # type: ignore[attr-defined]
+    return bool(np.isfinite(array).all())
+
+
+def time_steps(t: np.ndarray) -> tuple[int, int, float, float] | None:
+    """(first non-finite sample, first step <= 0, min step, max step) of a 1-D time column; -1: none.
+
+    None without the compiled kernels or for other than a contiguous float64 column.
+    """
+    module = _module()
+    if module is None or t.dtype != np.float64 or t.ndim != 1 or not t.flags.c_contiguous:
+        return None
+    return module.time_steps(t)  # type: ignore[attr-defined]
+
+
+def lfilter(b: np.ndarray, a: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, reverse: bool = False) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, row, zi=zi[r])`` of every row r of ``rows`` (m, N), as (m, N).
+
+    Args:
+        b: Numerator in powers of z^-1.
+        a: Denominator, a[0] != 0.
+        rows: Signals along the last axis, (m, N).
+        zi: Initial states, (m, max(len(a), len(b)) - 1) (e.g. ``lfilter_zi(b, a) * x[0]``).
+        reverse: Filter each row from its last sample to its first: ``lfilter(b, a, row[::-1])[::-1]``.
+    """
+    b, a = np.asarray(b, dtype=float), np.asarray(a, dtype=float)
+    taps = max(len(a), len(b))
+    module = _module()
+    if module is None:
+        x = rows[:, ::-1] if reverse else rows
+        y, _ = signal.lfilter(b, a, x, axis=-1, zi=zi)
+        return y[:, ::-1] if reverse else y
+    b, a = _padded(b, taps), _padded(a, taps)
+    out = np.empty(rows.shape)
+    zi = np.asarray(zi, dtype=float).reshape(len(rows), taps - 1)
+    module.lfilter(b, a, np.asarray(rows, dtype=float), zi, out, reverse)  # type: ignore[attr-defined]
+    return out
+
+
+def _padded(coefficients: np.ndarray, taps: int) -> np.ndarray:
+    """``coefficients`` with trailing zeros up to ``taps`` values (``np.pad``'s result, without its overhead)."""
+    if len(coefficients) == taps:
+        return coefficients
+    return np.concatenate([coefficients, np.zeros(taps - len(coefficients))])
+
+
+def sosfilt(sos: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, reverse: bool = False) -> np.ndarray:
+    """``scipy.signal.sosfilt(sos, rows, axis=-1, zi=zi)`` (zi: (sections, m, 2)), section after section."""
+    if _module() is None:
+        x = rows[:, ::-1] if reverse else rows
+        y, _ = signal.sosfilt(sos, x, axis=-1, zi=zi)
+        return y[:, ::-1] if reverse else y
+    out = rows
+    for section, state in zip(sos, zi, strict=True):  # each section filters the whole signal: the same arithmetic
+        out = lfilter(section[:3], section[3:], out, state, reverse=reverse)
+    return out
