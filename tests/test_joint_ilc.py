@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from ilckit import kernels
 from ilckit.analysis.discretize import impulse_invariant, is_minimum_phase, joint_models, relative_degree
 from ilckit.control.computed_torque import PAPER_KD, PAPER_KP
 from ilckit.errors import ConfigError
-from ilckit.learning.joint_ilc import JointILC, zero_phase
+from ilckit.learning.joint_ilc import JointILC
 from ilckit.trial import Trial
 
 H = 1e-3
@@ -111,19 +112,29 @@ def test_robust_filter_is_zero_phase() -> None:
 
 
 @pytest.mark.parametrize("order", [2, 3])
-def test_zero_phase_is_sosfiltfilt_to_the_bit(order: int) -> None:
-    """The robust filter runs scipy's sosfiltfilt arithmetic with zi designed once, on several rows at a time."""
+def test_zero_phase_is_sosfiltfilt(order: int) -> None:
+    """The robust filter runs scipy's sosfiltfilt arithmetic with zi designed once, on several rows at a time.
+
+    Section after section rather than sample by sample, and with lfilter's order of additions
+    (sosfilt adds the state last): equal to rounding, 1e-12 relative.
+    """
     sos = signal.butter(order, 13.0 / 500.0, output="sos")
     rows = np.random.default_rng(2).normal(size=(3, 2000)).cumsum(axis=1)
+    sections = [(s[:3], s[3:], zi) for s, zi in zip(sos, signal.sosfilt_zi(sos), strict=True)]
     for padlen in (3 * (2 * len(sos) + 1), 0):
         expected = signal.sosfiltfilt(sos, rows, axis=-1, padlen=padlen)
-        assert np.array_equal(zero_phase(sos, signal.sosfilt_zi(sos), rows, padlen), expected)
+        scale = np.abs(expected).max()
+        with kernels.reference():  # scipy's lfilter section by section
+            np.testing.assert_allclose(kernels.zero_phase(sections, rows, padlen), expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(kernels.zero_phase(sections, rows, padlen), expected, rtol=0, atol=1e-12 * scale)
     law = JointILC(PAPER_KP, PAPER_KD, H, kind="command")  # cut-offs 20, 13, 20, 10, 13, 13 Hz: 3 groups of joints
     values = rows[:2].T @ np.random.default_rng(3).normal(size=(2, 6))
     for j, cutoff in enumerate(law.q_cutoff):
         single = signal.butter(3, cutoff / 500.0, output="sos")
         padlen = 3 * (2 * len(single) + 1)
-        assert np.array_equal(law.robust_filter(values)[:, j], signal.sosfiltfilt(single, values[:, j], padlen=padlen))
+        expected = signal.sosfiltfilt(single, values[:, j], padlen=padlen)
+        atol = 1e-12 * np.abs(expected).max()
+        np.testing.assert_allclose(law.robust_filter(values)[:, j], expected, rtol=0, atol=atol)
 
 
 def test_bad_parameters() -> None:

@@ -58,14 +58,24 @@ def _float_rows(array: np.ndarray, cols: int) -> np.ndarray | None:
     return array
 
 
-def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
-    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
+def pose_error(target: np.ndarray, actual: np.ndarray, *, rows: bool = False) -> np.ndarray | None:
+    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable.
+
+    Args:
+        target: Target poses (N, 7).
+        actual: Actual poses (N, 7).
+        rows: Return the error as contiguous rows per DOF, (6, N), instead of (N, 6).
+    """
     module = _module()
     if module is None:
         return None
     t, a = _float_rows(np.asarray(target), 7), _float_rows(np.asarray(actual), 7)
     if t is None or a is None or len(t) != len(a):
         return None
+    if rows:
+        out = np.empty((6, len(t)))
+        module.pose_error(t, a, out.T)  # type: ignore[attr-defined]
+        return out
     out = np.empty((len(t), 6))
     module.pose_error(t, a, out)  # type: ignore[attr-defined]
     return out
@@ -162,6 +172,16 @@ def abs_max_columns(values: np.ndarray) -> np.ndarray:
     return out
 
 
+def rms_columns(values: np.ndarray) -> np.ndarray:
+    """sqrt(mean(x^2)) of every column of a 2-D array with rows, (m,)."""
+    module = _module()
+    if module is None or values.dtype != np.float64 or values.ndim != 2 or len(values) == 0:
+        return np.sqrt(np.mean(values**2, axis=0))
+    out = np.empty(values.shape[1])
+    module.rms_columns(values, out)  # type: ignore[attr-defined]
+    return out
+
+
 def all_finite(array: np.ndarray) -> bool:
     """True if every value of ``array`` is finite (one compiled pass over a C-contiguous float64 array)."""
     module = _module()
@@ -170,8 +190,10 @@ def all_finite(array: np.ndarray) -> bool:
     return bool(np.isfinite(array).all())
 
 
-def time_steps(t: np.ndarray) -> tuple[int, int, float, float] | None:
-    """(first non-finite sample, first step <= 0, min step, max step) of a 1-D time column; -1: none.
+def time_steps(t: np.ndarray) -> tuple[int, int, float, float, float] | None:
+    """(first non-finite sample, first step <= 0, mean, min and max step) of a 1-D time column; -1: none.
+
+    The mean is ``np.mean(np.diff(t))`` to the bit (numpy's pairwise summation).
 
     None without the compiled kernels or for other than a contiguous float64 column.
     """
@@ -182,23 +204,26 @@ def time_steps(t: np.ndarray) -> tuple[int, int, float, float] | None:
 
 
 def lfilter(b: np.ndarray, a: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, reverse: bool = False) -> np.ndarray:
-    """``scipy.signal.lfilter(b, a, row, zi=zi[r])`` of every row r of ``rows`` (m, N), as (m, N).
+    """``scipy.signal.lfilter(b[r], a[r], rows[r], zi=zi[r])`` of every row r of ``rows`` (m, N), as (m, N).
 
     Args:
-        b: Numerator in powers of z^-1.
-        a: Denominator, a[0] != 0.
+        b: Numerator in powers of z^-1: one (taps,) for every row, or one per row (m, taps).
+        a: Denominator, the same shape as ``b`` (pad the shorter of the two with zeros), a[0] != 0.
         rows: Signals along the last axis, (m, N).
-        zi: Initial states, (m, max(len(a), len(b)) - 1) (e.g. ``lfilter_zi(b, a) * x[0]``).
+        zi: Initial states, (m, taps - 1) (e.g. ``lfilter_zi(b, a) * x[0]``).
         reverse: Filter each row from its last sample to its first: ``lfilter(b, a, row[::-1])[::-1]``.
     """
-    b, a = np.asarray(b, dtype=float), np.asarray(a, dtype=float)
-    taps = max(len(a), len(b))
+    b, a = np.atleast_2d(np.asarray(b, dtype=float)), np.atleast_2d(np.asarray(a, dtype=float))
+    taps = max(a.shape[1], b.shape[1])
+    b, a = _padded(b, taps), _padded(a, taps)
     module = _module()
     if module is None:
         x = rows[:, ::-1] if reverse else rows
-        y, _ = signal.lfilter(b, a, x, axis=-1, zi=zi)
+        if len(b) == 1:
+            y, _ = signal.lfilter(b[0], a[0], x, axis=-1, zi=zi)
+        else:
+            y = np.stack([signal.lfilter(b[r], a[r], x[r], zi=zi[r])[0] for r in range(len(x))])
         return y[:, ::-1] if reverse else y
-    b, a = _padded(b, taps), _padded(a, taps)
     out = np.empty(rows.shape)
     zi = np.asarray(zi, dtype=float).reshape(len(rows), taps - 1)
     module.lfilter(b, a, np.asarray(rows, dtype=float), zi, out, reverse)  # type: ignore[attr-defined]
@@ -206,19 +231,34 @@ def lfilter(b: np.ndarray, a: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, r
 
 
 def _padded(coefficients: np.ndarray, taps: int) -> np.ndarray:
-    """``coefficients`` with trailing zeros up to ``taps`` values (``np.pad``'s result, without its overhead)."""
-    if len(coefficients) == taps:
+    """(k, n) ``coefficients`` with trailing zeros up to ``taps`` columns (``np.pad``'s result, faster)."""
+    if coefficients.shape[1] == taps:
         return coefficients
-    return np.concatenate([coefficients, np.zeros(taps - len(coefficients))])
+    return np.hstack([coefficients, np.zeros((len(coefficients), taps - coefficients.shape[1]))])
 
 
-def sosfilt(sos: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, reverse: bool = False) -> np.ndarray:
-    """``scipy.signal.sosfilt(sos, rows, axis=-1, zi=zi)`` (zi: (sections, m, 2)), section after section."""
-    if _module() is None:
-        x = rows[:, ::-1] if reverse else rows
-        y, _ = signal.sosfilt(sos, x, axis=-1, zi=zi)
-        return y[:, ::-1] if reverse else y
-    out = rows
-    for section, state in zip(sos, zi, strict=True):  # each section filters the whole signal: the same arithmetic
-        out = lfilter(section[:3], section[3:], out, state, reverse=reverse)
-    return out
+def zero_phase(sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]], rows: np.ndarray, padlen: int) -> np.ndarray:
+    """A cascade of filters run forwards and backwards over every row of ``rows`` (m, N): no phase lag.
+
+    :func:`scipy.signal.filtfilt`'s arithmetic for one section, :func:`scipy.signal.sosfiltfilt`'s
+    for second-order sections (the same operations in the same order; tested against both),
+    without designing the initial conditions again at every call.
+
+    Args:
+        sections: (b, a, zi) per section, zi its steady state for a unit input (``lfilter_zi(b, a)``,
+            or a row of ``sosfilt_zi(sos)``); b, a and zi may have one row per signal (as for
+            :func:`lfilter`) when the signals have filters of their own.
+        rows: Signals along the last axis, (m, N).
+        padlen: Samples of odd extension at both ends (removed again).
+    """
+    if padlen > 0:
+        left = 2 * rows[:, :1] - rows[:, padlen:0:-1]
+        right = 2 * rows[:, -1:] - rows[:, -2 : -(padlen + 2) : -1]
+        rows = np.concatenate((left, rows, right), axis=1)
+    y, start = rows, rows[:, :1]
+    for b, a, zi in sections:
+        y = lfilter(b, a, y, np.atleast_2d(zi) * start)
+    end = y[:, -1:]
+    for b, a, zi in sections:
+        y = lfilter(b, a, y, np.atleast_2d(zi) * end, reverse=True)
+    return y[:, padlen:-padlen] if padlen > 0 else y

@@ -39,9 +39,9 @@ def check_time(t: np.ndarray, field: str = "t") -> float:
     if t.ndim != 1 or t.size < 2:
         raise TrajectoryError(f"{field}: need at least 2 samples in a 1-D time column, got shape {t.shape}")
     passes = kernels.time_steps(t)
-    if passes is not None and passes[0] < 0 and passes[1] < 0:  # valid so far: only uniformity to check
-        h = float(np.mean(np.diff(t)))
-        if max(passes[3] - h, h - passes[2]) <= TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
+    if passes is not None and passes[0] < 0 and passes[1] < 0:  # finite and increasing
+        h, low, high = passes[2:]
+        if max(high - h, h - low) <= TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
             return h
     if not np.all(np.isfinite(t)):
         bad = int(np.flatnonzero(~np.isfinite(t))[0])

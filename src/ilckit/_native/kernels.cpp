@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace ilc::kernels {
@@ -192,32 +193,99 @@ double irlc_step(View ref, View pose, View twist, const View* ref_rate, const do
   return integral;
 }
 
-void lfilter(const double* b_in, const double* a_in, long taps, View x, View zi, OutView out, bool reverse) {
-  const long m = x.rows, n = x.cols, order = taps - 1;
-  std::vector<double> b(b_in, b_in + taps), a(a_in, a_in + taps);
-  if (a[0] != 1.0) {
-    const double a0 = a[0];
-    for (long i = 0; i < taps; ++i) b[i] /= a0, a[i] /= a0;
+namespace {
+
+// Direct form II transposed of rows r0 .. r0 + kRows - 1, the order and the number of
+// rows fixed at compile time, so that the states stay in registers (the loops unroll):
+// one recurrence is a chain of dependent operations, and rows side by side fill the
+// processor's idle slots (6 rows cost 2.4 times one row).
+template <long kOrder, long kRows>
+void df2t(const double* b, const double* a, View x, long r0, const double* state, OutView out, bool reverse) {
+  constexpr long q = kOrder, taps = kOrder + 1;
+  double bb[kRows][taps], aa[kRows][taps], z[kRows][q];
+  for (long r = 0; r < kRows; ++r)
+    for (long i = 0; i < taps; ++i) {
+      bb[r][i] = b[(r0 + r) * taps + i], aa[r][i] = a[(r0 + r) * taps + i];
+      if (i < q) z[r][i] = state[(r0 + r) * q + i];
+    }
+  const long n = x.cols;
+  const double* xp = x.p + r0 * x.rs + (reverse ? (n - 1) * x.cs : 0);
+  double* op = out.p + r0 * out.rs + (reverse ? (n - 1) * out.cs : 0);
+  const long xs = reverse ? -x.cs : x.cs, os = reverse ? -out.cs : out.cs;  // from sample to sample
+  for (long s = 0; s < n; ++s, xp += xs, op += os) {
+#pragma GCC unroll 8
+    for (long r = 0; r < kRows; ++r) {
+      const double xk = xp[r * x.rs];
+      const double y = z[r][0] + bb[r][0] * xk;
+#pragma GCC unroll 4
+      for (long i = 0; i + 1 < q; ++i) z[r][i] = z[r][i + 1] + xk * bb[r][i + 1] - y * aa[r][i + 1];
+      z[r][q - 1] = xk * bb[r][q] - y * aa[r][q];
+      op[r * out.rs] = y;
+    }
   }
-  // direct form II transposed; all rows advance together: their recurrences are
-  // independent, so the processor overlaps them
-  std::vector<double> state(static_cast<size_t>(m * (order > 0 ? order : 1)));
-  for (long r = 0; r < m; ++r)
-    for (long i = 0; i < order; ++i) state[r * order + i] = zi(r, i);
+}
+
+using Chunk = void (*)(const double*, const double*, View, long, const double*, OutView, bool);
+
+template <long kOrder, long... kCounts>
+constexpr Chunk chunk(long rows, std::integer_sequence<long, kCounts...>) {
+  Chunk table[] = {&df2t<kOrder, kCounts + 1>...};
+  return table[rows - 1];
+}
+
+constexpr long kMaxRows = 6;  // rows per chunk: beyond 6 the states no longer fit in registers
+
+template <long kOrder>
+void df2t_rows(const double* b, const double* a, View x, const double* state, OutView out, bool reverse) {
+  for (long r0 = 0; r0 < x.rows; r0 += kMaxRows) {
+    const long rows = std::min(kMaxRows, x.rows - r0);
+    chunk<kOrder>(rows, std::make_integer_sequence<long, kMaxRows>{})(b, a, x, r0, state, out, reverse);
+  }
+}
+
+// Any order: the same recurrence with the order and the states at run time.
+void df2t_any(const double* b, const double* a, long q, View x, double* state, OutView out, bool reverse) {
+  const long m = x.rows, n = x.cols, taps = q + 1;
   for (long s = 0; s < n; ++s) {
     const long k = reverse ? n - 1 - s : s;
     for (long r = 0; r < m; ++r) {
-      const double xk = x(r, k);
-      if (order == 0) {
-        out(r, k) = b[0] * xk;
-        continue;
-      }
-      double* z = &state[r * order];
-      const double y = z[0] + b[0] * xk;
-      for (long i = 0; i + 1 < order; ++i) z[i] = z[i + 1] + xk * b[i + 1] - y * a[i + 1];
-      z[order - 1] = xk * b[order] - y * a[order];
+      const double xk = x(r, k), *br = b + r * taps, *ar = a + r * taps;
+      double* z = state + r * q;
+      const double y = z[0] + br[0] * xk;
+      for (long i = 0; i + 1 < q; ++i) z[i] = z[i + 1] + xk * br[i + 1] - y * ar[i + 1];
+      z[q - 1] = xk * br[q] - y * ar[q];
       out(r, k) = y;
     }
+  }
+}
+
+}  // namespace
+
+void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse) {
+  const long m = x.rows, n = x.cols, taps = b_in.cols, order = taps - 1;
+  // coefficients per row (one row of b and a: the same filter for every signal), normalized by a[0]
+  std::vector<double> b(static_cast<size_t>(m * taps)), a(static_cast<size_t>(m * taps));
+  for (long r = 0; r < m; ++r) {
+    const long c = b_in.rows == 1 ? 0 : r;
+    const double a0 = a_in(c, 0);
+    for (long i = 0; i < taps; ++i) {
+      b[r * taps + i] = b_in(c, i), a[r * taps + i] = a_in(c, i);
+      if (a0 != 1.0) b[r * taps + i] /= a0, a[r * taps + i] /= a0;
+    }
+  }
+  if (order == 0) {
+    for (long r = 0; r < m; ++r)
+      for (long k = 0; k < n; ++k) out(r, k) = b[r] * x(r, k);
+    return;
+  }
+  std::vector<double> state(static_cast<size_t>(m * order));
+  for (long r = 0; r < m; ++r)
+    for (long i = 0; i < order; ++i) state[r * order + i] = zi(r, i);
+  switch (order) {
+    case 1: df2t_rows<1>(b.data(), a.data(), x, state.data(), out, reverse); break;
+    case 2: df2t_rows<2>(b.data(), a.data(), x, state.data(), out, reverse); break;
+    case 3: df2t_rows<3>(b.data(), a.data(), x, state.data(), out, reverse); break;
+    default: df2t_any(b.data(), a.data(), order, x, state.data(), out, reverse);
   }
 }
 
@@ -232,6 +300,18 @@ void abs_max_columns(View x, double* out) {
   }
 }
 
+void rms_columns(View x, double* out) {
+  for (long j = 0; j < x.cols; ++j) {
+    double sums[4] = {0, 0, 0, 0};  // four sums: the additions overlap
+    long k = 0;
+    for (; k + 4 <= x.rows; k += 4)
+      for (long i = 0; i < 4; ++i) sums[i] += x(k + i, j) * x(k + i, j);
+    double total = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for (; k < x.rows; ++k) total += x(k, j) * x(k, j);
+    out[j] = std::sqrt(total / static_cast<double>(x.rows));
+  }
+}
+
 bool all_finite(const double* p, long size) {
   // x * 0 is (+-)0 for a finite x and NaN for inf or NaN; eight sums keep the loop vectorizable
   double sums[8] = {0, 0, 0, 0, 0, 0, 0, 0}, total = 0.0;
@@ -243,20 +323,51 @@ bool all_finite(const double* p, long size) {
   return total == 0.0;
 }
 
-void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, double* min_step, double* max_step) {
+namespace {
+
+// numpy's pairwise summation of a contiguous float64 array (np.add.reduce, hence np.mean),
+// the same additions in the same order: blocks of 128 summed in 8 lanes, halves recursively.
+double pairwise_sum(const double* a, long n) {
+  if (n < 8) {
+    double res = 0.0;
+    for (long i = 0; i < n; ++i) res += a[i];
+    return res;
+  }
+  if (n <= 128) {
+    double r[8];
+    for (long j = 0; j < 8; ++j) r[j] = a[j];
+    long i = 8;
+    for (; i < n - (n % 8); i += 8)
+      for (long j = 0; j < 8; ++j) r[j] += a[i + j];
+    double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    for (; i < n; ++i) res += a[i];
+    return res;
+  }
+  long n2 = n / 2;
+  n2 -= n2 % 8;
+  return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
+}
+
+}  // namespace
+
+void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, double* mean_step, double* min_step,
+                double* max_step) {
   *nonfinite = -1, *nonpositive = -1;
-  *min_step = INFINITY, *max_step = -INFINITY;
+  *mean_step = NAN, *min_step = INFINITY, *max_step = -INFINITY;
   for (long k = 0; k < n; ++k)
     if (!std::isfinite(t[k])) {
       *nonfinite = k;
       return;
     }
+  if (n < 2) return;
+  std::vector<double> steps(static_cast<size_t>(n - 1));
   for (long k = 0; k + 1 < n; ++k) {
     const double h = t[k + 1] - t[k];
+    steps[k] = h;
     if (!(h > 0) && *nonpositive < 0) *nonpositive = k;
-    if (h < *min_step) *min_step = h;
-    if (h > *max_step) *max_step = h;
+    *min_step = std::min(*min_step, h), *max_step = std::max(*max_step, h);
   }
+  *mean_step = pairwise_sum(steps.data(), n - 1) / static_cast<double>(n - 1);  // np.mean(np.diff(t))
 }
 
 }  // namespace ilc::kernels

@@ -39,19 +39,25 @@ void offset_reference(View base, View offset, OutView position, OutView rotation
 double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
                  const double* damping, const double* t, OutView step);
 
-// scipy.signal.lfilter(b, a, x[r], zi=zi[r]) for every row r of x (m, N) into out (m, N);
-// b and a of one length `taps` (pad the shorter with zeros), a[0] != 0; zi (m, taps - 1).
+// scipy.signal.lfilter(b[r], a[r], x[r], zi=zi[r]) for every row r of x (m, N) into out (m, N);
+// b and a (m or 1, taps) (pad the shorter with zeros; one row: the same filter for every
+// signal), a[:, 0] != 0; zi (m, taps - 1).
 // reverse: run each row from its last sample to its first (out = lfilter(x[::-1])[::-1]).
-void lfilter(const double* b, const double* a, long taps, View x, View zi, OutView out, bool reverse);
+void lfilter(View b, View a, View x, View zi, OutView out, bool reverse);
 
 // max |x| of every column of x (N, m) into out (m,).
 void abs_max_columns(View x, double* out);
+
+// sqrt(mean(x^2)) of every column of x (N, m) into out (m,) (N > 0).
+void rms_columns(View x, double* out);
 
 // True if every value of a contiguous buffer is finite.
 bool all_finite(const double* p, long size);
 
 // One pass over a time column: the first non-finite sample (or -1), the first step
-// t[k+1] - t[k] <= 0 (or -1), and the smallest and largest step.
-void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, double* min_step, double* max_step);
+// t[k+1] - t[k] <= 0 (or -1), and the mean (np.mean(np.diff(t)) to the bit), smallest and
+// largest step.
+void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, double* mean_step, double* min_step,
+                double* max_step);
 
 }  // namespace ilc::kernels

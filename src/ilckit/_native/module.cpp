@@ -293,18 +293,21 @@ void bind_kernels(nb::module_& m) {
       "irlc_step(...) -> integral of zeta^T D zeta; step = gain zeta: see kernels.hpp.");
   m.def(
       "lfilter",
-      [](Vec b, Vec a, Any2 x, Any2 zi, Out2 out, bool reverse) {
-        const long taps = static_cast<long>(b.size());
-        if (a.size() != b.size() || taps < 1 || a.data()[0] == 0.0)
-          throw nb::value_error("lfilter: b and a of one length, a[0] != 0");
+      [](Any2 b, Any2 a, Any2 x, Any2 zi, Out2 out, bool reverse) {
         auto xv = view(x, -1, "x");
+        auto bv = view(b, -1, "b");
+        const long taps = bv.cols;
+        if (taps < 1 || (bv.rows != 1 && bv.rows != xv.rows)) throw nb::value_error("lfilter: b must be (1 or m, taps)");
+        auto av = view(a, taps, "a", bv.rows);
+        for (long r = 0; r < av.rows; ++r)
+          if (av(r, 0) == 0.0) throw nb::value_error("lfilter: a[0] must not be 0");
         auto z = view(zi, taps - 1, "zi", xv.rows);
         auto o = out_view(out, xv.rows, xv.cols, "out");
         nb::gil_scoped_release release;
-        ilc::kernels::lfilter(b.data(), a.data(), taps, xv, z, o, reverse);
+        ilc::kernels::lfilter(bv, av, xv, z, o, reverse);
       },
       nb::arg("b"), nb::arg("a"), nb::arg("x"), nb::arg("zi"), nb::arg("out").noconvert(), nb::arg("reverse"),
-      "lfilter(b, a, x (m, N), zi (m, taps - 1), out (m, N), reverse): scipy.signal.lfilter per row.");
+      "lfilter(b (1 or m, taps), a, x (m, N), zi (m, taps - 1), out (m, N), reverse): scipy.signal.lfilter per row.");
   m.def(
       "abs_max_columns",
       [](Any2 x, OutVec out) {
@@ -313,6 +316,15 @@ void bind_kernels(nb::module_& m) {
         ilc::kernels::abs_max_columns(xv, out.data());
       },
       nb::arg("x"), nb::arg("out").noconvert(), "abs_max_columns(x (N, m), out (m,)): max |x| per column.");
+  m.def(
+      "rms_columns",
+      [](Any2 x, OutVec out) {
+        auto xv = view(x, -1, "x");
+        if (out.size() != static_cast<size_t>(xv.cols) || xv.rows == 0)
+          throw nb::value_error("rms_columns: x needs rows, out one value per column");
+        ilc::kernels::rms_columns(xv, out.data());
+      },
+      nb::arg("x"), nb::arg("out").noconvert(), "rms_columns(x (N, m), out (m,)): sqrt(mean(x^2)) per column.");
   m.def(
       "all_finite",
       [](nb::ndarray<const double, nb::c_contig, nb::device::cpu> a) {
@@ -323,11 +335,11 @@ void bind_kernels(nb::module_& m) {
       "time_steps",
       [](Vec t) {
         long nonfinite, nonpositive;
-        double lo, hi;
-        ilc::kernels::time_steps(t.data(), static_cast<long>(t.size()), &nonfinite, &nonpositive, &lo, &hi);
-        return nb::make_tuple(nonfinite, nonpositive, lo, hi);
+        double mean, lo, hi;
+        ilc::kernels::time_steps(t.data(), static_cast<long>(t.size()), &nonfinite, &nonpositive, &mean, &lo, &hi);
+        return nb::make_tuple(nonfinite, nonpositive, mean, lo, hi);
       },
-      nb::arg("t"), "time_steps(t) -> (first non-finite, first step <= 0, min step, max step); -1: none.");
+      nb::arg("t"), "time_steps(t) -> (first non-finite, first step <= 0, mean, min, max step); -1: none.");
 }
 
 }  // namespace

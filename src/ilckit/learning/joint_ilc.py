@@ -31,6 +31,7 @@ import dataclasses
 import numpy as np
 from scipy import signal
 
+from ilckit import kernels
 from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joint_models
 from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
@@ -103,7 +104,8 @@ class JointILC(LearningLaw):
         self.order = 2 if kind == "control" else 3
         self.models = [joint_models(p, d, dt)[kind] for p, d in zip(self.kp, self.kd, strict=True)]
         self._convergence: JointConvergence | None = None
-        self._filters: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}  # Q's (sos, zi)
+        self._sections: dict[tuple[int, float, bytes], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}  # Q
+        self._designed: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # every L and its zi
         self._inverses: dict[tuple[int, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         for j, (num, den) in enumerate(self.models):
             if not is_minimum_phase(num, den):
@@ -136,39 +138,57 @@ class JointILC(LearningLaw):
 
     def learn_filter(self, error: np.ndarray) -> np.ndarray:
         """L applied to the error advanced by the lead, per joint, (N, n)."""
-        rows = np.ascontiguousarray(error.T)  # per joint along contiguous memory
+        rows = error.T  # per joint along the time axis (the kernels take any strides)
         advanced = np.hstack([rows[:, self.lead :], np.repeat(rows[:, -1:], self.lead, axis=1)]) if self.lead else rows
-        out = np.empty_like(rows)
-        for j in range(rows.shape[0]):
-            b, a = self.inverse(j)
-            a = matched_denominator(b, a)  # the inverse is biproper after removing the delay
-            # steady state for the error held at e[0] before the trial: zero initial conditions would
-            # treat an initial error as a step, which the inverse turns into a spike at t = 0
-            out[j] = signal.lfilter(b, a, advanced[j], zi=signal.lfilter_zi(b, a) * advanced[j, 0])[0]
+        b, a, zi = self._inverse_bank()
+        # steady state for the error held at e[0] before the trial: zero initial conditions would
+        # treat an initial error as a step, which the inverse turns into a spike at t = 0
+        out = kernels.lfilter(b, a, advanced, zi * advanced[:, :1])
         if self.lead:
             # the last `lead` samples have no measured error ahead of them: hold the last learned value
             out[:, -self.lead :] = out[:, -self.lead - 1 : -self.lead]
         return out.T
 
+    def _inverse_bank(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every joint's L as rows (b, a, zi), zero-padded to one length; zi the steady state for a unit input."""
+        inverses = [self.inverse(j) for j in range(self.kp.size)]
+        key = b"".join(b.tobytes() + b"|" + a.tobytes() for b, a in inverses)
+        if key not in self._designed:
+            taps = max(max(len(b), len(a)) for b, a in inverses)
+            bank = np.zeros((3, len(inverses), taps))  # b, a, and zi in the first taps - 1 columns
+            for j, (b, a) in enumerate(inverses):
+                a = matched_denominator(b, a)  # the inverse is biproper after removing the delay
+                bank[0, j, : len(b)], bank[1, j, : len(a)] = b, a
+                bank[2, j, : len(a) - 1] = signal.lfilter_zi(b, a)
+            self._designed = {key: (bank[0], bank[1], bank[2, :, : taps - 1])}  # the models rarely change
+        return self._designed[key]
+
     def robust_filter(self, values: np.ndarray) -> np.ndarray:
         """Q per joint, zero phase (forwards and backwards): :func:`scipy.signal.sosfiltfilt`'s arithmetic."""
         if self.q_cutoff is None:
             return values
-        rows = np.ascontiguousarray(values.T)
-        out = np.empty_like(rows)
-        for cutoff in np.unique(self.q_cutoff):  # joints with one cut-off are filtered together
-            joints = np.flatnonzero(self.q_cutoff == cutoff)
-            sos, zi = self._filter(float(cutoff))
-            out[joints] = zero_phase(sos, zi, rows[joints], min(3 * (2 * len(sos) + 1), rows.shape[1] - 1))
-        return out.T
+        sections = self._filters()
+        padlen = min(3 * (2 * len(sections) + 1), values.shape[0] - 1)
+        return kernels.zero_phase(sections, values.T, padlen).T  # every joint with its own cut-off, together
 
-    def _filter(self, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
-        """Q's second-order sections and their steady-state initial conditions, designed once per cut-off."""
-        key = (self.order, cutoff, self.dt)
-        if key not in self._filters:
-            sos = signal.butter(self.order, cutoff / (0.5 / self.dt), output="sos")
-            self._filters[key] = sos, signal.sosfilt_zi(sos)
-        return self._filters[key]
+    def _filters(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Q's second-order sections as (b, a, zi) with one row per joint, zi from ``sosfilt_zi``; designed once."""
+        assert self.q_cutoff is not None
+        key = (self.order, self.dt, self.q_cutoff.tobytes())
+        if key not in self._sections:
+            designs = [signal.butter(self.order, c / (0.5 / self.dt), output="sos") for c in self.q_cutoff]
+            states = [signal.sosfilt_zi(sos) for sos in designs]
+            self._sections = {
+                key: [
+                    (
+                        np.array([sos[k, :3] for sos in designs]),
+                        np.array([sos[k, 3:] for sos in designs]),
+                        np.array([zi[k] for zi in states]),
+                    )
+                    for k in range(len(designs[0]))
+                ]
+            }
+        return self._sections[key]
 
     def update(self, trial: Trial) -> Correction:
         """One iteration of the law from a joint trial (needs q_des, q, r, u_ilc)."""
@@ -197,7 +217,7 @@ class JointILC(LearningLaw):
         if self._convergence is None:
             self._convergence = self.convergence()
         info = {
-            "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
+            "rms_error": kernels.rms_columns(error).tolist(),
             "convergence_model": self._convergence.model,
             "convergence_zoh": self._convergence.zoh,
         }
@@ -233,19 +253,3 @@ class JointILC(LearningLaw):
         numd, dend, _ = signal.cont2discrete((num, den), self.dt, method="zoh")
         return np.atleast_1d(np.squeeze(numd)), dend
 
-
-def zero_phase(sos: np.ndarray, zi: np.ndarray, rows: np.ndarray, padlen: int) -> np.ndarray:
-    """:func:`scipy.signal.sosfiltfilt` of every row of ``rows`` (odd padding by ``padlen``), with its zi given.
-
-    The same operations in the same order (tested against scipy), without designing the
-    initial conditions ``zi = sosfilt_zi(sos)`` again at every call.
-    """
-    if padlen > 0:
-        left = 2 * rows[:, :1] - rows[:, padlen:0:-1]
-        right = 2 * rows[:, -1:] - rows[:, -2 : -(padlen + 2) : -1]
-        rows = np.concatenate((left, rows, right), axis=1)
-    zi = zi.reshape(len(sos), 1, 2)
-    y, _ = signal.sosfilt(sos, rows, axis=-1, zi=zi * rows[:, :1])
-    y, _ = signal.sosfilt(sos, y[:, ::-1], axis=-1, zi=zi * y[:, -1:])
-    y = y[:, ::-1]
-    return y[:, padlen:-padlen] if padlen > 0 else y

@@ -22,16 +22,16 @@ import dataclasses
 import numpy as np
 from scipy import signal
 
+from ilckit import kernels
 from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import offset_poses
 from ilckit.learning.base import (
     Correction,
     LearningLaw,
     matched_denominator,
+    offset_reference,
     positive_scalar,
-    reference_through,
     require_arrays,
 )
 from ilckit.trial import Trial
@@ -54,6 +54,20 @@ class QLFilters:
     lead: int
     high_pass: tuple[np.ndarray, np.ndarray]
     low_pass: tuple[np.ndarray, np.ndarray]
+
+    def steady_state(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(b, a, zi) of the filter ``name``: "inverse", "high_pass" or "low_pass", designed once.
+
+        ``a`` is padded to the length of ``b``; ``zi`` is the filter's state in steady state
+        for a unit input (``lfilter_zi``).
+        """
+        cache = self.__dict__.setdefault("_steady", {})  # frozen: a cache beside the fields
+        if name not in cache:
+            b, a = getattr(self, name)
+            b = np.asarray(b, dtype=float)
+            a = matched_denominator(b, np.asarray(a, dtype=float))
+            cache[name] = b, a, signal.lfilter_zi(b, a)
+        return cache[name]
 
 
 def design_filters(
@@ -78,17 +92,34 @@ def design_filters(
     return QLFilters(plant=(b_full, a), inverse=inverse, lead=lead, high_pass=high_pass, low_pass=low_pass)
 
 
-def apply_inverse(filters: QLFilters, error: np.ndarray) -> np.ndarray:
-    """G~^-1 e: the error advanced by the lead, through A / N~; the last ``lead`` samples hold."""
-    advanced = np.concatenate([error[filters.lead :], np.repeat(error[-1:], filters.lead)])
-    b, a = filters.inverse
-    a = matched_denominator(b, a)
-    # before the trial the error is taken as held at e[0] (steady state), not zero: zero initial
-    # conditions would treat an initial error as a step, which the inverse turns into a spike at t = 0
-    out, _ = signal.lfilter(b, a, advanced, zi=signal.lfilter_zi(b, a) * advanced[0])
-    if filters.lead:
-        out[-filters.lead :] = out[-filters.lead - 1]  # no measured error ahead of the last samples: hold
+def apply_inverses(filters: list[QLFilters], error: np.ndarray) -> np.ndarray:
+    """G~^-1 e per DOF: each row of ``error`` (dof, N) advanced by its lead, through its A / N~.
+
+    The last ``lead`` samples of each row hold (no measured error ahead of them). All rows
+    go through one filter call, their coefficients padded with zeros to a common length.
+    """
+    n = error.shape[1]
+    designs = [f.steady_state("inverse") for f in filters]
+    taps = max(len(b) for b, _, _ in designs)
+    b, a, zi = np.zeros((len(filters), taps)), np.zeros((len(filters), taps)), np.zeros((len(filters), taps - 1))
+    advanced = np.empty_like(error)
+    for i, (f, (bi, ai, zii)) in enumerate(zip(filters, designs, strict=True)):
+        advanced[i, : n - f.lead] = error[i, f.lead :]
+        advanced[i, n - f.lead :] = error[i, -1]
+        # before the trial the error is taken as held at e[0] (steady state), not zero: zero initial
+        # conditions would treat an initial error as a step, which the inverse turns into a spike at t = 0
+        b[i, : len(bi)], a[i, : len(ai)], zi[i, : len(zii)] = bi, ai, zii * advanced[i, 0]
+    out = kernels.lfilter(b, a, advanced, zi)
+    for i, f in enumerate(filters):
+        if f.lead:
+            out[i, -f.lead :] = out[i, -f.lead - 1]
     return out
+
+
+def error_rows(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """:func:`~ilckit.analysis.irlc.pose_error_series` as contiguous rows per DOF, (6, N)."""
+    fast = kernels.pose_error(target, actual, rows=True)
+    return fast if fast is not None else np.ascontiguousarray(pose_error_series(target, actual).T)
 
 
 class QLILC(LearningLaw):
@@ -159,19 +190,15 @@ class QLILC(LearningLaw):
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
         assert self.filters is not None
-        ref = trial["ref_pose"]
-        # per DOF in rows: the filters run along contiguous memory; H and Q are the same for every DOF
-        error = np.ascontiguousarray(pose_error_series(ref, trial["pose"]).T)
-        offset = np.ascontiguousarray(pose_error_series(trial["cmd_pose"], ref).T)
-        high_pass = self.filters[0].high_pass  # (1 - H) e, H in steady state for e[0] before the trial
-        error -= signal.lfilter(*high_pass, error, zi=signal.lfilter_zi(*high_pass)[None, :] * error[:, :1])[0]
-        raw = np.empty_like(offset)
-        for i, f in enumerate(self.filters):
-            np.add(offset[i], apply_inverse(f, error[i]), out=raw[i])
-        new = signal.filtfilt(*self.filters[0].low_pass, raw, padlen=min(6, raw.shape[1] - 1)).T
-        poses = offset_poses(ref, new)
-        reference = reference_through(trial.t, poses, trial["cmd_wrench"])
-        step = pose_error_series(poses, trial["cmd_pose"])
+        ref, cmd = trial["ref_pose"], trial["cmd_pose"]
+        # per DOF in rows: the filters run along the time axis; H and Q are the same for every DOF
+        error, offset = error_rows(ref, trial["pose"]), error_rows(cmd, ref)
+        b, a, zi = self.filters[0].steady_state("high_pass")  # (1 - H) e, H in steady state for e[0]
+        error -= kernels.lfilter(b, a, error, zi[None, :] * error[:, :1])
+        raw = offset + apply_inverses(self.filters, error)
+        # Q forwards and backwards: scipy's filtfilt (odd padding of 3 * max(len(a), len(b)) = 6 samples)
+        new = kernels.zero_phase([self.filters[0].steady_state("low_pass")], raw, min(6, raw.shape[1] - 1)).T
+        reference, step, _ = offset_reference(trial.t, ref, new, trial["cmd_wrench"], against=cmd)
         if self._margins is None:
             self._margins = self.criterion()
         return Correction(
