@@ -203,7 +203,16 @@ def time_steps(t: np.ndarray) -> tuple[int, int, float, float, float] | None:
     return module.time_steps(t)  # type: ignore[attr-defined]
 
 
-def lfilter(b: np.ndarray, a: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, reverse: bool = False) -> np.ndarray:
+def lfilter(
+    b: np.ndarray,
+    a: np.ndarray,
+    rows: np.ndarray,
+    zi: np.ndarray,
+    *,
+    reverse: bool = False,
+    trim: int = 0,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """``scipy.signal.lfilter(b[r], a[r], rows[r], zi=zi[r])`` of every row r of ``rows`` (m, N), as (m, N).
 
     Args:
@@ -212,21 +221,29 @@ def lfilter(b: np.ndarray, a: np.ndarray, rows: np.ndarray, zi: np.ndarray, *, r
         rows: Signals along the last axis, (m, N).
         zi: Initial states, (m, taps - 1) (e.g. ``lfilter_zi(b, a) * x[0]``).
         reverse: Filter each row from its last sample to its first: ``lfilter(b, a, row[::-1])[::-1]``.
+        trim: Return samples ``trim`` to ``N - trim - 1`` only, (m, N - 2 trim).
+        out: Where to write the result ((m, N - 2 trim), any strides), instead of a new array.
     """
     b, a = np.atleast_2d(np.asarray(b, dtype=float)), np.atleast_2d(np.asarray(a, dtype=float))
     taps = max(a.shape[1], b.shape[1])
     b, a = _padded(b, taps), _padded(a, taps)
     module = _module()
-    if module is None:
+    n = rows.shape[1]
+    if module is None or taps > 17:
         x = rows[:, ::-1] if reverse else rows
         if len(b) == 1:
             y, _ = signal.lfilter(b[0], a[0], x, axis=-1, zi=zi)
         else:
             y = np.stack([signal.lfilter(b[r], a[r], x[r], zi=zi[r])[0] for r in range(len(x))])
-        return y[:, ::-1] if reverse else y
-    out = np.empty(rows.shape)
+        y = (y[:, ::-1] if reverse else y)[:, trim : n - trim]
+        if out is None:
+            return y
+        out[...] = y
+        return out
+    if out is None:
+        out = np.empty((len(rows), n - 2 * trim))
     zi = np.asarray(zi, dtype=float).reshape(len(rows), taps - 1)
-    module.lfilter(b, a, np.asarray(rows, dtype=float), zi, out, reverse)  # type: ignore[attr-defined]
+    module.lfilter(b, a, np.asarray(rows, dtype=float), zi, out, reverse, trim)  # type: ignore[attr-defined]
     return out
 
 
@@ -237,7 +254,13 @@ def _padded(coefficients: np.ndarray, taps: int) -> np.ndarray:
     return np.hstack([coefficients, np.zeros((len(coefficients), taps - coefficients.shape[1]))])
 
 
-def zero_phase(sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]], rows: np.ndarray, padlen: int) -> np.ndarray:
+def zero_phase(
+    sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    rows: np.ndarray,
+    padlen: int,
+    *,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """A cascade of filters run forwards and backwards over every row of ``rows`` (m, N): no phase lag.
 
     :func:`scipy.signal.filtfilt`'s arithmetic for one section, :func:`scipy.signal.sosfiltfilt`'s
@@ -250,6 +273,7 @@ def zero_phase(sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]], rows: 
             :func:`lfilter`) when the signals have filters of their own.
         rows: Signals along the last axis, (m, N).
         padlen: Samples of odd extension at both ends (removed again).
+        out: Where to write the (m, N) result (any strides, e.g. the transpose of an (N, m) array).
     """
     if padlen > 0:
         left = 2 * rows[:, :1] - rows[:, padlen:0:-1]
@@ -259,6 +283,9 @@ def zero_phase(sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]], rows: 
     for b, a, zi in sections:
         y = lfilter(b, a, y, np.atleast_2d(zi) * start)
     end = y[:, -1:]
-    for b, a, zi in sections:
-        y = lfilter(b, a, y, np.atleast_2d(zi) * end, reverse=True)
-    return y[:, padlen:-padlen] if padlen > 0 else y
+    for i, (b, a, zi) in enumerate(sections):
+        last = i == len(sections) - 1  # the last pass drops the padding and writes the result
+        y = lfilter(
+            b, a, y, np.atleast_2d(zi) * end, reverse=True, trim=padlen if last else 0, out=out if last else None
+        )
+    return y

@@ -109,13 +109,14 @@ def run_trial(
     signals = native.cartesian_signals if use_native else cartesian_signals
     arrays.update(signals(model, q, qd, tau_ext))
     desired = desired or reference
+    # a reference's arrays are read-only and its own: the trial records them without a copy
     if isinstance(reference, CartesianReference):
         arrays["cmd_pose"] = reference.poses
-        arrays["cmd_wrench"] = np.array(reference.feedforward)
+        arrays["cmd_wrench"] = reference.feedforward
         arrays["ref_pose"] = desired.poses  # type: ignore[union-attr]
     else:
-        arrays.update(q_des=np.array(desired.q), qd_des=np.array(desired.qd), qdd_des=np.array(desired.qdd))  # type: ignore[union-attr]
-        arrays.update(cmd_q=np.array(reference.q), r=np.array(reference.offset), u_ilc=np.array(reference.feedforward))
+        arrays.update(q_des=desired.q, qd_des=desired.qd, qdd_des=desired.qdd)  # type: ignore[union-attr]
+        arrays.update(cmd_q=reference.q, r=reference.offset, u_ilc=reference.feedforward)
     for name, values in controller.terms.items():
         arrays[f"term_{name}"] = values
     robot = plant.robot

@@ -4,10 +4,12 @@
 // (sin(a/2) v / a, cos(a/2)) are evaluated by their Taylor series where the angle is
 // small (|v| / |w| < 0.1, a < 0.2 rad; truncation below 1e-17 relative), which is where
 // learning steps and tracking errors live, and with atan, sin and cos otherwise.
-// The samples go through in blocks, each stage a loop over the block: the series
-// loops have no branches (the compiler vectorizes them) and the rare large angles are
-// redone afterwards; one sample at a time, the chain of a division and a series
-// would leave the processor waiting.
+//
+// Two samples (rotations) or two signals (filters) go through together as the two lanes
+// of a V2, a 16-byte vector of the compiler's vector extensions (GCC and Clang: SSE2 on
+// x86-64, NEON on arm64): the arithmetic is the scalar code's, lane by lane, at half the
+// instructions. An odd sample or signal out is paired with itself (its lane 1 computes,
+// and writes, the same values as lane 0).
 #include "kernels.hpp"
 
 #include <algorithm>
@@ -18,150 +20,139 @@
 namespace ilc::kernels {
 namespace {
 
+typedef double V2 __attribute__((vector_size(16)));
+typedef long long M2 __attribute__((vector_size(16)));  // lane masks and bit patterns
+
 constexpr double kTiny = 1e-150;  // geometry._TINY
-constexpr long kBlock = 64;
 
-// Quaternions of one block, as components (x, y, z, w) side by side.
-struct Quats {
-  double x[kBlock], y[kBlock], z[kBlock], w[kBlock];
+inline V2 splat(double v) { return V2{v, v}; }
+inline V2 magnitude(V2 v) { return (V2)((M2)v & ~(M2)splat(-0.0)); }
+inline V2 with_sign_of(V2 f, V2 w) { return (V2)((M2)f ^ ((M2)w & (M2)splat(-0.0))); }  // f * sign(w), w != 0
+
+template <class A>
+inline V2 lanes(const A& a, long k0, long k1, long col) {
+  return V2{a(k0, col), a(k1, col)};
+}
+inline void store(const OutView& o, long k0, long k1, long col, V2 v) { o(k0, col) = v[0], o(k1, col) = v[1]; }
+
+struct Q2 {
+  V2 x, y, z, w;
 };
-
-template <class V>
-void gather(const V& a, long k0, long m, long col, Quats& q) {
-  for (long j = 0; j < m; ++j)
-    q.x[j] = a(k0 + j, col), q.y[j] = a(k0 + j, col + 1), q.z[j] = a(k0 + j, col + 2), q.w[j] = a(k0 + j, col + 3);
+template <class A>
+inline Q2 quat(const A& a, long k0, long k1, long col) {
+  return {lanes(a, k0, k1, col), lanes(a, k0, k1, col + 1), lanes(a, k0, k1, col + 2), lanes(a, k0, k1, col + 3)};
 }
 
-// e = log(R_t R_a^T) (geometry.quat_error) for m quaternion pairs, into e (x, y, z per sample as Quats x, y, z).
-void quat_log(const Quats& t, const Quats& a, long m, Quats& e) {
-  double f[kBlock];
-  for (long j = 0; j < m; ++j) {  // q_t q_a^*
-    const double xt = t.x[j], yt = t.y[j], zt = t.z[j], wt = t.w[j], xa = a.x[j], ya = a.y[j], za = a.z[j],
-                 wa = a.w[j];
-    e.w[j] = wt * wa + xt * xa + yt * ya + zt * za;
-    e.x[j] = wa * xt - wt * xa - yt * za + zt * ya;
-    e.y[j] = wa * yt - wt * ya - zt * xa + xt * za;
-    e.z[j] = wa * zt - wt * za - xt * ya + yt * xa;
-  }
+// log(R_t R_a^T) (geometry.quat_error) of two pairs of quaternions, into e[0..2].
+inline void quat_log(const Q2& t, const Q2& a, V2* e) {
+  const V2 w = t.w * a.w + t.x * a.x + t.y * a.y + t.z * a.z;  // q_t q_a^*
+  const V2 x = a.w * t.x - t.w * a.x - t.y * a.z + t.z * a.y;
+  const V2 y = a.w * t.y - t.w * a.y - t.z * a.x + t.x * a.z;
+  const V2 z = a.w * t.z - t.w * a.z - t.x * a.y + t.y * a.x;
   // 2 atan(n / |w|) / n sign(w): for t = n / |w| < 0.1, atan(t) / t = sum (-u)^k / (2k + 1), u = t^2
-  for (long j = 0; j < m; ++j) {
-    const double n2 = e.x[j] * e.x[j] + e.y[j] * e.y[j] + e.z[j] * e.z[j], w = e.w[j];
-    const double inv = 1.0 / std::fabs(w), u = n2 * inv * inv, u2 = u * u, u4 = u2 * u2;
-    const double s = (1.0 - u / 3) + u2 * (1.0 / 5 - u / 7) + u4 * ((1.0 / 9 - u / 11) + u2 * (1.0 / 13 - u / 15)) +
-                     u4 * u4 * (1.0 / 17);  // Estrin's scheme: a short dependency chain
-    f[j] = 2.0 * inv * s * (w < 0 ? -1.0 : 1.0);
-  }
-  for (long j = 0; j < m; ++j) {
-    const double n2 = e.x[j] * e.x[j] + e.y[j] * e.y[j] + e.z[j] * e.z[j], w = e.w[j];
-    if (!(n2 < 0.01 * w * w)) {  // a large angle, or w = 0 (a half turn: atan(inf) = pi / 2)
-      const double norm = std::max(std::sqrt(n2), kTiny);
-      f[j] = 2.0 * std::atan(norm / std::fabs(w)) / norm * (w < 0 ? -1.0 : 1.0);
-    }
-  }
-  for (long j = 0; j < m; ++j) e.x[j] *= f[j], e.y[j] *= f[j], e.z[j] *= f[j];
+  const V2 n2 = x * x + y * y + z * z;
+  const V2 inv = splat(1.0) / magnitude(w), u = n2 * inv * inv, u2 = u * u, u4 = u2 * u2;
+  const V2 s = (splat(1.0) - u / splat(3)) + u2 * (splat(1.0 / 5) - u / splat(7)) +
+               u4 * ((splat(1.0 / 9) - u / splat(11)) + u2 * (splat(1.0 / 13) - u / splat(15))) +
+               u4 * u4 * splat(1.0 / 17);  // Estrin's scheme: a short dependency chain
+  V2 f = with_sign_of(splat(2.0) * inv * s, w);
+  const M2 small = n2 < splat(0.01) * w * w;
+  if (!(small[0] && small[1]))
+    for (int j = 0; j < 2; ++j)
+      if (!small[j]) {  // a large angle, or w = 0 (a half turn: atan(inf) = pi / 2)
+        const double norm = std::max(std::sqrt(n2[j]), kTiny);
+        f[j] = 2.0 * std::atan(norm / std::fabs(w[j])) / norm * (w[j] < 0 ? -1.0 : 1.0);
+      }
+  e[0] = x * f, e[1] = y * f, e[2] = z * f;
 }
 
-// out = Exp(v) q (geometry.rotvec_to_quat, quat_multiply) for m rotation vectors v (x, y, z of Quats).
-void exp_times(const Quats& v, const Quats& q, long m, Quats& out) {
-  double s[kBlock], c[kBlock];  // sin(a / 2) / a and cos(a / 2)
-  for (long j = 0; j < m; ++j) {  // a / 2 < 0.1, u = (a / 2)^2: the series, terms beyond u^5 below 1e-21
-    const double u = 0.25 * (v.x[j] * v.x[j] + v.y[j] * v.y[j] + v.z[j] * v.z[j]), u2 = u * u, u4 = u2 * u2;
-    s[j] = 0.5 * ((1.0 - u / 6) + u2 * (1.0 / 120 - u / 5040) + u4 * (1.0 / 362880 - u / 39916800));
-    c[j] = (1.0 - u / 2) + u2 * (1.0 / 24 - u / 720) + u4 * (1.0 / 40320 - u / 3628800);
-  }
-  for (long j = 0; j < m; ++j) {
-    const double u = 0.25 * (v.x[j] * v.x[j] + v.y[j] * v.y[j] + v.z[j] * v.z[j]);
-    if (!(u < 0.01)) {
-      const double angle = std::max(2.0 * std::sqrt(u), kTiny), half = 0.5 * angle;
-      s[j] = std::sin(half) / angle, c[j] = std::cos(half);
-    }
-  }
-  for (long j = 0; j < m; ++j) {
-    const double x1 = v.x[j] * s[j], y1 = v.y[j] * s[j], z1 = v.z[j] * s[j], w1 = c[j];
-    const double x2 = q.x[j], y2 = q.y[j], z2 = q.z[j], w2 = q.w[j];
-    out.x[j] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2;
-    out.y[j] = w1 * y2 + y1 * w2 + z1 * x2 - x1 * z2;
-    out.z[j] = w1 * z2 + z1 * w2 + x1 * y2 - y1 * x2;
-    out.w[j] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2;
-  }
+// Exp(v) q (geometry.rotvec_to_quat, quat_multiply) for a pair of rotation vectors v[0..2].
+inline Q2 exp_times(const V2* v, const Q2& q) {
+  const V2 u = splat(0.25) * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), u2 = u * u, u4 = u2 * u2;  // (a / 2)^2
+  // a / 2 < 0.1: the series, terms beyond u^5 below 1e-21; s = sin(a / 2) / a, c = cos(a / 2)
+  V2 s = splat(0.5) * ((splat(1.0) - u / splat(6)) + u2 * (splat(1.0 / 120) - u / splat(5040)) +
+                       u4 * (splat(1.0 / 362880) - u / splat(39916800)));
+  V2 c = (splat(1.0) - u / splat(2)) + u2 * (splat(1.0 / 24) - u / splat(720)) +
+         u4 * (splat(1.0 / 40320) - u / splat(3628800));
+  const M2 small = u < splat(0.01);
+  if (!(small[0] && small[1]))
+    for (int j = 0; j < 2; ++j)
+      if (!small[j]) {
+        const double angle = std::max(2.0 * std::sqrt(u[j]), kTiny), half = 0.5 * angle;
+        s[j] = std::sin(half) / angle, c[j] = std::cos(half);
+      }
+  const V2 x1 = v[0] * s, y1 = v[1] * s, z1 = v[2] * s, w1 = c;
+  return {w1 * q.x + x1 * q.w + y1 * q.z - z1 * q.y, w1 * q.y + y1 * q.w + z1 * q.x - x1 * q.z,
+          w1 * q.z + z1 * q.w + x1 * q.y - y1 * q.x, w1 * q.w - x1 * q.x - y1 * q.y - z1 * q.z};
 }
 
-// Rotation matrices (row-major) of m quaternions of any norm into rows k0.. of out (N, 9).
-void matrices(const Quats& q, long m, OutView out, long k0) {
-  for (long j = 0; j < m; ++j) {
-    const double x = q.x[j], y = q.y[j], z = q.z[j], w = q.w[j];
-    const double s = 2.0 / (x * x + y * y + z * z + w * w);  // normalizes q too
-    const double xx = x * x, yy = y * y, zz = z * z, xy = x * y, zw = z * w, xz = x * z, yw = y * w, yz = y * z,
-                 xw = x * w;
-    const long k = k0 + j;
-    out(k, 0) = 1 - s * (yy + zz), out(k, 1) = s * (xy - zw), out(k, 2) = s * (xz + yw);
-    out(k, 3) = s * (xy + zw), out(k, 4) = 1 - s * (xx + zz), out(k, 5) = s * (yz - xw);
-    out(k, 6) = s * (xz - yw), out(k, 7) = s * (yz + xw), out(k, 8) = 1 - s * (xx + yy);
-  }
+// Rotation matrices (row-major) of a pair of quaternions of any norm into rows k0, k1 of out (N, 9).
+inline void matrices(const Q2& q, const OutView& out, long k0, long k1) {
+  const V2 x = q.x, y = q.y, z = q.z, w = q.w;
+  const V2 s = splat(2.0) / (x * x + y * y + z * z + w * w);  // normalizes q too
+  const V2 xx = x * x, yy = y * y, zz = z * z, xy = x * y, zw = z * w, xz = x * z, yw = y * w, yz = y * z, xw = x * w;
+  const V2 one = splat(1.0);
+  store(out, k0, k1, 0, one - s * (yy + zz)), store(out, k0, k1, 1, s * (xy - zw)), store(out, k0, k1, 2, s * (xz + yw));
+  store(out, k0, k1, 3, s * (xy + zw)), store(out, k0, k1, 4, one - s * (xx + zz)), store(out, k0, k1, 5, s * (yz - xw));
+  store(out, k0, k1, 6, s * (xz - yw)), store(out, k0, k1, 7, s * (yz + xw)), store(out, k0, k1, 8, one - s * (xx + yy));
 }
 
 }  // namespace
 
+// Every kernel below walks the samples in pairs (k0, k1), k1 = k0 for an odd last sample.
+
 void pose_error(View target, View actual, OutView out) {
-  Quats t, a, e;
-  for (long k0 = 0; k0 < target.rows; k0 += kBlock) {
-    const long m = std::min(kBlock, target.rows - k0);
-    gather(target, k0, m, 3, t), gather(actual, k0, m, 3, a);
-    quat_log(t, a, m, e);
-    for (long j = 0; j < m; ++j) {
-      const long k = k0 + j;
-      for (long i = 0; i < 3; ++i) out(k, i) = target(k, i) - actual(k, i);
-      out(k, 3) = e.x[j], out(k, 4) = e.y[j], out(k, 5) = e.z[j];
+  for (long k0 = 0; k0 < target.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, target.rows - 1);
+    V2 e[3];
+    quat_log(quat(target, k0, k1, 3), quat(actual, k0, k1, 3), e);
+    for (long i = 0; i < 3; ++i) {
+      store(out, k0, k1, i, lanes(target, k0, k1, i) - lanes(actual, k0, k1, i));
+      store(out, k0, k1, 3 + i, e[i]);
     }
   }
 }
 
 void offset_poses(View poses, View offset, OutView out) {
-  Quats v, q, moved;
-  for (long k0 = 0; k0 < poses.rows; k0 += kBlock) {
-    const long m = std::min(kBlock, poses.rows - k0);
-    gather(offset, k0, m, 3, v), gather(poses, k0, m, 3, q);
-    exp_times(v, q, m, moved);
-    for (long j = 0; j < m; ++j) {
-      const long k = k0 + j;
-      for (long i = 0; i < 3; ++i) out(k, i) = poses(k, i) + offset(k, i);
-      out(k, 3) = moved.x[j], out(k, 4) = moved.y[j], out(k, 5) = moved.z[j], out(k, 6) = moved.w[j];
-    }
+  for (long k0 = 0; k0 < poses.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, poses.rows - 1);
+    const V2 v[3] = {lanes(offset, k0, k1, 3), lanes(offset, k0, k1, 4), lanes(offset, k0, k1, 5)};
+    const Q2 q = exp_times(v, quat(poses, k0, k1, 3));
+    for (long i = 0; i < 3; ++i) store(out, k0, k1, i, lanes(poses, k0, k1, i) + lanes(offset, k0, k1, i));
+    store(out, k0, k1, 3, q.x), store(out, k0, k1, 4, q.y), store(out, k0, k1, 5, q.z), store(out, k0, k1, 6, q.w);
   }
 }
 
-void quat_to_matrix(View quat, OutView out) {
-  Quats q;
-  for (long k0 = 0; k0 < quat.rows; k0 += kBlock) {
-    const long m = std::min(kBlock, quat.rows - k0);
-    gather(quat, k0, m, 0, q);
-    matrices(q, m, out, k0);
+void quat_to_matrix(View quat_in, OutView out) {
+  for (long k0 = 0; k0 < quat_in.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, quat_in.rows - 1);
+    matrices(quat(quat_in, k0, k1, 0), out, k0, k1);
   }
 }
 
 void offset_reference(View base, View offset, OutView position, OutView rotation, const OutView* poses,
                       const View* against, const OutView* step) {
-  Quats v, q, moved, g, e;
-  for (long k0 = 0; k0 < base.rows; k0 += kBlock) {
-    const long m = std::min(kBlock, base.rows - k0);
-    gather(offset, k0, m, 3, v), gather(base, k0, m, 3, q);
-    exp_times(v, q, m, moved);
-    matrices(moved, m, rotation, k0);
-    for (long j = 0; j < m; ++j)
-      for (long i = 0; i < 3; ++i) position(k0 + j, i) = base(k0 + j, i) + offset(k0 + j, i);
-    if (poses)
-      for (long j = 0; j < m; ++j) {
-        const long k = k0 + j;
-        for (long i = 0; i < 3; ++i) (*poses)(k, i) = position(k, i);
-        (*poses)(k, 3) = moved.x[j], (*poses)(k, 4) = moved.y[j], (*poses)(k, 5) = moved.z[j], (*poses)(k, 6) = moved.w[j];
-      }
+  for (long k0 = 0; k0 < base.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, base.rows - 1);
+    const V2 v[3] = {lanes(offset, k0, k1, 3), lanes(offset, k0, k1, 4), lanes(offset, k0, k1, 5)};
+    const Q2 moved = exp_times(v, quat(base, k0, k1, 3));
+    matrices(moved, rotation, k0, k1);
+    V2 p[3];
+    for (long i = 0; i < 3; ++i) {
+      p[i] = lanes(base, k0, k1, i) + lanes(offset, k0, k1, i);
+      store(position, k0, k1, i, p[i]);
+    }
+    if (poses) {
+      for (long i = 0; i < 3; ++i) store(*poses, k0, k1, i, p[i]);
+      store(*poses, k0, k1, 3, moved.x), store(*poses, k0, k1, 4, moved.y);
+      store(*poses, k0, k1, 5, moved.z), store(*poses, k0, k1, 6, moved.w);
+    }
     if (against) {
-      gather(*against, k0, m, 3, g);
-      quat_log(moved, g, m, e);
-      for (long j = 0; j < m; ++j) {
-        const long k = k0 + j;
-        for (long i = 0; i < 3; ++i) (*step)(k, i) = position(k, i) - (*against)(k, i);
-        (*step)(k, 3) = e.x[j], (*step)(k, 4) = e.y[j], (*step)(k, 5) = e.z[j];
+      V2 e[3];
+      quat_log(moved, quat(*against, k0, k1, 3), e);
+      for (long i = 0; i < 3; ++i) {
+        store(*step, k0, k1, i, p[i] - lanes(*against, k0, k1, i));
+        store(*step, k0, k1, 3 + i, e[i]);
       }
     }
   }
@@ -169,99 +160,91 @@ void offset_reference(View base, View offset, OutView position, OutView rotation
 
 double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
                  const double* damping, const double* t, OutView step) {
-  Quats a, b, e;
-  double integral = 0.0, previous = 0.0, err[6];
-  for (long k0 = 0; k0 < ref.rows; k0 += kBlock) {
-    const long m = std::min(kBlock, ref.rows - k0);
-    gather(ref, k0, m, 3, a), gather(pose, k0, m, 3, b);
-    quat_log(a, b, m, e);
-    for (long j = 0; j < m; ++j) {
-      const long k = k0 + j;
-      for (long i = 0; i < 3; ++i) err[i] = ref(k, i) - pose(k, i);
-      err[3] = e.x[j], err[4] = e.y[j], err[5] = e.z[j];
-      double weighted = 0.0;  // zeta^T D zeta
-      for (long i = 0; i < 6; ++i) {
-        double z = err[i] * r_gain[i];
-        z = ref_rate ? z + ((*ref_rate)(k, i) - twist(k, i)) : z - twist(k, i);
-        weighted += z * z * damping[i];
-        step(k, i) = gain[i] * z;
-      }
-      if (k > 0) integral += (t[k] - t[k - 1]) * (weighted + previous) / 2.0;
-      previous = weighted;
+  double integral = 0.0, previous = 0.0;
+  for (long k0 = 0; k0 < ref.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, ref.rows - 1);
+    V2 err[6];
+    for (long i = 0; i < 3; ++i) err[i] = lanes(ref, k0, k1, i) - lanes(pose, k0, k1, i);
+    quat_log(quat(ref, k0, k1, 3), quat(pose, k0, k1, 3), err + 3);
+    V2 weighted = splat(0.0);  // zeta^T D zeta
+    for (long i = 0; i < 6; ++i) {
+      V2 z = err[i] * splat(r_gain[i]);
+      z = ref_rate ? z + (lanes(*ref_rate, k0, k1, i) - lanes(twist, k0, k1, i)) : z - lanes(twist, k0, k1, i);
+      weighted += z * z * splat(damping[i]);
+      store(step, k0, k1, i, splat(gain[i]) * z);
     }
+    if (k0 > 0) integral += (t[k0] - t[k0 - 1]) * (weighted[0] + previous) / 2.0;  // trapezoids, in order
+    if (k1 > k0) integral += (t[k1] - t[k0]) * (weighted[1] + weighted[0]) / 2.0;
+    previous = weighted[1];
   }
   return integral;
 }
 
 namespace {
 
-// Direct form II transposed of rows r0 .. r0 + kRows - 1, the order and the number of
-// rows fixed at compile time, so that the states stay in registers (the loops unroll):
-// one recurrence is a chain of dependent operations, and rows side by side fill the
-// processor's idle slots (6 rows cost 2.4 times one row).
-template <long kOrder, long kRows>
-void df2t(const double* b, const double* a, View x, long r0, const double* state, OutView out, bool reverse) {
-  constexpr long q = kOrder, taps = kOrder + 1;
-  double bb[kRows][taps], aa[kRows][taps], z[kRows][q];
-  for (long r = 0; r < kRows; ++r)
+// Direct form II transposed of kPairs pairs of signals over `count` samples: x and out advance
+// by xs and os per sample, signal r sits r * x_rs (r * o_rs) after the first; rows[2p], rows[2p+1]
+// are the signals of pair p (equal for a signal paired with itself). `state` (per signal, order
+// values) is read and written back, so a filter can go on in a second call. The order and the
+// pairs are fixed at compile time (kOrder = 0: the order at run time, one pair), so that the
+// states stay in registers: one recurrence is a chain of dependent operations, and signals
+// side by side fill the processor's idle slots.
+struct Run {
+  const double* x;
+  long x_rs, xs;
+  double* out;
+  long o_rs, os, count;
+};
+
+template <long kOrder, long kPairs>
+void df2t(const double* b, const double* a, long order, const long* rows, const Run& run, double* state) {
+  constexpr long kMax = kOrder > 0 ? kOrder : 16;
+  const long q = kOrder > 0 ? kOrder : order, taps = q + 1;
+  V2 bb[kPairs][kMax + 1], aa[kPairs][kMax + 1], z[kPairs][kMax];
+  long xo[kPairs][2], oo[kPairs][2];
+  for (long p = 0; p < kPairs; ++p) {
+    const long r0 = rows[2 * p], r1 = rows[2 * p + 1];
     for (long i = 0; i < taps; ++i) {
-      bb[r][i] = b[(r0 + r) * taps + i], aa[r][i] = a[(r0 + r) * taps + i];
-      if (i < q) z[r][i] = state[(r0 + r) * q + i];
+      bb[p][i] = V2{b[r0 * taps + i], b[r1 * taps + i]}, aa[p][i] = V2{a[r0 * taps + i], a[r1 * taps + i]};
+      if (i < q) z[p][i] = V2{state[r0 * q + i], state[r1 * q + i]};
     }
-  const long n = x.cols;
-  const double* xp = x.p + r0 * x.rs + (reverse ? (n - 1) * x.cs : 0);
-  double* op = out.p + r0 * out.rs + (reverse ? (n - 1) * out.cs : 0);
-  const long xs = reverse ? -x.cs : x.cs, os = reverse ? -out.cs : out.cs;  // from sample to sample
-  for (long s = 0; s < n; ++s, xp += xs, op += os) {
-#pragma GCC unroll 8
-    for (long r = 0; r < kRows; ++r) {
-      const double xk = xp[r * x.rs];
-      const double y = z[r][0] + bb[r][0] * xk;
+    xo[p][0] = r0 * run.x_rs, xo[p][1] = r1 * run.x_rs, oo[p][0] = r0 * run.o_rs, oo[p][1] = r1 * run.o_rs;
+  }
+  const double* xp = run.x;
+  double* op = run.out;
+  for (long s = 0; s < run.count; ++s, xp += run.xs, op += run.os) {
 #pragma GCC unroll 4
-      for (long i = 0; i + 1 < q; ++i) z[r][i] = z[r][i + 1] + xk * bb[r][i + 1] - y * aa[r][i + 1];
-      z[r][q - 1] = xk * bb[r][q] - y * aa[r][q];
-      op[r * out.rs] = y;
+    for (long p = 0; p < kPairs; ++p) {
+      const V2 xk{xp[xo[p][0]], xp[xo[p][1]]};
+      const V2 y = z[p][0] + bb[p][0] * xk;
+#pragma GCC unroll 4
+      for (long i = 0; i + 1 < q; ++i) z[p][i] = z[p][i + 1] + xk * bb[p][i + 1] - y * aa[p][i + 1];
+      z[p][q - 1] = xk * bb[p][q] - y * aa[p][q];
+      op[oo[p][0]] = y[0], op[oo[p][1]] = y[1];
     }
   }
+  for (long p = 0; p < kPairs; ++p)
+    for (long i = 0; i < q; ++i) state[rows[2 * p] * q + i] = z[p][i][0], state[rows[2 * p + 1] * q + i] = z[p][i][1];
 }
 
-using Chunk = void (*)(const double*, const double*, View, long, const double*, OutView, bool);
+using Chunk = void (*)(const double*, const double*, long, const long*, const Run&, double*);
+
+constexpr long kMaxPairs = 3;  // pairs per chunk: beyond 3 (6 signals) the states no longer fit in registers
 
 template <long kOrder, long... kCounts>
-constexpr Chunk chunk(long rows, std::integer_sequence<long, kCounts...>) {
-  Chunk table[] = {&df2t<kOrder, kCounts + 1>...};
-  return table[rows - 1];
+Chunk chunk(long pairs, std::integer_sequence<long, kCounts...>) {
+  static constexpr Chunk table[] = {&df2t<kOrder, kCounts + 1>...};
+  return table[pairs - 1];
 }
-
-constexpr long kMaxRows = 6;  // rows per chunk: beyond 6 the states no longer fit in registers
 
 template <long kOrder>
-void df2t_rows(const double* b, const double* a, View x, const double* state, OutView out, bool reverse) {
-  for (long r0 = 0; r0 < x.rows; r0 += kMaxRows) {
-    const long rows = std::min(kMaxRows, x.rows - r0);
-    chunk<kOrder>(rows, std::make_integer_sequence<long, kMaxRows>{})(b, a, x, r0, state, out, reverse);
-  }
-}
-
-// Any order: the same recurrence with the order and the states at run time.
-void df2t_any(const double* b, const double* a, long q, View x, double* state, OutView out, bool reverse) {
-  const long m = x.rows, n = x.cols, taps = q + 1;
-  for (long s = 0; s < n; ++s) {
-    const long k = reverse ? n - 1 - s : s;
-    for (long r = 0; r < m; ++r) {
-      const double xk = x(r, k), *br = b + r * taps, *ar = a + r * taps;
-      double* z = state + r * q;
-      const double y = z[0] + br[0] * xk;
-      for (long i = 0; i + 1 < q; ++i) z[i] = z[i + 1] + xk * br[i + 1] - y * ar[i + 1];
-      z[q - 1] = xk * br[q] - y * ar[q];
-      out(r, k) = y;
-    }
-  }
+Chunk pick(long pairs) {
+  return chunk<kOrder>(pairs, std::make_integer_sequence<long, kMaxPairs>{});
 }
 
 }  // namespace
 
-void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse) {
+void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse, long trim) {
   const long m = x.rows, n = x.cols, taps = b_in.cols, order = taps - 1;
   // coefficients per row (one row of b and a: the same filter for every signal), normalized by a[0]
   std::vector<double> b(static_cast<size_t>(m * taps)), a(static_cast<size_t>(m * taps));
@@ -275,17 +258,25 @@ void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse) {
   }
   if (order == 0) {
     for (long r = 0; r < m; ++r)
-      for (long k = 0; k < n; ++k) out(r, k) = b[r] * x(r, k);
+      for (long k = trim; k < n - trim; ++k) out(r, k - trim) = b[r] * x(r, k);
     return;
   }
-  std::vector<double> state(static_cast<size_t>(m * order));
+  std::vector<double> state(static_cast<size_t>(m * order)), sink(static_cast<size_t>(m));
   for (long r = 0; r < m; ++r)
     for (long i = 0; i < order; ++i) state[r * order + i] = zi(r, i);
-  switch (order) {
-    case 1: df2t_rows<1>(b.data(), a.data(), x, state.data(), out, reverse); break;
-    case 2: df2t_rows<2>(b.data(), a.data(), x, state.data(), out, reverse); break;
-    case 3: df2t_rows<3>(b.data(), a.data(), x, state.data(), out, reverse); break;
-    default: df2t_any(b.data(), a.data(), order, x, state.data(), out, reverse);
+  const long xs = reverse ? -x.cs : x.cs, os = reverse ? -out.cs : out.cs;
+  const long per_chunk = order <= 3 ? 2 * kMaxPairs : 2;
+  for (long r0 = 0; r0 < m; r0 += per_chunk) {
+    const long count = std::min(per_chunk, m - r0), pairs = (count + 1) / 2;
+    long rows[2 * kMaxPairs];
+    for (long i = 0; i < 2 * pairs; ++i) rows[i] = r0 + std::min(i, count - 1);  // an odd signal out pairs with itself
+    Chunk f = order == 1 ? pick<1>(pairs) : order == 2 ? pick<2>(pairs) : order == 3 ? pick<3>(pairs) : &df2t<0, 1>;
+    const double* x0 = x.p + (reverse ? (n - 1) * x.cs : 0);
+    double* o0 = out.p + (reverse ? (n - 2 * trim - 1) * out.cs : 0);
+    // the samples in processing order: `trim` into the sink, the kept ones into out, `trim` into the sink
+    f(b.data(), a.data(), order, rows, Run{x0, x.rs, xs, sink.data(), 1, 0, trim}, state.data());
+    f(b.data(), a.data(), order, rows, Run{x0 + trim * xs, x.rs, xs, o0, out.rs, os, n - 2 * trim}, state.data());
+    f(b.data(), a.data(), order, rows, Run{x0 + (n - trim) * xs, x.rs, xs, sink.data(), 1, 0, trim}, state.data());
   }
 }
 

@@ -43,7 +43,8 @@ double irlc_step(View ref, View pose, View twist, const View* ref_rate, const do
 // b and a (m or 1, taps) (pad the shorter with zeros; one row: the same filter for every
 // signal), a[:, 0] != 0; zi (m, taps - 1).
 // reverse: run each row from its last sample to its first (out = lfilter(x[::-1])[::-1]).
-void lfilter(View b, View a, View x, View zi, OutView out, bool reverse);
+// trim: out (m, N - 2 trim) receives samples trim .. N - trim - 1 only (orders up to 16).
+void lfilter(View b, View a, View x, View zi, OutView out, bool reverse, long trim);
 
 // max |x| of every column of x (N, m) into out (m,).
 void abs_max_columns(View x, double* out);

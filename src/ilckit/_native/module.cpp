@@ -293,21 +293,25 @@ void bind_kernels(nb::module_& m) {
       "irlc_step(...) -> integral of zeta^T D zeta; step = gain zeta: see kernels.hpp.");
   m.def(
       "lfilter",
-      [](Any2 b, Any2 a, Any2 x, Any2 zi, Out2 out, bool reverse) {
+      [](Any2 b, Any2 a, Any2 x, Any2 zi, Out2 out, bool reverse, long trim) {
         auto xv = view(x, -1, "x");
         auto bv = view(b, -1, "b");
         const long taps = bv.cols;
-        if (taps < 1 || (bv.rows != 1 && bv.rows != xv.rows)) throw nb::value_error("lfilter: b must be (1 or m, taps)");
+        if (taps < 1 || taps > 17 || (bv.rows != 1 && bv.rows != xv.rows))
+          throw nb::value_error("lfilter: b must be (1 or m, taps), at most 17 taps");
+        if (trim < 0 || 2 * trim > xv.cols) throw nb::value_error("lfilter: trim must be in [0, N / 2]");
         auto av = view(a, taps, "a", bv.rows);
         for (long r = 0; r < av.rows; ++r)
           if (av(r, 0) == 0.0) throw nb::value_error("lfilter: a[0] must not be 0");
         auto z = view(zi, taps - 1, "zi", xv.rows);
-        auto o = out_view(out, xv.rows, xv.cols, "out");
+        auto o = out_view(out, xv.rows, xv.cols - 2 * trim, "out");
         nb::gil_scoped_release release;
-        ilc::kernels::lfilter(bv, av, xv, z, o, reverse);
+        ilc::kernels::lfilter(bv, av, xv, z, o, reverse, trim);
       },
       nb::arg("b"), nb::arg("a"), nb::arg("x"), nb::arg("zi"), nb::arg("out").noconvert(), nb::arg("reverse"),
-      "lfilter(b (1 or m, taps), a, x (m, N), zi (m, taps - 1), out (m, N), reverse): scipy.signal.lfilter per row.");
+      nb::arg("trim"),
+      "lfilter(b (1 or m, taps), a, x (m, N), zi (m, taps - 1), out (m, N - 2 trim), reverse, trim): "
+      "scipy.signal.lfilter per row.");
   m.def(
       "abs_max_columns",
       [](Any2 x, OutVec out) {

@@ -136,18 +136,19 @@ class JointILC(LearningLaw):
             self._inverses[key] = np.asarray(den, float) / num[0], num / num[0]
         return self._inverses[key]
 
-    def learn_filter(self, error: np.ndarray) -> np.ndarray:
-        """L applied to the error advanced by the lead, per joint, (N, n)."""
+    def learn_filter(self, error: np.ndarray, scale: float = 1.0) -> np.ndarray:
+        """``scale`` times L applied to the error advanced by the lead, per joint, (N, n)."""
         rows = error.T  # per joint along the time axis (the kernels take any strides)
         advanced = np.hstack([rows[:, self.lead :], np.repeat(rows[:, -1:], self.lead, axis=1)]) if self.lead else rows
         b, a, zi = self._inverse_bank()
         # steady state for the error held at e[0] before the trial: zero initial conditions would
         # treat an initial error as a step, which the inverse turns into a spike at t = 0
-        out = kernels.lfilter(b, a, advanced, zi * advanced[:, :1])
+        out = np.empty(error.shape)
+        kernels.lfilter(scale * b, a, advanced, scale * zi * advanced[:, :1], out=out.T)
         if self.lead:
             # the last `lead` samples have no measured error ahead of them: hold the last learned value
-            out[:, -self.lead :] = out[:, -self.lead - 1 : -self.lead]
-        return out.T
+            out[-self.lead :] = out[-self.lead - 1]
+        return out
 
     def _inverse_bank(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every joint's L as rows (b, a, zi), zero-padded to one length; zi the steady state for a unit input."""
@@ -164,12 +165,17 @@ class JointILC(LearningLaw):
         return self._designed[key]
 
     def robust_filter(self, values: np.ndarray) -> np.ndarray:
-        """Q per joint, zero phase (forwards and backwards): :func:`scipy.signal.sosfiltfilt`'s arithmetic."""
+        """Q per joint, zero phase (forwards and backwards): :func:`scipy.signal.sosfiltfilt`'s arithmetic.
+
+        Always a new array (without a filter, a copy of ``values``).
+        """
         if self.q_cutoff is None:
-            return values
+            return np.array(values)
         sections = self._filters()
         padlen = min(3 * (2 * len(sections) + 1), values.shape[0] - 1)
-        return kernels.zero_phase(sections, values.T, padlen).T  # every joint with its own cut-off, together
+        out = np.empty(values.shape)
+        kernels.zero_phase(sections, values.T, padlen, out=out.T)  # every joint with its own cut-off, together
+        return out
 
     def _filters(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Q's second-order sections as (b, a, zi) with one row per joint, zi from ``sosfilt_zi``; designed once."""
@@ -198,14 +204,17 @@ class JointILC(LearningLaw):
         if abs(trial.dt - self.dt) > 1e-9 * self.dt:
             raise ConfigError(f"{self.name}: the trial's sample period {trial.dt} s differs from the law's {self.dt} s")
         error = trial["q_des"] - trial["q"]
-        learned = self.sign * self.learn_filter(error)
-        offset, feedforward = np.array(trial["r"]), np.array(trial["u_ilc"])
+        learned = self.learn_filter(error, scale=self.sign)  # the sign in L's numerator: one pass less
+        offset, feedforward = trial["r"], trial["u_ilc"]
         if self.kind == "control":
-            new = self.robust_filter(feedforward + learned)
+            learned += feedforward
+            new = self.robust_filter(learned)
             step, feedforward = new - feedforward, new
         else:
-            new = self.robust_filter(offset) + learned
+            new = self.robust_filter(offset)
+            new += learned
             step, offset = new - offset, new
+        new.setflags(write=False)  # the reference's own, unshared: it keeps it without a copy
         reference = JointReference(
             t=trial.t,
             q=trial["q_des"],
