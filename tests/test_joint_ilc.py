@@ -125,8 +125,10 @@ def test_zero_phase_is_sosfiltfilt(order: int) -> None:
         expected = signal.sosfiltfilt(sos, rows, axis=-1, padlen=padlen)
         scale = np.abs(expected).max()
         with kernels.reference():  # scipy's lfilter section by section
-            np.testing.assert_allclose(kernels.zero_phase(sections, rows, padlen), expected, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(kernels.zero_phase(sections, rows, padlen), expected, rtol=0, atol=1e-12 * scale)
+            reference = kernels.zero_phase(kernels.cascade(sections), rows, padlen)
+        compiled = kernels.zero_phase(kernels.cascade(sections), rows, padlen)
+        np.testing.assert_allclose(reference, expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-12 * scale)
     law = JointILC(PAPER_KP, PAPER_KD, H, kind="command")  # cut-offs 20, 13, 20, 10, 13, 13 Hz: 3 groups of joints
     values = rows[:2].T @ np.random.default_rng(3).normal(size=(2, 6))
     for j, cutoff in enumerate(law.q_cutoff):

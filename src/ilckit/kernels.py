@@ -81,6 +81,61 @@ def pose_error(target: np.ndarray, actual: np.ndarray, *, rows: bool = False) ->
     return out
 
 
+def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``pose_error_series(ref, pose)`` and ``pose_error_series(cmd, ref)`` as rows per DOF, (6, N) each.
+
+    One compiled pass over the three (N, 7) arrays; None without the kernels.
+    """
+    module = _module()
+    if module is None:
+        return None
+    arrays = [_float_rows(np.asarray(x), 7) for x in (ref, pose, cmd)]
+    if any(x is None or len(x) != len(ref) for x in arrays):
+        return None
+    error, offset = np.empty((6, len(ref))), np.empty((6, len(ref)))
+    module.pose_errors(*arrays, error.T, offset.T)  # type: ignore[attr-defined]
+    return error, offset
+
+
+def ql_correction(
+    error: np.ndarray,
+    offset: np.ndarray,
+    complement: tuple[np.ndarray, np.ndarray, np.ndarray],
+    inverse: tuple[np.ndarray, np.ndarray, np.ndarray],
+    leads: list[int],
+    low_pass: tuple[np.ndarray, np.ndarray, np.ndarray],
+    padlen: int,
+) -> np.ndarray | None:
+    """The Q/L law's new offsets (N, dof) from error and offset rows (dof, N), in one compiled call.
+
+    What :meth:`ilckit.learning.linear_ilc.QLILC.update` computes (see there): (1 - H) e, each DOF's
+    G~^-1 on the error advanced by its lead (the last ``lead`` samples held), plus the offset, then Q
+    forwards and backwards with ``padlen`` samples of odd padding. ``complement`` and ``low_pass``
+    are first-order (b, a, zi); ``inverse`` has one row per DOF. ``error`` is overwritten. None
+    without the kernels.
+    """
+    module = _module()
+    if module is None or inverse[0].shape[1] > 17:
+        return None
+
+    def first_order(filt: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:  # b0 b1 a0 a1 zi
+        b, a, zi = (np.ravel(part) for part in filt)
+        return np.concatenate([b, np.zeros(2 - len(b)), a, np.zeros(2 - len(a)), zi])
+
+    out = np.empty(error.shape[::-1])
+    module.ql_correction(  # type: ignore[attr-defined]
+        error,
+        offset,
+        first_order(complement),
+        *inverse,
+        np.asarray(leads, dtype=np.int64),
+        first_order(low_pass),
+        padlen,
+        out.T,
+    )
+    return out
+
+
 def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray | None:
     """Compiled :func:`ilckit.geometry.offset_poses` of (N, 7) poses and (N, 6) offsets; None if not applicable."""
     module = _module()
@@ -224,7 +279,8 @@ def lfilter(
         trim: Return samples ``trim`` to ``N - trim - 1`` only, (m, N - 2 trim).
         out: Where to write the result ((m, N - 2 trim), any strides), instead of a new array.
     """
-    b, a = np.atleast_2d(np.asarray(b, dtype=float)), np.atleast_2d(np.asarray(a, dtype=float))
+    b = b if b.ndim == 2 and b.dtype == np.float64 else np.atleast_2d(np.asarray(b, dtype=float))
+    a = a if a.ndim == 2 and a.dtype == np.float64 else np.atleast_2d(np.asarray(a, dtype=float))
     taps = max(a.shape[1], b.shape[1])
     b, a = _padded(b, taps), _padded(a, taps)
     module = _module()
@@ -242,8 +298,7 @@ def lfilter(
         return out
     if out is None:
         out = np.empty((len(rows), n - 2 * trim))
-    zi = np.asarray(zi, dtype=float).reshape(len(rows), taps - 1)
-    module.lfilter(b, a, np.asarray(rows, dtype=float), zi, out, reverse, trim)  # type: ignore[attr-defined]
+    module.lfilter(b, a, rows, zi, out, reverse, trim)  # type: ignore[attr-defined]
     return out
 
 
@@ -254,38 +309,56 @@ def _padded(coefficients: np.ndarray, taps: int) -> np.ndarray:
     return np.hstack([coefficients, np.zeros((len(coefficients), taps - coefficients.shape[1]))])
 
 
-def zero_phase(
-    sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-    rows: np.ndarray,
-    padlen: int,
-    *,
-    out: np.ndarray | None = None,
-) -> np.ndarray:
-    """A cascade of filters run forwards and backwards over every row of ``rows`` (m, N): no phase lag.
+Cascade = tuple[np.ndarray, np.ndarray, np.ndarray]
 
-    :func:`scipy.signal.filtfilt`'s arithmetic for one section, :func:`scipy.signal.sosfiltfilt`'s
-    for second-order sections (the same operations in the same order; tested against both),
-    without designing the initial conditions again at every call.
+
+def cascade(sections: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> Cascade:
+    """Filter sections [(b, a, zi)] stacked for :func:`zero_phase`: b, a (S, k, taps), zi (S, k, taps - 1).
 
     Args:
         sections: (b, a, zi) per section, zi its steady state for a unit input (``lfilter_zi(b, a)``,
-            or a row of ``sosfilt_zi(sos)``); b, a and zi may have one row per signal (as for
-            :func:`lfilter`) when the signals have filters of their own.
+            or a row of ``sosfilt_zi(sos)``); each of b, a and zi is one row for every signal or
+            one row per signal (k of them).
+    """
+    rows = max(np.atleast_2d(part).shape[0] for section in sections for part in section)
+    taps = max(np.atleast_2d(part).shape[1] for b, a, _ in sections for part in (b, a))
+    out = np.zeros((3, len(sections), rows, taps))
+    for s, section in enumerate(sections):
+        for i, part in enumerate(section):
+            part = np.atleast_2d(np.asarray(part, dtype=float))
+            out[i, s, :, : part.shape[1]] = part  # broadcasts one row to every signal
+    return out[0], out[1], np.ascontiguousarray(out[2, :, :, : taps - 1])
+
+
+def zero_phase(filters: Cascade, rows: np.ndarray, padlen: int, *, out: np.ndarray | None = None) -> np.ndarray:
+    """A cascade of filters run forwards and backwards over every row of ``rows`` (m, N): no phase lag.
+
+    :func:`scipy.signal.filtfilt`'s arithmetic for one section, :func:`scipy.signal.sosfiltfilt`'s
+    for second-order sections (the same operations, section after section; tested against both),
+    with the initial conditions designed once (:func:`cascade`).
+
+    Args:
+        filters: The sections, from :func:`cascade`.
         rows: Signals along the last axis, (m, N).
-        padlen: Samples of odd extension at both ends (removed again).
+        padlen: Samples of odd extension at both ends (removed again), < N.
         out: Where to write the (m, N) result (any strides, e.g. the transpose of an (N, m) array).
     """
+    b, a, zi = filters
+    module = _module()
+    if out is None:
+        out = np.empty(rows.shape)
+    if module is not None and b.shape[2] <= 17:
+        module.zero_phase(b, a, zi, rows, padlen, out)  # type: ignore[attr-defined]
+        return out
     if padlen > 0:
         left = 2 * rows[:, :1] - rows[:, padlen:0:-1]
         right = 2 * rows[:, -1:] - rows[:, -2 : -(padlen + 2) : -1]
         rows = np.concatenate((left, rows, right), axis=1)
     y, start = rows, rows[:, :1]
-    for b, a, zi in sections:
-        y = lfilter(b, a, y, np.atleast_2d(zi) * start)
+    for s in range(len(b)):
+        y = lfilter(b[s], a[s], y, zi[s] * start)
     end = y[:, -1:]
-    for i, (b, a, zi) in enumerate(sections):
-        last = i == len(sections) - 1  # the last pass drops the padding and writes the result
-        y = lfilter(
-            b, a, y, np.atleast_2d(zi) * end, reverse=True, trim=padlen if last else 0, out=out if last else None
-        )
-    return y
+    for s in range(len(b)):
+        y = lfilter(b[s], a[s], y, zi[s] * end, reverse=True)
+    out[...] = y[:, padlen : y.shape[1] - padlen]
+    return out

@@ -25,23 +25,46 @@ typedef long long M2 __attribute__((vector_size(16)));  // lane masks and bit pa
 
 constexpr double kTiny = 1e-150;  // geometry._TINY
 
+// Work space that outlives a call, one buffer per slot and thread: a freed buffer of a trial's
+// size goes back to the system and costs page faults when touched again (half of a filter's time).
+double* scratch(int slot, size_t size) {
+  thread_local std::vector<double> buffers[3];
+  std::vector<double>& buffer = buffers[slot];
+  if (buffer.size() < size) buffer.resize(size);
+  return buffer.data();
+}
+
 inline V2 splat(double v) { return V2{v, v}; }
 inline V2 magnitude(V2 v) { return (V2)((M2)v & ~(M2)splat(-0.0)); }
 inline V2 with_sign_of(V2 f, V2 w) { return (V2)((M2)f ^ ((M2)w & (M2)splat(-0.0))); }  // f * sign(w), w != 0
 
-template <class A>
-inline V2 lanes(const A& a, long k0, long k1, long col) {
-  return V2{a(k0, col), a(k1, col)};
+// Element (i, j) of a view; kUnit: the columns are adjacent (C-contiguous rows, the common
+// case), indexed without a multiplication. The kernels are compiled for both layouts.
+template <bool kUnit, class A>
+inline auto& at(const A& a, long i, long j) {
+  return a.p[i * a.rs + (kUnit ? j : j * a.cs)];
 }
-inline void store(const OutView& o, long k0, long k1, long col, V2 v) { o(k0, col) = v[0], o(k1, col) = v[1]; }
+template <bool kUnit>
+inline V2 lanes(const View& a, long k0, long k1, long col) {
+  return V2{at<kUnit>(a, k0, col), at<kUnit>(a, k1, col)};
+}
+template <bool kUnit>
+inline void store(const OutView& o, long k0, long k1, long col, V2 v) {
+  at<kUnit>(o, k0, col) = v[0], at<kUnit>(o, k1, col) = v[1];
+}
 
 struct Q2 {
   V2 x, y, z, w;
 };
-template <class A>
-inline Q2 quat(const A& a, long k0, long k1, long col) {
-  return {lanes(a, k0, k1, col), lanes(a, k0, k1, col + 1), lanes(a, k0, k1, col + 2), lanes(a, k0, k1, col + 3)};
+template <bool kUnit>
+inline Q2 quat(const View& a, long k0, long k1, long col) {
+  return {lanes<kUnit>(a, k0, k1, col), lanes<kUnit>(a, k0, k1, col + 1), lanes<kUnit>(a, k0, k1, col + 2),
+          lanes<kUnit>(a, k0, k1, col + 3)};
 }
+
+// One of a kernel's four compilations: inputs and outputs unit-strided or not.
+#define ILC_LAYOUT(kernel, in_unit, out_unit) \
+  ((in_unit) ? ((out_unit) ? kernel<true, true> : kernel<true, false>) : ((out_unit) ? kernel<false, true> : kernel<false, false>))
 
 // log(R_t R_a^T) (geometry.quat_error) of two pairs of quaternions, into e[0..2].
 inline void quat_log(const Q2& t, const Q2& a, V2* e) {
@@ -87,97 +110,154 @@ inline Q2 exp_times(const V2* v, const Q2& q) {
 }
 
 // Rotation matrices (row-major) of a pair of quaternions of any norm into rows k0, k1 of out (N, 9).
+template <bool O>
 inline void matrices(const Q2& q, const OutView& out, long k0, long k1) {
   const V2 x = q.x, y = q.y, z = q.z, w = q.w;
   const V2 s = splat(2.0) / (x * x + y * y + z * z + w * w);  // normalizes q too
   const V2 xx = x * x, yy = y * y, zz = z * z, xy = x * y, zw = z * w, xz = x * z, yw = y * w, yz = y * z, xw = x * w;
   const V2 one = splat(1.0);
-  store(out, k0, k1, 0, one - s * (yy + zz)), store(out, k0, k1, 1, s * (xy - zw)), store(out, k0, k1, 2, s * (xz + yw));
-  store(out, k0, k1, 3, s * (xy + zw)), store(out, k0, k1, 4, one - s * (xx + zz)), store(out, k0, k1, 5, s * (yz - xw));
-  store(out, k0, k1, 6, s * (xz - yw)), store(out, k0, k1, 7, s * (yz + xw)), store(out, k0, k1, 8, one - s * (xx + yy));
+  store<O>(out, k0, k1, 0, one - s * (yy + zz)), store<O>(out, k0, k1, 1, s * (xy - zw));
+  store<O>(out, k0, k1, 2, s * (xz + yw)), store<O>(out, k0, k1, 3, s * (xy + zw));
+  store<O>(out, k0, k1, 4, one - s * (xx + zz)), store<O>(out, k0, k1, 5, s * (yz - xw));
+  store<O>(out, k0, k1, 6, s * (xz - yw)), store<O>(out, k0, k1, 7, s * (yz + xw));
+  store<O>(out, k0, k1, 8, one - s * (xx + yy));
 }
 
 }  // namespace
 
-// Every kernel below walks the samples in pairs (k0, k1), k1 = k0 for an odd last sample.
+namespace {
 
-void pose_error(View target, View actual, OutView out) {
+// Every kernel walks the samples in pairs (k0, k1), k1 = k0 for an odd last sample.
+// I, O: the inputs' and the outputs' columns are adjacent (see at).
+
+template <bool I, bool O>
+void pose_error_t(View target, View actual, OutView out) {
   for (long k0 = 0; k0 < target.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, target.rows - 1);
     V2 e[3];
-    quat_log(quat(target, k0, k1, 3), quat(actual, k0, k1, 3), e);
+    quat_log(quat<I>(target, k0, k1, 3), quat<I>(actual, k0, k1, 3), e);
     for (long i = 0; i < 3; ++i) {
-      store(out, k0, k1, i, lanes(target, k0, k1, i) - lanes(actual, k0, k1, i));
-      store(out, k0, k1, 3 + i, e[i]);
+      store<O>(out, k0, k1, i, lanes<I>(target, k0, k1, i) - lanes<I>(actual, k0, k1, i));
+      store<O>(out, k0, k1, 3 + i, e[i]);
     }
   }
 }
 
-void offset_poses(View poses, View offset, OutView out) {
+template <bool I, bool O>
+void pose_errors_t(View ref, View pose, View cmd, OutView error, OutView offset) {
+  for (long k0 = 0; k0 < ref.rows; k0 += 2) {
+    const long k1 = std::min(k0 + 1, ref.rows - 1);
+    const Q2 r = quat<I>(ref, k0, k1, 3);
+    V2 e[3], u[3];
+    quat_log(r, quat<I>(pose, k0, k1, 3), e);
+    quat_log(quat<I>(cmd, k0, k1, 3), r, u);
+    for (long i = 0; i < 3; ++i) {
+      const V2 p = lanes<I>(ref, k0, k1, i);
+      store<O>(error, k0, k1, i, p - lanes<I>(pose, k0, k1, i)), store<O>(error, k0, k1, 3 + i, e[i]);
+      store<O>(offset, k0, k1, i, lanes<I>(cmd, k0, k1, i) - p), store<O>(offset, k0, k1, 3 + i, u[i]);
+    }
+  }
+}
+
+template <bool I, bool O>
+void offset_poses_t(View poses, View offset, OutView out) {
   for (long k0 = 0; k0 < poses.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, poses.rows - 1);
-    const V2 v[3] = {lanes(offset, k0, k1, 3), lanes(offset, k0, k1, 4), lanes(offset, k0, k1, 5)};
-    const Q2 q = exp_times(v, quat(poses, k0, k1, 3));
-    for (long i = 0; i < 3; ++i) store(out, k0, k1, i, lanes(poses, k0, k1, i) + lanes(offset, k0, k1, i));
-    store(out, k0, k1, 3, q.x), store(out, k0, k1, 4, q.y), store(out, k0, k1, 5, q.z), store(out, k0, k1, 6, q.w);
+    const V2 v[3] = {lanes<I>(offset, k0, k1, 3), lanes<I>(offset, k0, k1, 4), lanes<I>(offset, k0, k1, 5)};
+    const Q2 q = exp_times(v, quat<I>(poses, k0, k1, 3));
+    for (long i = 0; i < 3; ++i) store<O>(out, k0, k1, i, lanes<I>(poses, k0, k1, i) + lanes<I>(offset, k0, k1, i));
+    store<O>(out, k0, k1, 3, q.x), store<O>(out, k0, k1, 4, q.y), store<O>(out, k0, k1, 5, q.z), store<O>(out, k0, k1, 6, q.w);
   }
 }
 
-void quat_to_matrix(View quat_in, OutView out) {
+template <bool I, bool O>
+void quat_to_matrix_t(View quat_in, OutView out) {
   for (long k0 = 0; k0 < quat_in.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, quat_in.rows - 1);
-    matrices(quat(quat_in, k0, k1, 0), out, k0, k1);
+    matrices<O>(quat<I>(quat_in, k0, k1, 0), out, k0, k1);
   }
 }
 
-void offset_reference(View base, View offset, OutView position, OutView rotation, const OutView* poses,
-                      const View* against, const OutView* step) {
+template <bool I, bool O>
+void offset_reference_t(View base, View offset, OutView position, OutView rotation, const OutView* poses,
+                        const View* against, const OutView* step) {
   for (long k0 = 0; k0 < base.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, base.rows - 1);
-    const V2 v[3] = {lanes(offset, k0, k1, 3), lanes(offset, k0, k1, 4), lanes(offset, k0, k1, 5)};
-    const Q2 moved = exp_times(v, quat(base, k0, k1, 3));
-    matrices(moved, rotation, k0, k1);
+    const V2 v[3] = {lanes<I>(offset, k0, k1, 3), lanes<I>(offset, k0, k1, 4), lanes<I>(offset, k0, k1, 5)};
+    const Q2 moved = exp_times(v, quat<I>(base, k0, k1, 3));
+    matrices<O>(moved, rotation, k0, k1);
     V2 p[3];
     for (long i = 0; i < 3; ++i) {
-      p[i] = lanes(base, k0, k1, i) + lanes(offset, k0, k1, i);
-      store(position, k0, k1, i, p[i]);
+      p[i] = lanes<I>(base, k0, k1, i) + lanes<I>(offset, k0, k1, i);
+      store<O>(position, k0, k1, i, p[i]);
     }
     if (poses) {
-      for (long i = 0; i < 3; ++i) store(*poses, k0, k1, i, p[i]);
-      store(*poses, k0, k1, 3, moved.x), store(*poses, k0, k1, 4, moved.y);
-      store(*poses, k0, k1, 5, moved.z), store(*poses, k0, k1, 6, moved.w);
+      for (long i = 0; i < 3; ++i) store<O>(*poses, k0, k1, i, p[i]);
+      store<O>(*poses, k0, k1, 3, moved.x), store<O>(*poses, k0, k1, 4, moved.y);
+      store<O>(*poses, k0, k1, 5, moved.z), store<O>(*poses, k0, k1, 6, moved.w);
     }
     if (against) {
       V2 e[3];
-      quat_log(moved, quat(*against, k0, k1, 3), e);
+      quat_log(moved, quat<I>(*against, k0, k1, 3), e);
       for (long i = 0; i < 3; ++i) {
-        store(*step, k0, k1, i, p[i] - lanes(*against, k0, k1, i));
-        store(*step, k0, k1, 3 + i, e[i]);
+        store<O>(*step, k0, k1, i, p[i] - lanes<I>(*against, k0, k1, i));
+        store<O>(*step, k0, k1, 3 + i, e[i]);
       }
     }
   }
 }
 
-double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
-                 const double* damping, const double* t, OutView step) {
+template <bool I, bool O>
+double irlc_step_t(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
+                   const double* damping, const double* t, OutView step) {
   double integral = 0.0, previous = 0.0;
   for (long k0 = 0; k0 < ref.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, ref.rows - 1);
     V2 err[6];
-    for (long i = 0; i < 3; ++i) err[i] = lanes(ref, k0, k1, i) - lanes(pose, k0, k1, i);
-    quat_log(quat(ref, k0, k1, 3), quat(pose, k0, k1, 3), err + 3);
+    for (long i = 0; i < 3; ++i) err[i] = lanes<I>(ref, k0, k1, i) - lanes<I>(pose, k0, k1, i);
+    quat_log(quat<I>(ref, k0, k1, 3), quat<I>(pose, k0, k1, 3), err + 3);
     V2 weighted = splat(0.0);  // zeta^T D zeta
     for (long i = 0; i < 6; ++i) {
       V2 z = err[i] * splat(r_gain[i]);
-      z = ref_rate ? z + (lanes(*ref_rate, k0, k1, i) - lanes(twist, k0, k1, i)) : z - lanes(twist, k0, k1, i);
+      z = ref_rate ? z + (lanes<I>(*ref_rate, k0, k1, i) - lanes<I>(twist, k0, k1, i)) : z - lanes<I>(twist, k0, k1, i);
       weighted += z * z * splat(damping[i]);
-      store(step, k0, k1, i, splat(gain[i]) * z);
+      store<O>(step, k0, k1, i, splat(gain[i]) * z);
     }
     if (k0 > 0) integral += (t[k0] - t[k0 - 1]) * (weighted[0] + previous) / 2.0;  // trapezoids, in order
     if (k1 > k0) integral += (t[k1] - t[k0]) * (weighted[1] + weighted[0]) / 2.0;
     previous = weighted[1];
   }
   return integral;
+}
+
+}  // namespace
+
+void pose_error(View target, View actual, OutView out) {
+  ILC_LAYOUT(pose_error_t, target.cs == 1 && actual.cs == 1, out.cs == 1)(target, actual, out);
+}
+
+void pose_errors(View ref, View pose, View cmd, OutView error, OutView offset) {
+  const bool in = ref.cs == 1 && pose.cs == 1 && cmd.cs == 1;
+  ILC_LAYOUT(pose_errors_t, in, error.cs == 1 && offset.cs == 1)(ref, pose, cmd, error, offset);
+}
+
+void offset_poses(View poses, View offset, OutView out) {
+  ILC_LAYOUT(offset_poses_t, poses.cs == 1 && offset.cs == 1, out.cs == 1)(poses, offset, out);
+}
+
+void quat_to_matrix(View quat, OutView out) { ILC_LAYOUT(quat_to_matrix_t, quat.cs == 1, out.cs == 1)(quat, out); }
+
+void offset_reference(View base, View offset, OutView position, OutView rotation, const OutView* poses,
+                      const View* against, const OutView* step) {
+  const bool in = base.cs == 1 && offset.cs == 1 && (!against || against->cs == 1);
+  const bool out = position.cs == 1 && rotation.cs == 1 && (!poses || poses->cs == 1) && (!step || step->cs == 1);
+  ILC_LAYOUT(offset_reference_t, in, out)(base, offset, position, rotation, poses, against, step);
+}
+
+double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
+                 const double* damping, const double* t, OutView step) {
+  const bool in = ref.cs == 1 && pose.cs == 1 && twist.cs == 1 && (!ref_rate || ref_rate->cs == 1);
+  return ILC_LAYOUT(irlc_step_t, in, step.cs == 1)(ref, pose, twist, ref_rate, r_gain, gain, damping, t, step);
 }
 
 namespace {
@@ -280,6 +360,67 @@ void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse, l
   }
 }
 
+void zero_phase(long sections, const double* b, const double* a, const double* zi, long rows_coef, long rows_zi,
+                long taps, View x, long padlen, OutView out) {
+  const long m = x.rows, n = x.cols, width = n + 2 * padlen, order = taps - 1;
+  // odd extension by padlen samples at both ends (scipy's odd_ext)
+  double* buf = scratch(0, static_cast<size_t>(m * width));
+  std::vector<double> start(static_cast<size_t>(m * (order > 0 ? order : 1)));
+  for (long r = 0; r < m; ++r) {
+    double* row = &buf[r * width];
+    const double first = x(r, 0), last = x(r, n - 1);
+    for (long j = 0; j < padlen; ++j) row[j] = 2 * first - x(r, padlen - j);
+    for (long k = 0; k < n; ++k) row[padlen + k] = x(r, k);
+    for (long j = 0; j < padlen; ++j) row[padlen + n + j] = 2 * last - x(r, n - 2 - j);
+  }
+  const View in{buf, m, width, width, 1};
+  const OutView inplace{buf, m, width, width, 1};
+  // zi scaled by each signal's value at the start (forwards) or at the end (backwards)
+  auto pass = [&](long s, bool reverse, const std::vector<double>& level, const OutView& target, long trim) {
+    for (long r = 0; r < m; ++r)
+      for (long i = 0; i < order; ++i) start[r * order + i] = zi[(s * rows_zi + (rows_zi == 1 ? 0 : r)) * order + i] * level[r];
+    const View bv{b + s * rows_coef * taps, rows_coef, taps, taps, 1}, av{a + s * rows_coef * taps, rows_coef, taps, taps, 1};
+    lfilter(bv, av, in, View{start.data(), m, order, order, 1}, target, reverse, trim);
+  };
+  std::vector<double> level(static_cast<size_t>(m));
+  for (long r = 0; r < m; ++r) level[r] = buf[r * width];
+  for (long s = 0; s < sections; ++s) pass(s, false, level, inplace, 0);
+  for (long r = 0; r < m; ++r) level[r] = buf[r * width + width - 1];
+  for (long s = 0; s < sections; ++s) pass(s, true, level, s == sections - 1 ? out : inplace, s == sections - 1 ? padlen : 0);
+}
+
+void ql_correction(double* error, const double* offset, long m, long n, const double* complement,
+                   const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
+                   const long* leads, const double* low_pass, long padlen, OutView out) {
+  const View e_in{error, m, n, n, 1};
+  const OutView e_out{error, m, n, n, 1};
+  std::vector<double> zi(static_cast<size_t>(m * (taps > 2 ? taps - 1 : 1)));
+  double* raw = scratch(1, static_cast<size_t>(m * n));  // zero_phase uses slot 0
+  double* advanced = scratch(2, static_cast<size_t>(m * n));
+  // (1 - H) e, in steady state for e[0]; in place (each sample is read before it is written)
+  for (long r = 0; r < m; ++r) zi[r] = complement[4] * error[r * n];
+  lfilter(View{complement, 1, 2, 2, 1}, View{complement + 2, 1, 2, 2, 1}, e_in, View{zi.data(), m, 1, 1, 1}, e_out,
+          false, 0);
+  // G~^-1 on the error advanced by each DOF's lead; the last `lead` samples hold; + the offset
+  for (long r = 0; r < m; ++r) {
+    const long lead = leads[r];
+    double* row = &advanced[r * n];
+    std::copy(error + r * n + lead, error + r * n + n, row);
+    std::fill(row + n - lead, row + n, error[r * n + n - 1]);
+    for (long i = 0; i + 1 < taps; ++i) zi[r * (taps - 1) + i] = inverse_zi[r * (taps - 1) + i] * row[0];
+  }
+  lfilter(View{inverse_b, m, taps, taps, 1}, View{inverse_a, m, taps, taps, 1}, View{advanced, m, n, n, 1},
+          View{zi.data(), m, taps - 1, taps - 1, 1}, OutView{raw, m, n, n, 1}, false, 0);
+  for (long r = 0; r < m; ++r) {
+    double* row = &raw[r * n];
+    const long lead = leads[r];
+    for (long k = n - lead; k < n; ++k) row[k] = row[n - lead - 1];
+    for (long k = 0; k < n; ++k) row[k] += offset[r * n + k];
+  }
+  // Q forwards and backwards
+  zero_phase(1, low_pass, low_pass + 2, low_pass + 4, 1, 1, 2, View{raw, m, n, n, 1}, padlen, out);
+}
+
 void abs_max_columns(View x, double* out) {
   for (long j = 0; j < x.cols; ++j) {  // column by column: the running maximum stays in a register
     double best = 0.0;
@@ -316,27 +457,28 @@ bool all_finite(const double* p, long size) {
 
 namespace {
 
-// numpy's pairwise summation of a contiguous float64 array (np.add.reduce, hence np.mean),
-// the same additions in the same order: blocks of 128 summed in 8 lanes, halves recursively.
-double pairwise_sum(const double* a, long n) {
+// numpy's pairwise summation of x[0], ..., x[n - 1] (np.add.reduce, hence np.mean), the same
+// additions in the same order: blocks of 128 summed in 8 lanes, halves recursively.
+template <class F>
+double pairwise_sum(const F& x, long first, long n) {
   if (n < 8) {
     double res = 0.0;
-    for (long i = 0; i < n; ++i) res += a[i];
+    for (long i = 0; i < n; ++i) res += x(first + i);
     return res;
   }
   if (n <= 128) {
     double r[8];
-    for (long j = 0; j < 8; ++j) r[j] = a[j];
+    for (long j = 0; j < 8; ++j) r[j] = x(first + j);
     long i = 8;
     for (; i < n - (n % 8); i += 8)
-      for (long j = 0; j < 8; ++j) r[j] += a[i + j];
+      for (long j = 0; j < 8; ++j) r[j] += x(first + i + j);
     double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-    for (; i < n; ++i) res += a[i];
+    for (; i < n; ++i) res += x(first + i);
     return res;
   }
   long n2 = n / 2;
   n2 -= n2 % 8;
-  return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
+  return pairwise_sum(x, first, n2) + pairwise_sum(x, first + n2, n - n2);
 }
 
 }  // namespace
@@ -345,20 +487,28 @@ void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, dou
                 double* max_step) {
   *nonfinite = -1, *nonpositive = -1;
   *mean_step = NAN, *min_step = INFINITY, *max_step = -INFINITY;
-  for (long k = 0; k < n; ++k)
-    if (!std::isfinite(t[k])) {
-      *nonfinite = k;
-      return;
-    }
+  if (!all_finite(t, n)) {
+    for (long k = 0; k < n; ++k)
+      if (!std::isfinite(t[k])) {
+        *nonfinite = k;
+        return;
+      }
+  }
   if (n < 2) return;
-  std::vector<double> steps(static_cast<size_t>(n - 1));
+  double lo = INFINITY, hi = -INFINITY;  // branch-free: the loop vectorizes
   for (long k = 0; k + 1 < n; ++k) {
     const double h = t[k + 1] - t[k];
-    steps[k] = h;
-    if (!(h > 0) && *nonpositive < 0) *nonpositive = k;
-    *min_step = std::min(*min_step, h), *max_step = std::max(*max_step, h);
+    lo = h < lo ? h : lo, hi = h > hi ? h : hi;
   }
-  *mean_step = pairwise_sum(steps.data(), n - 1) / static_cast<double>(n - 1);  // np.mean(np.diff(t))
+  *min_step = lo, *max_step = hi;
+  if (!(lo > 0))
+    for (long k = 0; k + 1 < n; ++k)
+      if (!(t[k + 1] - t[k] > 0)) {
+        *nonpositive = k;
+        break;
+      }
+  const auto step = [t](long k) { return t[k + 1] - t[k]; };
+  *mean_step = pairwise_sum(step, 0, n - 1) / static_cast<double>(n - 1);  // np.mean(np.diff(t))
 }
 
 }  // namespace ilc::kernels

@@ -22,6 +22,9 @@ struct OutView {
 // arrays (x, y, z, qx, qy, qz, qw) into (N, 6).
 void pose_error(View target, View actual, OutView out);
 
+// pose_error(ref, pose) into error and pose_error(cmd, ref) into offset, in one pass over ref.
+void pose_errors(View ref, View pose, View cmd, OutView error, OutView offset);
+
 // geometry.offset_poses: (p + d_p, Exp(d_r) R) per row, (N, 7) and (N, 6) into (N, 7).
 void offset_poses(View poses, View offset, OutView out);
 
@@ -45,6 +48,22 @@ double irlc_step(View ref, View pose, View twist, const View* ref_rate, const do
 // reverse: run each row from its last sample to its first (out = lfilter(x[::-1])[::-1]).
 // trim: out (m, N - 2 trim) receives samples trim .. N - trim - 1 only (orders up to 16).
 void lfilter(View b, View a, View x, View zi, OutView out, bool reverse, long trim);
+
+// scipy.signal.filtfilt / sosfiltfilt of every row of x (m, N) into out (m, N): odd extension
+// by padlen samples, a cascade of `sections` filters forwards (zi scaled by the first padded
+// value) and backwards (by the last), the padding dropped. b, a: (sections, rows_coef, taps),
+// zi: (sections, rows_zi, taps - 1), rows_coef and rows_zi 1 (every signal) or m (one each).
+void zero_phase(long sections, const double* b, const double* a, const double* zi, long rows_coef, long rows_zi,
+                long taps, View x, long padlen, OutView out);
+
+// The Q/L law's correction (learning/linear_ilc.py, QLILC.update) from the error and the
+// offset as contiguous rows (m, n): (1 - H) e in place on `error` (complement: b0 b1 a0 a1 zi),
+// G~^-1 on the error advanced by each row's lead (inverse_b, inverse_a (m, taps), inverse_zi
+// (m, taps - 1)), the last lead samples held, + offset, then Q forwards and backwards
+// (low_pass: b0 b1 a0 a1 zi, odd padding by padlen) into out (m, n).
+void ql_correction(double* error, const double* offset, long m, long n, const double* complement,
+                   const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
+                   const long* leads, const double* low_pass, long padlen, OutView out);
 
 // max |x| of every column of x (N, m) into out (m,).
 void abs_max_columns(View x, double* out);

@@ -233,6 +233,19 @@ void bind_kernels(nb::module_& m) {
       nb::arg("target"), nb::arg("actual"), nb::arg("out").noconvert(),
       "pose_error(target (N, 7), actual (N, 7), out (N, 6)): analysis.irlc.pose_error_series.");
   m.def(
+      "pose_errors",
+      [](Any2 ref, Any2 pose, Any2 cmd, Out2 error, Out2 offset) {
+        auto r = view(ref, 7, "ref");
+        auto p = view(pose, 7, "pose", r.rows);
+        auto c = view(cmd, 7, "cmd", r.rows);
+        auto e = out_view(error, r.rows, 6, "error");
+        auto o = out_view(offset, r.rows, 6, "offset");
+        nb::gil_scoped_release release;
+        ilc::kernels::pose_errors(r, p, c, e, o);
+      },
+      nb::arg("ref"), nb::arg("pose"), nb::arg("cmd"), nb::arg("error").noconvert(), nb::arg("offset").noconvert(),
+      "pose_errors(ref, pose, cmd, error, offset): pose_error(ref, pose) and pose_error(cmd, ref), (N, 6) each.");
+  m.def(
       "offset_poses",
       [](Any2 poses, Any2 offset, Out2 out) {
         auto p = view(poses, 7, "poses");
@@ -312,6 +325,61 @@ void bind_kernels(nb::module_& m) {
       nb::arg("trim"),
       "lfilter(b (1 or m, taps), a, x (m, N), zi (m, taps - 1), out (m, N - 2 trim), reverse, trim): "
       "scipy.signal.lfilter per row.");
+  m.def(
+      "zero_phase",
+      [](nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> b,
+         nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> a,
+         nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> zi, Any2 x, long padlen, Out2 out) {
+        auto xv = view(x, -1, "x");
+        const long sections = static_cast<long>(b.shape(0)), rows = static_cast<long>(b.shape(1));
+        const long taps = static_cast<long>(b.shape(2));
+        if (sections < 1 || taps < 2 || taps > 17 || (rows != 1 && rows != xv.rows) || a.shape(0) != b.shape(0) ||
+            a.shape(1) != b.shape(1) || a.shape(2) != b.shape(2))
+          throw nb::value_error("zero_phase: b and a (sections, 1 or m, taps), 2 to 17 taps");
+        const long zrows = static_cast<long>(zi.shape(1));
+        if (zi.shape(0) != b.shape(0) || (zrows != 1 && zrows != xv.rows) || zi.shape(2) != static_cast<size_t>(taps - 1))
+          throw nb::value_error("zero_phase: zi (sections, 1 or m, taps - 1)");
+        for (long i = 0; i < sections * rows; ++i)
+          if (a.data()[i * taps] == 0.0) throw nb::value_error("zero_phase: a[0] must not be 0");
+        if (padlen < 0 || padlen >= xv.cols) throw nb::value_error("zero_phase: padlen must be in [0, N)");
+        auto o = out_view(out, xv.rows, xv.cols, "out");
+        nb::gil_scoped_release release;
+        ilc::kernels::zero_phase(sections, b.data(), a.data(), zi.data(), rows, zrows, taps, xv, padlen, o);
+      },
+      nb::arg("b"), nb::arg("a"), nb::arg("zi"), nb::arg("x"), nb::arg("padlen"), nb::arg("out").noconvert(),
+      "zero_phase(b, a, zi, x (m, N), padlen, out (m, N)): filtfilt / sosfiltfilt per row (see kernels.hpp).");
+  m.def(
+      "ql_correction",
+      [](Array<double> error, Array<const double> offset, Vec complement, Array<const double> inverse_b,
+         Array<const double> inverse_a, Array<const double> inverse_zi, nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> leads,
+         Vec low_pass, long padlen, Out2 out) {
+        if (error.ndim() != 2 || offset.ndim() != 2 || offset.shape(0) != error.shape(0) || offset.shape(1) != error.shape(1))
+          throw nb::value_error("ql_correction: error and offset (m, n)");
+        const long m = static_cast<long>(error.shape(0)), n = static_cast<long>(error.shape(1));
+        if (inverse_b.ndim() != 2 || inverse_b.shape(0) != static_cast<size_t>(m) || inverse_a.ndim() != 2 ||
+            inverse_a.shape(0) != inverse_b.shape(0) || inverse_a.shape(1) != inverse_b.shape(1) || inverse_b.shape(1) < 2 ||
+            inverse_b.shape(1) > 17 || inverse_zi.ndim() != 2 || inverse_zi.shape(0) != inverse_b.shape(0) ||
+            inverse_zi.shape(1) != inverse_b.shape(1) - 1)
+          throw nb::value_error("ql_correction: inverse_b, inverse_a (m, taps), inverse_zi (m, taps - 1), 2 to 17 taps");
+        const long taps = static_cast<long>(inverse_b.shape(1));
+        for (long r = 0; r < m; ++r)
+          if (inverse_a.data()[r * taps] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
+        if (leads.size() != static_cast<size_t>(m)) throw nb::value_error("ql_correction: one lead per row");
+        for (size_t r = 0; r < leads.size(); ++r)
+          if (leads.data()[r] < 0 || leads.data()[r] >= n) throw nb::value_error("ql_correction: leads in [0, n)");
+        const double* c = vec(complement, 5, "complement");
+        const double* q = vec(low_pass, 5, "low_pass");
+        if (c[2] == 0.0 || q[2] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
+        if (padlen < 0 || padlen >= n) throw nb::value_error("ql_correction: padlen must be in [0, n)");
+        auto o = out_view(out, m, n, "out");
+        std::vector<long> lead(leads.data(), leads.data() + m);
+        nb::gil_scoped_release release;
+        ilc::kernels::ql_correction(error.data(), offset.data(), m, n, c, inverse_b.data(), inverse_a.data(),
+                                    inverse_zi.data(), taps, lead.data(), q, padlen, o);
+      },
+      nb::arg("error").noconvert(), nb::arg("offset"), nb::arg("complement"), nb::arg("inverse_b"),
+      nb::arg("inverse_a"), nb::arg("inverse_zi"), nb::arg("leads"), nb::arg("low_pass"), nb::arg("padlen"),
+      nb::arg("out").noconvert(), "ql_correction(...): the Q/L law's new offsets (see kernels.hpp).");
   m.def(
       "abs_max_columns",
       [](Any2 x, OutVec out) {

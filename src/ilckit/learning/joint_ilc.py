@@ -104,7 +104,7 @@ class JointILC(LearningLaw):
         self.order = 2 if kind == "control" else 3
         self.models = [joint_models(p, d, dt)[kind] for p, d in zip(self.kp, self.kd, strict=True)]
         self._convergence: JointConvergence | None = None
-        self._sections: dict[tuple[int, float, bytes], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}  # Q
+        self._sections: dict[tuple[int, float, bytes], kernels.Cascade] = {}  # Q
         self._designed: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # every L and its zi
         self._inverses: dict[tuple[int, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         for j, (num, den) in enumerate(self.models):
@@ -138,16 +138,17 @@ class JointILC(LearningLaw):
 
     def learn_filter(self, error: np.ndarray, scale: float = 1.0) -> np.ndarray:
         """``scale`` times L applied to the error advanced by the lead, per joint, (N, n)."""
-        rows = error.T  # per joint along the time axis (the kernels take any strides)
-        advanced = np.hstack([rows[:, self.lead :], np.repeat(rows[:, -1:], self.lead, axis=1)]) if self.lead else rows
+        lead, n = self.lead, len(error)
+        advanced = error.T[:, lead:]  # per joint along the time axis (the kernels take any strides)
         b, a, zi = self._inverse_bank()
         # steady state for the error held at e[0] before the trial: zero initial conditions would
         # treat an initial error as a step, which the inverse turns into a spike at t = 0
         out = np.empty(error.shape)
-        kernels.lfilter(scale * b, a, advanced, scale * zi * advanced[:, :1], out=out.T)
-        if self.lead:
+        kernels.lfilter(scale * b, a, advanced, scale * zi * advanced[:, :1], out=out[: n - lead].T)
+        if lead:
             # the last `lead` samples have no measured error ahead of them: hold the last learned value
-            out[-self.lead :] = out[-self.lead - 1]
+            # (the error held after the trial would only have shaped these samples)
+            out[n - lead :] = out[n - lead - 1]
         return out
 
     def _inverse_bank(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -172,28 +173,27 @@ class JointILC(LearningLaw):
         if self.q_cutoff is None:
             return np.array(values)
         sections = self._filters()
-        padlen = min(3 * (2 * len(sections) + 1), values.shape[0] - 1)
+        padlen = min(3 * (2 * len(sections[0]) + 1), values.shape[0] - 1)  # sosfiltfilt's default
         out = np.empty(values.shape)
         kernels.zero_phase(sections, values.T, padlen, out=out.T)  # every joint with its own cut-off, together
         return out
 
-    def _filters(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Q's second-order sections as (b, a, zi) with one row per joint, zi from ``sosfilt_zi``; designed once."""
+    def _filters(self) -> kernels.Cascade:
+        """Q's second-order sections with one row per joint, zi from ``sosfilt_zi``: designed once."""
         assert self.q_cutoff is not None
         key = (self.order, self.dt, self.q_cutoff.tobytes())
         if key not in self._sections:
             designs = [signal.butter(self.order, c / (0.5 / self.dt), output="sos") for c in self.q_cutoff]
             states = [signal.sosfilt_zi(sos) for sos in designs]
-            self._sections = {
-                key: [
-                    (
-                        np.array([sos[k, :3] for sos in designs]),
-                        np.array([sos[k, 3:] for sos in designs]),
-                        np.array([zi[k] for zi in states]),
-                    )
-                    for k in range(len(designs[0]))
-                ]
-            }
+            sections = [
+                (
+                    np.array([sos[k, :3] for sos in designs]),
+                    np.array([sos[k, 3:] for sos in designs]),
+                    np.array([zi[k] for zi in states]),
+                )
+                for k in range(len(designs[0]))
+            ]
+            self._sections = {key: kernels.cascade(sections)}
         return self._sections[key]
 
     def update(self, trial: Trial) -> Correction:

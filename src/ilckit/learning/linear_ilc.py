@@ -55,8 +55,14 @@ class QLFilters:
     high_pass: tuple[np.ndarray, np.ndarray]
     low_pass: tuple[np.ndarray, np.ndarray]
 
+    @property
+    def complement(self) -> tuple[np.ndarray, np.ndarray]:
+        """1 - H(z) as (b, a): what L passes of the error (eq. 39), a first-order low-pass with H's pole."""
+        b, a = self.high_pass
+        return a - b, a
+
     def steady_state(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(b, a, zi) of the filter ``name``: "inverse", "high_pass" or "low_pass", designed once.
+        """(b, a, zi) of the filter ``name``: "inverse", "complement" or "low_pass", designed once.
 
         ``a`` is padded to the length of ``b``; ``zi`` is the filter's state in steady state
         for a unit input (``lfilter_zi``).
@@ -99,21 +105,39 @@ def apply_inverses(filters: list[QLFilters], error: np.ndarray) -> np.ndarray:
     go through one filter call, their coefficients padded with zeros to a common length.
     """
     n = error.shape[1]
-    designs = [f.steady_state("inverse") for f in filters]
-    taps = max(len(b) for b, _, _ in designs)
-    b, a, zi = np.zeros((len(filters), taps)), np.zeros((len(filters), taps)), np.zeros((len(filters), taps - 1))
-    advanced = np.empty_like(error)
-    for i, (f, (bi, ai, zii)) in enumerate(zip(filters, designs, strict=True)):
-        advanced[i, : n - f.lead] = error[i, f.lead :]
-        advanced[i, n - f.lead :] = error[i, -1]
-        # before the trial the error is taken as held at e[0] (steady state), not zero: zero initial
-        # conditions would treat an initial error as a step, which the inverse turns into a spike at t = 0
-        b[i, : len(bi)], a[i, : len(ai)], zi[i, : len(zii)] = bi, ai, zii * advanced[i, 0]
-    out = kernels.lfilter(b, a, advanced, zi)
-    for i, f in enumerate(filters):
-        if f.lead:
-            out[i, -f.lead :] = out[i, -f.lead - 1]
+    b, a, zi = inverse_bank(filters)
+    leads = [f.lead for f in filters]
+    out = np.empty_like(error)
+    # before the trial the error is taken as held at e[0] (steady state), not zero: zero initial
+    # conditions would treat an initial error as a step, which the inverse turns into a spike at t = 0.
+    # The error held after the trial would only shape the last `lead` samples, which hold instead.
+    if len(set(leads)) == 1:  # one lead for every DOF: the filter reads the error in place
+        lead = leads[0]
+        kernels.lfilter(b, a, error[:, lead:], zi * error[:, lead : lead + 1], out=out[:, : n - lead])
+    else:  # the rows advanced one by one, then one filter call (the rows side by side run faster)
+        advanced = np.empty_like(error)
+        for i, lead in enumerate(leads):
+            advanced[i, : n - lead], advanced[i, n - lead :] = error[i, lead:], error[i, -1]
+        kernels.lfilter(b, a, advanced, zi * advanced[:, :1], out=out)
+    for i, lead in enumerate(leads):
+        if lead:
+            out[i, n - lead :] = out[i, n - lead - 1]
     return out
+
+
+def inverse_bank(filters: list[QLFilters]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every DOF's G~^-1 as rows (b, a, zi) zero-padded to one length, zi for a unit input; designed once."""
+    cache = filters[0].__dict__.setdefault("_bank", {})  # beside the first DOF's filters (frozen dataclass)
+    key = tuple(id(f) for f in filters)
+    if key not in cache:
+        designs = [f.steady_state("inverse") for f in filters]
+        taps = max(len(b) for b, _, _ in designs)
+        bank = np.zeros((3, len(filters), taps))
+        for i, (b, a, zi) in enumerate(designs):
+            bank[0, i, : len(b)], bank[1, i, : len(a)], bank[2, i, : len(zi)] = b, a, zi
+        cache.clear()
+        cache[key] = bank[0], bank[1], bank[2, :, : taps - 1]
+    return cache[key]
 
 
 def error_rows(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
@@ -191,13 +215,22 @@ class QLILC(LearningLaw):
             self.design(trial.dt)
         assert self.filters is not None
         ref, cmd = trial["ref_pose"], trial["cmd_pose"]
-        # per DOF in rows: the filters run along the time axis; H and Q are the same for every DOF
-        error, offset = error_rows(ref, trial["pose"]), error_rows(cmd, ref)
-        b, a, zi = self.filters[0].steady_state("high_pass")  # (1 - H) e, H in steady state for e[0]
-        error -= kernels.lfilter(b, a, error, zi[None, :] * error[:, :1])
-        raw = offset + apply_inverses(self.filters, error)
-        # Q forwards and backwards: scipy's filtfilt (odd padding of 3 * max(len(a), len(b)) = 6 samples)
-        new = kernels.zero_phase([self.filters[0].steady_state("low_pass")], raw, min(6, raw.shape[1] - 1)).T
+        padlen = min(6, len(ref) - 1)  # scipy's filtfilt: odd padding of 3 * max(len(a), len(b)) samples
+        complement = self.filters[0].steady_state("complement")  # (1 - H) e, in steady state for e[0]
+        low_pass = self.filters[0].steady_state("low_pass")  # H and Q are the same for every DOF
+        fast = kernels.pose_errors(ref, trial["pose"], cmd)
+        if fast is not None:  # the lines below, compiled
+            new = kernels.ql_correction(
+                *fast, complement, inverse_bank(self.filters), [f.lead for f in self.filters], low_pass, padlen
+            )
+        if fast is None or new is None:
+            # per DOF in rows: the filters run along the time axis
+            error, offset = error_rows(ref, trial["pose"]), error_rows(cmd, ref)
+            error = kernels.lfilter(complement[0], complement[1], error, complement[2] * error[:, :1], out=error)
+            raw = apply_inverses(self.filters, error)
+            raw += offset
+            new = np.empty(raw.shape[::-1])
+            kernels.zero_phase(kernels.cascade([low_pass]), raw, padlen, out=new.T)  # Q forwards and backwards
         reference, step, _ = offset_reference(trial.t, ref, new, trial["cmd_wrench"], against=cmd)
         if self._margins is None:
             self._margins = self.criterion()
