@@ -216,6 +216,46 @@ def irlc_step(
     return step, float(integral)
 
 
+StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, float]
+
+
+def riccati_bank(models: list[StateSpace], we: float, wr: float, samples: int) -> dict[str, np.ndarray] | None:
+    """Norm-optimal ILC's Riccati feedback for models (A, B, C, D) of one order, stacked for :func:`riccati_solve`.
+
+    ``wr`` = wu + wd. The feedback K_k and 1 / H_k depend on the models, the weights and the
+    trial length only. None without the kernels or for models of different orders (or above 8).
+    See ``riccati_gains`` in ``src/ilckit/_native/kernels.hpp``.
+    """
+    module = _module()
+    orders = {len(b) for _, b, _, _ in models}
+    if module is None or len(orders) != 1 or not 1 <= orders.pop() <= 8:
+        return None
+    n = len(models[0][1])
+    bank = {
+        "A": np.ascontiguousarray([a for a, _, _, _ in models], dtype=float),
+        "B": np.ascontiguousarray([b for _, b, _, _ in models], dtype=float),
+        "C": np.ascontiguousarray([c for _, _, c, _ in models], dtype=float),
+        "D": np.array([d for _, _, _, d in models], dtype=float),
+        "K": np.empty((len(models), samples, n)),
+        "hinv": np.empty((len(models), samples)),
+    }
+    for i in range(len(models)):
+        args = (bank["A"][i], bank["B"][i], bank["C"][i], float(bank["D"][i]), we, wr)
+        module.riccati_gains(*args, bank["K"][i], bank["hinv"][i])  # type: ignore[attr-defined]
+    return bank
+
+
+def riccati_solve(bank: dict[str, np.ndarray], we: float, wu: float, r: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The changes du (N, m) minimizing we ||r - G du||^2 + wu ||u + du||^2 + wd ||du||^2 per column.
+
+    ``bank`` from :func:`riccati_bank` (with the same weights); ``r`` and ``u`` (N, m), any strides.
+    """
+    du = np.empty(r.shape)
+    b = bank
+    _module().riccati_solve(b["A"], b["B"], b["C"], b["D"], b["K"], b["hinv"], we, wu, r, u, du)  # type: ignore[union-attr]
+    return du
+
+
 def abs_max_columns(values: np.ndarray) -> np.ndarray:
     """The largest |x| in every column of a 2-D array, (m,)."""
     module = _module()

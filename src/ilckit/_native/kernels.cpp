@@ -421,6 +421,101 @@ void ql_correction(double* error, const double* offset, long m, long n, const do
   zero_phase(1, low_pass, low_pass + 2, low_pass + 4, 1, 1, 2, View{raw, m, n, n, 1}, padlen, out);
 }
 
+void riccati_gains(const double* A, const double* B, const double* C, double D, long n, double we, double wr, long N,
+                   double* K, double* hinv) {
+  // P_N = 0; H = R + B'PB, G = S' + B'PA, K = G / H, P <- Q + A'PA - G'G / H
+  constexpr long kMax = 8;
+  double P[kMax][kMax] = {}, PA[kMax][kMax], PB[kMax], G[kMax], next[kMax][kMax];
+  const double R = we * D * D + wr;
+  for (long k = N - 1; k >= 0; --k) {
+    for (long i = 0; i < n; ++i) {
+      PB[i] = 0.0;
+      for (long j = 0; j < n; ++j) PB[i] += P[i][j] * B[j];
+      for (long j = 0; j < n; ++j) {
+        PA[i][j] = 0.0;
+        for (long l = 0; l < n; ++l) PA[i][j] += P[i][l] * A[l * n + j];
+      }
+    }
+    double H = R;
+    for (long i = 0; i < n; ++i) H += B[i] * PB[i];
+    for (long j = 0; j < n; ++j) {
+      G[j] = we * C[j] * D;  // S' = we D C
+      for (long i = 0; i < n; ++i) G[j] += B[i] * PA[i][j];
+    }
+    hinv[k] = 1.0 / H;
+    for (long j = 0; j < n; ++j) K[k * n + j] = G[j] / H;
+    for (long i = 0; i < n; ++i)
+      for (long j = 0; j < n; ++j) {
+        double v = we * C[i] * C[j] - G[i] * G[j] / H;  // Q - G'G / H
+        for (long l = 0; l < n; ++l) v += A[l * n + i] * PA[l][j];  // + A'PA
+        next[i][j] = v;
+      }
+    for (long i = 0; i < n; ++i)
+      for (long j = 0; j < n; ++j) P[i][j] = 0.5 * (next[i][j] + next[j][i]);  // symmetric to rounding
+  }
+}
+
+namespace {
+
+// riccati_solve for m models of order kN (kN = 0: n at run time) side by side: each model's
+// recursion is a chain of dependent operations, and the processor overlaps the m chains.
+template <long kN>
+void riccati_many(long m, long n_run, const double* A, const double* B, const double* C, const double* D,
+                  const double* K, const double* hinv, double we, double wu, View r, View u, OutView du) {
+  constexpr long kMaxModels = 8, kMax = kN > 0 ? kN : 8;
+  const long n = kN > 0 ? kN : n_run, N = r.rows;
+  double* g = scratch(0, static_cast<size_t>(N * m));
+  for (long m0 = 0; m0 < m; m0 += kMaxModels) {
+    const long mm = std::min(kMaxModels, m - m0);
+    // backwards: g_k = rho_k + B'p_{k+1}, p_k = q_k + A'p_{k+1} - K_k' g_k; q = -we r C', rho = -we r D + wu u
+    double p[kMaxModels][kMax] = {}, next[kMax];
+    for (long k = N - 1; k >= 0; --k)
+      for (long j = 0; j < mm; ++j) {
+        const long d = m0 + j;
+        const double *a = A + d * n * n, *b = B + d * n, *c = C + d * n, *kk = K + (d * N + k) * n;
+        const double rk = r(k, d);
+        double gk = -we * rk * D[d] + wu * u(k, d);
+        for (long i = 0; i < n; ++i) gk += b[i] * p[j][i];
+        for (long l = 0; l < n; ++l) {
+          double v = -we * rk * c[l] - kk[l] * gk;
+          for (long i = 0; i < n; ++i) v += a[i * n + l] * p[j][i];
+          next[l] = v;
+        }
+        for (long l = 0; l < n; ++l) p[j][l] = next[l];
+        g[d * N + k] = gk;
+      }
+    // forwards from x_0 = 0: v_k = -(K_k x_k + g_k / H_k), x_{k+1} = A x_k + B v_k
+    double x[kMaxModels][kMax] = {};
+    for (long k = 0; k < N; ++k)
+      for (long j = 0; j < mm; ++j) {
+        const long d = m0 + j;
+        const double *a = A + d * n * n, *b = B + d * n, *kk = K + (d * N + k) * n;
+        double v = g[d * N + k] * hinv[d * N + k];
+        for (long l = 0; l < n; ++l) v += kk[l] * x[j][l];
+        v = -v;
+        du(k, d) = v;
+        for (long i = 0; i < n; ++i) {
+          double xi = b[i] * v;
+          for (long l = 0; l < n; ++l) xi += a[i * n + l] * x[j][l];
+          next[i] = xi;
+        }
+        for (long i = 0; i < n; ++i) x[j][i] = next[i];
+      }
+  }
+}
+
+}  // namespace
+
+void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
+                   const double* K, const double* hinv, double we, double wu, View r, View u, OutView du) {
+  if (n == 2)
+    riccati_many<2>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
+  else if (n == 1)
+    riccati_many<1>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
+  else
+    riccati_many<0>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
+}
+
 void abs_max_columns(View x, double* out) {
   for (long j = 0; j < x.cols; ++j) {  // column by column: the running maximum stays in a register
     double best = 0.0;

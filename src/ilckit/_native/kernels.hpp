@@ -65,6 +65,18 @@ void ql_correction(double* error, const double* offset, long m, long n, const do
                    const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
                    const long* leads, const double* low_pass, long padlen, OutView out);
 
+// Norm-optimal ILC as a finite-horizon LQ problem (the lifted normal equations solved exactly):
+// du minimizes sum_k we (y_k - r_k)^2 + wu (u_k + du_k)^2 + wd du_k^2 with y = G du from a zero
+// state, G(z) = C (zI - A)^-1 B + D of order n <= 8 (A row-major n x n).
+// riccati_gains: the feedback K (N x n) and 1 / H (N) of the backward Riccati recursion (wr = wu + wd);
+// they depend on the model, the weights and N only.
+void riccati_gains(const double* A, const double* B, const double* C, double D, long n, double we, double wr, long N,
+                   double* K, double* hinv);
+// riccati_solve: du (N, m) for the targets r (N, m) and the inputs u (N, m) of m models of one
+// order n, stacked: A (m, n, n), B, C (m, n), D (m), K (m, N, n), hinv (m, N).
+void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
+                   const double* K, const double* hinv, double we, double wu, View r, View u, OutView du);
+
 // max |x| of every column of x (N, m) into out (m,).
 void abs_max_columns(View x, double* out);
 

@@ -380,6 +380,50 @@ void bind_kernels(nb::module_& m) {
       nb::arg("error").noconvert(), nb::arg("offset"), nb::arg("complement"), nb::arg("inverse_b"),
       nb::arg("inverse_a"), nb::arg("inverse_zi"), nb::arg("leads"), nb::arg("low_pass"), nb::arg("padlen"),
       nb::arg("out").noconvert(), "ql_correction(...): the Q/L law's new offsets (see kernels.hpp).");
+  auto state_space = [](const Any2& A, const Vec& B, const Vec& C) {
+    const long n = static_cast<long>(B.size());
+    if (n < 1 || n > 8 || A.shape(0) != static_cast<size_t>(n) || A.shape(1) != static_cast<size_t>(n) ||
+        C.size() != static_cast<size_t>(n) || A.stride(1) != 1 || A.stride(0) != n)
+      throw nb::value_error("riccati: A (n, n) C-contiguous, B and C (n,), 1 <= n <= 8");
+    return n;
+  };
+  m.def(
+      "riccati_gains",
+      [state_space](Any2 A, Vec B, Vec C, double D, double we, double wr, Out2 K, OutVec hinv) {
+        const long n = state_space(A, B, C), N = static_cast<long>(hinv.size());
+        if (K.shape(0) != static_cast<size_t>(N) || K.shape(1) != static_cast<size_t>(n) || K.stride(1) != 1 ||
+            K.stride(0) != n)
+          throw nb::value_error("riccati_gains: K (N, n) C-contiguous");
+        if (!(we > 0) || !(wr > 0)) throw nb::value_error("riccati_gains: we > 0 and wu + wd > 0");
+        nb::gil_scoped_release release;
+        ilc::kernels::riccati_gains(A.data(), B.data(), C.data(), D, n, we, wr, N, K.data(), hinv.data());
+      },
+      nb::arg("A"), nb::arg("B"), nb::arg("C"), nb::arg("D"), nb::arg("we"), nb::arg("wr"), nb::arg("K").noconvert(),
+      nb::arg("hinv").noconvert(), "riccati_gains(A, B, C, D, we, wu + wd, K (N, n), hinv (N,)): see kernels.hpp.");
+  m.def(
+      "riccati_solve",
+      [](nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> A, Any2 B, Any2 C, Vec D,
+         nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> K, Any2 hinv, double we, double wu,
+         Any2 r, Any2 u, Out2 du) {
+        const long m = static_cast<long>(A.shape(0)), n = static_cast<long>(A.shape(1)), N = static_cast<long>(r.shape(0));
+        auto contiguous = [](const Any2& a, long rows, long cols) {
+          return a.shape(0) == static_cast<size_t>(rows) && a.shape(1) == static_cast<size_t>(cols) && a.stride(1) == 1 &&
+                 a.stride(0) == cols;
+        };
+        if (n < 1 || n > 8 || A.shape(2) != static_cast<size_t>(n) || !contiguous(B, m, n) || !contiguous(C, m, n) ||
+            D.size() != static_cast<size_t>(m) || K.shape(0) != static_cast<size_t>(m) ||
+            K.shape(1) != static_cast<size_t>(N) || K.shape(2) != static_cast<size_t>(n) || !contiguous(hinv, m, N))
+          throw nb::value_error("riccati_solve: A (m, n, n), B, C (m, n), D (m,), K (m, N, n), hinv (m, N); n <= 8");
+        auto rv = view(r, m, "r", N);
+        auto uv = view(u, m, "u", N);
+        auto dv = out_view(du, N, m, "du");
+        nb::gil_scoped_release release;
+        ilc::kernels::riccati_solve(m, n, A.data(), B.data(), C.data(), D.data(), K.data(), hinv.data(), we, wu, rv, uv,
+                                    dv);
+      },
+      nb::arg("A"), nb::arg("B"), nb::arg("C"), nb::arg("D"), nb::arg("K"), nb::arg("hinv"), nb::arg("we"),
+      nb::arg("wu"), nb::arg("r"), nb::arg("u"), nb::arg("du").noconvert(),
+      "riccati_solve(A, B, C, D, K, hinv, we, wu, r (N, m), u (N, m), du (N, m)): norm-optimal ILC (kernels.hpp).");
   m.def(
       "abs_max_columns",
       [](Any2 x, OutVec out) {

@@ -24,12 +24,12 @@ import numpy as np
 from scipy import fft, signal
 from scipy.sparse.linalg import LinearOperator, cg
 
+from ilckit import kernels
 from ilckit.analysis.identify import identify_cartesian
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import offset_poses
-from ilckit.learning.base import Correction, LearningLaw, reference_through, require_arrays
-from ilckit.references import CartesianReference, JointReference
+from ilckit.learning.base import Correction, LearningLaw, offset_reference, require_arrays
+from ilckit.references import JointReference
 from ilckit.trial import Trial
 
 TARGETS = ("reference", "offset", "feedforward")
@@ -38,36 +38,44 @@ PRECONDITION_ABOVE = 10.0
 
 
 def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
-    """(u, e, s) for the chosen input of a trial."""
+    """(u, e, s) for the chosen input of a trial; (N, dof) arrays, the Cartesian ones as views of rows per DOF."""
     if target == "reference":
         require_arrays(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), "ilc baseline")
-        return (
-            pose_error_series(trial["cmd_pose"], trial["ref_pose"]),
-            pose_error_series(trial["ref_pose"], trial["pose"]),
-            1.0,
-        )
+        ref, cmd = trial["ref_pose"], trial["cmd_pose"]
+        fast = kernels.pose_errors(ref, trial["pose"], cmd)  # (6, N) rows: numpy's loops then run along time
+        if fast is not None:
+            return fast[1].T, fast[0].T, 1.0
+        return pose_error_series(cmd, ref), pose_error_series(ref, trial["pose"]), 1.0
     require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
     u = trial["r"] if target == "offset" else trial["u_ilc"]
-    return np.array(u), trial["q_des"] - trial["q"], -1.0
+    return u, trial["q_des"] - trial["q"], -1.0
 
 
 def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray, info: dict[str, object]) -> Correction:
     if target == "reference":
-        poses = offset_poses(trial["ref_pose"], u_new)
-        reference: CartesianReference | JointReference = reference_through(trial.t, poses, trial["cmd_wrench"])
-        step = pose_error_series(poses, trial["cmd_pose"])
-        return Correction(reference=reference, step=step, kind="reference", info=info)
+        reference, step, _ = offset_reference(
+            trial.t, trial["ref_pose"], u_new, trial["cmd_wrench"], against=trial["cmd_pose"]
+        )
+        return Correction(reference=reference, step=step, kind="reference", info=info)  # type: ignore[arg-type]
+    u_new.setflags(write=False)  # the reference's own: it keeps it without a copy
     offset = u_new if target == "offset" else trial["r"]
     feedforward = u_new if target == "feedforward" else trial["u_ilc"]
-    reference = JointReference(
+    joint = JointReference(
         t=trial.t, q=trial["q_des"], qd=trial["qd_des"], qdd=trial["qdd_des"], offset=offset, feedforward=feedforward
     )
-    return Correction(reference=reference, step=u_new - u_old, kind=target, info=info)
+    return Correction(reference=joint, step=u_new - u_old, kind=target, info=info)
 
 
 def _advance(values: np.ndarray, lead: int) -> np.ndarray:
-    """values(k + lead); the last ``lead`` samples, with nothing measured ahead, hold the last one."""
-    return np.vstack([values[lead:], np.repeat(values[-1:], lead, axis=0)]) if lead else values
+    """values(k + lead), in ``values``' memory layout.
+
+    The last ``lead`` samples, with nothing measured ahead of them, hold the last one.
+    """
+    if not lead:
+        return values
+    out = np.empty_like(values)
+    out[:-lead], out[-lead:] = values[lead:], values[-1]
+    return out
 
 
 def _gains(name: str, value: object, n: int) -> np.ndarray:
@@ -139,6 +147,23 @@ class PDTypeILC(PTypeILC):
         return _correction(trial, self.target, u_new, u, {})
 
 
+def state_space(model: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(A, B, C, D) of a discrete (b, a) in powers of z^-1, controllable canonical form.
+
+    G(z) = D + C (zI - A)^-1 B with A's first row -a[1:] / a[0], ones below the diagonal,
+    B = e_1, C = (b[1:] - D a[1:]) / a[0] and D = b[0] / a[0]. At least one state (a constant
+    gain gets a zero one).
+    """
+    b, a = (np.atleast_1d(np.asarray(x, dtype=float)) for x in model)
+    n = max(len(a), len(b), 2) - 1
+    b, a = np.concatenate([b, np.zeros(n + 1 - len(b))]) / a[0], np.concatenate([a, np.zeros(n + 1 - len(a))]) / a[0]
+    d = float(b[0])
+    matrix = np.zeros((n, n))
+    matrix[0] = -a[1:]
+    matrix[1:, :-1] = np.eye(n - 1)
+    return matrix, np.eye(n)[0], b[1:] - d * a[1:], d
+
+
 def zoh_model(transfer: tuple[np.ndarray, np.ndarray], dt: float) -> tuple[np.ndarray, np.ndarray]:
     """ZOH discretization of a continuous (num, den) as (b, a) in powers of z^-1."""
     b, a, _ = signal.cont2discrete(transfer, dt, method="zoh")
@@ -190,6 +215,7 @@ class NormOptimalILC(LearningLaw):
         self.we, self.wu, self.wd = float(weight_error), float(weight_input), float(weight_change)
         self.target, self.tol = target, tol
         self._spectra: dict[tuple[bytes, bytes, int, float, float], tuple[int, np.ndarray] | None] = {}
+        self._gains: dict[tuple[object, ...], dict[str, np.ndarray] | None] = {}  # the Riccati feedback
 
     def settings(self) -> dict[str, object]:
         """The law's parameters, JSON-ready."""
@@ -249,6 +275,10 @@ class NormOptimalILC(LearningLaw):
         samples = len(u)
         du = np.empty_like(u)
         iterations = []
+        bank = self._riccati(samples) if kernels.compiled() else None
+        if bank is not None:  # the exact solution, compiled (see _riccati)
+            du = kernels.riccati_solve(bank, self.we, self.wu, s * e, u)
+            return _correction(trial, self.target, u + du, u, {"solver": "riccati"})
         for i, model in enumerate(self.models):
 
             def matvec(x: np.ndarray, model: tuple[np.ndarray, np.ndarray] = model) -> np.ndarray:
@@ -268,4 +298,21 @@ class NormOptimalILC(LearningLaw):
                 raise ConfigError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
             du[:, i] = solution
             iterations.append(count[0])
-        return _correction(trial, self.target, u + du, u, {"cg_iterations": iterations})
+        return _correction(trial, self.target, u + du, u, {"solver": "cg", "cg_iterations": iterations})
+
+    def _riccati(self, samples: int) -> dict[str, np.ndarray] | None:
+        """The Riccati feedback of every DOF's model for this trial length (None if the orders differ).
+
+        The lifted problem is a finite-horizon LQ problem for the plant's state-space model from a
+        zero state: a backward Riccati recursion gives the feedback K_k (it depends on the models,
+        the weights and N only, so it is computed once), a backward pass the feedforward of this
+        trial and a forward pass du (:func:`ilckit.kernels.riccati_solve`). The result is the exact
+        solution of the normal equations (tested against the dense solve), which the conjugate
+        gradients of the reference path reach to their tolerance.
+        """
+        assert self.models is not None
+        key = (tuple(b.tobytes() + b"/" + a.tobytes() for b, a in self.models), samples, self.we, self.wu, self.wd)
+        if key not in self._gains:
+            realizations = [state_space(model) for model in self.models]
+            self._gains = {key: kernels.riccati_bank(realizations, self.we, self.wu + self.wd, samples)}
+        return self._gains[key]
