@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import linalg, signal
 
+from ilckit import kernels
 from ilckit.errors import ConfigError
 from ilckit.learning import baselines
 from ilckit.learning.baselines import NormOptimalILC, PDTypeILC, PTypeILC
@@ -118,12 +119,16 @@ def test_norm_optimal_preconditioning_cuts_iterations_not_accuracy(monkeypatch) 
     trial = linear_trial(PLANTS, np.zeros_like(desired), desired, t)
     law = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
     assert all(law.preconditioner(m, samples) is not None for m in law.models)
-    fast = law.update(trial)
-    monkeypatch.setattr(baselines, "PRECONDITION_ABOVE", np.inf)
-    plain = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
-    slow = plain.update(trial)
+    exact = law.update(trial)  # compiled: the Riccati solution
+    assert exact.info["solver"] == ("riccati" if kernels.compiled() else "cg")
+    with kernels.reference():  # the reference path: conjugate gradients
+        fast = law.update(trial)
+        monkeypatch.setattr(baselines, "PRECONDITION_ABOVE", np.inf)
+        plain = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
+        slow = plain.update(trial)
     assert sum(fast.info["cg_iterations"]) * 4 < sum(slow.info["cg_iterations"])
     np.testing.assert_allclose(fast.step, slow.step, atol=1e-8 * np.abs(slow.step).max())
+    np.testing.assert_allclose(exact.step, slow.step, atol=1e-8 * np.abs(slow.step).max())
     # joint feedforward models (|G| ~ 1 / kp): the diagonal is flat and plain gradients converge at once
     joint = NormOptimalILC([(np.array([0.0, 5e-7, 5e-7]), np.array([1.0, -1.9, 0.9025]))], target="feedforward")
     assert joint.preconditioner(joint.models[0], samples) is None

@@ -216,6 +216,21 @@ def irlc_step(
     return step, float(integral)
 
 
+def pd_update(
+    u: np.ndarray, e: np.ndarray, sign: float, gp: np.ndarray, gd: np.ndarray, dt: float, lead: int
+) -> np.ndarray | None:
+    """P/PD-type ILC's new input u + sign (gp e + gd e_dot)(k + lead), (N, dof), from (N, dof) u and e (any strides).
+
+    e_dot is ``np.gradient(e, dt, axis=0)``; the last ``lead`` samples hold. None without the kernels.
+    """
+    module = _module()
+    if module is None:
+        return None
+    out = np.empty(u.shape)
+    module.pd_update(u.T, e.T, sign, gp, gd, dt, lead, out.T)  # type: ignore[attr-defined]
+    return out
+
+
 StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, float]
 
 

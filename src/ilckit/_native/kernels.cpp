@@ -457,63 +457,107 @@ void riccati_gains(const double* A, const double* B, const double* C, double D, 
 
 namespace {
 
-// riccati_solve for m models of order kN (kN = 0: n at run time) side by side: each model's
-// recursion is a chain of dependent operations, and the processor overlaps the m chains.
-template <long kN>
-void riccati_many(long m, long n_run, const double* A, const double* B, const double* C, const double* D,
-                  const double* K, const double* hinv, double we, double wu, View r, View u, OutView du) {
-  constexpr long kMaxModels = 8, kMax = kN > 0 ? kN : 8;
-  const long n = kN > 0 ? kN : n_run, N = r.rows;
-  double* g = scratch(0, static_cast<size_t>(N * m));
-  for (long m0 = 0; m0 < m; m0 += kMaxModels) {
-    const long mm = std::min(kMaxModels, m - m0);
-    // backwards: g_k = rho_k + B'p_{k+1}, p_k = q_k + A'p_{k+1} - K_k' g_k; q = -we r C', rho = -we r D + wu u
-    double p[kMaxModels][kMax] = {}, next[kMax];
-    for (long k = N - 1; k >= 0; --k)
-      for (long j = 0; j < mm; ++j) {
-        const long d = m0 + j;
-        const double *a = A + d * n * n, *b = B + d * n, *c = C + d * n, *kk = K + (d * N + k) * n;
-        const double rk = r(k, d);
-        double gk = -we * rk * D[d] + wu * u(k, d);
-        for (long i = 0; i < n; ++i) gk += b[i] * p[j][i];
-        for (long l = 0; l < n; ++l) {
-          double v = -we * rk * c[l] - kk[l] * gk;
-          for (long i = 0; i < n; ++i) v += a[i * n + l] * p[j][i];
-          next[l] = v;
-        }
-        for (long l = 0; l < n; ++l) p[j][l] = next[l];
-        g[d * N + k] = gk;
-      }
-    // forwards from x_0 = 0: v_k = -(K_k x_k + g_k / H_k), x_{k+1} = A x_k + B v_k
-    double x[kMaxModels][kMax] = {};
-    for (long k = 0; k < N; ++k)
-      for (long j = 0; j < mm; ++j) {
-        const long d = m0 + j;
-        const double *a = A + d * n * n, *b = B + d * n, *kk = K + (d * N + k) * n;
-        double v = g[d * N + k] * hinv[d * N + k];
-        for (long l = 0; l < n; ++l) v += kk[l] * x[j][l];
-        v = -v;
-        du(k, d) = v;
-        for (long i = 0; i < n; ++i) {
-          double xi = b[i] * v;
-          for (long l = 0; l < n; ++l) xi += a[i * n + l] * x[j][l];
-          next[i] = xi;
-        }
-        for (long i = 0; i < n; ++i) x[j][i] = next[i];
-      }
+// riccati_solve for models of order kN, two per V2 (models m0 + 2p and m0 + 2p + 1, an odd one
+// out paired with itself), kPairs pairs side by side: each model's recursion is a chain of
+// dependent operations, and the processor overlaps the chains.
+template <long kN, long kPairs>
+void riccati_pairs(long m0, long count, const double* A, const double* B, const double* C, const double* D,
+                   const double* K, const double* hinv, double we, double wu, const View& r, const View& u,
+                   const OutView& du, double* g) {
+  const long N = r.rows;
+  long d[kPairs][2];
+  V2 a[kPairs][kN][kN], b[kPairs][kN], c[kPairs][kN], dd[kPairs], p[kPairs][kN], x[kPairs][kN];
+  for (long q = 0; q < kPairs; ++q) {
+    d[q][0] = m0 + std::min(2 * q, count - 1), d[q][1] = m0 + std::min(2 * q + 1, count - 1);
+    const long d0 = d[q][0], d1 = d[q][1];
+    for (long i = 0; i < kN; ++i) {
+      b[q][i] = V2{B[d0 * kN + i], B[d1 * kN + i]}, c[q][i] = V2{C[d0 * kN + i], C[d1 * kN + i]};
+      p[q][i] = splat(0.0), x[q][i] = splat(0.0);
+      for (long l = 0; l < kN; ++l) a[q][i][l] = V2{A[(d0 * kN + i) * kN + l], A[(d1 * kN + i) * kN + l]};
+    }
+    dd[q] = V2{D[d0], D[d1]};
   }
+  const V2 mwe = splat(-we), vwu = splat(wu);
+  // backwards: g_k = rho_k + B'p_{k+1}, p_k = q_k + A'p_{k+1} - K_k' g_k; q = -we r C', rho = -we r D + wu u
+  for (long k = N - 1; k >= 0; --k)
+#pragma GCC unroll 4
+    for (long q = 0; q < kPairs; ++q) {
+      const long d0 = d[q][0], d1 = d[q][1];
+      const V2 rk{r(k, d0), r(k, d1)}, uk{u(k, d0), u(k, d1)};
+      V2 gk = mwe * rk * dd[q] + vwu * uk;
+      for (long i = 0; i < kN; ++i) gk += b[q][i] * p[q][i];
+      V2 next[kN];
+      for (long l = 0; l < kN; ++l) {
+        V2 v = mwe * rk * c[q][l] - V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * gk;
+        for (long i = 0; i < kN; ++i) v += a[q][i][l] * p[q][i];
+        next[l] = v;
+      }
+      for (long l = 0; l < kN; ++l) p[q][l] = next[l];
+      g[d0 * N + k] = gk[0], g[d1 * N + k] = gk[1];
+    }
+  // forwards from x_0 = 0: v_k = -(K_k x_k + g_k / H_k), x_{k+1} = A x_k + B v_k
+  for (long k = 0; k < N; ++k)
+#pragma GCC unroll 4
+    for (long q = 0; q < kPairs; ++q) {
+      const long d0 = d[q][0], d1 = d[q][1];
+      V2 v = V2{g[d0 * N + k], g[d1 * N + k]} * V2{hinv[d0 * N + k], hinv[d1 * N + k]};
+      for (long l = 0; l < kN; ++l) v += V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * x[q][l];
+      v = -v;
+      du(k, d0) = v[0], du(k, d1) = v[1];
+      V2 next[kN];
+      for (long i = 0; i < kN; ++i) {
+        V2 xi = b[q][i] * v;
+        for (long l = 0; l < kN; ++l) xi += a[q][i][l] * x[q][l];
+        next[i] = xi;
+      }
+      for (long i = 0; i < kN; ++i) x[q][i] = next[i];
+    }
+}
+
+template <long kN>
+void riccati_many(long m, const double* A, const double* B, const double* C, const double* D, const double* K,
+                  const double* hinv, double we, double wu, const View& r, const View& u, const OutView& du) {
+  double* g = scratch(0, static_cast<size_t>(r.rows * m));
+  for (long m0 = 0; m0 < m; m0 += 6) {  // up to 3 pairs of models at once
+    const long count = std::min(6L, m - m0), pairs = (count + 1) / 2;
+    if (pairs == 3)
+      riccati_pairs<kN, 3>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+    else if (pairs == 2)
+      riccati_pairs<kN, 2>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+    else
+      riccati_pairs<kN, 1>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+  }
+}
+
+using RiccatiMany = void (*)(long, const double*, const double*, const double*, const double*, const double*,
+                             const double*, double, double, const View&, const View&, const OutView&);
+
+template <long... kOrders>
+RiccatiMany riccati_order(long n, std::integer_sequence<long, kOrders...>) {
+  static constexpr RiccatiMany table[] = {&riccati_many<kOrders + 1>...};
+  return table[n - 1];
 }
 
 }  // namespace
 
 void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
                    const double* K, const double* hinv, double we, double wu, View r, View u, OutView du) {
-  if (n == 2)
-    riccati_many<2>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
-  else if (n == 1)
-    riccati_many<1>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
-  else
-    riccati_many<0>(m, n, A, B, C, D, K, hinv, we, wu, r, u, du);
+  riccati_order(n, std::make_integer_sequence<long, 8>{})(m, A, B, C, D, K, hinv, we, wu, r, u, du);
+}
+
+void pd_update(View u, View e, double sign, const double* gp, const double* gd, double dt, long lead, OutView out) {
+  const long m = u.rows, n = u.cols;
+  for (long r = 0; r < m; ++r) {
+    // u + s (gp e + gd e_dot)(k + lead), e_dot by np.gradient (central, one-sided at the ends)
+    const double p = gp[r], d = gd[r];
+    auto value = [&](long k) {
+      double rate = 0.0;
+      if (n > 1) rate = k == 0 ? (e(r, 1) - e(r, 0)) / dt : k == n - 1 ? (e(r, n - 1) - e(r, n - 2)) / dt
+                                                                      : (e(r, k + 1) - e(r, k - 1)) / (2.0 * dt);
+      return p * e(r, k) + d * rate;
+    };
+    for (long k = 0; k < n; ++k) out(r, k) = u(r, k) + sign * value(std::min(k + lead, n - 1));
+  }
 }
 
 void abs_max_columns(View x, double* out) {

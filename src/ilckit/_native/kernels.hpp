@@ -77,6 +77,10 @@ void riccati_gains(const double* A, const double* B, const double* C, double D, 
 void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
                    const double* K, const double* hinv, double we, double wu, View r, View u, OutView du);
 
+// P- and PD-type ILC per row r of u, e (m, N): out = u + sign (gp e + gd e_dot)(k + lead), e_dot
+// by np.gradient with sample period dt, the last `lead` samples holding (gd = 0: P-type).
+void pd_update(View u, View e, double sign, const double* gp, const double* gd, double dt, long lead, OutView out);
+
 // max |x| of every column of x (N, m) into out (m,).
 void abs_max_columns(View x, double* out);
 

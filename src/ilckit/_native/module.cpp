@@ -425,6 +425,19 @@ void bind_kernels(nb::module_& m) {
       nb::arg("wu"), nb::arg("r"), nb::arg("u"), nb::arg("du").noconvert(),
       "riccati_solve(A, B, C, D, K, hinv, we, wu, r (N, m), u (N, m), du (N, m)): norm-optimal ILC (kernels.hpp).");
   m.def(
+      "pd_update",
+      [](Any2 u, Any2 e, double sign, Vec gp, Vec gd, double dt, long lead, Out2 out) {
+        auto uv = view(u, -1, "u");
+        auto ev = view(e, uv.cols, "e", uv.rows);
+        auto o = out_view(out, uv.rows, uv.cols, "out");
+        if (lead < 0 || !(dt > 0)) throw nb::value_error("pd_update: lead >= 0 and dt > 0");
+        const double *p = vec(gp, uv.rows, "gp"), *d = vec(gd, uv.rows, "gd");
+        nb::gil_scoped_release release;
+        ilc::kernels::pd_update(uv, ev, sign, p, d, dt, lead, o);
+      },
+      nb::arg("u"), nb::arg("e"), nb::arg("sign"), nb::arg("gp"), nb::arg("gd"), nb::arg("dt"), nb::arg("lead"),
+      nb::arg("out").noconvert(), "pd_update(u (m, N), e (m, N), sign, gp, gd, dt, lead, out (m, N)): P/PD-type ILC.");
+  m.def(
       "abs_max_columns",
       [](Any2 x, OutVec out) {
         auto xv = view(x, -1, "x");

@@ -111,7 +111,9 @@ class PTypeILC(LearningLaw):
         """One P-type step."""
         u, e, s = _inputs(trial, self.target)
         gp = _gains("gain", self.gain, u.shape[1])
-        u_new = u + s * gp * _advance(e, self.lead)
+        u_new = kernels.pd_update(u, e, s, gp, np.zeros_like(gp), trial.dt, self.lead)  # the line below, compiled
+        if u_new is None:
+            u_new = u + s * gp * _advance(e, self.lead)
         return _correction(trial, self.target, u_new, u, {})
 
 
@@ -142,8 +144,10 @@ class PDTypeILC(PTypeILC):
         u, e, s = _inputs(trial, self.target)
         n = u.shape[1]
         gp, gd = _gains("gain", self.gain, n), _gains("derivative_gain", self.derivative_gain, n)
-        rate = np.gradient(e, trial.dt, axis=0)
-        u_new = u + s * _advance(gp * e + gd * rate, self.lead)
+        u_new = kernels.pd_update(u, e, s, gp, gd, trial.dt, self.lead)  # the lines below, compiled
+        if u_new is None:
+            rate = np.gradient(e, trial.dt, axis=0)
+            u_new = u + s * _advance(gp * e + gd * rate, self.lead)
         return _correction(trial, self.target, u_new, u, {})
 
 
