@@ -261,4 +261,3 @@ class JointILC(LearningLaw):
         num = np.array([1.0]) if self.kind == "control" else np.array([self.kd[j], self.kp[j]])
         numd, dend, _ = signal.cont2discrete((num, den), self.dt, method="zoh")
         return np.atleast_1d(np.squeeze(numd)), dend
-

@@ -1,0 +1,287 @@
+"""The compiled learning kernels (ilckit.kernels) against their numpy and scipy references.
+
+Every kernel is compared with the code it replaces (which runs inside ``kernels.reference()``)
+on random inputs that reach its special cases: rotations large enough for the atan, sin and
+cos branches, odd lengths (the last sample of a pair), strided views, and rows of their own
+filters. Every law's update is compared compiled against reference to 1e-9 of its largest
+step, and no law may change the trial it learns from.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+
+import numpy as np
+import pytest
+from scipy import linalg, signal
+
+from ilckit import kernels
+from ilckit.analysis.irlc import index_of_zeta, pose_error_series, zeta
+from ilckit.control import CartesianImpedance
+from ilckit.geometry import offset_poses, quat_to_matrix
+from ilckit.learning import make_law
+from ilckit.learning.baselines import state_space
+from ilckit.model import NominalModel
+from ilckit.references import POINT_TO_POINT_DISPLACEMENT, check_time, point_to_point
+from ilckit.robots import get_robot, typical_mismatch
+from ilckit.runner import run_trial
+from ilckit.scenarios.joint_tracking import JointTracking
+from ilckit.sim.plant import Plant
+
+#: Rounding: the kernels evaluate the same formulas in another order (series instead of atan,
+#: sin and cos for small angles, a cascade section by section), so they agree to a few ulps.
+KERNEL_RTOL = 1e-12
+#: A whole law: the same tolerance the compiled closed loop meets against the Python loop.
+LAW_RTOL = 1e-9
+
+
+def random_poses(rng: np.random.Generator, n: int, spread: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of (N, 7) poses whose rotations differ by angles up to about ``spread`` rad (unnormalized quaternions)."""
+    a = rng.normal(size=(n, 7))
+    b = a + spread * rng.normal(size=(n, 7))
+    return a, b
+
+
+def reference_of(function, *args, **kwargs):
+    with kernels.reference():
+        return function(*args, **kwargs)
+
+
+def close(actual: np.ndarray, expected: np.ndarray, rtol: float = KERNEL_RTOL) -> None:
+    expected = np.asarray(expected)
+    np.testing.assert_allclose(actual, expected, rtol=0, atol=rtol * max(np.abs(expected).max(), 1e-300))
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 1000])
+@pytest.mark.parametrize("spread", [1e-4, 0.05, 2.0])  # series only, both branches, mostly atan / sin / cos
+def test_rotation_kernels_match_numpy(n: int, spread: float) -> None:
+    rng = np.random.default_rng(n + int(100 * spread))
+    a, b = random_poses(rng, n, spread)
+    offset = spread * rng.normal(size=(n, 6))
+    close(pose_error_series(a, b), reference_of(pose_error_series, a, b))
+    close(offset_poses(a, offset), reference_of(offset_poses, a, offset))
+    close(quat_to_matrix(a[:, 3:]), reference_of(quat_to_matrix, a[:, 3:]))
+    rows = kernels.pose_error(a, b, rows=True)
+    close(rows.T, reference_of(pose_error_series, a, b))
+    error, moved = kernels.pose_errors(a, b, offset_poses(a, offset))
+    close(error.T, reference_of(pose_error_series, a, b))
+    close(moved.T, reference_of(pose_error_series, offset_poses(a, offset), a))
+
+
+def test_rotation_kernels_take_strided_views_and_half_turns() -> None:
+    rng = np.random.default_rng(3)
+    big = rng.normal(size=(40, 9))
+    a, b = big[::2, 1:8], big[1::2, 2:9]  # neither rows nor columns contiguous
+    close(pose_error_series(a, b), reference_of(pose_error_series, a, b))
+    half_turn = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])  # w = 0: atan(inf) = pi / 2
+    identity = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(pose_error_series(half_turn, identity), [[0, 0, 0, np.pi, 0, 0]], atol=1e-15)
+    np.testing.assert_array_equal(pose_error_series(identity, identity), np.zeros((1, 6)))
+
+
+def test_offset_reference_is_the_moved_poses_their_matrices_and_the_step() -> None:
+    rng = np.random.default_rng(4)
+    base, against = random_poses(rng, 501, 0.02)
+    offset = 0.03 * rng.normal(size=(501, 6))
+    out = kernels.offset_reference(base, offset, against=against, poses=True)
+    moved = reference_of(offset_poses, base, offset)
+    close(out["poses"], moved)
+    close(out["position"], moved[:, :3])
+    close(out["rotation"], reference_of(quat_to_matrix, moved[:, 3:]))
+    close(out["step"], reference_of(pose_error_series, moved, against))
+    assert not any(array.flags.writeable for array in out.values())
+
+
+@pytest.mark.parametrize("rows", [1, 2, 5, 6, 7, 13])
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 5])
+def test_lfilter_is_scipy_per_row(rows: int, order: int) -> None:
+    rng = np.random.default_rng(10 * rows + order)
+    x = rng.normal(size=(rows, 301)).cumsum(axis=1)
+    b = rng.normal(size=(rows, order + 1))
+    a = np.hstack([np.ones((rows, 1)) * 2.0, 0.1 * rng.normal(size=(rows, order))])  # stable, a[0] != 1
+    zi = rng.normal(size=(rows, order))
+    expected = np.stack([signal.lfilter(b[r], a[r], x[r], zi=zi[r])[0] for r in range(rows)])
+    close(kernels.lfilter(b, a, x, zi), expected)
+    shared = np.stack([signal.lfilter(b[0], a[0], r, zi=z)[0] for r, z in zip(x, zi, strict=True)])
+    close(kernels.lfilter(b[0], a[0], x, zi), shared)  # one filter for every row
+    backwards = np.stack([signal.lfilter(b[r], a[r], x[r, ::-1], zi=zi[r])[0][::-1] for r in range(rows)])
+    close(kernels.lfilter(b, a, x, zi, reverse=True), backwards)
+    close(kernels.lfilter(b, a, x, zi, reverse=True, trim=4), backwards[:, 4:-4])
+    out = np.zeros((301, rows))  # written through a transposed view
+    kernels.lfilter(b, a, x, zi, out=out.T)
+    close(out.T, expected)
+
+
+@pytest.mark.parametrize("padlen", [0, 6, 15])
+def test_zero_phase_is_filtfilt_and_sosfiltfilt(padlen: int) -> None:
+    rng = np.random.default_rng(padlen)
+    x = rng.normal(size=(6, 500)).cumsum(axis=1)
+    b, a = signal.butter(1, 0.1)
+    filters = kernels.cascade([(b, a, signal.lfilter_zi(b, a))])
+    expected = signal.filtfilt(b, a, x, padlen=padlen)
+    close(kernels.zero_phase(filters, x, padlen), expected)
+    close(reference_of(kernels.zero_phase, filters, x, padlen), expected)
+    # one 3rd-order Butterworth per row, as second-order sections: sosfiltfilt row by row
+    designs = [signal.butter(3, c, output="sos") for c in (0.02, 0.05, 0.1, 0.02, 0.3, 0.04)]
+    states = [signal.sosfilt_zi(sos) for sos in designs]
+    sections = [
+        (np.array([s[k, :3] for s in designs]), np.array([s[k, 3:] for s in designs]), np.array([z[k] for z in states]))
+        for k in range(2)
+    ]
+    expected = np.stack([signal.sosfiltfilt(sos, row, padlen=padlen) for sos, row in zip(designs, x, strict=True)])
+    close(kernels.zero_phase(kernels.cascade(sections), x, padlen), expected)
+
+
+def test_time_steps_mean_is_numpys_to_the_bit_and_bad_samples_are_found() -> None:
+    rng = np.random.default_rng(5)
+    for n in (2, 3, 8, 9, 127, 128, 129, 1000, 10001, 12347):
+        t = np.cumsum(rng.uniform(0.9e-3, 1.1e-3, n))
+        first, positive, mean, low, high = kernels.time_steps(t)
+        assert (first, positive) == (-1, -1)
+        assert mean == np.mean(np.diff(t)) and low == np.diff(t).min() and high == np.diff(t).max()
+    t = np.arange(100) * 1e-3
+    t[40] = t[39]
+    assert kernels.time_steps(t)[:2] == (-1, 39)
+    t[60] = np.inf
+    assert kernels.time_steps(t)[:2] == (60, -1)
+    assert check_time(np.arange(50) * 1e-3) == reference_of(check_time, np.arange(50) * 1e-3)
+
+
+def test_checks_find_every_non_finite_value() -> None:
+    for bad in (np.nan, np.inf, -np.inf):
+        for where in (0, 7, 8, 12345, 59999):
+            x = np.ones((10000, 6))
+            x.flat[where] = bad
+            assert not kernels.all_finite(x)
+    assert kernels.all_finite(np.full((3, 5), 1e308))
+    x = np.random.default_rng(6).normal(size=(1001, 6))
+    np.testing.assert_array_equal(kernels.abs_max_columns(x), np.abs(x).max(axis=0))
+    close(kernels.rms_columns(x), np.sqrt(np.mean(x**2, axis=0)))
+
+
+@pytest.mark.parametrize("lead", [0, 1, 3])
+def test_pd_update_is_the_numpy_formula(lead: int) -> None:
+    rng = np.random.default_rng(lead)
+    u, e = rng.normal(size=(400, 6)), rng.normal(size=(400, 6)).cumsum(axis=0)
+    gp, gd, dt = rng.uniform(0, 1, 6), rng.uniform(0, 0.1, 6), 1e-3
+    shifted = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
+    rate = np.gradient(e, dt, axis=0)
+    rate = np.vstack([rate[lead:], np.repeat(rate[-1:], lead, axis=0)])
+    close(kernels.pd_update(u, e, -1.0, gp, gd, dt, lead), u - (gp * shifted + gd * rate))
+
+
+MODELS = [
+    (np.array([0.0, 0.01, 0.009]), np.array([1.0, -1.8, 0.81])),  # double pole, ZOH-like (b[0] = 0)
+    (np.array([0.5, 0.2]), np.array([1.0, -0.5])),  # first order with feedthrough
+    (np.array([0.0, 1e-4, 0.9e-4]), np.array([1.0, -1.98, 0.9802])),  # lightly damped: ill-conditioned lifted form
+    (np.array([0.1, 0.0, 0.05, 0.02]), np.array([2.0, -0.4, 0.1, 0.05])),  # third order, a[0] != 1
+]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_riccati_is_the_dense_lifted_solution(model: tuple[np.ndarray, np.ndarray]) -> None:
+    """du = (we G'G + (wu + wd) I)^-1 (we G' r - wu u) with G the Toeplitz matrix of the impulse response."""
+    samples, we, wu, wd = 300, 1.0, 1e-4, 1e-3
+    impulse = signal.lfilter(*model, np.eye(samples)[0])
+    lifted = linalg.toeplitz(impulse, np.zeros(samples))
+    rng = np.random.default_rng(7)
+    r, u = rng.normal(size=(samples, 3)), rng.normal(size=(samples, 3))  # three DOFs, one model (an odd pair out)
+    bank = kernels.riccati_bank([state_space(model)] * 3, we, wu + wd, samples)
+    du = kernels.riccati_solve(bank, we, wu, r, u)
+    normal = we * lifted.T @ lifted + (wu + wd) * np.eye(samples)
+    exact = np.linalg.solve(normal, we * lifted.T @ r - wu * u)
+    close(du, exact, rtol=1e-10)
+    b, a = model  # the realization is the model
+    ss = state_space(model)
+    response = [ss[3]] + [ss[2] @ np.linalg.matrix_power(ss[0], k) @ ss[1] for k in range(20)]
+    np.testing.assert_allclose(response, signal.lfilter(b, a, np.eye(21)[0]), atol=1e-14)
+
+
+@functools.cache
+def trials() -> dict[str, object]:
+    """A 2 s free-space Panda trial, a 2 s RA605 CT + DOB trial, and the joint controller."""
+    robot = get_robot("panda")
+    model = NominalModel(robot)
+    position, rotation = model.pose(robot.q_home)
+    reference = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 2.0, 1e-3)
+    cartesian = run_trial(Plant(robot, mismatch=typical_mismatch(robot, 0)), CartesianImpedance(model), reference)
+    task = JointTracking(duration=2.0)
+    controller = task.controller(dob=True)
+    joint = run_trial(task.plant(), controller, task.reference)
+    return {"cartesian": cartesian, "joint": joint, "controller": controller}
+
+
+def law_configurations() -> list[tuple[str, str, dict[str, object]]]:
+    irlc = {"r_gain": (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)}
+    return [
+        ("irlc", "cartesian", irlc),
+        ("irlc", "cartesian", {**irlc, "error_rate": "full", "lowpass_hz": 5.0, "max_step": 1e-4}),
+        ("irlc", "cartesian", {**irlc, "contact_threshold": 0.5, "contact_mode": "leak", "max_offset": 2e-4}),
+        ("irlc", "cartesian", {**irlc, "form": "feedforward", "contact_threshold": 0.5}),
+        ("ilc", "cartesian", {}),
+        ("ctrl-ilc", "joint", {}),
+        ("cmd-ilc", "joint", {}),
+        ("cmd-ilc", "joint", {"q_cutoff_hz": None, "lead": 0}),
+        ("p-ilc", "cartesian", {}),
+        ("pd-ilc", "cartesian", {"lead": 3}),
+        ("p-ilc", "joint", {"target": "offset"}),
+        ("pd-ilc", "joint", {"target": "feedforward"}),
+        ("norm-optimal", "cartesian", {}),
+        ("norm-optimal", "joint", {"target": "feedforward"}),
+    ]
+
+
+def build(method: str, kind: str, options: dict[str, object]):
+    options = dict(options)
+    if method in ("ctrl-ilc", "cmd-ilc") or (method == "norm-optimal" and kind == "joint"):
+        c = trials()["controller"]
+        if method == "norm-optimal":
+            options["joint_gains"] = (c.kp, c.kd, c.dt)
+        else:
+            options.update(kp=c.kp, kd=c.kd, dt=c.dt)
+    return make_law(method, **options)
+
+
+def fingerprint(trial) -> dict[str, str]:
+    return {name: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest() for name, a in trial.arrays.items()}
+
+
+@pytest.mark.parametrize("method, kind, options", law_configurations())
+def test_every_law_compiled_equals_its_reference_and_leaves_the_trial_alone(
+    method: str, kind: str, options: dict[str, object]
+) -> None:
+    trial = trials()[kind]
+    before = fingerprint(trial)
+    fast, slow = build(method, kind, options), build(method, kind, options)
+    compiled = [fast.update(trial) for _ in range(2)]  # the second update runs on what the first designed
+    with kernels.reference():
+        reference = [slow.update(trial) for _ in range(2)]
+    assert fingerprint(trial) == before
+    tolerance = 1e-7 if method == "norm-optimal" else LAW_RTOL  # the reference solves by CG to 1e-8
+    for c, r in zip(compiled, reference, strict=True):
+        close(c.step, r.step, rtol=tolerance)
+        for field in ("position", "rotation", "feedforward", "q", "offset"):
+            if hasattr(r.reference, field):
+                close(getattr(c.reference, field), getattr(r.reference, field), rtol=tolerance)
+        for key in ("V", "contact_fraction", "rms_error"):
+            if key in r.info:
+                close(np.asarray(c.info[key]), np.asarray(r.info[key]), rtol=LAW_RTOL)
+
+
+def test_irlc_signal_kernel_is_zeta_and_its_index() -> None:
+    trial = trials()["cartesian"]
+    r_gain, damping = np.array([2.5, 2.5, 2.5, 0.9, 0.9, 0.9]), np.array([50.0, 50, 50, 10, 10, 10])
+    gain = 0.3 * damping / np.array([150.0, 150, 150, 15, 15, 15])
+    step, integral = kernels.irlc_step(trial, r_gain, gain, damping, None)
+    z = reference_of(zeta, trial, r_gain)
+    close(step, gain * z)
+    close(np.array(integral), np.array(reference_of(index_of_zeta, z, trial.t, damping, 1.0)))
+
+
+def test_the_switch_runs_the_reference_code() -> None:
+    assert kernels.compiled()  # the package's build always compiles the extension
+    with kernels.reference():
+        assert not kernels.compiled()
+        assert kernels.pose_error(np.zeros((3, 7)), np.zeros((3, 7))) is None
+    assert kernels.compiled()
