@@ -192,6 +192,7 @@ def test_riccati_is_the_dense_lifted_solution(model: tuple[np.ndarray, np.ndarra
     normal = we * lifted.T @ lifted + (wu + wd) * np.eye(samples)
     exact = np.linalg.solve(normal, we * lifted.T @ r - wu * u)
     close(du, exact, rtol=1e-10)
+    close(kernels.riccati_solve(bank, we, wu, -r, u, sign=-1.0, total=True), u + exact, rtol=1e-10)
     b, a = model  # the realization is the model
     ss = state_space(model)
     response = [ss[3]] + [ss[2] @ np.linalg.matrix_power(ss[0], k) @ ss[1] for k in range(20)]

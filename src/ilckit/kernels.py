@@ -260,15 +260,27 @@ def riccati_bank(models: list[StateSpace], we: float, wr: float, samples: int) -
     return bank
 
 
-def riccati_solve(bank: dict[str, np.ndarray], we: float, wu: float, r: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """The changes du (N, m) minimizing we ||r - G du||^2 + wu ||u + du||^2 + wd ||du||^2 per column.
+def riccati_solve(
+    bank: dict[str, np.ndarray],
+    we: float,
+    wu: float,
+    r: np.ndarray,
+    u: np.ndarray,
+    *,
+    sign: float = 1.0,
+    total: bool = False,
+) -> np.ndarray:
+    """The changes du (N, m) minimizing we ||sign r - G du||^2 + wu ||u + du||^2 + wd ||du||^2 per column.
 
     ``bank`` from :func:`riccati_bank` (with the same weights); ``r`` and ``u`` (N, m), any strides.
+    ``total``: return u + du instead.
     """
-    du = np.empty(r.shape)
+    out = np.empty(r.shape)
     b = bank
-    _module().riccati_solve(b["A"], b["B"], b["C"], b["D"], b["K"], b["hinv"], we, wu, r, u, du)  # type: ignore[union-attr]
-    return du
+    _module().riccati_solve(  # type: ignore[union-attr]
+        b["A"], b["B"], b["C"], b["D"], b["K"], b["hinv"], we, wu, sign, total, r, u, out
+    )
+    return out
 
 
 def abs_max_columns(values: np.ndarray) -> np.ndarray:

@@ -462,8 +462,8 @@ namespace {
 // dependent operations, and the processor overlaps the chains.
 template <long kN, long kPairs>
 void riccati_pairs(long m0, long count, const double* A, const double* B, const double* C, const double* D,
-                   const double* K, const double* hinv, double we, double wu, const View& r, const View& u,
-                   const OutView& du, double* g) {
+                   const double* K, const double* hinv, double we, double wu, double sign, bool total, const View& r,
+                   const View& u, const OutView& du, double* g) {
   const long N = r.rows;
   long d[kPairs][2];
   V2 a[kPairs][kN][kN], b[kPairs][kN], c[kPairs][kN], dd[kPairs], p[kPairs][kN], x[kPairs][kN];
@@ -483,7 +483,7 @@ void riccati_pairs(long m0, long count, const double* A, const double* B, const 
 #pragma GCC unroll 4
     for (long q = 0; q < kPairs; ++q) {
       const long d0 = d[q][0], d1 = d[q][1];
-      const V2 rk{r(k, d0), r(k, d1)}, uk{u(k, d0), u(k, d1)};
+      const V2 rk = splat(sign) * V2{r(k, d0), r(k, d1)}, uk{u(k, d0), u(k, d1)};
       V2 gk = mwe * rk * dd[q] + vwu * uk;
       for (long i = 0; i < kN; ++i) gk += b[q][i] * p[q][i];
       V2 next[kN];
@@ -503,7 +503,8 @@ void riccati_pairs(long m0, long count, const double* A, const double* B, const 
       V2 v = V2{g[d0 * N + k], g[d1 * N + k]} * V2{hinv[d0 * N + k], hinv[d1 * N + k]};
       for (long l = 0; l < kN; ++l) v += V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * x[q][l];
       v = -v;
-      du(k, d0) = v[0], du(k, d1) = v[1];
+      const V2 written = total ? v + V2{u(k, d0), u(k, d1)} : v;
+      du(k, d0) = written[0], du(k, d1) = written[1];
       V2 next[kN];
       for (long i = 0; i < kN; ++i) {
         V2 xi = b[q][i] * v;
@@ -516,21 +517,22 @@ void riccati_pairs(long m0, long count, const double* A, const double* B, const 
 
 template <long kN>
 void riccati_many(long m, const double* A, const double* B, const double* C, const double* D, const double* K,
-                  const double* hinv, double we, double wu, const View& r, const View& u, const OutView& du) {
+                  const double* hinv, double we, double wu, double sign, bool total, const View& r, const View& u,
+                  const OutView& du) {
   double* g = scratch(0, static_cast<size_t>(r.rows * m));
   for (long m0 = 0; m0 < m; m0 += 6) {  // up to 3 pairs of models at once
     const long count = std::min(6L, m - m0), pairs = (count + 1) / 2;
     if (pairs == 3)
-      riccati_pairs<kN, 3>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+      riccati_pairs<kN, 3>(m0, count, A, B, C, D, K, hinv, we, wu, sign, total, r, u, du, g);
     else if (pairs == 2)
-      riccati_pairs<kN, 2>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+      riccati_pairs<kN, 2>(m0, count, A, B, C, D, K, hinv, we, wu, sign, total, r, u, du, g);
     else
-      riccati_pairs<kN, 1>(m0, count, A, B, C, D, K, hinv, we, wu, r, u, du, g);
+      riccati_pairs<kN, 1>(m0, count, A, B, C, D, K, hinv, we, wu, sign, total, r, u, du, g);
   }
 }
 
 using RiccatiMany = void (*)(long, const double*, const double*, const double*, const double*, const double*,
-                             const double*, double, double, const View&, const View&, const OutView&);
+                             const double*, double, double, double, bool, const View&, const View&, const OutView&);
 
 template <long... kOrders>
 RiccatiMany riccati_order(long n, std::integer_sequence<long, kOrders...>) {
@@ -541,8 +543,9 @@ RiccatiMany riccati_order(long n, std::integer_sequence<long, kOrders...>) {
 }  // namespace
 
 void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
-                   const double* K, const double* hinv, double we, double wu, View r, View u, OutView du) {
-  riccati_order(n, std::make_integer_sequence<long, 8>{})(m, A, B, C, D, K, hinv, we, wu, r, u, du);
+                   const double* K, const double* hinv, double we, double wu, double sign, bool total, View r, View u,
+                   OutView du) {
+  riccati_order(n, std::make_integer_sequence<long, 8>{})(m, A, B, C, D, K, hinv, we, wu, sign, total, r, u, du);
 }
 
 void pd_update(View u, View e, double sign, const double* gp, const double* gd, double dt, long lead, OutView out) {

@@ -72,10 +72,12 @@ void ql_correction(double* error, const double* offset, long m, long n, const do
 // they depend on the model, the weights and N only.
 void riccati_gains(const double* A, const double* B, const double* C, double D, long n, double we, double wr, long N,
                    double* K, double* hinv);
-// riccati_solve: du (N, m) for the targets r (N, m) and the inputs u (N, m) of m models of one
-// order n, stacked: A (m, n, n), B, C (m, n), D (m), K (m, N, n), hinv (m, N).
+// riccati_solve: du (N, m) for the targets sign * r (N, m) and the inputs u (N, m) of m models of
+// one order n, stacked: A (m, n, n), B, C (m, n), D (m), K (m, N, n), hinv (m, N); total: write
+// u + du instead.
 void riccati_solve(long m, long n, const double* A, const double* B, const double* C, const double* D,
-                   const double* K, const double* hinv, double we, double wu, View r, View u, OutView du);
+                   const double* K, const double* hinv, double we, double wu, double sign, bool total, View r, View u,
+                   OutView du);
 
 // P- and PD-type ILC per row r of u, e (m, N): out = u + sign (gp e + gd e_dot)(k + lead), e_dot
 // by np.gradient with sample period dt, the last `lead` samples holding (gd = 0: P-type).

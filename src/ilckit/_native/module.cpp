@@ -404,7 +404,7 @@ void bind_kernels(nb::module_& m) {
       "riccati_solve",
       [](nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> A, Any2 B, Any2 C, Vec D,
          nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> K, Any2 hinv, double we, double wu,
-         Any2 r, Any2 u, Out2 du) {
+         double sign, bool total, Any2 r, Any2 u, Out2 du) {
         const long m = static_cast<long>(A.shape(0)), n = static_cast<long>(A.shape(1)), N = static_cast<long>(r.shape(0));
         auto contiguous = [](const Any2& a, long rows, long cols) {
           return a.shape(0) == static_cast<size_t>(rows) && a.shape(1) == static_cast<size_t>(cols) && a.stride(1) == 1 &&
@@ -418,12 +418,12 @@ void bind_kernels(nb::module_& m) {
         auto uv = view(u, m, "u", N);
         auto dv = out_view(du, N, m, "du");
         nb::gil_scoped_release release;
-        ilc::kernels::riccati_solve(m, n, A.data(), B.data(), C.data(), D.data(), K.data(), hinv.data(), we, wu, rv, uv,
-                                    dv);
+        ilc::kernels::riccati_solve(m, n, A.data(), B.data(), C.data(), D.data(), K.data(), hinv.data(), we, wu, sign,
+                                    total, rv, uv, dv);
       },
       nb::arg("A"), nb::arg("B"), nb::arg("C"), nb::arg("D"), nb::arg("K"), nb::arg("hinv"), nb::arg("we"),
-      nb::arg("wu"), nb::arg("r"), nb::arg("u"), nb::arg("du").noconvert(),
-      "riccati_solve(A, B, C, D, K, hinv, we, wu, r (N, m), u (N, m), du (N, m)): norm-optimal ILC (kernels.hpp).");
+      nb::arg("wu"), nb::arg("sign"), nb::arg("total"), nb::arg("r"), nb::arg("u"), nb::arg("du").noconvert(),
+      "riccati_solve(A, B, C, D, K, hinv, we, wu, sign, total, r (N, m), u (N, m), du (N, m)): see kernels.hpp.");
   m.def(
       "pd_update",
       [](Any2 u, Any2 e, double sign, Vec gp, Vec gd, double dt, long lead, Out2 out) {

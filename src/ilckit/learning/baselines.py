@@ -281,8 +281,8 @@ class NormOptimalILC(LearningLaw):
         iterations = []
         bank = self._riccati(samples) if kernels.compiled() else None
         if bank is not None:  # the exact solution, compiled (see _riccati)
-            du = kernels.riccati_solve(bank, self.we, self.wu, s * e, u)
-            return _correction(trial, self.target, u + du, u, {"solver": "riccati"})
+            u_new = kernels.riccati_solve(bank, self.we, self.wu, e, u, sign=s, total=True)
+            return _correction(trial, self.target, u_new, u, {"solver": "riccati"})
         for i, model in enumerate(self.models):
 
             def matvec(x: np.ndarray, model: tuple[np.ndarray, np.ndarray] = model) -> np.ndarray:
