@@ -324,40 +324,68 @@ Chunk pick(long pairs) {
 
 }  // namespace
 
-void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse, long trim) {
-  const long m = x.rows, n = x.cols, taps = b_in.cols, order = taps - 1;
-  // coefficients per row (one row of b and a: the same filter for every signal), normalized by a[0]
-  std::vector<double> b(static_cast<size_t>(m * taps)), a(static_cast<size_t>(m * taps));
+namespace {
+
+// A bank of filters, one (b, a) per signal normalized by a[0] (one given row: the same for
+// every signal), with the running state of each: filtering a signal in pieces gives what
+// filtering it whole does.
+struct Bank {
+  long m, taps, order;
+  std::vector<double> b, a, state;
+};
+
+Bank make_bank(View b_in, View a_in, long m) {
+  Bank f{m, b_in.cols, b_in.cols - 1, std::vector<double>(static_cast<size_t>(m * b_in.cols)),
+         std::vector<double>(static_cast<size_t>(m * b_in.cols)),
+         std::vector<double>(static_cast<size_t>(m * std::max(b_in.cols - 1, 1L)))};
   for (long r = 0; r < m; ++r) {
     const long c = b_in.rows == 1 ? 0 : r;
     const double a0 = a_in(c, 0);
-    for (long i = 0; i < taps; ++i) {
-      b[r * taps + i] = b_in(c, i), a[r * taps + i] = a_in(c, i);
-      if (a0 != 1.0) b[r * taps + i] /= a0, a[r * taps + i] /= a0;
+    for (long i = 0; i < f.taps; ++i) {
+      f.b[r * f.taps + i] = b_in(c, i), f.a[r * f.taps + i] = a_in(c, i);
+      if (a0 != 1.0) f.b[r * f.taps + i] /= a0, f.a[r * f.taps + i] /= a0;
     }
   }
-  if (order == 0) {
-    for (long r = 0; r < m; ++r)
-      for (long k = trim; k < n - trim; ++k) out(r, k - trim) = b[r] * x(r, k);
+  return f;
+}
+
+// `count` samples of every signal through the bank: signal r's samples at x + r x_rs, stepping
+// by xs, into out + r o_rs, stepping by os (os = 0: into a sink that keeps none).
+void advance(Bank& f, const double* x, long x_rs, long xs, double* out, long o_rs, long os, long count) {
+  if (count <= 0) return;
+  if (f.order == 0) {
+    for (long r = 0; r < f.m; ++r)
+      for (long k = 0; k < count; ++k) out[r * o_rs + k * os] = f.b[r] * x[r * x_rs + k * xs];
     return;
   }
-  std::vector<double> state(static_cast<size_t>(m * order)), sink(static_cast<size_t>(m));
-  for (long r = 0; r < m; ++r)
-    for (long i = 0; i < order; ++i) state[r * order + i] = zi(r, i);
-  const long xs = reverse ? -x.cs : x.cs, os = reverse ? -out.cs : out.cs;
-  const long per_chunk = order <= 3 ? 2 * kMaxPairs : 2;
-  for (long r0 = 0; r0 < m; r0 += per_chunk) {
-    const long count = std::min(per_chunk, m - r0), pairs = (count + 1) / 2;
+  const long per_chunk = f.order <= 3 ? 2 * kMaxPairs : 2;
+  for (long r0 = 0; r0 < f.m; r0 += per_chunk) {
+    const long n = std::min(per_chunk, f.m - r0), pairs = (n + 1) / 2;
     long rows[2 * kMaxPairs];
-    for (long i = 0; i < 2 * pairs; ++i) rows[i] = r0 + std::min(i, count - 1);  // an odd signal out pairs with itself
-    Chunk f = order == 1 ? pick<1>(pairs) : order == 2 ? pick<2>(pairs) : order == 3 ? pick<3>(pairs) : &df2t<0, 1>;
-    const double* x0 = x.p + (reverse ? (n - 1) * x.cs : 0);
-    double* o0 = out.p + (reverse ? (n - 2 * trim - 1) * out.cs : 0);
-    // the samples in processing order: `trim` into the sink, the kept ones into out, `trim` into the sink
-    f(b.data(), a.data(), order, rows, Run{x0, x.rs, xs, sink.data(), 1, 0, trim}, state.data());
-    f(b.data(), a.data(), order, rows, Run{x0 + trim * xs, x.rs, xs, o0, out.rs, os, n - 2 * trim}, state.data());
-    f(b.data(), a.data(), order, rows, Run{x0 + (n - trim) * xs, x.rs, xs, sink.data(), 1, 0, trim}, state.data());
+    for (long i = 0; i < 2 * pairs; ++i) rows[i] = r0 + std::min(i, n - 1);  // an odd signal out pairs with itself
+    const long q = f.order;
+    Chunk run = q == 1 ? pick<1>(pairs) : q == 2 ? pick<2>(pairs) : q == 3 ? pick<3>(pairs) : &df2t<0, 1>;
+    run(f.b.data(), f.a.data(), q, rows, Run{x, x_rs, xs, out, o_rs, os, count}, f.state.data());
   }
+}
+
+void advance(Bank& f, View x, OutView out) { advance(f, x.p, x.rs, x.cs, out.p, out.rs, out.cs, x.cols); }
+
+}  // namespace
+
+void lfilter(View b_in, View a_in, View x, View zi, OutView out, bool reverse, long trim) {
+  const long m = x.rows, n = x.cols;
+  Bank f = make_bank(b_in, a_in, m);
+  for (long r = 0; r < m; ++r)
+    for (long i = 0; i < f.order; ++i) f.state[r * f.order + i] = zi(r, i);
+  double sink = 0.0;  // where the trimmed samples go
+  const long xs = reverse ? -x.cs : x.cs, os = reverse ? -out.cs : out.cs;
+  const double* x0 = x.p + (reverse ? (n - 1) * x.cs : 0);
+  double* o0 = out.p + (reverse ? (n - 2 * trim - 1) * out.cs : 0);
+  // the samples in processing order: `trim` into the sink, the kept ones into out, `trim` into the sink
+  advance(f, x0, x.rs, xs, &sink, 0, 0, trim);
+  advance(f, x0 + trim * xs, x.rs, xs, o0, out.rs, os, n - 2 * trim);
+  advance(f, x0 + (n - trim) * xs, x.rs, xs, &sink, 0, 0, trim);
 }
 
 void zero_phase(long sections, const double* b, const double* a, const double* zi, long rows_coef, long rows_zi,
@@ -392,33 +420,64 @@ void zero_phase(long sections, const double* b, const double* a, const double* z
 void ql_correction(double* error, const double* offset, long m, long n, const double* complement,
                    const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
                    const long* leads, const double* low_pass, long padlen, OutView out) {
-  const View e_in{error, m, n, n, 1};
-  const OutView e_out{error, m, n, n, 1};
-  std::vector<double> zi(static_cast<size_t>(m * (taps > 2 ? taps - 1 : 1)));
-  double* raw = scratch(1, static_cast<size_t>(m * n));  // zero_phase uses slot 0
-  double* advanced = scratch(2, static_cast<size_t>(m * n));
-  // (1 - H) e, in steady state for e[0]; in place (each sample is read before it is written)
-  for (long r = 0; r < m; ++r) zi[r] = complement[4] * error[r * n];
-  lfilter(View{complement, 1, 2, 2, 1}, View{complement + 2, 1, 2, 2, 1}, e_in, View{zi.data(), m, 1, 1, 1}, e_out,
-          false, 0);
-  // G~^-1 on the error advanced by each DOF's lead; the last `lead` samples hold; + the offset
-  for (long r = 0; r < m; ++r) {
-    const long lead = leads[r];
-    double* row = &advanced[r * n];
-    std::copy(error + r * n + lead, error + r * n + n, row);
-    std::fill(row + n - lead, row + n, error[r * n + n - 1]);
-    for (long i = 0; i + 1 < taps; ++i) zi[r * (taps - 1) + i] = inverse_zi[r * (taps - 1) + i] * row[0];
+  // The causal stages ((1 - H), G~^-1 with its lead, + offset, Q forwards) run tile by tile, each
+  // tile through all of them while it is in the cache; Q backwards then runs over the whole.
+  // kRow: the tile buffers' row stride; a multiple of 4 KiB would make the processor see false
+  // dependencies between the rows' loads and stores (3.7 times slower filters)
+  constexpr long kTile = 512, kRow = kTile + 9;
+  const long p = padlen, width = n + 2 * p, order = taps - 1;
+  const long lead_max = *std::max_element(leads, leads + m), window = kTile + lead_max;
+  Bank comp = make_bank(View{complement, 1, 2, 2, 1}, View{complement + 2, 1, 2, 2, 1}, m);
+  Bank inv = make_bank(View{inverse_b, m, taps, taps, 1}, View{inverse_a, m, taps, taps, 1}, m);
+  Bank lp = make_bank(View{low_pass, 1, 2, 2, 1}, View{low_pass + 2, 1, 2, 2, 1}, m);
+  double* forward = scratch(1, static_cast<size_t>(m * width));  // Q forwards over the padded signal
+  std::vector<double> c(static_cast<size_t>(m * window)), in(static_cast<size_t>(m * kRow)),
+      raw(static_cast<size_t>(m * kRow)), pad(static_cast<size_t>(m * std::max(p, 1L))),
+      tail(static_cast<size_t>(m * (p + 1))), held(static_cast<size_t>(m));
+  for (long r = 0; r < m; ++r) comp.state[r] = complement[4] * error[r * n];  // (1 - H) in steady state for e[0]
+  long computed = 0;                                                           // (1 - H) e known for [0, computed)
+  for (long t0 = 0; t0 < n; t0 += kTile) {
+    const long count = std::min(kTile, n - t0), want = std::min(t0 + count + lead_max, n);
+    if (t0 > 0)  // c holds (1 - H) e from sample t0 on: keep what the last tile computed ahead
+      for (long r = 0; r < m; ++r) std::copy(&c[r * window + kTile], &c[r * window + kTile + computed - t0], &c[r * window]);
+    advance(comp, error + computed, n, 1, &c[computed - t0], window, 1, want - computed);
+    computed = want;
+    // G~^-1 on the error advanced by each row's lead (past the end: the last sample, as numpy's held input)
+    for (long r = 0; r < m; ++r) {
+      const double* row = &c[r * window + leads[r]];
+      const long known = std::min(count, n - 1 - t0 - leads[r] + 1);  // inputs up to sample n - 1
+      std::copy(row, row + std::max(known, 0L), &in[r * kRow]);
+      std::fill(&in[r * kRow] + std::max(known, 0L), &in[r * kRow] + count, c[r * window + n - 1 - t0]);
+    }
+    if (t0 == 0)
+      for (long r = 0; r < m; ++r)
+        for (long i = 0; i < order; ++i) inv.state[r * order + i] = inverse_zi[r * order + i] * in[r * kRow];
+    advance(inv, View{in.data(), m, count, kRow, 1}, OutView{raw.data(), m, count, kRow, 1});
+    for (long r = 0; r < m; ++r) {
+      double* v = &raw[r * kRow];
+      const double* o = offset + r * n + t0;
+      const long measured = std::clamp(n - leads[r] - t0, 0L, count);  // samples with a measured error ahead
+      if (measured > 0 && t0 + measured == n - leads[r]) held[r] = v[measured - 1];
+      for (long j = measured; j < count; ++j) v[j] = held[r];
+      for (long j = 0; j < count; ++j) v[j] += o[j];
+      for (long k = std::max(t0, n - 1 - p); k < t0 + count; ++k) tail[r * (p + 1) + k - (n - 1 - p)] = v[k - t0];
+    }
+    if (t0 == 0) {  // Q starts on the odd extension at the left end, in steady state for its first value
+      for (long r = 0; r < m; ++r)
+        for (long i = 0; i < p; ++i) pad[r * p + i] = 2 * raw[r * kRow] - raw[r * kRow + p - i];
+      for (long r = 0; r < m; ++r) lp.state[r] = low_pass[4] * (p > 0 ? pad[r * p] : raw[r * kRow]);
+      advance(lp, View{pad.data(), m, p, p, 1}, OutView{forward, m, p, width, 1});
+    }
+    advance(lp, View{raw.data(), m, count, kRow, 1}, OutView{forward + p + t0, m, count, width, 1});
   }
-  lfilter(View{inverse_b, m, taps, taps, 1}, View{inverse_a, m, taps, taps, 1}, View{advanced, m, n, n, 1},
-          View{zi.data(), m, taps - 1, taps - 1, 1}, OutView{raw, m, n, n, 1}, false, 0);
-  for (long r = 0; r < m; ++r) {
-    double* row = &raw[r * n];
-    const long lead = leads[r];
-    for (long k = n - lead; k < n; ++k) row[k] = row[n - lead - 1];
-    for (long k = 0; k < n; ++k) row[k] += offset[r * n + k];
-  }
-  // Q forwards and backwards
-  zero_phase(1, low_pass, low_pass + 2, low_pass + 4, 1, 1, 2, View{raw, m, n, n, 1}, padlen, out);
+  for (long r = 0; r < m; ++r)  // the odd extension at the right end
+    for (long i = 0; i < p; ++i) pad[r * p + i] = 2 * tail[r * (p + 1) + p] - tail[r * (p + 1) + p - 1 - i];
+  advance(lp, View{pad.data(), m, p, p, 1}, OutView{forward + p + n, m, p, width, 1});
+  // Q backwards, in steady state for the last forward value, without the padding
+  std::vector<double> zi(static_cast<size_t>(m));
+  for (long r = 0; r < m; ++r) zi[r] = low_pass[4] * forward[r * width + width - 1];
+  lfilter(View{low_pass, 1, 2, 2, 1}, View{low_pass + 2, 1, 2, 2, 1}, View{forward, m, width, width, 1},
+          View{zi.data(), m, 1, 1, 1}, out, true, p);
 }
 
 void riccati_gains(const double* A, const double* B, const double* C, double D, long n, double we, double wr, long N,
