@@ -1,5 +1,8 @@
 """Cost of one learning update of every law on a 10 s, 1 kHz trial, against the time to simulate that trial.
 
+The updates run on ilckit's compiled learning kernels (``ilckit.kernels``); the "numpy" column
+times the same update on the reference code (numpy and scipy, ``kernels.reference()``).
+
 Cartesian laws run on a free-space Panda impedance point-to-point trial, joint laws on the
 RA605 computed-torque + DOB trial of the joint-tracking scenario (both 10 001 samples, one
 physics step per period, the cheapest plants, so the strictest comparison). Simulation is the
@@ -13,7 +16,7 @@ small dense products go through BLAS: like the ``ilckit`` command, this benchmar
 on one thread unless ``OPENBLAS_NUM_THREADS`` is set (its threads only wait on each other here;
 see the line printed first).
 
-    python benchmarks/update_cost.py [--repeats 5] [--seconds 10] [--laws irlc,ilc,...]
+    python benchmarks/update_cost.py [--repeats 20] [--seconds 10] [--laws irlc,ilc,...]
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the ilckit command; bef
 
 import numpy as np  # noqa: E402
 
+from ilckit import kernels
 from ilckit.control import CartesianImpedance
 from ilckit.learning import LearningLaw, make_law
 from ilckit.model import NominalModel
@@ -96,7 +100,7 @@ def laws(joint_controller: object) -> list[tuple[str, str, Callable[[], Learning
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--laws", default="", help="comma-separated labels' first words, e.g. irlc,ilc (default all)")
     args = parser.parse_args()
@@ -112,7 +116,7 @@ def main() -> None:
     print(f"simulate peg-in-hole trial of the same length: {1e3 * peg_sim:7.1f} ms (from its 6 s demonstration)")
     print()
     header = (
-        f"{'law':26s} {'trial':9s} {'first update':>13s} {'update':>9s} {'update/sim':>10s}  target"
+        f"{'law':26s} {'trial':9s} {'first update':>13s} {'numpy':>9s} {'update':>9s} {'update/sim':>10s}  target"
         f"  {'vs peg-in-hole':>14s}"
     )
     print(header)
@@ -125,15 +129,20 @@ def main() -> None:
         law = factory()
         first = best(lambda law=law, trial=trial: (law.reset(), law.update(trial)), 1)
         update = best(lambda law=law, trial=trial: law.update(trial), args.repeats)
+        reference_law = factory()
+        with kernels.reference():
+            reference_law.update(trial)
+            numpy = best(lambda law=reference_law, trial=trial: law.update(trial), max(3, args.repeats // 4))
         percent = 100 * update / sim
         verdict = "met" if percent < TARGET_PERCENT else "MISSED"
         peg_percent = f"{100 * update / peg_sim:12.2f} %" if kind == "cartesian" else ""
         print(
-            f"{label:26s} {kind:9s} {1e3 * first:10.2f} ms {1e3 * update:6.2f} ms {percent:9.2f} %  {verdict:6s}"
-            f"  {peg_percent}"
+            f"{label:26s} {kind:9s} {1e3 * first:10.2f} ms {1e3 * numpy:6.2f} ms {1e3 * update:6.2f} ms"
+            f" {percent:9.2f} %  {verdict:6s}  {peg_percent}"
         )
         summary.append(f"{label} {percent:.2f} %")
-    print("(first update: the first after reset, with what a law does once per session, e.g. identification)")
+    print("(first update: the first after reset, with what a law does once per session, e.g. identification;")
+    print(" numpy: the same update on the reference code, without the compiled kernels)")
     print()
     print(f"per-iteration update / simulation (target < {TARGET_PERCENT:g} %): " + ", ".join(summary))
 

@@ -19,6 +19,7 @@ from scipy import linalg, signal
 from ilckit import kernels
 from ilckit.analysis.irlc import index_of_zeta, pose_error_series, zeta
 from ilckit.control import CartesianImpedance
+from ilckit.errors import ConfigError
 from ilckit.geometry import offset_poses, quat_to_matrix
 from ilckit.learning import make_law
 from ilckit.learning.baselines import state_space
@@ -62,8 +63,6 @@ def test_rotation_kernels_match_numpy(n: int, spread: float) -> None:
     close(pose_error_series(a, b), reference_of(pose_error_series, a, b))
     close(offset_poses(a, offset), reference_of(offset_poses, a, offset))
     close(quat_to_matrix(a[:, 3:]), reference_of(quat_to_matrix, a[:, 3:]))
-    rows = kernels.pose_error(a, b, rows=True)
-    close(rows.T, reference_of(pose_error_series, a, b))
     error, moved = kernels.pose_errors(a, b, offset_poses(a, offset))
     close(error.T, reference_of(pose_error_series, a, b))
     close(moved.T, reference_of(pose_error_series, offset_poses(a, offset), a))
@@ -278,6 +277,20 @@ def test_irlc_signal_kernel_is_zeta_and_its_index() -> None:
     z = reference_of(zeta, trial, r_gain)
     close(step, gain * z)
     close(np.array(integral), np.array(reference_of(index_of_zeta, z, trial.t, damping, 1.0)))
+
+
+def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
+    """The compiled pose-error pass checks the pose arrays on its way; a NaN there still gets the array's name."""
+    trial = trials()["cartesian"]
+    for name in ("pose", "ref_pose", "cmd_pose"):
+        for value in (np.nan, np.inf):
+            arrays = {k: np.array(v) for k, v in trial.arrays.items()}
+            arrays[name][len(arrays[name]) // 2, 6] = value  # a quaternion's w: not every inf survives the log
+            damaged = type(trial)(arrays=arrays, metadata=trial.metadata)
+            for method in ("ilc", "p-ilc", "norm-optimal"):
+                with pytest.raises(ConfigError, match=f"'{name}' has NaN or infinite values"):
+                    make_law(method).update(damaged)
+    assert kernels.pose_errors(*(np.full((4, 7), 1.0),) * 2, np.full((4, 7), np.nan)) is None
 
 
 def test_the_switch_runs_the_reference_code() -> None:

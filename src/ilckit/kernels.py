@@ -58,24 +58,14 @@ def _float_rows(array: np.ndarray, cols: int) -> np.ndarray | None:
     return array
 
 
-def pose_error(target: np.ndarray, actual: np.ndarray, *, rows: bool = False) -> np.ndarray | None:
-    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable.
-
-    Args:
-        target: Target poses (N, 7).
-        actual: Actual poses (N, 7).
-        rows: Return the error as contiguous rows per DOF, (6, N), instead of (N, 6).
-    """
+def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
+    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
     module = _module()
     if module is None:
         return None
     t, a = _float_rows(np.asarray(target), 7), _float_rows(np.asarray(actual), 7)
     if t is None or a is None or len(t) != len(a):
         return None
-    if rows:
-        out = np.empty((6, len(t)))
-        module.pose_error(t, a, out.T)  # type: ignore[attr-defined]
-        return out
     out = np.empty((len(t), 6))
     module.pose_error(t, a, out)  # type: ignore[attr-defined]
     return out
@@ -84,7 +74,8 @@ def pose_error(target: np.ndarray, actual: np.ndarray, *, rows: bool = False) ->
 def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``pose_error_series(ref, pose)`` and ``pose_error_series(cmd, ref)`` as rows per DOF, (6, N) each.
 
-    One compiled pass over the three (N, 7) arrays; None without the kernels.
+    One compiled pass over the three (N, 7) arrays, which also checks that their every value is
+    finite: None without the kernels or if one is not (the caller's own check then names it).
     """
     module = _module()
     if module is None:
@@ -93,7 +84,8 @@ def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.
     if any(x is None or len(x) != len(ref) for x in arrays):
         return None
     error, offset = np.empty((6, len(ref))), np.empty((6, len(ref)))
-    module.pose_errors(*arrays, error.T, offset.T)  # type: ignore[attr-defined]
+    if not module.pose_errors(*arrays, error.T, offset.T):  # type: ignore[attr-defined]
+        return None
     return error, offset
 
 

@@ -144,19 +144,23 @@ void pose_error_t(View target, View actual, OutView out) {
 }
 
 template <bool I, bool O>
-void pose_errors_t(View ref, View pose, View cmd, OutView error, OutView offset) {
+bool pose_errors_t(View ref, View pose, View cmd, OutView error, OutView offset) {
+  V2 finite = splat(0.0);  // the inputs times 0: stays 0 unless one of them is inf or NaN
   for (long k0 = 0; k0 < ref.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, ref.rows - 1);
-    const Q2 r = quat<I>(ref, k0, k1, 3);
+    const Q2 r = quat<I>(ref, k0, k1, 3), a = quat<I>(pose, k0, k1, 3), c = quat<I>(cmd, k0, k1, 3);
+    finite += (r.x + r.y + r.z + r.w + a.x + a.y + a.z + a.w + c.x + c.y + c.z + c.w) * splat(0.0);
     V2 e[3], u[3];
-    quat_log(r, quat<I>(pose, k0, k1, 3), e);
-    quat_log(quat<I>(cmd, k0, k1, 3), r, u);
+    quat_log(r, a, e);
+    quat_log(c, r, u);
     for (long i = 0; i < 3; ++i) {
-      const V2 p = lanes<I>(ref, k0, k1, i);
-      store<O>(error, k0, k1, i, p - lanes<I>(pose, k0, k1, i)), store<O>(error, k0, k1, 3 + i, e[i]);
-      store<O>(offset, k0, k1, i, lanes<I>(cmd, k0, k1, i) - p), store<O>(offset, k0, k1, 3 + i, u[i]);
+      const V2 p = lanes<I>(ref, k0, k1, i), q = lanes<I>(pose, k0, k1, i), m = lanes<I>(cmd, k0, k1, i);
+      finite += (p + q + m) * splat(0.0);
+      store<O>(error, k0, k1, i, p - q), store<O>(error, k0, k1, 3 + i, e[i]);
+      store<O>(offset, k0, k1, i, m - p), store<O>(offset, k0, k1, 3 + i, u[i]);
     }
   }
+  return finite[0] == 0.0 && finite[1] == 0.0;
 }
 
 template <bool I, bool O>
@@ -236,9 +240,9 @@ void pose_error(View target, View actual, OutView out) {
   ILC_LAYOUT(pose_error_t, target.cs == 1 && actual.cs == 1, out.cs == 1)(target, actual, out);
 }
 
-void pose_errors(View ref, View pose, View cmd, OutView error, OutView offset) {
+bool pose_errors(View ref, View pose, View cmd, OutView error, OutView offset) {
   const bool in = ref.cs == 1 && pose.cs == 1 && cmd.cs == 1;
-  ILC_LAYOUT(pose_errors_t, in, error.cs == 1 && offset.cs == 1)(ref, pose, cmd, error, offset);
+  return ILC_LAYOUT(pose_errors_t, in, error.cs == 1 && offset.cs == 1)(ref, pose, cmd, error, offset);
 }
 
 void offset_poses(View poses, View offset, OutView out) {

@@ -22,8 +22,10 @@ struct OutView {
 // arrays (x, y, z, qx, qy, qz, qw) into (N, 6).
 void pose_error(View target, View actual, OutView out);
 
-// pose_error(ref, pose) into error and pose_error(cmd, ref) into offset, in one pass over ref.
-void pose_errors(View ref, View pose, View cmd, OutView error, OutView offset);
+// pose_error(ref, pose) into error and pose_error(cmd, ref) into offset, in one pass over ref;
+// true if every input value is finite (the sum of the inputs times 0 is 0 then, NaN otherwise),
+// so that the caller need not check them in a pass of its own.
+bool pose_errors(View ref, View pose, View cmd, OutView error, OutView offset);
 
 // geometry.offset_poses: (p + d_p, Exp(d_r) R) per row, (N, 7) and (N, 6) into (N, 7).
 void offset_poses(View poses, View offset, OutView out);

@@ -241,10 +241,10 @@ void bind_kernels(nb::module_& m) {
         auto e = out_view(error, r.rows, 6, "error");
         auto o = out_view(offset, r.rows, 6, "offset");
         nb::gil_scoped_release release;
-        ilc::kernels::pose_errors(r, p, c, e, o);
+        return ilc::kernels::pose_errors(r, p, c, e, o);
       },
       nb::arg("ref"), nb::arg("pose"), nb::arg("cmd"), nb::arg("error").noconvert(), nb::arg("offset").noconvert(),
-      "pose_errors(ref, pose, cmd, error, offset): pose_error(ref, pose) and pose_error(cmd, ref), (N, 6) each.");
+      "pose_errors(ref, pose, cmd, error, offset) -> finite: pose_error(ref, pose), pose_error(cmd, ref), (N, 6).");
   m.def(
       "offset_poses",
       [](Any2 poses, Any2 offset, Out2 out) {

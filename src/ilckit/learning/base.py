@@ -62,8 +62,15 @@ class LearningLaw(abc.ABC):
         return {"method": self.name}
 
 
-def require_arrays(trial: Trial, names: tuple[str, ...], law: str) -> None:
-    """Raise a clear error if the trial lacks arrays the law needs."""
+def require_arrays(trial: Trial, names: tuple[str, ...], law: str, *, checked: tuple[str, ...] = ()) -> None:
+    """Raise a clear error if the trial lacks arrays the law needs, or they have other lengths or NaN.
+
+    Args:
+        trial: The trial.
+        names: The arrays the law reads.
+        law: Its name, for the message.
+        checked: Arrays whose values are known finite (a compiled kernel that read them said so).
+    """
     missing = [n for n in names if n not in trial]
     if missing:
         raise ConfigError(f"{law}: the trial lacks {missing}; record a {law} trial (see ilckit.trial)")
@@ -71,8 +78,28 @@ def require_arrays(trial: Trial, names: tuple[str, ...], law: str) -> None:
     for name in names:
         if len(trial[name]) != samples:
             raise ConfigError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
-        if not kernels.all_finite(trial[name]):
+        if name not in checked and not kernels.all_finite(trial[name]):
             raise ConfigError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
+
+
+#: What :func:`cartesian_errors` checks for NaN on its way.
+POSE_ARRAYS = ("pose", "ref_pose", "cmd_pose")
+
+
+def cartesian_errors(trial: Trial, names: tuple[str, ...], law: str) -> tuple[np.ndarray, np.ndarray]:
+    """The checked trial's tracking error xi_R - xi and offset xi_d - xi_R as rows per DOF, (6, N) each.
+
+    :func:`require_arrays` on ``names``; the compiled pass that computes the errors checks the pose
+    arrays on its way (only if it finds a NaN does the slower check run, to name the array).
+    """
+    require_arrays(trial, names, law, checked=POSE_ARRAYS)
+    ref, cmd = trial["ref_pose"], trial["cmd_pose"]
+    fast = kernels.pose_errors(ref, trial["pose"], cmd)
+    if fast is not None:
+        return fast
+    require_arrays(trial, POSE_ARRAYS, law)  # raises if the pass found inf or NaN
+    error = np.ascontiguousarray(pose_error_series(ref, trial["pose"]).T)
+    return error, np.ascontiguousarray(pose_error_series(cmd, ref).T)
 
 
 def positive_scalar(name: str, value: float) -> float:

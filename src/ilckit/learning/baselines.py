@@ -26,9 +26,8 @@ from scipy.sparse.linalg import LinearOperator, cg
 
 from ilckit import kernels
 from ilckit.analysis.identify import identify_cartesian
-from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.learning.base import Correction, LearningLaw, offset_reference, require_arrays
+from ilckit.learning.base import Correction, LearningLaw, cartesian_errors, offset_reference, require_arrays
 from ilckit.references import JointReference
 from ilckit.trial import Trial
 
@@ -39,13 +38,9 @@ PRECONDITION_ABOVE = 10.0
 
 def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
     """(u, e, s) for the chosen input of a trial; (N, dof) arrays, the Cartesian ones as views of rows per DOF."""
-    if target == "reference":
-        require_arrays(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), "ilc baseline")
-        ref, cmd = trial["ref_pose"], trial["cmd_pose"]
-        fast = kernels.pose_errors(ref, trial["pose"], cmd)  # (6, N) rows: numpy's loops then run along time
-        if fast is not None:
-            return fast[1].T, fast[0].T, 1.0
-        return pose_error_series(cmd, ref), pose_error_series(ref, trial["pose"]), 1.0
+    if target == "reference":  # (6, N) rows: numpy's loops then run along time
+        error, offset = cartesian_errors(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), "ilc baseline")
+        return offset.T, error.T, 1.0
     require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
     u = trial["r"] if target == "offset" else trial["u_ilc"]
     return u, trial["q_des"] - trial["q"], -1.0

@@ -24,15 +24,14 @@ from scipy import signal
 
 from ilckit import kernels
 from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
-from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
 from ilckit.learning.base import (
     Correction,
     LearningLaw,
+    cartesian_errors,
     matched_denominator,
     offset_reference,
     positive_scalar,
-    require_arrays,
 )
 from ilckit.trial import Trial
 
@@ -140,12 +139,6 @@ def inverse_bank(filters: list[QLFilters]) -> tuple[np.ndarray, np.ndarray, np.n
     return cache[key]
 
 
-def error_rows(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
-    """:func:`~ilckit.analysis.irlc.pose_error_series` as contiguous rows per DOF, (6, N)."""
-    fast = kernels.pose_error(target, actual, rows=True)
-    return fast if fast is not None else np.ascontiguousarray(pose_error_series(target, actual).T)
-
-
 class QLILC(LearningLaw):
     """The IRLC paper's alternative ILC, acting on the impedance reference per DOF.
 
@@ -208,7 +201,8 @@ class QLILC(LearningLaw):
 
     def update(self, trial: Trial) -> Correction:
         """Eq. (37) per DOF on the reference offset xi_d - xi_R."""
-        require_arrays(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), self.name)
+        needed = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
+        error, offset = cartesian_errors(trial, needed, self.name)  # checked; per DOF in rows: filters run along time
         if self.fits is None:
             self.fits = identify_cartesian(trial)
         if self.filters is None or self.dt != trial.dt:
@@ -218,14 +212,9 @@ class QLILC(LearningLaw):
         padlen = min(6, len(ref) - 1)  # scipy's filtfilt: odd padding of 3 * max(len(a), len(b)) samples
         complement = self.filters[0].steady_state("complement")  # (1 - H) e, in steady state for e[0]
         low_pass = self.filters[0].steady_state("low_pass")  # H and Q are the same for every DOF
-        fast = kernels.pose_errors(ref, trial["pose"], cmd)
-        if fast is not None:  # the lines below, compiled
-            new = kernels.ql_correction(
-                *fast, complement, inverse_bank(self.filters), [f.lead for f in self.filters], low_pass, padlen
-            )
-        if fast is None or new is None:
-            # per DOF in rows: the filters run along the time axis
-            error, offset = error_rows(ref, trial["pose"]), error_rows(cmd, ref)
+        leads = [f.lead for f in self.filters]
+        new = kernels.ql_correction(error, offset, complement, inverse_bank(self.filters), leads, low_pass, padlen)
+        if new is None:  # the lines below are what ql_correction computes
             error = kernels.lfilter(complement[0], complement[1], error, complement[2] * error[:, :1], out=error)
             raw = apply_inverses(self.filters, error)
             raw += offset
