@@ -282,14 +282,17 @@ def test_irlc_signal_kernel_is_zeta_and_its_index() -> None:
 def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
     """The compiled pose-error pass checks the pose arrays on its way; a NaN there still gets the array's name."""
     trial = trials()["cartesian"]
-    for name in ("pose", "ref_pose", "cmd_pose"):
+    for name in ("pose", "ref_pose", "cmd_pose", "twist"):
         for value in (np.nan, np.inf):
             arrays = {k: np.array(v) for k, v in trial.arrays.items()}
-            arrays[name][len(arrays[name]) // 2, 6] = value  # a quaternion's w: not every inf survives the log
+            arrays[name][len(arrays[name]) // 2, -1] = value  # a quaternion's w: not every inf survives the log
             damaged = type(trial)(arrays=arrays, metadata=trial.metadata)
-            for method in ("ilc", "p-ilc", "norm-optimal"):
+            for method in ("ilc", "p-ilc", "norm-optimal", "irlc"):
+                if method != "irlc" and name == "twist":
+                    continue
+                options = {"r_gain": 1.0} if method == "irlc" else {}
                 with pytest.raises(ConfigError, match=f"'{name}' has NaN or infinite values"):
-                    make_law(method).update(damaged)
+                    make_law(method, **options).update(damaged)
     assert kernels.pose_errors(*(np.full((4, 7), 1.0),) * 2, np.full((4, 7), np.nan)) is None
 
 

@@ -184,28 +184,21 @@ def offset_reference(
 def irlc_step(
     trial: object, r_gain: np.ndarray, gain: np.ndarray, damping: np.ndarray, ref_rate: np.ndarray | None
 ) -> tuple[np.ndarray, float] | None:
-    """IRLC's step gain * zeta (N, 6) and the integral of zeta^T D zeta (V / beta); None without the kernels.
+    """IRLC's step gain * zeta (N, 6) and the integral of zeta^T D zeta (V / beta).
 
     zeta = R e - xi_dot (+ ``ref_rate``: xi_dot_R for the full error rate), as
-    :func:`ilckit.analysis.irlc.zeta` and :func:`~ilckit.analysis.irlc.index_of_zeta`.
+    :func:`ilckit.analysis.irlc.zeta` and :func:`~ilckit.analysis.irlc.index_of_zeta`. The pass
+    also checks that every value of ref_pose, pose and twist is finite: None without the kernels
+    or if one is not (the caller's own check then names it).
     """
     module = _module()
     if module is None:
         return None
     t = trial["t"]  # type: ignore[index]
     step = np.empty((len(t), 6))
-    integral = module.irlc_step(  # type: ignore[attr-defined]
-        trial["ref_pose"],
-        trial["pose"],
-        trial["twist"],
-        ref_rate,
-        r_gain,
-        gain,
-        damping,
-        t,
-        step,  # type: ignore[index]
-    )
-    return step, float(integral)
+    signals = [trial[name] for name in ("ref_pose", "pose", "twist")]  # type: ignore[index]
+    integral, finite = module.irlc_step(*signals, ref_rate, r_gain, gain, damping, t, step)  # type: ignore[attr-defined]
+    return (step, float(integral)) if finite else None
 
 
 def pd_update(

@@ -213,17 +213,26 @@ void offset_reference_t(View base, View offset, OutView position, OutView rotati
 
 template <bool I, bool O>
 double irlc_step_t(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
-                   const double* damping, const double* t, OutView step) {
+                   const double* damping, const double* t, OutView step, bool* finite_inputs) {
   double integral = 0.0, previous = 0.0;
+  V2 finite = splat(0.0);  // the inputs times 0: stays 0 unless one of them is inf or NaN
   for (long k0 = 0; k0 < ref.rows; k0 += 2) {
     const long k1 = std::min(k0 + 1, ref.rows - 1);
     V2 err[6];
-    for (long i = 0; i < 3; ++i) err[i] = lanes<I>(ref, k0, k1, i) - lanes<I>(pose, k0, k1, i);
-    quat_log(quat<I>(ref, k0, k1, 3), quat<I>(pose, k0, k1, 3), err + 3);
+    const Q2 qr = quat<I>(ref, k0, k1, 3), qp = quat<I>(pose, k0, k1, 3);
+    finite += (qr.x + qr.y + qr.z + qr.w + qp.x + qp.y + qp.z + qp.w) * splat(0.0);
+    for (long i = 0; i < 3; ++i) {
+      const V2 a = lanes<I>(ref, k0, k1, i), b = lanes<I>(pose, k0, k1, i);
+      finite += (a + b) * splat(0.0);
+      err[i] = a - b;
+    }
+    quat_log(qr, qp, err + 3);
     V2 weighted = splat(0.0);  // zeta^T D zeta
     for (long i = 0; i < 6; ++i) {
       V2 z = err[i] * splat(r_gain[i]);
-      z = ref_rate ? z + (lanes<I>(*ref_rate, k0, k1, i) - lanes<I>(twist, k0, k1, i)) : z - lanes<I>(twist, k0, k1, i);
+      const V2 rate = lanes<I>(twist, k0, k1, i);
+      finite += rate * splat(0.0);
+      z = ref_rate ? z + (lanes<I>(*ref_rate, k0, k1, i) - rate) : z - rate;
       weighted += z * z * splat(damping[i]);
       store<O>(step, k0, k1, i, splat(gain[i]) * z);
     }
@@ -231,6 +240,7 @@ double irlc_step_t(View ref, View pose, View twist, const View* ref_rate, const 
     if (k1 > k0) integral += (t[k1] - t[k0]) * (weighted[1] + weighted[0]) / 2.0;
     previous = weighted[1];
   }
+  *finite_inputs = finite[0] == 0.0 && finite[1] == 0.0;
   return integral;
 }
 
@@ -259,9 +269,9 @@ void offset_reference(View base, View offset, OutView position, OutView rotation
 }
 
 double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
-                 const double* damping, const double* t, OutView step) {
+                 const double* damping, const double* t, OutView step, bool* finite) {
   const bool in = ref.cs == 1 && pose.cs == 1 && twist.cs == 1 && (!ref_rate || ref_rate->cs == 1);
-  return ILC_LAYOUT(irlc_step_t, in, step.cs == 1)(ref, pose, twist, ref_rate, r_gain, gain, damping, t, step);
+  return ILC_LAYOUT(irlc_step_t, in, step.cs == 1)(ref, pose, twist, ref_rate, r_gain, gain, damping, t, step, finite);
 }
 
 namespace {
@@ -692,27 +702,38 @@ void time_steps(const double* t, long n, long* nonfinite, long* nonpositive, dou
                 double* max_step) {
   *nonfinite = -1, *nonpositive = -1;
   *mean_step = NAN, *min_step = INFINITY, *max_step = -INFINITY;
-  if (!all_finite(t, n)) {
-    for (long k = 0; k < n; ++k)
-      if (!std::isfinite(t[k])) {
-        *nonfinite = k;
+  if (n < 2) {
+    if (n == 1 && !std::isfinite(t[0])) *nonfinite = 0;
+    return;
+  }
+  // one branch-free pass: the steps' extremes in two lanes, t times 0 for finiteness (0, or NaN)
+  V2 lo = splat(INFINITY), hi = splat(-INFINITY), finite = splat(0.0);
+  long k = 0;
+  for (; k + 2 < n; k += 2) {
+    const V2 a{t[k], t[k + 1]}, b{t[k + 1], t[k + 2]}, h = b - a;
+    lo = h < lo ? h : lo, hi = h > hi ? h : hi, finite += a * splat(0.0);
+  }
+  double low = std::min(lo[0], lo[1]), high = std::max(hi[0], hi[1]), zero = finite[0] + finite[1];
+  for (; k + 1 < n; ++k) {
+    const double h = t[k + 1] - t[k];
+    low = std::min(low, h), high = std::max(high, h), zero += t[k] * 0.0;
+  }
+  zero += t[n - 1] * 0.0;
+  if (zero != 0.0) {  // a NaN or inf: find the first
+    for (long i = 0; i < n; ++i)
+      if (!std::isfinite(t[i])) {
+        *nonfinite = i;
         return;
       }
   }
-  if (n < 2) return;
-  double lo = INFINITY, hi = -INFINITY;  // branch-free: the loop vectorizes
-  for (long k = 0; k + 1 < n; ++k) {
-    const double h = t[k + 1] - t[k];
-    lo = h < lo ? h : lo, hi = h > hi ? h : hi;
-  }
-  *min_step = lo, *max_step = hi;
-  if (!(lo > 0))
-    for (long k = 0; k + 1 < n; ++k)
-      if (!(t[k + 1] - t[k] > 0)) {
-        *nonpositive = k;
+  *min_step = low, *max_step = high;
+  if (!(low > 0))
+    for (long i = 0; i + 1 < n; ++i)
+      if (!(t[i + 1] - t[i] > 0)) {
+        *nonpositive = i;
         break;
       }
-  const auto step = [t](long k) { return t[k + 1] - t[k]; };
+  const auto step = [t](long i) { return t[i + 1] - t[i]; };
   *mean_step = pairwise_sum(step, 0, n - 1) / static_cast<double>(n - 1);  // np.mean(np.diff(t))
 }
 

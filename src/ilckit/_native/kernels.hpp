@@ -41,8 +41,9 @@ void offset_reference(View base, View offset, OutView position, OutView rotation
 
 // IRLC: zeta = R e - xi_dot (+ ref_rate if given) with e = pose_error(ref, pose) (eq. 14),
 // step = gain zeta (N, 6); returns the trapezoidal integral of zeta^T D zeta over t (eq. 21, no beta).
+// *finite: whether every value of ref, pose and twist is finite.
 double irlc_step(View ref, View pose, View twist, const View* ref_rate, const double* r_gain, const double* gain,
-                 const double* damping, const double* t, OutView step);
+                 const double* damping, const double* t, OutView step, bool* finite);
 
 // scipy.signal.lfilter(b[r], a[r], x[r], zi=zi[r]) for every row r of x (m, N) into out (m, N);
 // b and a (m or 1, taps) (pad the shorter with zeros; one row: the same filter for every

@@ -298,12 +298,17 @@ void bind_kernels(nb::module_& m) {
         const double *r = vec(r_gain, 6, "r_gain"), *g = vec(gain, 6, "gain"), *d = vec(damping, 6, "damping");
         const double* tt = vec(t, n, "t");
         auto s = out_view(step, n, 6, "step");
-        nb::gil_scoped_release release;
-        return ilc::kernels::irlc_step(rv, pv, tw, rr ? &*rr : nullptr, r, g, d, tt, s);
+        bool finite = true;
+        double integral;
+        {
+          nb::gil_scoped_release release;
+          integral = ilc::kernels::irlc_step(rv, pv, tw, rr ? &*rr : nullptr, r, g, d, tt, s, &finite);
+        }
+        return nb::make_tuple(integral, finite);
       },
       nb::arg("ref_pose"), nb::arg("pose"), nb::arg("twist"), nb::arg("ref_rate").none(), nb::arg("r_gain"),
       nb::arg("gain"), nb::arg("damping"), nb::arg("t"), nb::arg("step").noconvert(),
-      "irlc_step(...) -> integral of zeta^T D zeta; step = gain zeta: see kernels.hpp.");
+      "irlc_step(...) -> (integral of zeta^T D zeta, inputs finite); step = gain zeta: see kernels.hpp.");
   m.def(
       "lfilter",
       [](Any2 b, Any2 a, Any2 x, Any2 zi, Out2 out, bool reverse, long trim) {

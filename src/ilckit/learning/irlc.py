@@ -41,6 +41,8 @@ from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
 CARTESIAN = ("t", "pose", "twist", "ref_pose", "cmd_pose", "cmd_wrench")
+#: What the compiled learning signal checks for NaN on its way.
+SIGNAL_ARRAYS = ("pose", "twist", "ref_pose")
 
 
 class IRLC(LearningLaw):
@@ -131,11 +133,15 @@ class IRLC(LearningLaw):
     def update(self, trial: Trial) -> Correction:
         """Eq. (16) (or eq. 13) from one Cartesian trial; see the module docstring."""
         needed = CARTESIAN + (("wrench_ext",) if self.contact_threshold is not None else ())
-        require_arrays(trial, needed, "irlc")
+        require_arrays(trial, needed, "irlc", checked=SIGNAL_ARRAYS)  # irlc_step checks those on its way
         gain = self.beta * self.damping if self.form == "feedforward" else self.beta * self.damping / self.stiffness
-        rate = reference_twist(trial["ref_pose"], trial.dt) if self.error_rate == "full" else None
+        rate = None
+        if self.error_rate == "full":
+            require_arrays(trial, ("ref_pose",), "irlc")
+            rate = reference_twist(trial["ref_pose"], trial.dt)
         fast = kernels.irlc_step(trial, self.r_gain, gain, self.damping, rate)  # the lines below in one pass
         if fast is None:
+            require_arrays(trial, SIGNAL_ARRAYS, "irlc")  # raises if the pass found inf or NaN
             z = zeta(trial, self.r_gain, error_rate=self.error_rate)
             step, index = gain * z, index_of_zeta(z, trial.t, self.damping, self.beta)
         else:
