@@ -5,11 +5,13 @@
 - :class:`NormOptimalILC`: the lifted-form minimizer of
   J = we ||e^{i+1}||^2 + wu ||u^{i+1}||^2 + wd ||u^{i+1} - u^i||^2 with e^{i+1} = e^i - s G (u^{i+1} - u^i),
   i.e. (we G^T G + (wu + wd) I) du = we s G^T e^i - wu u^i, for a linear plant model G (lower-
-  triangular Toeplitz of its impulse response). ilckit never forms G: it applies G and G^T as
-  causal and anti-causal filters and solves by conjugate gradients, so a 10 s, 1 kHz trial costs
-  milliseconds and no N x N matrix. Where |G| spans more than a decade against wu + wd (an
-  identified Cartesian model: |G| = 1 at low frequency), the normal matrix is ill-conditioned and
-  the gradients are preconditioned by its circulant approximation, the filter
+  triangular Toeplitz of its impulse response). ilckit never forms G. Compiled, it solves the
+  problem exactly as the finite-horizon LQ problem it is for G's state-space model from a zero
+  state (a backward Riccati recursion, once per model and trial length, then a backward and a
+  forward pass per update: O(N) per DOF). The reference path applies G and G^T as causal and
+  anti-causal filters and solves by conjugate gradients; where |G| spans more than a decade
+  against wu + wd (an identified Cartesian model: |G| = 1 at low frequency), the normal matrix is
+  ill-conditioned and the gradients are preconditioned by its circulant approximation, the filter
   1 / (we |G(e^{jw})|^2 + wu + wd) applied by FFT: 29 instead of 372 iterations on a 10 s trial.
 
 Each acts on one of two inputs through an adapter: the impedance reference offset
