@@ -90,34 +90,39 @@ def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.
 
 
 def ql_correction(
-    error: np.ndarray,
-    offset: np.ndarray,
+    ref: np.ndarray,
+    pose: np.ndarray,
+    cmd: np.ndarray,
     complement: tuple[np.ndarray, np.ndarray, np.ndarray],
     inverse: tuple[np.ndarray, np.ndarray, np.ndarray],
     leads: list[int],
     low_pass: tuple[np.ndarray, np.ndarray, np.ndarray],
     padlen: int,
 ) -> np.ndarray | None:
-    """The Q/L law's new offsets (N, dof) from error and offset rows (dof, N), in one compiled call.
+    """The Q/L law's new offsets (N, 6) from a trial's (N, 7) poses, in one compiled call.
 
-    What :meth:`ilckit.learning.linear_ilc.QLILC.update` computes (see there): (1 - H) e, each DOF's
-    G~^-1 on the error advanced by its lead (the last ``lead`` samples held), plus the offset, then Q
-    forwards and backwards with ``padlen`` samples of odd padding. ``complement`` and ``low_pass``
-    are first-order (b, a, zi); ``inverse`` has one row per DOF. ``error`` is overwritten. None
-    without the kernels.
+    What :meth:`ilckit.learning.linear_ilc.QLILC.update` computes (see there): the error
+    ``pose_error_series(ref, pose)`` and the offset ``pose_error_series(cmd, ref)`` per DOF, (1 - H) e,
+    each DOF's G~^-1 on it advanced by its lead (the last ``lead`` samples held), plus the offset,
+    then Q forwards and backwards with ``padlen`` samples of odd padding. ``complement`` and
+    ``low_pass`` are first-order (b, a, zi); ``inverse`` has one row per DOF. None without the
+    kernels, for filters above 17 taps, or if a pose value is not finite (the caller's own check
+    then names the array).
     """
     module = _module()
     if module is None or inverse[0].shape[1] > 17:
+        return None
+    arrays = [_float_rows(np.asarray(x), 7) for x in (ref, pose, cmd)]
+    if any(x is None or len(x) != len(ref) for x in arrays):
         return None
 
     def first_order(filt: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:  # b0 b1 a0 a1 zi
         b, a, zi = (np.ravel(part) for part in filt)
         return np.concatenate([b, np.zeros(2 - len(b)), a, np.zeros(2 - len(a)), zi])
 
-    out = np.empty(error.shape[::-1])
-    module.ql_correction(  # type: ignore[attr-defined]
-        error,
-        offset,
+    out = np.empty((len(ref), 6))
+    finite = module.ql_correction(  # type: ignore[attr-defined]
+        *arrays,
         first_order(complement),
         *inverse,
         np.asarray(leads, dtype=np.int64),
@@ -125,7 +130,7 @@ def ql_correction(
         padlen,
         out.T,
     )
-    return out
+    return out if finite else None
 
 
 def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray | None:

@@ -431,37 +431,48 @@ void zero_phase(long sections, const double* b, const double* a, const double* z
   for (long s = 0; s < sections; ++s) pass(s, true, level, s == sections - 1 ? out : inplace, s == sections - 1 ? padlen : 0);
 }
 
-void ql_correction(double* error, const double* offset, long m, long n, const double* complement,
-                   const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
-                   const long* leads, const double* low_pass, long padlen, OutView out) {
-  // The causal stages ((1 - H), G~^-1 with its lead, + offset, Q forwards) run tile by tile, each
-  // tile through all of them while it is in the cache; Q backwards then runs over the whole.
-  // kRow: the tile buffers' row stride; a multiple of 4 KiB would make the processor see false
-  // dependencies between the rows' loads and stores (3.7 times slower filters)
-  constexpr long kTile = 512, kRow = kTile + 9;
-  const long p = padlen, width = n + 2 * p, order = taps - 1;
+bool ql_correction(View ref, View pose, View cmd, const double* complement, const double* inverse_b,
+                   const double* inverse_a, const double* inverse_zi, long taps, const long* leads,
+                   const double* low_pass, long padlen, OutView out) {
+  // The causal stages (the pose errors, (1 - H), G~^-1 with its lead, + offset, Q forwards) run
+  // tile by tile, each tile through all of them while it is in the cache; Q backwards then runs
+  // over the whole. kRow: the tile buffers' row stride; a multiple of 4 KiB would make the
+  // processor see false dependencies between the rows' loads and stores (3.7 times slower filters).
+  constexpr long m = 6, kTile = 512, kRow = kTile + 9;
+  const long n = ref.rows, p = padlen, width = n + 2 * p, order = taps - 1;
   const long lead_max = *std::max_element(leads, leads + m), window = kTile + lead_max;
   Bank comp = make_bank(View{complement, 1, 2, 2, 1}, View{complement + 2, 1, 2, 2, 1}, m);
   Bank inv = make_bank(View{inverse_b, m, taps, taps, 1}, View{inverse_a, m, taps, taps, 1}, m);
   Bank lp = make_bank(View{low_pass, 1, 2, 2, 1}, View{low_pass + 2, 1, 2, 2, 1}, m);
   double* forward = scratch(1, static_cast<size_t>(m * width));  // Q forwards over the padded signal
-  std::vector<double> c(static_cast<size_t>(m * window)), in(static_cast<size_t>(m * kRow)),
-      raw(static_cast<size_t>(m * kRow)), pad(static_cast<size_t>(m * std::max(p, 1L))),
-      tail(static_cast<size_t>(m * (p + 1))), held(static_cast<size_t>(m));
-  for (long r = 0; r < m; ++r) comp.state[r] = complement[4] * error[r * n];  // (1 - H) in steady state for e[0]
-  long computed = 0;                                                           // (1 - H) e known for [0, computed)
+  // e: the tracking error of the samples computed in this tile; c, u: (1 - H) e and the offset
+  // from sample t0 on (c, u run up to lead_max samples ahead of the tile)
+  std::vector<double> e(static_cast<size_t>(m * window)), c(static_cast<size_t>(m * window)),
+      u(static_cast<size_t>(m * window)), in(static_cast<size_t>(m * kRow)), raw(static_cast<size_t>(m * kRow)),
+      pad(static_cast<size_t>(m * std::max(p, 1L))), tail(static_cast<size_t>(m * (p + 1))), held(m);
+  bool finite = true;
+  long computed = 0;  // errors known for [0, computed)
   for (long t0 = 0; t0 < n; t0 += kTile) {
-    const long count = std::min(kTile, n - t0), want = std::min(t0 + count + lead_max, n);
-    if (t0 > 0)  // c holds (1 - H) e from sample t0 on: keep what the last tile computed ahead
-      for (long r = 0; r < m; ++r) std::copy(&c[r * window + kTile], &c[r * window + kTile + computed - t0], &c[r * window]);
-    advance(comp, error + computed, n, 1, &c[computed - t0], window, 1, want - computed);
+    const long count = std::min(kTile, n - t0), want = std::min(t0 + count + lead_max, n), fresh = want - computed;
+    if (t0 > 0)  // keep what the last tile computed ahead of this one
+      for (long r = 0; r < m; ++r) {
+        std::copy(&c[r * window + kTile], &c[r * window + kTile + computed - t0], &c[r * window]);
+        std::copy(&u[r * window + kTile], &u[r * window + kTile + computed - t0], &u[r * window]);
+      }
+    // the pose errors of samples [computed, want): e = pose_error(ref, pose), u = pose_error(cmd, ref)
+    const auto rows = [computed, fresh](const View& v) { return View{v.p + computed * v.rs, fresh, 7, v.rs, v.cs}; };
+    finite &= pose_errors(rows(ref), rows(pose), rows(cmd), OutView{e.data(), fresh, 6, 1, window},
+                          OutView{&u[computed - t0], fresh, 6, 1, window});
+    if (t0 == 0)
+      for (long r = 0; r < m; ++r) comp.state[r] = complement[4] * e[r * window];  // (1 - H) in steady state for e[0]
+    advance(comp, View{e.data(), m, fresh, window, 1}, OutView{&c[computed - t0], m, fresh, window, 1});
     computed = want;
     // G~^-1 on the error advanced by each row's lead (past the end: the last sample, as numpy's held input)
     for (long r = 0; r < m; ++r) {
       const double* row = &c[r * window + leads[r]];
-      const long known = std::min(count, n - 1 - t0 - leads[r] + 1);  // inputs up to sample n - 1
-      std::copy(row, row + std::max(known, 0L), &in[r * kRow]);
-      std::fill(&in[r * kRow] + std::max(known, 0L), &in[r * kRow] + count, c[r * window + n - 1 - t0]);
+      const long known = std::max(std::min(count, n - t0 - leads[r]), 0L);  // inputs up to sample n - 1
+      std::copy(row, row + known, &in[r * kRow]);
+      std::fill(&in[r * kRow] + known, &in[r * kRow] + count, c[r * window + n - 1 - t0]);
     }
     if (t0 == 0)
       for (long r = 0; r < m; ++r)
@@ -469,7 +480,7 @@ void ql_correction(double* error, const double* offset, long m, long n, const do
     advance(inv, View{in.data(), m, count, kRow, 1}, OutView{raw.data(), m, count, kRow, 1});
     for (long r = 0; r < m; ++r) {
       double* v = &raw[r * kRow];
-      const double* o = offset + r * n + t0;
+      const double* o = &u[r * window];
       const long measured = std::clamp(n - leads[r] - t0, 0L, count);  // samples with a measured error ahead
       if (measured > 0 && t0 + measured == n - leads[r]) held[r] = v[measured - 1];
       for (long j = measured; j < count; ++j) v[j] = held[r];
@@ -492,6 +503,7 @@ void ql_correction(double* error, const double* offset, long m, long n, const do
   for (long r = 0; r < m; ++r) zi[r] = low_pass[4] * forward[r * width + width - 1];
   lfilter(View{low_pass, 1, 2, 2, 1}, View{low_pass + 2, 1, 2, 2, 1}, View{forward, m, width, width, 1},
           View{zi.data(), m, 1, 1, 1}, out, true, p);
+  return finite;
 }
 
 void riccati_gains(const double* A, const double* B, const double* C, double D, long n, double we, double wr, long N,

@@ -59,14 +59,15 @@ void lfilter(View b, View a, View x, View zi, OutView out, bool reverse, long tr
 void zero_phase(long sections, const double* b, const double* a, const double* zi, long rows_coef, long rows_zi,
                 long taps, View x, long padlen, OutView out);
 
-// The Q/L law's correction (learning/linear_ilc.py, QLILC.update) from the error and the
-// offset as contiguous rows (m, n): (1 - H) e in place on `error` (complement: b0 b1 a0 a1 zi),
-// G~^-1 on the error advanced by each row's lead (inverse_b, inverse_a (m, taps), inverse_zi
-// (m, taps - 1)), the last lead samples held, + offset, then Q forwards and backwards
-// (low_pass: b0 b1 a0 a1 zi, odd padding by padlen) into out (m, n).
-void ql_correction(double* error, const double* offset, long m, long n, const double* complement,
-                   const double* inverse_b, const double* inverse_a, const double* inverse_zi, long taps,
-                   const long* leads, const double* low_pass, long padlen, OutView out);
+// The Q/L law's new offsets (learning/linear_ilc.py, QLILC.update) into out (6, N) from the
+// (N, 7) poses: e = pose_error(ref, pose) and u = pose_error(cmd, ref) per DOF; (1 - H) e
+// (complement: b0 b1 a0 a1 zi); G~^-1 on it advanced by each DOF's lead (inverse_b, inverse_a
+// (6, taps), inverse_zi (6, taps - 1)), the last lead samples held; + u; then Q forwards and
+// backwards (low_pass: b0 b1 a0 a1 zi, odd padding by padlen). Returns whether every pose value
+// read was finite.
+bool ql_correction(View ref, View pose, View cmd, const double* complement, const double* inverse_b,
+                   const double* inverse_a, const double* inverse_zi, long taps, const long* leads,
+                   const double* low_pass, long padlen, OutView out);
 
 // Norm-optimal ILC as a finite-horizon LQ problem (the lifted normal equations solved exactly):
 // du minimizes sum_k we (y_k - r_k)^2 + wu (u_k + du_k)^2 + wd du_k^2 with y = G du from a zero

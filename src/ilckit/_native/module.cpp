@@ -355,36 +355,37 @@ void bind_kernels(nb::module_& m) {
       "zero_phase(b, a, zi, x (m, N), padlen, out (m, N)): filtfilt / sosfiltfilt per row (see kernels.hpp).");
   m.def(
       "ql_correction",
-      [](Array<double> error, Array<const double> offset, Vec complement, Array<const double> inverse_b,
-         Array<const double> inverse_a, Array<const double> inverse_zi, nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> leads,
+      [](Any2 ref, Any2 pose, Any2 cmd, Vec complement, Array<const double> inverse_b, Array<const double> inverse_a,
+         Array<const double> inverse_zi, nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> leads,
          Vec low_pass, long padlen, Out2 out) {
-        if (error.ndim() != 2 || offset.ndim() != 2 || offset.shape(0) != error.shape(0) || offset.shape(1) != error.shape(1))
-          throw nb::value_error("ql_correction: error and offset (m, n)");
-        const long m = static_cast<long>(error.shape(0)), n = static_cast<long>(error.shape(1));
-        if (inverse_b.ndim() != 2 || inverse_b.shape(0) != static_cast<size_t>(m) || inverse_a.ndim() != 2 ||
-            inverse_a.shape(0) != inverse_b.shape(0) || inverse_a.shape(1) != inverse_b.shape(1) || inverse_b.shape(1) < 2 ||
-            inverse_b.shape(1) > 17 || inverse_zi.ndim() != 2 || inverse_zi.shape(0) != inverse_b.shape(0) ||
+        auto r = view(ref, 7, "ref");
+        const long n = r.rows;
+        auto p = view(pose, 7, "pose", n);
+        auto c = view(cmd, 7, "cmd", n);
+        if (inverse_b.ndim() != 2 || inverse_b.shape(0) != 6 || inverse_a.ndim() != 2 ||
+            inverse_a.shape(0) != 6 || inverse_a.shape(1) != inverse_b.shape(1) || inverse_b.shape(1) < 2 ||
+            inverse_b.shape(1) > 17 || inverse_zi.ndim() != 2 || inverse_zi.shape(0) != 6 ||
             inverse_zi.shape(1) != inverse_b.shape(1) - 1)
-          throw nb::value_error("ql_correction: inverse_b, inverse_a (m, taps), inverse_zi (m, taps - 1), 2 to 17 taps");
+          throw nb::value_error("ql_correction: inverse_b, inverse_a (6, taps), inverse_zi (6, taps - 1), 2 to 17 taps");
         const long taps = static_cast<long>(inverse_b.shape(1));
-        for (long r = 0; r < m; ++r)
-          if (inverse_a.data()[r * taps] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
-        if (leads.size() != static_cast<size_t>(m)) throw nb::value_error("ql_correction: one lead per row");
-        for (size_t r = 0; r < leads.size(); ++r)
-          if (leads.data()[r] < 0 || leads.data()[r] >= n) throw nb::value_error("ql_correction: leads in [0, n)");
-        const double* c = vec(complement, 5, "complement");
+        for (long i = 0; i < 6; ++i)
+          if (inverse_a.data()[i * taps] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
+        if (leads.size() != 6) throw nb::value_error("ql_correction: one lead per DOF");
+        for (size_t i = 0; i < 6; ++i)
+          if (leads.data()[i] < 0 || leads.data()[i] >= n) throw nb::value_error("ql_correction: leads in [0, N)");
+        const double* cp = vec(complement, 5, "complement");
         const double* q = vec(low_pass, 5, "low_pass");
-        if (c[2] == 0.0 || q[2] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
-        if (padlen < 0 || padlen >= n) throw nb::value_error("ql_correction: padlen must be in [0, n)");
-        auto o = out_view(out, m, n, "out");
-        std::vector<long> lead(leads.data(), leads.data() + m);
+        if (cp[2] == 0.0 || q[2] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
+        if (padlen < 0 || padlen >= n) throw nb::value_error("ql_correction: padlen must be in [0, N)");
+        auto o = out_view(out, 6, n, "out");
+        std::vector<long> lead(leads.data(), leads.data() + 6);
         nb::gil_scoped_release release;
-        ilc::kernels::ql_correction(error.data(), offset.data(), m, n, c, inverse_b.data(), inverse_a.data(),
-                                    inverse_zi.data(), taps, lead.data(), q, padlen, o);
+        return ilc::kernels::ql_correction(r, p, c, cp, inverse_b.data(), inverse_a.data(), inverse_zi.data(), taps,
+                                           lead.data(), q, padlen, o);
       },
-      nb::arg("error").noconvert(), nb::arg("offset"), nb::arg("complement"), nb::arg("inverse_b"),
+      nb::arg("ref"), nb::arg("pose"), nb::arg("cmd"), nb::arg("complement"), nb::arg("inverse_b"),
       nb::arg("inverse_a"), nb::arg("inverse_zi"), nb::arg("leads"), nb::arg("low_pass"), nb::arg("padlen"),
-      nb::arg("out").noconvert(), "ql_correction(...): the Q/L law's new offsets (see kernels.hpp).");
+      nb::arg("out").noconvert(), "ql_correction(...) -> poses finite: the Q/L law's new offsets (see kernels.hpp).");
   auto state_space = [](const Any2& A, const Vec& B, const Vec& C) {
     const long n = static_cast<long>(B.size());
     if (n < 1 || n > 8 || A.shape(0) != static_cast<size_t>(n) || A.shape(1) != static_cast<size_t>(n) ||

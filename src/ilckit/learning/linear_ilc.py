@@ -26,12 +26,14 @@ from ilckit import kernels
 from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
 from ilckit.errors import ConfigError
 from ilckit.learning.base import (
+    POSE_ARRAYS,
     Correction,
     LearningLaw,
     cartesian_errors,
     matched_denominator,
     offset_reference,
     positive_scalar,
+    require_arrays,
 )
 from ilckit.trial import Trial
 
@@ -202,8 +204,9 @@ class QLILC(LearningLaw):
     def update(self, trial: Trial) -> Correction:
         """Eq. (37) per DOF on the reference offset xi_d - xi_R."""
         needed = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
-        error, offset = cartesian_errors(trial, needed, self.name)  # checked; per DOF in rows: filters run along time
-        if self.fits is None:
+        first = self.fits is None  # the identification needs the checked poses; later, ql_correction checks them
+        require_arrays(trial, needed, self.name, checked=() if first else POSE_ARRAYS)
+        if first:
             self.fits = identify_cartesian(trial)
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
@@ -213,8 +216,10 @@ class QLILC(LearningLaw):
         complement = self.filters[0].steady_state("complement")  # (1 - H) e, in steady state for e[0]
         low_pass = self.filters[0].steady_state("low_pass")  # H and Q are the same for every DOF
         leads = [f.lead for f in self.filters]
-        new = kernels.ql_correction(error, offset, complement, inverse_bank(self.filters), leads, low_pass, padlen)
-        if new is None:  # the lines below are what ql_correction computes
+        bank = inverse_bank(self.filters)
+        new = kernels.ql_correction(ref, trial["pose"], cmd, complement, bank, leads, low_pass, padlen)
+        if new is None:  # the lines below are what ql_correction computes (None: not compiled, or a NaN)
+            error, offset = cartesian_errors(trial, needed, self.name)  # checked; per DOF in rows
             error = kernels.lfilter(complement[0], complement[1], error, complement[2] * error[:, :1], out=error)
             raw = apply_inverses(self.filters, error)
             raw += offset
