@@ -291,8 +291,12 @@ def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
                 if method != "irlc" and name == "twist":
                     continue
                 options = {"r_gain": 1.0} if method == "irlc" else {}
-                with pytest.raises(ConfigError, match=f"'{name}' has NaN or infinite values"):
-                    make_law(method, **options).update(damaged)
+                for warm in (False, True):  # a first update identifies; later ones take the fused passes
+                    law = make_law(method, **options)
+                    if warm:
+                        law.update(trial)
+                    with pytest.raises(ConfigError, match=f"'{name}' has NaN or infinite values"):
+                        law.update(damaged)
     assert kernels.pose_errors(*(np.full((4, 7), 1.0),) * 2, np.full((4, 7), np.nan)) is None
 
 

@@ -273,6 +273,28 @@ def riccati_solve(
     return out
 
 
+def norm_optimal_reference(
+    trial: object, bank: dict[str, np.ndarray], we: float, wu: float
+) -> np.ndarray | None:
+    """Norm-optimal ILC's new Cartesian reference offsets u + du (N, 6) from a trial's poses, compiled.
+
+    r = ``pose_error_series(ref_pose, pose)``, u = ``pose_error_series(cmd_pose, ref_pose)``, and du
+    as :func:`riccati_solve` (``bank`` from :func:`riccati_bank` for the six DOFs), in one pass each
+    way over the poses. None without the kernels, or if a pose value is not finite (the caller's
+    own check then names the array).
+    """
+    module = _module()
+    if module is None:
+        return None
+    arrays = [_float_rows(np.asarray(trial[name]), 7) for name in ("ref_pose", "pose", "cmd_pose")]  # type: ignore[index]
+    if any(x is None or len(x) != len(arrays[0]) for x in arrays):
+        return None
+    out = np.empty((len(arrays[0]), 6))
+    b = bank
+    args = (b["A"], b["B"], b["C"], b["D"], b["K"], b["hinv"], we, wu, out)
+    return out if module.norm_optimal_reference(*arrays, *args) else None  # type: ignore[attr-defined]
+
+
 def abs_max_columns(values: np.ndarray) -> np.ndarray:
     """The largest |x| in every column of a 2-D array, (m,)."""
     module = _module()

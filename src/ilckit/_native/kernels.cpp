@@ -544,60 +544,83 @@ namespace {
 
 // riccati_solve for models of order kN, two per V2 (models m0 + 2p and m0 + 2p + 1, an odd one
 // out paired with itself), kPairs pairs side by side: each model's recursion is a chain of
-// dependent operations, and the processor overlaps the chains.
+// dependent operations, and the processor overlaps the chains. The passes run over ranges of
+// samples and keep their states (p backwards, x forwards), so a caller can feed them tile by tile;
+// r(k - base, d), u(k - base, d): the views' rows are samples from `base` on.
+template <long kN, long kPairs>
+struct Riccati {
+  long d[kPairs][2], N;
+  V2 a[kPairs][kN][kN], b[kPairs][kN], c[kPairs][kN], dd[kPairs], p[kPairs][kN], x[kPairs][kN];
+  const double *K, *hinv;
+  double* g;
+  V2 mwe, vwu;
+
+  Riccati(long m0, long count, const double* A, const double* B, const double* C, const double* D,
+          const double* K_, const double* hinv_, long N_, double we, double wu, double* g_)
+      : N(N_), K(K_), hinv(hinv_), g(g_), mwe(splat(-we)), vwu(splat(wu)) {
+    for (long q = 0; q < kPairs; ++q) {
+      d[q][0] = m0 + std::min(2 * q, count - 1), d[q][1] = m0 + std::min(2 * q + 1, count - 1);
+      const long d0 = d[q][0], d1 = d[q][1];
+      for (long i = 0; i < kN; ++i) {
+        b[q][i] = V2{B[d0 * kN + i], B[d1 * kN + i]}, c[q][i] = V2{C[d0 * kN + i], C[d1 * kN + i]};
+        p[q][i] = splat(0.0), x[q][i] = splat(0.0);
+        for (long l = 0; l < kN; ++l) a[q][i][l] = V2{A[(d0 * kN + i) * kN + l], A[(d1 * kN + i) * kN + l]};
+      }
+      dd[q] = V2{D[d0], D[d1]};
+    }
+  }
+
+  // backwards over k = hi - 1 .. lo: g_k = rho_k + B'p_{k+1}, p_k = q_k + A'p_{k+1} - K_k' g_k,
+  // q = -we r C', rho = -we r D + wu u (r scaled by sign)
+  void backward(long lo, long hi, double sign, const View& r, long r_base, const View& u, long u_base) {
+    for (long k = hi - 1; k >= lo; --k)
+#pragma GCC unroll 4
+      for (long q = 0; q < kPairs; ++q) {
+        const long d0 = d[q][0], d1 = d[q][1];
+        const V2 rk = splat(sign) * V2{r(k - r_base, d0), r(k - r_base, d1)}, uk{u(k - u_base, d0), u(k - u_base, d1)};
+        V2 gk = mwe * rk * dd[q] + vwu * uk;
+        for (long i = 0; i < kN; ++i) gk += b[q][i] * p[q][i];
+        V2 next[kN];
+        for (long l = 0; l < kN; ++l) {
+          V2 v = mwe * rk * c[q][l] - V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * gk;
+          for (long i = 0; i < kN; ++i) v += a[q][i][l] * p[q][i];
+          next[l] = v;
+        }
+        for (long l = 0; l < kN; ++l) p[q][l] = next[l];
+        g[d0 * N + k] = gk[0], g[d1 * N + k] = gk[1];
+      }
+  }
+
+  // forwards over k = lo .. hi - 1 (from x_0 = 0 at k = 0): v_k = -(K_k x_k + g_k / H_k),
+  // x_{k+1} = A x_k + B v_k; du(k) = v_k, or u_k + v_k if total
+  void forward(long lo, long hi, bool total, const View& u, long u_base, const OutView& du, long du_base) {
+    for (long k = lo; k < hi; ++k)
+#pragma GCC unroll 4
+      for (long q = 0; q < kPairs; ++q) {
+        const long d0 = d[q][0], d1 = d[q][1];
+        V2 v = V2{g[d0 * N + k], g[d1 * N + k]} * V2{hinv[d0 * N + k], hinv[d1 * N + k]};
+        for (long l = 0; l < kN; ++l) v += V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * x[q][l];
+        v = -v;
+        const V2 written = total ? v + V2{u(k - u_base, d0), u(k - u_base, d1)} : v;
+        du(k - du_base, d0) = written[0], du(k - du_base, d1) = written[1];
+        V2 next[kN];
+        for (long i = 0; i < kN; ++i) {
+          V2 xi = b[q][i] * v;
+          for (long l = 0; l < kN; ++l) xi += a[q][i][l] * x[q][l];
+          next[i] = xi;
+        }
+        for (long i = 0; i < kN; ++i) x[q][i] = next[i];
+      }
+  }
+};
+
 template <long kN, long kPairs>
 void riccati_pairs(long m0, long count, const double* A, const double* B, const double* C, const double* D,
                    const double* K, const double* hinv, double we, double wu, double sign, bool total, const View& r,
                    const View& u, const OutView& du, double* g) {
-  const long N = r.rows;
-  long d[kPairs][2];
-  V2 a[kPairs][kN][kN], b[kPairs][kN], c[kPairs][kN], dd[kPairs], p[kPairs][kN], x[kPairs][kN];
-  for (long q = 0; q < kPairs; ++q) {
-    d[q][0] = m0 + std::min(2 * q, count - 1), d[q][1] = m0 + std::min(2 * q + 1, count - 1);
-    const long d0 = d[q][0], d1 = d[q][1];
-    for (long i = 0; i < kN; ++i) {
-      b[q][i] = V2{B[d0 * kN + i], B[d1 * kN + i]}, c[q][i] = V2{C[d0 * kN + i], C[d1 * kN + i]};
-      p[q][i] = splat(0.0), x[q][i] = splat(0.0);
-      for (long l = 0; l < kN; ++l) a[q][i][l] = V2{A[(d0 * kN + i) * kN + l], A[(d1 * kN + i) * kN + l]};
-    }
-    dd[q] = V2{D[d0], D[d1]};
-  }
-  const V2 mwe = splat(-we), vwu = splat(wu);
-  // backwards: g_k = rho_k + B'p_{k+1}, p_k = q_k + A'p_{k+1} - K_k' g_k; q = -we r C', rho = -we r D + wu u
-  for (long k = N - 1; k >= 0; --k)
-#pragma GCC unroll 4
-    for (long q = 0; q < kPairs; ++q) {
-      const long d0 = d[q][0], d1 = d[q][1];
-      const V2 rk = splat(sign) * V2{r(k, d0), r(k, d1)}, uk{u(k, d0), u(k, d1)};
-      V2 gk = mwe * rk * dd[q] + vwu * uk;
-      for (long i = 0; i < kN; ++i) gk += b[q][i] * p[q][i];
-      V2 next[kN];
-      for (long l = 0; l < kN; ++l) {
-        V2 v = mwe * rk * c[q][l] - V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * gk;
-        for (long i = 0; i < kN; ++i) v += a[q][i][l] * p[q][i];
-        next[l] = v;
-      }
-      for (long l = 0; l < kN; ++l) p[q][l] = next[l];
-      g[d0 * N + k] = gk[0], g[d1 * N + k] = gk[1];
-    }
-  // forwards from x_0 = 0: v_k = -(K_k x_k + g_k / H_k), x_{k+1} = A x_k + B v_k
-  for (long k = 0; k < N; ++k)
-#pragma GCC unroll 4
-    for (long q = 0; q < kPairs; ++q) {
-      const long d0 = d[q][0], d1 = d[q][1];
-      V2 v = V2{g[d0 * N + k], g[d1 * N + k]} * V2{hinv[d0 * N + k], hinv[d1 * N + k]};
-      for (long l = 0; l < kN; ++l) v += V2{K[(d0 * N + k) * kN + l], K[(d1 * N + k) * kN + l]} * x[q][l];
-      v = -v;
-      const V2 written = total ? v + V2{u(k, d0), u(k, d1)} : v;
-      du(k, d0) = written[0], du(k, d1) = written[1];
-      V2 next[kN];
-      for (long i = 0; i < kN; ++i) {
-        V2 xi = b[q][i] * v;
-        for (long l = 0; l < kN; ++l) xi += a[q][i][l] * x[q][l];
-        next[i] = xi;
-      }
-      for (long i = 0; i < kN; ++i) x[q][i] = next[i];
-    }
+  Riccati<kN, kPairs> solve(m0, count, A, B, C, D, K, hinv, r.rows, we, wu, g);
+  solve.backward(0, r.rows, sign, r, 0, u, 0);
+  solve.forward(0, r.rows, total, u, 0, du, 0);
 }
 
 template <long kN>
@@ -616,6 +639,39 @@ void riccati_many(long m, const double* A, const double* B, const double* C, con
   }
 }
 
+// norm_optimal_reference for models of order kN: the pose errors tile by tile, backwards (their
+// error into a tile, their offset kept for the forward pass), then the forward pass.
+template <long kN>
+bool norm_optimal_reference_t(View ref, View pose, View cmd, const double* A, const double* B, const double* C,
+                              const double* D, const double* K, const double* hinv, double we, double wu,
+                              OutView u_new) {
+  constexpr long kTile = 512, kRow = kTile + 9;  // kRow: off 4 KiB strides (see ql_correction)
+  const long N = ref.rows;
+  double* g = scratch(0, static_cast<size_t>(N * 6));
+  double* offset = scratch(2, static_cast<size_t>(N * 6));  // (N, 6): pose_error(cmd, ref)
+  std::vector<double> error(static_cast<size_t>(6 * kRow));
+  Riccati<kN, 3> solve(0, 6, A, B, C, D, K, hinv, N, we, wu, g);
+  bool finite = true;
+  for (long hi = N; hi > 0; hi -= kTile) {
+    const long lo = std::max(hi - kTile, 0L), count = hi - lo;
+    const auto rows = [lo, count](const View& v) { return View{v.p + lo * v.rs, count, 7, v.rs, v.cs}; };
+    finite &= pose_errors(rows(ref), rows(pose), rows(cmd), OutView{error.data(), count, 6, 1, kRow},
+                          OutView{offset + lo * 6, count, 6, 6, 1});
+    solve.backward(lo, hi, 1.0, View{error.data(), count, 6, 1, kRow}, lo, View{offset, N, 6, 6, 1}, 0);
+  }
+  solve.forward(0, N, true, View{offset, N, 6, 6, 1}, 0, u_new, 0);
+  return finite;
+}
+
+using NormOptimalReference = bool (*)(View, View, View, const double*, const double*, const double*, const double*,
+                                      const double*, const double*, double, double, OutView);
+
+template <long... kOrders>
+NormOptimalReference norm_optimal_order(long n, std::integer_sequence<long, kOrders...>) {
+  static constexpr NormOptimalReference table[] = {&norm_optimal_reference_t<kOrders + 1>...};
+  return table[n - 1];
+}
+
 using RiccatiMany = void (*)(long, const double*, const double*, const double*, const double*, const double*,
                              const double*, double, double, double, bool, const View&, const View&, const OutView&);
 
@@ -631,6 +687,13 @@ void riccati_solve(long m, long n, const double* A, const double* B, const doubl
                    const double* K, const double* hinv, double we, double wu, double sign, bool total, View r, View u,
                    OutView du) {
   riccati_order(n, std::make_integer_sequence<long, 8>{})(m, A, B, C, D, K, hinv, we, wu, sign, total, r, u, du);
+}
+
+bool norm_optimal_reference(View ref, View pose, View cmd, long n, const double* A, const double* B, const double* C,
+                            const double* D, const double* K, const double* hinv, double we, double wu,
+                            OutView u_new) {
+  return norm_optimal_order(n, std::make_integer_sequence<long, 8>{})(ref, pose, cmd, A, B, C, D, K, hinv, we, wu,
+                                                                      u_new);
 }
 
 void pd_update(View u, View e, double sign, const double* gp, const double* gd, double dt, long lead, OutView out) {

@@ -83,6 +83,14 @@ void riccati_solve(long m, long n, const double* A, const double* B, const doubl
                    const double* K, const double* hinv, double we, double wu, double sign, bool total, View r, View u,
                    OutView du);
 
+// Norm-optimal ILC on the Cartesian reference of six DOFs, one pass each way over the (N, 7)
+// poses: r = pose_error(ref, pose), u = pose_error(cmd, ref), and u + du into u_new (N, 6), with
+// the stacked models and Riccati feedback of riccati_solve (m = 6). Returns whether every pose
+// value read was finite.
+bool norm_optimal_reference(View ref, View pose, View cmd, long n, const double* A, const double* B, const double* C,
+                            const double* D, const double* K, const double* hinv, double we, double wu,
+                            OutView u_new);
+
 // P- and PD-type ILC per row r of u, e (m, N): out = u + sign (gp e + gd e_dot)(k + lead), e_dot
 // by np.gradient with sample period dt, the last `lead` samples holding (gd = 0: P-type).
 void pd_update(View u, View e, double sign, const double* gp, const double* gd, double dt, long lead, OutView out);

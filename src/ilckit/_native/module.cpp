@@ -431,6 +431,31 @@ void bind_kernels(nb::module_& m) {
       nb::arg("wu"), nb::arg("sign"), nb::arg("total"), nb::arg("r"), nb::arg("u"), nb::arg("du").noconvert(),
       "riccati_solve(A, B, C, D, K, hinv, we, wu, sign, total, r (N, m), u (N, m), du (N, m)): see kernels.hpp.");
   m.def(
+      "norm_optimal_reference",
+      [](Any2 ref, Any2 pose, Any2 cmd, nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> A, Any2 B,
+         Any2 C, Vec D, nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> K, Any2 hinv, double we,
+         double wu, Out2 u_new) {
+        auto r = view(ref, 7, "ref");
+        const long N = r.rows, n = static_cast<long>(A.shape(1));
+        auto p = view(pose, 7, "pose", N);
+        auto c = view(cmd, 7, "cmd", N);
+        auto contiguous = [](const Any2& a, long rows, long cols) {
+          return a.shape(0) == static_cast<size_t>(rows) && a.shape(1) == static_cast<size_t>(cols) && a.stride(1) == 1 &&
+                 a.stride(0) == cols;
+        };
+        if (A.shape(0) != 6 || n < 1 || n > 8 || A.shape(2) != static_cast<size_t>(n) || !contiguous(B, 6, n) ||
+            !contiguous(C, 6, n) || D.size() != 6 || K.shape(0) != 6 || K.shape(1) != static_cast<size_t>(N) ||
+            K.shape(2) != static_cast<size_t>(n) || !contiguous(hinv, 6, N))
+          throw nb::value_error("norm_optimal_reference: A (6, n, n), B, C (6, n), D (6,), K (6, N, n), hinv (6, N)");
+        auto o = out_view(u_new, N, 6, "u_new");
+        nb::gil_scoped_release release;
+        return ilc::kernels::norm_optimal_reference(r, p, c, n, A.data(), B.data(), C.data(), D.data(), K.data(),
+                                                    hinv.data(), we, wu, o);
+      },
+      nb::arg("ref"), nb::arg("pose"), nb::arg("cmd"), nb::arg("A"), nb::arg("B"), nb::arg("C"), nb::arg("D"),
+      nb::arg("K"), nb::arg("hinv"), nb::arg("we"), nb::arg("wu"), nb::arg("u_new").noconvert(),
+      "norm_optimal_reference(ref, pose, cmd, A, B, C, D, K, hinv, we, wu, u_new) -> poses finite (kernels.hpp).");
+  m.def(
       "pd_update",
       [](Any2 u, Any2 e, double sign, Vec gp, Vec gd, double dt, long lead, Out2 out) {
         auto uv = view(u, -1, "u");

@@ -29,11 +29,20 @@ from scipy.sparse.linalg import LinearOperator, cg
 from ilckit import kernels
 from ilckit.analysis.identify import identify_cartesian
 from ilckit.errors import ConfigError
-from ilckit.learning.base import Correction, LearningLaw, cartesian_errors, offset_reference, require_arrays
+from ilckit.learning.base import (
+    POSE_ARRAYS,
+    Correction,
+    LearningLaw,
+    cartesian_errors,
+    offset_reference,
+    require_arrays,
+)
 from ilckit.references import JointReference
 from ilckit.trial import Trial
 
 TARGETS = ("reference", "offset", "feedforward")
+#: What the laws read of a Cartesian trial.
+CARTESIAN_INPUTS = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
 #: Norm-optimal ILC preconditions its solve when we |G|^2 + wu + wd varies more than this over frequency.
 PRECONDITION_ABOVE = 10.0
 
@@ -41,7 +50,7 @@ PRECONDITION_ABOVE = 10.0
 def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
     """(u, e, s) for the chosen input of a trial; (N, dof) arrays, the Cartesian ones as views of rows per DOF."""
     if target == "reference":  # (6, N) rows: numpy's loops then run along time
-        error, offset = cartesian_errors(trial, ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench"), "ilc baseline")
+        error, offset = cartesian_errors(trial, CARTESIAN_INPUTS, "ilc baseline")
         return offset.T, error.T, 1.0
     require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
     u = trial["r"] if target == "offset" else trial["u_ilc"]
@@ -266,6 +275,13 @@ class NormOptimalILC(LearningLaw):
 
     def update(self, trial: Trial) -> Correction:
         """Solve the lifted normal equations per DOF."""
+        if self.target == "reference" and self.models is not None and len(self.models) == 6 and kernels.compiled():
+            # the whole update in one compiled pass each way over the poses (which it checks for NaN)
+            require_arrays(trial, CARTESIAN_INPUTS, "ilc baseline", checked=POSE_ARRAYS)
+            bank = self._riccati(len(trial.t))
+            u_new = None if bank is None else kernels.norm_optimal_reference(trial, bank, self.we, self.wu)
+            if u_new is not None:
+                return _correction(trial, self.target, u_new, u_new, {"solver": "riccati"})
         u, e, s = _inputs(trial, self.target)
         if self.models is None:
             if self.target != "reference":
