@@ -89,7 +89,7 @@ def test_offset_reference_is_the_moved_poses_their_matrices_and_the_step() -> No
     close(out["position"], moved[:, :3])
     close(out["rotation"], reference_of(quat_to_matrix, moved[:, 3:]))
     close(out["step"], reference_of(pose_error_series, moved, against))
-    assert not any(array.flags.writeable for array in out.values())
+    assert all(array.flags.writeable and array.base is None for array in out.values())  # new arrays, the caller's
 
 
 @pytest.mark.parametrize("rows", [1, 2, 5, 6, 7, 13])
@@ -147,6 +147,128 @@ def test_time_steps_mean_is_numpys_to_the_bit_and_bad_samples_are_found() -> Non
     assert check_time(np.arange(50) * 1e-3) == reference_of(check_time, np.arange(50) * 1e-3)
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_the_fused_passes_see_a_bad_value_in_every_column_and_sample(bad: float) -> None:
+    """pose_errors and irlc_step check what they read: any column, either sample of a pair, the odd last one."""
+    rng = np.random.default_rng(8)
+    for n in (1, 2, 5):
+        clean = [rng.normal(size=(n, 7)) for _ in range(3)] + [rng.normal(size=(n, 6))]
+        assert kernels.pose_errors(*clean[:3]) is not None
+        t = np.arange(n) * 1e-3
+        signals = {"t": t, "ref_pose": clean[0], "pose": clean[1], "twist": clean[3]}
+        assert kernels.irlc_step(signals, np.ones(6), np.ones(6), np.ones(6), None) is not None
+        for which in range(4):
+            for row in range(n):
+                for col in range(clean[which].shape[1]):
+                    damaged = [x.copy() for x in clean]
+                    damaged[which][row, col] = bad
+                    if which < 3:
+                        assert kernels.pose_errors(*damaged[:3]) is None, (which, row, col)
+                    if which in (0, 1, 3):
+                        arrays = {"t": t, "ref_pose": damaged[0], "pose": damaged[1], "twist": damaged[3]}
+                        assert kernels.irlc_step(arrays, np.ones(6), np.ones(6), np.ones(6), None) is None
+
+
+def ql_by_numpy(ref, pose, cmd, complement, inverse, leads, low_pass, padlen):
+    """QLILC.update's reference lines, on the reference kernels: what kernels.ql_correction must equal."""
+    from ilckit.learning.linear_ilc import QLFilters, apply_inverses
+
+    with kernels.reference():
+        error = np.ascontiguousarray(pose_error_series(ref, pose).T)
+        offset = np.ascontiguousarray(pose_error_series(cmd, ref).T)
+        error = kernels.lfilter(complement[0], complement[1], error, complement[2] * error[:, :1])
+        filters = []
+        for i, lead in enumerate(leads):
+            f = QLFilters(
+                plant=(None, None), inverse=(inverse[0][i], inverse[1][i]), lead=lead, high_pass=None, low_pass=None
+            )
+            f.__dict__["_steady"] = {"inverse": (inverse[0][i], inverse[1][i], inverse[2][i])}
+            filters.append(f)
+        f0 = filters[0]
+        f0.__dict__["_bank"] = {tuple(id(f) for f in filters): inverse}
+        raw = apply_inverses(filters, error) + offset
+        return kernels.zero_phase(kernels.cascade([low_pass]), raw, padlen).T
+
+
+@pytest.mark.parametrize(
+    "n, padlen", [(7, 0), (7, 6), (512, 6), (512, 511), (513, 100), (1300, 0), (1300, 6), (1300, 511)]
+)
+def test_ql_correction_equals_its_numpy_lines_across_tiles_and_leads(n: int, padlen: int) -> None:
+    rng = np.random.default_rng(n + padlen)
+    ref, pose = random_poses(rng, n, 0.01)
+    cmd = ref + 0.01 * rng.normal(size=(n, 7))
+    complement = (np.array([0.006, 0.006]), np.array([1.0, -0.988]), np.array([0.994]))
+    low_pass = (np.array([0.27, 0.0]), np.array([1.0, -0.73]), np.array([0.73]))
+    b = np.hstack([rng.uniform(0.5, 2, (6, 1)), rng.normal(size=(6, 2))])
+    a = np.hstack([np.ones((6, 1)), 0.3 * rng.uniform(-1, 1, (6, 1)), np.zeros((6, 1))])
+    zi = np.array([signal.lfilter_zi(bi, ai) for bi, ai in zip(b, a, strict=True)])
+    leads = [2, 1, 0, 3, 2, 5]  # one per DOF, as identified models with and without their zero give
+    expected = ql_by_numpy(ref, pose, cmd, complement, (b, a, zi), leads, low_pass, padlen)
+    got = kernels.ql_correction(ref, pose, cmd, complement, (b, a, zi), leads, low_pass, padlen)
+    close(got, expected)
+
+
+def test_ql_correction_refuses_a_padding_beyond_its_first_tile() -> None:
+    rng = np.random.default_rng(9)
+    ref, pose = random_poses(rng, 2000, 0.01)
+    filt = (np.array([1.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0]))
+    bank = (np.ones((6, 2)), np.hstack([np.ones((6, 1)), np.zeros((6, 1))]), np.zeros((6, 1)))
+    assert kernels.ql_correction(ref, pose, ref, filt, bank, [0] * 6, filt, kernels.QL_TILE) is None  # numpy then
+    from ilckit import native
+
+    with pytest.raises(ValueError, match="padlen"):
+        native._loop.ql_correction(
+            ref,
+            pose,
+            ref,
+            np.array([1.0, 0, 1, 0, 0]),
+            *bank,
+            np.zeros(6, np.int64),
+            np.array([1.0, 0, 1, 0, 0]),
+            600,
+            np.empty((6, 2000)),
+        )
+
+
+def test_lfilter_into_an_overlapping_output_is_what_a_separate_one_gets() -> None:
+    rng = np.random.default_rng(10)
+    x = rng.normal(size=(3, 200))
+    b, a, zi = np.array([0.2, 0.3]), np.array([1.0, -0.5]), rng.normal(size=(3, 1))
+    for reverse, trim in ((False, 0), (True, 0), (True, 5), (False, 5)):
+        expected = reference_of(kernels.lfilter, b, a, x, zi, reverse=reverse, trim=trim)
+        buffer = x.copy()
+        out = buffer[:, : 200 - 2 * trim]  # overlaps the input, shifted by trim
+        close(kernels.lfilter(b, a, buffer, zi, reverse=reverse, trim=trim, out=out), expected)
+
+
+def test_references_copy_what_they_did_not_freeze() -> None:
+    from ilckit.references import CartesianReference, frozen
+
+    t = np.arange(5) * 1e-3
+    rotation = np.tile(np.eye(3), (5, 1, 1))
+    mine = np.zeros((5, 3))
+    view = mine[:]
+    mine.setflags(write=False)  # read-only, but a writable view of it exists
+    reference = CartesianReference(t, mine, rotation)
+    view[0, 0] = 1.0
+    assert reference.position[0, 0] == 0.0  # copied
+    kept = frozen(np.zeros((5, 3)))
+    assert CartesianReference(t, kept, rotation).position is kept  # ilckit's own: kept without a copy
+    with pytest.raises(ValueError, match="owns its data"):
+        frozen(np.zeros((5, 6))[:, :3])
+
+
+def test_a_trial_shares_its_references_frozen_arrays_and_the_next_reference_keeps_them() -> None:
+    trial = trials()["joint"]
+    assert not trial["q_des"].flags.writeable and not trial["u_ilc"].flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        trial["u_ilc"][0, 0] = 1.0
+    law = build("ctrl-ilc", "joint", {})
+    reference = law.update(trial).reference
+    assert reference.q is trial["q_des"] and reference.offset is trial["r"]  # unchanged inputs: not copied
+    assert not reference.feedforward.flags.writeable and reference.feedforward is not trial["u_ilc"]
+
+
 def test_checks_find_every_non_finite_value() -> None:
     for bad in (np.nan, np.inf, -np.inf):
         for where in (0, 7, 8, 12345, 59999):
@@ -157,6 +279,8 @@ def test_checks_find_every_non_finite_value() -> None:
     x = np.random.default_rng(6).normal(size=(1001, 6))
     np.testing.assert_array_equal(kernels.abs_max_columns(x), np.abs(x).max(axis=0))
     close(kernels.rms_columns(x), np.sqrt(np.mean(x**2, axis=0)))
+    x[500, 2], x[0, 4] = np.nan, np.nan  # a NaN in the middle or first stays, as numpy's max
+    np.testing.assert_array_equal(kernels.abs_max_columns(x), np.abs(x).max(axis=0))
 
 
 @pytest.mark.parametrize("lead", [0, 1, 3])
@@ -175,6 +299,7 @@ MODELS = [
     (np.array([0.5, 0.2]), np.array([1.0, -0.5])),  # first order with feedthrough
     (np.array([0.0, 1e-4, 0.9e-4]), np.array([1.0, -1.98, 0.9802])),  # lightly damped: ill-conditioned lifted form
     (np.array([0.1, 0.0, 0.05, 0.02]), np.array([2.0, -0.4, 0.1, 0.05])),  # third order, a[0] != 1
+    (np.array([0.0, 0.02, 0.01, 0.0, 0.0, 0.004]), np.array([1.0, -0.5, 0.1, 0.0, 0.02, -0.01])),  # fifth order
 ]
 
 
@@ -258,6 +383,7 @@ def test_every_law_compiled_equals_its_reference_and_leaves_the_trial_alone(
     with kernels.reference():
         reference = [slow.update(trial) for _ in range(2)]
     assert fingerprint(trial) == before
+    assert all(c.step.flags.writeable for c in compiled) and all(r.step.flags.writeable for r in reference)
     tolerance = 1e-7 if method == "norm-optimal" else LAW_RTOL  # the reference solves by CG to 1e-8
     for c, r in zip(compiled, reference, strict=True):
         close(c.step, r.step, rtol=tolerance)

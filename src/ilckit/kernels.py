@@ -89,6 +89,10 @@ def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.
     return error, offset
 
 
+#: Samples per tile of the compiled Q/L correction; its odd padding must lie within the first tile.
+QL_TILE = 512
+
+
 def ql_correction(
     ref: np.ndarray,
     pose: np.ndarray,
@@ -106,11 +110,11 @@ def ql_correction(
     each DOF's G~^-1 on it advanced by its lead (the last ``lead`` samples held), plus the offset,
     then Q forwards and backwards with ``padlen`` samples of odd padding. ``complement`` and
     ``low_pass`` are first-order (b, a, zi); ``inverse`` has one row per DOF. None without the
-    kernels, for filters above 17 taps, or if a pose value is not finite (the caller's own check
-    then names the array).
+    kernels, for filters above 17 taps or ``padlen`` >= :data:`QL_TILE`, or if a pose value is not
+    finite (the caller's own check then names the array).
     """
     module = _module()
-    if module is None or inverse[0].shape[1] > 17:
+    if module is None or inverse[0].shape[1] > 17 or padlen >= QL_TILE:
         return None
     arrays = [_float_rows(np.asarray(x), 7) for x in (ref, pose, cmd)]
     if any(x is None or len(x) != len(ref) for x in arrays):
@@ -167,7 +171,7 @@ def offset_reference(
     Returns:
         ``{"position": (N, 3), "rotation": (N, 3, 3)}``, plus ``"poses"`` (N, 7) if asked and
         ``"step"`` = ``pose_error_series(moved, against)`` (N, 6) if ``against`` is given;
-        None without the compiled kernels. Every array is new and read-only.
+        None without the compiled kernels. Every array is new.
     """
     module = _module()
     if module is None:
@@ -181,8 +185,6 @@ def offset_reference(
     module.offset_reference(  # type: ignore[attr-defined]
         base, offset, out["position"], out["rotation"].reshape(n, 9), out.get("poses"), against, out.get("step")
     )
-    for array in out.values():
-        array.setflags(write=False)
     return out
 
 
@@ -377,8 +379,16 @@ def lfilter(
         return out
     if out is None:
         out = np.empty((len(rows), n - 2 * trim))
+    elif np.shares_memory(out, rows) and not (trim == 0 and out.strides == rows.strides and _same_start(out, rows)):
+        # in place is safe sample for sample (each is read before it is written), any other overlap is not
+        out[...] = lfilter(b, a, rows, zi, reverse=reverse, trim=trim)
+        return out
     module.lfilter(b, a, rows, zi, out, reverse, trim)  # type: ignore[attr-defined]
     return out
+
+
+def _same_start(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.__array_interface__["data"][0] == b.__array_interface__["data"][0]
 
 
 def _padded(coefficients: np.ndarray, taps: int) -> np.ndarray:

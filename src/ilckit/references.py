@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,23 @@ def check_time(t: np.ndarray, field: str = "t") -> float:
     return h
 
 
+#: Arrays that ilckit made and froze itself (:func:`frozen`): a reference keeps them without a copy.
+_FROZEN: weakref.WeakValueDictionary[int, np.ndarray] = weakref.WeakValueDictionary()
+
+
+def frozen(array: np.ndarray) -> np.ndarray:
+    """Make a new array that nothing else refers to read-only, so that a reference may keep it without a copy.
+
+    For arrays the caller has just created (a law's result): no view of them may exist, or
+    the view could still change them. Any other array given to a reference is copied.
+    """
+    if array.base is not None:
+        raise ValueError("frozen: give an array that owns its data (not a view)")
+    array.setflags(write=False)
+    _FROZEN[id(array)] = array
+    return array
+
+
 def _finite(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     array = np.asarray(array, dtype=float)
     if array.shape != shape:
@@ -67,11 +85,9 @@ def _finite(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     if not kernels.all_finite(array):
         row = int(np.flatnonzero(~np.all(np.isfinite(array.reshape(len(array), -1)), axis=1))[0])
         raise TrajectoryError(f"{name} has NaN or infinite values at sample {row}; every value must be finite")
-    if not array.flags.writeable and array.flags.owndata:
-        return array  # read-only and nobody else's: no one can change it under the reference
-    array = array.copy()
-    array.setflags(write=False)
-    return array
+    if _FROZEN.get(id(array)) is array:
+        return array  # made and frozen by ilckit (frozen): no one can change it under the reference
+    return frozen(array.copy())
 
 
 @dataclasses.dataclass(frozen=True)

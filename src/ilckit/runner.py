@@ -109,7 +109,9 @@ def run_trial(
     signals = native.cartesian_signals if use_native else cartesian_signals
     arrays.update(signals(model, q, qd, tau_ext))
     desired = desired or reference
-    # a reference's arrays are read-only and its own: the trial records them without a copy
+    # The reference's own arrays are frozen (read-only, never changed): the trial records them
+    # without a copy, and a law's next reference keeps what it does not change without one either
+    # (a 10 s, 6-joint array is 480 kB; sharing keeps a session's working set in the cache).
     if isinstance(reference, CartesianReference):
         arrays["cmd_pose"] = reference.poses
         arrays["cmd_wrench"] = reference.feedforward

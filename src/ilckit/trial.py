@@ -41,7 +41,12 @@ REQUIRED = ("t", "q", "qd", "tau")
 
 @dataclasses.dataclass
 class Trial:
-    """One trial: named arrays on a common time base plus JSON metadata."""
+    """One trial: named arrays on a common time base plus JSON metadata.
+
+    The arrays that :func:`ilckit.runner.run_trial` takes from the reference (``cmd_wrench``,
+    ``q_des``, ``qd_des``, ``qdd_des``, ``cmd_q``, ``r``, ``u_ilc``) are the reference's own
+    read-only arrays: replace them rather than edit them in place.
+    """
 
     arrays: dict[str, np.ndarray]
     metadata: dict[str, object]

@@ -716,7 +716,7 @@ void abs_max_columns(View x, double* out) {
     double best = 0.0;
     for (long k = 0; k < x.rows; ++k) {
       const double v = std::fabs(x(k, j));
-      best = v <= best ? best : v;  // NaN propagates, as numpy's max
+      best = (v > best || v != v) ? v : best;  // a NaN stays (v > NaN is false), as numpy's max
     }
     out[j] = best;
   }

@@ -376,7 +376,8 @@ void bind_kernels(nb::module_& m) {
         const double* cp = vec(complement, 5, "complement");
         const double* q = vec(low_pass, 5, "low_pass");
         if (cp[2] == 0.0 || q[2] == 0.0) throw nb::value_error("ql_correction: a[0] must not be 0");
-        if (padlen < 0 || padlen >= n) throw nb::value_error("ql_correction: padlen must be in [0, N)");
+        if (padlen < 0 || padlen >= std::min(n, 512L))  // the odd padding is built from the first tile
+          throw nb::value_error("ql_correction: padlen must be in [0, min(N, 512))");
         auto o = out_view(out, 6, n, "out");
         std::vector<long> lead(leads.data(), leads.data() + 6);
         nb::gil_scoped_release release;

@@ -15,7 +15,7 @@ from ilckit import kernels
 from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
 from ilckit.geometry import offset_poses, quat_to_matrix
-from ilckit.references import CartesianReference, JointReference
+from ilckit.references import CartesianReference, JointReference, frozen
 from ilckit.trial import Trial
 
 
@@ -135,7 +135,7 @@ def offset_reference(
         moved = offset_poses(base, offset)
         step = None if against is None else pose_error_series(moved, against)
         return reference_through(t, moved, feedforward), step, moved if poses else None
-    reference = CartesianReference(t, fast["position"], fast["rotation"], feedforward=feedforward)
+    reference = CartesianReference(t, frozen(fast["position"]), frozen(fast["rotation"]), feedforward=feedforward)
     return reference, fast.get("step"), fast.get("poses")
 
 

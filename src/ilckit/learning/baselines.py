@@ -37,7 +37,7 @@ from ilckit.learning.base import (
     offset_reference,
     require_arrays,
 )
-from ilckit.references import JointReference
+from ilckit.references import JointReference, frozen
 from ilckit.trial import Trial
 
 TARGETS = ("reference", "offset", "feedforward")
@@ -63,7 +63,7 @@ def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray,
             trial.t, trial["ref_pose"], u_new, trial["cmd_wrench"], against=trial["cmd_pose"]
         )
         return Correction(reference=reference, step=step, kind="reference", info=info)  # type: ignore[arg-type]
-    u_new.setflags(write=False)  # the reference's own: it keeps it without a copy
+    frozen(u_new)  # the reference's own: it keeps it without a copy
     offset = u_new if target == "offset" else trial["r"]
     feedforward = u_new if target == "feedforward" else trial["u_ilc"]
     joint = JointReference(

@@ -36,7 +36,7 @@ from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joi
 from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw, matched_denominator, require_arrays
-from ilckit.references import JointReference
+from ilckit.references import JointReference, frozen
 from ilckit.trial import Trial
 
 #: The paper's robust-filter cut-offs [Hz], joints 1-6.
@@ -214,7 +214,7 @@ class JointILC(LearningLaw):
             new = self.robust_filter(offset)
             new += learned
             step, offset = new - offset, new
-        new.setflags(write=False)  # the reference's own, unshared: it keeps it without a copy
+        frozen(new)  # the reference's own, unshared: it keeps it without a copy
         reference = JointReference(
             t=trial.t,
             q=trial["q_des"],
