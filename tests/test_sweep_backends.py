@@ -139,7 +139,7 @@ def test_ctrl_c_while_the_forkserver_preloads_prints_one_line(tmp_path) -> None:
         if sweep.poll() is None:
             sweep.kill()
             sweep.wait()
-    assert sweep.returncode == 130 and err == "ilckit: interrupted\n", err
+    assert sweep.returncode == 130 and err == "ilckit: interrupted\n", (sweep.returncode, err)
 
 
 def test_workers_beyond_the_usable_cpus_are_capped_with_a_warning(capsys, monkeypatch, process_rows, tmp_path) -> None:
