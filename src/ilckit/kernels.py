@@ -58,17 +58,24 @@ def _float_rows(array: np.ndarray, cols: int) -> np.ndarray | None:
     return array
 
 
-def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
-    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
+def _per_sample(
+    kernel: str, first: np.ndarray, second: np.ndarray, cols: tuple[int, int], out_cols: int
+) -> np.ndarray | None:
+    """``kernel(first, second, out)`` on two (N, cols) arrays into a new (N, out_cols); None if not applicable."""
     module = _module()
     if module is None:
         return None
-    t, a = _float_rows(np.asarray(target), 7), _float_rows(np.asarray(actual), 7)
-    if t is None or a is None or len(t) != len(a):
+    a, b = _float_rows(np.asarray(first), cols[0]), _float_rows(np.asarray(second), cols[1])
+    if a is None or b is None or len(a) != len(b):
         return None
-    out = np.empty((len(t), 6))
-    module.pose_error(t, a, out)  # type: ignore[attr-defined]
+    out = np.empty((len(a), out_cols))
+    getattr(module, kernel)(a, b, out)
     return out
+
+
+def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
+    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
+    return _per_sample("pose_error", target, actual, (7, 7), 6)
 
 
 def pose_errors(ref: np.ndarray, pose: np.ndarray, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -139,15 +146,7 @@ def ql_correction(
 
 def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray | None:
     """Compiled :func:`ilckit.geometry.offset_poses` of (N, 7) poses and (N, 6) offsets; None if not applicable."""
-    module = _module()
-    if module is None:
-        return None
-    p, d = _float_rows(np.asarray(poses), 7), _float_rows(np.asarray(offset), 6)
-    if p is None or d is None or len(p) != len(d):
-        return None
-    out = np.empty((len(p), 7))
-    module.offset_poses(p, d, out)  # type: ignore[attr-defined]
-    return out
+    return _per_sample("offset_poses", poses, offset, (7, 6), 7)
 
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray | None:
@@ -275,9 +274,7 @@ def riccati_solve(
     return out
 
 
-def norm_optimal_reference(
-    trial: object, bank: dict[str, np.ndarray], we: float, wu: float
-) -> np.ndarray | None:
+def norm_optimal_reference(trial: object, bank: dict[str, np.ndarray], we: float, wu: float) -> np.ndarray | None:
     """Norm-optimal ILC's new Cartesian reference offsets u + du (N, 6) from a trial's poses, compiled.
 
     r = ``pose_error_series(ref_pose, pose)``, u = ``pose_error_series(cmd_pose, ref_pose)``, and du
