@@ -142,6 +142,15 @@ def test_ctrl_c_while_the_forkserver_preloads_prints_one_line(tmp_path) -> None:
     assert sweep.returncode == 130 and err == "ilckit: interrupted\n", (sweep.returncode, err)
 
 
+def test_helper_threads_never_take_a_ctrl_c() -> None:
+    """A SIGINT handed to a helper thread while the sweep ignores it would be lost: they block it."""
+    masks: list[set[int]] = []
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    backends.start_daemon(lambda: masks.append(signal.pthread_sigmask(signal.SIG_BLOCK, []))).join(10)
+    assert signal.SIGINT in masks[0]
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # the caller's mask is back
+
+
 def test_workers_beyond_the_usable_cpus_are_capped_with_a_warning(capsys, monkeypatch, process_rows, tmp_path) -> None:
     monkeypatch.setattr(backends, "usable_cpus", lambda: 1)
     code, _, err = run(capsys, *TINY, "--workers", "999", "--out", str(tmp_path / "sweep"))

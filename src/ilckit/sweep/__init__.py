@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ilckit.errors import ConfigError
-from ilckit.sweep.backends import ray_connection, run_processes, run_ray, usable_cpus
+from ilckit.sweep.backends import ray_connection, run_processes, run_ray, start_daemon, usable_cpus
 from ilckit.sweep.grid import PARAMETERS, SCENARIOS, Axis, option_flag, parse_grid
 from ilckit.sweep.heatmap import heatmap_table, import_plotting, plot_heatmap
 from ilckit.sweep.results import ResultsFile, failure_message, format_value, parse_row, row_key, write_atomic
@@ -149,7 +149,6 @@ def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, re
     """:func:`run_sweep` after its checks."""
     import fcntl
     import json
-    import threading
 
     from ilckit.progress import Progress
 
@@ -193,7 +192,7 @@ def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, re
         start = time.perf_counter()
         if todo:
             # the heat map's imports (about 0.6 s) while the workers start, not after the last one
-            threading.Thread(target=import_plotting, daemon=True).start()
+            start_daemon(import_plotting)  # blocks Ctrl-C: the sweep's own thread must get it
             bar = Progress(len(todo), f"sweep {config.scenario}: {len(todo)} settings", enabled=progress)
             bar.update(0)  # show the bar before the first setting finishes
             if backend == "ray":

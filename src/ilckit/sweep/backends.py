@@ -6,8 +6,9 @@ import contextlib
 import os
 import signal
 import sys
+import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from ilckit.errors import ConfigError, IlckitError
 from ilckit.sweep.settings import Setting, SweepConfig, run_setting
@@ -144,14 +145,14 @@ def _start_forkserver() -> None:
     preloads ilckit (about 1 s) prints no traceback from it; the sweep's process handles the
     interruption. SIGINT is ignored here only for the few milliseconds of the server's fork and exec.
     """
-    import threading
     from multiprocessing import forkserver
 
     if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
         forkserver.ensure_running()
         return
     # blocked as well as ignored: a Ctrl-C in this window stays pending (Linux never discards a blocked
-    # signal) and is delivered to the sweep's handler once unblocked, instead of being lost
+    # signal) and is delivered to the sweep's handler once unblocked, instead of being lost; the
+    # sweep's helper threads block it too (start_daemon), or the kernel could hand it to one of them
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
@@ -159,6 +160,22 @@ def _start_forkserver() -> None:
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def start_daemon(target: Callable[[], None], name: str | None = None) -> threading.Thread:
+    """Start a daemon thread that Ctrl-C is never delivered to (it blocks SIGINT from its start).
+
+    A thread inherits its creator's signal mask. The kernel hands a process's SIGINT to any thread
+    that does not block it; while the sweep ignores SIGINT for a moment (:func:`_start_forkserver`),
+    one handed to a helper thread would be discarded, and the sweep would not stop.
+    """
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        thread = threading.Thread(target=target, name=name, daemon=True)
+        thread.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+    return thread
 
 
 @contextlib.contextmanager
@@ -170,8 +187,6 @@ def _sigint_deferred() -> Iterator[None]:
     were gone, would print a traceback. Deferred, the interruption stops a pool that knows all its workers.
     Only the main thread can set signal handlers: elsewhere the block changes nothing.
     """
-    import threading
-
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -193,8 +208,6 @@ def _init_worker(parent: int) -> None:
 
     The end comes from a daemon thread that checks the sweep's process (and this worker's parent) every second.
     """
-    import threading
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     ppid = os.getppid()
 
@@ -259,7 +272,6 @@ def _connect(ray: object, address: str, source: str) -> None:
         ConfigError: The cluster refused the connection, or did not answer within the deadline.
     """
     import logging
-    import threading
 
     failure: list[BaseException] = []
 
@@ -273,8 +285,7 @@ def _connect(ray: object, address: str, source: str) -> None:
     quiet = _DropSigtermNotice()
     notices.addFilter(quiet)  # type: ignore[arg-type]
     try:
-        thread = threading.Thread(target=connect, name="ray.init", daemon=True)
-        thread.start()
+        thread = start_daemon(connect, name="ray.init")
         thread.join(RAY_CONNECT_SECONDS)
     finally:
         notices.removeFilter(quiet)  # type: ignore[arg-type]
