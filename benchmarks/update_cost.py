@@ -82,7 +82,7 @@ def laws(joint_controller: object) -> list[tuple[str, str, Callable[[], Learning
     gains = {"kp": c.kp, "kd": c.kd, "dt": c.dt}  # type: ignore[attr-defined]
     return [
         ("irlc", "cartesian", lambda: make_law("irlc", r_gain=R_PAPER)),
-        ("ilc (Q/L)", "cartesian", lambda: make_law("ilc")),
+        ("ilc (Q/L)", "cartesian", lambda: make_law("ilc", model="identified+paper")),
         ("ctrl-ilc", "joint", lambda: make_law("ctrl-ilc", **gains)),
         ("cmd-ilc", "joint", lambda: make_law("cmd-ilc", **gains)),
         ("p-ilc reference", "cartesian", lambda: make_law("p-ilc")),

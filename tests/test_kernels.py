@@ -344,7 +344,7 @@ def law_configurations() -> list[tuple[str, str, dict[str, object]]]:
         ("irlc", "cartesian", {**irlc, "error_rate": "full", "lowpass_hz": 5.0, "max_step": 1e-4}),
         ("irlc", "cartesian", {**irlc, "contact_threshold": 0.5, "contact_mode": "leak", "max_offset": 2e-4}),
         ("irlc", "cartesian", {**irlc, "form": "feedforward", "contact_threshold": 0.5}),
-        ("ilc", "cartesian", {}),
+        ("ilc", "cartesian", {"model": "identified+paper"}),  # the test trial does not move every DOF
         ("ctrl-ilc", "joint", {}),
         ("cmd-ilc", "joint", {}),
         ("cmd-ilc", "joint", {"q_cutoff_hz": None, "lead": 0}),
@@ -416,7 +416,7 @@ def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
             for method in ("ilc", "p-ilc", "norm-optimal", "irlc"):
                 if method != "irlc" and name == "twist":
                     continue
-                options = {"r_gain": 1.0} if method == "irlc" else {}
+                options = {"r_gain": 1.0} if method == "irlc" else {"model": "paper"} if method == "ilc" else {}
                 for warm in (False, True):  # a first update identifies; later ones take the fused passes
                     law = make_law(method, **options)
                     if warm:

@@ -181,15 +181,23 @@ def test_ilc_keeps_its_identified_model_in_the_sidecar(capsys, logged, panda, pa
     # the Q/L law inverts a poorly identified model of this trial (x: wn 3.3 rad/s, delta 0.05, fit error 27 %) and
     # its second step is metres: this test is about its state, so [safety] is opened wide
     text = capsys.readouterr()[0].split("[safety]")[0]
-    config.write_text(
-        text + "[safety]\nmax_step = 1e3\nworkspace_min = [-1e3, -1e3, -1e3]\nworkspace_max = [1e3, 1e3, 1e3]\n"
-    )
+    wide = "[safety]\nmax_step = 1e3\nworkspace_min = [-1e3, -1e3, -1e3]\nworkspace_max = [1e3, 1e3, 1e3]\n"
+    config.write_text(text + wide)
     base = ["update", "--method", "ilc", "--config", str(config), "--json"]
+    # by default a flagged fit is refused, naming each DOF and why, and nothing is written
+    code, _, err = run_cli(capsys, [*base, "--log", str(log0), "--out", str(tmp_path / "refused.csv")])
+    assert code == 2 and "x: delta at its bound" in err and "rx: the input did not move it" in err, err
+    assert err.count("\n") == 1 and not list(tmp_path.glob("refused*"))
+    # the paper's G_c for the flagged DOFs only, asked for by name
+    assert 'model = "identified"' in text
+    config.write_text(text.replace('model = "identified"', 'model = "identified+paper"') + wide)
     code, summary, err = run_cli(capsys, [*base, "--log", str(log0), "--out", str(tmp_path / "next1.csv")])
     assert code == 0, err
+    assert any("the paper's G_c stands in for the flagged or unexcited fits of x, rx, ry, rz" in w
+               for w in summary["warnings"])  # fmt: skip
     assert any("identified from this log" in w for w in summary["warnings"])
     assert len(summary["criterion_margin"]) == 6
-    law = QLILC()  # the in-process loop: one law object across iterations
+    law = QLILC(model="identified+paper")  # the in-process loop: one law object across iterations
     first = law.update(trial0)
     written = np.loadtxt(tmp_path / "next1.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(written[:, 1:4], first.reference.poses[:, :3], atol=1e-9)
@@ -209,7 +217,8 @@ def test_ilc_keeps_its_identified_model_in_the_sidecar(capsys, logged, panda, pa
     fits = [json.loads((tmp_path / f"next{i}.json").read_text())["state"]["identified"] for i in (1, 2)]
     assert fits[0] == fits[1] and fits[0][0]["wn"] == pytest.approx(law.fits[0].wn, rel=1e-12)
     # without the state, the law would re-identify from trial 1: a different model
-    assert QLILC().update(trial1).reference.poses[:, :3] != pytest.approx(second.reference.poses[:, :3], abs=1e-9)
+    again = QLILC(model="identified+paper").update(trial1)
+    assert again.reference.poses[:, :3] != pytest.approx(second.reference.poses[:, :3], abs=1e-9)
     # a state of another law is refused
     code, _, err = run_cli(
         capsys, [*base, "--log", str(log1), "--out", str(tmp_path / "n3.csv"), "--state", str(tmp_path / "n.json")]

@@ -47,11 +47,17 @@ def _errors_deg(trial: object) -> np.ndarray:
 
 
 def reproduce_dob_table1(
-    out: Path, *, iterations: int = 5, duration: float | None = None, progress: bool = True
+    out: Path,
+    *,
+    iterations: int = 5,
+    duration: float | None = None,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
 ) -> dict[str, object]:
     """CT, CT+DOB and CT+DOB with control- and command-based ILC on the RA605 (DOB paper Table 1, Figs. 7-8)."""
     out.mkdir(parents=True, exist_ok=True)
-    setup = JointTracking() if duration is None else JointTracking(duration=duration)
+    setup = JointTracking(seed, plant=plant) if duration is None else JointTracking(seed, duration, plant=plant)
     reference = setup.reference
     bar = Progress(2 + 2 * (iterations + 1), "dob-ilc-table1", enabled=progress)
     done = 0
@@ -203,6 +209,50 @@ def _paragraph_table1(summary: dict[str, object]) -> str:
     return text
 
 
+#: What each reproduced number is: the plants are calibrated on the feedback-only measurements, the rest is predicted.
+STATUS = {
+    "irlc-peg-in-hole": "predicted",
+    "irlc-impedance-change": "predicted",
+    "irlc-snap-fit": "predicted",
+    "irlc-vs-ilc": "predicted (Q/L's G_c: the calibration experiment, calibrated on the paper's)",
+    "dob-ilc-table1": "CT, CT+DOB rows: calibrated on; ILC rows and Fig. 7: predicted",
+}
+
+
+def _status_table(results: dict[str, dict[str, object]]) -> list[str]:
+    lines = [
+        "| experiment | plant | what the numbers are |",
+        "|---|---|---|",
+    ]
+    for name, summary in results.items():
+        plant = summary.get("parameters", {}).get("plant", "calibrated")  # type: ignore[attr-defined]
+        lines.append(f"| {name} | {plant} | {STATUS.get(name, 'predicted')} |")
+    return [*lines, "\nThe plants are calibrated on the papers' feedback-only measurements (`ilckit calibrate`); "
+            "every learning result is a prediction, never a calibration target.\n"]  # fmt: skip
+
+
+def _seeds_markdown(summary: dict[str, object]) -> list[str]:
+    seeds = summary.get("seeds")
+    if not seeds:
+        return []
+    count = len(seeds["seeds"])  # type: ignore[index]
+    lines = [
+        f"Over {count} plant seeds (predicted): first successful iteration per seed, its median and range, and the "
+        "share of later iterations that still succeed.\n",
+        "| law | first success per seed | median (range) | later iterations still succeeding | stopped |",
+        "|---|---|---|---|---|",
+    ]
+    for law, value in seeds.items():  # type: ignore[attr-defined]
+        if not isinstance(value, dict) or "median" not in value:
+            continue
+        firsts = ", ".join("-" if f is None else str(f) for f in value["iterations_to_success"])
+        spread = "none" if value["median"] is None else f"{value['median']:g} ({value['range'][0]}-{value['range'][1]})"
+        kept = ", ".join("-" if k is None else f"{k:.0%}" for k in value["kept_fraction"])
+        stops = sum(str(r).startswith("diverged") for r in value["stop_reason"])
+        lines.append(f"| {law} | {firsts} | {spread} | {kept} | {stops} of {count} diverged |")
+    return [*lines, ""]
+
+
 def write_report(out: Path, results: dict[str, dict[str, object]]) -> Path:
     """Write ``REPORT.md`` for the experiments run: tables beside the paper, plots, one paragraph each."""
     out.mkdir(parents=True, exist_ok=True)
@@ -218,9 +268,11 @@ def write_report(out: Path, results: dict[str, dict[str, object]]) -> Path:
         "irlc-snap-fit": "IRLC paper, Sec. IV-C: snap-fit",
         "irlc-vs-ilc": "IRLC paper, Sec. IV-B-1: IRLC against Q/L ILC",
     }
+    parts += _status_table(results)
     for name, title in titles.items():
         if name in results:
             parts.append(f"## {title}\n")
+            parts += _seeds_markdown(results[name])
             parts.append(irlc_markdown(name, results[name], out))
     if "dob-ilc-table1" in results:
         summary = results["dob-ilc-table1"]

@@ -18,6 +18,13 @@ from ilckit.session import Session, StopRules  # noqa: E402
 from ilckit.trial import Trial  # noqa: E402
 
 
+#: The divergence guard of every reproduction run: it stops when the RMS position error grows this
+#: factor over its best iteration, or when a trial's peak contact force exceeds DIVERGENCE_FORCE [N]
+#: (ten times the 50 N a careful insertion stays under).
+DIVERGENCE_FACTOR = 5.0
+DIVERGENCE_FORCE = 500.0
+
+
 @dataclasses.dataclass
 class LearningRun:
     """One law's run on one scenario: the summary rows and where its trials are."""
@@ -26,6 +33,7 @@ class LearningRun:
     rows: list[dict[str, object]]
     run_dir: Path
     settings: dict[str, object]
+    stop_reason: str = ""
 
     def trial(self, i: int) -> Trial:
         """The recorded trial of iteration ``i``."""
@@ -52,6 +60,7 @@ class LearningRun:
             "peak_contact_force_N": [r["peak_contact_force_N"] for r in self.rows],
             "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in self.rows],
             "max_step": [r["max_step"] for r in self.rows],
+            "stop_reason": self.stop_reason,
             "settings": self.settings,
         }
 
@@ -66,14 +75,17 @@ def run_learning(
     if run_dir.exists():
         shutil.rmtree(run_dir)
     bar = Progress(iterations, label, enabled=progress)
-    rules = StopRules(max_iterations=iterations, success=scenario.success, divergence_factor=1e9)
+    rules = StopRules(
+        max_iterations=iterations, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR,
+        max_contact_force=DIVERGENCE_FORCE,
+    )  # fmt: skip
     session = Session(
         scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
         on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
     )  # fmt: skip
     result = session.run()
     bar.close()
-    return LearningRun(label, result.rows, run_dir, law.settings())
+    return LearningRun(label, result.rows, run_dir, law.settings(), result.stop_reason)
 
 
 def plot_insertion(runs: list[LearningRun], path: Path, *, zoom: tuple[float, float] | None = None) -> Path:
@@ -279,14 +291,21 @@ def reproduce_impedance_change(
 def reproduce_irlc_vs_ilc(
     out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0
 ) -> dict[str, object]:
-    """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||."""
+    """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||.
+
+    The paper identified the Q/L law's G_c from its iteration 0. On the simulated task that trial
+    does not move the rotations and its fits are flagged, so the Q/L law's model is identified
+    per DOF by the calibration experiment (:mod:`ilckit.calibration.panda`) on the same plant and
+    seed; a DOF whose fit is still flagged takes the paper's G_c, named in the summary.
+    """
+    from ilckit.calibration.panda import identify
     from ilckit.learning import QLILC
     from ilckit.scenarios import peg_in_hole
 
     out.mkdir(parents=True, exist_ok=True)
     scenario = peg_in_hole(seed=seed)
     irlc = run_learning(scenario, _irlc(scenario, PAPER_LAW), iterations, out / "irlc", label="irlc", progress=progress)
-    ilc_law = QLILC()
+    ilc_law = QLILC(fits=identify(scenario.parameters["plant"], seed=seed).fits, model="identified+paper")
     ilc = run_learning(peg_in_hole(seed=seed), ilc_law, iterations, out / "ilc", label="ilc", progress=progress)
     summary: dict[str, object] = {}
     for run in (irlc, ilc):
@@ -300,9 +319,10 @@ def reproduce_irlc_vs_ilc(
         }
     fits = ilc_law.fits or []
     summary["identified"] = [
-        {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "excited": f.excited}
+        {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "excited": f.excited,
+         "paper_model": d in ilc_law.replaced}
         for d, f in zip(("x", "y", "z", "rx", "ry", "rz"), fits, strict=False)
-    ]
+    ]  # fmt: skip
     summary["criterion_margin"] = ilc_law.criterion() if fits else None
     summary["plots"] = [str(plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]
     return summary
@@ -381,11 +401,11 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         lines.append(f"| {key} | {first} ({paper[f'{key}_iterations_to_success']}) | {force} |")
     fits = ", ".join(
         f"{f['dof']}: wn {f['wn']:.2f} rad/s, delta {f['delta']:.2f}"
-        + ("" if f["excited"] else " (not moved: paper value)")
+        + (" (flagged: the paper's G_c)" if f.get("paper_model") else "")
         for f in summary["identified"]  # type: ignore[attr-defined]
     )
     lines.append(
-        f"\nIdentified G_c(s) from iteration 0 before the first contact ({fits}); "
+        f"\nQ/L's G_c(s), identified per DOF by the calibration experiment on the same plant ({fits}); "
         "paper: 3.78 rad/s, 0.64 (position), 2.58 rad/s, 1.44 (orientation).\n"
     )
     ilc = summary["ilc"]  # type: ignore[index]

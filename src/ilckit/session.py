@@ -43,6 +43,7 @@ class StopRules:
         divergence_factor: Stop if the RMS error norm grows by more than this factor
             against the best iteration.
         max_step: Stop if a reference step exceeds this bound per DOF.
+        max_contact_force: Stop (as diverged) once a trial's peak contact force exceeds this [N].
     """
 
     max_iterations: int = 10
@@ -51,6 +52,7 @@ class StopRules:
     tolerance: float | None = None
     divergence_factor: float = 3.0
     max_step: tuple[float, ...] | None = None
+    max_contact_force: float | None = None
 
     def __post_init__(self) -> None:
         if self.max_iterations < 1:
@@ -185,6 +187,10 @@ class Session:
             return "tolerance"
         norms = [float(r["error_norm"]) for r in rows] + [float(row["error_norm"])]  # type: ignore[arg-type]
         best, best_norm = int(np.argmin(norms)), min(norms)
+        force = row.get("peak_contact_force_N")
+        bound = self.rules.max_contact_force
+        if bound is not None and force is not None and float(force) > bound:  # type: ignore[arg-type]
+            return f"diverged: peak contact force {float(force):.0f} N exceeds the bound {bound:.0f} N"  # type: ignore[arg-type]
         if float(row["error_norm"]) > self.rules.divergence_factor * best_norm:  # type: ignore[arg-type]
             return f"diverged: error norm grew {float(row['error_norm']) / best_norm:.2f}x over iteration {best}"  # type: ignore[arg-type]
         if self.rules.max_step is not None:

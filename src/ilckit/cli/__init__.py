@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    from ilckit.cli import check, learn, reproduce, simulate, sweep, update
+    from ilckit.cli import calibrate, check, learn, reproduce, simulate, sweep, update
 
     parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_parsers(sub)
     update.add_parsers(sub)
     sweep.add_parsers(sub)
+    calibrate.add_parsers(sub)
     return parser
 
 

@@ -52,19 +52,47 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     m_xi, c_xi = cartesian_dynamics_along(setup.model, q, qd)
     report = check_conditions(m_xi, c_xi, d, k, beta, r_gain)
     summary = {**report.as_dict(), "beta": beta, "R": r_gain.tolist(), "samples": len(q)}
+    plant_report = None
+    if args.plant is not None:
+        spec, plant_model = _plant_model(setup, args.plant)
+        m_plant, c_plant = cartesian_dynamics_along(plant_model, q, qd)
+        plant_report = check_conditions(m_plant, c_plant, d, k, beta, r_gain)
+        summary["plant"] = {"name": spec.name, "armature": list(spec.armature), **plant_report.as_dict()}
     if args.json:
         print(json.dumps(summary))
         return 0
-    print(f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
+    _print_report(report, f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
+    if plant_report is not None:
+        _print_report(
+            plant_report, f"with plant '{args.plant}''s Cartesian inertia (rotor inertia {list(spec.armature)} kg m^2)"
+        )
+    return 0
+
+
+def _plant_model(setup: object, name: str):  # type: ignore[no-untyped-def]
+    """The nominal model with a named plant's rotor inertia: the Cartesian inertia the real robot presents."""
+    from ilckit.model import NominalModel
+    from ilckit.sim.plants import get_plant
+
+    robot = setup.robot  # type: ignore[attr-defined]
+    spec = get_plant(robot.name, name)
+    model = NominalModel(robot)
+    model.model.armature = np.asarray(spec.armature, dtype=float).copy()
+    model.data = model.model.createData()
+    return spec, model
+
+
+def _print_report(report: object, title: str) -> None:
+    print(title)
     for group in ("translation", "rotation", "whole"):
         holds = "holds" if report.holds[group] else "FAILS"
         print(
             f"  {group:11s} {holds:5s}  min g_edot {report.g_edot[group]:9.3f}  min g_e {report.g_e[group]:9.3f}  "
             f"min margin (20) {report.margin_20[group]:9.3f}  beta_max {report.beta_max[group]:.4f}"
         )
-    print(f"satisfied per DOF group: {report.satisfied}; largest admissible beta: {summary['beta_max']:.4f}")
+    summary = report.as_dict()  # type: ignore[attr-defined]
+    print(f"satisfied per DOF group: {summary['satisfied']}; largest admissible beta: {summary['beta_max']:.4f}")
     print("(the whole 6x6 check mixes [m] and [rad] and is reported for reference only)")
-    return 0
 
 
 def check_joint_ilc(args: argparse.Namespace) -> int:
@@ -151,6 +179,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     irlc.add_argument("--beta", type=float, default=0.5, help="learning gain (default 0.5)")
     irlc.add_argument("--R", help="R diagonal, 1 or 6 values [1/s] (default the paper's 2.5 / 0.92)")
     irlc.add_argument("--upsilon", help="Upsilon diagonal instead of R")
+    irlc.add_argument(
+        "--plant", help="also evaluate with this plant's Cartesian inertia (panda: calibrated, estimate, or a file)"
+    )
     irlc.add_argument("--every", type=int, default=20, help="evaluate every N-th reference sample (default 20)")
     irlc.add_argument("--json", action="store_true", help="print one JSON object")
     irlc.set_defaults(func=cmd_check_irlc)

@@ -47,7 +47,9 @@ def build_law(args: argparse.Namespace, setup: object) -> object:
         )
     elif args.method == "ilc":
         options.update(
-            h_cutoff_hz=args.h_cutoff, q_cutoff_hz=floats(args.q_cutoff, "q-cutoff")[0] if args.q_cutoff else 50.0
+            h_cutoff_hz=args.h_cutoff,
+            q_cutoff_hz=floats(args.q_cutoff, "q-cutoff")[0] if args.q_cutoff else 50.0,
+            model=args.ilc_model,
         )
     elif args.method in ("ctrl-ilc", "cmd-ilc"):
         options.update(kp=controller.kp, kd=controller.kd, dt=controller.dt, lead=args.lead)
@@ -151,6 +153,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--lowpass", type=float, help="zero-phase low-pass on the correction [Hz]")
     g = p.add_argument_group("ilc, ctrl-ilc, cmd-ilc, p-ilc, pd-ilc, norm-optimal")
     g.add_argument("--h-cutoff", type=float, default=2.0, help="Q/L ILC: high-pass H(z) cut-off [Hz]")
+    g.add_argument(
+        "--ilc-model", choices=("identified", "paper", "identified+paper"), default="identified",
+        help="Q/L ILC: G_c fitted to the first trial (flagged fits refused), the paper's, or the paper's for flagged DOFs",
+    )  # fmt: skip
     g.add_argument("--q-cutoff", help="robust filter cut-off(s) [Hz] (Q/L: 50; ctrl/cmd: the paper's per joint)")
     g.add_argument("--lead", type=int, default=1, help="samples of lead on the error (default 1)")
     g.add_argument("--gain", help="P/PD-type learning gain(s)")

@@ -27,9 +27,20 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             )
     out = Path(args.out)
     kwargs = {"iterations": args.iterations} if args.iterations is not None else {}
-    results = {
-        name: EXPERIMENTS[name](out / name, progress=not args.quiet and not args.json, **kwargs) for name in names
-    }
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds {args.seeds}: run at least 1 plant seed")
+    show = not args.quiet and not args.json
+    if args.seeds == 1:
+        results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs) for name in names}
+    else:
+        from ilckit.progress import Progress
+        from ilckit.reproduce_seeds import run_over_seeds
+
+        bar = Progress(len(names) * args.seeds, f"reproduce over {args.seeds} seeds", enabled=show)
+        results = run_over_seeds(
+            names, out, seeds=args.seeds, kwargs=kwargs, progress=lambda done, _n: bar.update(done)
+        )
+        bar.close()
     report = write_report(out, results)
     if args.json:
         print(json.dumps(results[names[0]] if len(names) == 1 else results))
@@ -38,9 +49,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         for law in ("paper_law", "recommended", "irlc", "ilc"):
             if law in summary:
                 first = summary[law]["iterations_to_success"]  # type: ignore[index]
-                print(
-                    f"{name} {law}: " + (f"first success at iteration {first}" if first is not None else "no success")
-                )
+                text = f"first success at iteration {first}" if first is not None else "no success"
+                seeds = summary.get("seeds", {}).get(law)  # type: ignore[attr-defined]
+                if seeds:
+                    spread = (
+                        "none" if seeds["median"] is None else f"median {seeds['median']:g}, range {seeds['range']}"
+                    )
+                    text += f" (seed 0); over {len(seeds['iterations_to_success'])} seeds: {spread}"
+                print(f"{name} {law}: {text}")
         for plot in summary.get("plots", []):  # type: ignore[attr-defined]
             print(f"  plot: {plot}")
     print(f"wrote {report}")
@@ -53,6 +69,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=(*NAMES, "all"), help="experiment")
     p.add_argument("--out", required=True, help="output folder (numbers, plots, REPORT.md)")
     p.add_argument("--iterations", type=int, help="learning iterations (default: the experiment's)")
+    p.add_argument("--seeds", type=int, default=5, help="plant seeds 0..N-1, run on every usable core (default 5)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)

@@ -58,6 +58,8 @@ R = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
 h_cutoff_hz = 2.0                            # high-pass H(z) cut-off: the convergence rate
 q_cutoff_hz = 50.0                           # low-pass Q(z), zero phase (the paper's 50 Hz)
 zero_radius = 0.9                            # zeros of G(z) beyond this radius are replaced by their gain
+model = "identified"                         # G_c fitted to this log; flagged fits are refused. Or "paper"
+                                             # (the paper's G_c) or "identified+paper" (paper's for flagged DOFs)
 
 {CARTESIAN_SAFETY}"""
 
@@ -194,7 +196,7 @@ def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warning
         raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
 
     ilc = config.get("ilc", {})
-    allowed = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius"}
+    allowed = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius", "model"}
     unknown = sorted(set(ilc) - allowed)  # type: ignore[arg-type]
     if unknown:
         raise ConfigError(f"--config [ilc]: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -213,12 +215,17 @@ def _ilc_law(config: dict[str, object], state: dict[str, object] | None, warning
         warnings.append(
             "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"
         )
-    return QLILC(
+    model = ilc.get("model", "identified")  # type: ignore[union-attr]
+    if model not in QLILC.MODELS:
+        raise ConfigError(f"--config [ilc].model = {model!r}: choose one of {', '.join(QLILC.MODELS)}")
+    law = QLILC(
         h_cutoff_hz=_number(ilc, "h_cutoff_hz", 2.0, "[ilc]"),  # type: ignore[arg-type]
         q_cutoff_hz=_number(ilc, "q_cutoff_hz", 50.0, "[ilc]"),  # type: ignore[arg-type]
         zero_radius=_number(ilc, "zero_radius", 0.9, "[ilc]"),  # type: ignore[arg-type]
         fits=fits,
+        model="identified" if fits is not None and model == "paper" else model,  # the state keeps its model
     )
+    return law
 
 
 def _check_out(args: argparse.Namespace, cartesian: bool) -> Path:
@@ -595,6 +602,9 @@ def update_cartesian(args: argparse.Namespace) -> int:
         trial.arrays["cmd_pose"] = continuous_quaternions(poses)
         warnings.append("the log has no commanded reference: taken from the previous update's output")
     correction = law.update(trial)
+    if correction.info.get("paper_model_for"):
+        dofs = ", ".join(correction.info["paper_model_for"])  # type: ignore[arg-type]
+        warnings.append(f"Q/L ILC: the paper's G_c stands in for the flagged or unexcited fits of {dofs}")
     reference, step = _safety(config, correction, trial, args.clip, warnings)
 
     def index(tr) -> float:  # type: ignore[no-untyped-def]

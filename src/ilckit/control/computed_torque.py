@@ -26,6 +26,14 @@ PAPER_KD = (120.0, 80.0, 70.0, 100.0, 150.0, 210.0)  # [1/s]
 PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
 
 
+def nonnegative(name: str, value: object, n: int, unit: str) -> np.ndarray:
+    """One finite value >= 0 for every joint, or exactly ``n`` of them [unit]."""
+    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if array.shape != (n,) or not np.all(np.isfinite(array)) or np.any(array < 0):
+        raise ConfigError(f"{name} = {np.asarray(value).tolist()}: give 1 or {n} finite values >= 0 [{unit}]")
+    return array.copy()
+
+
 def pd_gains(bandwidth: object, damping_ratio: object = 1.0, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Kp = wn^2 and kd = 2 zeta wn for natural frequencies ``bandwidth`` [rad/s]."""
     wn = positive_diagonal("bandwidth", bandwidth, n, "rad/s")
@@ -47,6 +55,9 @@ class ComputedTorque(Controller):
         bandwidth: Natural frequencies wn [rad/s], (n,).
         damping_ratio: Damping ratios, (n,).
         dob: A disturbance observer, or None for CT + PD only.
+        friction: The nominal friction F0 as (viscous [N m s/rad], Coulomb [N m]) per joint,
+            the controller's estimate of the robot's friction; None takes the robot's
+            nominal values.
         dt: Control period [s].
     """
 
@@ -61,6 +72,7 @@ class ComputedTorque(Controller):
         bandwidth: object = None,
         damping_ratio: object = 1.0,
         dob: DisturbanceObserver | None = None,
+        friction: tuple[object, object] | None = None,
         dt: float = 1e-3,
     ) -> None:
         super().__init__(model, dt)
@@ -82,8 +94,14 @@ class ComputedTorque(Controller):
         if dob is not None and abs(dob.dt - self.dt) > 1e-15:
             raise ConfigError(f"dob was discretized at {dob.dt} s, the controller runs at {self.dt} s")
         self.dob = dob
-        self.viscous = np.asarray(model.robot.viscous, dtype=float)
-        self.coulomb = np.asarray(model.robot.coulomb, dtype=float)
+        if friction is None:
+            self.viscous = np.asarray(model.robot.viscous, dtype=float)
+            self.coulomb = np.asarray(model.robot.coulomb, dtype=float)
+        else:
+            if len(friction) != 2:
+                raise ConfigError("computed torque: give friction as (viscous, coulomb), one value per joint each")
+            self.viscous = nonnegative("friction viscous", friction[0], n, "N m s/rad")
+            self.coulomb = nonnegative("friction coulomb", friction[1], n, "N m")
 
     def start(self, reference: object, samples: int) -> None:
         """Bind a :class:`JointReference`; precompute r_dot and the nominal friction F0(qd_d)."""
@@ -121,5 +139,7 @@ class ComputedTorque(Controller):
             **super().metadata(),
             "kp": self.kp.tolist(),
             "kd": self.kd.tolist(),
+            "friction_viscous": self.viscous.tolist(),
+            "friction_coulomb": self.coulomb.tolist(),
             "dob": None if self.dob is None else self.dob.metadata(),
         }

@@ -11,6 +11,13 @@ frequencies converge fast and high ones slowly. Q(z) is a first-order low-pass a
 applied forwards and backwards (no phase lag; magnitude |Q|^2). Criterion (40),
 sup |1 - G L| < |Q|^-1, is checked on a frequency grid; the worst margin is reported.
 
+The model G_c comes from ``model``: ``"identified"`` (default) fits it to the first trial
+and refuses a fit that is flagged (a parameter at a bound or a fit error above the limit,
+:mod:`ilckit.analysis.identify`) or a DOF the trial did not move; ``"paper"`` takes the
+paper's G_c (3.78 rad/s, 0.64; 2.58 rad/s, 1.44) for every DOF; ``"identified+paper"``
+takes the paper's G_c only for the DOFs whose fit is flagged or not excited, and names
+them in every correction's info. Given ``fits`` are checked the same way.
+
 ilckit applies Q to the correction xi_d - xi_R rather than to xi_d itself, so the
 zero-phase low-pass never rounds the demonstration; for a smooth xi_R the two agree.
 """
@@ -23,7 +30,7 @@ import numpy as np
 from scipy import signal
 
 from ilckit import kernels
-from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
+from ilckit.analysis.identify import SecondOrderFit, identify_cartesian, paper_models
 from ilckit.errors import ConfigError
 from ilckit.learning.base import (
     POSE_ARRAYS,
@@ -148,10 +155,13 @@ class QLILC(LearningLaw):
         h_cutoff_hz: Cut-off of the high-pass H(z) [Hz] (sets the convergence rate).
         q_cutoff_hz: Cut-off of the low-pass Q(z) [Hz] (paper: 50 Hz).
         zero_radius: Zeros of G(z) beyond this radius are replaced by their static gain.
-        fits: Per-DOF models; by default identified from the first trial.
+        fits: Per-DOF models (x, y, z, rx, ry, rz); by default identified from the first trial.
+        model: Where G_c comes from: ``"identified"``, ``"paper"`` or ``"identified+paper"``
+            (see the module docstring).
     """
 
     name = "ilc"
+    MODELS = ("identified", "paper", "identified+paper")
 
     def __init__(
         self,
@@ -160,17 +170,43 @@ class QLILC(LearningLaw):
         q_cutoff_hz: float = 50.0,
         zero_radius: float = 0.9,
         fits: list[SecondOrderFit] | None = None,
+        model: str = "identified",
     ) -> None:
         self.h_cutoff_hz = positive_scalar("h_cutoff_hz", h_cutoff_hz)
         self.q_cutoff_hz = positive_scalar("q_cutoff_hz", q_cutoff_hz)
         self.zero_radius = positive_scalar("zero_radius", zero_radius)
-        if fits is not None and len(fits) != 6:
-            raise ConfigError(f"Q/L ILC needs 6 per-DOF models, got {len(fits)}")
+        if model not in self.MODELS:
+            raise ConfigError(f"Q/L ILC: model = {model!r}; choose one of {', '.join(self.MODELS)}")
+        self.model = model
+        self.replaced: list[str] = []  # DOFs whose flagged fit the paper's G_c replaced
+        if model == "paper":
+            if fits is not None:
+                raise ConfigError("Q/L ILC: model 'paper' takes the paper's G_c; give fits or model 'paper', not both")
+            fits = paper_models()
+        if fits is not None:
+            if len(fits) != 6:
+                raise ConfigError(f"Q/L ILC needs 6 per-DOF models, got {len(fits)}")
+            fits = self._checked(list(fits))
         self.fits = fits
         self._identified = fits is None
         self.filters: list[QLFilters] | None = None
         self.dt: float | None = None
         self._margins: list[float] | None = None  # criterion() of the designed filters
+
+    def _checked(self, fits: list[SecondOrderFit]) -> list[SecondOrderFit]:
+        """Refuse flagged or unexcited models, or (``identified+paper``) replace them by the paper's G_c."""
+        names = ("x", "y", "z", "rx", "ry", "rz")
+        bad = [i for i, f in enumerate(fits) if f.flagged or not f.excited]
+        if bad and self.model == "identified":
+            detail = "; ".join(f"{names[i]}: {fits[i].problem()}" for i in bad)
+            raise ConfigError(
+                f"Q/L ILC: the identified model cannot be trusted ({detail}); identify it from a trial that moves "
+                "every DOF (ilckit calibrate shows one), or choose model 'paper' (the paper's G_c for every DOF) "
+                "or 'identified+paper' (the paper's G_c for these DOFs only)"
+            )
+        paper = paper_models()
+        self.replaced = [names[i] for i in bad]
+        return [paper[i] if i in bad else f for i, f in enumerate(fits)]
 
     def settings(self) -> dict[str, object]:
         """The law's parameters and the identified models, JSON-ready."""
@@ -179,6 +215,8 @@ class QLILC(LearningLaw):
             "h_cutoff_hz": self.h_cutoff_hz,
             "q_cutoff_hz": self.q_cutoff_hz,
             "zero_radius": self.zero_radius,
+            "model": self.model,
+            "paper_model_for": list(self.replaced),
             "identified": None if self.fits is None else [dataclasses.asdict(f) for f in self.fits],
         }
 
@@ -186,6 +224,7 @@ class QLILC(LearningLaw):
         """Forget a model identified from an earlier session's first trial (given fits are kept)."""
         if self._identified:
             self.fits, self.filters, self.dt, self._margins = None, None, None, None
+            self.replaced = []
 
     def design(self, dt: float) -> None:
         """Design the per-DOF filters for sample period ``dt`` from :attr:`fits`."""
@@ -207,7 +246,7 @@ class QLILC(LearningLaw):
         first = self.fits is None  # the identification needs the checked poses; later, ql_correction checks them
         require_arrays(trial, needed, self.name, checked=() if first else POSE_ARRAYS)
         if first:
-            self.fits = identify_cartesian(trial)
+            self.fits = self._checked(identify_cartesian(trial))
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
         assert self.filters is not None
@@ -228,9 +267,10 @@ class QLILC(LearningLaw):
         reference, step, _ = offset_reference(trial.t, ref, new, trial["cmd_wrench"], against=cmd)
         if self._margins is None:
             self._margins = self.criterion()
-        return Correction(
-            reference=reference, step=step, kind="reference", info={"criterion_margin": list(self._margins)}
-        )
+        info: dict[str, object] = {"criterion_margin": list(self._margins)}
+        if self.replaced:
+            info["paper_model_for"] = list(self.replaced)
+        return Correction(reference=reference, step=step, kind="reference", info=info)
 
     def criterion(self, plant: list[SecondOrderFit] | None = None, points: int = 4000) -> list[float]:
         """Worst margin of eq. (40) per DOF: min over w of |Q|^-1 - |1 - G L| (> 0 holds).

@@ -4,39 +4,43 @@
   and 3 Hz (amplitudes 0.06, 0.03, 0.012, 0.006 rad) around the home configuration,
   ramped in and out over 0.5 s, ``DURATION`` = 10 s [the paper gives only "4 frequencies up
   to 3 Hz" and "a small range"; 0.11 rad peak per joint is small for a 0.71 m arm].
-- Plant: :func:`ilckit.robots.ra605.typical_mismatch` [masses and inertias within +-20 %,
-  rotor inertia within +-20 %, viscous and Coulomb friction the nominal model does not
-  have, within +-50 % of class-typical values], 17-bit motor encoders through the gears,
-  velocity by backward differences, and white joint-torque noise of ``NOISE`` N m
-  (non-repetitive, seeded) [the paper's "non-repetitive components"].
+- Plant: a named plant of :mod:`ilckit.sim.plants`, ``calibrated`` by default [calibrated
+  on the CT and CT+DOB rows of Table 1: class-typical friction of which the controller's
+  F0 knows a fitted share, link masses and inertias and rotor inertia drawn from the seed,
+  non-repetitive joint-torque noise of a fitted level and bandwidth]; ``estimate`` is the
+  earlier guess [friction within +-50 % that the nominal model does not have at all,
+  masses within +-20 %, white torque noise ``NOISE``]. 17-bit motor encoders through
+  the gears, velocity by backward differences.
 - Controller: the paper's gains (critically damped, wn = 60, 40, 35, 50, 75, 105 rad/s),
   Q_DOB at 15, 15, 8, 15, 30, 30 Hz, robust filters at 20, 13, 20, 10, 13, 13 Hz.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 from ilckit.control import ComputedTorque, DisturbanceObserver
 from ilckit.model import NominalModel
 from ilckit.references import JointReference, sinusoid_mixture
 from ilckit.robots import get_robot
-from ilckit.robots.ra605 import typical_mismatch
 from ilckit.sim.plant import Plant
+from ilckit.sim.plants import PlantSpec, get_plant
 
 DURATION = 10.0
-NOISE = (1.0, 1.0, 0.5, 0.1, 0.1, 0.05)  # [N m], standard deviation per joint
+NOISE = (1.0, 1.0, 0.5, 0.1, 0.1, 0.05)  # [N m], standard deviation per joint of the estimate plant
 
 
-@dataclasses.dataclass
 class JointTracking:
     """The pieces of the RA605 experiment; :meth:`plant` and :meth:`controller` build fresh ones."""
 
     seed: int = 0
     duration: float = DURATION
     dt: float = 1e-3
+    plant_spec: PlantSpec | str = "calibrated"
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self, seed: int = 0, duration: float = DURATION, dt: float = 1e-3, *, plant: PlantSpec | str = "calibrated"
+    ) -> None:
+        self.seed, self.duration, self.dt = seed, duration, dt
+        self.plant_spec = get_plant("ra605", plant)
         self.robot = get_robot("ra605")
         self.model = NominalModel(self.robot)
 
@@ -47,18 +51,23 @@ class JointTracking:
 
     def plant(self) -> Plant:
         """A fresh plant: the seeded mismatch and a noise stream starting at the seed."""
-        mismatch = dataclasses.replace(typical_mismatch(self.seed), torque_noise=NOISE, seed=self.seed)
-        return Plant(self.robot, mismatch=mismatch, dt=self.dt)
+        return Plant(self.robot, mismatch=self.plant_spec.mismatch(self.seed), dt=self.dt)  # type: ignore[union-attr]
 
     def controller(self, dob: bool) -> ComputedTorque:
-        """CT + PD with the paper's gains, with or without the paper's DOB."""
-        return ComputedTorque(self.model, dob=DisturbanceObserver(dt=self.dt) if dob else None, dt=self.dt)
+        """CT + PD with the paper's gains and the plant's friction estimate F0, with or without the paper's DOB."""
+        dob_ = DisturbanceObserver(dt=self.dt) if dob else None
+        friction = self.plant_spec.nominal_friction  # type: ignore[union-attr]
+        return ComputedTorque(self.model, dob=dob_, friction=friction, dt=self.dt)
 
     def parameters(self) -> dict[str, object]:
         """Every parameter, JSON-ready."""
         return {
             "duration_s": self.duration,
-            "torque_noise_Nm": NOISE,
+            "plant": self.plant_spec.name,  # type: ignore[union-attr]
+            "calibrated_on": self.plant_spec.calibrated_on,  # type: ignore[union-attr]
+            "torque_noise_Nm": self.plant_spec.torque_noise,  # type: ignore[union-attr]
+            "noise_bandwidth_Hz": self.plant_spec.noise_bandwidth,  # type: ignore[union-attr]
+            "nominal_friction_F0": self.plant_spec.nominal_friction,  # type: ignore[union-attr]
             "seed": self.seed,
             "mismatch": self.plant().mismatch.metadata(),
         }

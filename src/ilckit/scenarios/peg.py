@@ -39,15 +39,16 @@ Contact model (reasons in brackets):
 - Contact with the boxes' buried edges (where the 24 boxes overlap) gives horizontal normals
   on the top face at most 0.2 % of the contact force in the learning runs [checked; left].
 
-Plant: Gaz et al.'s sigmoid joint friction (which the impedance controller does not
-compensate; ``friction="coulomb"`` uses the same paper's linear-model Coulomb levels as
-MuJoCo friction loss, ``"none"`` none), rotor inertia ``ARMATURE`` = 0.3 kg m^2 on joints
-1-4 and 0.1 on 5-6 (estimated N^2 Jm; not public for the Panda, whose torque interface
-hides part of it; MuJoCo Menagerie uses 0.1) that the controller does not know, link masses
-and inertias within +-10 % (seeded) and the peg's mass. The rotor inertia dominates the
-plant: the Cartesian inertia at the hole rises from 10.8 to 24 kg (translation, largest
-eigenvalue) and from 2.3 to 13 kg m^2 (rotation), so the impedance K 150 / D 50 is
-underdamped (damping ratio about 0.4; 0.3-0.4 in rotation) unless joint friction adds damping.
+Plant: a named plant of :mod:`ilckit.sim.plants`, ``calibrated`` by default [its rotor
+inertia as the joint-torque interface presents it and its joint friction were fitted to the
+IRLC paper's identified G_c; see ``ilckit calibrate panda``], with link masses and
+inertias within +-10 % (seeded) and the peg's mass. ``estimate`` is the earlier guess:
+rotor inertia ``ARMATURE`` = 0.3 kg m^2 on joints 1-4 and 0.1 on 5-6, which raised the
+Cartesian inertia at the hole from 10.8 to 24 kg (translation, largest eigenvalue) and
+from 2.3 to 13 kg m^2 (rotation) and made K 150 / D 50 underdamped. ``friction``
+overrides the plant's joint friction for isolating experiments: ``sigmoid`` (Gaz et al.'s,
+which the impedance controller does not compensate), ``coulomb`` (the same paper's
+linear-model Coulomb levels as MuJoCo friction loss) or ``none``.
 
 Demonstration (imitating a hand-guided motion): 0.3 s at rest at (0.50, -0.10, 0.17);
 a 2.2 s minimum-jerk approach to 15 mm above the hole's top face (tip at z = TOP_Z + 0.015);
@@ -76,10 +77,10 @@ from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, minimum_jerk
 from ilckit.robots import get_robot
-from ilckit.robots.panda import GAZ_FRICTION, GAZ_LINEAR_FRICTION
 from ilckit.scenarios.base import Scenario
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant
+from ilckit.sim.plants import PlantSpec, get_plant
 from ilckit.sim.scene import Scene, Shape
 from ilckit.trial import Trial
 
@@ -99,7 +100,7 @@ CONTACT_SOLREF = (0.02, 1.0)
 INSERT_DEPTH = 0.028
 SUCCESS_DEPTH = 0.025
 TOP_FORCE = 5.0
-ARMATURE = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1)  # [kg m^2], estimate
+ARMATURE = (0.3, 0.3, 0.3, 0.3, 0.1, 0.1)  # [kg m^2], the estimate plant's rotor inertia
 START = (0.50, -0.10, 0.17)
 #: TCP orientation (base <- TCP) with the hand pointing down, as at the Panda's home.
 DOWN = np.array([[math.sqrt(0.5), -math.sqrt(0.5), 0.0], [-math.sqrt(0.5), -math.sqrt(0.5), 0.0], [0.0, 0.0, -1.0]])
@@ -165,20 +166,13 @@ def tip_positions(model: NominalModel, trial: Trial) -> np.ndarray:
     return tool_point(model, trial, PEG_TIP)
 
 
-def panda_mismatch(seed: int, friction: str = "sigmoid") -> Mismatch:
-    """The insertion tasks' plant: masses and inertias within +-10 %, ARMATURE, and the joint friction.
+def panda_mismatch(seed: int, friction: str = "sigmoid", plant: PlantSpec | str = "estimate") -> Mismatch:
+    """The insertion tasks' plant ``plant`` for ``seed`` (the estimate by default, as before named plants).
 
     ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` (their linear model's Coulomb levels as
     MuJoCo friction loss) or ``none``.
     """
-    rng = np.random.default_rng(seed)
-    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
-    sigmoid = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()} if friction == "sigmoid" else None
-    coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6]) if friction == "coulomb" else None
-    return Mismatch(
-        mass_scale=scale, inertia_scale=scale, armature=ARMATURE, sigmoid_friction=sigmoid, coulomb=coulomb, seed=seed
-    )
+    return get_plant("panda", plant).mismatch(seed, friction=friction)
 
 
 def make_success(model: NominalModel):  # type: ignore[no-untyped-def]
@@ -201,23 +195,27 @@ def peg_in_hole(
     seed: int = 0,
     stiffness: object = PAPER_STIFFNESS,
     damping: object = PAPER_DAMPING,
-    friction: str = "sigmoid",
+    friction: str | None = None,
     clearance: float = CLEARANCE,
+    plant: PlantSpec | str = "calibrated",
     dt: float = 1e-3,
     substeps: int = 2,
 ) -> Scenario:
-    """The peg-in-hole scenario; ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` or ``none``."""
+    """The peg-in-hole scenario on a named plant; ``friction`` overrides its joint friction (module docstring)."""
     robot = get_robot("panda")
     model = NominalModel(robot)
-    mismatch = panda_mismatch(seed, friction)
-    plant = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
+    spec = get_plant("panda", plant)
+    mismatch = spec.mismatch(seed, friction=friction)
+    simulated = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     controller = CartesianImpedance(model, stiffness, damping, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
     parameters = {
         "hole_xy_m": HOLE_XY, "top_face_z_m": TOP_Z, "peg_radius_m": PEG_RADIUS, "radial_clearance_m": clearance,
         "hole_depth_m": HOLE_DEPTH, "peg_length_m": PEG_LENGTH, "peg_tip_below_tcp_m": PEG_TIP, "peg_mass_kg": PEG_MASS,
-        "friction_coefficient": FRICTION, "joint_friction": friction, "armature_kg_m2": ARMATURE, "mass_spread": 0.1,
+        "friction_coefficient": FRICTION, "plant": spec.name, "calibrated_on": spec.calibrated_on or "(an estimate)",
+        "joint_friction": friction or ("sigmoid" if spec.sigmoid_scale is not None else "none"),
+        "sigmoid_friction_scale": spec.sigmoid_scale, "armature_kg_m2": spec.armature, "mass_spread": spec.mass_spread,
         "insert_depth_m": INSERT_DEPTH, "success_depth_m": SUCCESS_DEPTH, "top_face_force_N": TOP_FORCE,
         "demonstration_s": float(desired.t[-1]), "physics_substeps": substeps, "seed": seed,
         "contact_solref": CONTACT_SOLREF, "collision": "libccd (MuJoCo native CCD disabled)",
@@ -226,4 +224,4 @@ def peg_in_hole(
     def tip_depth(trial: Trial) -> np.ndarray:
         return TOP_Z - tip_positions(model, trial)[:, 2]
 
-    return Scenario("peg-in-hole", plant, controller, desired, make_success(model), q0, parameters, tip_depth)
+    return Scenario("peg-in-hole", simulated, controller, desired, make_success(model), q0, parameters, tip_depth)

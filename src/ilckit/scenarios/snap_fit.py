@@ -30,8 +30,9 @@ from ilckit.model import NominalModel
 from ilckit.references import CartesianReference
 from ilckit.robots import get_robot
 from ilckit.scenarios.base import Scenario
-from ilckit.scenarios.peg import ARMATURE, CONTACT_SOLREF, insertion_demonstration, panda_mismatch, tool_point
+from ilckit.scenarios.peg import CONTACT_SOLREF, insertion_demonstration, tool_point
 from ilckit.sim.plant import Plant
+from ilckit.sim.plants import PlantSpec, get_plant
 from ilckit.sim.scene import Scene, Shape
 from ilckit.trial import Trial
 
@@ -134,12 +135,13 @@ def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
     return TOP_Z - (bottom + TAB_ABOVE_BOTTOM + TAB_HALF_HEIGHT)
 
 
-def snap_fit(*, seed: int = 0, dt: float = 1e-3, substeps: int = 2) -> Scenario:
-    """The snap-fit scenario (see the module docstring)."""
+def snap_fit(*, seed: int = 0, plant: PlantSpec | str = "calibrated", dt: float = 1e-3, substeps: int = 2) -> Scenario:
+    """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`."""
     robot = get_robot("panda")
     model = NominalModel(robot)
-    mismatch = panda_mismatch(seed)
-    plant = Plant(robot, mismatch=mismatch, scene=fixture_scene(), dt=dt, substeps=substeps)
+    spec = get_plant("panda", plant)
+    mismatch = spec.mismatch(seed)
+    simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     controller = CartesianImpedance(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
@@ -160,7 +162,11 @@ def snap_fit(*, seed: int = 0, dt: float = 1e-3, substeps: int = 2) -> Scenario:
         "latch_depth_m": LATCH_DEPTH,
         "friction": FRICTION,
         "insert_depth_m": INSERT_DEPTH,
-        "armature_kg_m2": ARMATURE,
+        "plant": spec.name,
+        "calibrated_on": spec.calibrated_on or "(an estimate)",
+        "armature_kg_m2": spec.armature,
+        "sigmoid_friction_scale": spec.sigmoid_scale,
         "seed": seed,
     }
-    return Scenario("snap-fit", plant, controller, desired, success, q0, parameters, lambda tr: tab_depth(model, tr))
+    depth = lambda tr: tab_depth(model, tr)  # noqa: E731
+    return Scenario("snap-fit", simulated, controller, desired, success, q0, parameters, depth)

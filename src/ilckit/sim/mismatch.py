@@ -34,8 +34,12 @@ class Mismatch:
             [N m], ``phi2`` [s/rad], ``phi3`` [rad/s]:
             tau_f = phi1 / (1 + exp(-phi2 (qd + phi3))) - phi1 / (1 + exp(-phi2 phi3)),
             applied against the motion at every physics step; None for none.
-        torque_noise: Standard deviation of white joint-torque noise per joint [N m],
-            drawn anew every control period (non-repetitive from trial to trial).
+        torque_noise: Standard deviation of the joint-torque noise per joint [N m], drawn anew
+            for every trial (non-repetitive from trial to trial).
+        noise_bandwidth: Cut-off [Hz] of the torque noise, one or one per joint: None draws
+            white noise, one value per control period; a frequency low-passes it with a
+            first-order filter (stationary from the trial's first sample, standard deviation
+            ``torque_noise``).
         torque_offset: Constant joint-torque disturbance per joint [N m].
         seed: Seed of the torque noise.
     """
@@ -50,6 +54,7 @@ class Mismatch:
     sigmoid_friction: dict[str, tuple[float, ...]] | None = None
     torque_noise: float | tuple[float, ...] = 0.0
     torque_offset: float | tuple[float, ...] = 0.0
+    noise_bandwidth: float | tuple[float, ...] | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -64,6 +69,9 @@ class Mismatch:
             value = getattr(self, field)
             if value is not None and (np.any(~np.isfinite(value)) or np.any(np.asarray(value) < 0)):
                 raise ConfigError(f"mismatch.{field} = {value!r}: values must be finite and >= 0")
+        bandwidth = np.asarray(self.noise_bandwidth if self.noise_bandwidth is not None else 1.0, dtype=float)
+        if bandwidth.ndim > 1 or not np.all(np.isfinite(bandwidth)) or np.any(bandwidth <= 0):
+            raise ConfigError(f"mismatch.noise_bandwidth = {self.noise_bandwidth!r}: give a cut-off > 0 [Hz] or None")
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise ConfigError(f"mismatch.seed = {self.seed!r}: must be an integer >= 0")
         if self.sigmoid_friction is not None and set(self.sigmoid_friction) != {"phi1", "phi2", "phi3"}:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
+from scipy import signal
 from scipy.special import expit
 
 from ilckit.errors import ConfigError
@@ -12,6 +15,21 @@ from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.mjcf import build_mjcf
 from ilckit.sim.scene import Scene
 from ilckit.sim.sensors import Sensors, SensorState
+
+
+def coloured(white: np.ndarray, cutoff_hz: float | np.ndarray, dt: float) -> np.ndarray:
+    """Unit-variance white noise (N, n) low-passed at ``cutoff_hz`` (one or one per column), still of unit variance.
+
+    y_k = a y_{k-1} + sqrt(1 - a^2) w_k with a = exp(-2 pi f_c h) and y_0 = w_0: the AR(1)
+    process in its stationary state from the first sample (autocorrelation a^|k|).
+    """
+    cutoffs = np.broadcast_to(np.asarray(cutoff_hz, dtype=float), (white.shape[1],))
+    out = np.empty_like(white)
+    for j, cutoff in enumerate(cutoffs):
+        a = math.exp(-2.0 * math.pi * cutoff * dt)
+        gain = math.sqrt(1.0 - a * a)
+        out[:, j], _ = signal.lfilter([gain], [1.0, -a], white[:, j], zi=[(1.0 - gain) * white[0, j]])  # y_0 = w_0
+    return out
 
 
 class Plant:
@@ -99,7 +117,10 @@ class Plant:
         mujoco.mj_forward(self.model, self.data)
         self.sensors.reset(q0, qd0)
         if np.any(self._noise_std > 0) and periods > 0:
-            self._noise = self._rng.standard_normal((periods, self.n)) * self._noise_std
+            self._noise = self._rng.standard_normal((periods, self.n))
+            if self.mismatch.noise_bandwidth is not None:
+                self._noise = coloured(self._noise, self.mismatch.noise_bandwidth, self.dt)
+            self._noise *= self._noise_std
         else:
             self._noise = np.zeros((0, self.n))
         self._external[:] = 0.0

@@ -1,0 +1,194 @@
+"""The IRLC paper's measurement on the simulated Panda: G_c per DOF under the paper's impedance.
+
+The paper identified G_c(s) = wn^2 / (s^2 + 2 delta wn s + wn^2) (eq. 38) from the
+reference to the pose of its Panda under K 150 N/m, D 50 N s/m (translation) and
+15 N m/rad, 10 N m s/rad (rotation): wn 3.78 rad/s, delta 0.64 (position) and 2.58 rad/s,
+1.44 (orientation). :func:`identify` runs the same measurement on a plant:
+
+- Pose: the insertion pose in free space, the peg's tip 15 mm above the hole's top face
+  with the hand pointing down (configuration by inverse kinematics from the robot's home),
+  because that is where the learning acts on the peg-in-hole and the snap-fit.
+- Excitation: one DOF at a time, a step of the impedance reference of ``STEP_POSITION`` =
+  5 cm or ``STEP_ROTATION`` = 0.15 rad at 0.5 s, held for ``RESPONSE`` = 4.5 s (about four
+  of the slowest time constants the paper's models have). The other five DOFs' references
+  are held, so their stiffness holds them; their motion through the arm's coupled inertia
+  is recorded as ``coupling``. A step excites every frequency the model has; its size is
+  the task's own scale (the approach moves the tool by 5-12 cm), large enough that joint
+  friction (below 1.3 N m per joint) does not dominate the 7.5 N / 2.25 N m spring force.
+- Fit: :func:`ilckit.analysis.identify.fit_second_order` with a free static gain, from the
+  commanded to the measured pose of that DOF; its fit error and bounds flag a model the
+  data did not determine.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ilckit.analysis.identify import PAPER_GC, SecondOrderFit, fit_second_order
+from ilckit.analysis.irlc import pose_error_series
+from ilckit.sim.plants import PlantSpec
+
+DOFS = ("x", "y", "z", "rx", "ry", "rz")
+STEP_POSITION = 0.05  # [m]
+STEP_ROTATION = 0.15  # [rad]
+HOLD = 0.5  # [s] before the step
+RESPONSE = 4.5  # [s] after it
+#: Tolerances of a calibrated Panda, relative to the paper's wn and delta: position DOFs, orientation DOFs
+#: [the paper gives one orientation model for three axes that differ on the robot].
+TOLERANCE = (0.10, 0.25)
+
+
+@dataclasses.dataclass(frozen=True)
+class Identification:
+    """The identified G_c of each DOF of one plant.
+
+    Attributes:
+        fits: Per DOF x, y, z, rx, ry, rz.
+        coupling: Largest motion of each other DOF per unit step, (6, 6) (row: stepped DOF).
+        pose: The TCP position of the experiment [m].
+        q: Its joint configuration [rad].
+    """
+
+    fits: list[SecondOrderFit]
+    coupling: np.ndarray
+    pose: np.ndarray
+    q: np.ndarray
+
+    def rows(self) -> list[dict[str, object]]:
+        """The JSON contract of ``ilckit calibrate panda``: ``{dof, wn, delta, gain, fit_error, flagged}`` per DOF."""
+        return [
+            {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "flagged": f.flagged}
+            | ({"at_bound": list(f.at_bound)} if f.at_bound else {})
+            for d, f in zip(DOFS, self.fits, strict=True)
+        ]
+
+    def errors(self) -> np.ndarray:
+        """|value / paper - 1| of (wn, delta) per DOF over its tolerance, (6, 2); <= 1 is within it."""
+        return relative_errors([(f.wn, f.delta) for f in self.fits])
+
+    def within_tolerance(self) -> bool:
+        """Every DOF within :data:`TOLERANCE` of the paper's values and unflagged."""
+        return bool(np.all(self.errors() <= 1.0) and not any(f.flagged for f in self.fits))
+
+
+def paper_rows() -> list[dict[str, object]]:
+    """The paper's identified models in the shape of :meth:`Identification.rows`."""
+    return [
+        {"dof": d, "wn": PAPER_GC[i >= 3][0], "delta": PAPER_GC[i >= 3][1], "gain": 1.0} for i, d in enumerate(DOFS)
+    ]
+
+
+def relative_errors(values: list[tuple[float, float]]) -> np.ndarray:
+    """Relative distance of (wn, delta) per DOF to the paper's, over the DOF's tolerance, (6, 2)."""
+    out = np.empty((6, 2))
+    for i, (wn, delta) in enumerate(values):
+        (wn_p, delta_p), tol = PAPER_GC[i >= 3], TOLERANCE[i >= 3]
+        out[i] = abs(wn / wn_p - 1) / tol, abs(delta / delta_p - 1) / tol
+    return out
+
+
+def experiment_pose() -> tuple[np.ndarray, np.ndarray]:
+    """TCP position [m] and rotation of the experiment: 15 mm above the hole, the hand pointing down."""
+    from ilckit.scenarios.peg import DOWN, HOLE_XY, PEG_TIP, TOP_Z
+
+    return np.array([HOLE_XY[0], HOLE_XY[1], TOP_Z + 0.015 + PEG_TIP]), DOWN.copy()
+
+
+def step_reference(dof: int, dt: float = 1e-3):  # type: ignore[no-untyped-def]
+    """The experiment's reference for one DOF: hold, step, hold (see the module docstring)."""
+    from ilckit.geometry import so3_exp
+    from ilckit.references import CartesianReference
+
+    position, rotation = experiment_pose()
+    t = np.arange(int(round((HOLD + RESPONSE) / dt)) + 1) * dt
+    on = t >= HOLD - 1e-12
+    positions = np.tile(position, (len(t), 1))
+    rotations = np.repeat(rotation[None], len(t), 0)
+    if dof < 3:
+        positions[on, dof] += STEP_POSITION
+    else:
+        axis = np.zeros(3)
+        axis[dof - 3] = STEP_ROTATION
+        rotations[on] = so3_exp(axis) @ rotation
+    return CartesianReference(t, positions, rotations)
+
+
+def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=None) -> Identification:  # type: ignore[no-untyped-def]
+    """Run the paper's identification on a Panda plant (see the module docstring).
+
+    Args:
+        spec: The plant, by name, file or :class:`PlantSpec`.
+        seed: The plant's seed (mass draws, noise).
+        progress: Called with the number of DOFs done.
+    """
+    from ilckit.control import CartesianImpedance
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+    from ilckit.runner import run_trial
+    from ilckit.sim.plant import Plant
+    from ilckit.sim.plants import get_plant
+
+    spec = get_plant("panda", spec)
+    robot = get_robot("panda")
+    model = NominalModel(robot)
+    plant = Plant(robot, mismatch=spec.mismatch(seed))
+    controller = CartesianImpedance(model)  # the paper's K and D
+    position, rotation = experiment_pose()
+    q0 = model.inverse_kinematics(position, rotation, robot.q_home)
+    fits, coupling = [], np.zeros((6, 6))
+    for dof in range(6):
+        trial = run_trial(plant, controller, step_reference(dof), q0=q0, progress=False)
+        start = np.tile(trial["cmd_pose"][:1], (len(trial.t), 1))
+        u = pose_error_series(trial["cmd_pose"], start)[:, dof]
+        y = pose_error_series(trial["pose"], start)
+        amplitude = STEP_POSITION if dof < 3 else STEP_ROTATION
+        coupling[dof] = np.abs(y - y[0]).max(axis=0) / amplitude
+        fits.append(fit_second_order(u, y[:, dof], trial.dt, fit_gain=True, fallback=PAPER_GC[dof >= 3]))
+        if progress is not None:
+            progress(dof + 1)
+    return Identification(fits, coupling, position, q0)
+
+
+#: The searched Panda parameters, bounds with their reasons:
+#: - rotor inertia per joint as the joint-torque interface presents it, 0 to 0.3 kg m^2 [a torque-controlled
+#:   Franka closes a loop on its link-side torque sensors that hides most of N^2 Jm; 0.3 is the largest
+#:   estimate for joints 1-4 used before, which made the Cartesian inertia twice the URDF's];
+#: - the scale of Gaz et al.'s sigmoid friction on joints 1-4 and on the wrist joints 5-6, 0 to 1.5 each
+#:   [their identified levels, up to 50 % more for a robot with more wear, down to none for a robot
+#:   whose own friction compensation is perfect; the wrist's smaller drives apart from the arm's].
+#: Link masses and inertias are drawn within +-``MASS_SPREAD`` [the accuracy of an identified model]:
+#: a gravity error acts as a spring of either sign in the identification and is not fitted.
+MASS_SPREAD = 0.05
+
+
+def fit_parameters() -> list:  # type: ignore[type-arg]
+    """The parameters ``ilckit calibrate panda --fit`` searches, starting from the URDF's robot."""
+    from ilckit.calibration.search import Parameter
+
+    joints = [Parameter(f"armature_{j}", "kg m^2", 0.0, 0.3, 0.05) for j in range(1, 7)]
+    return [*joints, Parameter("sigmoid_arm", "-", 0.0, 1.5, 0.5), Parameter("sigmoid_wrist", "-", 0.0, 1.5, 0.5)]
+
+
+def spec_from(point: dict[str, float], name: str = "fitted") -> PlantSpec:
+    """The Panda plant of a search point."""
+    armature = tuple(point[f"armature_{j}"] for j in range(1, 7))
+    scale = (point["sigmoid_arm"],) * 4 + (point["sigmoid_wrist"],) * 2
+    return PlantSpec(
+        robot="panda", name=name, armature=armature, mass_spread=MASS_SPREAD, sigmoid_scale=scale,
+        calibrated_on="IRLC paper, identified G_c (eq. 38) under K 150 / D 50 and 15 / 10",
+        notes="fitted by ilckit calibrate panda --fit",
+    )  # fmt: skip
+
+
+def objective(point: dict[str, float]) -> tuple[float, dict[str, object]]:
+    """Sum of squared relative errors over their tolerances, plus 4 per flagged fit; details for the log."""
+    ident = identify(spec_from(point))
+    errors = ident.errors()
+    flagged = sum(f.flagged for f in ident.fits)
+    details: dict[str, object] = {}
+    for d, f in zip(DOFS, ident.fits, strict=True):
+        details[f"{d}_wn"], details[f"{d}_delta"] = round(f.wn, 4), round(f.delta, 4)
+    details["flagged"] = flagged
+    return float(np.sum(np.minimum(errors, 10.0) ** 2) + 4.0 * flagged), details

@@ -1,0 +1,94 @@
+"""Every reproduction over several plant seeds, on both cores: one lucky seed is no reproduction.
+
+Seed k draws the plant's link masses and inertias (and its noise stream); the learning
+results are reported per seed and as the median and range of the first successful
+iteration, with the fraction of the iterations after it that still succeed. Seed 0's run
+keeps its folder, plots and report as before; seeds 1.. run in ``seeds/seed_K``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+LAWS = ("paper_law", "recommended", "irlc", "ilc")
+
+
+def _run(name: str, out: str, seed: int, kwargs: dict[str, object]) -> dict[str, object]:
+    from ilckit.reproduce import EXPERIMENTS
+
+    return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
+
+
+def kept_fraction(success: list[bool]) -> float | None:
+    """Share of the iterations after the first success that succeed too (None without a success or after it)."""
+    first = next((i for i, ok in enumerate(success) if ok), None)
+    later = success[first + 1 :] if first is not None else []
+    return None if not later else float(np.mean(later))
+
+
+def aggregate(summaries: list[dict[str, object]]) -> dict[str, object]:
+    """Per law: first success per seed, its median and range, the kept fraction, the stop reasons."""
+    out: dict[str, object] = {"seeds": list(range(len(summaries)))}
+    for law in LAWS:
+        if law not in summaries[0]:
+            continue
+        per_seed = [s[law] for s in summaries]  # type: ignore[index]
+        firsts = [p["iterations_to_success"] for p in per_seed]
+        found = [f for f in firsts if f is not None]
+        kept = [kept_fraction(p["success"]) for p in per_seed]
+        out[law] = {
+            "iterations_to_success": firsts,
+            "median": float(np.median(found)) if found else None,
+            "range": [min(found), max(found)] if found else None,
+            "succeeded": len(found),
+            "kept_fraction": kept,
+            "stop_reason": [p.get("stop_reason", "") for p in per_seed],
+        }
+    if "rows" in summaries[0]:  # the RA605 table: the median of each number over the seeds
+        rows = [s["rows"] for s in summaries]
+        out["rows_median"] = {
+            row: {m: np.median([r[row][m] for r in rows], axis=0).tolist() for m in ("rms_deg", "max_deg")}  # type: ignore[index]
+            for row in rows[0]  # type: ignore[union-attr]
+        }
+    return out
+
+
+def run_over_seeds(
+    names: list[str],
+    out: Path,
+    *,
+    seeds: int,
+    kwargs: dict[str, object],
+    progress=None,  # type: ignore[no-untyped-def]
+) -> dict[str, dict[str, object]]:
+    """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added."""
+    jobs = [(name, seed) for name in names for seed in range(seeds)]
+    workers = max(1, min(len(os.sched_getaffinity(0)), len(jobs)))
+    results: dict[tuple[str, int], dict[str, object]] = {}
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {}
+        for name, seed in jobs:
+            folder = out / name if seed == 0 else out / name / "seeds" / f"seed_{seed}"
+            futures[pool.submit(_run, name, str(folder), seed, kwargs)] = (name, seed)
+        for done, future in enumerate(_as_completed(futures), start=1):
+            results[futures[future]] = future.result()
+            if progress is not None:
+                progress(done, len(jobs))
+    summaries = {}
+    for name in names:
+        summary = dict(results[(name, 0)])
+        summary["seeds"] = aggregate([results[(name, seed)] for seed in range(seeds)])
+        summaries[name] = summary
+    return summaries
+
+
+def _as_completed(futures):  # type: ignore[no-untyped-def]
+    from concurrent.futures import as_completed
+
+    return as_completed(futures)

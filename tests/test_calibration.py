@@ -1,0 +1,71 @@
+"""ilckit calibrate: the papers' feedback-only measurements on the built-in plants, and the search behind them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ilckit import cli
+from ilckit.calibration import panda, ra605
+from ilckit.calibration.search import Parameter, compass_search
+
+
+def test_compass_search_finds_a_bounded_quadratics_minimum_and_logs_every_point(tmp_path) -> None:
+    def objective(point):  # minimum at (0.3, 0.8); the box cuts y at 0.7
+        return (point["x"] - 0.3) ** 2 + 4 * (point["y"] - 0.8) ** 2, {"note": 1}
+
+    params = [Parameter("x", "-", 0.0, 1.0, 0.9), Parameter("y", "-", 0.0, 0.7, 0.1)]
+    result = compass_search(objective, params, tolerance=1e-3, max_evaluations=500)
+    # steps halve down to 1e-3 of the range: the minimum is found to within one final step
+    assert result.best["x"] == pytest.approx(0.3, abs=2e-3) and result.best["y"] == pytest.approx(0.7, abs=2e-3)
+    path = result.write_log(tmp_path / "log.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0] == "evaluation,x,y,objective,note" and len(lines) == len(result.log) + 1
+    with pytest.raises(Exception, match="low <= start <= high"):
+        Parameter("z", "-", 0.0, 1.0, 2.0)
+
+
+def test_calibrate_panda_json_contract(capsys, tmp_path) -> None:
+    assert cli.main(["calibrate", "panda", "--json", "--quiet", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert [r["dof"] for r in summary["identified"]] == ["x", "y", "z", "rx", "ry", "rz"]
+    for row in summary["identified"]:
+        assert {"dof", "wn", "delta", "gain", "fit_error", "flagged"} <= set(row)
+    assert summary["paper"][0] == {"dof": "x", "wn": 3.78, "delta": 0.64, "gain": 1.0}
+    assert summary["paper"][3]["wn"] == 2.58 and summary["paper"][3]["delta"] == 1.44
+    assert (tmp_path / "calibrate_panda.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "calibrate_panda.json").read_text())["identified"] == summary["identified"]
+
+
+def test_calibrate_ra605_json_contract(capsys) -> None:
+    assert cli.main(["calibrate", "ra605", "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary["rows"]) == set(summary["paper"]) == {"CT", "CT+DOB"}
+    for row in ("CT", "CT+DOB"):
+        assert len(summary["rows"][row]["rms_deg"]) == len(summary["rows"][row]["max_deg"]) == 6
+    assert summary["paper"]["CT"]["rms_deg"][2] == 0.174
+
+
+def test_the_calibrated_panda_as_far_as_it_reaches_the_papers_identification() -> None:
+    """What the calibrated Panda achieves (seed 0); the rotations' misses are documented in the README."""
+    ident = panda.identify("calibrated")
+    assert not any(f.flagged for f in ident.fits)
+    errors = ident.errors()
+    assert np.all(errors[:3, 0] <= 1.0)  # wn of x, y, z within 10 %
+    assert np.all(errors[[0, 2], 1] <= 1.0)  # delta of x and z within 10 %
+    assert errors[3, 0] <= 1.0  # wn of rx within 25 %
+    assert np.all(errors[4:, 1] <= 1.0)  # delta of ry and rz within 25 %
+    # the estimate plant was far off: rotations flagged, x and y wn outside 10 %
+    estimate = panda.identify("estimate")
+    assert any(f.flagged for f in estimate.fits)
+
+
+def test_the_calibrated_ra605_reproduces_table_1s_feedback_rows() -> None:
+    """22 of the 24 CT and CT+DOB numbers within a factor 1.5 (joint 2's two RMS values within 1.7), seed 0."""
+    ratios = ra605.ratios(ra605.table_rows("calibrated"))
+    within = (ratios <= 1.5) & (ratios >= 1 / 1.5)
+    assert within.sum() >= 22 and np.all((ratios <= 1.7) & (ratios >= 1 / 1.7))
+    estimate = ra605.ratios(ra605.table_rows("estimate"))
+    assert (estimate > 1.5).sum() > 10  # the estimate erred 3-8x on the CT row
