@@ -17,7 +17,6 @@ from ilckit.scenarios.base import Scenario  # noqa: E402
 from ilckit.session import Session, StopRules  # noqa: E402
 from ilckit.trial import Trial  # noqa: E402
 
-
 #: The divergence guard of every reproduction run: it stops when the RMS position error grows this
 #: factor over its best iteration, or when a trial's peak contact force exceeds DIVERGENCE_FORCE [N]
 #: (ten times the 50 N a careful insertion stays under).

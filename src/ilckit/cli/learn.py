@@ -155,7 +155,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--h-cutoff", type=float, default=2.0, help="Q/L ILC: high-pass H(z) cut-off [Hz]")
     g.add_argument(
         "--ilc-model", choices=("identified", "paper", "identified+paper"), default="identified",
-        help="Q/L ILC: G_c fitted to the first trial (flagged fits refused), the paper's, or the paper's for flagged DOFs",
+        help="Q/L ILC: G_c fitted to the first trial (flagged fits refused), the paper's, or theirs for flagged DOFs",
     )  # fmt: skip
     g.add_argument("--q-cutoff", help="robust filter cut-off(s) [Hz] (Q/L: 50; ctrl/cmd: the paper's per joint)")
     g.add_argument("--lead", type=int, default=1, help="samples of lead on the error (default 1)")
