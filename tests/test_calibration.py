@@ -69,3 +69,16 @@ def test_the_calibrated_ra605_reproduces_table_1s_feedback_rows() -> None:
     assert within.sum() >= 22 and np.all((ratios <= 1.7) & (ratios >= 1 / 1.7))
     estimate = ra605.ratios(ra605.table_rows("estimate"))
     assert (estimate > 1.5).sum() > 10  # the estimate erred 3-8x on the CT row
+
+
+def test_check_irlc_with_a_plant_reports_its_cartesian_inertias_conditions(capsys) -> None:
+    assert cli.main(["check", "irlc", "--plant", "estimate", "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out.replace("NaN", "null"))
+    assert summary["satisfied"] and summary["beta_max"] > 0.7  # the nominal model: the paper's beta 0.5 is inside
+    assert not summary["plant"]["satisfied"] and summary["plant"]["beta_max"] == 0.0  # 0.3 kg m^2 rotor inertia
+    assert summary["plant"]["armature"] == [0.3, 0.3, 0.3, 0.3, 0.1, 0.1]
+    assert cli.main(["check", "irlc", "--plant", "calibrated", "--json", "--quiet"]) == 0
+    calibrated = json.loads(capsys.readouterr().out.replace("NaN", "null"))["plant"]
+    assert calibrated["satisfied"] and 0.5 < calibrated["beta_max"] < summary["beta_max"]
+    assert cli.main(["check", "irlc", "--plant", "guessed"]) == 2
+    assert "is not a plant of panda" in capsys.readouterr().err
