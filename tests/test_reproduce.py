@@ -40,10 +40,16 @@ def test_table1_shortened(tmp_path) -> None:
 
 
 def test_reproduce_cli_json_and_report(capsys, tmp_path) -> None:
-    code = cli.main(["reproduce", "dob-ilc-table1", "--out", str(tmp_path), "--json", "--iterations", "1"])
+    code = cli.main(
+        ["reproduce", "dob-ilc-table1", "--out", str(tmp_path), "--json", "--iterations", "1", "--seeds", "2"]
+    )
     out, _ = capsys.readouterr()
     assert code == 0
-    check_contract(json.loads(out), 1)
+    summary = json.loads(out)
+    check_contract(summary, 1)
+    seeds = summary["seeds"]  # seed 0's summary, with the median of each number over the seeds
+    assert seeds["seeds"] == [0, 1] and len(seeds["rows_median"]["CT"]["rms_deg"]) == 6
+    assert (tmp_path / "dob-ilc-table1" / "seeds" / "seed_1" / "dob-ilc-table1.json").exists()
     report = (tmp_path / "REPORT.md").read_text()
     assert "Table 1" in report and "(0.174)" in report  # the paper's CT RMS of joint 3 beside ours
 
@@ -70,7 +76,9 @@ IRLC_KEYS = {
 def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
     """One iteration of each IRLC experiment: the keys other tools read, one entry per iteration."""
     for name in ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit"):
-        code = cli.main(["reproduce", name, "--out", str(tmp_path / name), "--json", "--iterations", "1", "--quiet"])
+        code = cli.main(
+            ["reproduce", name, "--out", str(tmp_path / name), "--json", "--iterations", "1", "--quiet", "--seeds", "1"]
+        )
         out, _ = capsys.readouterr()
         assert code == 0
         summary = json.loads(out)
@@ -79,7 +87,18 @@ def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
             assert len(summary[key]["success"]) == 1 and summary[key]["success"][0] in (True, False)
             assert summary[key]["iterations_to_success"] in (None, 0)
     code = cli.main(
-        ["reproduce", "irlc-vs-ilc", "--out", str(tmp_path / "vs"), "--json", "--iterations", "1", "--quiet"]
+        [
+            "reproduce",
+            "irlc-vs-ilc",
+            "--out",
+            str(tmp_path / "vs"),
+            "--json",
+            "--iterations",
+            "1",
+            "--quiet",
+            "--seeds",
+            "1",
+        ]
     )
     summary = json.loads(capsys.readouterr()[0])
     assert code == 0 and {"irlc", "ilc", "identified"} <= set(summary)
@@ -101,3 +120,21 @@ def test_irlc_reproduction_full(tmp_path) -> None:
     assert all(d < 0 for d in peg["paper_law"]["dV"][1:])
     snap = reproduce_snap_fit(tmp_path / "snap", progress=False)
     assert snap["paper_law"]["iterations_to_success"] is not None
+
+
+def test_seeds_aggregate_the_first_success_and_what_is_kept() -> None:
+    from ilckit.reproduce_seeds import aggregate, kept_fraction
+
+    assert kept_fraction([False, True, True, False, True]) == pytest.approx(2 / 3)
+    assert kept_fraction([False, False]) is None and kept_fraction([False, True]) is None
+    runs = [
+        {"paper_law": {"iterations_to_success": first, "success": success, "stop_reason": reason}}
+        for first, success, reason in (
+            (1, [False, True, True], "max_iterations"),
+            (None, [False, False, False], "diverged: peak contact force 600 N exceeds the bound 500 N"),
+            (2, [False, False, True], "max_iterations"),
+        )
+    ]
+    law = aggregate(runs)["paper_law"]
+    assert law["iterations_to_success"] == [1, None, 2] and law["median"] == 1.5 and law["range"] == [1, 2]
+    assert law["succeeded"] == 2 and law["kept_fraction"] == [1.0, None, None]
