@@ -109,16 +109,16 @@ def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
 
 @pytest.mark.slow
 def test_irlc_reproduction_full(tmp_path) -> None:
-    """The figures the README's results table quotes (full runs, about 90 s)."""
+    """The estimate plant's figures the README's legacy results rows quote (full runs, about 90 s)."""
     from ilckit.reproduce_irlc import reproduce_peg_in_hole, reproduce_snap_fit
 
-    peg = reproduce_peg_in_hole(tmp_path / "peg", progress=False)
+    peg = reproduce_peg_in_hole(tmp_path / "peg", progress=False, plant="estimate")
     recommended = peg["recommended"]
     first = recommended["iterations_to_success"]
     assert first is not None and first <= 6 and all(recommended["success"][first : first + 6])
     assert max(recommended["peak_contact_force_N"]) < 50.0
     assert all(d < 0 for d in peg["paper_law"]["dV"][1:])
-    snap = reproduce_snap_fit(tmp_path / "snap", progress=False)
+    snap = reproduce_snap_fit(tmp_path / "snap", progress=False, plant="estimate")
     assert snap["paper_law"]["iterations_to_success"] is not None
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import matplotlib
@@ -212,22 +213,26 @@ def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
 
 
 def reproduce_peg_in_hole(
-    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated"
 ) -> dict[str, object]:
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
     from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.peg import HOLE_XY, TOP_Z
 
     options = {"figure": "peg_fig3_positions.png", "lookat": (HOLE_XY[0], HOLE_XY[1], TOP_Z)}
-    return _two_laws(peg_in_hole, out, iterations=iterations, progress=progress, seed=seed, **options)
+    make = functools.partial(peg_in_hole, plant=plant)
+    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, **options)
 
 
-def reproduce_snap_fit(out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0) -> dict[str, object]:
+def reproduce_snap_fit(
+    out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+) -> dict[str, object]:
     """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
     from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z, snap_fit
 
     options = {"figure": "snap_fig10_positions.png", "lookat": (FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z)}
-    return _two_laws(snap_fit, out, iterations=iterations, progress=progress, seed=seed, **options)
+    make = functools.partial(snap_fit, plant=plant)
+    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, **options)
 
 
 def _two_laws(  # type: ignore[no-untyped-def]
