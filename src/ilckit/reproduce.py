@@ -46,6 +46,12 @@ def _errors_deg(trial: object) -> np.ndarray:
     return np.degrees(trial["q_des"] - trial["q"])  # type: ignore[index]
 
 
+def table_row(trial: object) -> dict[str, list[float]]:
+    """One row of Table 1 from a trial: RMS and maximum joint error [deg] per joint."""
+    error = _errors_deg(trial)
+    return {"rms_deg": np.sqrt(np.mean(error**2, axis=0)).tolist(), "max_deg": np.abs(error).max(axis=0).tolist()}
+
+
 def reproduce_dob_table1(
     out: Path,
     *,
@@ -80,13 +86,7 @@ def reproduce_dob_table1(
         per_iteration[key] = history
         trials[row] = trial
     bar.close()
-    rows = {
-        name: {
-            "rms_deg": np.sqrt(np.mean(_errors_deg(t) ** 2, axis=0)).tolist(),
-            "max_deg": np.abs(_errors_deg(t)).max(axis=0).tolist(),
-        }
-        for name, t in trials.items()
-    }
+    rows = {name: table_row(t) for name, t in trials.items()}
     summary: dict[str, object] = {
         "rows": rows,
         "rms_per_iteration_deg": per_iteration,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -76,7 +76,7 @@ def run_over_seeds(
         for name, seed in jobs:
             folder = out / name if seed == 0 else out / name / "seeds" / f"seed_{seed}"
             futures[pool.submit(_run, name, str(folder), seed, kwargs)] = (name, seed)
-        for done, future in enumerate(_as_completed(futures), start=1):
+        for done, future in enumerate(as_completed(futures), start=1):
             results[futures[future]] = future.result()
             if progress is not None:
                 progress(done, len(jobs))
@@ -86,9 +86,3 @@ def run_over_seeds(
         summary["seeds"] = aggregate([results[(name, seed)] for seed in range(seeds)])
         summaries[name] = summary
     return summaries
-
-
-def _as_completed(futures):  # type: ignore[no-untyped-def]
-    from concurrent.futures import as_completed
-
-    return as_completed(futures)

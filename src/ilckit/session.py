@@ -187,10 +187,9 @@ class Session:
             return "tolerance"
         norms = [float(r["error_norm"]) for r in rows] + [float(row["error_norm"])]  # type: ignore[arg-type]
         best, best_norm = int(np.argmin(norms)), min(norms)
-        force = row.get("peak_contact_force_N")
-        bound = self.rules.max_contact_force
-        if bound is not None and force is not None and float(force) > bound:  # type: ignore[arg-type]
-            return f"diverged: peak contact force {float(force):.0f} N exceeds the bound {bound:.0f} N"  # type: ignore[arg-type]
+        force, force_bound = row.get("peak_contact_force_N"), self.rules.max_contact_force
+        if force_bound is not None and force is not None and float(force) > force_bound:  # type: ignore[arg-type]
+            return f"diverged: peak contact force {float(force):.0f} N exceeds the bound {force_bound:.0f} N"  # type: ignore[arg-type]
         if float(row["error_norm"]) > self.rules.divergence_factor * best_norm:  # type: ignore[arg-type]
             return f"diverged: error norm grew {float(row['error_norm']) / best_norm:.2f}x over iteration {best}"  # type: ignore[arg-type]
         if self.rules.max_step is not None:

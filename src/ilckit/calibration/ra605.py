@@ -27,24 +27,18 @@ def paper_rows() -> dict[str, dict[str, list[float]]]:
     return {row: {"rms_deg": PAPER_TABLE1[row]["rms_deg"], "max_deg": PAPER_TABLE1[row]["max_deg"]} for row in ROWS}
 
 
-def errors_deg(trial: object) -> np.ndarray:
-    """q_d - q of a trial [deg], (N, n)."""
-    return np.degrees(trial["q_des"] - trial["q"])  # type: ignore[index]
-
-
 def table_rows(
     spec: PlantSpec | str = "calibrated", *, seed: int = 0, duration: float | None = None
 ) -> dict[str, dict[str, list[float]]]:
     """RMS and maximum joint error [deg] of CT and CT+DOB on a plant: ``{"CT": {"rms_deg", "max_deg"}, ...}``."""
+    from ilckit.reproduce import table_row
     from ilckit.runner import run_trial
     from ilckit.scenarios.joint_tracking import JointTracking
 
     setup = JointTracking(seed=seed, plant=spec) if duration is None else JointTracking(seed, duration, plant=spec)
     rows = {}
     for name, dob in zip(ROWS, (False, True), strict=True):
-        trial = run_trial(setup.plant(), setup.controller(dob), setup.reference, progress=False)
-        error = errors_deg(trial)
-        rows[name] = {"rms_deg": np.sqrt(np.mean(error**2, axis=0)).tolist(), "max_deg": np.abs(error).max(0).tolist()}
+        rows[name] = table_row(run_trial(setup.plant(), setup.controller(dob), setup.reference, progress=False))
     return rows
 
 

@@ -26,14 +26,6 @@ PAPER_KD = (120.0, 80.0, 70.0, 100.0, 150.0, 210.0)  # [1/s]
 PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
 
 
-def nonnegative(name: str, value: object, n: int, unit: str) -> np.ndarray:
-    """One finite value >= 0 for every joint, or exactly ``n`` of them [unit]."""
-    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
-    if array.shape != (n,) or not np.all(np.isfinite(array)) or np.any(array < 0):
-        raise ConfigError(f"{name} = {np.asarray(value).tolist()}: give 1 or {n} finite values >= 0 [{unit}]")
-    return array.copy()
-
-
 def pd_gains(bandwidth: object, damping_ratio: object = 1.0, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Kp = wn^2 and kd = 2 zeta wn for natural frequencies ``bandwidth`` [rad/s]."""
     wn = positive_diagonal("bandwidth", bandwidth, n, "rad/s")
@@ -100,8 +92,8 @@ class ComputedTorque(Controller):
         else:
             if len(friction) != 2:
                 raise ConfigError("computed torque: give friction as (viscous, coulomb), one value per joint each")
-            self.viscous = nonnegative("friction viscous", friction[0], n, "N m s/rad")
-            self.coulomb = nonnegative("friction coulomb", friction[1], n, "N m")
+            self.viscous = positive_diagonal("friction viscous", friction[0], n, "N m s/rad", allow_zero=True)
+            self.coulomb = positive_diagonal("friction coulomb", friction[1], n, "N m", allow_zero=True)
 
     def start(self, reference: object, samples: int) -> None:
         """Bind a :class:`JointReference`; precompute r_dot and the nominal friction F0(qd_d)."""

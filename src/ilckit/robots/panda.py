@@ -86,8 +86,9 @@ def typical_mismatch(seed: int = 0) -> Mismatch:
     The sigmoid joint friction of Gaz et al. (which the controller does not compensate)
     and link masses and inertias within +-10 % (uniform draws from ``seed``).
     """
+    from ilckit.sim.plants import PANDA_LINKS
+
     rng = np.random.default_rng(seed)
-    links = [f"panda_link{i}" for i in range(1, 8)] + ["panda_hand"]
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in links}
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in PANDA_LINKS}
     friction = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
     return Mismatch(mass_scale=scale, inertia_scale=scale, sigmoid_friction=friction, seed=seed)

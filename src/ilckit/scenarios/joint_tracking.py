@@ -9,7 +9,7 @@
   F0 knows a fitted share, link masses and inertias and rotor inertia drawn from the seed,
   non-repetitive joint-torque noise of a fitted level and bandwidth]; ``estimate`` is the
   earlier guess [friction within +-50 % that the nominal model does not have at all,
-  masses within +-20 %, white torque noise ``NOISE``]. 17-bit motor encoders through
+  masses within +-20 %, white torque noise of 1, 1, 0.5, 0.1, 0.1, 0.05 N m]. 17-bit motor encoders through
   the gears, velocity by backward differences.
 - Controller: the paper's gains (critically damped, wn = 60, 40, 35, 50, 75, 105 rad/s),
   Q_DOB at 15, 15, 8, 15, 30, 30 Hz, robust filters at 20, 13, 20, 10, 13, 13 Hz.
@@ -25,22 +25,23 @@ from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant
 
 DURATION = 10.0
-NOISE = (1.0, 1.0, 0.5, 0.1, 0.1, 0.05)  # [N m], standard deviation per joint of the estimate plant
 
 
 class JointTracking:
-    """The pieces of the RA605 experiment; :meth:`plant` and :meth:`controller` build fresh ones."""
+    """The pieces of the RA605 experiment; :meth:`plant` and :meth:`controller` build fresh ones.
 
-    seed: int = 0
-    duration: float = DURATION
-    dt: float = 1e-3
-    plant_spec: PlantSpec | str = "calibrated"
+    Args:
+        seed: Plant seed (mass and rotor-inertia draws, noise stream).
+        duration: Trial length [s].
+        dt: Control period [s].
+        plant: A named plant of :mod:`ilckit.sim.plants`, a file, or a :class:`PlantSpec`.
+    """
 
     def __init__(
         self, seed: int = 0, duration: float = DURATION, dt: float = 1e-3, *, plant: PlantSpec | str = "calibrated"
     ) -> None:
         self.seed, self.duration, self.dt = seed, duration, dt
-        self.plant_spec = get_plant("ra605", plant)
+        self.plant_spec: PlantSpec = get_plant("ra605", plant)
         self.robot = get_robot("ra605")
         self.model = NominalModel(self.robot)
 
@@ -51,23 +52,23 @@ class JointTracking:
 
     def plant(self) -> Plant:
         """A fresh plant: the seeded mismatch and a noise stream starting at the seed."""
-        return Plant(self.robot, mismatch=self.plant_spec.mismatch(self.seed), dt=self.dt)  # type: ignore[union-attr]
+        return Plant(self.robot, mismatch=self.plant_spec.mismatch(self.seed), dt=self.dt)
 
     def controller(self, dob: bool) -> ComputedTorque:
         """CT + PD with the paper's gains and the plant's friction estimate F0, with or without the paper's DOB."""
         dob_ = DisturbanceObserver(dt=self.dt) if dob else None
-        friction = self.plant_spec.nominal_friction  # type: ignore[union-attr]
+        friction = self.plant_spec.nominal_friction
         return ComputedTorque(self.model, dob=dob_, friction=friction, dt=self.dt)
 
     def parameters(self) -> dict[str, object]:
         """Every parameter, JSON-ready."""
         return {
             "duration_s": self.duration,
-            "plant": self.plant_spec.name,  # type: ignore[union-attr]
-            "calibrated_on": self.plant_spec.calibrated_on,  # type: ignore[union-attr]
-            "torque_noise_Nm": self.plant_spec.torque_noise,  # type: ignore[union-attr]
-            "noise_bandwidth_Hz": self.plant_spec.noise_bandwidth,  # type: ignore[union-attr]
-            "nominal_friction_F0": self.plant_spec.nominal_friction,  # type: ignore[union-attr]
+            "plant": self.plant_spec.name,
+            "calibrated_on": self.plant_spec.calibrated_on,
+            "torque_noise_Nm": self.plant_spec.torque_noise,
+            "noise_bandwidth_Hz": self.plant_spec.noise_bandwidth,
+            "nominal_friction_F0": self.plant_spec.nominal_friction,
             "seed": self.seed,
             "mismatch": self.plant().mismatch.metadata(),
         }

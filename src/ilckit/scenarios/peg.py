@@ -78,7 +78,6 @@ from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, minimum_jerk
 from ilckit.robots import get_robot
 from ilckit.scenarios.base import Scenario
-from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant
 from ilckit.sim.scene import Scene, Shape
@@ -164,15 +163,6 @@ def tool_point(model: NominalModel, trial: Trial, below_tcp: float) -> np.ndarra
 def tip_positions(model: NominalModel, trial: Trial) -> np.ndarray:
     """True peg-tip positions of a trial from its true joints and the kinematics, (N, 3)."""
     return tool_point(model, trial, PEG_TIP)
-
-
-def panda_mismatch(seed: int, friction: str = "sigmoid", plant: PlantSpec | str = "estimate") -> Mismatch:
-    """The insertion tasks' plant ``plant`` for ``seed`` (the estimate by default, as before named plants).
-
-    ``friction`` is ``sigmoid`` (Gaz et al.), ``coulomb`` (their linear model's Coulomb levels as
-    MuJoCo friction loss) or ``none``.
-    """
-    return get_plant("panda", plant).mismatch(seed, friction=friction)
 
 
 def make_success(model: NominalModel):  # type: ignore[no-untyped-def]

@@ -69,8 +69,10 @@ class Mismatch:
             value = getattr(self, field)
             if value is not None and (np.any(~np.isfinite(value)) or np.any(np.asarray(value) < 0)):
                 raise ConfigError(f"mismatch.{field} = {value!r}: values must be finite and >= 0")
-        bandwidth = np.asarray(self.noise_bandwidth if self.noise_bandwidth is not None else 1.0, dtype=float)
-        if bandwidth.ndim > 1 or not np.all(np.isfinite(bandwidth)) or np.any(bandwidth <= 0):
+        bandwidth = None if self.noise_bandwidth is None else np.asarray(self.noise_bandwidth, dtype=float)
+        if bandwidth is not None and (
+            bandwidth.ndim > 1 or not np.all(np.isfinite(bandwidth)) or np.any(bandwidth <= 0)
+        ):
             raise ConfigError(f"mismatch.noise_bandwidth = {self.noise_bandwidth!r}: give a cut-off > 0 [Hz] or None")
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise ConfigError(f"mismatch.seed = {self.seed!r}: must be an integer >= 0")

@@ -76,38 +76,39 @@ class PlantSpec:
         if self.robot not in ("panda", "ra605"):
             raise ConfigError(f"plant '{self.name}': robot '{self.robot}' has no named plants; use panda or ra605")
         n = 6
-        for field in ("armature", "viscous", "coulomb"):
-            value = getattr(self, field)
-            if value is not None:
-                array = np.asarray(value, dtype=float)
-                if array.shape != (n,) or not np.all(np.isfinite(array)) or np.any(array < 0):
-                    raise ConfigError(f"plant '{self.name}': {field} needs {n} finite values >= 0")
-                object.__setattr__(self, field, tuple(float(v) for v in array))
+        for field, one, unit in (
+            ("armature", False, "kg m^2"), ("viscous", False, "N m s/rad"), ("coulomb", False, "N m"),
+            ("sigmoid_scale", True, "-"), ("torque_noise", True, "N m"),
+        ):  # fmt: skip
+            if getattr(self, field) is not None:
+                object.__setattr__(self, field, self._joint_values(field, getattr(self, field), n, one, unit))
+        if self.noise_bandwidth is not None:
+            band = self._joint_values("noise_bandwidth", self.noise_bandwidth, n, True, "Hz")
+            if np.any(np.asarray(band) == 0):
+                raise ConfigError(
+                    f"plant '{self.name}': noise_bandwidth needs cut-offs > 0 [Hz] (None for white noise)"
+                )
+            object.__setattr__(self, "noise_bandwidth", band)
         for field in ("mass_spread", "armature_spread", "friction_spread"):
             value = getattr(self, field)
             if not (np.isfinite(value) and 0 <= value < 1):
                 raise ConfigError(f"plant '{self.name}': {field} = {value}; give a factor in [0, 1)")
-        if self.sigmoid_scale is not None:
-            scale = np.asarray(self.sigmoid_scale, dtype=float)
-            if scale.ndim > 1 or scale.size not in (1, n) or not np.all(np.isfinite(scale)) or np.any(scale < 0):
-                raise ConfigError(f"plant '{self.name}': sigmoid_scale needs 1 or {n} factors >= 0")
-            object.__setattr__(self, "sigmoid_scale", float(scale) if scale.ndim == 0 else tuple(scale.tolist()))
         if self.nominal_friction is not None:
-            pair = tuple(
-                tuple(float(v) for v in np.broadcast_to(np.asarray(x, float), (n,))) for x in self.nominal_friction
-            )
-            if len(pair) != 2 or any(v < 0 or not np.isfinite(v) for part in pair for v in part):
+            if len(self.nominal_friction) != 2:
                 raise ConfigError(f"plant '{self.name}': nominal_friction is (viscous, coulomb), {n} values >= 0 each")
+            pair = tuple(
+                self._joint_values("nominal_friction", x, n, False, "N m s/rad, N m") for x in self.nominal_friction
+            )
             object.__setattr__(self, "nominal_friction", pair)
-        noise = np.asarray(self.torque_noise, dtype=float)
-        if not np.all(np.isfinite(noise)) or np.any(noise < 0) or noise.ndim > 1 or noise.size not in (1, n):
-            raise ConfigError(f"plant '{self.name}': torque_noise needs 1 or {n} finite values >= 0 [N m]")
-        object.__setattr__(self, "torque_noise", float(noise) if noise.ndim == 0 else tuple(noise.tolist()))
-        if self.noise_bandwidth is not None:
-            band = np.asarray(self.noise_bandwidth, dtype=float)
-            if band.ndim > 1 or band.size not in (1, n) or not np.all(np.isfinite(band)) or np.any(band <= 0):
-                raise ConfigError(f"plant '{self.name}': noise_bandwidth needs 1 or {n} cut-offs > 0 [Hz]")
-            object.__setattr__(self, "noise_bandwidth", float(band) if band.ndim == 0 else tuple(band.tolist()))
+
+    def _joint_values(self, field: str, value: object, n: int, one: bool, unit: str) -> float | tuple[float, ...]:
+        """``value`` as n finite values >= 0 (or, if ``one``, a single one); a float or a tuple of floats."""
+        array = np.asarray(value, dtype=float)
+        sizes = (1, n) if one else (n,)
+        if array.ndim > 1 or array.size not in sizes or not np.all(np.isfinite(array)) or np.any(array < 0):
+            count = f"1 or {n}" if one else f"{n}"
+            raise ConfigError(f"plant '{self.name}': {field} needs {count} finite values >= 0 [{unit}]")
+        return float(array) if array.ndim == 0 else tuple(float(v) for v in array)
 
     def mismatch(self, seed: int, *, friction: str | None = None) -> Mismatch:
         """The plant's mismatch for ``seed`` (mass draws, friction draws, noise stream).
