@@ -73,12 +73,61 @@ def test_the_calibrated_ra605_reproduces_table_1s_feedback_rows() -> None:
 
 def test_check_irlc_with_a_plant_reports_its_cartesian_inertias_conditions(capsys) -> None:
     assert cli.main(["check", "irlc", "--plant", "estimate", "--json", "--quiet"]) == 0
-    summary = json.loads(capsys.readouterr().out.replace("NaN", "null"))
+    summary = json.loads(capsys.readouterr().out)
     assert summary["satisfied"] and summary["beta_max"] > 0.7  # the nominal model: the paper's beta 0.5 is inside
     assert not summary["plant"]["satisfied"] and summary["plant"]["beta_max"] == 0.0  # 0.3 kg m^2 rotor inertia
     assert summary["plant"]["armature"] == [0.3, 0.3, 0.3, 0.3, 0.1, 0.1]
     assert cli.main(["check", "irlc", "--plant", "calibrated", "--json", "--quiet"]) == 0
-    calibrated = json.loads(capsys.readouterr().out.replace("NaN", "null"))["plant"]
+    calibrated = json.loads(capsys.readouterr().out)["plant"]
     assert calibrated["satisfied"] and 0.5 < calibrated["beta_max"] < summary["beta_max"]
     assert cli.main(["check", "irlc", "--plant", "guessed"]) == 2
     assert "is not a plant of panda" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("armature", "viscous"),
+    [
+        ((0.0,) * 6, None),
+        ((0.3,) * 6, None),
+        ((0.0, 0.16, 0.0, 0.06, 0.6, 0.65), (0.0, 0.0, 0.02, 0.01, 0.0, 0.86)),  # the wider search's best point
+    ],
+    ids=["no-mismatch", "rotor-0.3-everywhere", "beyond-the-bounds"],
+)
+def test_no_joint_space_parameter_brings_ys_delta_within_10_percent(armature, viscous) -> None:
+    """The documented miss: y's step turns the hand through the coupled inertia (README, Calibrated plants)."""
+    import dataclasses
+
+    from ilckit.sim.plants import PlantSpec
+
+    spec = PlantSpec(robot="panda", name="probe", armature=armature, mass_spread=0.0)
+    original = PlantSpec.mismatch
+
+    def with_damping(self, seed, *, friction=None):  # type: ignore[no-untyped-def]
+        return dataclasses.replace(original(self, seed, friction=friction), viscous=viscous)
+
+    PlantSpec.mismatch = with_damping  # type: ignore[method-assign]
+    try:
+        y = panda.identify(spec).fits[1]
+    finally:
+        PlantSpec.mismatch = original  # type: ignore[method-assign]
+    assert y.delta > 0.64 * 1.1 and not y.flagged  # a clean fit, and still 10 % off
+
+
+def test_the_dob_divides_joint_2s_error_where_the_papers_barely_changed() -> None:
+    """The documented miss: over joint 2's noise level, bandwidth and F0, CT / CT+DOB RMS stays above 2 (paper 1.09)."""
+    import dataclasses
+
+    from ilckit.sim.plants import get_plant
+
+    base = get_plant("ra605", "calibrated")
+    viscous, coulomb = (np.array(f) for f in base.nominal_friction)
+    for level, band, f0 in ((1.5, 20.0, 1.0), (6.0, 100.0, 1.0), (6.0, 20.0, 1.128)):
+        noise, bandwidth = list(base.torque_noise), list(base.noise_bandwidth)
+        noise[1], bandwidth[1] = level, band
+        v, c = viscous.copy(), coulomb.copy()
+        v[1], c[1] = base.viscous[1] * f0, base.coulomb[1] * f0  # F0 as a share of the plant's joint-2 friction
+        spec = dataclasses.replace(
+            base, torque_noise=tuple(noise), noise_bandwidth=tuple(bandwidth), nominal_friction=(tuple(v), tuple(c))
+        )
+        rows = ra605.table_rows(spec, duration=5.0)
+        assert rows["CT"]["rms_deg"][1] / rows["CT+DOB"]["rms_deg"][1] > 2.0

@@ -35,6 +35,7 @@ from ilckit.robots import build_robot, get_robot, typical_mismatch
 from ilckit.robots.panda import robots_dir
 from ilckit.robots.ra605 import URDF_PATH as RA605_URDF
 from ilckit.sim.plant import Plant
+from ilckit.sim.plants import get_plant
 from ilckit.trial import Trial
 
 DT = 1e-3
@@ -145,6 +146,13 @@ BAD_INPUT = [
     ),
     ("lock-not-a-number", ["--robot", "{panda_urdf}", "--lock", "panda_joint7=abc"], ["--lock 'abc'", "numbers"]),
     ("mismatch-typical-urdf", ["--robot", "{ra605_urdf}", "--ee-frame", "tool0"], ["mismatch 'typical'", "ra605_710"]),
+    ("plant-unknown", ["--plant", "nope"], ["--plant 'nope'", "calibrated, estimate"]),
+    ("plant-other-robot", ["--robot", "ra605", "--plant", "{panda_plant}"], ["plant of panda", "not of ra605"]),
+    (
+        "plant-without-mismatch",
+        ["--mismatch", "none", "--plant", "estimate"],
+        ["--plant estimate", "--mismatch typical"],
+    ),
     # impedance gains
     ("stiffness-negative", ["--stiffness", "150,150,-1,15,15,15"], ["stiffness K[2] = -1.0", "positive definite"]),
     ("stiffness-zero", ["--stiffness", "0,150,150,15,15,15"], ["stiffness K[0] = 0.0", "positive definite"]),
@@ -251,6 +259,7 @@ def files(tmp_path) -> dict[str, str]:
     (tmp_path / "not_xml.urdf").write_text("this is <not xml")
     made["empty"] = tmp_path / "empty.csv"
     made["not_xml"] = tmp_path / "not_xml.urdf"
+    made["panda_plant"] = get_plant("panda", "estimate").save(tmp_path / "panda_plant.json")
     return {
         **{k: str(v) for k, v in made.items()},
         "tmp": str(tmp_path),
@@ -350,6 +359,22 @@ def test_negative_seed_is_a_user_error(mismatch, files, capsys):
         ["simulate", "--robot", "ra605", "--reference", files["joint"], "--mismatch", mismatch, "--seed", "-1"], capsys
     )
     assert_user_error(code, err, "--seed")
+
+
+def test_simulate_runs_the_named_plant_and_records_it(files, capsys):
+    """--plant picks the plant of --mismatch typical; the RA605's controller gets that plant's F0."""
+    for name in ("calibrated", "estimate"):
+        code, _, err = run(
+            ["simulate", "--robot", "ra605", "--reference", files["joint"], "--plant", name, "--quiet"], capsys
+        )
+        assert code == 0, err
+        meta = Trial.load("trial.npz").metadata
+        spec = get_plant("ra605", name)
+        assert meta["plant"]["name"] == name
+        assert meta["mismatch"]["armature"] == pytest.approx(spec.mismatch(0).armature, rel=1e-12)
+        viscous, coulomb = spec.nominal_friction or ((0.0,) * 6, (0.0,) * 6)
+        assert meta["controller"]["friction_viscous"] == pytest.approx(viscous, rel=1e-12)
+        assert meta["controller"]["friction_coulomb"] == pytest.approx(coulomb, rel=1e-12)
 
 
 def test_single_dob_cutoff_applies_to_every_joint(files, capsys):

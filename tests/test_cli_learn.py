@@ -19,7 +19,11 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
 def test_check_irlc_json_contract(capsys) -> None:
     code, out, _ = run(capsys, "check", "irlc", "--robot", "panda", "--json", "--every", "50")
     assert code == 0
-    summary = json.loads(out)
+    summary = json.loads(out, parse_constant=lambda word: pytest.fail(f"not standard JSON: {word}"))
+    assert summary["margin_20_min"]["whole"] is None  # undefined for the mixed-unit 6x6 check: null, not NaN
+    assert summary["plant"]["name"] == "calibrated"  # the default plant's Cartesian inertia beside the nominal's
+    _, out, _ = run(capsys, "check", "irlc", "--json", "--every", "50", "--mismatch", "none")
+    assert "plant" not in json.loads(out)
     assert summary["satisfied"] is True and 0.5 < summary["beta_max"] < 2.0
     for key in ("g_edot_min", "g_e_min", "margin_20_min"):
         assert set(summary[key]) == {"translation", "rotation", "whole"}
@@ -107,8 +111,10 @@ def test_learn_irlc_writes_run_directory_and_resumes(capsys, tmp_path) -> None:
 
 @pytest.mark.parametrize("method", ["ctrl-ilc", "cmd-ilc", "p-ilc", "norm-optimal"])
 def test_learn_joint_methods_reduce_the_error(capsys, tmp_path, method: str) -> None:
+    """On the estimate plant, whose error is mostly repetitive (the calibrated plant's is mostly noise)."""
     out_dir = tmp_path / method
     argv = ["learn", "--robot", "ra605", "--dob", "--method", method, "--iterations", "3", "--duration", "2"]
+    argv += ["--plant", "estimate"]
     code, _, err = run(
         capsys, *argv, "--out", str(out_dir), "--quiet", *(["--gain", "0.3"] if method == "p-ilc" else [])
     )

@@ -98,6 +98,19 @@ def test_panda_impedance_contact_feedforward_coriolis(panda, panda_model) -> Non
     assert np.any(np.abs(py["tau"]) >= panda.tau_max - 1e-12)  # saturated
 
 
+def test_panda_snap_fit_scene_with_its_own_joints() -> None:
+    """The snap-fit's latch pawls are slide joints after the robot's (nq = nv = 8, nu = 6): both loops agree."""
+    from ilckit.scenarios.snap_fit import snap_fit
+
+    def scenario():  # type: ignore[no-untyped-def]
+        return snap_fit(seed=1)
+
+    first = scenario()
+    assert first.plant.model.nq == first.plant.n + 2 and native.supports(first.plant, first.controller, None)
+    py, _ = run_both(lambda: scenario().plant, lambda: scenario().controller, first.desired, q0=first.q0)
+    assert np.abs(py["tau_ext"]).max() > 0.5  # the switch met the fixture
+
+
 def test_redundant_panda_non_square_jacobian() -> None:
     """All 7 Panda joints: a 6 x 7 Jacobian in the controller and least squares in cartesian_signals."""
     from ilckit.robots import build_robot

@@ -115,8 +115,10 @@ def test_irlc_reproduction_full(tmp_path) -> None:
     peg = reproduce_peg_in_hole(tmp_path / "peg", progress=False, plant="estimate")
     recommended = peg["recommended"]
     first = recommended["iterations_to_success"]
-    assert first is not None and first <= 6 and all(recommended["success"][first : first + 6])
+    # the settings derived on the calibrated plant need 10 on the estimate's 0.3 kg m^2 rotor inertia, then keep it
+    assert first == 10 and all(recommended["success"][first:])
     assert max(recommended["peak_contact_force_N"]) < 50.0
+    assert peg["paper_law"]["iterations_to_success"] == 13
     assert all(d < 0 for d in peg["paper_law"]["dV"][1:])
     snap = reproduce_snap_fit(tmp_path / "snap", progress=False, plant="estimate")
     assert snap["paper_law"]["iterations_to_success"] is not None
@@ -138,3 +140,64 @@ def test_seeds_aggregate_the_first_success_and_what_is_kept() -> None:
     law = aggregate(runs)["paper_law"]
     assert law["iterations_to_success"] == [1, None, 2] and law["median"] == 1.5 and law["range"] == [1, 2]
     assert law["succeeded"] == 2 and law["kept_fraction"] == [1.0, None, None]
+    # any other learning run in a summary (an isolation variant) is aggregated as the laws are
+    variant = aggregate([{"peg-beta-1": r["paper_law"]} for r in runs])["peg-beta-1"]
+    assert variant["iterations_to_success"] == [1, None, 2] and variant["median"] == 1.5
+
+
+def test_isolation_json_contract_and_report(capsys, tmp_path) -> None:
+    """One iteration of every isolating variant: named, with what it explains; the report quotes it."""
+    from ilckit.reproduce_isolation import VARIANTS
+
+    code = cli.main(["reproduce", "isolation", "--out", str(tmp_path), "--json", "--iterations", "1", "--seeds", "1"])
+    summary = json.loads(capsys.readouterr()[0])
+    assert code == 0 and set(summary) == set(VARIANTS)
+    for name, (explains, change) in VARIANTS.items():
+        assert summary[name]["explains"] == explains and summary[name]["change"] == change
+    for name in ("ql-paper-gc", "peg-beta-0.25", "peg-beta-1", "snap-fit-long", "snap-fit-soft-latch"):
+        assert len(summary[name]["success"]) == 1 and summary[name]["iterations_to_success"] in (None, 0)
+    quiet = summary["table1-noise-off"]["rows"]
+    assert set(ROWS) == set(quiet)
+    # with the noise off, one iteration of either ILC already errs less than CT+DOB on every joint
+    for row in ("CT+DOB+Ctrl-ILC", "CT+DOB+Cmd-ILC"):
+        assert np.all(np.array(quiet[row]["rms_deg"]) < np.array(quiet["CT+DOB"]["rms_deg"]))
+    ident = summary["panda-nominal-identification"]["identified"]
+    assert [r["dof"] for r in ident] == ["x", "y", "z", "rx", "ry", "rz"]
+    assert ident[1]["delta"] > 0.64 * 1.1  # y's coupling: outside the 10 % even on the arm without mismatch
+    report = (tmp_path / "REPORT.md").read_text()
+    assert "## Isolating experiments" in report and "| ql-paper-gc | irlc-vs-ilc |" in report
+
+
+def test_isolation_text_quotes_the_variants_numbers() -> None:
+    from ilckit.reproduce_isolation import isolation_text
+
+    def law(first: int | None, n: int = 6) -> dict:
+        success = [first is not None and i >= first for i in range(n)]
+        return {"iterations_to_success": first, "success": success, "stop_reason": "max_iterations"}
+
+    summary = {
+        "ql-paper-gc": law(4),
+        "peg-beta-0.25": law(3),
+        "peg-beta-1": {**law(1), "success": [False, True, False, False, True, False]},
+        "snap-fit-long": law(5),
+        "snap-fit-soft-latch": law(2),
+    }
+    results = {"irlc-vs-ilc": {"ilc": law(1)}}
+    text = isolation_text(summary, results)
+    assert "median of 4 iterations (the paper: 14), against 1 with the model identified" in text
+    assert "median 3) and 100% of the later iterations" in text and "(median 1) and only 25%" in text
+    assert "(median 5); on a latch of half the force, at a median of 2" in text
+    assert isolation_text({}, {}) == ""
+
+
+def test_reproduce_on_a_named_plant(capsys, tmp_path) -> None:
+    """--plant picks the plants of every experiment; a bad one is refused before anything runs."""
+    argv = ["reproduce", "dob-ilc-table1", "--out", str(tmp_path / "t"), "--iterations", "1", "--seeds", "1"]
+    assert cli.main([*argv, "--plant", "estimate", "--json"]) == 0
+    summary = json.loads(capsys.readouterr()[0])
+    assert summary["parameters"]["plant"] == "estimate"
+    assert "| dob-ilc-table1 | estimate |" in (tmp_path / "t" / "REPORT.md").read_text()
+    assert cli.main(["reproduce", "all", "--out", str(tmp_path / "bad"), "--plant", "nope"]) == 2
+    err = capsys.readouterr()[1]
+    assert "--plant 'nope'" in err and err.count("\n") == 1
+    assert not (tmp_path / "bad" / "irlc-peg-in-hole").exists()

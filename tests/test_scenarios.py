@@ -73,24 +73,36 @@ def test_demonstration_reaches_the_insertion_depth() -> None:
     assert reference.t[-1] == pytest.approx(6.0)
 
 
-def test_snap_fit_latch_in_the_built_model_equals_the_documented_values() -> None:
-    """Pawl springs: 3000 N/m with a 3 N preload at their stops; the pawls overlap the tabs' path by 1.5 mm."""
+@pytest.mark.parametrize("scale", [1.0, 0.5])
+def test_snap_fit_latch_in_the_built_model_equals_the_documented_values(scale: float) -> None:
+    """Pawl springs: 3000 N/m with a 3 N preload at their stops (both times latch_scale); the pawls overlap
+    the tabs' path by 1.5 mm."""
     from ilckit.scenarios import snap_fit as snap
 
-    scenario = snap.snap_fit()
+    scenario = snap.snap_fit(latch_scale=scale)
     m, d = scenario.plant.model, scenario.plant.data
     mujoco.mj_forward(m, d)
+    assert scenario.parameters["latch_preload_N"] == pytest.approx(snap.LATCH_PRELOAD * scale, rel=1e-12)
     for label in ("p", "n"):
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"pawl_{label}")
-        assert m.jnt_stiffness[j] == pytest.approx(snap.LATCH_STIFFNESS)
+        assert m.jnt_stiffness[j] == pytest.approx(snap.LATCH_STIFFNESS * scale)
         preload = m.jnt_stiffness[j] * (m.jnt_range[j][0] - m.qpos_spring[m.jnt_qposadr[j]])
-        assert preload == pytest.approx(snap.LATCH_PRELOAD, rel=1e-9)
+        assert preload == pytest.approx(snap.LATCH_PRELOAD * scale, rel=1e-9)
         body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pawl_{label}_body")
         axis = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4)])  # the fixture's x axis
         center = d.geom_xpos[body][:2] - np.array(snap.FIXTURE_XY)
         inner_face = abs(center @ axis) - m.geom_size[body][0]
         tab_reach = snap.SWITCH_HALF[0] + snap.TAB_OUT
         assert tab_reach - inner_face == pytest.approx(snap.LATCH_OVERLAP, abs=1e-12)
+
+
+def test_snap_fit_latch_scale_must_be_positive() -> None:
+    from ilckit.errors import ConfigError
+    from ilckit.scenarios.snap_fit import snap_fit
+
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ConfigError, match="latch_scale"):
+            snap_fit(latch_scale=bad)
 
 
 def test_snap_fit_predicate_and_no_learning_fails() -> None:

@@ -189,6 +189,7 @@ def test_peg_sweep_rows_equal_sessions_run_directly(capsys, tmp_path) -> None:
         first = next((i for i, d in enumerate(direct) if d["success"]), None)
         final = direct[first if first is not None else -1]
         assert row["iterations_to_success"] == ("" if first is None else str(first))
+        assert row["successes"] == "".join("x" if d["success"] else "." for d in direct)
         assert float(row["final_error_mm"]) == 1000 * direct[-1]["error_norm"]
         assert float(row["mean_delta_force_N"]) == final["mean_force_change_from_0_N"]
         assert float(row["peak_force_N"]) == max(d["peak_contact_force_N"] for d in direct)
@@ -279,7 +280,7 @@ def test_a_folder_holding_another_sweep_is_refused(capsys, joint_sweep, tmp_path
         assert code == 2 and err.count("\n") == 1 and message in err, err
     (out / "results.csv").write_text(before.decode() + "10.0,0\n")  # an edited, complete line
     code, _, err = run(capsys, *JOINT, "--out", str(out))
-    assert code == 2 and "line 6 has 2 fields, not 10" in err
+    assert code == 2 and "line 6 has 2 fields, not 11" in err
     (out / "sweep.json").unlink()
     code, _, err = run(capsys, *JOINT, "--out", str(out))
     assert code == 2 and "holds a results.csv without sweep.json" in err
@@ -365,3 +366,20 @@ def test_a_write_failure_is_one_line(capsys, joint_sweep, tmp_path, monkeypatch)
     monkeypatch.setattr(ResultsFile, "append", full)
     code, _, err = run(capsys, *JOINT, "--out", str(tmp_path / "o"))
     assert code == 2 and len(err.strip().splitlines()) == 1 and "No space left on device" in err, err
+
+
+def test_sweep_help_states_the_base_laws_values(capsys) -> None:
+    """The epilog restates RECOMMENDED and PAPER_LAW (kept out of the CLI's import path): they must agree."""
+    from ilckit.learning import IRLC
+    from ilckit.reproduce_irlc import PAPER_LAW, RECOMMENDED
+
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    rec, paper = RECOMMENDED["r_gain"], PAPER_LAW["r_gain"]
+    leak = IRLC(np.ones(6), np.ones(6), **RECOMMENDED).settings()["leak"]  # type: ignore[arg-type]
+    assert (
+        f"recommended: beta {RECOMMENDED['beta']:g}, R {rec[0]:g}, R_rot {rec[3]:g}, "
+        f"contact_threshold {RECOMMENDED['contact_threshold']:g}, leak {leak:g}; "
+        f"paper: beta {PAPER_LAW['beta']:g}, R {paper[0]:g}, R_rot {paper[3]:g}, no contact threshold" in text
+    )

@@ -172,6 +172,7 @@ def _experiments() -> dict[str, Callable[..., dict[str, object]]]:
         reproduce_peg_in_hole,
         reproduce_snap_fit,
     )
+    from ilckit.reproduce_isolation import reproduce_isolation
 
     return {
         "irlc-peg-in-hole": reproduce_peg_in_hole,
@@ -179,33 +180,49 @@ def _experiments() -> dict[str, Callable[..., dict[str, object]]]:
         "irlc-snap-fit": reproduce_snap_fit,
         "irlc-vs-ilc": reproduce_irlc_vs_ilc,
         "dob-ilc-table1": reproduce_dob_table1,
+        "isolation": reproduce_isolation,
     }
 
 
 EXPERIMENTS: dict[str, Callable[..., dict[str, object]]] = _experiments()
 
 
-def _paragraph_table1(summary: dict[str, object]) -> str:
+def _paragraph_table1(summary: dict[str, object], isolation: dict[str, object] | None = None) -> str:
     checks = summary["checks"]  # type: ignore[index]
-    ordering = all(checks["rms_ordering_per_joint"])  # type: ignore[index]
+    ordering = checks["rms_ordering_per_joint"]  # type: ignore[index]
     converged = {k: all(v) for k, v in checks["converged_after_first_iteration"].items()}  # type: ignore[index]
+    rows = summary["rows"]  # type: ignore[index]
+    dob = np.array(rows["CT+DOB"]["rms_deg"])  # type: ignore[index]
+    ilc = np.minimum(rows["CT+DOB+Ctrl-ILC"]["rms_deg"], rows["CT+DOB+Cmd-ILC"]["rms_deg"])  # type: ignore[index]
+    joints = lambda mask: ", ".join(str(j + 1) for j in np.flatnonzero(mask)) or "none"  # noqa: E731
     text = (
-        "RMS of CT > CT+DOB > CT+DOB+ILC (both kinds) holds on "
-        + ("every joint" if ordering else "not every joint: " + str(checks["rms_ordering_per_joint"]))  # type: ignore[index]
-        + ", as in the paper. CT alone errs more than on the real arm because the simulated plant's friction "
-        "and rotor-inertia errors are estimates (ROBOT_DATA: +-20-50 %) and the nominal model has no friction at all. "
-    )
-    if not all(converged.values()):
-        text += (
-            "Unlike the paper (both ILCs converged at the first iteration), the error keeps falling by about 2x per "
-            "iteration after the first: the inversion is exact only for the linear G of eq. (7), and the "
-            "residual d' of this plant changes as the learned input changes the motion (Coulomb friction, "
-            "the DOB's own dynamics), so each iteration removes most, not all, of the repetitive error. "
+        f"RMS of CT > CT+DOB > CT+DOB+ILC (both kinds) holds on joints {joints(ordering)} of 6 (the paper: all). "
+        + (
+            "Both ILCs converge at their first iteration, as in the paper. "
+            if all(converged.values())
+            else "Not every joint of "
+            + " and ".join(k for k, ok in converged.items() if not ok)
+            + " converges at its first iteration (the paper: both did). "
         )
-    text += (
-        "Both ILCs end far below CT+DOB in RMS, while the paper saw only slight reductions; its DOB left little "
-        "repetitive error on the real arm, where ours leaves the repetitive part of the estimated friction."
     )
+    worse = ilc >= dob
+    if np.any(worse):
+        text += (
+            f"On joints {joints(worse)} neither ILC improves on CT+DOB: on the calibrated plant most of what CT+DOB "
+            "leaves is the non-repetitive torque noise (the CT and CT+DOB rows cannot tell repetitive from "
+            "non-repetitive error, and the calibration chose noise), and a law that learns from the previous trial "
+            "adds that trial's noise within its band to the next (up to sqrt(2) in RMS). "
+        )
+    quiet = (isolation or {}).get("table1-noise-off")
+    if quiet:
+        table = (isolation or {}).get("seeds", {}).get("table1-noise-off", {}).get("rows_median") or quiet["rows"]  # type: ignore[attr-defined,index]
+        q_dob = np.array(table["CT+DOB"]["rms_deg"])
+        q_ilc = np.minimum(table["CT+DOB+Ctrl-ILC"]["rms_deg"], table["CT+DOB+Cmd-ILC"]["rms_deg"])
+        ratio = q_ilc / q_dob
+        text += (
+            f"The isolating run with the noise off (table1-noise-off) confirms it: there both ILCs end at "
+            f"{ratio.min():.0%}-{ratio.max():.0%} of CT+DOB's RMS on every joint. "
+        )
     return text
 
 
@@ -216,6 +233,7 @@ STATUS = {
     "irlc-snap-fit": "predicted",
     "irlc-vs-ilc": "predicted (Q/L's G_c: the calibration experiment, calibrated on the paper's)",
     "dob-ilc-table1": "CT, CT+DOB rows: calibrated on; ILC rows and Fig. 7: predicted",
+    "isolation": "experiments: one change each, explaining a miss (never a calibration)",
 }
 
 
@@ -280,10 +298,16 @@ def write_report(out: Path, results: dict[str, dict[str, object]]) -> Path:
         parts.append(table1_markdown(summary))
         for plot in summary["plots"]:  # type: ignore[attr-defined]
             parts.append(f"![{Path(plot).stem}]({Path(plot).relative_to(out)})\n")
-        parts.append(_paragraph_table1(summary) + "\n")
+        parts.append(_paragraph_table1(summary, results.get("isolation")) + "\n")
         parts.append("<details><summary>set-up parameters</summary>\n")
         parts += [f"- `{k}`: {v}" for k, v in summary["parameters"].items()]  # type: ignore[attr-defined]
         parts.append("\n</details>\n")
+    if "isolation" in results:
+        from ilckit.reproduce_isolation import isolation_markdown, isolation_text
+
+        parts.append("## Isolating experiments: why a prediction misses\n")
+        parts.append(isolation_markdown(results["isolation"], results))
+        parts.append(isolation_text(results["isolation"], results))
     path = out / "REPORT.md"
     path.write_text("\n".join(parts))
     return path

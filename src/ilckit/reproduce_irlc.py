@@ -181,15 +181,18 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
 
 #: The paper's IRLC settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92.
 PAPER_LAW: dict[str, object] = {"beta": 0.5, "r_gain": [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]}
-#: ilckit's recommended IRLC settings for the insertion tasks (see the README's results):
-#: beta 0.75 (just under the conditions' bound along the free-space path), translational
-#: R = K / D so that R e cancels the spring-damper part of the error, rotational R = 0.34 (the
-#: largest that satisfies condition (18) with the plant's rotational inertia at the hole), and
-#: a contact-aware update that leaks the correction back where the measured force exceeds 3 N
-#: (free motion reads 0 N; resting on a face at least 4 N), which stops the windup.
+#: ilckit's recommended IRLC settings for insertions, derived on the calibrated plant (README, Results):
+#: beta 0.5 and translational R 2.5 1/s (the paper's values: inside conditions (18)-(20) with the
+#: calibrated plant's Cartesian inertia, beta_max 0.54 along the free-space path; beta 0.75 or 1 put
+#: the peg-in-hole's success into a limit cycle of 4-6 iterations), rotational R 0.34 1/s (0.2-0.34
+#: learn alike; 0.5 and 0.92 later on one or two seeds), and a contact-aware update that leaks the
+#: correction back where the measured force exceeds 3 N (free motion reads 0 N; resting on a face at
+#: least 4 N), which stops the windup and keeps success once reached. The sweep that chose them:
+#: beta 0.35-1, R 1.5-3, R_rot 0.2-0.92 over plant seeds 0-4, 9 iterations; the most seeds with a first
+#: success within 3 iterations kept for 5 more and peaks below 50 N, then the lowest median.
 RECOMMENDED: dict[str, object] = {
-    "beta": 0.75,
-    "r_gain": [3.0, 3.0, 3.0, 0.34, 0.34, 0.34],
+    "beta": 0.5,
+    "r_gain": [2.5, 2.5, 2.5, 0.34, 0.34, 0.34],
     "contact_threshold": 3.0,
     "contact_mode": "leak",
 }
@@ -259,7 +262,7 @@ def _two_laws(  # type: ignore[no-untyped-def]
 
 
 def reproduce_impedance_change(
-    out: Path, *, iterations: int = 8, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 8, progress: bool = True, seed: int = 0, plant: str = "calibrated"
 ) -> dict[str, object]:
     """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
     from ilckit.scenarios import peg_in_hole
@@ -268,7 +271,7 @@ def reproduce_impedance_change(
     runs = []
     stiffness, damping = (200.0, 200.0, 200.0, 15.0, 15.0, 15.0), (70.0, 70.0, 70.0, 10.0, 10.0, 10.0)
     for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
-        base = peg_in_hole(seed=seed)
+        base = peg_in_hole(seed=seed, plant=plant)
         before = max(iterations, 16)  # long enough for both laws to succeed before the change
         label = f"{key} (K 150)"
         learned = run_learning(
@@ -276,7 +279,7 @@ def reproduce_impedance_change(
         )
         last = learned.trial(len(learned.rows) - 1)
         start = _irlc(base, settings).update(last).reference
-        scenario = peg_in_hole(seed=seed, stiffness=stiffness, damping=damping)
+        scenario = peg_in_hole(seed=seed, stiffness=stiffness, damping=damping, plant=plant)
         runs.append(
             run_learning(
                 scenario, _irlc(scenario, settings), iterations, out / key, label=key, progress=progress, start=start
@@ -287,13 +290,14 @@ def reproduce_impedance_change(
         "stiffness": stiffness,
         "damping": damping,
         "start": "each law's reference after its peg-in-hole run",
+        "plant": base.parameters["plant"],
     }
     summary["plots"] = [str(plot_insertion(runs, out / "impedance_fig8_positions.png", zoom=(3.5, 6.0)))]
     return summary
 
 
 def reproduce_irlc_vs_ilc(
-    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated"
 ) -> dict[str, object]:
     """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||.
 
@@ -307,10 +311,12 @@ def reproduce_irlc_vs_ilc(
     from ilckit.scenarios import peg_in_hole
 
     out.mkdir(parents=True, exist_ok=True)
-    scenario = peg_in_hole(seed=seed)
+    scenario = peg_in_hole(seed=seed, plant=plant)
     irlc = run_learning(scenario, _irlc(scenario, PAPER_LAW), iterations, out / "irlc", label="irlc", progress=progress)
     ilc_law = QLILC(fits=identify(scenario.parameters["plant"], seed=seed).fits, model="identified+paper")
-    ilc = run_learning(peg_in_hole(seed=seed), ilc_law, iterations, out / "ilc", label="ilc", progress=progress)
+    ilc = run_learning(
+        peg_in_hole(seed=seed, plant=plant), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
+    )
     summary: dict[str, object] = {}
     for run in (irlc, ilc):
         final = run.iterations_to_success if run.iterations_to_success is not None else len(run.rows) - 1
@@ -374,9 +380,8 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
         )
     if any(d >= 0 for d in dv_rec):
         text += (
-            "Delta V is not negative at every iteration of the recommended settings: beta 0.75 with R = K/D lies "
-            "outside conditions (18)-(20) once the plant's rotor inertia enters M_xi, so the theorem's monotone "
-            "decrease of V is not guaranteed there; they trade it for faster success and bounded contact forces. "
+            "Delta V is not negative at every iteration of the recommended settings: in contact the leak changes "
+            "the update that Theorem III.1 analyses (free motion), so V need not decrease there. "
         )
     if (
         name == "irlc-snap-fit"
@@ -427,10 +432,11 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         )
     lines.append(
         "\nOn an exactly known linear plant, plant-inversion Q/L ILC removes the tracking error in one iteration "
-        "(tests/test_linear_ilc.py), so in simulation it learns fast wherever the robot behaves like G_c; what "
-        "slows it on contact-rich insertion is what the linear model leaves out: joint friction, the coupling between "
-        "axes, and contact, which the Q/L law treats as tracking error to invert. The paper's ordering (IRLC 2, "
-        "ILC 14 iterations) depends on these and on the H(z) choice, which the paper does not give.\n"
+        "(tests/test_linear_ilc.py), so it learns fast wherever the robot behaves like the G_c it inverts; contact "
+        "and the coupling between axes, which the per-DOF model leaves out, are what remain. How many iterations it "
+        "needs depends on how far that G_c is from the robot: the isolating run `ql-paper-gc` gives the same law "
+        "the paper's G_c instead of the identified one (see Isolating experiments). The paper does not give its "
+        "H(z).\n"
     )
     return lines
 

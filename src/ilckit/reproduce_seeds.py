@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 
 LAWS = ("paper_law", "recommended", "irlc", "ilc")
+#: Relative run time of one seed of an experiment (measured on 2 cores), to start the longest first.
+WEIGHT = {"isolation": 4.0, "irlc-snap-fit": 2.0, "irlc-vs-ilc": 2.0, "irlc-peg-in-hole": 1.5}
 
 
 def _run(name: str, out: str, seed: int, kwargs: dict[str, object]) -> dict[str, object]:
@@ -34,7 +36,8 @@ def kept_fraction(success: list[bool]) -> float | None:
 def aggregate(summaries: list[dict[str, object]]) -> dict[str, object]:
     """Per law: first success per seed, its median and range, the kept fraction, the stop reasons."""
     out: dict[str, object] = {"seeds": list(range(len(summaries)))}
-    for law in LAWS:
+    learned = [k for k, v in summaries[0].items() if isinstance(v, dict) and "success" in v and k not in LAWS]
+    for law in [*LAWS, *learned]:  # the laws of a reproduction, then any other learning run (isolation variants)
         if law not in summaries[0]:
             continue
         per_seed = [s[law] for s in summaries]  # type: ignore[index]
@@ -50,12 +53,19 @@ def aggregate(summaries: list[dict[str, object]]) -> dict[str, object]:
             "stop_reason": [p.get("stop_reason", "") for p in per_seed],
         }
     if "rows" in summaries[0]:  # the RA605 table: the median of each number over the seeds
-        rows = [s["rows"] for s in summaries]
-        out["rows_median"] = {
-            row: {m: np.median([r[row][m] for r in rows], axis=0).tolist() for m in ("rms_deg", "max_deg")}  # type: ignore[index]
-            for row in rows[0]  # type: ignore[union-attr]
-        }
+        out["rows_median"] = _rows_median([s["rows"] for s in summaries])
+    for key, value in summaries[0].items():  # a table inside an isolation variant
+        if isinstance(value, dict) and "rows" in value:
+            out[key] = {"rows_median": _rows_median([s[key]["rows"] for s in summaries])}  # type: ignore[index]
     return out
+
+
+def _rows_median(rows: list[object]) -> dict[str, dict[str, list[float]]]:
+    """The median over the seeds of each number of a Table 1 (``{row: {rms_deg, max_deg}}`` per seed)."""
+    return {
+        row: {m: np.median([r[row][m] for r in rows], axis=0).tolist() for m in ("rms_deg", "max_deg")}  # type: ignore[index]
+        for row in rows[0]  # type: ignore[attr-defined]
+    }
 
 
 def run_over_seeds(
@@ -67,7 +77,8 @@ def run_over_seeds(
     progress=None,  # type: ignore[no-untyped-def]
 ) -> dict[str, dict[str, object]]:
     """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added."""
-    jobs = [(name, seed) for name in names for seed in range(seeds)]
+    # the longest jobs first, so that the last ones to finish are short and both cores stay busy
+    jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))
     workers = max(1, min(len(os.sched_getaffinity(0)), len(jobs)))
     results: dict[tuple[str, int], dict[str, object]] = {}
     context = multiprocessing.get_context("forkserver")

@@ -87,8 +87,9 @@ Common common(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_dat
   p.m = reinterpret_cast<const mjModel*>(mj_model);
   p.d = reinterpret_cast<mjData*>(mj_data);
   if (!p.m || !p.d) throw nb::value_error("null MuJoCo model or data");
-  if (p.m->nq != n || p.m->nv != n || p.m->nu != n)
-    throw nb::value_error("the MuJoCo model must have nq == nv == nu == the nominal model's dof");
+  // the robot's joints come first (native.why_not checks their addresses); a scene's own joints follow
+  if (p.m->nu != n || p.m->nq < n || p.m->nv < n)
+    throw nb::value_error("the MuJoCo model must have nu == the nominal model's dof <= nq, nv");
   p.substeps = nb::cast<int>(plant["substeps"]);
   if (p.substeps < 1) throw nb::value_error("substeps must be >= 1");
   p.disturbance = in(plant, "disturbance", {n});

@@ -53,33 +53,42 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     report = check_conditions(m_xi, c_xi, d, k, beta, r_gain)
     summary = {**report.as_dict(), "beta": beta, "R": r_gain.tolist(), "samples": len(q)}
     plant_report = None
-    if args.plant is not None:
-        spec, plant_model = _plant_model(setup, args.plant)
+    spec = setup.plant_spec  # --plant of --mismatch typical: the Cartesian inertia the real robot presents
+    if spec is not None:
+        plant_model = _plant_model(setup.robot, spec)
         m_plant, c_plant = cartesian_dynamics_along(plant_model, q, qd)
         plant_report = check_conditions(m_plant, c_plant, d, k, beta, r_gain)
         summary["plant"] = {"name": spec.name, "armature": list(spec.armature), **plant_report.as_dict()}
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(finite_or_null(summary), allow_nan=False))
         return 0
     _print_report(report, f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
     if plant_report is not None:
         _print_report(
-            plant_report, f"with plant '{args.plant}''s Cartesian inertia (rotor inertia {list(spec.armature)} kg m^2)"
+            plant_report, f"with plant '{spec.name}''s Cartesian inertia (rotor inertia {list(spec.armature)} kg m^2)"
         )
     return 0
 
 
-def _plant_model(setup: object, name: str):  # type: ignore[no-untyped-def]
-    """The nominal model with a named plant's rotor inertia: the Cartesian inertia the real robot presents."""
+def _plant_model(robot: object, spec: object):  # type: ignore[no-untyped-def]
+    """The nominal model with a plant's rotor inertia: the Cartesian inertia the real robot presents."""
     from ilckit.model import NominalModel
-    from ilckit.sim.plants import get_plant
 
-    robot = setup.robot  # type: ignore[attr-defined]
-    spec = get_plant(robot.name, name)
-    model = NominalModel(robot)
-    model.model.armature = np.asarray(spec.armature, dtype=float).copy()
+    model = NominalModel(robot)  # type: ignore[arg-type]
+    model.model.armature = np.asarray(spec.armature, dtype=float).copy()  # type: ignore[attr-defined]
     model.data = model.model.createData()
-    return spec, model
+    return model
+
+
+def finite_or_null(value: object) -> object:
+    """``value`` with every NaN or infinity replaced by None, so that the JSON is standard (null)."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite_or_null(v) for v in value]
+    return value
 
 
 def _print_report(report: object, title: str) -> None:
@@ -112,7 +121,7 @@ def check_joint_ilc(args: argparse.Namespace) -> int:
     report = law.convergence()
     summary = {"satisfied": all(report.holds), "model": report.model, "zoh": report.zoh, "holds": report.holds}
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(finite_or_null(summary), allow_nan=False))
         return 0
     for j, (m, z) in enumerate(zip(report.model, report.zoh, strict=True), start=1):
         verdict = "holds" if z < 1 else "FAILS"
@@ -161,7 +170,7 @@ def cmd_check_ilc(args: argparse.Namespace) -> int:
         "identified": [{"wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error} for f in fits],
     }
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(finite_or_null(summary), allow_nan=False))
         return 0
     for name, fit, margin in zip(("x", "y", "z", "rx", "ry", "rz"), fits, margins, strict=True):
         verdict = "holds" if margin > 0 else "FAILS"
@@ -179,9 +188,6 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     irlc.add_argument("--beta", type=float, default=0.5, help="learning gain (default 0.5)")
     irlc.add_argument("--R", help="R diagonal, 1 or 6 values [1/s] (default the paper's 2.5 / 0.92)")
     irlc.add_argument("--upsilon", help="Upsilon diagonal instead of R")
-    irlc.add_argument(
-        "--plant", help="also evaluate with this plant's Cartesian inertia (panda: calibrated, estimate, or a file)"
-    )
     irlc.add_argument("--every", type=int, default=20, help="evaluate every N-th reference sample (default 20)")
     irlc.add_argument("--json", action="store_true", help="print one JSON object")
     irlc.set_defaults(func=cmd_check_irlc)

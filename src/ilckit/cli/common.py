@@ -107,8 +107,13 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 0.001)")
     parser.add_argument("--substeps", type=int, default=1, help="physics steps per control period")
     parser.add_argument(
-        "--mismatch", choices=("none", "typical"), default="typical", help="plant-versus-model difference"
-    )
+        "--mismatch", choices=("none", "typical"), default="typical",
+        help="plant-versus-model difference: typical is the built-in robot's --plant, none the nominal model itself",
+    )  # fmt: skip
+    parser.add_argument(
+        "--plant", default="calibrated", metavar="NAME|PATH",
+        help="the built-in robot's plant with --mismatch typical: calibrated (default), estimate, or a plant JSON file",
+    )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch and the noise")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -123,6 +128,7 @@ class Setup:
     controller_kind: str
     reference: object
     plant: object
+    plant_spec: object = None  # the named plant of --mismatch typical, None for --mismatch none
 
 
 def validate_common(args: argparse.Namespace) -> None:
@@ -145,11 +151,22 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     from ilckit.control.dob import PAPER_CUTOFFS
     from ilckit.model import NominalModel
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
-    from ilckit.robots import get_robot, typical_mismatch
+    from ilckit.robots import BUILTIN, get_robot
     from ilckit.sim.mismatch import Mismatch
     from ilckit.sim.plant import Plant
+    from ilckit.sim.plants import get_plant
 
     robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=locks(args.lock))
+    spec = None
+    if args.mismatch == "typical":
+        if robot.name not in BUILTIN:
+            raise ConfigError(
+                f"mismatch 'typical' is the plant of a built-in robot ({', '.join(BUILTIN)}), not of '{robot.name}'; "
+                "use --mismatch none"
+            )
+        spec = get_plant(robot.name, getattr(args, "plant", "calibrated"))
+    elif getattr(args, "plant", "calibrated") != "calibrated":
+        raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
     model = NominalModel(robot)
     kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")
     wrong = ["--stiffness", "--damping"] if kind != "impedance" else ["--bandwidth", "--dob", "--dob-cutoff"]
@@ -173,7 +190,8 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         bandwidth = floats(args.bandwidth, "bandwidth") if args.bandwidth else None
         if bandwidth is None and robot.name != "ra605":
             bandwidth = [30.0]
-        controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, dt=args.dt)
+        friction = None if spec is None else spec.nominal_friction  # the F0 that the plant's controller knows
+        controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, friction=friction, dt=args.dt)
 
     reference_name = args.reference or ("point-to-point" if kind == "impedance" else "sinusoids")
     if reference_name == "point-to-point":
@@ -195,9 +213,9 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         raise ConfigError("--controller computed-torque needs a joint reference (t,q1..qn)")
     if hasattr(reference, "q") and reference.q.shape[1] != robot.dof:  # type: ignore[attr-defined]
         raise ConfigError(f"--reference has {reference.q.shape[1]} joint columns, robot '{robot.name}' has {robot.dof}")  # type: ignore[attr-defined]
-    mismatch = typical_mismatch(robot, args.seed) if args.mismatch == "typical" else Mismatch(seed=args.seed)
+    mismatch = spec.mismatch(args.seed) if spec is not None else Mismatch(seed=args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
-    return Setup(robot, model, controller, kind, reference, plant)
+    return Setup(robot, model, controller, kind, reference, plant, spec)
 
 
 def trim(reference, duration, dt):  # type: ignore[no-untyped-def]

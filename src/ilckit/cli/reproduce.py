@@ -10,7 +10,7 @@ from ilckit.cli.common import check_output_dir
 from ilckit.errors import ConfigError
 
 #: Experiments by name; those without a function are not rebuilt yet.
-NAMES = ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit", "irlc-vs-ilc", "dob-ilc-table1")
+NAMES = ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit", "irlc-vs-ilc", "dob-ilc-table1", "isolation")
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -26,7 +26,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 f"reproduce: '{name}' is not rebuilt in this version of ilckit yet; available: {available}"
             )
     out = Path(args.out)
-    kwargs = {"iterations": args.iterations} if args.iterations is not None else {}
+    kwargs: dict[str, object] = {"iterations": args.iterations} if args.iterations is not None else {}
+    if args.plant != "calibrated":
+        from ilckit.sim.plants import get_plant
+
+        robots = {"dob-ilc-table1": ("ra605",), "isolation": ("panda", "ra605")}
+        for name in names:  # a bad name or file is refused before anything runs
+            for robot in robots.get(name, ("panda",)):
+                get_plant(robot, args.plant)
+        kwargs["plant"] = args.plant
     if args.seeds < 1:
         raise ConfigError(f"--seeds {args.seeds}: run at least 1 plant seed")
     show = not args.quiet and not args.json
@@ -46,17 +54,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(json.dumps(results[names[0]] if len(names) == 1 else results))
         return 0
     for name, summary in results.items():
-        for law in ("paper_law", "recommended", "irlc", "ilc"):
-            if law in summary:
-                first = summary[law]["iterations_to_success"]  # type: ignore[index]
-                text = f"first success at iteration {first}" if first is not None else "no success"
-                seeds = summary.get("seeds", {}).get(law)  # type: ignore[attr-defined]
-                if seeds:
-                    spread = (
-                        "none" if seeds["median"] is None else f"median {seeds['median']:g}, range {seeds['range']}"
-                    )
-                    text += f" (seed 0); over {len(seeds['iterations_to_success'])} seeds: {spread}"
-                print(f"{name} {law}: {text}")
+        laws = [k for k, v in summary.items() if isinstance(v, dict) and "iterations_to_success" in v]
+        for law in laws:
+            first = summary[law]["iterations_to_success"]  # type: ignore[index]
+            text = f"first success at iteration {first}" if first is not None else "no success"
+            seeds = summary.get("seeds", {}).get(law)  # type: ignore[attr-defined]
+            if seeds:
+                spread = "none" if seeds["median"] is None else f"median {seeds['median']:g}, range {seeds['range']}"
+                text += f" (seed 0); over {len(seeds['iterations_to_success'])} seeds: {spread}"
+            print(f"{name} {law}: {text}")
         for plot in summary.get("plots", []):  # type: ignore[attr-defined]
             print(f"  plot: {plot}")
     print(f"wrote {report}")
@@ -70,6 +76,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output folder (numbers, plots, REPORT.md)")
     p.add_argument("--iterations", type=int, help="learning iterations (default: the experiment's)")
     p.add_argument("--seeds", type=int, default=5, help="plant seeds 0..N-1, run on every usable core (default 5)")
+    p.add_argument(
+        "--plant", default="calibrated", metavar="NAME|PATH",
+        help="the plants: calibrated (default), estimate, or a plant JSON file (of the experiment's robot)",
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)

@@ -29,7 +29,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         check_output_path(args.plot, "plot", image_suffixes())
     setup = build_setup(args)
-    trial = run_trial(setup.plant, setup.controller, setup.reference, progress=None if not args.quiet else False)  # type: ignore[arg-type]
+    plant = {"plant": setup.plant_spec.metadata()} if setup.plant_spec is not None else {}  # type: ignore[attr-defined]
+    trial = run_trial(
+        setup.plant, setup.controller, setup.reference, progress=None if not args.quiet else False,  # type: ignore[arg-type]
+        extra_metadata=plant,
+    )  # fmt: skip
     try:
         out = trial.save(args.out)
         print(f"wrote {out} ({len(trial.t)} samples, {trial.t[-1]:.3f} s)")

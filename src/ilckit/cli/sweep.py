@@ -13,7 +13,7 @@ grid items (space-separated): NAME=START:STOP:COUNT (inclusive, evenly spaced) o
 
 sweepable parameters, peg-in-hole and snap-fit (IRLC):
 {irlc}
-  unswept ones keep the --base law's values (recommended: beta 0.75, R 3, R_rot 0.34,
+  unswept ones keep the --base law's values (recommended: beta 0.5, R 2.5, R_rot 0.34,
   contact_threshold 3, leak 0.5; paper: beta 0.5, R 2.5, R_rot 0.92, no contact threshold),
   stiffness 150, damping 50, clearance 0.75.
 sweepable parameters, joint-tracking (RA605, CT + DOB + plant-inversion ILC):

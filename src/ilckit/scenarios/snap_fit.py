@@ -26,6 +26,7 @@ import numpy as np
 
 from ilckit.control import CartesianImpedance
 from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+from ilckit.errors import ConfigError
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference
 from ilckit.robots import get_robot
@@ -66,12 +67,13 @@ def _geom(
     )
 
 
-def fixture_xml() -> str:
+def fixture_xml(latch_scale: float = 1.0) -> str:
     """The fixture as one MJCF body, aligned with the switch (rotated -45 deg about z like the hand).
 
     Fixture frame: x along the tabs (the TCP's x axis), y along the TCP's y axis, origin at
-    the socket's top centre.
+    the socket's top centre. ``latch_scale`` scales the pawls' spring and preload (their force).
     """
+    stiffness = LATCH_STIFFNESS * latch_scale
     half_depth = SOCKET_DEPTH / 2
     inner_x = SWITCH_HALF[0] + TAB_OUT + 0.0005  # the socket clears the tabs
     inner_y = SWITCH_HALF[1] + FIT
@@ -88,11 +90,11 @@ def fixture_xml() -> str:
         inner_rest = SWITCH_HALF[0] + TAB_OUT - LATCH_OVERLAP  # inner face of the pawl at rest
         x = side * (inner_rest + 0.005)  # body centre: the pawl is 10 mm wide in x
         z = -LATCH_DEPTH + 0.004  # its lower edge LATCH_DEPTH below the top
-        spring = LATCH_PRELOAD / LATCH_STIFFNESS
+        spring = LATCH_PRELOAD / LATCH_STIFFNESS  # the preload's spring offset: scaled with the stiffness
         pawls.append(
             f'<body name="pawl_{label}" pos="{x} 0 {z}">'
             f'<joint name="pawl_{label}" type="slide" axis="{side} 0 0" range="0 0.008" limited="true" '
-            f'stiffness="{LATCH_STIFFNESS}" springref="{-spring}" damping="2" armature="0.001"/>'
+            f'stiffness="{stiffness}" springref="{-spring}" damping="2" armature="0.001"/>'
             '<inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>'
             + _geom(f"pawl_{label}_body", (0.005, 0.008, 0.004), (0.0, 0.0, 0.0))
             # the 45 degree ramp: a box rotated about y, its face sloping down towards the axis
@@ -105,11 +107,11 @@ def fixture_xml() -> str:
     )  # fmt: skip
 
 
-def fixture_scene() -> Scene:
-    """Table, the socket with its two pawls, and the switch with its tabs on the tool."""
+def fixture_scene(latch_scale: float = 1.0) -> Scene:
+    """Table, the socket with its two pawls (force times ``latch_scale``), and the switch with its tabs on the tool."""
     scene = Scene(contact_solref=CONTACT_SOLREF, native_ccd=False)
     scene.add_table(top_height=0.0, half_size=(0.4, 0.4), center=(0.5, 0.0))
-    scene.extra_xml.append(fixture_xml())
+    scene.extra_xml.append(fixture_xml(latch_scale))
     friction = (FRICTION, 0.005, 0.0001)
     scene.add_tool(
         Shape(
@@ -135,13 +137,21 @@ def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
     return TOP_Z - (bottom + TAB_ABOVE_BOTTOM + TAB_HALF_HEIGHT)
 
 
-def snap_fit(*, seed: int = 0, plant: PlantSpec | str = "calibrated", dt: float = 1e-3, substeps: int = 2) -> Scenario:
-    """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`."""
+def snap_fit(
+    *, seed: int = 0, plant: PlantSpec | str = "calibrated", latch_scale: float = 1.0, dt: float = 1e-3,
+    substeps: int = 2,
+) -> Scenario:  # fmt: skip
+    """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`.
+
+    ``latch_scale`` scales the latch's spring and preload, so its force, for isolating experiments.
+    """
+    if not (np.isfinite(latch_scale) and latch_scale > 0):
+        raise ConfigError(f"latch_scale = {latch_scale}: give a factor > 0 on the latch's spring and preload")
     robot = get_robot("panda")
     model = NominalModel(robot)
     spec = get_plant("panda", plant)
     mismatch = spec.mismatch(seed)
-    simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(), dt=dt, substeps=substeps)
+    simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(latch_scale), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     controller = CartesianImpedance(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
@@ -156,8 +166,8 @@ def snap_fit(*, seed: int = 0, plant: PlantSpec | str = "calibrated", dt: float 
         "switch_mass_kg": SWITCH_MASS,
         "tab_out_m": TAB_OUT,
         "fit_m": FIT,
-        "latch_stiffness_N_per_m": LATCH_STIFFNESS,
-        "latch_preload_N": LATCH_PRELOAD,
+        "latch_stiffness_N_per_m": LATCH_STIFFNESS * latch_scale,
+        "latch_preload_N": LATCH_PRELOAD * latch_scale,
         "latch_overlap_m": LATCH_OVERLAP,
         "latch_depth_m": LATCH_DEPTH,
         "friction": FRICTION,

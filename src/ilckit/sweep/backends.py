@@ -138,36 +138,34 @@ def one_thread_per_worker() -> Iterator[None]:
 
 
 def _start_forkserver() -> None:
-    """Start multiprocessing's forkserver (unless it runs) ignoring Ctrl-C from its first instruction.
+    """Start multiprocessing's forkserver (unless it runs) with Ctrl-C blocked from its first instruction.
 
-    A process started with SIGINT ignored keeps it ignored (Python installs its KeyboardInterrupt
-    handler only over the default action), and so do the workers it forks: a Ctrl-C while it
-    preloads ilckit (about 1 s) prints no traceback from it; the sweep's process handles the
-    interruption. SIGINT is ignored here only for the few milliseconds of the server's fork and exec.
+    The signal mask survives fork and exec: the server starts with SIGINT blocked, so a Ctrl-C while
+    it preloads ilckit (about 1 s) prints no traceback from it (it then ignores SIGINT itself, and so do
+    the workers it forks); the sweep's process handles the interruption. SIGINT is blocked in the
+    sweep's main thread only for the few milliseconds of the server's fork and exec, never ignored:
+    a Ctrl-C in that window stays pending and reaches the sweep's handler once unblocked, and one the
+    kernel hands to another thread (a BLAS thread that does not block it) runs the handler at once.
+    Ignoring it instead would discard such a signal, and the sweep would not stop.
     """
     from multiprocessing import forkserver
 
     if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
         forkserver.ensure_running()
         return
-    # blocked as well as ignored: a Ctrl-C in this window stays pending (Linux never discards a blocked
-    # signal) and is delivered to the sweep's handler once unblocked, instead of being lost; the
-    # sweep's helper threads block it too (start_daemon), or the kernel could hand it to one of them
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         forkserver.ensure_running()
     finally:
-        signal.signal(signal.SIGINT, previous)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def start_daemon(target: Callable[[], None], name: str | None = None) -> threading.Thread:
     """Start a daemon thread that Ctrl-C is never delivered to (it blocks SIGINT from its start).
 
     A thread inherits its creator's signal mask. The kernel hands a process's SIGINT to any thread
-    that does not block it; while the sweep ignores SIGINT for a moment (:func:`_start_forkserver`),
-    one handed to a helper thread would be discarded, and the sweep would not stop.
+    that does not block it; Python runs the handler in the main thread either way, but only a signal
+    delivered to the main thread also wakes it from a blocking wait at once.
     """
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:

@@ -122,7 +122,7 @@ def parse_row(row: dict[str, str]) -> dict[str, object]:
             out[name] = None
         elif name == "diverged":
             out[name] = text == "True"
-        elif name == "stop_reason":
+        elif name in ("stop_reason", "successes"):
             out[name] = text
         else:
             try:

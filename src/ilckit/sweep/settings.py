@@ -96,8 +96,8 @@ class SweepConfig:
 
     def result_columns(self) -> list[str]:
         """The columns after the parameters and the seed."""
-        return ["iterations_to_success", self.error_column, "mean_delta_force_N", "diverged", "peak_force_N",
-                "iterations", "stop_reason", "seconds"]  # fmt: skip
+        return ["iterations_to_success", "successes", self.error_column, "mean_delta_force_N", "diverged",
+                "peak_force_N", "iterations", "stop_reason", "seconds"]  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,6 +163,7 @@ def summarize(
     row: dict[str, object] = {**dict(setting.parameters), "seed": setting.seed}
     row.update({
         "iterations_to_success": first,
+        "successes": "".join("x" if r["success"] else "." for r in rows),
         config.error_column: 1000 * norms[-1],
         "mean_delta_force_N": float(rows[final].get("mean_force_change_from_0_N", 0.0)) if cartesian else None,  # type: ignore[arg-type]
         "diverged": stop_reason.startswith("diverged") or not all(math.isfinite(n) for n in norms),
