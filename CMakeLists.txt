@@ -1,4 +1,5 @@
-# ilckit._loop: the compiled 1 kHz closed loop (see src/ilckit/native.py).
+# ilckit._loop: the compiled 1 kHz closed loop (see src/ilckit/native.py), and
+# ilckit._kernels: the learning kernels (see src/ilckit/kernels.py), standard C++ only.
 #
 # Built by scikit-build-core (pyproject.toml). MuJoCo's C API and libmujoco come
 # from the `mujoco` wheel, Pinocchio from the `pin`/`libpinocchio` wheels
@@ -64,13 +65,16 @@ execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
                 OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 find_package(nanobind CONFIG REQUIRED)
 
-# The numerical core: plain C++ (Pinocchio + MuJoCo), no Python. Separate files so
-# the cores compile in parallel (the URDF parser headers are the heavy part);
-# kernels.cpp holds the learning laws' array kernels.
-add_library(ilc_core OBJECT src/ilckit/_native/model.cpp src/ilckit/_native/loop.cpp src/ilckit/_native/kernels.cpp)
-target_link_libraries(ilc_core PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers ilc_mujoco)
-# The learning kernels use no Eigen: -O3 (it unrolls their per-sample loops over 3-7 columns, 2.6x faster).
+# The learning kernels: standard C++ only, their own extension, linked against nothing else,
+# so that a law learning from a log never loads MuJoCo or Pinocchio. Without Eigen: -O3 (it
+# unrolls their per-sample loops over 3-7 columns, 2.6x faster).
+nanobind_add_module(_kernels NOMINSIZE src/ilckit/_native/kernels_module.cpp src/ilckit/_native/kernels.cpp)
 set_source_files_properties(src/ilckit/_native/kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+
+# The closed loop's numerical core: plain C++ (Pinocchio + MuJoCo), no Python. Separate files so
+# the cores compile in parallel (the URDF parser headers are the heavy part).
+add_library(ilc_core OBJECT src/ilckit/_native/model.cpp src/ilckit/_native/loop.cpp)
+target_link_libraries(ilc_core PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers ilc_mujoco)
 
 nanobind_add_module(_loop NOMINSIZE src/ilckit/_native/module.cpp)
 target_link_libraries(_loop PRIVATE ilc_core ilc_mujoco)
@@ -83,4 +87,4 @@ set_target_properties(_loop PROPERTIES
   INSTALL_RPATH "$ORIGIN/../mujoco;$ORIGIN/../cmeel.prefix/lib"
   SKIP_BUILD_RPATH OFF)
 
-install(TARGETS _loop LIBRARY DESTINATION ilckit)
+install(TARGETS _loop _kernels LIBRARY DESTINATION ilckit)

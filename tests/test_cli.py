@@ -19,7 +19,6 @@ import pytest
 
 from ilckit import cli
 from ilckit.control import CartesianImpedance, ComputedTorque
-from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError, IlckitError, RobotError, TrajectoryError
 from ilckit.geometry import matrix_to_quat
 from ilckit.model import NominalModel
@@ -37,6 +36,7 @@ from ilckit.robots.ra605 import URDF_PATH as RA605_URDF
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import get_plant
 from ilckit.trial import Trial
+from ilckit.validate import positive_diagonal
 
 DT = 1e-3
 TINY = 20  # samples in the small CSV references (0.019 s: simulates in milliseconds)
@@ -148,6 +148,7 @@ BAD_INPUT = [
     ("mismatch-typical-urdf", ["--robot", "{ra605_urdf}", "--ee-frame", "tool0"], ["mismatch 'typical'", "ra605_710"]),
     ("plant-unknown", ["--plant", "nope"], ["--plant 'nope'", "calibrated, estimate"]),
     ("plant-other-robot", ["--robot", "ra605", "--plant", "{panda_plant}"], ["plant of panda", "not of ra605"]),
+    ("plant-default-without-mismatch", ["--mismatch", "none", "--plant", "calibrated"], ["--plant calibrated"]),
     (
         "plant-without-mismatch",
         ["--mismatch", "none", "--plant", "estimate"],

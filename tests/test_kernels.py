@@ -214,10 +214,10 @@ def test_ql_correction_refuses_a_padding_beyond_its_first_tile() -> None:
     filt = (np.array([1.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0]))
     bank = (np.ones((6, 2)), np.hstack([np.ones((6, 1)), np.zeros((6, 1))]), np.zeros((6, 1)))
     assert kernels.ql_correction(ref, pose, ref, filt, bank, [0] * 6, filt, kernels.QL_TILE) is None  # numpy then
-    from ilckit import native
+    from ilckit import _kernels  # type: ignore[attr-defined]
 
     with pytest.raises(ValueError, match="padlen"):
-        native._loop.ql_correction(
+        _kernels.ql_correction(
             ref,
             pose,
             ref,

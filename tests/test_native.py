@@ -111,6 +111,18 @@ def test_panda_snap_fit_scene_with_its_own_joints() -> None:
     assert np.abs(py["tau_ext"]).max() > 0.5  # the switch met the fixture
 
 
+def test_a_scene_joint_before_the_robots_is_refused(panda, panda_model) -> None:
+    """The loop reads qpos[:n]: a model whose first joint is not the robot's runs on the Python loop, for a reason."""
+    import mujoco
+
+    plant = Plant(panda)
+    xml = "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body>"
+    xml += "".join(f"<body><joint name='j{i}' type='hinge'/><geom size='0.1'/></body>" for i in range(plant.n))
+    xml += "</worldbody><actuator>" + "".join(f"<motor joint='j{i}'/>" for i in range(plant.n)) + "</actuator></mujoco>"
+    plant.model = mujoco.MjModel.from_xml_string(xml)  # nq 13, nv 12, nu 6: the sizes alone would pass
+    assert "first joints, one coordinate each" in native.why_not(plant, CartesianImpedance(panda_model), None)
+
+
 def test_redundant_panda_non_square_jacobian() -> None:
     """All 7 Panda joints: a 6 x 7 Jacobian in the controller and least squares in cartesian_signals."""
     from ilckit.robots import build_robot

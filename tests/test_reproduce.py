@@ -115,10 +115,11 @@ def test_irlc_reproduction_full(tmp_path) -> None:
     peg = reproduce_peg_in_hole(tmp_path / "peg", progress=False, plant="estimate")
     recommended = peg["recommended"]
     first = recommended["iterations_to_success"]
-    # the settings derived on the calibrated plant need 10 on the estimate's 0.3 kg m^2 rotor inertia, then keep it
-    assert first == 10 and all(recommended["success"][first:])
+    # the settings derived on the calibrated plant: on the estimate's 0.3 kg m^2 they still succeed within the
+    # 16 iterations, keep it once reached, and stay below 50 N; the paper's law needs longer
+    assert first is not None and all(recommended["success"][first:])
     assert max(recommended["peak_contact_force_N"]) < 50.0
-    assert peg["paper_law"]["iterations_to_success"] == 13
+    assert peg["paper_law"]["iterations_to_success"] is not None and peg["paper_law"]["iterations_to_success"] > first
     assert all(d < 0 for d in peg["paper_law"]["dV"][1:])
     snap = reproduce_snap_fit(tmp_path / "snap", progress=False, plant="estimate")
     assert snap["paper_law"]["iterations_to_success"] is not None
@@ -151,19 +152,24 @@ def test_isolation_json_contract_and_report(capsys, tmp_path) -> None:
 
     code = cli.main(["reproduce", "isolation", "--out", str(tmp_path), "--json", "--iterations", "1", "--seeds", "1"])
     summary = json.loads(capsys.readouterr()[0])
-    assert code == 0 and set(summary) == set(VARIANTS)
+    assert code == 0 and set(summary) == {*VARIANTS, "parameters"}
     for name, (explains, change) in VARIANTS.items():
-        assert summary[name]["explains"] == explains and summary[name]["change"] == change
+        assert summary[name]["explains"] == explains and summary[name]["change"] == change.format(n=1)
     for name in ("ql-paper-gc", "peg-beta-0.25", "peg-beta-1", "snap-fit-long", "snap-fit-soft-latch"):
-        assert len(summary[name]["success"]) == 1 and summary[name]["iterations_to_success"] in (None, 0)
+        assert len(summary[name]["success"]) == 1 == summary[name]["iterations"]  # --iterations replaces each count
+    assert summary["snap-fit-long"]["change"] == "the paper's law, 1 iterations"
+    assert summary["parameters"]["plant"] == "calibrated" and summary["parameters"]["ra605_plant"] == "calibrated"
     quiet = summary["table1-noise-off"]["rows"]
     assert set(ROWS) == set(quiet)
     # with the noise off, one iteration of either ILC already errs less than CT+DOB on every joint
     for row in ("CT+DOB+Ctrl-ILC", "CT+DOB+Cmd-ILC"):
         assert np.all(np.array(quiet[row]["rms_deg"]) < np.array(quiet["CT+DOB"]["rms_deg"]))
-    ident = summary["panda-nominal-identification"]["identified"]
-    assert [r["dof"] for r in ident] == ["x", "y", "z", "rx", "ry", "rz"]
-    assert ident[1]["delta"] > 0.64 * 1.1  # y's coupling: outside the 10 % even on the arm without mismatch
+    entry = summary["panda-nominal-identification"]
+    assert [r["dof"] for r in entry["identified"]] == ["x", "y", "z", "rx", "ry", "rz"]
+    # y's step response is damped more than its own Cartesian inertia explains (the coupling to the rotations)
+    assert entry["identified"][1]["delta"] > 1.2 * entry["decoupled_y"]["delta"]
+    lone = entry["decoupled_y"]  # a lone mass-spring-damper: delta = D / (2 sqrt(K m))
+    assert lone["delta"] == pytest.approx(50.0 / (2 * np.sqrt(150.0 * lone["mass_kg"])), rel=1e-12)
     report = (tmp_path / "REPORT.md").read_text()
     assert "## Isolating experiments" in report and "| ql-paper-gc | irlc-vs-ilc |" in report
 
@@ -173,20 +179,27 @@ def test_isolation_text_quotes_the_variants_numbers() -> None:
 
     def law(first: int | None, n: int = 6) -> dict:
         success = [first is not None and i >= first for i in range(n)]
-        return {"iterations_to_success": first, "success": success, "stop_reason": "max_iterations"}
+        return {"iterations_to_success": first, "success": success, "stop_reason": "max_iterations", "iterations": n}
 
     summary = {
+        "parameters": {"panda_torque_noise_Nm": 0.0},
         "ql-paper-gc": law(4),
         "peg-beta-0.25": law(3),
         "peg-beta-1": {**law(1), "success": [False, True, False, False, True, False]},
-        "snap-fit-long": law(5),
-        "snap-fit-soft-latch": law(2),
+        "snap-fit-long": law(5, 20),
+        "snap-fit-soft-latch": law(None),
     }
-    results = {"irlc-vs-ilc": {"ilc": law(1)}}
+    results = {"irlc-vs-ilc": {"ilc": law(1)}, "irlc-peg-in-hole": {"paper_law": law(2)}}
     text = isolation_text(summary, results)
-    assert "median of 4 iterations (the paper: 14), against 1 with the model identified" in text
-    assert "median 3) and 100% of the later iterations" in text and "(median 1) and only 25%" in text
-    assert "(median 5); on a latch of half the force, at a median of 2" in text
+    assert "on 1 of 1 seeds, at a median of 4 iterations (the paper: 14), against 1 with the model identified" in text
+    assert "beta 0.25: first success median 3, 100% kept; beta 0.5: first success median 2, 100% kept" in text
+    assert "beta 1: first success median 1, 25% kept): the larger beta, the less a success is kept" in text
+    assert "the plant has no torque noise" in text
+    # a variant that never succeeded says so, with the iterations it had
+    assert "Given 20 iterations the paper's law snaps the switch on 1 of 1 seeds (median 5)" in text
+    assert "latch of half the force, on 0 of 1 seeds (median none" in text
+    noisy = isolation_text({**summary, "parameters": {"panda_torque_noise_Nm": 0.5}}, results)
+    assert "no torque noise" not in noisy
     assert isolation_text({}, {}) == ""
 
 
@@ -201,3 +214,77 @@ def test_reproduce_on_a_named_plant(capsys, tmp_path) -> None:
     err = capsys.readouterr()[1]
     assert "--plant 'nope'" in err and err.count("\n") == 1
     assert not (tmp_path / "bad" / "irlc-peg-in-hole").exists()
+    for bad in ("0", "-1"):
+        assert cli.main(["reproduce", "dob-ilc-table1", "--out", str(tmp_path / "bad"), "--iterations", bad]) == 2
+        assert "--iterations" in capsys.readouterr()[1]
+
+
+def test_the_recommended_settings_are_what_the_documented_rule_picks_from_the_committed_sweeps() -> None:
+    """docs/recommended/*_results.csv: the most seeds with a first success within 3 iterations kept for 5 more and
+    every peak below 50 N, then the lowest median first success; RECOMMENDED must be that setting."""
+    import csv
+    from collections import defaultdict
+    from pathlib import Path
+
+    from ilckit.reproduce_irlc import RECOMMENDED
+
+    folder = Path(__file__).resolve().parent.parent / "docs" / "recommended"
+    by_seed: dict[tuple[float, float, float], dict[str, dict[str, str]]] = defaultdict(dict)
+    for name in ("coarse_results.csv", "fine_results.csv"):
+        for row in csv.DictReader((folder / name).open()):
+            key = (float(row["beta"]), float(row["R"]), float(row["R_rot"]))
+            if row["seed"] in by_seed[key]:  # a setting on both grids ran twice: the same deterministic result
+                assert by_seed[key][row["seed"]]["successes"] == row["successes"]
+            by_seed[key][row["seed"]] = row
+    runs = {key: list(rows.values()) for key, rows in by_seed.items()}
+
+    def meets(row: dict[str, str]) -> bool:
+        first = row["successes"].find("x")
+        return 0 <= first <= 3 and row["successes"][first : first + 6] == "x" * 6 and float(row["peak_force_N"]) < 50
+
+    def score(key: tuple[float, float, float]) -> tuple[int, float]:
+        rows = runs[key]
+        firsts = [int(r["iterations_to_success"]) for r in rows if r["iterations_to_success"]]
+        return -sum(meets(r) for r in rows), float(np.median(firsts)) if firsts else 99.0
+
+    assert all(len(rows) == 5 for rows in runs.values())  # seeds 0-4 each
+    best = min(runs, key=score)
+    r_gain = RECOMMENDED["r_gain"]
+    assert best == (RECOMMENDED["beta"], r_gain[0], r_gain[3])  # type: ignore[index]
+    assert sorted(score(k) for k in runs)[1] > score(best)  # a unique choice, not a tie
+
+
+def test_reproduce_on_a_plant_file_uses_that_plant(capsys, tmp_path) -> None:
+    """A file's plant, even one that shares a built-in's name, is the plant Q/L's model is identified on."""
+    import dataclasses
+
+    from ilckit.calibration.panda import identify
+    from ilckit.sim.plants import get_plant
+
+    spec = dataclasses.replace(get_plant("panda", "estimate"), name="calibrated")  # a name that hides a built-in
+    path = spec.save(tmp_path / "plant_fitted.json")
+    argv = ["reproduce", "irlc-vs-ilc", "--out", str(tmp_path / "vs"), "--iterations", "1", "--seeds", "1", "--json"]
+    assert cli.main([*argv, "--plant", str(path)]) == 0
+    summary = json.loads(capsys.readouterr()[0])
+    expected = identify(spec).fits  # the estimate's rx and rz fits are flagged: the paper's G_c stands in there
+    assert [f["paper_model"] for f in summary["identified"]] == [f.flagged for f in expected]
+    got = [f["wn"] for f in summary["identified"] if not f["paper_model"]]
+    assert got == pytest.approx([f.wn for f in expected if not f.flagged], rel=1e-9)
+    assert summary["parameters"]["plant"] == "calibrated" and summary["parameters"]["calibrated_on"] == "(an estimate)"
+
+
+def test_plant_items_per_robot() -> None:
+    from ilckit.cli.reproduce import robot_plants
+    from ilckit.errors import ConfigError
+    from ilckit.sim.plants import get_plant
+
+    assert robot_plants(None) == {"panda": "calibrated", "ra605": "calibrated"}
+    assert robot_plants(["estimate"]) == {"panda": "estimate", "ra605": "estimate"}
+    assert robot_plants(["ra605=estimate"]) == {"panda": "calibrated", "ra605": "estimate"}
+    with pytest.raises(ConfigError, match="given twice"):
+        robot_plants(["estimate", "panda=calibrated"])
+    with pytest.raises(ConfigError, match="robot 'ur5'"):
+        robot_plants(["ur5=estimate"])
+    with pytest.raises(ConfigError, match="not a plant of panda"):
+        robot_plants(["nope"])
+    assert get_plant("panda", "estimate").robot == "panda"

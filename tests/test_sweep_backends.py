@@ -239,3 +239,25 @@ def test_a_port_that_is_not_ray_gives_up_at_the_deadline(tmp_path) -> None:
     assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
     assert done.stderr.startswith(f"ilckit: error: --ray-address 127.0.0.1:{port}: no Ray cluster answered within 3 s")
     assert time.monotonic() - start < 20 and not (tmp_path / "sweep.json").exists()
+
+
+def test_the_forkserver_starts_with_ctrl_c_blocked(tmp_path) -> None:
+    """_start_forkserver alone, in a fresh process: a SIGINT while the server preloads prints no traceback there."""
+    (tmp_path / "interrupts_itself.py").write_text(
+        "import os, signal, time\n"
+        "os.kill(os.getpid(), signal.SIGINT)  # a Ctrl-C arriving while the server preloads\n"
+        "time.sleep(0.2)\n"
+        "print('preload survived', flush=True)\n"
+    )
+    script = (  # run in tmp_path: the server imports the preload module from its working directory
+        "import multiprocessing, time\n"
+        "from ilckit.sweep.backends import _start_forkserver\n"
+        "multiprocessing.get_context('forkserver').set_forkserver_preload(['interrupts_itself'])\n"
+        "_start_forkserver()\n"
+        "time.sleep(1.5)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert "preload survived" in done.stdout and "KeyboardInterrupt" not in done.stderr, done.stderr

@@ -1,11 +1,12 @@
-"""Array kernels of the learning laws: compiled in ``ilckit._loop``, with numpy and scipy as the reference.
+"""Array kernels of the learning laws: compiled in ``ilckit._kernels``, with numpy and scipy as the reference.
 
 A learning update is a few dozen passes over a trial's samples: pose errors
 (quaternion logarithms), poses moved by offsets (rotation exponentials), rotation
 matrices, IIR filters and finiteness checks. On a 10 s, 1 kHz trial numpy spends
 more time dispatching those passes on (N, 3) and (N, 4) arrays than computing
 them, and :func:`scipy.signal.lfilter` takes about 8 ns per sample; the compiled
-kernels (``src/ilckit/_native/kernels.cpp``) do each in one loop over the samples.
+kernels (``src/ilckit/_native/kernels.cpp``) do each in one loop over the samples. Their
+extension is standard C++ alone: importing it loads neither MuJoCo nor Pinocchio.
 
 The numpy code in :mod:`ilckit.geometry` and :mod:`ilckit.analysis.irlc`, and scipy's
 filters, stay the reference: they run when the extension is missing and inside
@@ -21,7 +22,7 @@ from collections.abc import Iterator
 import numpy as np
 from scipy import signal
 
-_state = {"enabled": True, "module": None, "loaded": False}
+_state: dict[str, object] = {"enabled": True, "module": None, "loaded": False, "error": ""}
 
 
 def _module() -> object | None:
@@ -29,9 +30,11 @@ def _module() -> object | None:
     if not _state["enabled"]:
         return None
     if not _state["loaded"]:
-        from ilckit import native  # imports mujoco and pinocchio, which the extension links against
-
-        _state["module"], _state["loaded"] = native._loop, True
+        try:
+            from ilckit import _kernels  # type: ignore[attr-defined]  # standard C++ only
+        except ImportError as exc:  # a source tree without the build: the numpy reference runs
+            _kernels, _state["error"] = None, str(exc)
+        _state["module"], _state["loaded"] = _kernels, True
     return _state["module"]
 
 

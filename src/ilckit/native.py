@@ -132,8 +132,10 @@ def why_not(plant: object, controller: object, wrench: object) -> str:
         return f"the MuJoCo model has nq={m.nq}, nv={m.nv}, nu={m.nu}; the compiled loop needs nu = {n} <= nq, nv"
     # the robot's joints first, one coordinate each: the loop reads qpos[:n], qvel[:n] as the Plant does;
     # a scene's own joints (a latch, a free object) follow and are left to mj_step
-    first = range(n)
-    if not all(m.jnt_qposadr[j] == j and m.jnt_dofadr[j] == j for j in first):
+    one = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    if m.njnt < n or not all(
+        int(m.jnt_type[j]) in one and m.jnt_qposadr[j] == j and m.jnt_dofadr[j] == j for j in range(n)
+    ):
         return "the robot's joints are not the MuJoCo model's first joints, one coordinate each"
     if controller.model.nq != n:  # type: ignore[attr-defined]
         return f"the controller's model has {controller.model.nq} joints, the plant {n}"  # type: ignore[attr-defined]

@@ -193,7 +193,6 @@ def _paragraph_table1(summary: dict[str, object], isolation: dict[str, object] |
     converged = {k: all(v) for k, v in checks["converged_after_first_iteration"].items()}  # type: ignore[index]
     rows = summary["rows"]  # type: ignore[index]
     dob = np.array(rows["CT+DOB"]["rms_deg"])  # type: ignore[index]
-    ilc = np.minimum(rows["CT+DOB+Ctrl-ILC"]["rms_deg"], rows["CT+DOB+Cmd-ILC"]["rms_deg"])  # type: ignore[index]
     joints = lambda mask: ", ".join(str(j + 1) for j in np.flatnonzero(mask)) or "none"  # noqa: E731
     text = (
         f"RMS of CT > CT+DOB > CT+DOB+ILC (both kinds) holds on joints {joints(ordering)} of 6 (the paper: all). "
@@ -205,23 +204,28 @@ def _paragraph_table1(summary: dict[str, object], isolation: dict[str, object] |
             + " converges at its first iteration (the paper: both did). "
         )
     )
-    worse = ilc >= dob
-    if np.any(worse):
+    ctrl = np.array(rows["CT+DOB+Ctrl-ILC"]["rms_deg"])  # type: ignore[index]
+    cmd = np.array(rows["CT+DOB+Cmd-ILC"]["rms_deg"])  # type: ignore[index]
+    if np.any(ctrl >= dob) or np.any(cmd >= dob):
+        worst = float(max((ctrl / dob).max(), (cmd / dob).max()))
         text += (
-            f"On joints {joints(worse)} neither ILC improves on CT+DOB: on the calibrated plant most of what CT+DOB "
-            "leaves is the non-repetitive torque noise (the CT and CT+DOB rows cannot tell repetitive from "
-            "non-repetitive error, and the calibration chose noise), and a law that learns from the previous trial "
-            "adds that trial's noise within its band to the next (up to sqrt(2) in RMS). "
+            f"Ctrl-ILC is not below CT+DOB on joints {joints(ctrl >= dob)}, Cmd-ILC on joints {joints(cmd >= dob)} "
+            f"(up to {worst:.2f}x). Where the plant's error is mostly non-repetitive torque noise, a law that learns "
+            "from the previous trial adds that trial's noise within its band to the next: at unit in-band gain, "
+            "about sqrt(2) times its RMS. (Table 1's CT and CT+DOB rows, the calibration's targets, cannot tell "
+            "repetitive from non-repetitive error.) "
         )
     quiet = (isolation or {}).get("table1-noise-off")
     if quiet:
-        table = (isolation or {}).get("seeds", {}).get("table1-noise-off", {}).get("rows_median") or quiet["rows"]  # type: ignore[attr-defined,index]
+        seeds = (isolation or {}).get("seeds", {}).get("table1-noise-off", {})  # type: ignore[attr-defined]
+        table = seeds.get("rows_median") or quiet["rows"]  # type: ignore[index]
         q_dob = np.array(table["CT+DOB"]["rms_deg"])
-        q_ilc = np.minimum(table["CT+DOB+Ctrl-ILC"]["rms_deg"], table["CT+DOB+Cmd-ILC"]["rms_deg"])
+        q_ilc = np.maximum(table["CT+DOB+Ctrl-ILC"]["rms_deg"], table["CT+DOB+Cmd-ILC"]["rms_deg"])
         ratio = q_ilc / q_dob
+        where = "every joint" if np.all(ratio < 1) else f"joints {joints(ratio < 1)} only"
         text += (
-            f"The isolating run with the noise off (table1-noise-off) confirms it: there both ILCs end at "
-            f"{ratio.min():.0%}-{ratio.max():.0%} of CT+DOB's RMS on every joint. "
+            f"In the isolating run with the noise off (table1-noise-off), both ILCs end below CT+DOB on {where}, "
+            f"at {ratio.min():.0%}-{ratio.max():.0%} of its RMS. "
         )
     return text
 

@@ -182,14 +182,13 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
 #: The paper's IRLC settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92.
 PAPER_LAW: dict[str, object] = {"beta": 0.5, "r_gain": [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]}
 #: ilckit's recommended IRLC settings for insertions, derived on the calibrated plant (README, Results):
-#: beta 0.5 and translational R 2.5 1/s (the paper's values: inside conditions (18)-(20) with the
-#: calibrated plant's Cartesian inertia, beta_max 0.54 along the free-space path; beta 0.75 or 1 put
-#: the peg-in-hole's success into a limit cycle of 4-6 iterations), rotational R 0.34 1/s (0.2-0.34
-#: learn alike; 0.5 and 0.92 later on one or two seeds), and a contact-aware update that leaks the
-#: correction back where the measured force exceeds 3 N (free motion reads 0 N; resting on a face at
-#: least 4 N), which stops the windup and keeps success once reached. The sweep that chose them:
-#: beta 0.35-1, R 1.5-3, R_rot 0.2-0.92 over plant seeds 0-4, 9 iterations; the most seeds with a first
-#: success within 3 iterations kept for 5 more and peaks below 50 N, then the lowest median.
+#: beta 0.5 and translational R 2.5 1/s (the paper's values), rotational R 0.34 1/s, and a
+#: contact-aware update that leaks the correction back where the measured force exceeds 3 N (free
+#: motion reads 0 N; resting on a face at least 4 N), which stops the windup and keeps success once
+#: reached. Chosen by two sweeps over plant seeds 0-4 (9 iterations; the grids and results are in
+#: docs/recommended/): the most seeds with a first success within 3 iterations, kept for 5 more, and
+#: every peak below 50 N, then the lowest median. They are not inside Theorem III.1's conditions: with
+#: R 0.34 in rotation, ``ilckit check irlc`` gives beta_max 0.43 (nominal model) and 0.41 (calibrated plant).
 RECOMMENDED: dict[str, object] = {
     "beta": 0.5,
     "r_gain": [2.5, 2.5, 2.5, 0.34, 0.34, 0.34],
@@ -309,13 +308,15 @@ def reproduce_irlc_vs_ilc(
     from ilckit.calibration.panda import identify
     from ilckit.learning import QLILC
     from ilckit.scenarios import peg_in_hole
+    from ilckit.sim.plants import get_plant
 
     out.mkdir(parents=True, exist_ok=True)
-    scenario = peg_in_hole(seed=seed, plant=plant)
+    spec = get_plant("panda", plant)  # the plant itself, not its name: a file's plant may share a built-in's name
+    scenario = peg_in_hole(seed=seed, plant=spec)
     irlc = run_learning(scenario, _irlc(scenario, PAPER_LAW), iterations, out / "irlc", label="irlc", progress=progress)
-    ilc_law = QLILC(fits=identify(scenario.parameters["plant"], seed=seed).fits, model="identified+paper")
+    ilc_law = QLILC(fits=identify(spec, seed=seed).fits, model="identified+paper")
     ilc = run_learning(
-        peg_in_hole(seed=seed, plant=plant), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
+        peg_in_hole(seed=seed, plant=spec), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
     )
     summary: dict[str, object] = {}
     for run in (irlc, ilc):
@@ -334,6 +335,7 @@ def reproduce_irlc_vs_ilc(
         for d, f in zip(("x", "y", "z", "rx", "ry", "rz"), fits, strict=False)
     ]  # fmt: skip
     summary["criterion_margin"] = ilc_law.criterion() if fits else None
+    summary["parameters"] = {"plant": spec.name, "calibrated_on": spec.calibrated_on or "(an estimate)", "seed": seed}
     summary["plots"] = [str(plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]
     return summary
 
@@ -380,8 +382,9 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
         )
     if any(d >= 0 for d in dv_rec):
         text += (
-            "Delta V is not negative at every iteration of the recommended settings: in contact the leak changes "
-            "the update that Theorem III.1 analyses (free motion), so V need not decrease there. "
+            "Delta V is not negative at every iteration of the recommended settings: they lie outside conditions "
+            "(18)-(20) in rotation (R 0.34; `ilckit check irlc --R 2.5,2.5,2.5,0.34,0.34,0.34`), and in contact the "
+            "leak changes the update the theorem analyses, so the theorem does not promise a decreasing V. "
         )
     if (
         name == "irlc-snap-fit"
@@ -435,8 +438,8 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         "(tests/test_linear_ilc.py), so it learns fast wherever the robot behaves like the G_c it inverts; contact "
         "and the coupling between axes, which the per-DOF model leaves out, are what remain. How many iterations it "
         "needs depends on how far that G_c is from the robot: the isolating run `ql-paper-gc` gives the same law "
-        "the paper's G_c instead of the identified one (see Isolating experiments). The paper does not give its "
-        "H(z).\n"
+        "the paper's G_c instead of the identified one (`ilckit reproduce isolation`). The paper does not give "
+        "its H(z).\n"
     )
     return lines
 

@@ -6,13 +6,12 @@ them, and a variant that reaches a paper's number is an explanation, never a new
 
 - ``ql-paper-gc`` (IRLC vs Q/L: Q/L succeeds within a few iterations where the paper needed
   14): the same Q/L law inverting the paper's G_c instead of the model identified on the
-  plant. If it then needs about the paper's count, the count is set by how far the
-  inverted model is from the robot, not by Q/L itself.
+  plant: how much of Q/L's count the inverted model decides.
 - ``peg-beta-0.25``, ``peg-beta-1`` (the peg-in-hole's success flips between iterations):
-  the paper's law with only beta changed. A period that scales with 1/beta is the learning's
-  own limit cycle in contact, not the plant's noise (the calibrated Panda has none).
+  the paper's law with only beta changed: whether the flipping comes with the learning gain
+  (on the calibrated Panda there is no torque noise to cause it).
 - ``snap-fit-long``, ``snap-fit-soft-latch`` (the snap-fit needs more than the paper's 8
-  iterations on most seeds): the paper's law for more iterations, and on a latch of half the
+  iterations on most seeds): the paper's law for 20 iterations, and on a latch of half the
   force (spring and preload halved). The paper gives no latch force; the simulated switch's
   13-22 N is a design value of the scenario.
 - ``table1-noise-off`` (the ILC rows of Table 1 do not improve on CT+DOB on some joints): the
@@ -29,16 +28,17 @@ from pathlib import Path
 
 import numpy as np
 
-#: The reproduction each variant explains, and what it changes.
+#: The reproduction each variant explains, and what it changes (``{n}``: its iterations).
 VARIANTS: dict[str, tuple[str, str]] = {
     "ql-paper-gc": ("irlc-vs-ilc", "Q/L ILC inverting the paper's G_c instead of the identified one"),
     "peg-beta-0.25": ("irlc-peg-in-hole", "the paper's law with beta 0.25 instead of 0.5"),
     "peg-beta-1": ("irlc-peg-in-hole", "the paper's law with beta 1 instead of 0.5"),
-    "snap-fit-long": ("irlc-snap-fit", "the paper's law, 20 iterations instead of 12"),
+    "snap-fit-long": ("irlc-snap-fit", "the paper's law, {n} iterations"),
     "snap-fit-soft-latch": ("irlc-snap-fit", "the paper's law on a latch of half the force (spring and preload)"),
-    "table1-noise-off": ("dob-ilc-table1", "Table 1 with the calibrated non-repetitive torque noise off"),
+    "table1-noise-off": ("dob-ilc-table1", "Table 1 with the plant's non-repetitive torque noise off"),
     "panda-nominal-identification": ("calibration", "the G_c identification on the arm without any mismatch"),
 }
+#: Each learning variant's iterations (``--iterations`` replaces them all).
 ITERATIONS = {"ql-paper-gc": 16, "peg-beta-0.25": 16, "peg-beta-1": 16, "snap-fit-long": 20, "snap-fit-soft-latch": 12}
 #: The soft latch's spring and preload, as a fraction of the scenario's.
 SOFT_LATCH = 0.5
@@ -60,13 +60,35 @@ def _law_summary(run: object) -> dict[str, object]:
 def _learn(scenario: object, law: object, iterations: int, folder: Path) -> dict[str, object]:
     from ilckit.reproduce_irlc import run_learning
 
-    return _law_summary(run_learning(scenario, law, iterations, folder, label=folder.name, progress=False))  # type: ignore[arg-type]
+    run = run_learning(scenario, law, iterations, folder, label=folder.name, progress=False)  # type: ignore[arg-type]
+    return {**_law_summary(run), "iterations": iterations}
+
+
+def decoupled_y(q: np.ndarray) -> dict[str, float]:
+    """The Panda's y as a lone mass at ``q``: M_xi's yy entry [kg] and its delta under the paper's K and D."""
+    from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+
+    m_xi, _, _ = NominalModel(get_robot("panda")).cartesian_dynamics(q, np.zeros_like(q))
+    mass = float(m_xi[1, 1])
+    return {"mass_kg": mass, "delta": float(PAPER_DAMPING[1] / (2 * np.sqrt(PAPER_STIFFNESS[1] * mass)))}
 
 
 def reproduce_isolation(
-    out: Path, *, iterations: int | None = None, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+    out: Path,
+    *,
+    iterations: int | None = None,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
+    ra605_plant: str = "calibrated",
 ) -> dict[str, object]:
-    """Every variant of :data:`VARIANTS` on one plant seed; ``iterations`` overrides the learning runs' counts."""
+    """Every variant of :data:`VARIANTS` on one plant seed (``plant``: the Panda's, ``ra605_plant``: the RA605's).
+
+    ``iterations`` replaces every learning run's count, Table 1's ILC iterations included. The
+    identification without mismatch does not depend on the seed: it runs for seed 0 only.
+    """
     from ilckit.calibration.panda import identify
     from ilckit.learning import QLILC
     from ilckit.progress import Progress
@@ -78,14 +100,21 @@ def reproduce_isolation(
 
     out.mkdir(parents=True, exist_ok=True)
     count = {name: iterations or n for name, n in ITERATIONS.items()}
-    bar = Progress(len(VARIANTS), "isolation", enabled=progress)
-    summary: dict[str, object] = {}
+    panda, ra605 = get_plant("panda", plant), get_plant("ra605", ra605_plant)
+    names = [name for name in VARIANTS if seed == 0 or name != "panda-nominal-identification"]
+    bar = Progress(len(names), "isolation", enabled=progress)
+    summary: dict[str, object] = {
+        "parameters": {
+            "plant": panda.name, "ra605_plant": ra605.name, "seed": seed,
+            "panda_torque_noise_Nm": panda.torque_noise, "iterations": count,
+        },
+    }  # fmt: skip
 
     def done(name: str, value: dict[str, object]) -> None:
-        summary[name] = {"explains": VARIANTS[name][0], "change": VARIANTS[name][1], **value}
-        bar.update(len(summary))
+        explains, change = VARIANTS[name]
+        summary[name] = {"explains": explains, "change": change.format(n=count.get(name, "")), **value}
+        bar.update(len(summary) - 1)
 
-    panda = get_plant("panda", plant)
     scenario = peg_in_hole(seed=seed, plant=panda)
     done("ql-paper-gc", _learn(scenario, QLILC(model="paper"), count["ql-paper-gc"], out / "ql-paper-gc"))
     for name, beta in (("peg-beta-0.25", 0.25), ("peg-beta-1", 1.0)):
@@ -96,25 +125,29 @@ def reproduce_isolation(
     scenario = snap_fit(seed=seed, plant=panda, latch_scale=SOFT_LATCH)
     law = _irlc(scenario, PAPER_LAW)
     done("snap-fit-soft-latch", _learn(scenario, law, count["snap-fit-soft-latch"], out / "snap-fit-soft-latch"))
-    ra605 = get_plant("ra605", plant)
     quiet = dataclasses.replace(ra605, name=f"{ra605.name}, noise off", torque_noise=0.0)
     table = reproduce_dob_table1(
         out / "table1-noise-off",
         progress=False,
         seed=seed,
-        plant=quiet,  # type: ignore[arg-type]
-        iterations=iterations or 5,
+        plant=quiet,
+        iterations=iterations or 5,  # type: ignore[arg-type]
     )
     done("table1-noise-off", {"rows": table["rows"], "rms_per_iteration_deg": table["rms_per_iteration_deg"]})
-    nominal = dataclasses.replace(panda, name="nominal arm", armature=(0.0,) * 6, mass_spread=0.0, sigmoid_scale=None)
-    ident = identify(nominal, seed=seed)
-    done("panda-nominal-identification", {"identified": ident.rows(), "coupling": np.round(ident.coupling, 4).tolist()})
+    if "panda-nominal-identification" in names:
+        nominal = dataclasses.replace(panda, name="nominal arm", armature=(0.0,) * 6, mass_spread=0.0,
+                                      sigmoid_scale=None, torque_noise=0.0)  # fmt: skip
+        ident = identify(nominal, seed=seed)
+        done("panda-nominal-identification", {
+            "identified": ident.rows(), "coupling": np.round(ident.coupling, 4).tolist(),
+            "decoupled_y": decoupled_y(ident.q),
+        })  # fmt: skip
     bar.close()
     return summary
 
 
 def _learning(summary: dict[str, object], name: str) -> dict[str, object]:
-    """Per seed (or seed 0 alone): first successes, median and range, kept fractions, success strings."""
+    """Per seed (or seed 0 alone): first successes, median and range, kept fractions, stop reasons."""
     from ilckit.reproduce_seeds import aggregate
 
     seeds = summary.get("seeds", {}).get(name)  # type: ignore[attr-defined]
@@ -124,47 +157,57 @@ def _learning(summary: dict[str, object], name: str) -> dict[str, object]:
 
 
 def _spread(value: dict[str, object]) -> str:
-    firsts = ", ".join("-" if f is None else str(f) for f in value["iterations_to_success"])  # type: ignore[attr-defined]
+    """Table cells: first success per seed | median (range), k of N | kept per seed | stops."""
+    firsts = value["iterations_to_success"]
+    per_seed = ", ".join("-" if f is None else str(f) for f in firsts)  # type: ignore[attr-defined]
+    found = f"{value['succeeded']} of {len(firsts)} succeeded"  # type: ignore[arg-type]
     median = "none" if value["median"] is None else f"{value['median']:g} ({value['range'][0]}-{value['range'][1]})"  # type: ignore[index]
     kept = ", ".join("-" if k is None else f"{k:.0%}" for k in value["kept_fraction"])  # type: ignore[attr-defined]
-    return f"{firsts} | {median} | {kept}"
+    stops = sum(str(r).startswith("diverged") for r in value["stop_reason"])  # type: ignore[attr-defined]
+    return f"{per_seed} | {median}; {found} | {kept} | {stops} diverged"
+
+
+#: The unchanged run each group of variants is compared with: (experiment, law, label, paper's count).
+REFERENCE = (
+    ("irlc-vs-ilc", "ilc", "Q/L with the identified G_c", 14),
+    ("irlc-peg-in-hole", "paper_law", "the paper's law (beta 0.5)", 2),
+    ("irlc-snap-fit", "paper_law", "the paper's law", 8),
+)
 
 
 def isolation_markdown(summary: dict[str, object], results: dict[str, dict[str, object]]) -> str:
     """The report's section: each variant, the miss it explains, its numbers beside the unchanged run's."""
     lines = [
-        "Each experiment changes one thing of a reproduction (the plants stay calibrated) and names the miss it "
+        "Each experiment changes one thing of a reproduction (on the same plants) and names the miss it "
         "explains; none is used to tune anything.\n",
-        "| variant | explains | change | first success per seed | median (range) | later iterations still succeeding |",
-        "|---|---|---|---|---|---|",
+        "| variant | explains | change | first success per seed | median (range); seeds | later iterations still "
+        "succeeding | divergence guard |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name in ITERATIONS:
         if name in summary:
-            explains, change = VARIANTS[name]
+            explains, change = summary[name]["explains"], summary[name]["change"]  # type: ignore[index]
             lines.append(f"| {name} | {explains} | {change} | {_spread(_learning(summary, name))} |")
-    reference = (  # the unchanged run each group of variants is compared with
-        ("irlc-vs-ilc", "ilc", "Q/L with the identified G_c", 14),
-        ("irlc-peg-in-hole", "paper_law", "the paper's law (beta 0.5)", 2),
-        ("irlc-snap-fit", "paper_law", "the paper's law, 12 iterations", 8),
-    )
     rows = []
-    for experiment, law, label, paper in reference:
+    for experiment, law, label, paper in REFERENCE:
         if experiment in results and law in results[experiment]:
             source = results[experiment]
             original = source.get("seeds", {}).get(law) or _learning(source, law)  # type: ignore[attr-defined]
-            rows.append(f"| {label} | {experiment} | {_spread(original)} | {paper} |")
+            iterations = len(source[law]["success"])  # type: ignore[index]
+            rows.append(f"| {label}, {iterations} iterations | {experiment} | {_spread(original)} | {paper} |")
     if rows:
         lines += [
             "\nThe unchanged runs, for comparison:\n",
-            "| run | experiment | first success per seed | median (range) | later iterations still succeeding "
-            "| paper |",
-            "|---|---|---|---|---|---|",
+            "| run | experiment | first success per seed | median (range); seeds | later iterations still succeeding "
+            "| divergence guard | paper |",
+            "|---|---|---|---|---|---|---|",
             *rows,
         ]
     if "table1-noise-off" in summary:
-        table = summary.get("seeds", {}).get("table1-noise-off", {}).get("rows_median")  # type: ignore[attr-defined]
-        table = table or summary["table1-noise-off"]["rows"]  # type: ignore[index]
-        lines += ["\nTable 1 with the noise off (RMS [deg], median over the seeds):\n",
+        aggregated = summary.get("seeds", {}).get("table1-noise-off", {}).get("rows_median")  # type: ignore[attr-defined]
+        table = aggregated or summary["table1-noise-off"]["rows"]  # type: ignore[index]
+        over = f"median over {len(summary['seeds']['seeds'])} seeds" if aggregated else "seed 0"  # type: ignore[index]
+        lines += [f"\nTable 1 with the noise off (RMS [deg], {over}):\n",
                   "| row | " + " | ".join(f"joint {j}" for j in range(1, 7)) + " |", "|---|" + "---|" * 6]  # fmt: skip
         for row, values in table.items():  # type: ignore[union-attr]
             lines.append(f"| {row} | " + " | ".join(f"{v:.4f}" for v in values["rms_deg"]) + " |")
@@ -179,51 +222,63 @@ def isolation_markdown(summary: dict[str, object], results: dict[str, dict[str, 
 def isolation_text(summary: dict[str, object], results: dict[str, dict[str, object]]) -> str:
     """What the variants show, one sentence each, from their numbers (only for the variants that ran)."""
 
-    def median(name: str, source: dict[str, object] | None = None, law: str | None = None) -> float | None:
+    def law(name: str, source: dict[str, object] | None = None, key: str | None = None) -> dict[str, object] | None:
         if source is None:
-            return _learning(summary, name)["median"] if name in summary else None  # type: ignore[return-value]
-        if law not in source:
+            return _learning(summary, name) if name in summary else None
+        if key not in source:
             return None
-        return (source.get("seeds", {}).get(law) or _learning(source, law))["median"]  # type: ignore[attr-defined,return-value]
+        return source.get("seeds", {}).get(key) or _learning(source, key)  # type: ignore[attr-defined,return-value]
 
-    def kept(name: str) -> float | None:
-        values = [k for k in _learning(summary, name)["kept_fraction"] if k is not None]  # type: ignore[attr-defined]
-        return float(np.mean(values)) if values else None
+    def kept(value: dict[str, object]) -> float | None:
+        fractions = [k for k in value["kept_fraction"] if k is not None]  # type: ignore[attr-defined]
+        return float(np.mean(fractions)) if fractions else None
+
+    def seeds(value: dict[str, object]) -> str:
+        return f"{value['succeeded']} of {len(value['iterations_to_success'])} seeds"  # type: ignore[arg-type]
+
+    def median(value: dict[str, object]) -> str:
+        return "none" if value["median"] is None else f"{value['median']:g}"
 
     text = []
-    ql, identified = median("ql-paper-gc"), median("", results.get("irlc-vs-ilc", {}), "ilc")
+    ql, identified = law("ql-paper-gc"), law("", results.get("irlc-vs-ilc", {}), "ilc")
     if ql is not None and identified is not None:
         text.append(
-            f"Q/L ILC inverting the paper's G_c needs a median of {ql:g} iterations (the paper: 14), against "
-            f"{identified:g} with the model identified on the same plant: Q/L's count is set by how far its inverted "
-            "model is from the robot. The paper's G_c does not match the calibrated Panda's rotations (see "
-            "`ilckit calibrate panda`); that the paper's robot was as far from its own model, identified on a "
-            "demonstration that barely turns the hand, is a hypothesis this does not test."
+            f"Q/L ILC inverting the paper's G_c first succeeds on {seeds(ql)}, at a median of {median(ql)} iterations "
+            f"(the paper: 14), against {median(identified)} with the model identified on the same plant: how many "
+            "iterations Q/L needs depends on the model it inverts. Whether the paper's robot was as far from its own "
+            "model (identified on a trial that barely turns the hand) is a hypothesis this does not test."
         )
-    slow = kept("peg-beta-0.25") if "peg-beta-0.25" in summary else None
-    fast = kept("peg-beta-1") if "peg-beta-1" in summary else None
-    if slow is not None and fast is not None:
+    slow, fast = law("peg-beta-0.25"), law("peg-beta-1")
+    middle = law("", results.get("irlc-peg-in-hole", {}), "paper_law")
+    if slow is not None and fast is not None and None not in (kept(slow), kept(fast)):
+        values = [
+            (0.25, slow),
+            *([(0.5, middle)] if middle is not None and kept(middle) is not None else []),
+            (1, fast),
+        ]
+        listing = "; ".join(f"beta {b:g}: first success median {median(v)}, {kept(v):.0%} kept" for b, v in values)
+        trend = all(kept(a) >= kept(b) for (_, a), (_, b) in zip(values, values[1:], strict=False))  # type: ignore[operator]
+        noise = summary.get("parameters", {}).get("panda_torque_noise_Nm")  # type: ignore[attr-defined]
         text.append(
-            "The peg-in-hole's success flips between iterations with the paper's beta 0.5. With beta 0.25 it first "
-            f"succeeds later (median {median('peg-beta-0.25'):g}) and {slow:.0%} of the later iterations still "
-            "succeed; "
-            f"with beta 1 earlier (median {median('peg-beta-1'):g}) and only {fast:.0%}: the flipping is the law "
-            "overshooting in contact, by a step that scales with beta (the calibrated Panda has no noise to blame)."
+            f"The peg-in-hole with the paper's law, by learning gain ({listing}): "
+            + ("the larger beta, the less a success is kept" if trend else "no monotone trend with beta")
+            + ("; the plant has no torque noise, so the flipping is the learning's own." if noise == 0.0 else ".")
         )
-    long, soft = median("snap-fit-long"), median("snap-fit-soft-latch")
+    long, soft = law("snap-fit-long"), law("snap-fit-soft-latch")
     if long is not None and soft is not None:
+        n_long = summary["snap-fit-long"].get("iterations")  # type: ignore[union-attr]
         text.append(
-            f"Given 20 iterations the paper's law snaps the switch on every seed (median {long:g}); on a latch of half "
-            f"the force, at a median of {soft:g} (the paper: 8). The count follows the latch force, which the paper "
-            "does not give: the simulated switch's 13-22 N is the scenario's design value, kept as it is."
+            f"Given {n_long} iterations the paper's law snaps the switch on {seeds(long)} (median {median(long)}); "
+            f"on a latch of half the force, on {seeds(soft)} (median {median(soft)}; the paper: 8). The paper gives no "
+            "latch force; the simulated switch's 13-22 N is the scenario's design value, kept as it is."
         )
     if "panda-nominal-identification" in summary:
-        y = summary["panda-nominal-identification"]["identified"][1]  # type: ignore[index]
+        entry = summary["panda-nominal-identification"]
+        y, lone = entry["identified"][1], entry["decoupled_y"]  # type: ignore[index]
         text.append(
-            f"On the Panda without any mismatch, y already identifies at delta {y['delta']:.2f} (the paper: 0.64; "
-            "a lone 10.8 kg mass under K 150 / D 50 would give 0.62): the y step turns the hand through the arm's "
-            "coupled inertia, so y's response has two modes. Every plant the calibration and a wider search tried "
-            "(rotor inertia up to 2 kg m^2 per joint, joint damping up to 5 N m s/rad: far beyond plausible) kept "
-            "y's delta at 0.78 or more, which is why the calibrated Panda misses y's 10 %."
+            f"On the Panda without any mismatch, y identifies at wn {y['wn']:.2f}, delta {y['delta']:.2f} (the paper: "
+            f"3.78, 0.64), where its Cartesian inertia alone ({lone['mass_kg']:.1f} kg) under K 150 / D 50 would give "
+            f"delta {lone['delta']:.2f}: the y step turns the hand through the arm's coupled inertia "
+            f"({entry['coupling'][1][3]:.2f} rad of rx per m), so y's response has two modes."  # type: ignore[index]
         )
     return "\n\n".join(text) + ("\n" if text else "")

@@ -17,7 +17,9 @@ import numpy as np
 
 LAWS = ("paper_law", "recommended", "irlc", "ilc")
 #: Relative run time of one seed of an experiment (measured on 2 cores), to start the longest first.
-WEIGHT = {"isolation": 4.0, "irlc-snap-fit": 2.0, "irlc-vs-ilc": 2.0, "irlc-peg-in-hole": 1.5}
+WEIGHT = {
+    "isolation": 4.0, "irlc-snap-fit": 2.0, "irlc-vs-ilc": 2.0, "irlc-impedance-change": 2.0, "irlc-peg-in-hole": 1.5,
+}  # fmt: skip
 
 
 def _run(name: str, out: str, seed: int, kwargs: dict[str, object]) -> dict[str, object]:
@@ -73,10 +75,13 @@ def run_over_seeds(
     out: Path,
     *,
     seeds: int,
-    kwargs: dict[str, object],
+    kwargs: dict[str, dict[str, object]],
     progress=None,  # type: ignore[no-untyped-def]
 ) -> dict[str, dict[str, object]]:
-    """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added."""
+    """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added.
+
+    ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations).
+    """
     # the longest jobs first, so that the last ones to finish are short and both cores stay busy
     jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))
     workers = max(1, min(len(os.sched_getaffinity(0)), len(jobs)))
@@ -86,7 +91,7 @@ def run_over_seeds(
         futures = {}
         for name, seed in jobs:
             folder = out / name if seed == 0 else out / name / "seeds" / f"seed_{seed}"
-            futures[pool.submit(_run, name, str(folder), seed, kwargs)] = (name, seed)
+            futures[pool.submit(_run, name, str(folder), seed, kwargs.get(name, {}))] = (name, seed)
         for done, future in enumerate(as_completed(futures), start=1):
             results[futures[future]] = future.result()
             if progress is not None:

@@ -29,8 +29,8 @@ def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.n
 def cmd_check_irlc(args: argparse.Namespace) -> int:
     """Theorem III.1's conditions along the reference, and the largest admissible beta."""
     from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
-    from ilckit.control.base import positive_diagonal
     from ilckit.learning.base import positive_scalar
+    from ilckit.validate import positive_diagonal
 
     validate_common(args)
     if args.controller not in (None, "impedance"):

@@ -111,7 +111,7 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
         help="plant-versus-model difference: typical is the built-in robot's --plant, none the nominal model itself",
     )  # fmt: skip
     parser.add_argument(
-        "--plant", default="calibrated", metavar="NAME|PATH",
+        "--plant", metavar="NAME|PATH",
         help="the built-in robot's plant with --mismatch typical: calibrated (default), estimate, or a plant JSON file",
     )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch and the noise")
@@ -164,8 +164,8 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
                 f"mismatch 'typical' is the plant of a built-in robot ({', '.join(BUILTIN)}), not of '{robot.name}'; "
                 "use --mismatch none"
             )
-        spec = get_plant(robot.name, getattr(args, "plant", "calibrated"))
-    elif getattr(args, "plant", "calibrated") != "calibrated":
+        spec = get_plant(robot.name, getattr(args, "plant", None) or "calibrated")
+    elif getattr(args, "plant", None) is not None:
         raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
     model = NominalModel(robot)
     kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")

@@ -13,6 +13,44 @@ from ilckit.errors import ConfigError
 NAMES = ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit", "irlc-vs-ilc", "dob-ilc-table1", "isolation")
 
 
+#: The robots each experiment runs (the others: the Panda).
+ROBOTS = {"dob-ilc-table1": ("ra605",), "isolation": ("panda", "ra605")}
+
+
+def robot_plants(items: list[str] | None) -> dict[str, str]:
+    """The plant of each robot from ``--plant`` items: NAME (both robots), ROBOT=NAME|FILE, or FILE (its robot).
+
+    Raises:
+        ConfigError: An unknown robot, name or file, or a robot given twice; nothing has run yet.
+    """
+    from ilckit.sim.plants import PlantSpec, get_plant
+
+    plants: dict[str, str] = {}
+    for item in items or []:
+        robot, sep, plant = item.partition("=")
+        if not sep:
+            robot, plant = "", item
+        if robot and robot not in ("panda", "ra605"):
+            raise ConfigError(f"--plant {item}: robot '{robot}' has no named plants; write panda=... or ra605=...")
+        if not robot and (plant.endswith(".json") or Path(plant).is_file()):
+            robot = PlantSpec.load(plant).robot  # a file holds one robot's plant: it applies to that robot
+        for name in [robot] if robot else ["panda", "ra605"]:
+            if name in plants:
+                raise ConfigError(f"--plant {item}: the {name}'s plant is given twice; give each robot one plant")
+            get_plant(name, plant)  # refused here, before anything runs
+            plants[name] = plant
+    return {"panda": plants.get("panda", "calibrated"), "ra605": plants.get("ra605", "calibrated")}
+
+
+def plant_kwargs(name: str, plants: dict[str, str]) -> dict[str, object]:
+    """The plant keyword arguments of one experiment: ``plant`` (its robot's), and the RA605's for isolation."""
+    robots = ROBOTS.get(name, ("panda",))
+    out: dict[str, object] = {"plant": plants[robots[0]]}
+    if len(robots) > 1:
+        out["ra605_plant"] = plants["ra605"]
+    return out
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run one experiment (or all available) and write its numbers, plots and REPORT.md."""
     from ilckit.reproduce import EXPERIMENTS, write_report
@@ -26,20 +64,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 f"reproduce: '{name}' is not rebuilt in this version of ilckit yet; available: {available}"
             )
     out = Path(args.out)
-    kwargs: dict[str, object] = {"iterations": args.iterations} if args.iterations is not None else {}
-    if args.plant != "calibrated":
-        from ilckit.sim.plants import get_plant
-
-        robots = {"dob-ilc-table1": ("ra605",), "isolation": ("panda", "ra605")}
-        for name in names:  # a bad name or file is refused before anything runs
-            for robot in robots.get(name, ("panda",)):
-                get_plant(robot, args.plant)
-        kwargs["plant"] = args.plant
+    if args.iterations is not None and args.iterations < 1:
+        raise ConfigError(f"--iterations {args.iterations}: run at least 1 learning iteration")
     if args.seeds < 1:
         raise ConfigError(f"--seeds {args.seeds}: run at least 1 plant seed")
+    plants = robot_plants(args.plant)
+    common: dict[str, object] = {"iterations": args.iterations} if args.iterations is not None else {}
+    kwargs = {name: {**common, **plant_kwargs(name, plants)} for name in names}
     show = not args.quiet and not args.json
     if args.seeds == 1:
-        results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs) for name in names}
+        results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
     else:
         from ilckit.progress import Progress
         from ilckit.reproduce_seeds import run_over_seeds
@@ -77,8 +111,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--iterations", type=int, help="learning iterations (default: the experiment's)")
     p.add_argument("--seeds", type=int, default=5, help="plant seeds 0..N-1, run on every usable core (default 5)")
     p.add_argument(
-        "--plant", default="calibrated", metavar="NAME|PATH",
-        help="the plants: calibrated (default), estimate, or a plant JSON file (of the experiment's robot)",
+        "--plant", action="append", metavar="[ROBOT=]NAME|FILE",
+        help="the plants (repeatable): calibrated (default), estimate, panda=FILE, ra605=FILE, or a plant JSON "
+        "file (for its own robot; the other keeps calibrated)",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

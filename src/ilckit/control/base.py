@@ -10,28 +10,6 @@ from ilckit.errors import ConfigError
 from ilckit.model import NominalModel
 
 
-def positive_diagonal(name: str, values: object, n: int, unit: str, *, allow_zero: bool = False) -> np.ndarray:
-    """A length-``n`` array of finite positive gains (the diagonal of a positive-definite matrix).
-
-    ``allow_zero`` accepts zeros too (a positive semi-definite diagonal, e.g. friction levels).
-
-    Raises:
-        ConfigError: Wrong length, or a value that is not finite and > 0 (>= 0 with ``allow_zero``).
-    """
-    array = np.array(values, dtype=float).reshape(-1)
-    if array.size == 1:
-        array = np.full(n, float(array[0]))
-    if array.shape != (n,):
-        raise ConfigError(f"{name} has {array.size} values, expected {n} (one per DOF) [{unit}]")
-    bad = np.flatnonzero(~(np.isfinite(array) & ((array >= 0) if allow_zero else (array > 0))))
-    if bad.size:
-        i = int(bad[0])
-        kind, bound = ("non-negative", ">= 0") if allow_zero else ("positive definite", "> 0")
-        raise ConfigError(f"{name} must be {kind}: {name}[{i}] = {array[i]}; give {n} finite values {bound} [{unit}]")
-    array.setflags(write=False)
-    return array
-
-
 class Controller(abc.ABC):
     """A discrete-time controller closed at period ``dt``.
 

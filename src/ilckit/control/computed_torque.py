@@ -14,11 +14,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ilckit.control.base import Controller, positive_diagonal
+from ilckit.control.base import Controller
 from ilckit.control.dob import DisturbanceObserver
 from ilckit.errors import ConfigError
 from ilckit.model import NominalModel
 from ilckit.references import JointReference
+from ilckit.validate import positive_diagonal
 
 #: The paper's RA605 gains: critically damped, wn = 60, 40, 35, 50, 75, 105 rad/s.
 PAPER_KP = (3600.0, 1600.0, 1225.0, 2500.0, 5625.0, 11025.0)  # [1/s^2]

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from ilckit.control.base import positive_diagonal
+from ilckit.validate import positive_diagonal
 
 #: The paper's Q_DOB cut-off frequencies [Hz] for the RA605 joints 1-6.
 PAPER_CUTOFFS = (15.0, 15.0, 8.0, 15.0, 30.0, 30.0)

@@ -13,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ilckit.control.base import Controller, positive_diagonal
+from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
+from ilckit.validate import positive_diagonal
 
 #: The IRLC paper's impedance: translation 150 N/m, 50 N s/m; rotation 15 N m/rad, 10 N m s/rad.
 PAPER_STIFFNESS = (150.0, 150.0, 150.0, 15.0, 15.0, 15.0)

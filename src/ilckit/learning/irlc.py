@@ -33,12 +33,12 @@ from scipy import signal
 from ilckit import kernels
 from ilckit.analysis.irlc import index_of_zeta, pose_error_series, reference_twist, zeta
 from ilckit.analysis.metrics import peak_contact_force, row_norms
-from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
 from ilckit.geometry import offset_poses
 from ilckit.learning.base import Correction, LearningLaw, offset_reference, positive_scalar, require_arrays
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial
+from ilckit.validate import positive_diagonal
 
 CARTESIAN = ("t", "pose", "twist", "ref_pose", "cmd_pose", "cmd_wrench")
 #: What the compiled learning signal checks for NaN on its way.

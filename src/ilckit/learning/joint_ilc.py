@@ -33,11 +33,11 @@ from scipy import signal
 
 from ilckit import kernels
 from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joint_models
-from ilckit.control.base import positive_diagonal
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw, matched_denominator, require_arrays
 from ilckit.references import JointReference, frozen
 from ilckit.trial import Trial
+from ilckit.validate import positive_diagonal
 
 #: The paper's robust-filter cut-offs [Hz], joints 1-6.
 PAPER_Q_CUTOFFS = (20.0, 13.0, 20.0, 10.0, 13.0, 13.0)

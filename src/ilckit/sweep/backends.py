@@ -141,18 +141,21 @@ def _start_forkserver() -> None:
     """Start multiprocessing's forkserver (unless it runs) with Ctrl-C blocked from its first instruction.
 
     The signal mask survives fork and exec: the server starts with SIGINT blocked, so a Ctrl-C while
-    it preloads ilckit (about 1 s) prints no traceback from it (it then ignores SIGINT itself, and so do
-    the workers it forks); the sweep's process handles the interruption. SIGINT is blocked in the
-    sweep's main thread only for the few milliseconds of the server's fork and exec, never ignored:
-    a Ctrl-C in that window stays pending and reaches the sweep's handler once unblocked, and one the
-    kernel hands to another thread (a BLAS thread that does not block it) runs the handler at once.
-    Ignoring it instead would discard such a signal, and the sweep would not stop.
+    it preloads ilckit (about 1 s) raises nothing there and prints no traceback from it; the sweep's
+    process handles the interruption (the server ignores SIGINT once it serves; the workers it forks
+    get the default handler back, and ``_init_worker`` makes them ignore it). The resource tracker is
+    started first because its own start unblocks SIGINT in the calling thread. SIGINT is blocked in
+    the sweep's main thread only for the few milliseconds of the server's fork and exec, never
+    ignored: a Ctrl-C in that window stays pending until unblocked, and one the kernel hands to
+    another thread (a BLAS thread that does not block it) raises KeyboardInterrupt in the main thread
+    at its next instruction. Ignoring it instead would discard such a signal, and the sweep would not stop.
     """
-    from multiprocessing import forkserver
+    from multiprocessing import forkserver, resource_tracker
 
     if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
         forkserver.ensure_running()
         return
+    resource_tracker.ensure_running()  # it unblocks SIGINT while it starts: before the block, not inside it
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         forkserver.ensure_running()
