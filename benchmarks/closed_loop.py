@@ -1,7 +1,9 @@
-"""Closed-loop cost per control period against bare mujoco.mj_step on the same plant, three scenarios.
+"""Closed-loop cost per control period against bare mujoco.mj_step on the same plant, four scenarios.
 
 - ``peg``: the Panda impedance trial of the peg-in-hole scenario, contact included (6 s, 2 physics
   substeps per period, sigmoid joint friction); target ratio <= 1.3.
+- ``snap``: the snap-fit scenario's trial, contact with the latch pawls, whose slide joints
+  follow the robot's in the MuJoCo model (6 s, 2 substeps); target <= 1.3.
 - ``free``: a free-space Panda impedance point-to-point trial (1 substep); target <= 1.5.
 - ``ra605``: the RA605 computed-torque + DOB trial of the joint-tracking scenario, with its
   torque noise (1 substep); target <= 1.5.
@@ -19,7 +21,7 @@ too: the call cost is measured as ``mj_step`` called once per step minus one
 ``mj_step(m, d, nstep)`` over the same 1000 steps (same start, the first inputs held, so the
 same physics).
 
-    python benchmarks/closed_loop.py [--scenario all|peg|free|ra605] [--repeats 5] [--seconds 5]
+    python benchmarks/closed_loop.py [--scenario all|peg|snap|free|ra605] [--repeats 5] [--seconds 5]
 """
 
 from __future__ import annotations
@@ -40,10 +42,11 @@ from ilckit.robots import get_robot, typical_mismatch
 from ilckit.runner import initial_configuration, run_trial
 from ilckit.scenarios import peg_in_hole
 from ilckit.scenarios.joint_tracking import JointTracking
+from ilckit.scenarios.snap_fit import snap_fit
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
 
-TARGETS = {"peg": 1.3, "free": 1.5, "ra605": 1.5}
+TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.5, "ra605": 1.5}
 
 
 @dataclasses.dataclass
@@ -69,8 +72,8 @@ class Replay:
 
 def build(name: str, seconds: float) -> Case:
     """The plant, controller, reference and start of one scenario."""
-    if name == "peg":
-        s = peg_in_hole()
+    if name in ("peg", "snap"):
+        s = peg_in_hole() if name == "peg" else snap_fit()
         return Case(name, s.plant, s.controller, s.desired, np.asarray(s.q0))
     if name == "free":
         robot = get_robot("panda")
@@ -203,7 +206,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", choices=("all", *TARGETS), default="all")
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--seconds", type=float, default=5.0, help="trial length of free and ra605 [s] (peg: 6 s)")
+    parser.add_argument("--seconds", type=float, default=5.0, help="trial length of free and ra605 [s] (peg, snap: 6 s)")
     args = parser.parse_args()
     names = list(TARGETS) if args.scenario == "all" else [args.scenario]
     rows = [measure(build(name, args.seconds), args.repeats) for name in names]
