@@ -280,3 +280,18 @@ def test_cartesian_signals(panda, panda_model) -> None:
     got = native.cartesian_signals(panda_model, q, qd, tau_ext)
     for name in ("pose", "twist", "wrench_ext"):
         np.testing.assert_allclose(expected[name], got[name], atol=1e-7, rtol=0, err_msg=name)
+
+
+def test_the_glue_reads_no_private_field() -> None:
+    """native.py takes each object's state from its loop_state(); the only underscore name it reads is MuJoCo's
+    own handle of mjModel and mjData (``_address``)."""
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(native.__file__).read_text())
+    private = {
+        node.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+    }
+    assert private == {"_address"}

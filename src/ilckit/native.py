@@ -5,11 +5,13 @@ The compiled loop runs :func:`ilckit.runner.run_trial`'s loop for a
 (with or without its :class:`~ilckit.control.DisturbanceObserver`) on a
 :class:`~ilckit.sim.plant.Plant`, with the same arithmetic: Pinocchio's C++ library on
 a model built from the same URDF with the same armature, and ``mj_step`` on the
-plant's own ``mjData``. It reads and writes the plant's, sensors' and controller's
-own arrays, so their state after a trial is what the Python loop leaves.
+plant's own ``mjData``. Each plant, sensor state, controller and observer says what the
+loop needs through its own ``loop_state()`` (this module reads no private field); the arrays
+the loop writes are theirs, so their state after a trial is what the Python loop leaves.
 
 Not supported (the runner then uses the Python loop): an external wrench, controller,
-plant, sensor or observer subclasses, a nominal model that no longer matches its
+plant, sensor or observer subclasses (the compiled loop is these classes' arithmetic, which a
+subclass may change), a nominal model that no longer matches its
 robot's URDF, and an extension built against other MuJoCo or Pinocchio libraries than
 the ones loaded. :func:`why_not` says which.
 """
@@ -152,41 +154,6 @@ def _f64(array: object) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=float)
 
 
-def _plant_io(plant: object) -> dict[str, object]:
-    p = plant  # type: ignore[assignment]
-    io: dict[str, object] = {
-        "substeps": p.substeps,  # type: ignore[attr-defined]
-        "disturbance": p._disturbance,  # type: ignore[attr-defined]
-        "external": p._external,  # type: ignore[attr-defined]
-        "noise": _f64(p._noise) if len(p._noise) else None,  # type: ignore[attr-defined]
-        "base": p._base,  # type: ignore[attr-defined]
-        "friction": p._friction,  # type: ignore[attr-defined]
-        "phi1": None,
-    }
-    if p._sigmoid is not None:  # type: ignore[attr-defined]
-        io.update(
-            phi1=_f64(p._sigmoid[0]),  # type: ignore[attr-defined]
-            phi2=_f64(p._sigmoid[1]),  # type: ignore[attr-defined]
-            phi2phi3=_f64(p._phi2phi3),  # type: ignore[attr-defined]
-            sigmoid_offset=_f64(p._sigmoid_offset),  # type: ignore[attr-defined]
-        )
-    return io
-
-
-def _sensor_io(sensors: object) -> dict[str, object]:
-    s = sensors
-    return {
-        "resolution": None if s.resolution is None else _f64(s.resolution),  # type: ignore[attr-defined]
-        "exact_velocity": bool(s.exact_velocity),  # type: ignore[attr-defined]
-        "alpha": float(s.alpha),  # type: ignore[attr-defined]
-        "inv_dt": float(s.inv_dt),  # type: ignore[attr-defined]
-        "q": s.q,  # type: ignore[attr-defined]
-        "qd": s.qd,  # type: ignore[attr-defined]
-        "prev": s._prev,  # type: ignore[attr-defined]
-        "raw": s._raw,  # type: ignore[attr-defined]
-    }
-
-
 def run_loop(
     plant: object,
     controller: object,
@@ -223,52 +190,11 @@ def run_loop(
         plant.model._address,  # type: ignore[attr-defined]
         plant.data._address,  # type: ignore[attr-defined]
         int(samples),
-        _plant_io(plant),
-        _sensor_io(plant.sensors),  # type: ignore[attr-defined]
+        plant.loop_state(),  # type: ignore[attr-defined]
+        plant.sensors.loop_state(),  # type: ignore[attr-defined]
     )
-    c = controller
-    if isinstance(c, CartesianImpedance):
-        io: dict[str, object] = {
-            "stiffness": _f64(c.stiffness),
-            "damping": _f64(c.damping),
-            "position": _f64(c._position),
-            "rotation": _f64(c._rotation),
-            "feedforward": _f64(c._ff),
-            "has_ff": bool(c._has_ff),
-            "coriolis": bool(c.coriolis),
-            "tau_max": _f64(c.tau_max),
-            "force": c.terms["force"],
-            "pose_error": c.terms["pose_error"],
-        }
-        _run(_loop.run_impedance, *args, io, record, progress)
-        return
-    dob = c.dob  # type: ignore[attr-defined]
-    io = {
-        "kp": _f64(c.kp),  # type: ignore[attr-defined]
-        "kd": _f64(c.kd),  # type: ignore[attr-defined]
-        "q_des": _f64(c._q),  # type: ignore[attr-defined]
-        "qd_des": _f64(c._qd),  # type: ignore[attr-defined]
-        "qdd_des": _f64(c._qdd),  # type: ignore[attr-defined]
-        "r": _f64(c._r),  # type: ignore[attr-defined]
-        "r_dot": _f64(c._rdot),  # type: ignore[attr-defined]
-        "u_ilc": _f64(c._u_ilc),  # type: ignore[attr-defined]
-        "friction": _f64(c._friction),  # type: ignore[attr-defined]
-        "tau_max": _f64(c.tau_max),  # type: ignore[attr-defined]
-        "u_fb": c.terms["u_fb"],  # type: ignore[attr-defined]
-        "u_dob": c.terms["u_dob"],  # type: ignore[attr-defined]
-        "dob": None
-        if dob is None
-        else {
-            "enabled": bool(dob.enabled),
-            "bq": _f64(dob.bq),
-            "bu": _f64(dob.bu),
-            "a": _f64(dob.a),
-            "s1": dob._s1,
-            "s2": dob._s2,
-            "out": dob._out,
-        },
-    }
-    _run(_loop.run_computed_torque, *args, io, record, progress)
+    run = _loop.run_impedance if isinstance(controller, CartesianImpedance) else _loop.run_computed_torque
+    _run(run, *args, controller.loop_state(), record, progress)  # type: ignore[attr-defined]
 
 
 def _run(function: Callable[..., None], *args: object) -> None:

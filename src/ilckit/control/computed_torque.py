@@ -126,6 +126,30 @@ class ComputedTorque(Controller):
         tau = pin.rnea(self.model.model, self.model.data, q, qd, acc) + self._friction[k]
         return np.clip(tau, -self.tau_max, self.tau_max, out=tau)
 
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the controller: gains, the started reference, its terms, the DOB's.
+
+        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
+        ones it writes are this object's own (not copies), so the state after a trial is the one
+        the Python loop leaves.
+        """
+        f64 = np.ascontiguousarray
+        return {
+            "kp": f64(self.kp, dtype=float),
+            "kd": f64(self.kd, dtype=float),
+            "q_des": f64(self._q, dtype=float),
+            "qd_des": f64(self._qd, dtype=float),
+            "qdd_des": f64(self._qdd, dtype=float),
+            "r": f64(self._r, dtype=float),
+            "r_dot": f64(self._rdot, dtype=float),
+            "u_ilc": f64(self._u_ilc, dtype=float),
+            "friction": f64(self._friction, dtype=float),
+            "tau_max": f64(self.tau_max, dtype=float),
+            "u_fb": self.terms["u_fb"],
+            "u_dob": self.terms["u_dob"],
+            "dob": None if self.dob is None else self.dob.loop_state(),
+        }
+
     def metadata(self) -> dict[str, object]:
         """Gains and options, JSON-ready."""
         return {

@@ -93,6 +93,24 @@ class DisturbanceObserver:
         self._out[:] = y
         return self._out
 
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the observer: its filters and the state it advances.
+
+        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
+        ones it writes are this object's own (not copies), so the state after a trial is the one
+        the Python loop leaves.
+        """
+        f64 = np.ascontiguousarray
+        return {
+            "enabled": bool(self.enabled),
+            "bq": f64(self.bq, dtype=float),
+            "bu": f64(self.bu, dtype=float),
+            "a": f64(self.a, dtype=float),
+            "s1": self._s1,
+            "s2": self._s2,
+            "out": self._out,
+        }
+
     def metadata(self) -> dict[str, object]:
         """Cut-offs and state, JSON-ready."""
         return {"enabled": self.enabled, "cutoff_hz": self.cutoff_hz.tolist(), "discretization": "bilinear"}

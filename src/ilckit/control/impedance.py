@@ -96,6 +96,27 @@ class CartesianImpedance(Controller):
         np.minimum(tau, self.tau_max, out=tau)
         return np.maximum(tau, self._tau_min, out=tau)
 
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the controller: gains, the started reference, its terms.
+
+        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
+        ones it writes are this object's own (not copies), so the state after a trial is the one
+        the Python loop leaves.
+        """
+        f64 = np.ascontiguousarray
+        return {
+            "stiffness": f64(self.stiffness, dtype=float),
+            "damping": f64(self.damping, dtype=float),
+            "position": f64(self._position, dtype=float),
+            "rotation": f64(self._rotation, dtype=float),
+            "feedforward": f64(self._ff, dtype=float),
+            "has_ff": bool(self._has_ff),
+            "coriolis": bool(self.coriolis),
+            "tau_max": f64(self.tau_max, dtype=float),
+            "force": self.terms["force"],
+            "pose_error": self.terms["pose_error"],
+        }
+
     def metadata(self) -> dict[str, object]:
         """Gains and options, JSON-ready."""
         return {

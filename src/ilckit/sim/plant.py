@@ -101,6 +101,31 @@ class Plant:
         self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied[:n]
         self._qpos, self._qvel = self.data.qpos[:n], self.data.qvel[:n]
 
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the plant: substeps, torque inputs and friction, by name.
+
+        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
+        ones it writes are this object's own (not copies), so the state after a trial is the one
+        the Python loop leaves.
+        """
+        state: dict[str, object] = {
+            "substeps": self.substeps,
+            "disturbance": self._disturbance,
+            "external": self._external,
+            "noise": np.ascontiguousarray(self._noise, dtype=float) if len(self._noise) else None,
+            "base": self._base,
+            "friction": self._friction,
+            "phi1": None,
+        }
+        if self._sigmoid is not None:
+            state.update(
+                phi1=np.ascontiguousarray(self._sigmoid[0], dtype=float),
+                phi2=np.ascontiguousarray(self._sigmoid[1], dtype=float),
+                phi2phi3=np.ascontiguousarray(self._phi2phi3, dtype=float),
+                sigmoid_offset=np.ascontiguousarray(self._sigmoid_offset, dtype=float),
+            )
+        return state
+
     def reset(self, q0: np.ndarray, qd0: np.ndarray | None = None, *, periods: int = 0) -> None:
         """Put the robot at ``q0`` [rad] (velocity ``qd0``) and draw noise for ``periods`` periods.
 

@@ -57,6 +57,24 @@ class SensorState:
         self._prev = np.zeros(n)
         self._raw = np.zeros(n)
 
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the sensors: their settings and the arrays it samples into.
+
+        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
+        ones it writes are this object's own (not copies), so the state after a trial is the one
+        the Python loop leaves.
+        """
+        return {
+            "resolution": None if self.resolution is None else np.ascontiguousarray(self.resolution, dtype=float),
+            "exact_velocity": bool(self.exact_velocity),
+            "alpha": float(self.alpha),
+            "inv_dt": float(self.inv_dt),
+            "q": self.q,
+            "qd": self.qd,
+            "prev": self._prev,
+            "raw": self._raw,
+        }
+
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start from rest at ``q`` (velocity estimate ``qd``)."""
         self.quantize(q, self._prev)
