@@ -106,7 +106,7 @@ def test_csv_and_bag_logs_give_the_in_process_next_reference(trial, config, tmp_
 
 @pytest.mark.parametrize("twist_from_joints", [False, True], ids=["central-differences", "J-dq"])
 def test_without_twist_velocities_are_central_differences_or_j_dq(trial, config, tmp_path, capsys, twist_from_joints):
-    from ilckit.analysis.irlc import reference_twist
+    from ilckit.geometry import reference_twist
 
     bag = write_cartesian_bag(trial, tmp_path / "t.mcap", twist=False)  # a Franka state has q and dq, no twist
     out = tmp_path / "next.csv"

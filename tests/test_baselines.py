@@ -8,8 +8,10 @@ from scipy import linalg, signal
 
 from ilckit import kernels
 from ilckit.errors import ConfigError
-from ilckit.learning import baselines
-from ilckit.learning.baselines import NormOptimalILC, PDTypeILC, PTypeILC
+from ilckit.learning import norm_optimal
+from ilckit.learning.norm_optimal import NormOptimalILC
+from ilckit.learning.p_ilc import PTypeILC
+from ilckit.learning.pd_ilc import PDTypeILC
 from ilckit.references import minimum_jerk
 from tests.test_linear_ilc import PAPER_POSITION, PAPER_ROTATION, linear_trial
 
@@ -123,7 +125,7 @@ def test_norm_optimal_preconditioning_cuts_iterations_not_accuracy(monkeypatch) 
     assert exact.info["solver"] == ("riccati" if kernels.compiled() else "cg")
     with kernels.reference():  # the reference path: conjugate gradients
         fast = law.update(trial)
-        monkeypatch.setattr(baselines, "PRECONDITION_ABOVE", np.inf)
+        monkeypatch.setattr(norm_optimal, "PRECONDITION_ABOVE", np.inf)
         plain = NormOptimalILC(zoh_models(), weight_change=1e-3, tol=1e-12)
         slow = plain.update(trial)
     assert sum(fast.info["cg_iterations"]) * 4 < sum(slow.info["cg_iterations"])

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, performance_index, reference_twist
+from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, performance_index
 from ilckit.errors import ConfigError
-from ilckit.geometry import matrix_to_quat, quat_to_matrix, so3_exp, so3_log
+from ilckit.geometry import matrix_to_quat, quat_to_matrix, reference_twist, so3_exp, so3_log
 from ilckit.learning.irlc import IRLC
 from ilckit.trial import Trial
 

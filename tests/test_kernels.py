@@ -17,12 +17,12 @@ import pytest
 from scipy import linalg, signal
 
 from ilckit import kernels
-from ilckit.analysis.irlc import index_of_zeta, pose_error_series, zeta
+from ilckit.analysis.irlc import index_of_zeta, zeta
 from ilckit.control import CartesianImpedance
 from ilckit.errors import ConfigError
-from ilckit.geometry import offset_poses, quat_to_matrix
+from ilckit.geometry import offset_poses, pose_error_series, quat_to_matrix
 from ilckit.learning import make_law
-from ilckit.learning.baselines import state_space
+from ilckit.learning.norm_optimal import state_space
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, check_time, point_to_point
 from ilckit.robots import get_robot, typical_mismatch
@@ -171,7 +171,7 @@ def test_the_fused_passes_see_a_bad_value_in_every_column_and_sample(bad: float)
 
 def ql_by_numpy(ref, pose, cmd, complement, inverse, leads, low_pass, padlen):
     """QLILC.update's reference lines, on the reference kernels: what kernels.ql_correction must equal."""
-    from ilckit.learning.linear_ilc import QLFilters, apply_inverses
+    from ilckit.learning.ql_ilc import QLFilters, apply_inverses
 
     with kernels.reference():
         error = np.ascontiguousarray(pose_error_series(ref, pose).T)

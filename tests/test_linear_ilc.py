@@ -8,7 +8,7 @@ from scipy import signal
 
 from ilckit.analysis.identify import SecondOrderFit, fit_second_order, simulate_second_order, zoh_second_order
 from ilckit.errors import ConfigError
-from ilckit.learning.linear_ilc import QLILC
+from ilckit.learning.ql_ilc import QLILC
 from ilckit.references import minimum_jerk
 from ilckit.trial import Trial
 

@@ -239,3 +239,33 @@ def pose_error(
     out[..., :3] = position_target - position
     out[..., 3:] = so3_log(rotation_target @ np.swapaxes(rotation, -1, -2))
     return out
+
+
+def pose_error_series(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """(p_t - p, log(R_t R^T)) per sample of two (N, 7) pose arrays, (N, 6).
+
+    The rotation error is taken on the quaternions (:func:`~ilckit.geometry.quat_error`),
+    which equals :func:`~ilckit.geometry.so3_log` of the matrices to rounding.
+    """
+    fast = kernels.pose_error(target, actual)
+    if fast is not None:
+        return fast
+    out = np.empty((len(target), 6))
+    for i in range(3):  # column by column: numpy is slow on arrays only 3 wide
+        np.subtract(target[:, i], actual[:, i], out=out[:, i])
+    rotation = quat_error(target[:, 3:], actual[:, 3:]).T  # (3, N), contiguous rows
+    for i in range(3):
+        out[:, 3 + i] = rotation[i]
+    return out
+
+
+def reference_twist(poses: np.ndarray, dt: float) -> np.ndarray:
+    """Twist (v, omega) of a pose trajectory by central differences (one-sided at the ends), (N, 6)."""
+    out = np.zeros((len(poses), 6))
+    out[:, :3] = np.gradient(poses[:, :3], dt, axis=0)
+    quat = poses[:, 3:]
+    if len(poses) > 2:
+        out[1:-1, 3:] = quat_error(quat[2:], quat[:-2]) / (2 * dt)
+    out[0, 3:] = quat_error(quat[1], quat[0]) / dt
+    out[-1, 3:] = quat_error(quat[-1], quat[-2]) / dt
+    return out

@@ -77,7 +77,7 @@ def _per_sample(
 
 
 def pose_error(target: np.ndarray, actual: np.ndarray) -> np.ndarray | None:
-    """Compiled :func:`ilckit.analysis.irlc.pose_error_series` of two (N, 7) arrays; None if not applicable."""
+    """Compiled :func:`ilckit.geometry.pose_error_series` of two (N, 7) arrays; None if not applicable."""
     return _per_sample("pose_error", target, actual, (7, 7), 6)
 
 
@@ -115,7 +115,7 @@ def ql_correction(
 ) -> np.ndarray | None:
     """The Q/L law's new offsets (N, 6) from a trial's (N, 7) poses, in one compiled call.
 
-    What :meth:`ilckit.learning.linear_ilc.QLILC.update` computes (see there): the error
+    What :meth:`ilckit.learning.ql_ilc.QLILC.update` computes (see there): the error
     ``pose_error_series(ref, pose)`` and the offset ``pose_error_series(cmd, ref)`` per DOF, (1 - H) e,
     each DOF's G~^-1 on it advanced by its lead (the last ``lead`` samples held), plus the offset,
     then Q forwards and backwards with ``padlen`` samples of odd padding. ``complement`` and

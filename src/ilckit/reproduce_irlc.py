@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ilckit.learning.base import LearningLaw  # noqa: E402
+from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS  # noqa: E402
 from ilckit.progress import Progress  # noqa: E402
 from ilckit.scenarios.base import Scenario  # noqa: E402
 from ilckit.session import Session, StopRules  # noqa: E402
@@ -179,22 +180,9 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
     return path
 
 
-#: The paper's IRLC settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92.
-PAPER_LAW: dict[str, object] = {"beta": 0.5, "r_gain": [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]}
-#: ilckit's recommended IRLC settings for insertions, derived on the calibrated plant (README, Results):
-#: beta 0.5 and translational R 2.5 1/s (the paper's values), rotational R 0.34 1/s, and a
-#: contact-aware update that leaks the correction back where the measured force exceeds 3 N (free
-#: motion reads 0 N; resting on a face at least 4 N), which stops the windup and keeps success once
-#: reached. Chosen by two sweeps over plant seeds 0-4 (9 iterations; the grids and results are in
-#: docs/recommended/): the most seeds with a first success within 3 iterations, kept for 5 more, and
-#: every peak below 50 N, then the lowest median. They are not inside Theorem III.1's conditions: with
-#: R 0.34 in rotation, ``ilckit check irlc`` gives beta_max 0.43 (nominal model) and 0.41 (calibrated plant).
-RECOMMENDED: dict[str, object] = {
-    "beta": 0.5,
-    "r_gain": [2.5, 2.5, 2.5, 0.34, 0.34, 0.34],
-    "contact_threshold": 3.0,
-    "contact_mode": "leak",
-}
+#: The law presets, defined beside the law (:mod:`ilckit.learning.irlc`), under their reproduction names.
+PAPER_LAW = PAPER_SETTINGS
+RECOMMENDED = RECOMMENDED_SETTINGS
 #: The paper's figures for the report.
 PAPER_FIGURES = {
     "irlc-peg-in-hole": {"iterations_to_success": 2},

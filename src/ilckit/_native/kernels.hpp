@@ -18,7 +18,7 @@ struct OutView {
   double& operator()(long i, long j) const { return p[i * rs + j * cs]; }
 };
 
-// analysis.irlc.pose_error_series: (p_t - p, log(R_t R^T)) per row of two (N, 7) pose
+// geometry.pose_error_series: (p_t - p, log(R_t R^T)) per row of two (N, 7) pose
 // arrays (x, y, z, qx, qy, qz, qw) into (N, 6).
 void pose_error(View target, View actual, OutView out);
 
@@ -59,7 +59,7 @@ void lfilter(View b, View a, View x, View zi, OutView out, bool reverse, long tr
 void zero_phase(long sections, const double* b, const double* a, const double* zi, long rows_coef, long rows_zi,
                 long taps, View x, long padlen, OutView out);
 
-// The Q/L law's new offsets (learning/linear_ilc.py, QLILC.update) into out (6, N) from the
+// The Q/L law's new offsets (learning/ql_ilc.py, QLILC.update) into out (6, N) from the
 // (N, 7) poses: e = pose_error(ref, pose) and u = pose_error(cmd, ref) per DOF; (1 - H) e
 // (complement: b0 b1 a0 a1 zi); G~^-1 on it advanced by each DOF's lead (inverse_b, inverse_a
 // (6, taps), inverse_zi (6, taps - 1)), the last lead samples held; + u; then Q forwards and

@@ -52,7 +52,7 @@ void bind_kernels(nb::module_& m) {
         ilc::kernels::pose_error(t, a, o);
       },
       nb::arg("target"), nb::arg("actual"), nb::arg("out").noconvert(),
-      "pose_error(target (N, 7), actual (N, 7), out (N, 6)): analysis.irlc.pose_error_series.");
+      "pose_error(target (N, 7), actual (N, 7), out (N, 6)): geometry.pose_error_series.");
   m.def(
       "pose_errors",
       [](Any2 ref, Any2 pose, Any2 cmd, Out2 error, Out2 offset) {

@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 from scipy import linalg, optimize, signal
 
-from ilckit.analysis.irlc import pose_error_series
+from ilckit.geometry import pose_error_series
 from ilckit.trial import Trial
 
 #: The IRLC paper's identified G_c (eq. 38): (wn [rad/s], delta) of the position and orientation DOFs.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilckit.analysis.irlc import pose_error_series
+from ilckit.geometry import pose_error_series
 from ilckit.trial import Trial
 
 

@@ -27,7 +27,7 @@ import dataclasses
 import numpy as np
 
 from ilckit.analysis.identify import PAPER_GC, SecondOrderFit, fit_second_order
-from ilckit.analysis.irlc import pose_error_series
+from ilckit.geometry import pose_error_series
 from ilckit.sim.plants import PlantSpec
 
 DOFS = ("x", "y", "z", "rx", "ry", "rz")

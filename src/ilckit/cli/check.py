@@ -10,8 +10,6 @@ import numpy as np
 from ilckit.cli.common import add_setup_arguments, build_setup, floats, validate_common, vector
 from ilckit.errors import ConfigError
 
-PAPER_R = (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)
-
 
 def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions along a Cartesian reference (inverse kinematics every ``every`` samples) and their rates."""
@@ -45,7 +43,9 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
         upsilon = np.array(vector(args.upsilon, "upsilon", 6))
         r_gain = positive_diagonal("R = D^-1 (K - Upsilon)", (k - upsilon) / d, 6, "1/s")
     else:
-        r_gain = positive_diagonal("R", vector(args.R, "R", 6, PAPER_R), 6, "1/s")
+        from ilckit.learning.irlc import PAPER_SETTINGS
+
+        r_gain = positive_diagonal("R", vector(args.R, "R", 6, PAPER_SETTINGS["r_gain"]), 6, "1/s")
     if args.every < 1:
         raise ConfigError(f"--every {args.every}: must be >= 1 sample")
     q, qd = joint_trajectory(setup.model, setup.reference, args.every)
@@ -133,7 +133,7 @@ def check_joint_ilc(args: argparse.Namespace) -> int:
 def cmd_check_ilc(args: argparse.Namespace) -> int:
     """Criterion (40) of the Q/L ILC for given per-DOF models and filters (or the DOB paper's laws)."""
     from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
-    from ilckit.learning.linear_ilc import QLILC
+    from ilckit.learning.ql_ilc import QLILC
     from ilckit.trial import Trial
 
     if not (np.isfinite(args.dt) and args.dt > 0):

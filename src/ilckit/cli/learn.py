@@ -11,7 +11,6 @@ from ilckit.errors import ConfigError
 CARTESIAN_METHODS = ("irlc", "ilc", "p-ilc", "pd-ilc", "norm-optimal")
 JOINT_METHODS = ("ctrl-ilc", "cmd-ilc", "p-ilc", "pd-ilc", "norm-optimal")
 METHODS = ("irlc", "ilc", "ctrl-ilc", "cmd-ilc", "p-ilc", "pd-ilc", "norm-optimal")
-PAPER_R = (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)
 
 
 def build_law(args: argparse.Namespace, setup: object) -> object:
@@ -28,13 +27,15 @@ def build_law(args: argparse.Namespace, setup: object) -> object:
     n = 6 if kind == "impedance" else setup.robot.dof  # type: ignore[attr-defined]
     options: dict[str, object] = {}
     if args.method == "irlc":
+        from ilckit.learning.irlc import PAPER_SETTINGS
+
         if args.R is not None and args.upsilon is not None:
             raise ConfigError("give --R or --upsilon, not both")
         options.update(
             stiffness=controller.stiffness,
             damping=controller.damping,
             beta=args.beta,
-            r_gain=vector(args.R, "R", 6, None if args.upsilon else PAPER_R),
+            r_gain=vector(args.R, "R", 6, None if args.upsilon else PAPER_SETTINGS["r_gain"]),
             upsilon=vector(args.upsilon, "upsilon", 6),
             error_rate=args.error_rate,
             form=args.form,

@@ -37,8 +37,8 @@ IRLC_TEMPLATE = f"""# ilckit gains for `ilckit update --method irlc` (values: th
 
 {IMPEDANCE}
 [irlc]                                       # the update law (eq. 16)
-beta = 0.5                                   # learning gain
-R = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]        # [1/s]; or give upsilon = [...] (R = D^-1 (K - Upsilon))
+beta = {{beta}}                                   # learning gain
+R = {{R}}        # [1/s]; or give upsilon = [...] (R = D^-1 (K - Upsilon))
 error_rate = "paper"                         # "paper": e_dot = -xi_dot; "full": xi_dot_R - xi_dot
 # contact_threshold = 3.0                    # [N] freeze/leak the update where the measured force exceeds it
 # contact_mode = "leak"
@@ -51,8 +51,8 @@ ILC_TEMPLATE = f"""# ilckit gains for `ilckit update --method ilc` (the IRLC pap
 
 {IMPEDANCE}
 [irlc]                                       # only for the performance index V (eq. 21) in the summary
-beta = 0.5
-R = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
+beta = {{beta}}
+R = {{R}}
 
 [ilc]
 h_cutoff_hz = 2.0                            # high-pass H(z) cut-off: the convergence rate
@@ -103,8 +103,19 @@ MIN_ILC_SAMPLES = 50
 
 def cmd_init_config(args: argparse.Namespace) -> int:
     """Print a commented gains template with the paper's values."""
-    sys.stdout.write(TEMPLATES[args.method])
+    sys.stdout.write(template(args.method))
     return 0
+
+
+def template(method: str) -> str:
+    """The commented gains template of ``method``, the IRLC law's beta and R from its preset (``PAPER_SETTINGS``)."""
+    text = TEMPLATES[method]
+    if method in ("irlc", "ilc"):
+        from ilckit.learning.irlc import PAPER_SETTINGS
+
+        r_gain = ", ".join(f"{r:g}" for r in PAPER_SETTINGS["r_gain"])  # type: ignore[attr-defined]
+        text = text.replace("{beta}", f"{PAPER_SETTINGS['beta']:g}").replace("{R}", f"[{r_gain}]")
+    return text
 
 
 def _load_config(path: str, method: str) -> dict[str, object]:
@@ -361,8 +372,7 @@ def _safety(config: dict[str, object], correction, trial, clip: bool, warnings: 
     Clipping clips the step, then the positions to the box; the final reference is checked
     against both bounds again (a commanded reference outside the box cannot satisfy both).
     """
-    from ilckit.analysis.irlc import pose_error_series
-    from ilckit.geometry import quat_to_matrix, so3_exp
+    from ilckit.geometry import pose_error_series, quat_to_matrix, so3_exp
     from ilckit.references import CartesianReference
 
     limits = _limits(config)
@@ -557,7 +567,8 @@ def cmd_update(args: argparse.Namespace) -> int:
 
 def update_cartesian(args: argparse.Namespace) -> int:
     """IRLC (eq. 16) or the Q/L ILC (eq. 37) from a Cartesian log: the next impedance reference."""
-    from ilckit.analysis.irlc import performance_index, pose_error_series
+    from ilckit.analysis.irlc import performance_index
+    from ilckit.geometry import pose_error_series
     from ilckit.io.outputs import continuous_quaternions, sha256
 
     out = _check_out(args, cartesian=True)

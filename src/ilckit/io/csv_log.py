@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.analysis.irlc import reference_twist
 from ilckit.errors import TrajectoryError
+from ilckit.geometry import reference_twist
 from ilckit.io.resample import check_span, resample_linear, resample_poses
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial

@@ -6,10 +6,12 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
-from ilckit.learning.baselines import NormOptimalILC, PDTypeILC, PTypeILC, zoh_model
 from ilckit.learning.irlc import IRLC
 from ilckit.learning.joint_ilc import JointILC
-from ilckit.learning.linear_ilc import QLILC
+from ilckit.learning.norm_optimal import NormOptimalILC, zoh_model
+from ilckit.learning.p_ilc import PTypeILC
+from ilckit.learning.pd_ilc import PDTypeILC
+from ilckit.learning.ql_ilc import QLILC
 
 
 def make_law(method: str, **options: object) -> LearningLaw:

@@ -12,9 +12,8 @@ import dataclasses
 import numpy as np
 
 from ilckit import kernels
-from ilckit.analysis.irlc import pose_error_series
 from ilckit.errors import ConfigError
-from ilckit.geometry import offset_poses, quat_to_matrix
+from ilckit.geometry import offset_poses, pose_error_series, quat_to_matrix
 from ilckit.references import CartesianReference, JointReference, frozen
 from ilckit.trial import Trial
 

@@ -31,16 +31,32 @@ import numpy as np
 from scipy import signal
 
 from ilckit import kernels
-from ilckit.analysis.irlc import index_of_zeta, pose_error_series, reference_twist, zeta
+from ilckit.analysis.irlc import index_of_zeta, zeta
 from ilckit.analysis.metrics import peak_contact_force, row_norms
 from ilckit.errors import ConfigError
-from ilckit.geometry import offset_poses
+from ilckit.geometry import offset_poses, pose_error_series, reference_twist
 from ilckit.learning.base import Correction, LearningLaw, offset_reference, positive_scalar, require_arrays
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 from ilckit.validate import positive_diagonal
 
 CARTESIAN = ("t", "pose", "twist", "ref_pose", "cmd_pose", "cmd_wrench")
+#: The IRLC paper's settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92 1/s.
+PAPER_SETTINGS: dict[str, object] = {"beta": 0.5, "r_gain": (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)}
+#: ilckit's recommended settings for insertions, derived on the calibrated Panda (README, Results):
+#: beta 0.5 and translational R 2.5 1/s (the paper's values), rotational R 0.34 1/s, and a
+#: contact-aware update that leaks the correction back where the measured force exceeds 3 N (free
+#: motion reads 0 N; resting on a face at least 4 N), which stops the windup and keeps success once
+#: reached. Chosen by two sweeps over plant seeds 0-4 (9 iterations; the grids and results are in
+#: docs/recommended/): the most seeds with a first success within 3 iterations, kept for 5 more, and
+#: every peak below 50 N, then the lowest median. They are not inside Theorem III.1's conditions: with
+#: R 0.34 in rotation, ``ilckit check irlc`` gives beta_max 0.43 (nominal model) and 0.41 (calibrated plant).
+RECOMMENDED_SETTINGS: dict[str, object] = {
+    "beta": 0.5,
+    "r_gain": (2.5, 2.5, 2.5, 0.34, 0.34, 0.34),
+    "contact_threshold": 3.0,
+    "contact_mode": "leak",
+}
 #: What the compiled learning signal checks for NaN on its way.
 SIGNAL_ARRAYS = ("pose", "twist", "ref_pose")
 

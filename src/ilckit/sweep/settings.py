@@ -199,7 +199,8 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
     from ilckit.control import CartesianImpedance
     from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
-    from ilckit.reproduce_irlc import PAPER_LAW, RECOMMENDED
+    from ilckit.learning.irlc import PAPER_SETTINGS as PAPER_LAW
+    from ilckit.learning.irlc import RECOMMENDED_SETTINGS as RECOMMENDED
     from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.peg import CLEARANCE
     from ilckit.scenarios.snap_fit import snap_fit

@@ -1,23 +1,18 @@
-"""Baseline ILC laws that the field's libraries offer, for fair comparisons.
+"""Norm-optimal ILC, a baseline for fair comparisons.
 
-- :class:`PTypeILC`, Arimoto's P-type law: u^{i+1}(k) = u^i(k) + s Gamma_p e^i(k + lead).
-- :class:`PDTypeILC`: u^{i+1}(k) = u^i(k) + s [Gamma_p e^i(k + lead) + Gamma_d e_dot^i(k + lead)].
-- :class:`NormOptimalILC`: the lifted-form minimizer of
-  J = we ||e^{i+1}||^2 + wu ||u^{i+1}||^2 + wd ||u^{i+1} - u^i||^2 with e^{i+1} = e^i - s G (u^{i+1} - u^i),
-  i.e. (we G^T G + (wu + wd) I) du = we s G^T e^i - wu u^i, for a linear plant model G (lower-
-  triangular Toeplitz of its impulse response). ilckit never forms G. Compiled, it solves the
-  problem exactly as the finite-horizon LQ problem it is for G's state-space model from a zero
-  state (a backward Riccati recursion, once per model and trial length, then a backward and a
-  forward pass per update: O(N) per DOF). The reference path applies G and G^T as causal and
-  anti-causal filters and solves by conjugate gradients; where |G| spans more than a decade
-  against wu + wd (an identified Cartesian model: |G| = 1 at low frequency), the normal matrix is
-  ill-conditioned and the gradients are preconditioned by its circulant approximation, the filter
-  1 / (we |G(e^{jw})|^2 + wu + wd) applied by FFT: 29 instead of 372 iterations on a 10 s trial.
+The lifted-form minimizer of J = we ||e^{i+1}||^2 + wu ||u^{i+1}||^2 + wd ||u^{i+1} - u^i||^2
+with e^{i+1} = e^i - s G (u^{i+1} - u^i), i.e. (we G^T G + (wu + wd) I) du = we s G^T e^i - wu
+u^i, for a linear plant model G (lower-triangular Toeplitz of its impulse response). ilckit
+never forms G. Compiled, it solves the problem exactly as the finite-horizon LQ problem it is
+for G's state-space model from a zero state (a backward Riccati recursion, once per model and
+trial length, then a backward and a forward pass per update: O(N) per DOF). The reference path
+applies G and G^T as causal and anti-causal filters and solves by conjugate gradients; where |G|
+spans more than a decade against wu + wd (an identified Cartesian model: |G| = 1 at low
+frequency), the normal matrix is ill-conditioned and the gradients are preconditioned by its
+circulant approximation, the filter 1 / (we |G(e^{jw})|^2 + wu + wd) applied by FFT: 29 instead
+of 372 iterations on a 10 s trial.
 
-Each acts on one of two inputs through an adapter: the impedance reference offset
-xi_d - xi_R per Cartesian DOF (error e = xi_R - xi, s = +1), or the joint command offset r
-or feedforward u_ILC (error q~ = q_d - q, s = -1 because a positive input raises q~, see
-:mod:`ilckit.learning.joint_ilc`).
+On the reference offset, the joint command offset r or the feedforward u_ILC (:mod:`ilckit.learning.targets`).
 """
 
 from __future__ import annotations
@@ -29,132 +24,12 @@ from scipy.sparse.linalg import LinearOperator, cg
 from ilckit import kernels
 from ilckit.analysis.identify import identify_cartesian
 from ilckit.errors import ConfigError
-from ilckit.learning.base import (
-    POSE_ARRAYS,
-    Correction,
-    LearningLaw,
-    cartesian_errors,
-    offset_reference,
-    require_arrays,
-)
-from ilckit.references import JointReference, frozen
+from ilckit.learning.base import POSE_ARRAYS, Correction, LearningLaw, require_arrays
+from ilckit.learning.targets import CARTESIAN_INPUTS, TARGETS, correction, inputs
 from ilckit.trial import Trial
 
-TARGETS = ("reference", "offset", "feedforward")
-#: What the laws read of a Cartesian trial.
-CARTESIAN_INPUTS = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
 #: Norm-optimal ILC preconditions its solve when we |G|^2 + wu + wd varies more than this over frequency.
 PRECONDITION_ABOVE = 10.0
-
-
-def _inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
-    """(u, e, s) for the chosen input of a trial; (N, dof) arrays, the Cartesian ones as views of rows per DOF."""
-    if target == "reference":  # (6, N) rows: numpy's loops then run along time
-        error, offset = cartesian_errors(trial, CARTESIAN_INPUTS, "ilc baseline")
-        return offset.T, error.T, 1.0
-    require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
-    u = trial["r"] if target == "offset" else trial["u_ilc"]
-    return u, trial["q_des"] - trial["q"], -1.0
-
-
-def _correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray, info: dict[str, object]) -> Correction:
-    if target == "reference":
-        reference, step, _ = offset_reference(
-            trial.t, trial["ref_pose"], u_new, trial["cmd_wrench"], against=trial["cmd_pose"]
-        )
-        return Correction(reference=reference, step=step, kind="reference", info=info)  # type: ignore[arg-type]
-    frozen(u_new)  # the reference's own: it keeps it without a copy
-    offset = u_new if target == "offset" else trial["r"]
-    feedforward = u_new if target == "feedforward" else trial["u_ilc"]
-    joint = JointReference(
-        t=trial.t, q=trial["q_des"], qd=trial["qd_des"], qdd=trial["qdd_des"], offset=offset, feedforward=feedforward
-    )
-    return Correction(reference=joint, step=u_new - u_old, kind=target, info=info)
-
-
-def _advance(values: np.ndarray, lead: int) -> np.ndarray:
-    """values(k + lead), in ``values``' memory layout.
-
-    The last ``lead`` samples, with nothing measured ahead of them, hold the last one.
-    """
-    if not lead:
-        return values
-    out = np.empty_like(values)
-    out[:-lead], out[-lead:] = values[lead:], values[-1]
-    return out
-
-
-def _gains(name: str, value: object, n: int) -> np.ndarray:
-    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    if not np.all(np.isfinite(array)) or np.any(array < 0):
-        raise ConfigError(f"{name} = {value}: give finite gains >= 0, one or {n} values")
-    return array
-
-
-class PTypeILC(LearningLaw):
-    """Arimoto's P-type ILC.
-
-    Args:
-        gain: Gamma_p per DOF (one value or one per DOF).
-        target: ``"reference"``, ``"offset"`` (r) or ``"feedforward"`` (u_ILC).
-        lead: Samples of lead on the error (1: the input at k first shows at k + 1).
-    """
-
-    name = "p-ilc"
-
-    def __init__(self, gain: object = 0.5, *, target: str = "reference", lead: int = 1) -> None:
-        if target not in TARGETS:
-            raise ConfigError(f"target = {target!r}; choose one of {', '.join(TARGETS)}")
-        if lead < 0:
-            raise ConfigError(f"lead = {lead}: must be >= 0 samples")
-        self.gain, self.target, self.lead = gain, target, int(lead)
-
-    def settings(self) -> dict[str, object]:
-        """The law's parameters, JSON-ready."""
-        return {"method": self.name, "gain": np.asarray(self.gain).tolist(), "target": self.target, "lead": self.lead}
-
-    def update(self, trial: Trial) -> Correction:
-        """One P-type step."""
-        u, e, s = _inputs(trial, self.target)
-        gp = _gains("gain", self.gain, u.shape[1])
-        u_new = kernels.pd_update(u, e, s, gp, np.zeros_like(gp), trial.dt, self.lead)  # the line below, compiled
-        if u_new is None:
-            u_new = u + s * gp * _advance(e, self.lead)
-        return _correction(trial, self.target, u_new, u, {})
-
-
-class PDTypeILC(PTypeILC):
-    """PD-type ILC: the P-type law plus Gamma_d times the error rate (central differences).
-
-    Args:
-        gain: Gamma_p per DOF.
-        derivative_gain: Gamma_d per DOF [s].
-        target: As for :class:`PTypeILC`.
-        lead: As for :class:`PTypeILC`.
-    """
-
-    name = "pd-ilc"
-
-    def __init__(
-        self, gain: object = 0.5, derivative_gain: object = 0.05, *, target: str = "reference", lead: int = 1
-    ) -> None:
-        super().__init__(gain, target=target, lead=lead)
-        self.derivative_gain = derivative_gain
-
-    def settings(self) -> dict[str, object]:
-        """The law's parameters, JSON-ready."""
-        return {**super().settings(), "derivative_gain": np.asarray(self.derivative_gain).tolist()}
-
-    def update(self, trial: Trial) -> Correction:
-        """One PD-type step."""
-        u, e, s = _inputs(trial, self.target)
-        n = u.shape[1]
-        gp, gd = _gains("gain", self.gain, n), _gains("derivative_gain", self.derivative_gain, n)
-        u_new = kernels.pd_update(u, e, s, gp, gd, trial.dt, self.lead)  # the lines below, compiled
-        if u_new is None:
-            rate = np.gradient(e, trial.dt, axis=0)
-            u_new = u + s * _advance(gp * e + gd * rate, self.lead)
-        return _correction(trial, self.target, u_new, u, {})
 
 
 def state_space(model: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -281,8 +156,8 @@ class NormOptimalILC(LearningLaw):
             bank = self._riccati(len(trial.t))
             u_new = None if bank is None else kernels.norm_optimal_reference(trial, bank, self.we, self.wu)
             if u_new is not None:
-                return _correction(trial, self.target, u_new, u_new, {"solver": "riccati"})
-        u, e, s = _inputs(trial, self.target)
+                return correction(trial, self.target, u_new, u_new, {"solver": "riccati"})
+        u, e, s = inputs(trial, self.target)
         if self.models is None:
             if self.target != "reference":
                 raise ConfigError("norm-optimal: joint targets need models (e.g. from the controller's gains)")
@@ -295,7 +170,7 @@ class NormOptimalILC(LearningLaw):
         bank = self._riccati(samples) if kernels.compiled() else None
         if bank is not None:  # the exact solution, compiled (see _riccati)
             u_new = kernels.riccati_solve(bank, self.we, self.wu, e, u, sign=s, total=True)
-            return _correction(trial, self.target, u_new, u, {"solver": "riccati"})
+            return correction(trial, self.target, u_new, u, {"solver": "riccati"})
         for i, model in enumerate(self.models):
 
             def matvec(x: np.ndarray, model: tuple[np.ndarray, np.ndarray] = model) -> np.ndarray:
@@ -315,7 +190,7 @@ class NormOptimalILC(LearningLaw):
                 raise ConfigError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
             du[:, i] = solution
             iterations.append(count[0])
-        return _correction(trial, self.target, u + du, u, {"solver": "cg", "cg_iterations": iterations})
+        return correction(trial, self.target, u + du, u, {"solver": "cg", "cg_iterations": iterations})
 
     def _riccati(self, samples: int) -> dict[str, np.ndarray] | None:
         """The Riccati feedback of every DOF's model for this trial length (None if the orders differ).
