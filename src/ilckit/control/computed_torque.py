@@ -129,9 +129,7 @@ class ComputedTorque(Controller):
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the controller: gains, the started reference, its terms, the DOB's.
 
-        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
-        ones it writes are this object's own (not copies), so the state after a trial is the one
-        the Python loop leaves.
+        The arrays it writes are this object's own: see :mod:`ilckit.native`.
         """
         f64 = np.ascontiguousarray
         return {

@@ -96,9 +96,7 @@ class DisturbanceObserver:
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the observer: its filters and the state it advances.
 
-        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
-        ones it writes are this object's own (not copies), so the state after a trial is the one
-        the Python loop leaves.
+        The arrays it writes are this object's own: see :mod:`ilckit.native`.
         """
         f64 = np.ascontiguousarray
         return {

@@ -104,9 +104,7 @@ class Plant:
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the plant: substeps, torque inputs and friction, by name.
 
-        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
-        ones it writes are this object's own (not copies), so the state after a trial is the one
-        the Python loop leaves.
+        The arrays it writes are this object's own: see :mod:`ilckit.native`.
         """
         state: dict[str, object] = {
             "substeps": self.substeps,

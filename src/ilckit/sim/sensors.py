@@ -60,9 +60,7 @@ class SensorState:
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the sensors: their settings and the arrays it samples into.
 
-        The compiled loop (:mod:`ilckit.native`) runs this class's arithmetic on these arrays; the
-        ones it writes are this object's own (not copies), so the state after a trial is the one
-        the Python loop leaves.
+        The arrays it writes are this object's own: see :mod:`ilckit.native`.
         """
         return {
             "resolution": None if self.resolution is None else np.ascontiguousarray(self.resolution, dtype=float),
