@@ -324,7 +324,8 @@ def _desired(args: argparse.Namespace, cartesian: bool):  # type: ignore[no-unty
     """The --reference file (the task's desired reference and time base), or None."""
     if not args.reference:
         return None
-    from ilckit.io.csv_log import check_time, read_table, unit_quaternions
+    from ilckit.io.csv_log import read_table
+    from ilckit.io.trial_log import check_time, unit_quaternions
     from ilckit.references import CartesianReference, load_reference_csv
 
     reference = load_reference_csv(args.reference)

@@ -36,7 +36,7 @@ import numpy as np
 
 from ilckit.errors import TrajectoryError
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
-from ilckit.io.csv_log import Stream, TrialLog, cartesian_trial, unit_quaternions
+from ilckit.io.trial_log import Stream, TrialLog, cartesian_trial, unit_quaternions
 from ilckit.references import CartesianReference
 from ilckit.trial import Trial
 
