@@ -154,7 +154,8 @@ def test_a_bag_without_the_topic_is_refused(trial, config, tmp_path, capsys) -> 
 def test_a_bag_without_a_desired_topic_is_iteration_zero(trial, tmp_path) -> None:
     from rosbags.typesys import Stores, get_typestore
 
-    from ilckit.io.bag import POSE_STAMPED, _pose_messages
+    from ilckit.io.bag.schema import POSE_STAMPED
+    from ilckit.io.bag.writer import _pose_messages
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     t_ns = 5_000_000_000 + np.round(trial.t * 1e9).astype(np.int64)
@@ -171,7 +172,8 @@ def test_a_bag_without_a_desired_topic_is_iteration_zero(trial, tmp_path) -> Non
 def test_asynchronous_topics_need_resample(trial, tmp_path, config, capsys) -> None:
     from rosbags.typesys import Stores, get_typestore
 
-    from ilckit.io.bag import POSE_STAMPED, _pose_messages
+    from ilckit.io.bag.schema import POSE_STAMPED
+    from ilckit.io.bag.writer import _pose_messages
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     t_ns = np.round(trial.t * 1e9).astype(np.int64) + 10**9

@@ -1,0 +1,162 @@
+"""Reading a Cartesian trial from a ROS 2 bag (rosbag2 directory or MCAP file); see :mod:`ilckit.io.bag`."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import TrajectoryError
+from ilckit.io.bag.schema import (
+    POSE_STAMPED,
+    TWIST_STAMPED,
+    BagTopics,
+    extras_of,
+    new_typestore,
+    pose_of,
+    stamp_ns,
+    twist_of,
+)
+from ilckit.io.trial_log import Stream, TrialLog, cartesian_trial, unit_quaternions
+from ilckit.references import CartesianReference
+
+
+def is_bag(path: str | Path) -> bool:
+    """True for an ``.mcap`` file or a rosbag2 directory (one with ``metadata.yaml``)."""
+    path = Path(path)
+    return path.suffix == ".mcap" or (path.is_dir() and (path / "metadata.yaml").is_file())
+
+
+def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> dict[str, dict[str, np.ndarray]]:
+    """Per topic: ``t_ns`` stamps, ``pose`` (N, 7) and any Franka state extras, for the topics present.
+
+    Raises:
+        TrajectoryError: The bag cannot be read, or a ``required`` topic is missing or has no pose.
+    """
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    path = Path(path)
+    if not path.exists():
+        raise TrajectoryError(f"bag '{path}' does not exist; give a rosbag2 directory or an .mcap file")
+    try:
+        reader = AnyReader([path], default_typestore=new_typestore())
+        reader.open()
+    except (AnyReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
+        raise TrajectoryError(
+            f"bag '{path}' cannot be read ({exc}); give a rosbag2 directory or an .mcap file"
+        ) from None
+    try:
+        present = {c.topic: c for c in reader.connections}
+        for name in sorted(required):
+            if name not in present:
+                raise TrajectoryError(
+                    f"bag '{path}' has no topic '{name}'; its topics are {sorted(present)}: name the right one "
+                    "with --pose-topic / --cmd-topic / --desired-topic"
+                )
+        out: dict[str, dict[str, np.ndarray]] = {}
+        for name in topics:
+            if name not in present:
+                continue
+            stamps, values, extras, kind = [], [], {}, "pose"
+            for connection, timestamp, raw in reader.messages(connections=[present[name]]):
+                try:
+                    msg = reader.deserialize(raw, connection.msgtype)
+                except (AnyReaderError, KeyError, ValueError, TypeError, IndexError) as exc:
+                    raise TrajectoryError(
+                        f"bag '{path}' topic '{name}': cannot decode {connection.msgtype} ({exc!r}); the bag lacks its "
+                        "message definition: record with ROS 2 Iron or later (MCAP stores definitions), or convert it"
+                    ) from None
+                twist = twist_of(msg)
+                value = pose_of(msg) if twist is None else twist
+                if value is None:
+                    raise TrajectoryError(
+                        f"bag '{path}' topic '{name}' ({connection.msgtype}) carries no pose; give a "
+                        f"{POSE_STAMPED} topic, a Franka state topic with O_T_EE, or a {TWIST_STAMPED} topic"
+                    )
+                kind = "pose" if twist is None else "twist"
+                stamps.append(stamp_ns(msg, timestamp))
+                values.append(value)
+                for key, extra in extras_of(msg).items():
+                    extras.setdefault(key, []).append(extra)
+            if len(stamps) < 2:
+                raise TrajectoryError(
+                    f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
+                )
+            order = np.argsort(np.asarray(stamps), kind="stable")  # bags store in receive order
+            array = np.asarray(values)[order]
+            if kind == "pose" and not hasattr(getattr(msg, "pose", None), "position"):
+                # from rotation matrices: no quaternion sign to keep, so make it continuous
+                flips = np.sign(np.einsum("ij,ij->i", array[1:, 3:], array[:-1, 3:]) + 0.5)
+                array[1:, 3:] *= np.cumprod(flips)[:, None]
+            out[name] = {
+                "t_ns": np.asarray(stamps, dtype=np.int64)[order],
+                kind: array,
+                **{k: np.asarray(v)[order] for k, v in extras.items()},
+            }
+        return out
+    finally:
+        reader.close()
+
+
+def read_cartesian_bag(
+    path: str | Path,
+    topics: BagTopics = BagTopics(),  # noqa: B008 - a frozen dataclass
+    *,
+    desired: CartesianReference | None = None,
+    resample: bool = False,
+) -> TrialLog:
+    """Read a Cartesian trial from a rosbag2 directory or an MCAP file (see the module docstring).
+
+    Args:
+        path: The bag.
+        topics: Topic names of the measured, commanded and desired poses.
+        desired: The task's reference (time base and desired poses); overrides the desired topic.
+        resample: Resample topics that are not sampled at the reference's times (linear positions,
+            slerp orientations); otherwise they are refused with the numbers.
+
+    Raises:
+        TrajectoryError: One message naming the bag, the topic and the fix.
+    """
+    path = Path(path)
+    names = [topics.pose, topics.cmd, topics.desired, topics.twist]
+    data = read_topics(path, names, required={topics.pose, topics.cmd})
+    for topic in names[:3]:
+        if topic in data and "pose" not in data[topic]:
+            raise TrajectoryError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
+    warnings: list[str] = []
+    start = int(data[topics.cmd]["t_ns"][0])
+    source = f"bag '{path}'"
+    streams: dict[str, Stream] = {}
+    iteration_zero = False
+    for topic, name, label in (
+        (topics.pose, "pose", "measured"),
+        (topics.cmd, "cmd_pose", "commanded"),
+        (topics.desired, "ref_pose", "desired"),
+    ):
+        if topic not in data or (name == "ref_pose" and desired is not None):
+            continue
+        t = (data[topic]["t_ns"] - start) * 1e-9
+        where = f"{source} topic '{topic}'"
+        streams[name] = Stream(
+            t, unit_quaternions(where, data[topic]["pose"], label, warnings, "message {}", 1), "pose"
+        )
+        if name == "pose":
+            streams.update({k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose")})
+    if topics.twist in data:
+        if "twist" not in data[topics.twist]:
+            raise TrajectoryError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
+        streams["twist"] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist]["twist"])
+    if "ref_pose" not in streams and desired is None:
+        streams["ref_pose"] = streams["cmd_pose"]
+        iteration_zero = True
+        warnings.append(
+            f"no desired-pose topic '{topics.desired}': the commanded reference is taken as desired (iteration 0 only)"
+        )
+    metadata = {
+        "source": str(path),
+        "stamp0_ns": start,
+        "topics": dataclasses.asdict(topics),
+        "desired_is_commanded": iteration_zero,
+    }
+    return cartesian_trial(source, streams, warnings, desired=desired, resample=resample, metadata=metadata)

@@ -1,0 +1,160 @@
+"""Writing ROS 2 bags: the next reference as MCAP PoseStamped messages, a Cartesian trial as a bag."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.geometry import quat_to_matrix
+from ilckit.io.bag.schema import FRANKA_STATE, FRANKA_STATE_MSG, POSE_STAMPED, TWIST_STAMPED, BagTopics, new_typestore
+from ilckit.trial import Trial
+
+
+def _header(types, ns: int, frame_id: str):  # type: ignore[no-untyped-def]
+    """A std_msgs/Header stamped ``ns`` nanoseconds."""
+    stamp = types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
+def _pose_messages(typestore, t_ns: np.ndarray, poses: np.ndarray, frame_id: str) -> list[tuple[int, object]]:  # type: ignore[no-untyped-def]
+    types = typestore.types
+    point, quaternion = types["geometry_msgs/msg/Point"], types["geometry_msgs/msg/Quaternion"]
+    return [
+        (
+            int(ns),
+            types[POSE_STAMPED](
+                header=_header(types, ns, frame_id),
+                pose=types["geometry_msgs/msg/Pose"](
+                    position=point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                    orientation=quaternion(x=float(p[3]), y=float(p[4]), z=float(p[5]), w=float(p[6])),
+                ),
+            ),
+        )
+        for ns, p in zip(t_ns, poses, strict=True)
+    ]
+
+
+def _twist_messages(typestore, t_ns: np.ndarray, twists: np.ndarray, frame_id: str) -> list[tuple[int, object]]:  # type: ignore[no-untyped-def]
+    types = typestore.types
+    vector = types["geometry_msgs/msg/Vector3"]
+    return [
+        (
+            int(ns),
+            types[TWIST_STAMPED](
+                header=_header(types, ns, frame_id),
+                twist=types["geometry_msgs/msg/Twist"](
+                    linear=vector(x=float(v[0]), y=float(v[1]), z=float(v[2])),
+                    angular=vector(x=float(v[3]), y=float(v[4]), z=float(v[5])),
+                ),
+            ),
+        )
+        for ns, v in zip(t_ns, twists, strict=True)
+    ]
+
+
+def write_bag(out: str | Path, messages: dict[str, tuple[str, list[tuple[int, object]]]], typestore) -> Path:  # type: ignore[no-untyped-def]
+    """Write ``{topic: (msgtype, [(t_ns, msg), ...])}`` as one MCAP file (``out`` ends in .mcap) or a rosbag2 directory.
+
+    The bag is written in a temporary directory next to ``out`` and moved into place, so a
+    failure leaves nothing half-written.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=out.name, suffix=".tmp", dir=out.parent))
+    try:
+        bag = scratch / "bag"
+        with Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+            for topic, (msgtype, items) in messages.items():
+                connection = writer.add_connection(topic, msgtype, typestore=typestore)
+                for ns, msg in items:
+                    writer.write(connection, ns, typestore.serialize_cdr(msg, msgtype))
+        if out.suffix == ".mcap":
+            (mcap,) = bag.glob("*.mcap")
+            os.replace(mcap, out)
+        else:
+            if out.exists():
+                shutil.rmtree(out)
+            os.replace(bag, out)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return out
+
+
+def write_reference_mcap(
+    out: str | Path,
+    t: np.ndarray,
+    poses: np.ndarray,
+    *,
+    stamp0_ns: int = 0,
+    topic: str = BagTopics.cmd,
+    frame_id: str = "panda_link0",
+    desired: np.ndarray | None = None,
+    desired_topic: str = BagTopics.desired,
+) -> Path:
+    """The next reference as PoseStamped messages on ``topic``, stamped ``stamp0_ns + t``.
+
+    With ``desired`` (N, 7), the desired pose goes along on ``desired_topic``, so that a
+    recording of the played-back reference has everything the next update needs.
+    """
+    typestore = new_typestore()
+    t_ns = stamp0_ns + np.round(np.asarray(t) * 1e9).astype(np.int64)
+    messages = {topic: (POSE_STAMPED, _pose_messages(typestore, t_ns, poses, frame_id))}
+    if desired is not None:
+        messages[desired_topic] = (POSE_STAMPED, _pose_messages(typestore, t_ns, desired, frame_id))
+    return write_bag(out, messages, typestore)
+
+
+def write_cartesian_bag(
+    trial: Trial,
+    out: str | Path,
+    topics: BagTopics = BagTopics(),  # noqa: B008 - a frozen dataclass
+    *,
+    franka_state: bool = True,
+    twist: bool = True,
+    stamp0_ns: int = 1_700_000_000_000_000_000,
+    frame_id: str = "panda_link0",
+) -> Path:
+    """Export a Cartesian trial as a bag a real setup would record (for tests and examples).
+
+    The measured pose goes on ``topics.pose`` as a Franka state (O_T_EE column-major, with q,
+    dq, tau_J and the external wrench) or as PoseStamped; the commanded and the desired poses
+    as PoseStamped; with ``twist``, the measured twist as TwistStamped on ``topics.twist``.
+    """
+    from rosbags.typesys import get_types_from_msg
+
+    typestore = new_typestore()
+    t_ns = stamp0_ns + np.round(trial.t * 1e9).astype(np.int64)
+    messages = {
+        topics.cmd: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["cmd_pose"], frame_id)),
+        topics.desired: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["ref_pose"], frame_id)),
+    }
+    if twist and "twist" in trial:
+        messages[topics.twist] = (TWIST_STAMPED, _twist_messages(typestore, t_ns, trial["twist"], frame_id))
+    if not franka_state:
+        messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["pose"], frame_id))
+        return write_bag(out, messages, typestore)
+    typestore.register(get_types_from_msg(FRANKA_STATE_MSG, FRANKA_STATE))
+    state = typestore.types[FRANKA_STATE]
+    # a Franka state has 7 joints: a model with joint 7 locked is padded with zeros
+    q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
+    wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
+
+    items = []
+    for k, ns in enumerate(t_ns):
+        matrix = np.eye(4)
+        matrix[:3, :3] = quat_to_matrix(trial["pose"][k, 3:])
+        matrix[:3, 3] = trial["pose"][k, :3]
+        msg = state(
+            header=_header(typestore.types, ns, frame_id),
+            q=q[k].copy(), dq=qd[k].copy(), tau_J=tau[k].copy(), O_F_ext_hat_K=wrench[k].copy(),
+            O_T_EE=matrix.reshape(16, order="F").copy(),
+        )  # fmt: skip
+        items.append((int(ns), msg))
+    messages[topics.pose] = (FRANKA_STATE, items)
+    return write_bag(out, messages, typestore)
