@@ -206,7 +206,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", choices=("all", *TARGETS), default="all")
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--seconds", type=float, default=5.0, help="trial length of free and ra605 [s] (peg, snap: 6 s)")
+    parser.add_argument(
+        "--seconds", type=float, default=5.0, help="trial length of free and ra605 [s] (peg, snap: 6 s)"
+    )
     args = parser.parse_args()
     names = list(TARGETS) if args.scenario == "all" else [args.scenario]
     rows = [measure(build(name, args.seconds), args.repeats) for name in names]

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver
+from ilckit.io.bag import write_cartesian_bag
 from ilckit.io.csv_log import write_cartesian_log, write_joint_log
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point, sinusoid_mixture
@@ -21,7 +22,14 @@ from ilckit.robots import get_robot
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
 
-SIMULATORS = ("mujoco", "pinocchio")
+#: What learning from a log must never load: the simulator, the robot model, the compiled loop and what wraps them.
+FORBIDDEN = (
+    "mujoco", "pinocchio", "matplotlib", "ilckit._loop", "ilckit.native", "ilckit.runner", "ilckit.model",
+    "ilckit.control", "ilckit.sim.plant",
+)  # fmt: skip
+#: With --robot, the robot model may load (Pinocchio), the simulator and the compiled loop still not.
+FORBIDDEN_WITH_ROBOT = ("mujoco", "ilckit._loop", "ilckit.native", "ilckit.runner", "ilckit.sim.plant")
+LOADED = "sorted(m for m in {forbidden!r} if m in sys.modules)"
 
 
 def fresh(code: str, *args: str) -> dict[str, object]:
@@ -42,6 +50,12 @@ def recorded(tmp_path_factory) -> dict[str, str]:
     position, rotation = model.pose(panda.q_home)
     reference = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 2.0, 1e-3)
     cartesian = run_trial(Plant(panda), CartesianImpedance(model), reference, progress=False)
+    no_twist = write_cartesian_log(cartesian, folder / "cartesian_no_twist.csv").read_text().splitlines()
+    header = no_twist[0].split(",")
+    keep = [i for i, name in enumerate(header) if name not in ("vx", "vy", "vz", "wx", "wy", "wz")]
+    (folder / "cartesian_no_twist.csv").write_text(
+        "\n".join(",".join(row.split(",")[i] for i in keep) for row in no_twist) + "\n"
+    )
     ra605 = get_robot("ra605")
     controller = ComputedTorque(NominalModel(ra605), dob=DisturbanceObserver())
     joint = run_trial(Plant(ra605), controller, sinusoid_mixture(ra605.q_home, 2.0, 1e-3), progress=False)
@@ -51,6 +65,8 @@ def recorded(tmp_path_factory) -> dict[str, str]:
         "cartesian": str(cartesian.save(folder / "cartesian.npz")),
         "joint": str(joint.save(folder / "joint.npz")),
         "cartesian_csv": str(write_cartesian_log(cartesian, folder / "cartesian.csv")),
+        "cartesian_no_twist": str(folder / "cartesian_no_twist.csv"),
+        "cartesian_mcap": str(write_cartesian_bag(cartesian, folder / "cartesian_bag")),
         "joint_csv": str(write_joint_log(joint, folder / "joint.csv")),
         "gains": str(folder / "gains.json"),
         "folder": str(folder),
@@ -58,14 +74,20 @@ def recorded(tmp_path_factory) -> dict[str, str]:
 
 
 def test_learning_io_and_analysis_import_no_simulator() -> None:
+    """Every module of ilckit.learning, ilckit.io and ilckit.analysis, and the kernels, trial, validate, geometry."""
     loaded = fresh(
-        """
-        import json, sys
-        import ilckit.learning, ilckit.io, ilckit.analysis, ilckit.kernels
-        print(json.dumps(sorted(m for m in ("mujoco", "pinocchio", "matplotlib") if m in sys.modules)))
+        f"""
+        import importlib, json, pkgutil, sys
+        import ilckit.learning, ilckit.io, ilckit.analysis
+        names = ["ilckit.kernels", "ilckit.trial", "ilckit.validate", "ilckit.geometry"]
+        for package in (ilckit.learning, ilckit.io, ilckit.analysis):
+            names += [m.name for m in pkgutil.walk_packages(package.__path__, package.__name__ + ".")]
+        for name in names:
+            importlib.import_module(name)
+        print(json.dumps({{"modules": len(names), "loaded": {LOADED.format(forbidden=FORBIDDEN)}}}))
         """
     )
-    assert loaded == []
+    assert loaded["loaded"] == [] and loaded["modules"] >= 20  # every submodule, io.bag's included
 
 
 def test_every_law_updates_a_trial_from_a_file_without_a_simulator(recorded) -> None:
@@ -91,9 +113,8 @@ def test_every_law_updates_a_trial_from_a_file_without_a_simulator(recorded) -> 
             ("norm-optimal", joint, {"joint_gains": (gains["kp"], gains["kd"], gains["dt"]), "target": "feedforward"}),
         ]
         steps = [float(abs(make_law(m, **o).update(t).step).max()) for m, t, o in laws]
-        print(json.dumps({"compiled": kernels.compiled(), "steps": steps,
-                          "loaded": sorted(m for m in ("mujoco", "pinocchio") if m in sys.modules)}))
-        """,
+        print(json.dumps({"compiled": kernels.compiled(), "steps": steps, "loaded": LOADED}))
+        """.replace("LOADED", LOADED.format(forbidden=FORBIDDEN)),
         recorded["cartesian"],
         recorded["joint"],
         recorded["gains"],
@@ -103,25 +124,34 @@ def test_every_law_updates_a_trial_from_a_file_without_a_simulator(recorded) -> 
 
 
 def test_update_loads_no_simulator_and_only_pinocchio_with_a_robot(recorded) -> None:
-    """``ilckit update`` on CSV logs: no simulator without --robot; with --robot pinocchio may load, never mujoco."""
+    """``ilckit update`` on CSV and MCAP logs, every method: nothing forbidden without --robot; with --robot (and
+    --twist-from-joints) the robot model may load, never the simulator or the compiled loop."""
     code = """
         import contextlib, io, json, sys
         from ilckit import cli
 
-        method, log, config, out, *extra = sys.argv[1:]
+        forbidden, method, log, config, out, *extra = sys.argv[1:]
         text = io.StringIO()
         with contextlib.redirect_stdout(text):
             assert cli.main(["init-config", "--method", method]) == 0
-        open(config, "w").write(text.getvalue())
+        # a free-space trial leaves the rotations unexcited: Q/L takes the paper's G_c for them
+        open(config, "w").write(text.getvalue().replace('model = "identified"', 'model = "identified+paper"'))
         with contextlib.redirect_stdout(io.StringIO()):
             status = cli.main(["update", "--method", method, "--log", log, "--config", config, "--out", out, *extra])
-        print(json.dumps({"status": status, "loaded": sorted(m for m in ("mujoco", "pinocchio") if m in sys.modules)}))
+        print(json.dumps({"status": status, "loaded": sorted(m for m in json.loads(forbidden) if m in sys.modules)}))
         """
     folder = recorded["folder"]
-    for method, log in (("irlc", recorded["cartesian_csv"]), ("cmd-ilc", recorded["joint_csv"])):
-        result = fresh(code, method, log, f"{folder}/{method}.toml", f"{folder}/{method}_next.csv")
-        assert result == {"status": 0, "loaded": []}, method
-    with_robot = fresh(
-        code, "irlc", recorded["cartesian_csv"], f"{folder}/robot.toml", f"{folder}/robot_next.csv", "--robot", "panda"
-    )
-    assert with_robot["status"] == 0 and "mujoco" not in with_robot["loaded"]
+    cases = [
+        ("irlc", recorded["cartesian_csv"], "csv", []),
+        ("ilc", recorded["cartesian_csv"], "csv", ["--clip"]),  # its first step on free space exceeds 3 cm
+        ("irlc", recorded["cartesian_mcap"], "mcap", []),
+        ("ctrl-ilc", recorded["joint_csv"], "csv", []),
+        ("cmd-ilc", recorded["joint_csv"], "csv", []),
+        ("irlc", recorded["cartesian_csv"], "csv", ["--robot", "panda"]),
+        ("irlc", recorded["cartesian_no_twist"], "csv", ["--robot", "panda", "--twist-from-joints"]),
+    ]
+    for k, (method, log, suffix, extra) in enumerate(cases):
+        forbidden = FORBIDDEN_WITH_ROBOT if "--robot" in extra else FORBIDDEN
+        out = f"{folder}/next_{k}.{suffix}"
+        result = fresh(code, json.dumps(forbidden), method, log, f"{folder}/{k}.toml", out, *extra)
+        assert result == {"status": 0, "loaded": []}, (method, log, extra, result)

@@ -427,8 +427,8 @@ def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
 
 
 def test_the_switch_runs_the_reference_code() -> None:
-    assert kernels.compiled()  # the package's build always compiles the extension
+    assert kernels.compiled() and kernels.why_not() == ""  # the package's build always compiles the extension
     with kernels.reference():
-        assert not kernels.compiled()
+        assert not kernels.compiled() and "reference" in kernels.why_not()
         assert kernels.pose_error(np.zeros((3, 7)), np.zeros((3, 7))) is None
     assert kernels.compiled()

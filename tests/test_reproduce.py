@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ilckit import cli
-from ilckit.reproduce import reproduce_dob_table1
+from ilckit.papers.dob import reproduce_dob_table1
 
 ROWS = ("CT", "CT+DOB", "CT+DOB+Ctrl-ILC", "CT+DOB+Cmd-ILC")
 
@@ -110,7 +110,7 @@ def test_irlc_experiments_json_contract(capsys, tmp_path) -> None:
 @pytest.mark.slow
 def test_irlc_reproduction_full(tmp_path) -> None:
     """The estimate plant's figures the README's legacy results rows quote (full runs, about 90 s)."""
-    from ilckit.reproduce_irlc import reproduce_peg_in_hole, reproduce_snap_fit
+    from ilckit.papers.irlc import reproduce_peg_in_hole, reproduce_snap_fit
 
     peg = reproduce_peg_in_hole(tmp_path / "peg", progress=False, plant="estimate")
     recommended = peg["recommended"]
@@ -126,7 +126,7 @@ def test_irlc_reproduction_full(tmp_path) -> None:
 
 
 def test_seeds_aggregate_the_first_success_and_what_is_kept() -> None:
-    from ilckit.reproduce_seeds import aggregate, kept_fraction
+    from ilckit.papers.seeds import aggregate, kept_fraction
 
     assert kept_fraction([False, True, True, False, True]) == pytest.approx(2 / 3)
     assert kept_fraction([False, False]) is None and kept_fraction([False, True]) is None
@@ -148,7 +148,7 @@ def test_seeds_aggregate_the_first_success_and_what_is_kept() -> None:
 
 def test_isolation_json_contract_and_report(capsys, tmp_path) -> None:
     """One iteration of every isolating variant: named, with what it explains; the report quotes it."""
-    from ilckit.reproduce_isolation import VARIANTS
+    from ilckit.papers.isolation import VARIANTS
 
     code = cli.main(["reproduce", "isolation", "--out", str(tmp_path), "--json", "--iterations", "1", "--seeds", "1"])
     summary = json.loads(capsys.readouterr()[0])
@@ -175,7 +175,7 @@ def test_isolation_json_contract_and_report(capsys, tmp_path) -> None:
 
 
 def test_isolation_text_quotes_the_variants_numbers() -> None:
-    from ilckit.reproduce_isolation import isolation_text
+    from ilckit.papers.isolation import isolation_text
 
     def law(first: int | None, n: int = 6) -> dict:
         success = [first is not None and i >= first for i in range(n)]
@@ -226,7 +226,7 @@ def test_the_recommended_settings_are_what_the_documented_rule_picks_from_the_co
     from collections import defaultdict
     from pathlib import Path
 
-    from ilckit.reproduce_irlc import RECOMMENDED
+    from ilckit.learning.irlc import RECOMMENDED_SETTINGS as RECOMMENDED
 
     folder = Path(__file__).resolve().parent.parent / "docs" / "recommended"
     by_seed: dict[tuple[float, float, float], dict[str, dict[str, str]]] = defaultdict(dict)

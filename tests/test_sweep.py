@@ -168,7 +168,7 @@ def test_peg_sweep_rows_equal_sessions_run_directly(capsys, tmp_path) -> None:
     """2 x 2 grid (beta x R) on the peg-in-hole, 2 iterations, 2 worker processes: each row equals the same
     setting run in this process through run_learning, exactly (same code, same seeds; tolerance 0)."""
     from ilckit.learning import IRLC
-    from ilckit.reproduce_irlc import run_learning
+    from ilckit.papers.runs import run_learning
     from ilckit.scenarios import peg_in_hole
 
     out = tmp_path / "sweep"
@@ -371,7 +371,8 @@ def test_a_write_failure_is_one_line(capsys, joint_sweep, tmp_path, monkeypatch)
 def test_sweep_help_states_the_base_laws_values(capsys) -> None:
     """The epilog restates RECOMMENDED and PAPER_LAW (kept out of the CLI's import path): they must agree."""
     from ilckit.learning import IRLC
-    from ilckit.reproduce_irlc import PAPER_LAW, RECOMMENDED
+    from ilckit.learning.irlc import PAPER_SETTINGS as PAPER_LAW
+    from ilckit.learning.irlc import RECOMMENDED_SETTINGS as RECOMMENDED
 
     with pytest.raises(SystemExit):
         cli.main(["sweep", "--help"])

@@ -43,6 +43,19 @@ def compiled() -> bool:
     return _module() is not None
 
 
+def why_not() -> str:
+    """Why the kernels run the numpy reference ('' if they run compiled).
+
+    A build without ``ilckit._kernels`` (reinstall: ``pip install -e .``) makes every update 3-19
+    times slower, with the same results.
+    """
+    if not _state["enabled"]:
+        return "inside kernels.reference(): the numpy and scipy reference code runs"
+    if _module() is not None:
+        return ""
+    return f"the compiled kernels ilckit._kernels are not available ({_state['error']})"
+
+
 @contextlib.contextmanager
 def reference() -> Iterator[None]:
     """Run the numpy and scipy reference code instead of the compiled kernels inside the block."""

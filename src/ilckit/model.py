@@ -135,3 +135,31 @@ class NominalModel:
             f"inverse kinematics: pose p = {np.round(position, 4).tolist()} is not reachable from "
             f"q = {np.round(q_init, 3).tolist()} (residual {np.linalg.norm(err):.2e}); move the target"
         )
+
+
+def cartesian_signals(model: NominalModel, q: np.ndarray, qd: np.ndarray, tau_ext: np.ndarray) -> dict[str, np.ndarray]:
+    """TCP pose, twist and external wrench per sample from joint data (nominal kinematics).
+
+    Pinocchio alone (the compiled loop's :func:`ilckit.native.cartesian_signals` is its fast twin):
+    ``ilckit update --robot ... --twist-from-joints`` uses it on a log without loading the simulator.
+    """
+    samples = len(q)
+    pose = np.empty((samples, 7))
+    rotation = np.empty((samples, 3, 3))
+    jac = np.empty((samples, 6, q.shape[1]))
+    m, d, fid = model.model, model.data, model.ee_id
+    for k in range(samples):
+        pin.computeJointJacobians(m, d, q[k])
+        placement = pin.updateFramePlacement(m, d, fid)
+        jac[k] = pin.getFrameJacobian(m, d, fid, LWA)
+        pose[k, :3] = placement.translation
+        rotation[k] = placement.rotation
+    pose[:, 3:] = matrix_to_quat(rotation)
+    twist = np.einsum("kij,kj->ki", jac, qd)
+    # tau_ext = J^T F_ext  ->  F_ext = (J^T)^+ tau_ext (exact for a square, full-rank J)
+    jac_t = np.swapaxes(jac, 1, 2)
+    if jac.shape[1] == jac.shape[2] and np.all(np.abs(np.linalg.det(jac)) > 1e-9):
+        wrench = np.linalg.solve(jac_t, tau_ext[:, :, None])[:, :, 0]
+    else:  # redundant arm or a singular sample: least squares
+        wrench = np.einsum("kij,kj->ki", np.linalg.pinv(jac_t, rcond=1e-10), tau_ext)
+    return {"pose": pose, "twist": twist, "wrench_ext": wrench}

@@ -205,15 +205,15 @@ def _run(function: Callable[..., None], *args: object) -> None:
 
 
 def cartesian_signals(model: object, q: np.ndarray, qd: np.ndarray, tau_ext: np.ndarray) -> dict[str, np.ndarray]:
-    """:func:`ilckit.runner.cartesian_signals` (pose, twist, wrench_ext) in compiled code.
+    """:func:`ilckit.model.cartesian_signals` (pose, twist, wrench_ext) in compiled code.
 
     Falls back to the Python function where the compiled loop is not available for ``model``.
     """
-    from ilckit import runner
+    from ilckit.model import cartesian_signals as reference
 
     native, problem = (None, _library_problem()) if _library_problem() else _native_model(model)
     if native is None:
-        return runner.cartesian_signals(model, q, qd, tau_ext)  # type: ignore[arg-type]
+        return reference(model, q, qd, tau_ext)  # type: ignore[arg-type]
     q, qd, tau_ext = _f64(q), _f64(qd), _f64(tau_ext)
     samples = len(q)
     pose, twist, wrench = np.empty((samples, 7)), np.empty((samples, 6)), np.empty((samples, 6))

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure  # the object-oriented API: no pyplot state, no backend switch
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ilckit.trial import Trial  # noqa: E402
+from ilckit.trial import Trial
 
 
 def plot_trial(trial: Trial, path: str | Path) -> Path:
@@ -22,7 +19,8 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
     path = Path(path)
     t = trial.t
     if "cmd_pose" in trial:
-        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        fig = Figure(figsize=(9, 8))
+        axes = fig.subplots(3, 1, sharex=True)
         for i, (axis, color) in enumerate(zip("xyz", ("C0", "C1", "C2"), strict=True)):
             axes[0].plot(t, trial["ref_pose"][:, i], "--", color=color, lw=1, label=f"{axis} desired")
             axes[0].plot(t, trial["pose"][:, i], color=color, lw=1.5, label=f"{axis} measured")
@@ -35,7 +33,8 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
         axes[1].set_ylabel("position error [mm]")
         axes[1].legend(ncol=4, fontsize=8)
     else:
-        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        fig = Figure(figsize=(9, 8))
+        axes = fig.subplots(3, 1, sharex=True)
         for j in range(trial["q"].shape[1]):
             axes[0].plot(t, trial["q_des"][:, j], "--", lw=1, color=f"C{j}")
             axes[0].plot(t, trial["q"][:, j], lw=1.2, color=f"C{j}", label=f"joint {j + 1}")
@@ -60,7 +59,6 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -73,7 +71,8 @@ def plot_learning(run_dir: str | Path) -> Path:
     iterations = [r["iteration"] for r in rows]
     first = Trial.load(run_dir / f"trial_{iterations[0]:03d}.npz")
     last = Trial.load(run_dir / f"trial_{iterations[-1]:03d}.npz")
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    fig = Figure(figsize=(11, 7.5))
+    axes = fig.subplots(2, 2)
     ax = axes[0, 0]
     scale, unit = (1000.0, "mm") if "cmd_pose" in first else (np.degrees(1.0), "deg")
     ax.semilogy(iterations, [scale * r["error_norm"] for r in rows], "o-")
@@ -122,5 +121,4 @@ def plot_learning(run_dir: str | Path) -> Path:
     fig.tight_layout()
     path = run_dir / "learning.png"
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

@@ -6,14 +6,12 @@ import dataclasses
 from collections.abc import Callable
 
 import numpy as np
-import pinocchio as pin
 
 import ilckit
 from ilckit import native
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
-from ilckit.geometry import matrix_to_quat
-from ilckit.model import LWA, NominalModel
+from ilckit.model import NominalModel, cartesian_signals
 from ilckit.progress import Progress
 from ilckit.references import CartesianReference, JointReference
 from ilckit.sim.plant import Plant
@@ -137,30 +135,6 @@ def run_trial(
         **(extra_metadata or {}),
     }
     return Trial(arrays=arrays, metadata=metadata)
-
-
-def cartesian_signals(model: NominalModel, q: np.ndarray, qd: np.ndarray, tau_ext: np.ndarray) -> dict[str, np.ndarray]:
-    """TCP pose, twist and external wrench per sample from joint data (nominal kinematics)."""
-    samples = len(q)
-    pose = np.empty((samples, 7))
-    rotation = np.empty((samples, 3, 3))
-    jac = np.empty((samples, 6, q.shape[1]))
-    m, d, fid = model.model, model.data, model.ee_id
-    for k in range(samples):
-        pin.computeJointJacobians(m, d, q[k])
-        placement = pin.updateFramePlacement(m, d, fid)
-        jac[k] = pin.getFrameJacobian(m, d, fid, LWA)
-        pose[k, :3] = placement.translation
-        rotation[k] = placement.rotation
-    pose[:, 3:] = matrix_to_quat(rotation)
-    twist = np.einsum("kij,kj->ki", jac, qd)
-    # tau_ext = J^T F_ext  ->  F_ext = (J^T)^+ tau_ext (exact for a square, full-rank J)
-    jac_t = np.swapaxes(jac, 1, 2)
-    if jac.shape[1] == jac.shape[2] and np.all(np.abs(np.linalg.det(jac)) > 1e-9):
-        wrench = np.linalg.solve(jac_t, tau_ext[:, :, None])[:, :, 0]
-    else:  # redundant arm or a singular sample: least squares
-        wrench = np.einsum("kij,kj->ki", np.linalg.pinv(jac_t, rcond=1e-10), tau_ext)
-    return {"pose": pose, "twist": twist, "wrench_ext": wrench}
 
 
 def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:

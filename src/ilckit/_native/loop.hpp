@@ -129,7 +129,7 @@ void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sen
 void run_computed_torque(NativeModel& model, const PlantIO& plant, const SensorIO& sensors,
                          const ComputedTorqueIO& ctrl, const RecordIO& rec, long samples, const ProgressIO& progress);
 
-// runner.cartesian_signals: TCP pose (N, 7: x y z qx qy qz qw), twist (N, 6) and
+// model.cartesian_signals: TCP pose (N, 7: x y z qx qy qz qw), twist (N, 6) and
 // external wrench (N, 6) from joint samples q, qd (N, n) and tau_ext (N, n).
 void cartesian_signals(NativeModel& model, const double* q, const double* qd, const double* tau_ext, long samples,
                        double* pose, double* twist, double* wrench);

@@ -258,7 +258,7 @@ NB_MODULE(_loop, m) {
           },
           nb::arg("q"), nb::arg("qd"), nb::arg("tau_ext"), nb::arg("pose").noconvert(), nb::arg("twist").noconvert(),
           nb::arg("wrench").noconvert(),
-          "cartesian_signals(q, qd, tau_ext, pose, twist, wrench): runner.cartesian_signals into the outputs.");
+          "cartesian_signals(q, qd, tau_ext, pose, twist, wrench): model.cartesian_signals into the outputs.");
 
   m.def(
       "log3",

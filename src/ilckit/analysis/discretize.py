@@ -68,3 +68,9 @@ def frequency_response(num: np.ndarray, den: np.ndarray, dt: float, freqs_hz: np
     """G(e^{j w T}) at the given frequencies [Hz] of a (num, den) in descending powers of z."""
     z = np.exp(2j * np.pi * np.asarray(freqs_hz) * dt)
     return np.polyval(num, z) / np.polyval(den, z)
+
+
+def zoh_model(transfer: tuple[np.ndarray, np.ndarray], dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH discretization of a continuous (num, den) as (b, a) in powers of z^-1."""
+    b, a, _ = signal.cont2discrete(transfer, dt, method="zoh")
+    return np.ravel(b), np.ravel(a)

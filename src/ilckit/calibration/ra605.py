@@ -22,7 +22,7 @@ FACTOR = 1.5
 
 def paper_rows() -> dict[str, dict[str, list[float]]]:
     """The CT and CT+DOB rows of the DOB paper's Table 1 [deg]."""
-    from ilckit.reproduce import PAPER_TABLE1
+    from ilckit.papers.dob import PAPER_TABLE1
 
     return {row: {"rms_deg": PAPER_TABLE1[row]["rms_deg"], "max_deg": PAPER_TABLE1[row]["max_deg"]} for row in ROWS}
 
@@ -31,7 +31,7 @@ def table_rows(
     spec: PlantSpec | str = "calibrated", *, seed: int = 0, duration: float | None = None
 ) -> dict[str, dict[str, list[float]]]:
     """RMS and maximum joint error [deg] of CT and CT+DOB on a plant: ``{"CT": {"rms_deg", "max_deg"}, ...}``."""
-    from ilckit.reproduce import table_row
+    from ilckit.papers.dob import table_row
     from ilckit.runner import run_trial
     from ilckit.scenarios.joint_tracking import JointTracking
 

@@ -53,7 +53,8 @@ def plant_kwargs(name: str, plants: dict[str, str]) -> dict[str, object]:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run one experiment (or all available) and write its numbers, plots and REPORT.md."""
-    from ilckit.reproduce import EXPERIMENTS, write_report
+    from ilckit.papers import EXPERIMENTS
+    from ilckit.papers.report import write_report
 
     check_output_dir(args.out, "out")
     names = [n for n in NAMES if n in EXPERIMENTS] if args.name == "all" else [args.name]
@@ -75,8 +76,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.seeds == 1:
         results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
     else:
+        from ilckit.papers.seeds import run_over_seeds
         from ilckit.progress import Progress
-        from ilckit.reproduce_seeds import run_over_seeds
 
         bar = Progress(len(names) * args.seeds, f"reproduce over {args.seeds} seeds", enabled=show)
         results = run_over_seeds(

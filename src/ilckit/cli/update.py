@@ -78,7 +78,8 @@ lead = 1                                     # samples of lead on the error
 max_step = {max_step}                        # per iteration, per joint [{unit}]
 """
 
-TEMPLATES = {
+#: The templates with ``{beta}`` and ``{R}`` placeholders; :func:`template` fills them from the presets.
+_TEMPLATES = {
     "irlc": IRLC_TEMPLATE,
     "ilc": ILC_TEMPLATE,
     "ctrl-ilc": JOINT_TEMPLATE.format(method="ctrl-ilc", max_step=50.0, unit="rad/s^2"),
@@ -109,7 +110,7 @@ def cmd_init_config(args: argparse.Namespace) -> int:
 
 def template(method: str) -> str:
     """The commented gains template of ``method``, the IRLC law's beta and R from its preset (``PAPER_SETTINGS``)."""
-    text = TEMPLATES[method]
+    text = _TEMPLATES[method]
     if method in ("irlc", "ilc"):
         from ilckit.learning.irlc import PAPER_SETTINGS
 
@@ -464,7 +465,7 @@ def _logged_joints(args: argparse.Namespace, model, trial, warnings: list[str]):
 
 def _twist_from_joints(args: argparse.Namespace, model, trial, warnings: list[str]) -> None:  # type: ignore[no-untyped-def]
     """Without logged twist: J(q) dq of the logged joints (as the robot's controller computes it)."""
-    from ilckit.runner import cartesian_signals
+    from ilckit.model import cartesian_signals  # Pinocchio only: no simulator on a log
 
     joints = _logged_joints(args, model, trial, warnings)
     if trial.metadata.get("has_twist"):
@@ -796,5 +797,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frame-id", default="panda_link0", help="frame_id of a .mcap output's poses (default panda_link0)")
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")
-    c.add_argument("--method", required=True, choices=tuple(TEMPLATES))
+    c.add_argument("--method", required=True, choices=tuple(_TEMPLATES))
     c.set_defaults(func=cmd_init_config)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ilckit.analysis.discretize import zoh_model
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.learning.irlc import IRLC
 from ilckit.learning.joint_ilc import JointILC
-from ilckit.learning.norm_optimal import NormOptimalILC, zoh_model
+from ilckit.learning.norm_optimal import NormOptimalILC
 from ilckit.learning.p_ilc import PTypeILC
 from ilckit.learning.pd_ilc import PDTypeILC
 from ilckit.learning.ql_ilc import QLILC

@@ -22,6 +22,7 @@ from scipy import fft, signal
 from scipy.sparse.linalg import LinearOperator, cg
 
 from ilckit import kernels
+from ilckit.analysis.discretize import zoh_model
 from ilckit.analysis.identify import identify_cartesian
 from ilckit.errors import ConfigError
 from ilckit.learning.base import POSE_ARRAYS, Correction, LearningLaw, require_arrays
@@ -47,12 +48,6 @@ def state_space(model: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.nd
     matrix[0] = -a[1:]
     matrix[1:, :-1] = np.eye(n - 1)
     return matrix, np.eye(n)[0], b[1:] - d * a[1:], d
-
-
-def zoh_model(transfer: tuple[np.ndarray, np.ndarray], dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH discretization of a continuous (num, den) as (b, a) in powers of z^-1."""
-    b, a, _ = signal.cont2discrete(transfer, dt, method="zoh")
-    return np.ravel(b), np.ravel(a)
 
 
 class NormOptimalILC(LearningLaw):

@@ -1,188 +1,21 @@
-"""The IRLC paper's experiments in simulation: learning runs, their numbers and their plots."""
+"""The IRLC paper's experiments (peg-in-hole, changed impedance, snap-fit, IRLC vs Q/L ILC) and their reports."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ilckit.learning.base import LearningLaw  # noqa: E402
-from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS  # noqa: E402
-from ilckit.progress import Progress  # noqa: E402
-from ilckit.scenarios.base import Scenario  # noqa: E402
-from ilckit.session import Session, StopRules  # noqa: E402
-from ilckit.trial import Trial  # noqa: E402
-
-#: The divergence guard of every reproduction run: it stops when the RMS position error grows this
-#: factor over its best iteration, or when a trial's peak contact force exceeds DIVERGENCE_FORCE [N]
-#: (ten times the 50 N a careful insertion stays under).
-DIVERGENCE_FACTOR = 5.0
-DIVERGENCE_FORCE = 500.0
-
-
-@dataclasses.dataclass
-class LearningRun:
-    """One law's run on one scenario: the summary rows and where its trials are."""
-
-    name: str
-    rows: list[dict[str, object]]
-    run_dir: Path
-    settings: dict[str, object]
-    stop_reason: str = ""
-
-    def trial(self, i: int) -> Trial:
-        """The recorded trial of iteration ``i``."""
-        return Trial.load(self.run_dir / f"trial_{i:03d}.npz")
-
-    @property
-    def success(self) -> list[bool]:
-        """Success of each iteration, iteration 0 first."""
-        return [bool(r["success"]) for r in self.rows]
-
-    @property
-    def iterations_to_success(self) -> int | None:
-        """The first successful iteration, or None."""
-        return next((i for i, s in enumerate(self.success) if s), None)
-
-    def summary(self) -> dict[str, object]:
-        """The JSON contract of one law in ``ilckit reproduce ... --json``."""
-        return {
-            "iterations_to_success": self.iterations_to_success,
-            "success": self.success,
-            "V": [r.get("V") for r in self.rows],
-            "dV": [r.get("dV") for r in self.rows],
-            "final_position_error_mm": [r["final_position_error_mm"] for r in self.rows],
-            "peak_contact_force_N": [r["peak_contact_force_N"] for r in self.rows],
-            "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in self.rows],
-            "max_step": [r["max_step"] for r in self.rows],
-            "stop_reason": self.stop_reason,
-            "settings": self.settings,
-        }
-
-
-def run_learning(
-    scenario: Scenario, law: LearningLaw, iterations: int, run_dir: Path, *, label: str, progress: bool = True,
-    start: object = None,
-) -> LearningRun:  # fmt: skip
-    """Run ``law`` on ``scenario`` for ``iterations`` trials into ``run_dir`` (fresh), all iterations kept."""
-    import shutil
-
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    bar = Progress(iterations, label, enabled=progress)
-    rules = StopRules(
-        max_iterations=iterations, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR,
-        max_contact_force=DIVERGENCE_FORCE,
-    )  # fmt: skip
-    session = Session(
-        scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
-        on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
-    )  # fmt: skip
-    result = session.run()
-    bar.close()
-    return LearningRun(label, result.rows, run_dir, law.settings(), result.stop_reason)
-
-
-def plot_insertion(runs: list[LearningRun], path: Path, *, zoom: tuple[float, float] | None = None) -> Path:
-    """TCP position per axis against the demonstration for each iteration (cf. IRLC Figs. 3, 8, 10)."""
-    fig, axes = plt.subplots(3, len(runs), figsize=(6 * len(runs), 8), sharex=True, squeeze=False)
-    for col, run in enumerate(runs):
-        count = len(run.rows)
-        for i in range(count):
-            trial = run.trial(i)
-            color = plt.cm.viridis(i / max(count - 1, 1))
-            for row, axis in enumerate("xyz"):
-                ax = axes[row, col]
-                if i == 0:
-                    ax.plot(trial.t, 1000 * trial["ref_pose"][:, row], "k--", lw=1.2, label="desired xi_R")
-                ax.plot(
-                    trial.t,
-                    1000 * trial["pose"][:, row],
-                    color=color,
-                    lw=1,
-                    label=f"iter {i}" + (" ok" if run.success[i] else ""),
-                )
-                ax.set_ylabel(f"{axis} [mm]")
-        axes[0, col].set_title(run.name)
-        axes[0, col].legend(fontsize=7, ncol=2)
-        if zoom is not None:
-            axes[0, col].set_xlim(*zoom)
-            for row in range(3):  # fit the y range to the zoomed window
-                lines = axes[row, col].get_lines()
-                inside = [ln.get_ydata()[(ln.get_xdata() >= zoom[0]) & (ln.get_xdata() <= zoom[1])] for ln in lines]
-                lo, hi = min(v.min() for v in inside), max(v.max() for v in inside)
-                pad = 0.08 * max(hi - lo, 1.0)
-                axes[row, col].set_ylim(lo - pad, hi + pad)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    for ax in axes.ravel():
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def plot_indices(runs: list[LearningRun], path: Path) -> Path:
-    """V, Delta V and the peak contact force per iteration (cf. IRLC Figs. 5, 11)."""
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    for run in runs:
-        it = range(len(run.rows))
-        if run.rows[0].get("V") is not None:
-            axes[0].plot(it, [r["V"] for r in run.rows], "o-", label=run.name)
-            axes[1].plot(list(it)[1:], [r["dV"] for r in run.rows[1:]], "s-", label=run.name)
-        axes[2].semilogy(it, [max(float(r["peak_contact_force_N"]), 1e-3) for r in run.rows], "o-", label=run.name)  # type: ignore[arg-type]
-        for i, ok in enumerate(run.success):
-            if ok:
-                axes[2].plot(i, max(float(run.rows[i]["peak_contact_force_N"]), 1e-3), "g*", ms=12)  # type: ignore[arg-type]
-    axes[0].set(title="performance index V (eq. 21)", xlabel="iteration")
-    axes[1].set(title="Delta V (eq. 26)", xlabel="iteration")
-    axes[1].axhline(0, color="k", lw=0.8)
-    axes[2].set(title="peak contact force (stars: success)", xlabel="iteration", ylabel="[N]")
-    axes[2].axhline(50, color="r", lw=0.8, ls="--")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
-    """Position error norm over time per iteration (cf. Fig. 6) and ||Delta F|| at the final iteration (cf. Fig. 7)."""
-    fig, axes = plt.subplots(1, len(runs) + 1, figsize=(6 * (len(runs) + 1), 4))
-    for col, run in enumerate(runs):
-        count = len(run.rows)
-        for i in range(count):
-            trial = run.trial(i)
-            error = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
-            axes[col].plot(trial.t, error, color=plt.cm.viridis(i / max(count - 1, 1)), lw=1, label=f"iter {i}")
-        axes[col].set(title=f"{run.name}: position error norm", xlabel="time [s]", ylabel="[mm]")
-        axes[col].legend(fontsize=7, ncol=2)
-        final = run.iterations_to_success if run.iterations_to_success is not None else count - 1
-        first, last = run.trial(0), run.trial(final)
-        delta = np.linalg.norm(last["term_force"] - first["term_force"], axis=1)
-        axes[-1].plot(last.t, delta, lw=1, label=f"{run.name}, iteration {final}: mean {delta.mean():.1f} N")
-    axes[-1].set(title="||Delta F|| at the final iteration (vs iteration 0)", xlabel="time [s]", ylabel="[N]")
-    axes[-1].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
+from ilckit.learning.base import LearningLaw
+from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
+from ilckit.papers import plots, render
+from ilckit.papers.runs import run_learning
+from ilckit.scenarios.base import Scenario
 
 #: The law presets, defined beside the law (:mod:`ilckit.learning.irlc`), under their reproduction names.
 PAPER_LAW = PAPER_SETTINGS
 RECOMMENDED = RECOMMENDED_SETTINGS
+
+
 #: The paper's figures for the report.
 PAPER_FIGURES = {
     "irlc-peg-in-hole": {"iterations_to_success": 2},
@@ -237,10 +70,10 @@ def _two_laws(  # type: ignore[no-untyped-def]
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
     summary["parameters"] = make(seed=seed).parameters
     summary["plots"] = [
-        str(plot_insertion(runs, out / figure, zoom=(3.0, 6.0))),
-        str(plot_indices(runs, out / figure.replace("positions", "V_dV_force"))),
+        str(plots.plot_insertion(runs, out / figure, zoom=(3.0, 6.0))),
+        str(plots.plot_indices(runs, out / figure.replace("positions", "V_dV_force"))),
     ]
-    still = render_stills(make(seed=seed), runs, out / figure.replace("positions", "still"), lookat)
+    still = render.render_stills(make(seed=seed), runs, out / figure.replace("positions", "still"), lookat)
     if still.endswith(".png"):
         summary["plots"].append(still)  # type: ignore[attr-defined]
     else:
@@ -279,7 +112,7 @@ def reproduce_impedance_change(
         "start": "each law's reference after its peg-in-hole run",
         "plant": base.parameters["plant"],
     }
-    summary["plots"] = [str(plot_insertion(runs, out / "impedance_fig8_positions.png", zoom=(3.5, 6.0)))]
+    summary["plots"] = [str(plots.plot_insertion(runs, out / "impedance_fig8_positions.png", zoom=(3.5, 6.0)))]
     return summary
 
 
@@ -324,7 +157,7 @@ def reproduce_irlc_vs_ilc(
     ]  # fmt: skip
     summary["criterion_margin"] = ilc_law.criterion() if fits else None
     summary["parameters"] = {"plant": spec.name, "calibrated_on": spec.calibrated_on or "(an estimate)", "seed": seed}
-    summary["plots"] = [str(plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]
+    summary["plots"] = [str(plots.plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]
     return summary
 
 
@@ -423,7 +256,7 @@ def _vs_section(summary: dict[str, object]) -> list[str]:
         )
     lines.append(
         "\nOn an exactly known linear plant, plant-inversion Q/L ILC removes the tracking error in one iteration "
-        "(tests/test_linear_ilc.py), so it learns fast wherever the robot behaves like the G_c it inverts; contact "
+        "(tests/test_ql_ilc.py), so it learns fast wherever the robot behaves like the G_c it inverts; contact "
         "and the coupling between axes, which the per-DOF model leaves out, are what remain. How many iterations it "
         "needs depends on how far that G_c is from the robot: the isolating run `ql-paper-gc` gives the same law "
         "the paper's G_c instead of the identified one (`ilckit reproduce isolation`). The paper does not give "
@@ -444,68 +277,3 @@ def irlc_markdown(name: str, summary: dict[str, object], out: Path) -> str:
         lines += [f"- `{k}`: {v}" for k, v in summary["parameters"].items()]  # type: ignore[attr-defined]
         lines.append("\n</details>\n")
     return "\n".join(lines) + "\n"
-
-
-_RENDER_SCRIPT = """
-import sys
-import mujoco
-import numpy as np
-xml, poses, out = sys.argv[1], sys.argv[2], sys.argv[3]
-lookat = [float(v) for v in sys.argv[4:7]]
-model = mujoco.MjModel.from_xml_path(xml)
-data = mujoco.MjData(model)
-renderer = mujoco.Renderer(model, 360, 480)
-camera = mujoco.MjvCamera()
-camera.lookat[:] = lookat
-camera.distance, camera.azimuth, camera.elevation = 0.32, 135.0, -20.0
-saved = np.load(poses)
-images = []
-for q in saved["q"]:
-    data.qpos[: len(q)] = q
-    mujoco.mj_forward(model, data)
-    renderer.update_scene(data, camera)
-    images.append(renderer.render().copy())
-np.save(out, np.stack(images))
-"""
-
-
-def render_stills(scenario: Scenario, runs: list[LearningRun], path: Path, lookat: tuple[float, float, float]) -> str:
-    """A rendered still of the tool at the end of iteration 0 and of the first success (cf. Figs. 4, 9).
-
-    Rendering runs in a child process with ``MUJOCO_GL=egl`` (an off-screen context; set
-    ``MUJOCO_GL=osmesa`` to use OSMesa instead). Without one it returns a note, never raises.
-    """
-    import os
-    import subprocess
-    import sys
-    import tempfile
-
-    poses, titles = [], []
-    for run in runs:
-        for i, label in ((0, "iteration 0"), (run.iterations_to_success, "first success")):
-            if i is not None:
-                poses.append(run.trial(i)["q_true"][-1])
-                titles.append(f"{run.name}: {label} ({i})")
-    with tempfile.TemporaryDirectory() as tmp:
-        xml, saved, images = Path(tmp) / "scene.xml", Path(tmp) / "q.npz", Path(tmp) / "images.npy"
-        xml.write_text(scenario.plant.xml)
-        np.savez(saved, q=np.array(poses))
-        env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-        command = [sys.executable, "-c", _RENDER_SCRIPT, str(xml), str(saved), str(images), *map(str, lookat)]
-        try:
-            done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=180, check=False)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            return f"no rendered still: the renderer did not run ({exc})"
-        if done.returncode != 0 or not images.exists():
-            reason = (done.stderr.strip().splitlines() or ["unknown"])[-1]
-            return f"no rendered still: no off-screen OpenGL context here ({reason})"
-        stills = np.load(images)
-    fig, axes = plt.subplots(1, len(stills), figsize=(4 * len(stills), 3.4), squeeze=False)
-    for ax, image, title in zip(axes[0], stills, titles, strict=True):
-        ax.imshow(image)
-        ax.set_title(title, fontsize=9)
-        ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return str(path)

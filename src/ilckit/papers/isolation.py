@@ -58,7 +58,7 @@ def _law_summary(run: object) -> dict[str, object]:
 
 
 def _learn(scenario: object, law: object, iterations: int, folder: Path) -> dict[str, object]:
-    from ilckit.reproduce_irlc import run_learning
+    from ilckit.papers.runs import run_learning
 
     run = run_learning(scenario, law, iterations, folder, label=folder.name, progress=False)  # type: ignore[arg-type]
     return {**_law_summary(run), "iterations": iterations}
@@ -91,9 +91,9 @@ def reproduce_isolation(
     """
     from ilckit.calibration.panda import identify
     from ilckit.learning import QLILC
+    from ilckit.papers.dob import reproduce_dob_table1
+    from ilckit.papers.irlc import PAPER_LAW, _irlc
     from ilckit.progress import Progress
-    from ilckit.reproduce import reproduce_dob_table1
-    from ilckit.reproduce_irlc import PAPER_LAW, _irlc
     from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.snap_fit import snap_fit
     from ilckit.sim.plants import get_plant
@@ -148,7 +148,7 @@ def reproduce_isolation(
 
 def _learning(summary: dict[str, object], name: str) -> dict[str, object]:
     """Per seed (or seed 0 alone): first successes, median and range, kept fractions, stop reasons."""
-    from ilckit.reproduce_seeds import aggregate
+    from ilckit.papers.seeds import aggregate
 
     seeds = summary.get("seeds", {}).get(name)  # type: ignore[attr-defined]
     if seeds is None:

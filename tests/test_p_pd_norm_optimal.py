@@ -13,7 +13,7 @@ from ilckit.learning.norm_optimal import NormOptimalILC
 from ilckit.learning.p_ilc import PTypeILC
 from ilckit.learning.pd_ilc import PDTypeILC
 from ilckit.references import minimum_jerk
-from tests.test_linear_ilc import PAPER_POSITION, PAPER_ROTATION, linear_trial
+from tests.test_ql_ilc import PAPER_POSITION, PAPER_ROTATION, linear_trial
 
 H = 1e-3
 PLANTS = [PAPER_POSITION] * 3 + [PAPER_ROTATION] * 3

@@ -23,7 +23,7 @@ WEIGHT = {
 
 
 def _run(name: str, out: str, seed: int, kwargs: dict[str, object]) -> dict[str, object]:
-    from ilckit.reproduce import EXPERIMENTS
+    from ilckit.papers import EXPERIMENTS
 
     return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
 

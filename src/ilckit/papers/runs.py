@@ -1,0 +1,81 @@
+"""One learning law's run on a scenario for a reproduction: the session, its divergence guard, its summary."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from ilckit.learning.base import LearningLaw
+from ilckit.progress import Progress
+from ilckit.scenarios.base import Scenario
+from ilckit.session import Session, StopRules
+from ilckit.trial import Trial
+
+#: The divergence guard of every reproduction run: it stops when the RMS position error grows this
+#: factor over its best iteration, or when a trial's peak contact force exceeds DIVERGENCE_FORCE [N]
+#: (ten times the 50 N a careful insertion stays under).
+DIVERGENCE_FACTOR = 5.0
+DIVERGENCE_FORCE = 500.0
+
+
+@dataclasses.dataclass
+class LearningRun:
+    """One law's run on one scenario: the summary rows and where its trials are."""
+
+    name: str
+    rows: list[dict[str, object]]
+    run_dir: Path
+    settings: dict[str, object]
+    stop_reason: str = ""
+
+    def trial(self, i: int) -> Trial:
+        """The recorded trial of iteration ``i``."""
+        return Trial.load(self.run_dir / f"trial_{i:03d}.npz")
+
+    @property
+    def success(self) -> list[bool]:
+        """Success of each iteration, iteration 0 first."""
+        return [bool(r["success"]) for r in self.rows]
+
+    @property
+    def iterations_to_success(self) -> int | None:
+        """The first successful iteration, or None."""
+        return next((i for i, s in enumerate(self.success) if s), None)
+
+    def summary(self) -> dict[str, object]:
+        """The JSON contract of one law in ``ilckit reproduce ... --json``."""
+        return {
+            "iterations_to_success": self.iterations_to_success,
+            "success": self.success,
+            "V": [r.get("V") for r in self.rows],
+            "dV": [r.get("dV") for r in self.rows],
+            "final_position_error_mm": [r["final_position_error_mm"] for r in self.rows],
+            "peak_contact_force_N": [r["peak_contact_force_N"] for r in self.rows],
+            "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in self.rows],
+            "max_step": [r["max_step"] for r in self.rows],
+            "stop_reason": self.stop_reason,
+            "settings": self.settings,
+        }
+
+
+def run_learning(
+    scenario: Scenario, law: LearningLaw, iterations: int, run_dir: Path, *, label: str, progress: bool = True,
+    start: object = None,
+) -> LearningRun:  # fmt: skip
+    """Run ``law`` on ``scenario`` for ``iterations`` trials into ``run_dir`` (fresh), all iterations kept."""
+    import shutil
+
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    bar = Progress(iterations, label, enabled=progress)
+    rules = StopRules(
+        max_iterations=iterations, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR,
+        max_contact_force=DIVERGENCE_FORCE,
+    )  # fmt: skip
+    session = Session(
+        scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
+        on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
+    )  # fmt: skip
+    result = session.run()
+    bar.close()
+    return LearningRun(label, result.rows, run_dir, law.settings(), result.stop_reason)
