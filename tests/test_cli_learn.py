@@ -122,3 +122,15 @@ def test_learn_joint_methods_reduce_the_error(capsys, tmp_path, method: str) -> 
     rows = [json.loads(line) for line in (out_dir / "summary.jsonl").read_text().splitlines()]
     norms = np.array([r["error_norm"] for r in rows])
     assert norms[-1] < norms[0]
+
+
+@pytest.mark.parametrize("argv", [["check", "irlc", "--help"], ["learn", "--help"]])
+def test_the_help_states_the_papers_r_from_the_preset(argv, capsys) -> None:
+    """The help restates the default R (kept out of the CLI's start-up imports): it must be the preset's."""
+    from ilckit.learning.irlc import PAPER_SETTINGS
+
+    with pytest.raises(SystemExit):
+        cli.main(argv)
+    text = " ".join(capsys.readouterr().out.split())
+    r_gain = PAPER_SETTINGS["r_gain"]
+    assert f"(default the paper's {r_gain[0]:g} / {r_gain[3]:g})" in text  # type: ignore[index]
