@@ -133,6 +133,10 @@ def test_ctrl_c_while_the_forkserver_preloads_prints_one_line(tmp_path) -> None:
         while not forkserver_children(sweep.pid) and time.monotonic() < deadline and sweep.poll() is None:
             time.sleep(0.005)
         assert forkserver_children(sweep.pid), "no forkserver appeared"
+        # 0.2 s into its preload (about 1 s; the sweep is still waiting for it): a signal sent the moment the
+        # server appeared was lost in about 1 of 3 full-suite runs, never with this test alone (not yet explained)
+        time.sleep(0.2)
+        assert sweep.poll() is None and forkserver_children(sweep.pid)
         os.killpg(sweep.pid, signal.SIGINT)
         _, err = sweep.communicate(timeout=60)
     finally:
