@@ -124,26 +124,41 @@ def test_a_killed_worker_fails_only_its_setting(process_rows, tmp_path) -> None:
     assert "Traceback" not in err
 
 
+#: Run ``python -m ilckit.cli ARGS`` with the signal state a terminal's shell gives a child (SIGINT unblocked,
+#: default action), whatever the test process's own is (what pytest, Ray or an earlier test left): exec keeps it.
+AS_FROM_A_SHELL = (
+    "import os, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.executable, [sys.executable, '-m', 'ilckit.cli', "
+    "*sys.argv[1:]])"
+)
+
+
+def signal_state(pid: int) -> str:
+    """The SigBlk, SigIgn and SigCgt lines of a process (for the failure message)."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return "gone"
+    return " ".join(line.replace("\t", "") for line in lines if line.startswith(("SigBlk", "SigIgn", "SigCgt")))
+
+
 def test_ctrl_c_while_the_forkserver_preloads_prints_one_line(tmp_path) -> None:
     """SIGINT to the whole process group (as a terminal's Ctrl-C) once the forkserver exists: no traceback."""
-    argv = [sys.executable, "-m", "ilckit.cli", *TINY, "--workers", "2", "--out", str(tmp_path / "sweep")]
+    argv = [sys.executable, "-c", AS_FROM_A_SHELL, *TINY, "--workers", "2", "--out", str(tmp_path / "sweep")]
     sweep = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         deadline = time.monotonic() + 30
         while not forkserver_children(sweep.pid) and time.monotonic() < deadline and sweep.poll() is None:
             time.sleep(0.005)
         assert forkserver_children(sweep.pid), "no forkserver appeared"
-        # 0.2 s into its preload (about 1 s; the sweep is still waiting for it): a signal sent the moment the
-        # server appeared was lost in about 1 of 3 full-suite runs, never with this test alone (not yet explained)
-        time.sleep(0.2)
-        assert sweep.poll() is None and forkserver_children(sweep.pid)
+        state = signal_state(sweep.pid)
         os.killpg(sweep.pid, signal.SIGINT)
-        _, err = sweep.communicate(timeout=60)
+        text, err = sweep.communicate(timeout=60)
     finally:
         if sweep.poll() is None:
             sweep.kill()
             sweep.wait()
-    assert sweep.returncode == 130 and err == "ilckit: interrupted\n", (sweep.returncode, err)
+    assert sweep.returncode == 130 and err == "ilckit: interrupted\n", (sweep.returncode, err, text[-200:], state)
 
 
 def test_helper_threads_never_take_a_ctrl_c() -> None:
