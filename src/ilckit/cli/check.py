@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 
 from ilckit.cli.common import add_setup_arguments, build_setup, floats, validate_common, vector
 from ilckit.errors import ConfigError
+from ilckit.io.outputs import strict_json
 
 
 def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
@@ -60,7 +60,7 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
         plant_report = check_conditions(m_plant, c_plant, d, k, beta, r_gain)
         summary["plant"] = {"name": spec.name, "armature": list(spec.armature), **plant_report.as_dict()}
     if args.json:
-        print(json.dumps(finite_or_null(summary), allow_nan=False))
+        print(strict_json(summary))
         return 0
     _print_report(report, f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
     if plant_report is not None:
@@ -78,17 +78,6 @@ def _plant_model(robot: object, spec: object):  # type: ignore[no-untyped-def]
     model.model.armature = np.asarray(spec.armature, dtype=float).copy()  # type: ignore[attr-defined]
     model.data = model.model.createData()
     return model
-
-
-def finite_or_null(value: object) -> object:
-    """``value`` with every NaN or infinity replaced by None, so that the JSON is standard (null)."""
-    if isinstance(value, float):
-        return value if np.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite_or_null(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite_or_null(v) for v in value]
-    return value
 
 
 def _print_report(report: object, title: str) -> None:
@@ -121,7 +110,7 @@ def check_joint_ilc(args: argparse.Namespace) -> int:
     report = law.convergence()
     summary = {"satisfied": all(report.holds), "model": report.model, "zoh": report.zoh, "holds": report.holds}
     if args.json:
-        print(json.dumps(finite_or_null(summary), allow_nan=False))
+        print(strict_json(summary))
         return 0
     for j, (m, z) in enumerate(zip(report.model, report.zoh, strict=True), start=1):
         verdict = "holds" if z < 1 else "FAILS"
@@ -170,7 +159,7 @@ def cmd_check_ilc(args: argparse.Namespace) -> int:
         "identified": [{"wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error} for f in fits],
     }
     if args.json:
-        print(json.dumps(finite_or_null(summary), allow_nan=False))
+        print(strict_json(summary))
         return 0
     for name, fit, margin in zip(("x", "y", "z", "rx", "ry", "rz"), fits, margins, strict=True):
         verdict = "holds" if margin > 0 else "FAILS"
