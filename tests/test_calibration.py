@@ -95,21 +95,10 @@ def test_check_irlc_with_a_plant_reports_its_cartesian_inertias_conditions(capsy
 )
 def test_no_joint_space_parameter_brings_ys_delta_within_10_percent(armature, viscous) -> None:
     """The documented miss: y's step turns the hand through the coupled inertia (README, Calibrated plants)."""
-    import dataclasses
-
     from ilckit.sim.plants import PlantSpec
 
-    spec = PlantSpec(robot="panda", name="probe", armature=armature, mass_spread=0.0)
-    original = PlantSpec.mismatch
-
-    def with_damping(self, seed, *, friction=None):  # type: ignore[no-untyped-def]
-        return dataclasses.replace(original(self, seed, friction=friction), viscous=viscous)
-
-    PlantSpec.mismatch = with_damping  # type: ignore[method-assign]
-    try:
-        y = panda.identify(spec).fits[1]
-    finally:
-        PlantSpec.mismatch = original  # type: ignore[method-assign]
+    spec = PlantSpec(robot="panda", name="probe", armature=armature, mass_spread=0.0, viscous=viscous)
+    y = panda.identify(spec).fits[1]
     assert y.delta > 0.64 * 1.1 and not y.flagged  # a clean fit, and still 10 % off
 
 

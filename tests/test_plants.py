@@ -112,3 +112,15 @@ def test_calibrate_refuses_bad_input_with_one_line(capsys, tmp_path) -> None:
     assert "cannot read it" in err and err.count("\n") == 1
     assert cli.main(["calibrate", "ra605", "--seed", "-1"]) == 2
     assert "--seed -1" in capsys.readouterr().err
+
+
+def test_a_panda_plants_own_joint_friction_reaches_its_mismatch() -> None:
+    """viscous and coulomb of a Panda plant are not dropped; an explicit ``friction`` override replaces them all."""
+    from ilckit.sim.plants import PlantSpec
+
+    viscous, coulomb = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6), (0.2,) * 6
+    spec = PlantSpec(robot="panda", name="rubbing", armature=(0.0,) * 6, viscous=viscous, coulomb=coulomb)
+    m = spec.mismatch(0)
+    assert m.viscous == viscous and m.coulomb == coulomb
+    off = spec.mismatch(0, friction="none")
+    assert off.viscous is None and off.coulomb is None and off.sigmoid_friction is None

@@ -113,7 +113,7 @@ class PlantSpec:
     def mismatch(self, seed: int, *, friction: str | None = None) -> Mismatch:
         """The plant's mismatch for ``seed`` (mass draws, friction draws, noise stream).
 
-        ``friction`` overrides the Panda's joint friction for isolating experiments:
+        ``friction`` overrides all of the Panda's joint friction for isolating experiments:
         ``sigmoid`` (the plant's own), ``coulomb`` (Gaz et al.'s linear model's Coulomb
         levels as MuJoCo friction loss) or ``none``.
         """
@@ -132,10 +132,14 @@ class PlantSpec:
             if kind == "sigmoid":
                 factor = np.asarray(1.0 if self.sigmoid_scale is None else self.sigmoid_scale, dtype=float)
                 sigmoid = {k: tuple(v[:6] * (factor if k == "phi1" else 1.0)) for k, v in GAZ_FRICTION.items()}
-            coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6]) if kind == "coulomb" else None
+            # the plant's own viscous and Coulomb friction, unless ``friction`` overrides all of it
+            viscous, coulomb = (None, None) if friction is not None else (self.viscous, self.coulomb)
+            if kind == "coulomb":
+                coulomb = tuple(GAZ_LINEAR_FRICTION["coulomb"][:6])
             return Mismatch(
                 mass_scale=scale, inertia_scale=scale, armature=self.armature, sigmoid_friction=sigmoid,
-                coulomb=coulomb, torque_noise=self.torque_noise, noise_bandwidth=self.noise_bandwidth, seed=seed,
+                viscous=viscous, coulomb=coulomb, torque_noise=self.torque_noise,
+                noise_bandwidth=self.noise_bandwidth, seed=seed,
             )  # fmt: skip
         if friction is not None:
             raise ConfigError("friction applies to the Panda's plants; the RA605's friction is its viscous and coulomb")
