@@ -11,11 +11,6 @@ from ilckit.papers import plots, render
 from ilckit.papers.runs import run_learning
 from ilckit.scenarios.base import Scenario
 
-#: The law presets, defined beside the law (:mod:`ilckit.learning.irlc`), under their reproduction names.
-PAPER_LAW = PAPER_SETTINGS
-RECOMMENDED = RECOMMENDED_SETTINGS
-
-
 #: The paper's figures for the report.
 PAPER_FIGURES = {
     "irlc-peg-in-hole": {"iterations_to_success": 2},
@@ -63,7 +58,7 @@ def _two_laws(  # type: ignore[no-untyped-def]
 ) -> dict[str, object]:
     out.mkdir(parents=True, exist_ok=True)
     runs = []
-    for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
+    for key, settings in (("paper_law", PAPER_SETTINGS), ("recommended", RECOMMENDED_SETTINGS)):
         scenario = make(seed=seed)
         law = _irlc(scenario, settings)
         runs.append(run_learning(scenario, law, iterations, out / key, label=key, progress=progress))
@@ -90,7 +85,7 @@ def reproduce_impedance_change(
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     stiffness, damping = (200.0, 200.0, 200.0, 15.0, 15.0, 15.0), (70.0, 70.0, 70.0, 10.0, 10.0, 10.0)
-    for key, settings in (("paper_law", PAPER_LAW), ("recommended", RECOMMENDED)):
+    for key, settings in (("paper_law", PAPER_SETTINGS), ("recommended", RECOMMENDED_SETTINGS)):
         base = peg_in_hole(seed=seed, plant=plant)
         before = max(iterations, 16)  # long enough for both laws to succeed before the change
         label = f"{key} (K 150)"
@@ -134,7 +129,9 @@ def reproduce_irlc_vs_ilc(
     out.mkdir(parents=True, exist_ok=True)
     spec = get_plant("panda", plant)  # the plant itself, not its name: a file's plant may share a built-in's name
     scenario = peg_in_hole(seed=seed, plant=spec)
-    irlc = run_learning(scenario, _irlc(scenario, PAPER_LAW), iterations, out / "irlc", label="irlc", progress=progress)
+    irlc = run_learning(
+        scenario, _irlc(scenario, PAPER_SETTINGS), iterations, out / "irlc", label="irlc", progress=progress
+    )
     ilc_law = QLILC(fits=identify(spec, seed=seed).fits, model="identified+paper")
     ilc = run_learning(
         peg_in_hole(seed=seed, plant=spec), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
@@ -182,7 +179,7 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
     paper_law, recommended = summary["paper_law"], summary["recommended"]  # type: ignore[index]
     dv = [d for d in paper_law["dV"][1:] if d is not None]
     dv_rec = [d for d in recommended["dV"][1:] if d is not None]
-    options = ", ".join(f"{k}={v}" for k, v in RECOMMENDED.items() if k not in PAPER_LAW)
+    options = ", ".join(f"{k}={v}" for k, v in RECOMMENDED_SETTINGS.items() if k not in PAPER_SETTINGS)
     first_paper = _first(paper_law["iterations_to_success"], len(paper_law["success"]))
     first_recommended = _first(recommended["iterations_to_success"], len(recommended["success"]))
     text = (

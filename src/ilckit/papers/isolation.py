@@ -91,8 +91,9 @@ def reproduce_isolation(
     """
     from ilckit.calibration.panda import identify
     from ilckit.learning import QLILC
+    from ilckit.learning.irlc import PAPER_SETTINGS
     from ilckit.papers.dob import reproduce_dob_table1
-    from ilckit.papers.irlc import PAPER_LAW, _irlc
+    from ilckit.papers.irlc import _irlc
     from ilckit.progress import Progress
     from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.snap_fit import snap_fit
@@ -119,11 +120,14 @@ def reproduce_isolation(
     done("ql-paper-gc", _learn(scenario, QLILC(model="paper"), count["ql-paper-gc"], out / "ql-paper-gc"))
     for name, beta in (("peg-beta-0.25", 0.25), ("peg-beta-1", 1.0)):
         scenario = peg_in_hole(seed=seed, plant=panda)
-        done(name, _learn(scenario, _irlc(scenario, {**PAPER_LAW, "beta": beta}), count[name], out / name))
+        done(name, _learn(scenario, _irlc(scenario, {**PAPER_SETTINGS, "beta": beta}), count[name], out / name))
     scenario = snap_fit(seed=seed, plant=panda)
-    done("snap-fit-long", _learn(scenario, _irlc(scenario, PAPER_LAW), count["snap-fit-long"], out / "snap-fit-long"))
+    done(
+        "snap-fit-long",
+        _learn(scenario, _irlc(scenario, PAPER_SETTINGS), count["snap-fit-long"], out / "snap-fit-long"),
+    )
     scenario = snap_fit(seed=seed, plant=panda, latch_scale=SOFT_LATCH)
-    law = _irlc(scenario, PAPER_LAW)
+    law = _irlc(scenario, PAPER_SETTINGS)
     done("snap-fit-soft-latch", _learn(scenario, law, count["snap-fit-soft-latch"], out / "snap-fit-soft-latch"))
     quiet = dataclasses.replace(ra605, name=f"{ra605.name}, noise off", torque_noise=0.0)
     table = reproduce_dob_table1(

@@ -199,8 +199,7 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
     from ilckit.control import CartesianImpedance
     from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
-    from ilckit.learning.irlc import PAPER_SETTINGS as PAPER_LAW
-    from ilckit.learning.irlc import RECOMMENDED_SETTINGS as RECOMMENDED
+    from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
     from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.peg import CLEARANCE
     from ilckit.scenarios.snap_fit import snap_fit
@@ -215,7 +214,7 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
         if "stiffness" in chosen or "damping" in chosen:
             model, dt = scenario.controller.model, scenario.controller.dt
             scenario.controller = CartesianImpedance(model, stiffness, damping, dt=dt)
-    options = dict(RECOMMENDED if config.base == "recommended" else PAPER_LAW)
+    options = dict(RECOMMENDED_SETTINGS if config.base == "recommended" else PAPER_SETTINGS)
     r_gain = list(options["r_gain"])  # type: ignore[call-overload]
     r_gain[:3] = [chosen.get("R", r_gain[0])] * 3
     r_gain[3:] = [chosen.get("R_rot", r_gain[3])] * 3
