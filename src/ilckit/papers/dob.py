@@ -52,8 +52,12 @@ def reproduce_dob_table1(
     progress: bool = True,
     seed: int = 0,
     plant: str = "calibrated",
+    figures: bool = True,
 ) -> dict[str, object]:
-    """CT, CT+DOB and CT+DOB with control- and command-based ILC on the RA605 (DOB paper Table 1, Figs. 7-8)."""
+    """CT, CT+DOB and CT+DOB with control- and command-based ILC on the RA605 (DOB paper Table 1, Figs. 7-8).
+
+    ``figures=False`` skips the plots (a run whose numbers only feed another report).
+    """
     out.mkdir(parents=True, exist_ok=True)
     setup = JointTracking(seed, plant=plant) if duration is None else JointTracking(seed, duration, plant=plant)
     reference = setup.reference
@@ -88,7 +92,9 @@ def reproduce_dob_table1(
         "plots": [
             str(plots.plot_table1(out, trials, per_iteration)),
             str(plots.plot_rms_per_iteration(out, per_iteration)),
-        ],
+        ]
+        if figures
+        else [],
     }
     summary["checks"] = _table1_checks(rows, per_iteration)
     (out / "dob-ilc-table1.json").write_text(json.dumps(summary, indent=1))

@@ -134,8 +134,9 @@ def reproduce_isolation(
         out / "table1-noise-off",
         progress=False,
         seed=seed,
-        plant=quiet,
-        iterations=iterations or 5,  # type: ignore[arg-type]
+        plant=quiet,  # type: ignore[arg-type]
+        iterations=iterations or 5,
+        figures=False,  # its numbers only: the isolation report has no figures of it
     )
     done("table1-noise-off", {"rows": table["rows"], "rms_per_iteration_deg": table["rms_per_iteration_deg"]})
     if "panda-nominal-identification" in names:
