@@ -682,6 +682,35 @@ def test_check_time():
         check_time(np.array([0.0, 0.001, 0.0025]))
 
 
+def test_one_check_time_for_references_and_logs() -> None:
+    """The tolerance is the argument: 1e-6 of a period for a reference, 1 % for a log, none before resampling."""
+    from ilckit.io.trial_log import LOG_TIME_TOLERANCE
+
+    jitter = np.arange(6) * 0.001
+    jitter[3] += 0.001 * 0.005  # one period 0.5 % long, the next 0.5 % short
+    with pytest.raises(TrajectoryError, match="sample periods range from 0.000995 to 0.001005 s"):
+        check_time(jitter)
+    assert check_time(jitter, tolerance=LOG_TIME_TOLERANCE) == pytest.approx(0.001, rel=1e-12)
+    uneven = np.array([0.0, 0.001, 0.003, 0.004])
+    with pytest.raises(TrajectoryError, match=r"log 'a.csv' line 4: sample periods range .* here\); pass --resample"):
+        check_time(
+            uneven, "log 'a.csv'", tolerance=LOG_TIME_TOLERANCE, row="line {}", first_row=2, fix="pass --resample"
+        )
+    assert check_time(uneven, tolerance=None) == pytest.approx(0.004 / 3, rel=1e-12)
+    with pytest.raises(TrajectoryError, match="line 4: time 0.001 does not increase after 0.001"):
+        check_time(np.array([0.0, 0.001, 0.001]), "log", tolerance=None, row="line {}", first_row=2)
+
+
+def test_per_dof_takes_one_or_n_finite_numbers() -> None:
+    from ilckit.validate import per_dof
+
+    np.testing.assert_array_equal(per_dof("[irlc].R", 2, 3), [2.0, 2.0, 2.0])
+    np.testing.assert_array_equal(per_dof("[irlc].R", [1, 2.5, 3], 3), [1.0, 2.5, 3.0])
+    for bad in ([1.0, 2.0], True, "3", [1.0, math.nan, 2.0], [1.0, True, 2.0]):
+        with pytest.raises(ConfigError, match=r"\[irlc\].R: give 1 or 3 finite numbers, got"):
+            per_dof("[irlc].R", bad, 3)
+
+
 def test_cartesian_reference_errors():
     t = np.arange(4) * DT
     position, rotation = np.zeros((4, 3)), np.tile(np.eye(3), (4, 1, 1))

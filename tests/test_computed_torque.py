@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ilckit.control import ComputedTorque, DisturbanceObserver, pd_gains
-from ilckit.control.computed_torque import PAPER_BANDWIDTH, PAPER_KD, PAPER_KP
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_BANDWIDTH, PAPER_KD, PAPER_KP
 from ilckit.model import NominalModel
 from ilckit.references import JointReference
 from ilckit.robots.ra605 import typical_mismatch

@@ -74,20 +74,20 @@ def recorded(tmp_path_factory) -> dict[str, str]:
 
 
 def test_learning_io_and_analysis_import_no_simulator() -> None:
-    """Every module of ilckit.learning, ilckit.io and ilckit.analysis, and the kernels, trial, validate, geometry."""
+    """Every module of ilckit.learning, io, analysis and update, and the kernels, trial, validate, geometry, gains."""
     loaded = fresh(
         f"""
         import importlib, json, pkgutil, sys
-        import ilckit.learning, ilckit.io, ilckit.analysis
-        names = ["ilckit.kernels", "ilckit.trial", "ilckit.validate", "ilckit.geometry"]
-        for package in (ilckit.learning, ilckit.io, ilckit.analysis):
+        import ilckit.learning, ilckit.io, ilckit.analysis, ilckit.update
+        names = ["ilckit.kernels", "ilckit.trial", "ilckit.validate", "ilckit.geometry", "ilckit.gains"]
+        for package in (ilckit.learning, ilckit.io, ilckit.analysis, ilckit.update):
             names += [m.name for m in pkgutil.walk_packages(package.__path__, package.__name__ + ".")]
         for name in names:
             importlib.import_module(name)
         print(json.dumps({{"modules": len(names), "loaded": {LOADED.format(forbidden=FORBIDDEN)}}}))
         """
     )
-    assert loaded["loaded"] == [] and loaded["modules"] >= 20  # every submodule, io.bag's included
+    assert loaded["loaded"] == [] and loaded["modules"] >= 27  # every submodule, io.bag's and update's included
 
 
 def test_every_law_updates_a_trial_from_a_file_without_a_simulator(recorded) -> None:

@@ -205,7 +205,7 @@ def test_bad_trials() -> None:
 
 def test_paper_gains_satisfy_the_conditions_per_group(panda_model) -> None:
     """K 150/15, D 50/10, beta 0.5, R 2.5/0.92: per-group conditions hold, 0.5 < beta_max < 2; beta 2.5 fails."""
-    from ilckit.cli.check import joint_trajectory
+    from ilckit.analysis.irlc import joint_trajectory
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 
     position, rotation = panda_model.pose(panda_model.robot.q_home)

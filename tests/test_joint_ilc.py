@@ -8,8 +8,8 @@ from scipy import signal
 
 from ilckit import kernels
 from ilckit.analysis.discretize import impulse_invariant, is_minimum_phase, joint_models, relative_degree
-from ilckit.control.computed_torque import PAPER_KD, PAPER_KP
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_KD, PAPER_KP
 from ilckit.learning.joint_ilc import JointILC
 from ilckit.trial import Trial
 

@@ -9,6 +9,7 @@ import pytest
 
 from ilckit import cli
 from ilckit.control import CartesianImpedance
+from ilckit.errors import ConfigError
 from ilckit.io.csv_log import read_cartesian_log, write_cartesian_log
 from ilckit.learning import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
@@ -484,3 +485,76 @@ def test_joint_laws_refuse_cartesian_options(capsys, tmp_path) -> None:
     for extra, flag in ((["--filter", "5"], "--filter"), (["--robot", "ra605"], "--robot")):
         code, _, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "u.csv"), *extra])
         assert code == 2 and f"{flag} applies to the Cartesian laws" in err
+
+
+@pytest.mark.parametrize("method", ["irlc", "ilc", "ctrl-ilc", "cmd-ilc"])
+def test_each_template_holds_the_presets_it_names(method: str) -> None:
+    """The templates restate nothing: every gain and bound parses back to its one source."""
+    import tomllib
+
+    from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
+    from ilckit.learning.irlc import PAPER_SETTINGS
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
+    from ilckit.update import template
+    from ilckit.update.config import QL_DEFAULTS
+    from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
+
+    config = tomllib.loads(template(method))
+    if method in ("ctrl-ilc", "cmd-ilc"):
+        assert config["controller"] == {"kp": list(PAPER_KP), "kd": list(PAPER_KD)}
+        assert config["ilc"] == {"q_cutoff": list(PAPER_Q_CUTOFFS), "lead": 1}
+        assert config["safety"] == {"max_step": JOINT_STEP_DEFAULTS[method]}
+        return
+    assert config["impedance"] == {"stiffness": list(PAPER_STIFFNESS), "damping": list(PAPER_DAMPING)}
+    assert config["irlc"]["beta"] == PAPER_SETTINGS["beta"] and config["irlc"]["R"] == list(PAPER_SETTINGS["r_gain"])
+    assert config["safety"] == {key: list(value) for key, value in CARTESIAN_LIMITS.items()}
+    if method == "ilc":
+        assert config["ilc"] == {**QL_DEFAULTS, "model": "identified"}
+
+
+def test_the_library_call_writes_what_the_command_writes(capsys, logged, tmp_path) -> None:
+    """``ilckit.update.run`` is the command without its parser: the same file, sidecar and summary."""
+    from ilckit.update import UpdateOptions, run
+
+    _, log, config = logged
+    write_config(capsys, config)
+    code, summary, _ = run_cli(
+        capsys,
+        [
+            "update",
+            "--method",
+            "irlc",
+            "--log",
+            str(log),
+            "--config",
+            str(config),
+            "--out",
+            str(tmp_path / "a.csv"),
+            "--json",
+        ],
+    )
+    result = run(UpdateOptions(method="irlc", log=str(log), config=str(config), out=str(tmp_path / "b.csv")))
+    assert code == 0 and result.out == tmp_path / "b.csv" and result.sidecar == tmp_path / "b.json"
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    assert json.loads(json.dumps(result.summary)) == summary and result.labels == ("x", "y", "z", "rx", "ry", "rz")
+    with pytest.raises(ConfigError, match="--method 'pd': choose one of irlc, ilc, ctrl-ilc, cmd-ilc"):
+        run(UpdateOptions(method="pd", log=str(log), config=str(config), out=str(tmp_path / "c.csv")))
+    assert not (tmp_path / "c.csv").exists()
+
+
+def test_the_update_package_parses_no_command_line() -> None:
+    """No module of ilckit.update imports argparse or reads sys.argv: the command line stays in ilckit.cli."""
+    import ast
+    import pathlib
+
+    import ilckit.update
+
+    folder = pathlib.Path(ilckit.update.__file__).parent
+    files = sorted(folder.glob("*.py"))
+    assert len(files) >= 7
+    for file in files:
+        tree = ast.parse(file.read_text())
+        imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+        assert not {"argparse", "ilckit.cli"} & imported, file.name
+        assert "argv" not in {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}, file.name

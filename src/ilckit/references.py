@@ -30,11 +30,26 @@ def check_dt(dt: float) -> None:
         raise TrajectoryError(f"dt = {dt}: the sample period must be > 0 [s], e.g. 0.001")
 
 
-def check_time(t: np.ndarray, field: str = "t") -> float:
-    """Validate a uniform, increasing time base and return its sample period [s].
+def check_time(
+    t: np.ndarray,
+    field: str = "t",
+    *,
+    tolerance: float | None = TIME_TOLERANCE,
+    row: str = "sample {}",
+    first_row: int = 0,
+    fix: str = "resample to a uniform grid",
+) -> float:
+    """Validate an increasing time base, evenly sampled within ``tolerance``, and return its mean period [s].
+
+    The one time-base check: a reference the simulator follows is held to :data:`TIME_TOLERANCE`
+    (1e-6 of a period), a robot's log to :data:`ilckit.io.trial_log.LOG_TIME_TOLERANCE` (1 %, its
+    clock jitters); ``tolerance=None`` checks finite and increasing only (a log about to be
+    resampled). Messages name ``field`` and the offending sample as ``row.format(index +
+    first_row)`` (``row="line {}", first_row=2`` for a CSV file with a header line); ``fix`` is
+    the advice for an uneven time base.
 
     Raises:
-        TrajectoryError: Too short, non-finite, non-increasing or non-uniform.
+        TrajectoryError: Too short, non-finite, non-increasing or (with a tolerance) non-uniform.
     """
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
@@ -42,21 +57,24 @@ def check_time(t: np.ndarray, field: str = "t") -> float:
     passes = kernels.time_steps(t)
     if passes is not None and passes[0] < 0 and passes[1] < 0:  # finite and increasing
         h, low, high = passes[2:]
-        if max(high - h, h - low) <= TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
+        if tolerance is None or max(high - h, h - low) <= tolerance * max(h, 1e-12) + 1e-12:
             return h
     if not np.all(np.isfinite(t)):
         bad = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise TrajectoryError(f"{field}: sample {bad} is {t[bad]}; times must be finite numbers [s]")
+        raise TrajectoryError(f"{field}: {row.format(bad + first_row)} is {t[bad]}; times must be finite numbers [s]")
     steps = np.diff(t)
     if np.any(steps <= 0):
-        bad = int(np.flatnonzero(steps <= 0)[0])
+        k = int(np.flatnonzero(steps <= 0)[0])
         raise TrajectoryError(
-            f"{field}: sample period {steps[bad]:.6g} s at sample {bad} is not positive; times must increase"
+            f"{field} {row.format(k + 1 + first_row)}: time {t[k + 1]:.6g} does not increase after {t[k]:.6g} "
+            f"(sample period {steps[k]:.6g} s at sample {k} is not positive); times must increase"
         )
     h = float(np.mean(steps))
-    if np.max(np.abs(steps - h)) > TIME_TOLERANCE * max(h, 1e-12) + 1e-12:
+    if tolerance is not None and np.max(np.abs(steps - h)) > tolerance * max(h, 1e-12) + 1e-12:
+        k = int(np.argmax(np.abs(steps - h)))
         raise TrajectoryError(
-            f"{field}: sample periods range from {steps.min():.6g} to {steps.max():.6g} s; resample to a uniform grid"
+            f"{field} {row.format(k + 1 + first_row)}: sample periods range from {steps.min():.6g} to "
+            f"{steps.max():.6g} s against a mean of {h:.6g} s (sample period {steps[k]:.6g} s here); {fix}"
         )
     return h
 

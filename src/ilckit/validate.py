@@ -1,4 +1,4 @@
-"""Validation of per-DOF gains and levels, shared by the controllers and the learning laws.
+"""Validation of per-DOF values: gains and levels of the controllers and laws, and configuration vectors.
 
 It needs numpy alone: a learning law that checks its gains here loads no robot model.
 """
@@ -10,6 +10,31 @@ import numpy as np
 from ilckit.errors import ConfigError
 
 
+def broadcast(values: object, n: int) -> np.ndarray:
+    """``values`` as a flat float array, one value repeated for all ``n`` DOFs (its length is the caller's to check)."""
+    array = np.array(values, dtype=float).reshape(-1)
+    return np.full(n, float(array[0])) if array.size == 1 else array
+
+
+def per_dof(name: str, raw: object, n: int) -> np.ndarray:
+    """A configuration value that is one number for every DOF or exactly ``n`` numbers, all finite.
+
+    ``raw`` is what a file gave (a number or a list): booleans and strings are refused, not
+    converted. Gains are then checked by the law or controller that takes them
+    (:func:`positive_diagonal`).
+
+    Raises:
+        ConfigError: Not 1 or ``n`` finite numbers, naming ``name`` and what was given.
+    """
+    items = raw if isinstance(raw, list | tuple) else [raw]
+    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in items):
+        raise ConfigError(f"{name}: give 1 or {n} finite numbers, got {raw!r}")
+    value = broadcast(items, n)
+    if value.shape != (n,) or not np.all(np.isfinite(value)):
+        raise ConfigError(f"{name}: give 1 or {n} finite numbers, got {raw!r}")
+    return value
+
+
 def positive_diagonal(name: str, values: object, n: int, unit: str, *, allow_zero: bool = False) -> np.ndarray:
     """A length-``n`` array of finite positive gains (the diagonal of a positive-definite matrix).
 
@@ -18,9 +43,7 @@ def positive_diagonal(name: str, values: object, n: int, unit: str, *, allow_zer
     Raises:
         ConfigError: Wrong length, or a value that is not finite and > 0 (>= 0 with ``allow_zero``).
     """
-    array = np.array(values, dtype=float).reshape(-1)
-    if array.size == 1:
-        array = np.full(n, float(array[0]))
+    array = broadcast(values, n)
     if array.shape != (n,):
         raise ConfigError(f"{name} has {array.size} values, expected {n} (one per DOF) [{unit}]")
     bad = np.flatnonzero(~(np.isfinite(array) & ((array >= 0) if allow_zero else (array > 0))))

@@ -151,3 +151,16 @@ def cartesian_dynamics_along(
     for k in range(len(q)):
         m_xi[k], c_xi[k], _ = model.cartesian_dynamics(q[k], qd[k])  # type: ignore[attr-defined]
     return m_xi, c_xi
+
+
+def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions along a Cartesian reference (inverse kinematics every ``every`` samples) and their rates."""
+    idx = np.arange(0, len(reference.t), every)  # type: ignore[attr-defined]
+    q = np.empty((len(idx), model.nq))  # type: ignore[attr-defined]
+    guess = model.robot.q_home  # type: ignore[attr-defined]
+    for i, k in enumerate(idx):
+        guess = model.inverse_kinematics(reference.position[k], reference.rotation[k], guess)  # type: ignore[attr-defined]
+        q[i] = guess
+    t = reference.t[idx]  # type: ignore[attr-defined]
+    qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+    return q, qd

@@ -11,22 +11,9 @@ from ilckit.errors import ConfigError
 from ilckit.io.outputs import strict_json
 
 
-def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
-    """Joint positions along a Cartesian reference (inverse kinematics every ``every`` samples) and their rates."""
-    idx = np.arange(0, len(reference.t), every)  # type: ignore[attr-defined]
-    q = np.empty((len(idx), model.nq))  # type: ignore[attr-defined]
-    guess = model.robot.q_home  # type: ignore[attr-defined]
-    for i, k in enumerate(idx):
-        guess = model.inverse_kinematics(reference.position[k], reference.rotation[k], guess)  # type: ignore[attr-defined]
-        q[i] = guess
-    t = reference.t[idx]  # type: ignore[attr-defined]
-    qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
-    return q, qd
-
-
 def cmd_check_irlc(args: argparse.Namespace) -> int:
     """Theorem III.1's conditions along the reference, and the largest admissible beta."""
-    from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
+    from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, joint_trajectory
     from ilckit.learning.base import positive_scalar
     from ilckit.validate import positive_diagonal
 
@@ -95,7 +82,7 @@ def _print_report(report: object, title: str) -> None:
 
 def check_joint_ilc(args: argparse.Namespace) -> int:
     """||Q (1 - z L G)||_inf per joint for the DOB paper's control- or command-based ILC."""
-    from ilckit.control.computed_torque import PAPER_KD, PAPER_KP
+    from ilckit.gains import PAPER_KD, PAPER_KP
     from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS, JointILC
 
     kp = vector(args.kp, "kp", len(PAPER_KP), PAPER_KP)

@@ -35,9 +35,9 @@ def vector(text: str | None, field: str, n: int, default: Sequence[float] | None
     """A per-DOF option: one number for every DOF, or exactly ``n`` numbers."""
     if text is None:
         return None if default is None else list(default)
-    values = floats(text, field)
-    if len(values) == 1:
-        values = values * n
+    from ilckit.validate import broadcast
+
+    values = broadcast(floats(text, field), n).tolist()
     if len(values) != n:
         raise ConfigError(f"--{field} has {len(values)} values; give 1 or {n} (x, y, z, rx, ry, rz or joint order)")
     return values

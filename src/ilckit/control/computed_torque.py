@@ -17,14 +17,10 @@ import pinocchio as pin
 from ilckit.control.base import Controller
 from ilckit.control.dob import DisturbanceObserver
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_KD, PAPER_KP
 from ilckit.model import NominalModel
 from ilckit.references import JointReference
 from ilckit.validate import positive_diagonal
-
-#: The paper's RA605 gains: critically damped, wn = 60, 40, 35, 50, 75, 105 rad/s.
-PAPER_KP = (3600.0, 1600.0, 1225.0, 2500.0, 5625.0, 11025.0)  # [1/s^2]
-PAPER_KD = (120.0, 80.0, 70.0, 100.0, 150.0, 210.0)  # [1/s]
-PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
 
 
 def pd_gains(bandwidth: object, damping_ratio: object = 1.0, n: int = 6) -> tuple[np.ndarray, np.ndarray]:

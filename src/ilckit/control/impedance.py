@@ -15,13 +15,10 @@ import pinocchio as pin
 
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
 from ilckit.validate import positive_diagonal
-
-#: The IRLC paper's impedance: translation 150 N/m, 50 N s/m; rotation 15 N m/rad, 10 N m s/rad.
-PAPER_STIFFNESS = (150.0, 150.0, 150.0, 15.0, 15.0, 15.0)
-PAPER_DAMPING = (50.0, 50.0, 50.0, 10.0, 10.0, 10.0)
 
 
 class CartesianImpedance(Controller):

@@ -26,18 +26,19 @@ import numpy as np
 
 from ilckit.errors import TrajectoryError
 from ilckit.io.trial_log import (
+    LOG_FIX,
+    LOG_TIME_TOLERANCE,
     POSE,
     TWIST,
     WRENCH,
     Stream,
     TrialLog,
     cartesian_trial,
-    check_time,
     on_time_base,
     time_base,
     unit_quaternions,
 )
-from ilckit.references import CartesianReference
+from ilckit.references import CartesianReference, check_time
 from ilckit.trial import Trial
 
 
@@ -110,7 +111,15 @@ def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int
     index = {name: i for i, name in enumerate(header)}
     if "t" not in index:
         raise TrajectoryError(f"log '{path}': no 't' column; the first column should be the time [s]")
-    return (header, index, data, *check_time(f"log '{path}'", data[:, index["t"]], uniform=uniform))
+    t = data[:, index["t"]]
+    tolerance = LOG_TIME_TOLERANCE if uniform else None  # not uniform: resampled next
+    return (
+        header,
+        index,
+        data,
+        t,
+        check_time(t, f"log '{path}'", tolerance=tolerance, row="line {}", first_row=2, fix=LOG_FIX),
+    )
 
 
 def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resample: bool = False) -> TrialLog:

@@ -17,14 +17,15 @@ import numpy as np
 from ilckit.errors import TrajectoryError
 from ilckit.geometry import reference_twist
 from ilckit.io.resample import check_span, resample_linear, resample_poses
-from ilckit.references import CartesianReference
+from ilckit.references import CartesianReference, check_time
 from ilckit.trial import Trial
 
 POSE = ("x", "y", "z", "qx", "qy", "qz", "qw")
 TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
 WRENCH = ("fx", "fy", "fz", "mx", "my", "mz")
 QUAT_TOLERANCE = 1e-3
-TIME_TOLERANCE = 0.01  # sample periods may vary by 1 % of the mean
+LOG_TIME_TOLERANCE = 0.01  # a log's sample periods may vary by 1 % of the mean (its clock jitters)
+LOG_FIX = "resample the log to a uniform time base (or pass --resample)"
 MAX_POSITION = 5.0  # [m]: larger positions look like millimetres
 MAX_SPEED, MAX_RATE = 10.0, 100.0  # [m/s], [rad/s]: a faster twist is a unit or logging error
 
@@ -75,25 +76,6 @@ def unit_quaternions(
     return pose
 
 
-def check_time(source: str, t: np.ndarray, *, uniform: bool = True, row: str = "line {}", first_row: int = 2):  # type: ignore[no-untyped-def]
-    """The time column and its mean sample period, checked increasing and (if ``uniform``) evenly sampled."""
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        k = int(np.flatnonzero(steps <= 0)[0])
-        raise TrajectoryError(
-            f"{source} {row.format(k + first_row + 1)}: time {t[k + 1]} does not increase after {t[k]}; "
-            "timestamps must increase"
-        )
-    h = float(np.mean(steps))
-    if uniform and np.max(np.abs(steps - h)) > TIME_TOLERANCE * h:
-        k = int(np.argmax(np.abs(steps - h)))
-        raise TrajectoryError(
-            f"{source} {row.format(k + first_row + 1)}: sample period {steps[k]:.6g} s against a mean of {h:.6g} s; "
-            "resample the log to a uniform time base (or pass --resample)"
-        )
-    return t, h
-
-
 @dataclasses.dataclass(frozen=True)
 class Stream:
     """One logged signal on its own time base: ``kind`` is ``"pose"`` (slerp) or ``"linear"``."""
@@ -112,9 +94,9 @@ def time_base(source: str, streams: dict[str, Stream], base: str, target: np.nda
     t = streams[base].t if target is None else np.asarray(target, dtype=float)
     label = f"{source} ({base})" if target is None else f"{source}: the reference"
     if not resample:
-        return check_time(label, t, row="sample {}", first_row=1)
-    t, h = check_time(label, t, uniform=False, row="sample {}", first_row=1)
-    if np.max(np.abs(np.diff(t) - h)) > TIME_TOLERANCE * h:
+        return t, check_time(t, label, tolerance=LOG_TIME_TOLERANCE, row="sample {}", first_row=1, fix=LOG_FIX)
+    h = check_time(t, label, tolerance=None, row="sample {}", first_row=1)  # finite and increasing: resampled next
+    if np.max(np.abs(np.diff(t) - h)) > LOG_TIME_TOLERANCE * h:
         t = t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1)
     return t, h
 
@@ -125,12 +107,12 @@ def on_time_base(source: str, name: str, stream: Stream, t: np.ndarray, h: float
     Raises:
         TrajectoryError: The stream is on another time base and ``resample`` is False (with the numbers).
     """
-    if len(stream.t) == len(t) and np.max(np.abs(stream.t - t)) <= TIME_TOLERANCE * h:
+    if len(stream.t) == len(t) and np.max(np.abs(stream.t - t)) <= LOG_TIME_TOLERANCE * h:
         return stream.values
     if not resample and len(stream.t) == len(t):
         raise TrajectoryError(
             f"{source}: {name}'s {len(t)} samples are up to {np.max(np.abs(stream.t - t)):.3g} s off the reference's "
-            f"times (tolerance {TIME_TOLERANCE * h:.3g} s); pass --resample to resample it onto the reference's "
+            f"times (tolerance {LOG_TIME_TOLERANCE * h:.3g} s); pass --resample to resample it onto the reference's "
             "time base"
         )
     if not resample:
@@ -183,7 +165,7 @@ def cartesian_trial(
             )
     t, h = time_base(source, streams, base, None if desired is None else desired.t, resample)
     values = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
-    if any(len(s.t) != len(t) or np.max(np.abs(s.t - t)) > TIME_TOLERANCE * h for s in streams.values()):
+    if any(len(s.t) != len(t) or np.max(np.abs(s.t - t)) > LOG_TIME_TOLERANCE * h for s in streams.values()):
         warnings.append(f"resampled onto the reference's time base ({len(t)} samples every {h:.6g} s)")
     ref = desired.poses if desired is not None else values["ref_pose"]
     pose = values["pose"]

@@ -34,6 +34,7 @@ from ilckit import kernels
 from ilckit.analysis.irlc import index_of_zeta, zeta
 from ilckit.analysis.metrics import peak_contact_force, row_norms
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.geometry import offset_poses, pose_error_series, reference_twist
 from ilckit.learning.base import Correction, LearningLaw, offset_reference, positive_scalar, require_arrays
 from ilckit.references import CartesianReference
@@ -84,8 +85,8 @@ class IRLC(LearningLaw):
 
     def __init__(
         self,
-        stiffness: object = (150.0, 150.0, 150.0, 15.0, 15.0, 15.0),
-        damping: object = (50.0, 50.0, 50.0, 10.0, 10.0, 10.0),
+        stiffness: object = PAPER_STIFFNESS,
+        damping: object = PAPER_DAMPING,
         beta: float = 0.5,
         r_gain: object = None,
         upsilon: object = None,

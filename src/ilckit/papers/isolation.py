@@ -66,7 +66,7 @@ def _learn(scenario: object, law: object, iterations: int, folder: Path) -> dict
 
 def decoupled_y(q: np.ndarray) -> dict[str, float]:
     """The Panda's y as a lone mass at ``q``: M_xi's yy entry [kg] and its delta under the paper's K and D."""
-    from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+    from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.model import NominalModel
     from ilckit.robots import get_robot
 

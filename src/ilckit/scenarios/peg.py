@@ -72,7 +72,7 @@ import math
 import numpy as np
 
 from ilckit.control import CartesianImpedance
-from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, minimum_jerk

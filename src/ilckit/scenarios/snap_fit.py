@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from ilckit.control import CartesianImpedance
-from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference
 from ilckit.robots import get_robot

@@ -197,7 +197,7 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
 
         return task.plant(), controller, law, task.reference, None, success
     from ilckit.control import CartesianImpedance
-    from ilckit.control.impedance import PAPER_DAMPING, PAPER_STIFFNESS
+    from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
     from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
     from ilckit.scenarios import peg_in_hole

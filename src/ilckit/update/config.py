@@ -1,0 +1,264 @@
+"""The gains file of ``ilckit update``: its commented templates, its checks, and the law it describes.
+
+A template (``ilckit init-config --method NAME``) is built from the presets, never restated:
+K and D and the PD gains from :mod:`ilckit.gains`, IRLC's beta and R from
+:data:`ilckit.learning.irlc.PAPER_SETTINGS`, the robust-filter cut-offs from
+:data:`ilckit.learning.joint_ilc.PAPER_Q_CUTOFFS`, the safety bounds from :mod:`ilckit.update.safety`.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import ConfigError
+from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
+from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
+from ilckit.validate import per_dof
+
+METHODS = ("irlc", "ilc", "ctrl-ilc", "cmd-ilc")
+SECTIONS = {
+    "irlc": {"impedance", "irlc", "safety"},
+    "ilc": {"impedance", "irlc", "ilc", "safety"},
+    "ctrl-ilc": {"controller", "ilc", "safety"},
+    "cmd-ilc": {"controller", "ilc", "safety"},
+}
+IRLC_KEYS = {"beta", "R", "upsilon", "error_rate", "contact_threshold", "contact_mode", "leak", "max_offset"}
+ILC_KEYS = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius", "model"}
+JOINT_ILC_KEYS = {"q_cutoff", "lead"}
+#: The Q/L ILC's defaults (the IRLC paper's section IV): H cut-off, Q cut-off [Hz], zero radius.
+QL_DEFAULTS = {"h_cutoff_hz": 2.0, "q_cutoff_hz": 50.0, "zero_radius": 0.9}
+COMMENT_COLUMN = 45
+
+
+#: Keys written as floats (1.0, 0.03: bounds and cut-offs); gains are written as ``%g`` (150, 0.92).
+DECIMAL_KEYS = {"max_step", "workspace_min", "workspace_max", "h_cutoff_hz", "q_cutoff_hz", "zero_radius"}
+
+
+def _toml(value: object, decimal: bool) -> str:
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml(v, decimal) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(float(value)) if decimal else f"{value:g}"  # type: ignore[arg-type]
+
+
+def _line(key: str, value: object, comment: str = "") -> str:
+    text = f"{key} = {_toml(value, key in DECIMAL_KEYS)}"
+    return f"{text:<{COMMENT_COLUMN - 1}} # {comment}".rstrip() if comment else text
+
+
+def _header(section: str, comment: str) -> str:
+    return f"{f'[{section}]':<{COMMENT_COLUMN - 1}} # {comment}"
+
+
+def template(method: str) -> str:
+    """The commented gains template of ``method`` (one of :data:`METHODS`), filled from the presets."""
+    if method not in METHODS:
+        raise ConfigError(f"--method {method!r}: choose one of {', '.join(METHODS)}")
+    if method in ("ctrl-ilc", "cmd-ilc"):
+        return _joint_template(method)
+    from ilckit.learning.irlc import PAPER_SETTINGS
+
+    beta, r_gain = PAPER_SETTINGS["beta"], PAPER_SETTINGS["r_gain"]
+    impedance = [
+        _header("impedance", "the robot's Cartesian impedance (eq. 8)"),
+        _line("stiffness", PAPER_STIFFNESS, "K [N/m, N m/rad]"),
+        _line("damping", PAPER_DAMPING, "D [N s/m, N m s/rad]"),
+    ]
+    safety = [
+        _header("safety", "refuse (or --clip) corrections beyond these"),
+        _line("max_step", CARTESIAN_LIMITS["max_step"], "per iteration [m, rad]"),
+        _line("workspace_min", CARTESIAN_LIMITS["workspace_min"], "[m], base frame"),
+        _line("workspace_max", CARTESIAN_LIMITS["workspace_max"]),
+    ]
+    if method == "irlc":
+        head = [
+            "# ilckit gains for `ilckit update --method irlc` (values: the IRLC paper, Panda peg-in-hole)",
+            "# Vector values are per DOF in base-frame order x, y, z, rx, ry, rz; one number applies to all.",
+        ]
+        law = [
+            _header("irlc", "the update law (eq. 16)"),
+            _line("beta", beta, "learning gain"),
+            _line("R", r_gain, "[1/s]; or give upsilon = [...] (R = D^-1 (K - Upsilon))"),
+            _line("error_rate", "paper", '"paper": e_dot = -xi_dot; "full": xi_dot_R - xi_dot'),
+            f"{'# contact_threshold = 3.0':<{COMMENT_COLUMN - 1}} # [N] freeze/leak the update where the measured "
+            "force exceeds it",
+            '# contact_mode = "leak"',
+        ]
+    else:
+        head = [
+            "# ilckit gains for `ilckit update --method ilc` (the IRLC paper's Q/L-filter ILC, eqs. 37-40)",
+            "# The per-DOF model G_c(s) (eq. 38) is identified from the first trial and kept in the output's",
+            "# sidecar: pass it to the next call with --state NEXT.json.",
+        ]
+        law = [
+            _header("irlc", "only for the performance index V (eq. 21) in the summary"),
+            _line("beta", beta),
+            _line("R", r_gain),
+            "",
+            "[ilc]",
+            _line("h_cutoff_hz", QL_DEFAULTS["h_cutoff_hz"], "high-pass H(z) cut-off: the convergence rate"),
+            _line("q_cutoff_hz", QL_DEFAULTS["q_cutoff_hz"], "low-pass Q(z), zero phase (the paper's 50 Hz)"),
+            _line(
+                "zero_radius", QL_DEFAULTS["zero_radius"], "zeros of G(z) beyond this radius are replaced by their gain"
+            ),
+            _line("model", "identified", 'G_c fitted to this log; flagged fits are refused. Or "paper"'),
+            f"{'':<{COMMENT_COLUMN - 1}} # (the paper's G_c) or \"identified+paper\" (paper's for flagged DOFs)",
+        ]
+    return "\n".join([*head, "", *impedance, "", *law, "", *safety]) + "\n"
+
+
+def _joint_template(method: str) -> str:
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
+
+    unit = "rad/s^2" if method == "ctrl-ilc" else "rad"
+    lines = [
+        f"# ilckit gains for `ilckit update --method {method}` (values: the DOB paper, RA605)",
+        "# Vector values are per joint; one number applies to all.",
+        "",
+        _header("controller", "the robot's computed-torque PD gains (eq. 4)"),
+        _line("kp", PAPER_KP, "[1/s^2]"),
+        _line("kd", PAPER_KD, "[1/s]"),
+        "",
+        "[ilc]",
+        _line("q_cutoff", PAPER_Q_CUTOFFS, "robust filter cut-offs [Hz], zero phase"),
+        _line("lead", 1, "samples of lead on the error"),
+        "",
+        "[safety]",
+        _line("max_step", JOINT_STEP_DEFAULTS[method], f"per iteration, per joint [{unit}]"),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def load_config(path: str, method: str) -> dict[str, dict[str, object]]:
+    """The TOML gains file ``path`` for ``method``, its sections and ``[safety]`` keys checked.
+
+    Raises:
+        ConfigError: Missing, not TOML, a non-table section, or an unknown section or key.
+    """
+    file = Path(path)
+    if not file.is_file():
+        raise ConfigError(
+            f"--config '{path}' does not exist; write one with: ilckit init-config --method {method} > gains.toml"
+        )
+    try:
+        config = tomllib.loads(file.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--config '{path}': not valid TOML ({exc})") from exc
+    for name, section in config.items():
+        if not isinstance(section, dict):
+            raise ConfigError(f"--config '{path}': '{name}' must be a [table]; see ilckit init-config")
+    unknown = sorted(set(config) - SECTIONS[method])
+    if unknown:
+        raise ConfigError(
+            f"--config '{path}': unknown section(s) {unknown} for --method {method}; allowed: "
+            f"{sorted(SECTIONS[method])}"
+        )
+    keys = set(config.get("safety", {})) - ({"max_step"} if method in JOINT_STEP_DEFAULTS else set(CARTESIAN_LIMITS))
+    if keys:
+        raise ConfigError(f"--config '{path}': unknown key(s) {sorted(keys)} in [safety]; see ilckit init-config")
+    return config
+
+
+def vector(section: dict[str, object], key: str, n: int, where: str) -> np.ndarray | None:
+    """``section[key]`` as ``n`` finite numbers (one number applies to all), or None if absent."""
+    return per_dof(f"{where}.{key}", section[key], n) if key in section else None
+
+
+def number(section: dict[str, object], key: str, default: float, where: str) -> float:
+    """``section[key]`` (or ``default``) as one finite number."""
+    value = section.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise ConfigError(f"{where}.{key}: give a finite number, got {value!r}")
+    return float(value)
+
+
+def _unknown_keys(section: dict[str, object], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(section) - allowed)
+    if unknown:
+        raise ConfigError(f"--config {where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+
+
+def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None):  # type: ignore[no-untyped-def]
+    """The IRLC law of ``[impedance]`` and ``[irlc]`` (also the Q/L ILC's performance index)."""
+    from ilckit.learning import IRLC
+
+    impedance = config.get("impedance", {})
+    stiffness = vector(impedance, "stiffness", 6, "[impedance]")
+    damping = vector(impedance, "damping", 6, "[impedance]")
+    if stiffness is None or damping is None:
+        raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
+    irlc = config.get("irlc", {})
+    _unknown_keys(irlc, IRLC_KEYS, "[irlc]")
+    threshold = irlc.get("contact_threshold")
+    return IRLC(
+        stiffness,
+        damping,
+        beta=number(irlc, "beta", 0.5, "[irlc]"),
+        r_gain=vector(irlc, "R", 6, "[irlc]"),
+        upsilon=vector(irlc, "upsilon", 6, "[irlc]"),
+        error_rate=str(irlc.get("error_rate", "paper")),
+        contact_threshold=None if threshold is None else number(irlc, "contact_threshold", 0, "[irlc]"),
+        contact_mode=str(irlc.get("contact_mode", "freeze")),
+        leak=number(irlc, "leak", 0.5, "[irlc]"),
+        max_offset=vector(irlc, "max_offset", 6, "[irlc]"),
+        lowpass_hz=lowpass,
+    )
+
+
+def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None, warnings: list[str]):  # type: ignore[no-untyped-def]
+    """The Q/L ILC of ``[ilc]``, with the model a previous update identified (``state``) if given."""
+    from ilckit.analysis.identify import SecondOrderFit
+    from ilckit.learning import QLILC
+
+    ilc = config.get("ilc", {})
+    _unknown_keys(ilc, ILC_KEYS, "[ilc]")
+    fits = None
+    if state and state.get("identified"):
+        try:
+            fits = [  # strict JSON stores an unexcited DOF's NaN fit error as null
+                SecondOrderFit(**{**f, "fit_error": float("nan") if f["fit_error"] is None else f["fit_error"]})
+                for f in state["identified"]  # type: ignore[union-attr]
+            ]
+        except (TypeError, KeyError) as exc:
+            raise ConfigError(
+                f"--state: the identified model is damaged ({exc}); start again without --state"
+            ) from None
+    else:
+        warnings.append(
+            "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"
+        )
+    model = ilc.get("model", "identified")
+    if model not in QLILC.MODELS:
+        raise ConfigError(f"--config [ilc].model = {model!r}: choose one of {', '.join(QLILC.MODELS)}")
+    return QLILC(
+        **{key: number(ilc, key, default, "[ilc]") for key, default in QL_DEFAULTS.items()},
+        fits=fits,
+        model="identified" if fits is not None and model == "paper" else model,  # the state keeps its model
+    )
+
+
+def joint_law(config: dict[str, dict[str, object]], method: str, n: int, dt: float):  # type: ignore[no-untyped-def]
+    """The control- (``ctrl-ilc``) or command-based (``cmd-ilc``) ILC of ``[controller]`` and ``[ilc]``, n joints."""
+    from ilckit.learning import JointILC
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
+
+    controller, ilc = config.get("controller", {}), config.get("ilc", {})
+    kp, kd = vector(controller, "kp", n, "[controller]"), vector(controller, "kd", n, "[controller]")
+    if kp is None or kd is None:
+        raise ConfigError(f"--config [controller] needs kp and kd ({n} values, the robot's PD gains)")
+    _unknown_keys(ilc, JOINT_ILC_KEYS, "[ilc]")
+    no_filter = ilc.get("q_cutoff") == "none"
+    cutoff = None if no_filter else vector(ilc, "q_cutoff", n, "[ilc]")
+    if cutoff is None and not no_filter:
+        if n != len(PAPER_Q_CUTOFFS):
+            raise ConfigError(f'--config [ilc] needs q_cutoff ({n} values [Hz], or "none" for no robust filter)')
+        cutoff = np.asarray(PAPER_Q_CUTOFFS, dtype=float)
+    lead = ilc.get("lead", 1)
+    if lead not in (0, 1) or isinstance(lead, bool):
+        raise ConfigError(f"[ilc].lead = {lead!r}: give 0 or 1 samples")
+    kind = "control" if method == "ctrl-ilc" else "command"
+    return JointILC(kp, kd, dt, kind=kind, q_cutoff_hz=cutoff, lead=int(lead))

@@ -1,0 +1,288 @@
+"""One update between real trials: read the log, run the law, bound the step, write the next reference.
+
+Two pipelines share their steps (output check, gains file, state, ``--reference``, Delta V):
+
+- Cartesian (``irlc``, ``ilc``): a CSV or bag log of poses (and twist, wrench, joints), the
+  next impedance reference xi_d^{i+1} as poses (IRLC eq. 16; the Q/L ILC eq. 37).
+- Joint (``ctrl-ilc``, ``cmd-ilc``): a CSV log of joints, the next u_ILC or r (the DOB paper).
+
+The correction a trial ran is taken from the log's commanded columns (``cmd_*`` / ``r*`` /
+``u*``) when present, else from the file the previous update wrote (``--state``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ilckit.errors import ConfigError, TrajectoryError
+from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
+from ilckit.update import config as gains
+from ilckit.update import safety
+from ilckit.update.options import UpdateOptions
+from ilckit.update.state import check_out, load_state, state_reference, write
+
+DOF = safety.DOF
+POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+MIN_ILC_SAMPLES = 50
+
+
+@dataclasses.dataclass(frozen=True)
+class UpdateResult:
+    """What an update wrote and found.
+
+    Attributes:
+        out: The next reference's file.
+        sidecar: Its ``.json`` sidecar (law settings, input hash, summary, state).
+        summary: ``V``, ``dV``, ``rms_error``, ``final_error``, ``max_step`` (per DOF or joint),
+            ``warnings``, and per law ``criterion_margin`` (Q/L), ``convergence`` (joint laws),
+            ``conditions`` (with a robot).
+        labels: The DOF or joint names the per-DOF lists follow.
+    """
+
+    out: Path
+    sidecar: Path
+    summary: dict[str, object]
+    labels: tuple[str, ...]
+
+
+def run(options: UpdateOptions) -> UpdateResult:
+    """The update ``options`` describe.
+
+    Raises:
+        ConfigError, TrajectoryError: Bad options, gains, state or log; nothing has been written.
+    """
+    if options.method not in gains.METHODS:
+        raise ConfigError(f"--method {options.method!r}: choose one of {', '.join(gains.METHODS)}")
+    if options.method in ("ctrl-ilc", "cmd-ilc"):
+        return joint(options)
+    return cartesian(options)
+
+
+def desired_reference(options: UpdateOptions, cartesian: bool):  # type: ignore[no-untyped-def]
+    """The ``--reference`` file (the task's desired reference and time base), or None."""
+    if not options.reference:
+        return None
+    from ilckit.io.csv_log import read_table
+    from ilckit.io.trial_log import LOG_FIX, LOG_TIME_TOLERANCE, unit_quaternions
+    from ilckit.references import CartesianReference, check_time, load_reference_csv
+
+    reference = load_reference_csv(options.reference)
+    if isinstance(reference, CartesianReference):  # checked like a log: unit quaternions, metres, uniform time
+        header, data = read_table(Path(options.reference))
+        raw = data[:, [header.index(c) for c in POSE_COLUMNS]]
+        where = f"--reference '{options.reference}'"
+        poses = unit_quaternions(where, raw, "reference", [])
+        t = data[:, header.index("t")]
+        check_time(t, where, tolerance=LOG_TIME_TOLERANCE, row="line {}", first_row=2, fix=LOG_FIX)
+        reference = CartesianReference.from_poses(t, poses)
+    if cartesian != isinstance(reference, CartesianReference):
+        kind = "Cartesian (t,x,y,z,qx,qy,qz,qw)" if cartesian else "joint (t,q1..qn)"
+        raise ConfigError(f"--reference '{options.reference}': --method {options.method} needs a {kind} reference")
+    return reference
+
+
+def read_cartesian(options: UpdateOptions, path: str, desired):  # type: ignore[no-untyped-def]
+    """The Cartesian trial log at ``path``: a rosbag2 directory, an MCAP file or a CSV file."""
+    from ilckit.io.bag import BagTopics, is_bag, read_cartesian_bag
+    from ilckit.io.csv_log import read_cartesian_log
+
+    if is_bag(path):
+        topics = BagTopics(options.pose_topic, options.cmd_topic, options.desired_topic, options.twist_topic)
+        return read_cartesian_bag(path, topics, desired=desired, resample=options.resample)
+    if Path(path).is_dir():
+        raise TrajectoryError(
+            f"log '{path}' is a directory without metadata.yaml; give a CSV log, a rosbag2 directory or an .mcap file"
+        )
+    return read_cartesian_log(path, desired=desired, resample=options.resample)
+
+
+def previous_v(options: UpdateOptions, read, index, v: float, n: int, warnings: list[str]) -> float | None:  # type: ignore[no-untyped-def]
+    """Delta V against ``--previous-log`` (None without it), with a warning when V grew."""
+    if not options.previous_log:
+        return None
+    previous = read(options.previous_log).trial
+    if len(previous.t) != n:
+        raise ConfigError(
+            f"--previous-log has {len(previous.t)} samples, --log {n}; give logs of the same task (or --resample both "
+            "onto one --reference)"
+        )
+    dv = v - index(previous)
+    if dv > 0:
+        warnings.append(f"V grew against the previous log (Delta V = {dv:.4g}): the learning may be diverging")
+    return dv
+
+
+def _errors(error: np.ndarray, step: np.ndarray, v: float, dv: float | None, warnings: list[str]) -> dict[str, object]:
+    return {
+        "V": v,
+        "dV": dv,
+        "rms_error": np.sqrt(np.mean(error**2, axis=0)).tolist(),
+        "final_error": np.abs(error[-1]).tolist(),
+        "max_step": np.abs(step).max(axis=0).tolist(),
+        "warnings": warnings,
+    }
+
+
+def _check_filter(options: UpdateOptions, trial=None) -> None:  # type: ignore[no-untyped-def]
+    cut = options.filter
+    if cut is None:
+        return
+    if not (np.isfinite(cut) and cut > 0):
+        raise ConfigError(f"--filter {cut}: the low-pass cut-off must be a number > 0 [Hz], e.g. 20")
+    if options.method == "ilc":
+        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
+    if trial is not None:
+        duration = trial.t[-1] - trial.t[0]
+        if not 1.0 / duration <= cut < 0.5 / trial.dt:
+            raise ConfigError(
+                f"--filter {cut} Hz: give a cut-off between 1/duration = {1 / duration:.3g} Hz and the Nyquist "
+                f"frequency {0.5 / trial.dt:.4g} Hz of this log"
+            )
+
+
+def cartesian(options: UpdateOptions) -> UpdateResult:
+    """IRLC (eq. 16) or the Q/L ILC (eq. 37) from a Cartesian log: the next impedance reference."""
+    from ilckit.analysis.irlc import performance_index
+    from ilckit.geometry import pose_error_series
+
+    out = check_out(options, cartesian=True)
+    config = gains.load_config(options.config, options.method)
+    state, state_path = load_state(options)
+    desired = desired_reference(options, cartesian=True)
+    warnings: list[str] = []
+    _check_filter(options)
+    irlc = gains.irlc_law(config, options.filter if options.method == "irlc" else None)
+    law = irlc if options.method == "irlc" else gains.ql_law(config, state, warnings)
+    log = read_cartesian(options, options.log, desired)
+    trial = log.trial
+    warnings[:0] = log.warnings
+    _check_filter(options, trial)
+    if options.method == "ilc" and len(trial.t) < MIN_ILC_SAMPLES:
+        raise ConfigError(
+            f"--method ilc: the log has {len(trial.t)} samples; identifying its model needs a whole trial "
+            f"(at least {MIN_ILC_SAMPLES})"
+        )
+    if state is not None and trial.metadata.get("desired_is_commanded"):
+        raise ConfigError(
+            f"log '{options.log}' has no desired-pose topic '{options.desired_topic}', and with --state this is not "
+            "iteration 0: record the desired pose (the MCAP ilckit writes carries it) or give --reference"
+        )
+    if options.twist_from_joints and not options.robot:
+        raise ConfigError("--twist-from-joints needs --robot (the kinematics for J(q) dq)")
+    model = None
+    if options.robot:
+        from ilckit.update import robot
+
+        model = robot.robot_model(options.robot, options.ee_frame)
+        if options.twist_from_joints:
+            robot.twist_from_joints(options.robot, model, trial, warnings)
+    if not trial.metadata.get("has_cmd") and state is not None and state_path is not None:
+        t_state, poses = state_reference(state, state_path, POSE_COLUMNS, warnings)
+        if len(t_state) != len(trial.t):
+            raise ConfigError(
+                f"--state reference has {len(t_state)} samples, the log {len(trial.t)}; log the commanded reference"
+            )
+        trial.arrays["cmd_pose"] = continuous_quaternions(poses)
+        warnings.append("the log has no commanded reference: taken from the previous update's output")
+    correction = law.update(trial)
+    if correction.info.get("paper_model_for"):
+        dofs = ", ".join(correction.info["paper_model_for"])  # type: ignore[arg-type]
+        warnings.append(f"Q/L ILC: the paper's G_c stands in for the flagged or unexcited fits of {dofs}")
+    reference, step = safety.cartesian(config.get("safety", {}), correction, trial, options.clip, warnings)
+
+    def index(tr) -> float:  # type: ignore[no-untyped-def]
+        return performance_index(tr, irlc.damping, irlc.beta, irlc.r_gain, error_rate=irlc.error_rate)
+
+    v = index(trial)
+    dv = previous_v(options, lambda p: read_cartesian(options, p, desired), index, v, len(trial.t), warnings)
+    summary = _errors(pose_error_series(trial["ref_pose"], trial["pose"]), step, v, dv, warnings)
+    if options.method == "ilc":
+        summary["criterion_margin"] = correction.info["criterion_margin"]
+    if model is not None:
+        from ilckit.update import robot
+
+        summary["conditions"] = robot.conditions(options.robot, model, trial, irlc, warnings)
+    poses = continuous_quaternions(reference.poses)
+    settings = law.settings()
+    sidecar = {
+        "law": settings,
+        "input": str(options.log),
+        "input_sha256": sha256(options.log),
+        "summary": summary,
+        "state": {
+            "method": options.method,
+            "file": out.name,
+            "topic": options.cmd_topic if out.suffix == ".mcap" else None,
+            "identified": settings.get("identified"),
+        },
+    }
+    write(options, out, trial, {name: poses[:, i] for i, name in enumerate(POSE_COLUMNS)}, sidecar, poses=poses)
+    return UpdateResult(out, sidecar_path(out), summary, DOF)
+
+
+def joint(options: UpdateOptions) -> UpdateResult:
+    """Control- or command-based ILC (the DOB paper) from a joint log: the next u_ILC or r."""
+    from ilckit.io.csv_log import read_joint_log
+
+    for flag, value in (
+        ("--filter", options.filter),
+        ("--robot", options.robot),
+        ("--twist-from-joints", options.twist_from_joints),
+    ):
+        if value:
+            raise ConfigError(f"{flag} applies to the Cartesian laws (irlc, ilc), not --method {options.method}")
+    out = check_out(options, cartesian=False)
+    config = gains.load_config(options.config, options.method)
+    state, state_path = load_state(options)
+    desired = desired_reference(options, cartesian=False)
+
+    def read(path: str):  # type: ignore[no-untyped-def]
+        return read_joint_log(path, desired=None if desired is None else desired.t, resample=options.resample)
+
+    log = read(options.log)
+    trial, warnings = log.trial, list(log.warnings)
+    if desired is not None:
+        if desired.q.shape[1] != trial["q"].shape[1]:
+            raise ConfigError(f"--reference has {desired.q.shape[1]} joints, the log {trial['q'].shape[1]}")
+        trial.arrays["q_des"] = desired.q
+    n = trial["q"].shape[1]
+    control = options.method == "ctrl-ilc"
+    previous_name, prefix = ("u_ilc", "u") if control else ("r", "r")
+    columns = tuple(f"{prefix}{j + 1}" for j in range(n))
+    if not trial.metadata.get(f"has_{prefix}") and state is not None and state_path is not None:
+        t_state, values = state_reference(state, state_path, columns, warnings)
+        if len(t_state) != len(trial.t):
+            raise ConfigError(
+                f"--state file has {len(t_state)} samples, the log {len(trial.t)}; log {prefix}1..{prefix}{n}"
+            )
+        trial.arrays[previous_name] = values
+        warnings.append(
+            f"the log has no {prefix}1..{prefix}{n}: the trial's correction is the previous update's output"
+        )
+    law = gains.joint_law(config, options.method, n, trial.dt)
+    correction = law.update(trial)
+    learned = correction.reference.feedforward if control else correction.reference.offset
+    previous = trial[previous_name]
+    learned = safety.joint(
+        config.get("safety", {}), options.method, learned, previous, correction.step, trial.t, options.clip, warnings
+    )
+
+    def index(tr) -> float:  # type: ignore[no-untyped-def]
+        return float(np.trapezoid(np.sum((tr["q_des"] - tr["q"]) ** 2, axis=1), tr.t))
+
+    v = index(trial)
+    dv = previous_v(options, read, index, v, len(trial.t), warnings)
+    summary = _errors(trial["q_des"] - trial["q"], learned - previous, v, dv, warnings)
+    summary["convergence"] = correction.info.get("convergence_zoh")
+    sidecar = {
+        "law": law.settings(),
+        "input": str(options.log),
+        "input_sha256": sha256(options.log),
+        "summary": summary,
+        "state": {"method": options.method, "file": out.name},
+    }
+    write(options, out, trial, {name: learned[:, j] for j, name in enumerate(columns)}, sidecar)
+    return UpdateResult(out, sidecar_path(out), summary, tuple(f"joint {j + 1}" for j in range(n)))
