@@ -209,23 +209,46 @@ def simple_setup(panda, panda_model):  # type: ignore[no-untyped-def]
     return Plant(panda), CartesianImpedance(panda_model), reference
 
 
-def test_wrenches_and_unknown_controllers_are_refused(panda, panda_model) -> None:
+def test_unknown_controllers_are_refused_and_wrenches_run_compiled(panda, panda_model) -> None:
     plant, controller, reference = simple_setup(panda, panda_model)
     assert native.supports(plant, controller, None)
-    assert not native.supports(plant, controller, lambda t: np.zeros(6))
-    assert "callable" in native.why_not(plant, controller, lambda t: np.zeros(6))
-    assert not native.supports(plant, controller, np.zeros(6))
-    assert native.why_not(plant, controller, np.zeros(6))
+    assert native.supports(plant, controller, lambda t: np.zeros(6))
+    assert native.supports(plant, controller, np.zeros(6))
 
     class Tweaked(CartesianImpedance):
         pass
 
     assert "Tweaked" in native.why_not(plant, Tweaked(panda_model), None)
-    with pytest.raises(ConfigError, match="callable"):
-        run_trial(plant, controller, reference, wrench=lambda t: np.zeros(6), backend="native", progress=False)
-    trial = run_trial(plant, controller, reference, wrench=lambda t: np.zeros(6), progress=False)
+    with pytest.raises(ConfigError, match="Tweaked"):
+        run_trial(plant, Tweaked(panda_model), reference, backend="native", progress=False)
+    trial = run_trial(plant, Tweaked(panda_model), reference, progress=False)
     assert trial.metadata["backend"] == "python"  # auto falls back
-    assert run_trial(plant, controller, reference, progress=False).metadata["backend"] == "native"
+    assert run_trial(plant, controller, reference, wrench=np.zeros(6), progress=False).metadata["backend"] == "native"
+    for bad, where in (
+        (np.zeros(5), "wrench is"),
+        (lambda t: [0.0] * 5 + [np.nan if t > 0.1 else 0.0], "wrench at t = 0.101 s"),
+    ):
+        with pytest.raises(ConfigError, match=f"{where}.*give 6 finite numbers"):
+            run_trial(plant, controller, reference, wrench=bad, progress=False)
+
+
+@pytest.mark.parametrize("kind", ["constant", "time-varying"])
+def test_an_external_wrench_runs_the_same_in_both_loops(panda, panda_model, kind: str) -> None:
+    """J^T F at each sample's state, added to the plant's torque and to tau_ext, as the Python loop applies it."""
+    position, rotation = panda_model.pose(panda.q_home)
+    reference = point_to_point(position, rotation, np.array([0.05, 0.1, -0.05]), 1.5, 1e-3)
+    constant = np.array([3.0, -2.0, 4.0, 0.1, -0.2, 0.3])
+    wrench = (
+        constant if kind == "constant" else (lambda t: constant * np.sin(3.0 * t) + [0, 0, 5.0 * (t > 0.7), 0, 0, 0])
+    )
+    py, _ = run_both(
+        lambda: Plant(panda, mismatch=typical_mismatch(panda, 0)), lambda: CartesianImpedance(panda_model), reference,
+        wrench=wrench,
+    )  # fmt: skip
+    last = constant if kind == "constant" else wrench(py.t[-1])
+    # the estimate J^-T tau_ext recovers the applied wrench (no contact: tau_ext is J^T F alone) to 2 mN, 2 mN m:
+    # it uses the nominal kinematics at the encoder reading, the plant J^T F at its own state
+    np.testing.assert_allclose(py["wrench_ext"][-1], last, atol=2e-3, rtol=0)
 
 
 def test_a_changed_nominal_model_is_refused(panda) -> None:

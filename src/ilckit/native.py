@@ -9,8 +9,11 @@ plant's own ``mjData``. Each plant, sensor state, controller and observer says w
 loop needs through its own ``loop_state()`` (this module reads no private field); the arrays
 the loop writes are theirs, so their state after a trial is what the Python loop leaves.
 
-Not supported (the runner then uses the Python loop): an external wrench, controller,
-plant, sensor or observer subclasses (the compiled loop is these classes' arithmetic, which a
+An external wrench at the TCP (constant, or a function of time evaluated at every sample
+before the loop) is applied as the Python loop applies it: J^T F at the state of each sample.
+
+Not supported (the runner then uses the Python loop): controller, plant, sensor or observer
+subclasses (the compiled loop is these classes' arithmetic, which a
 subclass may change), a nominal model that no longer matches its
 robot's URDF, and an extension built against other MuJoCo or Pinocchio libraries than
 the ones loaded. :func:`why_not` says which.
@@ -103,7 +106,7 @@ def _native_model(model: object) -> tuple[object | None, str]:
 
 
 def why_not(plant: object, controller: object, wrench: object) -> str:
-    """Why the compiled loop cannot run this trial ('' if it can)."""
+    """Why the compiled loop cannot run this trial ('' if it can); any ``wrench`` runs compiled."""
     problem = _library_problem()
     if problem:
         return problem
@@ -113,9 +116,6 @@ def why_not(plant: object, controller: object, wrench: object) -> str:
     from ilckit.sim.plant import Plant
     from ilckit.sim.sensors import SensorState
 
-    if wrench is not None:
-        kind = "a time-varying (callable)" if callable(wrench) else "a constant"
-        return f"{kind} external wrench is applied by the Python loop only"
     if type(plant) is not Plant:
         return f"the plant is a {type(plant).__name__}, the compiled loop knows Plant only"
     if type(plant.sensors) is not SensorState:
@@ -164,13 +164,16 @@ def run_loop(
     q_true: np.ndarray,
     tau_ext: np.ndarray,
     *,
+    wrenches: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> None:
     """Run the whole closed loop in compiled code, filling the arrays in place.
 
     The caller has started the controller and reset the plant, as
     :func:`ilckit.runner.run_trial` does; ``progress(k)`` is called after every 2 % of
-    the samples (with the GIL, which the loop releases otherwise).
+    the samples (with the GIL, which the loop releases otherwise). ``wrenches`` is the
+    external wrench at the TCP, (1, 6) constant or (samples, 6), as
+    :func:`ilckit.runner.external_wrenches` gives it.
 
     Raises:
         RuntimeError: :func:`supports` is False for this plant and controller.
@@ -190,7 +193,7 @@ def run_loop(
         plant.model._address,  # type: ignore[attr-defined]
         plant.data._address,  # type: ignore[attr-defined]
         int(samples),
-        plant.loop_state(),  # type: ignore[attr-defined]
+        {**plant.loop_state(), "wrench": None if wrenches is None else _f64(wrenches)},  # type: ignore[attr-defined]
         plant.sensors.loop_state(),  # type: ignore[attr-defined]
     )
     run = _loop.run_impedance if isinstance(controller, CartesianImpedance) else _loop.run_computed_torque

@@ -27,6 +27,31 @@ def initial_configuration(model: NominalModel, reference: CartesianReference | J
     return model.inverse_kinematics(reference.position[0], reference.rotation[0], model.robot.q_home)
 
 
+def external_wrenches(wrench: Wrench, t: np.ndarray) -> np.ndarray | None:
+    """``run_trial``'s ``wrench`` as rows: None, (1, 6) for a constant, (len(t), 6) for a function of time.
+
+    A function is called once per sample time, in order, before the loop (both loops apply
+    the same rows); returning None at a sample means no wrench there.
+
+    Raises:
+        ConfigError: A wrench that is not 6 finite numbers (force [N], moment [N m]).
+    """
+    if wrench is None:
+        return None
+    if callable(wrench):
+        rows = [np.zeros(6) if (w := wrench(float(tk))) is None else np.asarray(w, dtype=float) for tk in t]
+    else:
+        rows = [np.asarray(wrench, dtype=float)]
+    for k, row in enumerate(rows):
+        if row.shape != (6,) or not np.all(np.isfinite(row)):
+            at = f" at t = {t[k]:.4g} s" if callable(wrench) else ""
+            raise ConfigError(
+                f"wrench{at} is {row.tolist()}: give 6 finite numbers, force [N] and moment [N m] at the TCP, in the "
+                "base frame"
+            )
+    return np.array(rows)
+
+
 def run_trial(
     plant: Plant,
     controller: Controller,
@@ -78,7 +103,7 @@ def run_trial(
     q, qd, tau, q_true, tau_ext = (np.empty((samples, n)) for _ in range(5))
     sensors = plant.sensors
     torque, step = controller.torque, plant.step
-    constant_wrench = None if wrench is None or callable(wrench) else np.asarray(wrench, dtype=float)
+    wrenches = external_wrenches(wrench, reference.t)
     t = reference.t
     bar = Progress(samples, f"{controller.kind} trial", enabled=t[-1] > 1.0 if progress is None else progress)
     if backend not in ("auto", "python", "native"):
@@ -88,10 +113,10 @@ def run_trial(
         raise ConfigError(f"backend 'native': {native.why_not(plant, controller, wrench)}; use backend='python'")
     chunk = max(samples // 50, 1)
     if use_native:
-        native.run_loop(plant, controller, samples, q, qd, tau, q_true, tau_ext, progress=bar.update)
+        native.run_loop(plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update)
     for k in range(0 if not use_native else samples, samples):
-        if wrench is not None:
-            plant.set_external_wrench(constant_wrench if constant_wrench is not None else wrench(t[k]))  # type: ignore[operator]
+        if wrenches is not None:
+            plant.set_external_wrench(wrenches[0 if len(wrenches) == 1 else k])
         q[k] = sensors.q
         qd[k] = sensors.qd
         q_true[k] = plant.q_true

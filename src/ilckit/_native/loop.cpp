@@ -71,6 +71,24 @@ void step_physics(const PlantIO& p) {
 }
 
 // ---------------------------------------------------------------- plant + sensors
+// Plant.set_external_wrench(wrench[row]): external = Jp^T f + Jr^T m at the current state, then
+// disturbance = offset + external (the products summed in numpy's order: first term, then += ).
+void set_external_wrench(const PlantIO& p, long row, int n) {
+  const double* w = p.wrench + 6 * row;
+  mj_jacSite(p.m, p.d, p.jacp, p.jacr, p.ee_site);
+  const int nv = p.m->nv;
+  for (int i = 0; i < n; ++i) {
+    double force = p.jacp[i] * w[0];
+    force += p.jacp[nv + i] * w[1];
+    force += p.jacp[2 * nv + i] * w[2];
+    double moment = p.jacr[i] * w[3];
+    moment += p.jacr[nv + i] * w[4];
+    moment += p.jacr[2 * nv + i] * w[5];
+    p.external[i] = force + moment;
+    p.disturbance[i] = p.offset[i] + p.external[i];
+  }
+}
+
 // Plant.step(tau, k) followed by SensorState.sample(qpos, qvel).
 void plant_step(const PlantIO& p, const SensorIO& s, const double* tau, long k, int n) {
   mjData* d = p.d;
@@ -244,6 +262,7 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
   const mjData* d = plant.d;
   for (long k = 0; k < samples; ++k) {
     const long row = k * n;
+    if (plant.wrench) set_external_wrench(plant, plant.wrench_rows == 1 ? 0 : k, n);
     for (int i = 0; i < n; ++i) {
       rec.q[row + i] = sensors.q[i];
       rec.qd[row + i] = sensors.qd[i];

@@ -34,10 +34,17 @@ struct PlantIO {
   const mjModel* m = nullptr;
   mjData* d = nullptr;
   int substeps = 1;
-  const double* disturbance = nullptr;  // (n) offset + external
+  double* disturbance = nullptr;        // (n) offset + external
   const double* noise = nullptr;        // (noise_rows, n)
   long noise_rows = 0;
-  const double* external = nullptr;     // (n) J^T F of the external wrench, added to tau_ext
+  double* external = nullptr;           // (n) J^T F of the external wrench, added to tau_ext
+  // Plant.set_external_wrench at every sample (run_trial's wrench=); wrench == nullptr for none
+  const double* offset = nullptr;   // (n) the mismatch's torque offset
+  const double* wrench = nullptr;   // (wrench_rows, 6): force [N], moment [N m] at the TCP, base frame
+  long wrench_rows = 0;             // 1: constant; else one row per sample
+  int ee_site = -1;                 // the TCP site of mj_jacSite
+  double* jacp = nullptr;           // (3, nv) scratch of the plant
+  double* jacr = nullptr;           // (3, nv) scratch of the plant
   // sigmoid friction; phi1 == nullptr for none
   const double* phi1 = nullptr;
   const double* phi2 = nullptr;

@@ -92,8 +92,20 @@ Common common(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_dat
     throw nb::value_error("the MuJoCo model must have nu == the nominal model's dof <= nq, nv");
   p.substeps = nb::cast<int>(plant["substeps"]);
   if (p.substeps < 1) throw nb::value_error("substeps must be >= 1");
-  p.disturbance = in(plant, "disturbance", {n});
-  p.external = in(plant, "external", {n});
+  p.disturbance = out(plant, "disturbance", {n});
+  p.external = out(plant, "external", {n});
+  if (!is_none(plant, "wrench")) {
+    Array<const double> wrench;
+    if (!nb::try_cast(plant["wrench"], wrench, false) || wrench.ndim() != 2 || wrench.shape(1) != 6 ||
+        (wrench.shape(0) != 1 && static_cast<long>(wrench.shape(0)) < samples))
+      throw nb::value_error(describe("wrench", {-1, 6}).c_str());
+    p.wrench = wrench.data(), p.wrench_rows = static_cast<long>(wrench.shape(0));
+    p.offset = in(plant, "offset", {n});
+    p.ee_site = nb::cast<int>(plant["ee_site"]);
+    if (p.ee_site < 0 || p.ee_site >= p.m->nsite) throw nb::value_error("ee_site is not a site of the MuJoCo model");
+    p.jacp = out(plant, "jacp", {3, p.m->nv});
+    p.jacr = out(plant, "jacr", {3, p.m->nv});
+  }
   if (is_none(plant, "noise")) {
     p.noise = nullptr, p.noise_rows = 0;
   } else {
