@@ -156,10 +156,16 @@ def cartesian_signals(model: NominalModel, q: np.ndarray, qd: np.ndarray, tau_ex
         rotation[k] = placement.rotation
     pose[:, 3:] = matrix_to_quat(rotation)
     twist = np.einsum("kij,kj->ki", jac, qd)
-    # tau_ext = J^T F_ext  ->  F_ext = (J^T)^+ tau_ext (exact for a square, full-rank J)
+    # tau_ext = J^T F_ext  ->  F_ext = (J^T)^-1 tau_ext at a square J with |det J| > 1e-9, else least squares
+    # (a redundant arm, a singular sample), sample by sample; no external torque, no wrench
     jac_t = np.swapaxes(jac, 1, 2)
-    if jac.shape[1] == jac.shape[2] and np.all(np.abs(np.linalg.det(jac)) > 1e-9):
-        wrench = np.linalg.solve(jac_t, tau_ext[:, :, None])[:, :, 0]
-    else:  # redundant arm or a singular sample: least squares
-        wrench = np.einsum("kij,kj->ki", np.linalg.pinv(jac_t, rcond=1e-10), tau_ext)
+    wrench = np.zeros((samples, 6))
+    loaded = np.any(tau_ext != 0, axis=1)
+    solve = loaded & (jac.shape[1] == jac.shape[2])
+    if np.any(solve):
+        solve[solve] = np.abs(np.linalg.det(jac[solve])) > 1e-9
+        wrench[solve] = np.linalg.solve(jac_t[solve], tau_ext[solve][:, :, None])[:, :, 0]
+    least = loaded & ~solve
+    if np.any(least):
+        wrench[least] = np.einsum("kij,kj->ki", np.linalg.pinv(jac_t[least], rcond=1e-10), tau_ext[least])
     return {"pose": pose, "twist": twist, "wrench_ext": wrench}

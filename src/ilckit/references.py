@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import math
 import weakref
 from pathlib import Path
@@ -138,10 +139,14 @@ class CartesianReference:
         """Sample period [s]."""
         return check_time(self.t)
 
-    @property
+    @functools.cached_property
     def poses(self) -> np.ndarray:
-        """(x, y, z, qx, qy, qz, qw) per sample, (N, 7)."""
-        return np.hstack([self.position, matrix_to_quat(self.rotation)])
+        """(x, y, z, qx, qy, qz, qw) per sample, (N, 7), read-only.
+
+        Computed once (the reference cannot change): every trial of a session records its
+        commanded and desired poses without converting the rotations again.
+        """
+        return frozen(np.hstack([self.position, matrix_to_quat(self.rotation)]))
 
     @classmethod
     def from_poses(cls, t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray | None = None) -> CartesianReference:

@@ -354,45 +354,49 @@ void cartesian_signals(NativeModel& nm, const double* q, const double* qd, const
   const pinocchio::Model& m = nm.model;
   pinocchio::Data& d = nm.data;
   const int n = m.nv;
-  Vector qk(n);
-  std::vector<Matrix6x, Eigen::aligned_allocator<Matrix6x>> jac(samples, Matrix6x::Zero(6, n));
-  bool square = (n == 6);
+  Vector qk(n), vk(n);
+  Matrix6x J = Matrix6x::Zero(6, n);
+  Eigen::MatrixXd jt(n, 6);
   for (long k = 0; k < samples; ++k) {
-    for (int i = 0; i < n; ++i) qk[i] = q[k * n + i];
-    pinocchio::computeJointJacobians(m, d, qk);
+    for (int i = 0; i < n; ++i) qk[i] = q[k * n + i], vk[i] = qd[k * n + i];
+    // pose and twist J qd from one kinematics pass with velocities (the frame's velocity at its
+    // origin in base-frame axes is J_LWA qd); the Jacobian only where there is a torque to map
+    pinocchio::forwardKinematics(m, d, qk, vk);
     const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m, d, nm.ee);
-    Matrix6x& J = jac[k];
-    pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, J);
     for (int i = 0; i < 3; ++i) pose[7 * k + i] = placement.translation()[i];
     matrix_to_quat(placement.rotation(), pose + 7 * k + 3);
-    for (int i = 0; i < 6; ++i) {
-      double t = 0.0;
-      for (int j = 0; j < n; ++j) t += J(i, j) * qd[k * n + j];
-      twist[6 * k + i] = t;
-    }
-  }
-  // tau_ext = J^T F  ->  F = (J^T)^-1 tau_ext if every J is square and |det J| > 1e-9, else least squares
-  if (square) {
-    for (long k = 0; k < samples && square; ++k) {
-      const Eigen::Matrix<double, 6, 6> J = jac[k];
-      square = std::abs(J.partialPivLu().determinant()) > 1e-9;
-    }
-  }
-  for (long k = 0; k < samples; ++k) {
-    const Eigen::MatrixXd jt = jac[k].transpose();  // (n, 6)
+    const pinocchio::Motion v = pinocchio::getFrameVelocity(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED);
+    for (int i = 0; i < 3; ++i) twist[6 * k + i] = v.linear()[i], twist[6 * k + 3 + i] = v.angular()[i];
+    // tau_ext = J^T F  ->  F = (J^T)^-1 tau_ext for a square J with |det J| > 1e-9, else least squares;
+    // no external torque, no wrench
     const Eigen::Map<const Vector> t(tau_ext + k * n, n);
-    Eigen::Matrix<double, 6, 1> f;
+    double* f = wrench + 6 * k;
+    if (!t.any()) {
+      for (int i = 0; i < 6; ++i) f[i] = 0.0;
+      continue;
+    }
+    pinocchio::computeJointJacobians(m, d, qk);
+    J.setZero();
+    pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, J);
+    jt = J.transpose();
+    Eigen::Matrix<double, 6, 1> F;
+    bool square = n == 6;
+    Eigen::PartialPivLU<Eigen::Matrix<double, 6, 6>> lu;
     if (square) {
-      f = Eigen::Matrix<double, 6, 6>(jt).partialPivLu().solve(t);
+      lu.compute(Eigen::Matrix<double, 6, 6>(jt));
+      square = std::abs(lu.determinant()) > 1e-9;
+    }
+    if (square) {
+      F = lu.solve(t);
     } else {  // np.linalg.pinv(jac_t, rcond=1e-10) @ tau_ext
       Eigen::JacobiSVD<Eigen::MatrixXd> svd(jt, Eigen::ComputeThinU | Eigen::ComputeThinV);
-      const Vector& s = svd.singularValues();
-      const double cutoff = 1e-10 * (s.size() ? s.maxCoeff() : 0.0);
+      const Vector& sv = svd.singularValues();
+      const double cutoff = 1e-10 * (sv.size() ? sv.maxCoeff() : 0.0);
       Vector ut = svd.matrixU().transpose() * t;
-      for (int i = 0; i < s.size(); ++i) ut[i] = s[i] > cutoff ? ut[i] / s[i] : 0.0;
-      f = svd.matrixV() * ut;
+      for (int i = 0; i < sv.size(); ++i) ut[i] = sv[i] > cutoff ? ut[i] / sv[i] : 0.0;
+      F = svd.matrixV() * ut;
     }
-    for (int i = 0; i < 6; ++i) wrench[6 * k + i] = f[i];
+    for (int i = 0; i < 6; ++i) f[i] = F[i];
   }
 }
 
