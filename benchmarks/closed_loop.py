@@ -4,9 +4,9 @@
   substeps per period, sigmoid joint friction); target ratio <= 1.3.
 - ``snap``: the snap-fit scenario's trial, contact with the latch pawls, whose slide joints
   follow the robot's in the MuJoCo model (6 s, 2 substeps); target <= 1.3.
-- ``free``: a free-space Panda impedance point-to-point trial (1 substep); target <= 1.5.
+- ``free``: a free-space Panda impedance point-to-point trial (1 substep); target <= 1.3.
 - ``ra605``: the RA605 computed-torque + DOB trial of the joint-tracking scenario, with its
-  torque noise (1 substep); target <= 1.5.
+  torque noise (1 substep); target <= 1.3.
 
 The closed loop is the whole ``run_trial`` call (controller, sensors, recording and the
 post-processing of pose, twist and wrench), backend ``auto``. The bare run replays that
@@ -46,7 +46,7 @@ from ilckit.scenarios.snap_fit import snap_fit
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
 
-TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.5, "ra605": 1.5}
+TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.3, "ra605": 1.3}
 
 
 @dataclasses.dataclass

@@ -12,6 +12,11 @@ The numpy code in :mod:`ilckit.geometry` and :mod:`ilckit.analysis.irlc`, and sc
 filters, stay the reference: they run when the extension is missing and inside
 :func:`reference`, and ``tests/test_kernels.py`` checks both paths agree (every
 kernel to 1e-12, every law's update to 1e-9).
+
+The module is longer than ilckit's usual 400 lines for a reason: it is one short wrapper per
+compiled kernel (argument checks, the call, None when the extension is missing or
+:func:`reference` is active), all alike and read together; split, each piece would repeat
+the same import and fallback glue.
 """
 
 from __future__ import annotations

@@ -166,7 +166,7 @@ def run_loop(
     *,
     wrenches: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
-) -> None:
+) -> dict[str, np.ndarray] | None:
     """Run the whole closed loop in compiled code, filling the arrays in place.
 
     The caller has started the controller and reset the plant, as
@@ -174,6 +174,11 @@ def run_loop(
     the samples (with the GIL, which the loop releases otherwise). ``wrenches`` is the
     external wrench at the TCP, (1, 6) constant or (samples, 6), as
     :func:`ilckit.runner.external_wrenches` gives it.
+
+    Returns:
+        For a :class:`~ilckit.control.CartesianImpedance`, the trial's ``pose`` (N, 7), ``twist``
+        and ``wrench_ext`` (N, 6), recorded from the controller's own kinematics at each sample
+        (:func:`cartesian_signals` would compute them again); None for a computed-torque trial.
 
     Raises:
         RuntimeError: :func:`supports` is False for this plant and controller.
@@ -196,8 +201,17 @@ def run_loop(
         {**plant.loop_state(), "wrench": None if wrenches is None else _f64(wrenches)},  # type: ignore[attr-defined]
         plant.sensors.loop_state(),  # type: ignore[attr-defined]
     )
-    run = _loop.run_impedance if isinstance(controller, CartesianImpedance) else _loop.run_computed_torque
+    signals = None
+    if isinstance(controller, CartesianImpedance):
+        signals = {
+            "pose": np.empty((samples, 7)),
+            "twist": np.empty((samples, 6)),
+            "wrench_ext": np.empty((samples, 6)),
+        }
+        record.update(signals)
+    run = _loop.run_impedance if signals is not None else _loop.run_computed_torque
     _run(run, *args, controller.loop_state(), record, progress)  # type: ignore[attr-defined]
+    return signals
 
 
 def _run(function: Callable[..., None], *args: object) -> None:

@@ -109,11 +109,14 @@ def run_trial(
     if backend not in ("auto", "python", "native"):
         raise ConfigError(f"backend = {backend!r}: choose 'auto', 'python' or 'native'")
     use_native = backend != "python" and native.supports(plant, controller, wrench)
+    signals = None
     if backend == "native" and not use_native:
         raise ConfigError(f"backend 'native': {native.why_not(plant, controller, wrench)}; use backend='python'")
     chunk = max(samples // 50, 1)
     if use_native:
-        native.run_loop(plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update)
+        signals = native.run_loop(
+            plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update
+        )
     for k in range(0 if not use_native else samples, samples):
         if wrenches is not None:
             plant.set_external_wrench(wrenches[0 if len(wrenches) == 1 else k])
@@ -129,8 +132,12 @@ def run_trial(
     bar.close()
 
     arrays: dict[str, np.ndarray] = {"t": t.copy(), "q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
-    signals = native.cartesian_signals if use_native else cartesian_signals
-    arrays.update(signals(model, q, qd, tau_ext))
+    if not use_native:
+        arrays.update(cartesian_signals(model, q, qd, tau_ext))
+    elif signals is None:
+        arrays.update(native.cartesian_signals(model, q, qd, tau_ext))
+    else:  # the compiled impedance loop recorded them from its own kinematics
+        arrays.update(signals)
     desired = desired or reference
     # The reference's own arrays are frozen (read-only, never changed): the trial records them
     # without a copy, and a law's next reference keeps what it does not change without one either

@@ -34,6 +34,65 @@ namespace {
 using Vector = Eigen::VectorXd;
 using Matrix6x = pinocchio::Data::Matrix6x;
 
+// ---------------------------------------------------------------- cartesian signals (helpers)
+// geometry.matrix_to_quat for one matrix: Shepperd's method, w >= 0.
+void matrix_to_quat(const Eigen::Matrix3d& m, double* out) {
+  const double m00 = m(0, 0), m11 = m(1, 1), m22 = m(2, 2);
+  const double pivots[4] = {m00 + m11 + m22, m00, m11, m22};
+  int pick = 0;
+  for (int i = 1; i < 4; ++i)
+    if (pivots[i] > pivots[pick]) pick = i;  // np.argmax: first maximum
+  double c[4];
+  switch (pick) {
+    case 0:
+      c[0] = m(2, 1) - m(1, 2), c[1] = m(0, 2) - m(2, 0), c[2] = m(1, 0) - m(0, 1), c[3] = 1 + m00 + m11 + m22;
+      break;
+    case 1:
+      c[0] = 1 + m00 - m11 - m22, c[1] = m(0, 1) + m(1, 0), c[2] = m(0, 2) + m(2, 0), c[3] = m(2, 1) - m(1, 2);
+      break;
+    case 2:
+      c[0] = m(0, 1) + m(1, 0), c[1] = 1 - m00 + m11 - m22, c[2] = m(1, 2) + m(2, 1), c[3] = m(0, 2) - m(2, 0);
+      break;
+    default:
+      c[0] = m(0, 2) + m(2, 0), c[1] = m(1, 2) + m(2, 1), c[2] = 1 - m00 - m11 + m22, c[3] = m(1, 0) - m(0, 1);
+  }
+  const double norm = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  const double sign = c[3] / norm < 0 ? -1.0 : 1.0;
+  for (int i = 0; i < 4; ++i) out[i] = c[i] / norm * sign;
+}
+
+bool any_nonzero(const double* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (x[i] != 0.0) return true;  // NaN too
+  return false;
+}
+
+// tau_ext = J^T F  ->  F = (J^T)^-1 tau_ext for a square J with |det J| > 1e-9, else least squares
+// (np.linalg.pinv(J^T, rcond=1e-10) @ tau_ext), as ilckit.model.cartesian_signals.
+void wrench_from_torque(const Matrix6x& J, const double* tau_ext, double* f) {
+  const long n = J.cols();
+  const Eigen::Map<const Vector> t(tau_ext, n);
+  Eigen::Matrix<double, 6, 1> F;
+  bool square = n == 6;
+  Eigen::PartialPivLU<Eigen::Matrix<double, 6, 6>> lu;
+  if (square) {
+    lu.compute(Eigen::Matrix<double, 6, 6>(J.transpose()));
+    square = std::abs(lu.determinant()) > 1e-9;
+  }
+  if (square) {
+    F = lu.solve(t);
+  } else {
+    const Eigen::MatrixXd jt = J.transpose();
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(jt, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const Vector& sv = svd.singularValues();
+    const double cutoff = 1e-10 * (sv.size() ? sv.maxCoeff() : 0.0);
+    Vector ut = svd.matrixU().transpose() * t;
+    for (int i = 0; i < sv.size(); ++i) ut[i] = sv[i] > cutoff ? ut[i] / sv[i] : 0.0;
+    F = svd.matrixV() * ut;
+  }
+  for (int i = 0; i < 6; ++i) f[i] = F[i];
+}
+
 // ---------------------------------------------------------------- MuJoCo errors
 thread_local std::jmp_buf mj_jump;
 thread_local char mj_message[1100];
@@ -149,14 +208,27 @@ void plant_step(const PlantIO& p, const SensorIO& s, const double* tau, long k, 
 inline double np_minimum(double a, double b) { return std::isnan(a) || a <= b ? a : b; }
 inline double np_maximum(double a, double b) { return std::isnan(a) || a >= b ? a : b; }
 
+// The impedance controller's kinematics at the sensed q are the trial's: it records the pose and
+// twist as it computes them, and after the step the external wrench at the same J.
 struct Impedance {
   NativeModel& nm;
   const ImpedanceIO& io;
+  const RecordIO& rec;
   int n;
   Vector q, qd;
   Matrix6x jac;
 
-  Impedance(NativeModel& m, const ImpedanceIO& c, int dof) : nm(m), io(c), n(dof), q(dof), qd(dof), jac(6, dof) {}
+  Impedance(NativeModel& m, const ImpedanceIO& c, const RecordIO& r, int dof)
+      : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), jac(6, dof) {}
+
+  void after_step(long k) {
+    double* f = rec.wrench + 6 * k;
+    if (any_nonzero(rec.tau_ext + k * n, n)) {
+      wrench_from_torque(jac, rec.tau_ext + k * n, f);
+    } else {
+      for (int i = 0; i < 6; ++i) f[i] = 0.0;
+    }
+  }
 
   void torque(const double* q_in, const double* qd_in, long k, double* tau) {
     const pinocchio::Model& m = nm.model;
@@ -179,12 +251,16 @@ struct Impedance {
     for (int i = 0; i < 3; ++i) error[3 + i] = w[i];
     double* force = io.force + 6 * k;
     for (int i = 0; i < 6; ++i) force[i] = io.stiffness[i] * error[i];
+    double* twist = rec.twist + 6 * k;  // the trial's twist J(q) qd, as model.cartesian_signals records it
     for (int i = 0; i < 6; ++i) {
-      double twist = 0.0;
-      for (int j = 0; j < n; ++j) twist += jac(i, j) * qd[j];
-      twist = twist * io.damping[i];
-      force[i] = force[i] - twist;
+      double v = 0.0;
+      for (int j = 0; j < n; ++j) v += jac(i, j) * qd[j];
+      twist[i] = v;
+      force[i] = force[i] - v * io.damping[i];
     }
+    double* pose = rec.pose + 7 * k;  // and its pose
+    for (int i = 0; i < 3; ++i) pose[i] = p[i];
+    matrix_to_quat(r, pose + 3);
     if (io.has_ff) {
       const double* ff = io.feedforward + 6 * k;
       for (int i = 0; i < 6; ++i) force[i] = force[i] + ff[i];
@@ -213,6 +289,8 @@ struct ComputedTorque {
 
   ComputedTorque(NativeModel& m, const ComputedTorqueIO& c, int dof)
       : nm(m), io(c), n(dof), q(dof), qd(dof), acc(dof), error(dof), u(dof) {}
+
+  void after_step(long) {}  // no kinematics here: the trial's Cartesian signals come after the loop
 
   void torque(const double* q_in, const double* qd_in, long k, double* tau) {
     const long row = k * n;
@@ -276,6 +354,7 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
     for (int r = 0; r < d->nefc; ++r) {
       if (d->efc_type[r] == mjCNSTR_FRICTION_DOF && d->efc_id[r] < n) rec.tau_ext[row + d->efc_id[r]] -= d->efc_force[r];
     }
+    ctrl.after_step(k);
     if (progress.fn && k % progress.chunk == 0) progress.fn(progress.ctx, k);
   }
 }
@@ -284,7 +363,7 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
 
 void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const ImpedanceIO& ctrl,
                    const RecordIO& rec, long samples, const ProgressIO& progress) {
-  Impedance c(model, ctrl, model.model.nv);
+  Impedance c(model, ctrl, rec, model.model.nv);
   run(c, plant, sensors, rec, samples, model.model.nv, progress);
 }
 
@@ -321,33 +400,6 @@ void model_log3(const double* rotation, double* out) {
 }
 
 // ---------------------------------------------------------------- cartesian signals
-namespace {
-// geometry.matrix_to_quat for one matrix: Shepperd's method, w >= 0.
-void matrix_to_quat(const Eigen::Matrix3d& m, double* out) {
-  const double m00 = m(0, 0), m11 = m(1, 1), m22 = m(2, 2);
-  const double pivots[4] = {m00 + m11 + m22, m00, m11, m22};
-  int pick = 0;
-  for (int i = 1; i < 4; ++i)
-    if (pivots[i] > pivots[pick]) pick = i;  // np.argmax: first maximum
-  double c[4];
-  switch (pick) {
-    case 0:
-      c[0] = m(2, 1) - m(1, 2), c[1] = m(0, 2) - m(2, 0), c[2] = m(1, 0) - m(0, 1), c[3] = 1 + m00 + m11 + m22;
-      break;
-    case 1:
-      c[0] = 1 + m00 - m11 - m22, c[1] = m(0, 1) + m(1, 0), c[2] = m(0, 2) + m(2, 0), c[3] = m(2, 1) - m(1, 2);
-      break;
-    case 2:
-      c[0] = m(0, 1) + m(1, 0), c[1] = 1 - m00 + m11 - m22, c[2] = m(1, 2) + m(2, 1), c[3] = m(0, 2) - m(2, 0);
-      break;
-    default:
-      c[0] = m(0, 2) + m(2, 0), c[1] = m(1, 2) + m(2, 1), c[2] = 1 - m00 - m11 + m22, c[3] = m(1, 0) - m(0, 1);
-  }
-  const double norm = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
-  const double sign = c[3] / norm < 0 ? -1.0 : 1.0;
-  for (int i = 0; i < 4; ++i) out[i] = c[i] / norm * sign;
-}
-}  // namespace
 
 void cartesian_signals(NativeModel& nm, const double* q, const double* qd, const double* tau_ext, long samples,
                        double* pose, double* twist, double* wrench) {
@@ -356,7 +408,6 @@ void cartesian_signals(NativeModel& nm, const double* q, const double* qd, const
   const int n = m.nv;
   Vector qk(n), vk(n);
   Matrix6x J = Matrix6x::Zero(6, n);
-  Eigen::MatrixXd jt(n, 6);
   for (long k = 0; k < samples; ++k) {
     for (int i = 0; i < n; ++i) qk[i] = q[k * n + i], vk[i] = qd[k * n + i];
     // pose and twist J qd from one kinematics pass with velocities (the frame's velocity at its
@@ -369,34 +420,15 @@ void cartesian_signals(NativeModel& nm, const double* q, const double* qd, const
     for (int i = 0; i < 3; ++i) twist[6 * k + i] = v.linear()[i], twist[6 * k + 3 + i] = v.angular()[i];
     // tau_ext = J^T F  ->  F = (J^T)^-1 tau_ext for a square J with |det J| > 1e-9, else least squares;
     // no external torque, no wrench
-    const Eigen::Map<const Vector> t(tau_ext + k * n, n);
     double* f = wrench + 6 * k;
-    if (!t.any()) {
+    if (!any_nonzero(tau_ext + k * n, n)) {
       for (int i = 0; i < 6; ++i) f[i] = 0.0;
       continue;
     }
     pinocchio::computeJointJacobians(m, d, qk);
     J.setZero();
     pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, J);
-    jt = J.transpose();
-    Eigen::Matrix<double, 6, 1> F;
-    bool square = n == 6;
-    Eigen::PartialPivLU<Eigen::Matrix<double, 6, 6>> lu;
-    if (square) {
-      lu.compute(Eigen::Matrix<double, 6, 6>(jt));
-      square = std::abs(lu.determinant()) > 1e-9;
-    }
-    if (square) {
-      F = lu.solve(t);
-    } else {  // np.linalg.pinv(jac_t, rcond=1e-10) @ tau_ext
-      Eigen::JacobiSVD<Eigen::MatrixXd> svd(jt, Eigen::ComputeThinU | Eigen::ComputeThinV);
-      const Vector& sv = svd.singularValues();
-      const double cutoff = 1e-10 * (sv.size() ? sv.maxCoeff() : 0.0);
-      Vector ut = svd.matrixU().transpose() * t;
-      for (int i = 0; i < sv.size(); ++i) ut[i] = sv[i] > cutoff ? ut[i] / sv[i] : 0.0;
-      F = svd.matrixV() * ut;
-    }
-    for (int i = 0; i < 6; ++i) f[i] = F[i];
+    wrench_from_torque(J, tau_ext + k * n, f);
   }
 }
 

@@ -73,6 +73,11 @@ struct RecordIO {
   double* tau = nullptr;
   double* q_true = nullptr;
   double* tau_ext = nullptr;
+  // run_impedance only: the TCP pose (N, 7), twist (N, 6) and external wrench (N, 6) at the
+  // controller's kinematics (what model.cartesian_signals computes after the loop otherwise)
+  double* pose = nullptr;
+  double* twist = nullptr;
+  double* wrench = nullptr;
 };
 
 // CartesianImpedance.torque.

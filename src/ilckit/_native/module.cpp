@@ -171,6 +171,9 @@ void run_impedance(const Model& model, std::uintptr_t mj_model, std::uintptr_t m
   io.tau_max = in(ctrl, "tau_max", {n});
   io.force = out(ctrl, "force", {-samples, 6});
   io.pose_error = out(ctrl, "pose_error", {-samples, 6});
+  c.rec.pose = out(rec, "pose", {-samples, 7});
+  c.rec.twist = out(rec, "twist", {-samples, 6});
+  c.rec.wrench = out(rec, "wrench_ext", {-samples, 6});
   run_locked(model, samples, std::move(progress), [&](const ilc::ProgressIO& pio) {
     ilc::run_impedance(*model.p, c.plant, c.sensors, io, c.rec, samples, pio);
   });
