@@ -9,7 +9,7 @@ from ilckit import kernels
 from ilckit.geometry import (
     matrix_to_quat,
     offset_poses,
-    pose_error,
+    pose_error_series,
     quat_error,
     quat_multiply,
     quat_to_matrix,
@@ -40,8 +40,8 @@ def test_pose_error_convention() -> None:
     r = Rotation.random(random_state=5).as_matrix()
     delta = np.array([0.1, -0.2, 0.05])
     target = so3_exp(delta) @ r
-    error = pose_error(np.ones(3), target, np.zeros(3), r)
-    np.testing.assert_allclose(error, [1, 1, 1, *delta], atol=1e-12)
+    error = pose_error_series(np.array([[1, 1, 1, *matrix_to_quat(target)]]), np.array([[0, 0, 0, *matrix_to_quat(r)]]))
+    np.testing.assert_allclose(error[0], [1, 1, 1, *delta], atol=1e-12)
 
 
 def test_quat_to_matrix_is_the_textbook_formula_to_the_bit() -> None:
@@ -91,5 +91,4 @@ def test_offset_poses_inverts_the_pose_error() -> None:
     offset = np.hstack([rng.normal(size=(200, 3)), 0.5 * rng.normal(size=(200, 3))])
     moved = offset_poses(poses, offset)
     np.testing.assert_allclose(np.linalg.norm(moved[:, 3:], axis=1), 1.0, atol=1e-15)
-    error = pose_error(moved[:, :3], quat_to_matrix(moved[:, 3:]), poses[:, :3], quat_to_matrix(poses[:, 3:]))
-    np.testing.assert_allclose(error, offset, atol=1e-14)
+    np.testing.assert_allclose(pose_error_series(moved, poses), offset, atol=1e-14)

@@ -231,16 +231,6 @@ def so3_log(rotation: np.ndarray) -> np.ndarray:
     return vec * scale[..., None]
 
 
-def pose_error(
-    position_target: np.ndarray, rotation_target: np.ndarray, position: np.ndarray, rotation: np.ndarray
-) -> np.ndarray:
-    """Pose error (p_t - p, log(R_t R^T)) in the base frame, (..., 6); see the module docstring."""
-    out = np.empty(np.broadcast_shapes(np.shape(position_target), np.shape(position))[:-1] + (6,))
-    out[..., :3] = position_target - position
-    out[..., 3:] = so3_log(rotation_target @ np.swapaxes(rotation, -1, -2))
-    return out
-
-
 def pose_error_series(target: np.ndarray, actual: np.ndarray) -> np.ndarray:
     """(p_t - p, log(R_t R^T)) per sample of two (N, 7) pose arrays, (N, 6).
 
