@@ -692,13 +692,30 @@ def test_one_check_time_for_references_and_logs() -> None:
         check_time(jitter)
     assert check_time(jitter, tolerance=LOG_TIME_TOLERANCE) == pytest.approx(0.001, rel=1e-12)
     uneven = np.array([0.0, 0.001, 0.003, 0.004])
-    with pytest.raises(TrajectoryError, match=r"log 'a.csv' line 4: sample periods range .* here\); pass --resample"):
+    with pytest.raises(
+        TrajectoryError, match=r"log 'a.csv': sample periods range .* from line 3 to line 4\); pass --re"
+    ):
         check_time(
             uneven, "log 'a.csv'", tolerance=LOG_TIME_TOLERANCE, row="line {}", first_row=2, fix="pass --resample"
         )
     assert check_time(uneven, tolerance=None) == pytest.approx(0.004 / 3, rel=1e-12)
-    with pytest.raises(TrajectoryError, match="line 4: time 0.001 does not increase after 0.001"):
+    with pytest.raises(
+        TrajectoryError, match="0 s at line 3 is not positive .time 0.001 at line 4 does not increase after"
+    ):
         check_time(np.array([0.0, 0.001, 0.001]), "log", tolerance=None, row="line {}", first_row=2)
+
+
+def test_a_pickled_reference_recomputes_its_poses() -> None:
+    import pickle
+
+    t = np.arange(5) * 1e-3
+    reference = CartesianReference(t, np.ones((5, 3)), np.tile(np.eye(3), (5, 1, 1)))
+    poses = reference.poses
+    assert reference.poses is poses and not poses.flags.writeable  # once, read-only
+    copy = pickle.loads(pickle.dumps(reference))
+    assert "poses" not in copy.__dict__
+    np.testing.assert_array_equal(copy.poses, poses)
+    assert not copy.poses.flags.writeable
 
 
 def test_per_dof_takes_one_or_n_finite_numbers() -> None:

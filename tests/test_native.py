@@ -318,3 +318,15 @@ def test_the_glue_reads_no_private_field() -> None:
         if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
     }
     assert private == {"_address"}
+
+
+def test_the_python_loop_calls_a_wrench_function_as_the_trial_runs(panda, panda_model) -> None:
+    """backend="python" evaluates the function at each sample while it runs (it may read the plant); the
+    compiled loop evaluates it at every sample time before it starts, so it must depend on t alone."""
+    plant, controller, reference = simple_setup(panda, panda_model)
+    push = np.array([0.0, 0.0, -20.0, 0.0, 0.0, 0.0])
+    trial = run_trial(
+        plant, controller, reference, wrench=lambda t: push if plant.data.time > 0.2 else None, backend="python"
+    )
+    np.testing.assert_allclose(trial["wrench_ext"][-1], push, atol=0.01)  # switched on by the plant's own clock
+    assert np.abs(trial["wrench_ext"][:150]).max() == 0.0

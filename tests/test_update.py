@@ -489,16 +489,22 @@ def test_joint_laws_refuse_cartesian_options(capsys, tmp_path) -> None:
 
 @pytest.mark.parametrize("method", ["irlc", "ilc", "ctrl-ilc", "cmd-ilc"])
 def test_each_template_holds_the_presets_it_names(method: str) -> None:
-    """The templates restate nothing: every gain and bound parses back to its one source."""
+    """The templates restate nothing: every gain and bound parses back to its one source, and the sources hold
+    the papers' numbers (K, D, beta, R as printed in the IRLC paper; the DOB paper's kp = wn^2, kd = 2 wn)."""
     import tomllib
 
-    from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
+    from ilckit.gains import PAPER_BANDWIDTH, PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
     from ilckit.learning.irlc import PAPER_SETTINGS
     from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
     from ilckit.update import template
     from ilckit.update.config import QL_DEFAULTS
     from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
 
+    assert PAPER_STIFFNESS == (150.0,) * 3 + (15.0,) * 3 and PAPER_DAMPING == (50.0,) * 3 + (10.0,) * 3
+    assert PAPER_SETTINGS == {"beta": 0.5, "r_gain": (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)}
+    assert PAPER_Q_CUTOFFS == (20.0, 13.0, 20.0, 10.0, 13.0, 13.0)
+    np.testing.assert_array_equal(PAPER_KP, np.square(PAPER_BANDWIDTH))  # critically damped
+    np.testing.assert_array_equal(PAPER_KD, 2.0 * np.asarray(PAPER_BANDWIDTH))
     config = tomllib.loads(template(method))
     if method in ("ctrl-ilc", "cmd-ilc"):
         assert config["controller"] == {"kp": list(PAPER_KP), "kd": list(PAPER_KD)}
@@ -558,3 +564,22 @@ def test_the_update_package_parses_no_command_line() -> None:
         imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
         assert not {"argparse", "ilckit.cli"} & imported, file.name
         assert "argv" not in {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}, file.name
+
+
+def test_joint_summary_keys_keep_their_order(capsys, tmp_path) -> None:
+    """The --json summary (and the sidecar) of a joint law: V, dV, the errors, max_step, convergence, warnings."""
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", "cmd-ilc"]) == 0
+    text = capsys.readouterr()[0]
+    for old, new in (("[20, 13, 20, 10, 13, 13]", "20"), ("[3600, 1600, 1225, 2500, 5625, 11025]", "3600")):
+        text = text.replace(old, new)
+    (tmp_path / "j.toml").write_text(text.replace("[120, 80, 70, 100, 150, 210]", "120"))
+    t = np.arange(200) * 1e-3
+    rows = [",".join(f"{v:.6g}" for v in (tk, np.sin(tk), 0.99 * np.sin(tk))) for tk in t]
+    (tmp_path / "j.csv").write_text("t,qd1,q1\n" + "\n".join(rows) + "\n")
+    argv = ["update", "--method", "cmd-ilc", "--log", str(tmp_path / "j.csv"), "--config", str(tmp_path / "j.toml")]
+    capsys.readouterr()
+    assert cli.main([*argv, "--out", str(tmp_path / "r.csv"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr()[0])
+    order = ["V", "dV", "rms_error", "final_error", "max_step", "convergence", "warnings"]
+    assert list(summary) == order and list(json.loads((tmp_path / "r.json").read_text())["summary"]) == order

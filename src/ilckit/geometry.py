@@ -171,6 +171,8 @@ def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
 
 
 #: Lower bound on the angles divided by above: small enough to be exact, large enough not to underflow.
+#: The six Cartesian DOFs in the order of a pose error, twist or wrench: base-frame translation, then rotation.
+DOFS = ("x", "y", "z", "rx", "ry", "rz")
 _TINY = 1e-150
 
 

@@ -67,15 +67,16 @@ def check_time(
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0])
         raise TrajectoryError(
-            f"{field} {row.format(k + 1 + first_row)}: time {t[k + 1]:.6g} does not increase after {t[k]:.6g} "
-            f"(sample period {steps[k]:.6g} s at sample {k} is not positive); times must increase"
+            f"{field}: sample period {steps[k]:.6g} s at {row.format(k + first_row)} is not positive (time "
+            f"{t[k + 1]:.6g} at {row.format(k + 1 + first_row)} does not increase after {t[k]:.6g}); "
+            "times must increase"
         )
     h = float(np.mean(steps))
     if tolerance is not None and np.max(np.abs(steps - h)) > tolerance * max(h, 1e-12) + 1e-12:
         k = int(np.argmax(np.abs(steps - h)))
         raise TrajectoryError(
-            f"{field} {row.format(k + 1 + first_row)}: sample periods range from {steps.min():.6g} to "
-            f"{steps.max():.6g} s against a mean of {h:.6g} s (sample period {steps[k]:.6g} s here); {fix}"
+            f"{field}: sample periods range from {steps.min():.6g} to {steps.max():.6g} s against a mean of {h:.6g} s "
+            f"({steps[k]:.6g} s from {row.format(k + first_row)} to {row.format(k + 1 + first_row)}); {fix}"
         )
     return h
 
@@ -147,6 +148,10 @@ class CartesianReference:
         commanded and desired poses without converting the rotations again.
         """
         return frozen(np.hstack([self.position, matrix_to_quat(self.rotation)]))
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle the fields only: :attr:`poses` is recomputed (and frozen) where the copy is used."""
+        return {key: value for key, value in self.__dict__.items() if key != "poses"}
 
     @classmethod
     def from_poses(cls, t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray | None = None) -> CartesianReference:

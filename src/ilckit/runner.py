@@ -27,29 +27,35 @@ def initial_configuration(model: NominalModel, reference: CartesianReference | J
     return model.inverse_kinematics(reference.position[0], reference.rotation[0], model.robot.q_home)
 
 
-def external_wrenches(wrench: Wrench, t: np.ndarray) -> np.ndarray | None:
-    """``run_trial``'s ``wrench`` as rows: None, (1, 6) for a constant, (len(t), 6) for a function of time.
-
-    A function is called once per sample time, in order, before the loop (both loops apply
-    the same rows); returning None at a sample means no wrench there.
+def wrench_row(wrench: Wrench, tk: float | None = None) -> np.ndarray:
+    """One sample of ``run_trial``'s ``wrench`` (a function's value at ``tk``), checked; None means no wrench.
 
     Raises:
         ConfigError: A wrench that is not 6 finite numbers (force [N], moment [N m]).
     """
+    value = wrench(tk) if callable(wrench) else wrench
+    row = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+    if row.shape != (6,) or not np.all(np.isfinite(row)):
+        at = f" at t = {tk:.4g} s" if callable(wrench) else ""
+        raise ConfigError(
+            f"wrench{at} is {row.tolist()}: give 6 finite numbers, force [N] and moment [N m] at the TCP, in the "
+            "base frame"
+        )
+    return row
+
+
+def external_wrenches(wrench: Wrench, t: np.ndarray) -> np.ndarray | None:
+    """``run_trial``'s ``wrench`` for the compiled loop: None, (1, 6) for a constant, (len(t), 6) for a function.
+
+    A function of time is evaluated at every sample time, in order, before the loop: it must
+    depend on ``t`` alone (a force that depends on the robot's state belongs in the scene, or
+    run it with ``backend="python"``, which calls it at each sample as the trial runs).
+    """
     if wrench is None:
         return None
-    if callable(wrench):
-        rows = [np.zeros(6) if (w := wrench(float(tk))) is None else np.asarray(w, dtype=float) for tk in t]
-    else:
-        rows = [np.asarray(wrench, dtype=float)]
-    for k, row in enumerate(rows):
-        if row.shape != (6,) or not np.all(np.isfinite(row)):
-            at = f" at t = {t[k]:.4g} s" if callable(wrench) else ""
-            raise ConfigError(
-                f"wrench{at} is {row.tolist()}: give 6 finite numbers, force [N] and moment [N m] at the TCP, in the "
-                "base frame"
-            )
-    return np.array(rows)
+    if not callable(wrench):
+        return wrench_row(wrench)[None]
+    return np.array([wrench_row(wrench, float(tk)) for tk in t])
 
 
 def run_trial(
@@ -67,8 +73,9 @@ def run_trial(
     """Simulate one trial and return its :class:`~ilckit.trial.Trial`.
 
     At sample k the controller sees the sensors' reading of the state at t_k and its
-    torque is held over [t_k, t_k + h). Pose, twist and external wrench are computed
-    after the loop from the recorded joint data with the nominal kinematics.
+    torque is held over [t_k, t_k + h). Pose, twist and external wrench are the nominal
+    kinematics of the recorded joints: the compiled impedance loop records them from the
+    controller's own kinematics at each sample, otherwise they are computed after the loop.
 
     Args:
         plant: The simulated robot.
@@ -77,8 +84,9 @@ def run_trial(
         q0: Initial joint positions [rad]; defaults to the first sample of ``desired`` (or of
             ``reference``), so every trial of a learning session starts at the same place.
         desired: The task's desired reference (xi_R) if it differs from ``reference``.
-        wrench: External wrench at the TCP (force, moment) in the base frame, constant
-            (6,) or a function of time.
+        wrench: External wrench at the TCP (force [N], moment [N m]) in the base frame,
+            constant (6,) or a function of time alone (None: no wrench at that time); the
+            compiled loop evaluates the function at every sample time before it runs.
         progress: Show a progress bar; by default for trials longer than 1 s.
         extra_metadata: Added to the trial's metadata.
         backend: ``"python"`` runs the reference loop in Python; ``"native"`` the compiled
@@ -103,7 +111,8 @@ def run_trial(
     q, qd, tau, q_true, tau_ext = (np.empty((samples, n)) for _ in range(5))
     sensors = plant.sensors
     torque, step = controller.torque, plant.step
-    wrenches = external_wrenches(wrench, reference.t)
+    if wrench is not None and not callable(wrench):
+        wrench_row(wrench)  # a bad constant is refused before any work
     t = reference.t
     bar = Progress(samples, f"{controller.kind} trial", enabled=t[-1] > 1.0 if progress is None else progress)
     if backend not in ("auto", "python", "native"):
@@ -114,12 +123,14 @@ def run_trial(
         raise ConfigError(f"backend 'native': {native.why_not(plant, controller, wrench)}; use backend='python'")
     chunk = max(samples // 50, 1)
     if use_native:
+        wrenches = external_wrenches(wrench, t)
         signals = native.run_loop(
             plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update
         )
+    constant = None if wrench is None or callable(wrench) else wrench_row(wrench)
     for k in range(0 if not use_native else samples, samples):
-        if wrenches is not None:
-            plant.set_external_wrench(wrenches[0 if len(wrenches) == 1 else k])
+        if wrench is not None:
+            plant.set_external_wrench(constant if constant is not None else wrench_row(wrench, float(t[k])))
         q[k] = sensors.q
         qd[k] = sensors.qd
         q_true[k] = plant.q_true

@@ -27,10 +27,9 @@ import dataclasses
 import numpy as np
 
 from ilckit.analysis.identify import PAPER_GC, SecondOrderFit, fit_second_order
-from ilckit.geometry import pose_error_series
+from ilckit.geometry import DOFS, pose_error_series
 from ilckit.sim.plants import PlantSpec
 
-DOFS = ("x", "y", "z", "rx", "ry", "rz")
 STEP_POSITION = 0.05  # [m]
 STEP_ROTATION = 0.15  # [rad]
 HOLD = 0.5  # [s] before the step

@@ -8,6 +8,7 @@ import numpy as np
 
 from ilckit.cli.common import add_setup_arguments, build_setup, floats, validate_common, vector
 from ilckit.errors import ConfigError
+from ilckit.geometry import DOFS
 from ilckit.io.outputs import strict_json
 
 
@@ -148,7 +149,7 @@ def cmd_check_ilc(args: argparse.Namespace) -> int:
     if args.json:
         print(strict_json(summary))
         return 0
-    for name, fit, margin in zip(("x", "y", "z", "rx", "ry", "rz"), fits, margins, strict=True):
+    for name, fit, margin in zip(DOFS, fits, margins, strict=True):
         verdict = "holds" if margin > 0 else "FAILS"
         print(f"  {name:2s}  wn {fit.wn:7.3f} rad/s  delta {fit.delta:6.3f}  margin {margin:+.4f}  {verdict}")
     print(f"criterion (40) {'holds' if summary['satisfied'] else 'FAILS'}; worst margin {summary['worst_margin']:+.4f}")

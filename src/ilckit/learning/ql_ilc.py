@@ -32,6 +32,7 @@ from scipy import signal
 from ilckit import kernels
 from ilckit.analysis.identify import SecondOrderFit, identify_cartesian, paper_models
 from ilckit.errors import ConfigError
+from ilckit.geometry import DOFS
 from ilckit.learning.base import (
     POSE_ARRAYS,
     Correction,
@@ -148,6 +149,10 @@ def inverse_bank(filters: list[QLFilters]) -> tuple[np.ndarray, np.ndarray, np.n
     return cache[key]
 
 
+#: The Q/L ILC's defaults: the H(z) cut-off, the paper's 50 Hz Q(z), the zero radius.
+DEFAULTS: dict[str, float] = {"h_cutoff_hz": 2.0, "q_cutoff_hz": 50.0, "zero_radius": 0.9}
+
+
 class QLILC(LearningLaw):
     """The IRLC paper's alternative ILC, acting on the impedance reference per DOF.
 
@@ -166,9 +171,9 @@ class QLILC(LearningLaw):
     def __init__(
         self,
         *,
-        h_cutoff_hz: float = 2.0,
-        q_cutoff_hz: float = 50.0,
-        zero_radius: float = 0.9,
+        h_cutoff_hz: float = DEFAULTS["h_cutoff_hz"],
+        q_cutoff_hz: float = DEFAULTS["q_cutoff_hz"],
+        zero_radius: float = DEFAULTS["zero_radius"],
         fits: list[SecondOrderFit] | None = None,
         model: str = "identified",
     ) -> None:
@@ -195,7 +200,7 @@ class QLILC(LearningLaw):
 
     def _checked(self, fits: list[SecondOrderFit]) -> list[SecondOrderFit]:
         """Refuse flagged or unexcited models, or (``identified+paper``) replace them by the paper's G_c."""
-        names = ("x", "y", "z", "rx", "ry", "rz")
+        names = DOFS
         bad = [i for i, f in enumerate(fits) if f.flagged or not f.excited]
         if bad and self.model == "identified":
             detail = "; ".join(f"{names[i]}: {fits[i].problem()}" for i in bad)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+from ilckit.geometry import DOFS
 from ilckit.learning.base import LearningLaw
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
 from ilckit.papers import plots, render
@@ -150,7 +151,7 @@ def reproduce_irlc_vs_ilc(
     summary["identified"] = [
         {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "excited": f.excited,
          "paper_model": d in ilc_law.replaced}
-        for d, f in zip(("x", "y", "z", "rx", "ry", "rz"), fits, strict=False)
+        for d, f in zip(DOFS, fits, strict=False)
     ]  # fmt: skip
     summary["criterion_margin"] = ilc_law.criterion() if fits else None
     summary["parameters"] = {"plant": spec.name, "calibrated_on": spec.calibrated_on or "(an estimate)", "seed": seed}

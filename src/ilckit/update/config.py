@@ -15,6 +15,7 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
+from ilckit.learning.ql_ilc import DEFAULTS as QL_DEFAULTS
 from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
 from ilckit.validate import per_dof
 
@@ -28,8 +29,6 @@ SECTIONS = {
 IRLC_KEYS = {"beta", "R", "upsilon", "error_rate", "contact_threshold", "contact_mode", "leak", "max_offset"}
 ILC_KEYS = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius", "model"}
 JOINT_ILC_KEYS = {"q_cutoff", "lead"}
-#: The Q/L ILC's defaults (the IRLC paper's section IV): H cut-off, Q cut-off [Hz], zero radius.
-QL_DEFAULTS = {"h_cutoff_hz": 2.0, "q_cutoff_hz": 50.0, "zero_radius": 0.9}
 COMMENT_COLUMN = 45
 
 
@@ -193,20 +192,14 @@ def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None):  # ty
         raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
     irlc = config.get("irlc", {})
     _unknown_keys(irlc, IRLC_KEYS, "[irlc]")
-    threshold = irlc.get("contact_threshold")
-    return IRLC(
-        stiffness,
-        damping,
-        beta=number(irlc, "beta", 0.5, "[irlc]"),
-        r_gain=vector(irlc, "R", 6, "[irlc]"),
-        upsilon=vector(irlc, "upsilon", 6, "[irlc]"),
-        error_rate=str(irlc.get("error_rate", "paper")),
-        contact_threshold=None if threshold is None else number(irlc, "contact_threshold", 0, "[irlc]"),
-        contact_mode=str(irlc.get("contact_mode", "freeze")),
-        leak=number(irlc, "leak", 0.5, "[irlc]"),
-        max_offset=vector(irlc, "max_offset", 6, "[irlc]"),
-        lowpass_hz=lowpass,
-    )
+    # only what the file gives: the law's own defaults stand for the rest
+    options: dict[str, object] = {
+        key: number(irlc, key, 0.0, "[irlc]") for key in ("beta", "contact_threshold", "leak") if key in irlc
+    }
+    options.update({key: str(irlc[key]) for key in ("error_rate", "contact_mode") if key in irlc})
+    arg = {"R": "r_gain", "upsilon": "upsilon", "max_offset": "max_offset"}
+    options.update({arg[key]: vector(irlc, key, 6, "[irlc]") for key in arg if key in irlc})
+    return IRLC(stiffness, damping, **options, lowpass_hz=lowpass)
 
 
 def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None, warnings: list[str]):  # type: ignore[no-untyped-def]
@@ -235,7 +228,7 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
     if model not in QLILC.MODELS:
         raise ConfigError(f"--config [ilc].model = {model!r}: choose one of {', '.join(QLILC.MODELS)}")
     return QLILC(
-        **{key: number(ilc, key, default, "[ilc]") for key, default in QL_DEFAULTS.items()},
+        **{key: number(ilc, key, 0.0, "[ilc]") for key in QL_DEFAULTS if key in ilc},
         fits=fits,
         model="identified" if fits is not None and model == "paper" else model,  # the state keeps its model
     )

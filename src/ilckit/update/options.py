@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ilckit.io.bag import BagTopics
+from ilckit.io.bag.schema import FRAME_ID, BagTopics
 
 _TOPICS = BagTopics()
 
@@ -54,7 +54,7 @@ class UpdateOptions:
     desired_topic: str = _TOPICS.desired
     twist_topic: str = _TOPICS.twist
     twist_from_joints: bool = False
-    frame_id: str = "panda_link0"
+    frame_id: str = FRAME_ID
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:

@@ -19,13 +19,14 @@ import numpy as np
 
 from ilckit.errors import ConfigError, TrajectoryError
 from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
+from ilckit.io.trial_log import POSE
 from ilckit.update import config as gains
 from ilckit.update import safety
 from ilckit.update.options import UpdateOptions
 from ilckit.update.state import check_out, load_state, state_reference, write
 
 DOF = safety.DOF
-POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+POSE_COLUMNS = POSE
 MIN_ILC_SAMPLES = 50
 
 
@@ -66,18 +67,15 @@ def desired_reference(options: UpdateOptions, cartesian: bool):  # type: ignore[
     if not options.reference:
         return None
     from ilckit.io.csv_log import read_table
-    from ilckit.io.trial_log import LOG_FIX, LOG_TIME_TOLERANCE, unit_quaternions
-    from ilckit.references import CartesianReference, check_time, load_reference_csv
+    from ilckit.io.trial_log import unit_quaternions
+    from ilckit.references import CartesianReference, load_reference_csv
 
-    reference = load_reference_csv(options.reference)
-    if isinstance(reference, CartesianReference):  # checked like a log: unit quaternions, metres, uniform time
+    reference = load_reference_csv(options.reference)  # its time base checked as a reference's (1e-6)
+    if isinstance(reference, CartesianReference):  # and its quaternions like a log's: unit, in metres
         header, data = read_table(Path(options.reference))
         raw = data[:, [header.index(c) for c in POSE_COLUMNS]]
-        where = f"--reference '{options.reference}'"
-        poses = unit_quaternions(where, raw, "reference", [])
-        t = data[:, header.index("t")]
-        check_time(t, where, tolerance=LOG_TIME_TOLERANCE, row="line {}", first_row=2, fix=LOG_FIX)
-        reference = CartesianReference.from_poses(t, poses)
+        poses = unit_quaternions(f"--reference '{options.reference}'", raw, "reference", [])
+        reference = CartesianReference.from_poses(reference.t, poses)
     if cartesian != isinstance(reference, CartesianReference):
         kind = "Cartesian (t,x,y,z,qx,qy,qz,qw)" if cartesian else "joint (t,q1..qn)"
         raise ConfigError(f"--reference '{options.reference}': --method {options.method} needs a {kind} reference")
@@ -132,8 +130,6 @@ def _check_filter(options: UpdateOptions, trial=None) -> None:  # type: ignore[n
         return
     if not (np.isfinite(cut) and cut > 0):
         raise ConfigError(f"--filter {cut}: the low-pass cut-off must be a number > 0 [Hz], e.g. 20")
-    if options.method == "ilc":
-        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
     if trial is not None:
         duration = trial.t[-1] - trial.t[0]
         if not 1.0 / duration <= cut < 0.5 / trial.dt:
@@ -155,6 +151,8 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     warnings: list[str] = []
     _check_filter(options)
     irlc = gains.irlc_law(config, options.filter if options.method == "irlc" else None)
+    if options.method == "ilc" and options.filter is not None:
+        raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
     law = irlc if options.method == "irlc" else gains.ql_law(config, state, warnings)
     log = read_cartesian(options, options.log, desired)
     trial = log.trial
@@ -276,7 +274,8 @@ def joint(options: UpdateOptions) -> UpdateResult:
     v = index(trial)
     dv = previous_v(options, read, index, v, len(trial.t), warnings)
     summary = _errors(trial["q_des"] - trial["q"], learned - previous, v, dv, warnings)
-    summary["convergence"] = correction.info.get("convergence_zoh")
+    summary.pop("warnings")  # convergence comes before the warnings, as it always did
+    summary.update(convergence=correction.info.get("convergence_zoh"), warnings=warnings)
     sidecar = {
         "law": law.settings(),
         "input": str(options.log),

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ilckit.errors import ConfigError
+from ilckit.geometry import DOFS
 from ilckit.validate import per_dof
 
-DOF = ("x", "y", "z", "rx", "ry", "rz")
+DOF = DOFS
 #: The Cartesian defaults: per-iteration step [m] x3, [rad] x3, and the workspace box [m] in the base frame.
 CARTESIAN_LIMITS = {
     "max_step": (0.03, 0.03, 0.03, 0.1, 0.1, 0.1),

@@ -13,6 +13,8 @@ import numpy as np
 
 from ilckit.geometry import matrix_to_quat
 
+#: The frame of the poses ilckit writes by default: the Panda's base link, as franka_ros names it.
+FRAME_ID = "panda_link0"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 FRANKA_STATE = "franka_msgs/msg/FrankaState"

@@ -10,7 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.geometry import quat_to_matrix
-from ilckit.io.bag.schema import FRANKA_STATE, FRANKA_STATE_MSG, POSE_STAMPED, TWIST_STAMPED, BagTopics, new_typestore
+from ilckit.io.bag.schema import (
+    FRAME_ID,
+    FRANKA_STATE,
+    FRANKA_STATE_MSG,
+    POSE_STAMPED,
+    TWIST_STAMPED,
+    BagTopics,
+    new_typestore,
+)
 from ilckit.trial import Trial
 
 
@@ -93,7 +101,7 @@ def write_reference_mcap(
     *,
     stamp0_ns: int = 0,
     topic: str = BagTopics.cmd,
-    frame_id: str = "panda_link0",
+    frame_id: str = FRAME_ID,
     desired: np.ndarray | None = None,
     desired_topic: str = BagTopics.desired,
 ) -> Path:
@@ -118,7 +126,7 @@ def write_cartesian_bag(
     franka_state: bool = True,
     twist: bool = True,
     stamp0_ns: int = 1_700_000_000_000_000_000,
-    frame_id: str = "panda_link0",
+    frame_id: str = FRAME_ID,
 ) -> Path:
     """Export a Cartesian trial as a bag a real setup would record (for tests and examples).
 
