@@ -716,6 +716,17 @@ def test_a_pickled_reference_recomputes_its_poses() -> None:
     assert "poses" not in copy.__dict__
     np.testing.assert_array_equal(copy.poses, poses)
     assert not copy.poses.flags.writeable
+    # every array of a copied reference is frozen again (a trial keeps them without a copy)
+    import copy as copying
+    import dataclasses
+
+    joint = JointReference(t, np.zeros((5, 2)))
+    for original in (reference, joint):
+        for twin in (pickle.loads(pickle.dumps(original)), copying.deepcopy(original)):
+            for field in dataclasses.fields(twin):
+                value = getattr(twin, field.name)
+                assert not value.flags.writeable, field.name
+                np.testing.assert_array_equal(value, getattr(original, field.name))
 
 
 def test_per_dof_takes_one_or_n_finite_numbers() -> None:

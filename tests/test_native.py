@@ -226,6 +226,7 @@ def test_unknown_controllers_are_refused_and_wrenches_run_compiled(panda, panda_
     assert run_trial(plant, controller, reference, wrench=np.zeros(6), progress=False).metadata["backend"] == "native"
     for bad, where in (
         (np.zeros(5), "wrench is"),
+        ("abc", "wrench is 'abc'"),
         (lambda t: [0.0] * 5 + [np.nan if t > 0.1 else 0.0], "wrench at t = 0.101 s"),
     ):
         with pytest.raises(ConfigError, match=f"{where}.*give 6 finite numbers"):

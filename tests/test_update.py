@@ -583,3 +583,20 @@ def test_joint_summary_keys_keep_their_order(capsys, tmp_path) -> None:
     summary = json.loads(capsys.readouterr()[0])
     order = ["V", "dV", "rms_error", "final_error", "max_step", "convergence", "warnings"]
     assert list(summary) == order and list(json.loads((tmp_path / "r.json").read_text())["summary"]) == order
+
+
+def test_ilc_with_filter_names_the_missing_impedance_first(capsys, logged, tmp_path) -> None:
+    """The checks keep their order: a gains file without [impedance] is named before --filter's refusal for ilc."""
+    _, log, config = logged
+    capsys.readouterr()
+    assert cli.main(["init-config", "--method", "ilc"]) == 0
+    text = capsys.readouterr()[0]
+    config.write_text(
+        text.replace("[impedance]", "# no impedance").replace("stiffness =", "# ").replace("damping =", "# ")
+    )
+    argv = ["update", "--method", "ilc", "--log", str(log), "--config", str(config), "--out", str(tmp_path / "n.csv")]
+    code, _, err = run_cli(capsys, [*argv, "--filter", "5"])
+    assert code == 2 and "[impedance] needs stiffness and damping" in err
+    config.write_text(text)
+    code, _, err = run_cli(capsys, [*argv, "--filter", "5"])
+    assert code == 2 and "--filter applies to --method irlc" in err and not (tmp_path / "n.csv").exists()

@@ -170,9 +170,9 @@ def offset_poses(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return out
 
 
-#: Lower bound on the angles divided by above: small enough to be exact, large enough not to underflow.
 #: The six Cartesian DOFs in the order of a pose error, twist or wrench: base-frame translation, then rotation.
 DOFS = ("x", "y", "z", "rx", "ry", "rz")
+#: Lower bound on the angles divided by above: small enough to be exact, large enough not to underflow.
 _TINY = 1e-150
 
 

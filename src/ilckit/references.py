@@ -110,6 +110,12 @@ def _finite(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return frozen(array.copy())
 
 
+def _unpickle_frozen(reference: object, state: dict[str, object]) -> None:
+    """A pickled or deep-copied reference's arrays frozen again, so trials may keep them without a copy."""
+    for key, value in state.items():
+        object.__setattr__(reference, key, frozen(np.array(value)) if isinstance(value, np.ndarray) else value)
+
+
 @dataclasses.dataclass(frozen=True)
 class CartesianReference:
     """TCP pose reference on a uniform time grid.
@@ -152,6 +158,9 @@ class CartesianReference:
     def __getstate__(self) -> dict[str, object]:
         """Pickle the fields only: :attr:`poses` is recomputed (and frozen) where the copy is used."""
         return {key: value for key, value in self.__dict__.items() if key != "poses"}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        _unpickle_frozen(self, state)
 
     @classmethod
     def from_poses(cls, t: np.ndarray, poses: np.ndarray, feedforward: np.ndarray | None = None) -> CartesianReference:
@@ -215,6 +224,9 @@ class JointReference:
     def dt(self) -> float:
         """Sample period [s]."""
         return check_time(self.t)
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        _unpickle_frozen(self, state)
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:

@@ -34,12 +34,14 @@ def wrench_row(wrench: Wrench, tk: float | None = None) -> np.ndarray:
         ConfigError: A wrench that is not 6 finite numbers (force [N], moment [N m]).
     """
     value = wrench(tk) if callable(wrench) else wrench
-    row = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+    try:
+        row = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        row = np.full(1, np.nan)  # not numbers: refused below, naming what was given
     if row.shape != (6,) or not np.all(np.isfinite(row)):
         at = f" at t = {tk:.4g} s" if callable(wrench) else ""
         raise ConfigError(
-            f"wrench{at} is {row.tolist()}: give 6 finite numbers, force [N] and moment [N m] at the TCP, in the "
-            "base frame"
+            f"wrench{at} is {value!r}: give 6 finite numbers, force [N] and moment [N m] at the TCP, in the base frame"
         )
     return row
 
