@@ -26,7 +26,7 @@ import numpy as np
 
 from ilckit import cli
 from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver
-from ilckit.io.bag import write_cartesian_bag
+from ilckit.io.bag import BagTopics, write_cartesian_bag
 from ilckit.io.csv_log import POSE, WRENCH, write_joint_log
 from ilckit.io.resample import resample_poses
 from ilckit.model import NominalModel
@@ -76,6 +76,10 @@ def main() -> None:
     write_log(trial0, out / "panda_trial_000.csv", commanded=False)
     (out / "panda_trial_000.mcap").unlink(missing_ok=True)
     write_cartesian_bag(trial0, out / "panda_trial_000.mcap", twist=False)  # a Franka state has dq, no twist
+    # the same trial as franka_ros2 records it: the nested FrankaRobotState on its broadcaster's topic
+    (out / "panda_trial_000_franka_ros2.mcap").unlink(missing_ok=True)
+    ros2 = BagTopics(pose=None)
+    write_cartesian_bag(trial0, out / "panda_trial_000_franka_ros2.mcap", ros2, layout="franka_ros2", twist=False)
 
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()) as text:
         assert cli.main(["init-config", "--method", "irlc"]) == 0

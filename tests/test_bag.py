@@ -148,7 +148,7 @@ def test_a_bag_without_the_topic_is_refused(trial, config, tmp_path, capsys) -> 
     assert cli.main([*argv, "--pose-topic", "/robot/pose"]) == 2
     err = capsys.readouterr()[1]
     assert err.count("\n") == 1 and "no topic '/robot/pose'" in err and "--pose-topic" in err
-    assert BagTopics().pose in err and not out.exists()  # names the topics it has
+    assert "/franka_state_controller/franka_states" in err and not out.exists()  # names the topics it has
 
 
 def test_a_bag_without_a_desired_topic_is_iteration_zero(trial, tmp_path) -> None:

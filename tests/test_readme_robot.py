@@ -25,7 +25,7 @@ def test_the_walkthrough_runs_as_written(tmp_path, monkeypatch, capsys) -> None:
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     monkeypatch.chdir(tmp_path)
     commands = [line for line in blocks("bash")[0].splitlines() if line.startswith("ilckit ")]
-    assert len(commands) == 6
+    assert len(commands) == 7
     outputs = {}
     for command in commands:
         argv = shlex.split(command)[1:]
@@ -42,10 +42,16 @@ def test_the_walkthrough_runs_as_written(tmp_path, monkeypatch, capsys) -> None:
         "next_001.json",
         "ros/next_001.mcap",
         "ros/next_001.json",
+        "ros2/next_001.mcap",
         "next_002.csv",
         "r_001.csv",
     ):
         assert (tmp_path / name).is_file(), name
+    # the franka_ros2 bag of trial 0: its state topic found by itself, the same next reference as its CSV
+    ros2 = json.loads(next(v for k, v in outputs.items() if "--out ros2/next_001.mcap" in k))
+    assert any("franka_ros2's franka_robot_state_broadcaster" in w for w in ros2["warnings"])
+    csv = json.loads((tmp_path / "next_001.json").read_text())["summary"]
+    assert ros2["V"] == pytest.approx(csv["V"], rel=1e-9) and ros2["conditions"]["from"] == "logged joints"
     # the numbers the README quotes
     step2 = next(v for k, v in outputs.items() if "--out next_001.csv" in k)
     assert "V = 0.2686" in step2 and "hold (beta_max 0.797" in step2

@@ -51,6 +51,7 @@ def _print(result: UpdateResult, *, as_json: bool) -> None:
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``update`` and ``init-config``."""
     from ilckit.io.bag import BagTopics
+    from ilckit.io.bag.schema import FRAME_ID, FRANKA_STATE_TOPICS
 
     p = sub.add_parser("update", help="compute the next reference from a real trial's log")
     p.add_argument("--method", required=True, choices=METHODS)
@@ -72,7 +73,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing --out")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     topics = BagTopics()
-    p.add_argument("--pose-topic", default=topics.pose, help=f"bag: measured pose (default {topics.pose})")
+    states = " if present, else ".join(FRANKA_STATE_TOPICS)
+    p.add_argument("--pose-topic", default=topics.pose, help=f"bag: measured pose or Franka state (default {states})")
     p.add_argument(
         "--cmd-topic", default=topics.cmd, help=f"bag: commanded reference, also --out's (default {topics.cmd})"
     )
@@ -88,7 +90,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--frame-id",
         default=UpdateOptions.frame_id,
-        help=f"frame_id of a .mcap output's poses (default {UpdateOptions.frame_id})",
+        help=f"frame_id of a .mcap output's poses (default: the input bag's, else {FRAME_ID})",
     )
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")

@@ -1,6 +1,6 @@
 """Cartesian trial logs as CSV, read into :class:`~ilckit.trial.Trial` records.
 
-Columns (header row; any order; extra columns are ignored):
+Columns (header row; any order; columns it does not read are named in the warnings):
 
 - ``t`` [s]; measured TCP pose ``x, y, z`` [m] and ``qx, qy, qz, qw`` (unit quaternion, base
   frame, ROS order);
@@ -105,6 +105,13 @@ def _columns(
     return data[:, [index[n] for n in names]]
 
 
+def _unused(header: list[str], used: set[str], warnings: list[str]) -> None:
+    """Name the log's columns nothing reads (nothing a user gave is dropped silently)."""
+    unused = [name for name in header if name not in used]
+    if unused:
+        warnings.append(f"columns not used: {', '.join(unused)}")
+
+
 def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int], np.ndarray, np.ndarray, float]:
     """Header, column index, values, time column and mean sample period of a checked log."""
     header, data = read_table(path)
@@ -149,6 +156,8 @@ def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resam
             streams[name] = Stream(t_log, values)
     t, h = time_base(source, streams, "q", desired, resample)
     arrays = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
+    read = ("qd", "q", *(prefix for prefix, name in (("r", "r"), ("u", "u_ilc")) if name in streams))
+    used = {"t", *(f"{prefix}{i}" for prefix in read for i in range(1, n + 1))}
     zeros = np.zeros((len(t), n))
     qd_des = np.gradient(arrays["q_des"], h, axis=0)
     arrays = {
@@ -156,6 +165,7 @@ def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resam
         "qdd_des": np.gradient(qd_des, h, axis=0), "r": zeros, "u_ilc": zeros, **arrays,
     }  # fmt: skip
     warnings = [] if len(t) == len(t_log) and np.allclose(t, t_log) else [f"resampled onto {len(t)} samples"]
+    _unused(header, used, warnings)
     metadata = {
         "source": str(path),
         "reference_kind": "joint",
@@ -204,10 +214,14 @@ def read_cartesian_log(
         if raw is not None:
             streams[name] = Stream(t, raw)
     n = len([c for c in header if c.startswith("q") and c[1:].isdigit()])
+    used = {"t", *POSE, *(f"{p}{c}" for p in ("ref_", "cmd_") for c in POSE), *TWIST, *WRENCH}
     for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
-        raw = _columns(path, index, data, tuple(f"{prefix}{i}" for i in range(1, n + 1)), required=False) if n else None
+        names = tuple(f"{prefix}{i}" for i in range(1, n + 1))
+        raw = _columns(path, index, data, names, required=False) if n else None
         if raw is not None:
             streams[name] = Stream(t, raw)
+            used.update(names)
+    _unused(header, used, warnings)
     return cartesian_trial(
         source, streams, warnings, desired=desired, resample=resample, metadata={"source": str(path)}
     )

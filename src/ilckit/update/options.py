@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ilckit.io.bag.schema import FRAME_ID, BagTopics
+from ilckit.io.bag.schema import BagTopics
 
 _TOPICS = BagTopics()
 
@@ -31,9 +31,11 @@ class UpdateOptions:
         filter: ``irlc``: zero-phase low-pass on the correction [Hz].
         clip: Clip a correction that breaks ``[safety]`` instead of refusing it.
         force: Replace an existing ``out``.
-        pose_topic, cmd_topic, desired_topic, twist_topic: A bag's topics (``cmd_topic`` is also the output's).
+        pose_topic, cmd_topic, desired_topic, twist_topic: A bag's topics (``cmd_topic`` is also the output's);
+            ``pose_topic`` None: franka_ros's robot-state topic if the bag has it, else franka_ros2's.
         twist_from_joints: No twist in the log: J(q) dq of the logged joints (needs ``robot``).
-        frame_id: ``frame_id`` of an ``.mcap`` output's poses.
+        frame_id: ``frame_id`` of an ``.mcap`` output's poses; None: the input bag's (its commanded
+            reference's, else its measured state's), else :data:`~ilckit.io.bag.schema.FRAME_ID`.
     """
 
     method: str
@@ -49,12 +51,12 @@ class UpdateOptions:
     filter: float | None = None
     clip: bool = False
     force: bool = False
-    pose_topic: str = _TOPICS.pose
+    pose_topic: str | None = _TOPICS.pose
     cmd_topic: str = _TOPICS.cmd
     desired_topic: str = _TOPICS.desired
     twist_topic: str = _TOPICS.twist
     twist_from_joints: bool = False
-    frame_id: str = FRAME_ID
+    frame_id: str | None = None
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:

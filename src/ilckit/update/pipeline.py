@@ -139,6 +139,24 @@ def _check_filter(options: UpdateOptions, trial=None) -> None:  # type: ignore[n
             )
 
 
+def _check_wrench(options: UpdateOptions, law, trial) -> None:  # type: ignore[no-untyped-def]
+    """A contact-aware IRLC needs the measured wrench: refuse a log without one, naming what is missing."""
+    if options.method != "irlc" or law.contact_threshold is None or trial.metadata.get("has_wrench"):
+        return
+    topics = trial.metadata.get("topics")
+    if isinstance(topics, dict):  # a bag
+        missing = (
+            f"its measured-state topic '{topics['pose']}' carries no external wrench (a Franka state's "
+            "O_F_ext_hat_K / o_f_ext_hat_k)"
+        )
+    else:
+        missing = "it has no fx, fy, fz, mx, my, mz columns"
+    raise ConfigError(
+        f"[irlc].contact_threshold = {law.contact_threshold:g} N needs the measured external wrench, and log "
+        f"'{options.log}' has none: {missing}; record it, or remove contact_threshold"
+    )
+
+
 def cartesian(options: UpdateOptions) -> UpdateResult:
     """IRLC (eq. 16) or the Q/L ILC (eq. 37) from a Cartesian log: the next impedance reference."""
     from ilckit.analysis.irlc import performance_index
@@ -168,6 +186,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
             f"log '{options.log}' has no desired-pose topic '{options.desired_topic}', and with --state this is not "
             "iteration 0: record the desired pose (the MCAP ilckit writes carries it) or give --reference"
         )
+    _check_wrench(options, irlc, trial)
     if options.twist_from_joints and not options.robot:
         raise ConfigError("--twist-from-joints needs --robot (the kinematics for J(q) dq)")
     model = None

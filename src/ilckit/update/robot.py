@@ -84,6 +84,11 @@ def conditions(robot: str, model, trial, law, warnings: list[str]) -> dict[str, 
 
     every = max(1, len(trial.t) // 400)
     joints = logged_joints(robot, model, trial, warnings)
+    if joints is None and model.nq > 6:
+        raise ConfigError(
+            f"--robot {robot} has {model.nq} joints: its conditions need the logged joints (inverse kinematics of "
+            "the pose leaves a redundant arm's joints free), and the log has none (q1..qn, or a Franka state's q)"
+        )
     if joints is None:
         source = "inverse kinematics of the measured pose"
         warnings.append("the log has no joint columns q1..qn: the conditions use inverse kinematics of the pose")

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import ConfigError
+from ilckit.io.bag.schema import FRAME_ID
 from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json, write_reference
 from ilckit.update.options import UpdateOptions
 
@@ -108,7 +109,8 @@ def write(options: UpdateOptions, out: Path, trial, columns: dict[str, np.ndarra
     def bag(path: Path) -> None:
         write_reference_mcap(
             path, trial.t, poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)), topic=options.cmd_topic,
-            frame_id=options.frame_id, desired=trial["ref_pose"], desired_topic=options.desired_topic,
+            frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID), desired=trial["ref_pose"],
+            desired_topic=options.desired_topic,
         )  # fmt: skip
         sidecar["state"]["sha256"] = sha256(path)
 

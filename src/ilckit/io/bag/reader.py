@@ -9,10 +9,12 @@ import numpy as np
 
 from ilckit.errors import TrajectoryError
 from ilckit.io.bag.schema import (
+    FRANKA_STATE_TOPICS,
     POSE_STAMPED,
     TWIST_STAMPED,
     BagTopics,
     extras_of,
+    frame_of,
     new_typestore,
     pose_of,
     stamp_ns,
@@ -28,15 +30,9 @@ def is_bag(path: str | Path) -> bool:
     return path.suffix == ".mcap" or (path.is_dir() and (path / "metadata.yaml").is_file())
 
 
-def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> dict[str, dict[str, np.ndarray]]:
-    """Per topic: ``t_ns`` stamps, ``pose`` (N, 7) and any Franka state extras, for the topics present.
-
-    Raises:
-        TrajectoryError: The bag cannot be read, or a ``required`` topic is missing or has no pose.
-    """
+def _open(path: Path):  # type: ignore[no-untyped-def]
     from rosbags.highlevel import AnyReader, AnyReaderError
 
-    path = Path(path)
     if not path.exists():
         raise TrajectoryError(f"bag '{path}' does not exist; give a rosbag2 directory or an .mcap file")
     try:
@@ -46,6 +42,28 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
         raise TrajectoryError(
             f"bag '{path}' cannot be read ({exc}); give a rosbag2 directory or an .mcap file"
         ) from None
+    return reader
+
+
+def bag_topics(path: str | Path) -> dict[str, str]:
+    """The bag's topics and their message types."""
+    reader = _open(Path(path))
+    try:
+        return {c.topic: c.msgtype for c in reader.connections}
+    finally:
+        reader.close()
+
+
+def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> dict[str, dict[str, object]]:
+    """Per topic: ``t_ns`` stamps, ``pose`` (N, 7) and any Franka state extras, and its ``frame_id``.
+
+    Raises:
+        TrajectoryError: The bag cannot be read, or a ``required`` topic is missing or has no pose.
+    """
+    from rosbags.highlevel import AnyReaderError
+
+    path = Path(path)
+    reader = _open(path)
     try:
         present = {c.topic: c for c in reader.connections}
         for name in sorted(required):
@@ -58,14 +76,15 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
         for name in topics:
             if name not in present:
                 continue
-            stamps, values, extras, kind = [], [], {}, "pose"
+            stamps, values, extras, kind, frame = [], [], {}, "pose", ""
             for connection, timestamp, raw in reader.messages(connections=[present[name]]):
                 try:
                     msg = reader.deserialize(raw, connection.msgtype)
                 except (AnyReaderError, KeyError, ValueError, TypeError, IndexError) as exc:
                     raise TrajectoryError(
                         f"bag '{path}' topic '{name}': cannot decode {connection.msgtype} ({exc!r}); the bag lacks its "
-                        "message definition: record with ROS 2 Iron or later (MCAP stores definitions), or convert it"
+                        "message definition: record with the message's package sourced (MCAP storage stores the "
+                        "definitions of the types it records, Humble's too), or convert the bag"
                     ) from None
                 twist = twist_of(msg)
                 value = pose_of(msg) if twist is None else twist
@@ -77,8 +96,17 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 kind = "pose" if twist is None else "twist"
                 stamps.append(stamp_ns(msg, timestamp))
                 values.append(value)
-                for key, extra in extras_of(msg).items():
+                try:
+                    found = extras_of(msg)
+                except ValueError as exc:
+                    raise TrajectoryError(
+                        f"bag '{path}' topic '{name}' ({connection.msgtype}) message {len(stamps)}: {exc}; record the "
+                        "arm's own joint states"
+                    ) from None
+                for key, extra in found.items():
                     extras.setdefault(key, []).append(extra)
+                if len(stamps) == 1:
+                    frame = frame_of(msg)
             if len(stamps) < 2:
                 raise TrajectoryError(
                     f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
@@ -93,6 +121,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 "t_ns": np.asarray(stamps, dtype=np.int64)[order],
                 kind: array,
                 **{k: np.asarray(v)[order] for k, v in extras.items()},
+                "frame_id": frame,
             }
         return out
     finally:
@@ -119,12 +148,25 @@ def read_cartesian_bag(
         TrajectoryError: One message naming the bag, the topic and the fix.
     """
     path = Path(path)
+    warnings: list[str] = []
+    present = bag_topics(path)
+    if topics.pose is None:
+        found = [topic for topic in FRANKA_STATE_TOPICS if topic in present]
+        if not found:
+            raise TrajectoryError(
+                f"bag '{path}' has none of the Franka robot-state topics {list(FRANKA_STATE_TOPICS)}; its topics are "
+                f"{sorted(present)}: name the measured pose with --pose-topic"
+            )
+        topics = dataclasses.replace(topics, pose=found[0])
+        warnings.append(f"measured state: topic '{found[0]}' ({FRANKA_STATE_TOPICS[found[0]]}; --pose-topic to change)")
     names = [topics.pose, topics.cmd, topics.desired, topics.twist]
     data = read_topics(path, names, required={topics.pose, topics.cmd})
+    unused = sorted(set(present) - set(names))
+    if unused:
+        warnings.append(f"bag topics not used: {', '.join(unused)}")
     for topic in names[:3]:
         if topic in data and "pose" not in data[topic]:
             raise TrajectoryError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
-    warnings: list[str] = []
     start = int(data[topics.cmd]["t_ns"][0])
     source = f"bag '{path}'"
     streams: dict[str, Stream] = {}
@@ -142,7 +184,9 @@ def read_cartesian_bag(
             t, unit_quaternions(where, data[topic]["pose"], label, warnings, "message {}", 1), "pose"
         )
         if name == "pose":
-            streams.update({k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose")})
+            streams.update(
+                {k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose", "frame_id")}  # type: ignore[arg-type]
+            )
     if topics.twist in data:
         if "twist" not in data[topics.twist]:
             raise TrajectoryError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
@@ -158,5 +202,7 @@ def read_cartesian_bag(
         "stamp0_ns": start,
         "topics": dataclasses.asdict(topics),
         "desired_is_commanded": iteration_zero,
+        # the base frame the poses are in: the commanded reference's, else the measured state's
+        "frame_id": data[topics.cmd]["frame_id"] or data[topics.pose]["frame_id"],
     }
     return cartesian_trial(source, streams, warnings, desired=desired, resample=resample, metadata=metadata)

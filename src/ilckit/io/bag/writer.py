@@ -12,11 +12,15 @@ import numpy as np
 from ilckit.geometry import quat_to_matrix
 from ilckit.io.bag.schema import (
     FRAME_ID,
+    FRANKA_ROBOT_STATE,
     FRANKA_STATE,
-    FRANKA_STATE_MSG,
+    FRANKA_STATE_TOPICS,
+    JOINT_NAME_SETS,
+    LAYOUTS,
     POSE_STAMPED,
     TWIST_STAMPED,
     BagTopics,
+    franka_types,
     new_typestore,
 )
 from ilckit.trial import Trial
@@ -118,24 +122,105 @@ def write_reference_mcap(
     return write_bag(out, messages, typestore)
 
 
+def message(typestore, msgtype: str, **fields):  # type: ignore[no-untyped-def]
+    """A ``msgtype`` message with the given ``fields`` and every other field zero, empty or false."""
+    from rosbags.interfaces import Nodetype
+
+    def default(kind, detail):  # type: ignore[no-untyped-def]
+        if kind == Nodetype.NAME:
+            return message(typestore, detail)
+        if kind == Nodetype.BASE:
+            return "" if detail[0] == "string" else False if detail[0] == "bool" else 0
+        (inner_kind, inner), size = detail
+        if inner_kind == Nodetype.BASE and inner[0] not in ("string", "bool"):
+            return np.zeros(size if kind == Nodetype.ARRAY else 0, dtype=np.dtype(inner[0]))
+        return [default(inner_kind, inner) for _ in range(size if kind == Nodetype.ARRAY else 0)]
+
+    _, definitions = typestore.fielddefs[msgtype]
+    values = {name: fields[name] if name in fields else default(*kind) for name, kind in definitions}
+    return typestore.types[msgtype](**values)
+
+
+def _column_major(pose: np.ndarray) -> np.ndarray:
+    """Libfranka's O_T_EE: the 4x4 homogeneous transform of a pose, column-major (16,)."""
+    matrix = np.eye(4)
+    matrix[:3, :3] = quat_to_matrix(pose[3:])
+    matrix[:3, 3] = pose[:3]
+    return matrix.reshape(16, order="F").copy()
+
+
+def _franka_states(typestore, layout: str, trial: Trial, t_ns: np.ndarray, frame_id: str, arm: str):  # type: ignore[no-untyped-def]
+    """The measured state of every sample as the robot's stack records it (``layout``: see :data:`LAYOUTS`)."""
+    typestore.register(franka_types(layout))
+    types = typestore.types
+    # a Franka state has 7 joints: a model with joint 7 locked is padded with zeros
+    q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
+    wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
+    vector = types["geometry_msgs/msg/Vector3"]
+    items = []
+    for k, ns in enumerate(t_ns):
+        header = _header(types, ns, frame_id)
+        if layout == "franka_ros":
+            msg = message(
+                typestore, FRANKA_STATE, header=header, q=q[k].copy(), dq=qd[k].copy(), tau_J=tau[k].copy(),
+                O_F_ext_hat_K=wrench[k].copy(), O_T_EE=_column_major(trial["pose"][k]),
+            )  # fmt: skip
+        elif layout == "franka_ros2_flat":
+            msg = message(
+                typestore, FRANKA_ROBOT_STATE, header=header, q=q[k].copy(), dq=qd[k].copy(), tau_j=tau[k].copy(),
+                o_f_ext_hat_k=wrench[k].copy(), o_t_ee=_column_major(trial["pose"][k]),
+            )  # fmt: skip
+        else:  # franka_ros2's nested FrankaRobotState
+            joints = message(
+                typestore, "sensor_msgs/msg/JointState", header=header, name=list(JOINT_NAME_SETS[arm]),
+                position=q[k].copy(), velocity=qd[k].copy(), effort=tau[k].copy(),
+            )  # fmt: skip
+            f = wrench[k]
+            force = types["geometry_msgs/msg/Wrench"](
+                force=vector(x=float(f[0]), y=float(f[1]), z=float(f[2])),
+                torque=vector(x=float(f[3]), y=float(f[4]), z=float(f[5])),
+            )
+            ((_, pose),) = _pose_messages(typestore, np.array([ns]), trial["pose"][k : k + 1], frame_id)
+            msg = message(
+                typestore, FRANKA_ROBOT_STATE, header=header, measured_joint_state=joints,
+                o_f_ext_hat_k=types["geometry_msgs/msg/WrenchStamped"](header=header, wrench=force), o_t_ee=pose,
+            )  # fmt: skip
+        items.append((int(ns), msg))
+    return FRANKA_ROBOT_STATE if layout != "franka_ros" else FRANKA_STATE, items
+
+
 def write_cartesian_bag(
     trial: Trial,
     out: str | Path,
     topics: BagTopics = BagTopics(),  # noqa: B008 - a frozen dataclass
     *,
     franka_state: bool = True,
+    layout: str | None = None,
+    arm: str = "panda",
     twist: bool = True,
     stamp0_ns: int = 1_700_000_000_000_000_000,
     frame_id: str = FRAME_ID,
 ) -> Path:
     """Export a Cartesian trial as a bag a real setup would record (for tests and examples).
 
-    The measured pose goes on ``topics.pose`` as a Franka state (O_T_EE column-major, with q,
-    dq, tau_J and the external wrench) or as PoseStamped; the commanded and the desired poses
-    as PoseStamped; with ``twist``, the measured twist as TwistStamped on ``topics.twist``.
-    """
-    from rosbags.typesys import get_types_from_msg
+    The measured state goes on ``topics.pose`` in ``layout`` (default ``franka_ros``, or
+    ``pose`` when ``franka_state`` is False; ``topics.pose`` None: the layout's own topic):
 
+    - ``franka_ros``: franka_ros's FrankaState (O_T_EE column-major, q, dq, tau_J, O_F_ext_hat_K);
+    - ``franka_ros2``: franka_ros2's nested FrankaRobotState (``measured_joint_state`` named
+      ``{arm}_joint1..7``, ``o_f_ext_hat_k`` a WrenchStamped, ``o_t_ee`` a PoseStamped);
+    - ``franka_ros2_flat``: its flat 2023 layout (libfranka's arrays);
+    - ``pose``: PoseStamped.
+
+    The commanded and the desired poses go as PoseStamped; with ``twist``, the measured twist
+    as TwistStamped on ``topics.twist``.
+    """
+    layout = layout or ("franka_ros" if franka_state else "pose")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r}: choose one of {', '.join(LAYOUTS)}")
+    if topics.pose is None:
+        default = list(FRANKA_STATE_TOPICS)[1 if layout.startswith("franka_ros2") else 0]
+        topics = BagTopics(default, topics.cmd, topics.desired, topics.twist)
     typestore = new_typestore()
     t_ns = stamp0_ns + np.round(trial.t * 1e9).astype(np.int64)
     messages = {
@@ -144,25 +229,8 @@ def write_cartesian_bag(
     }
     if twist and "twist" in trial:
         messages[topics.twist] = (TWIST_STAMPED, _twist_messages(typestore, t_ns, trial["twist"], frame_id))
-    if not franka_state:
+    if layout == "pose":
         messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["pose"], frame_id))
-        return write_bag(out, messages, typestore)
-    typestore.register(get_types_from_msg(FRANKA_STATE_MSG, FRANKA_STATE))
-    state = typestore.types[FRANKA_STATE]
-    # a Franka state has 7 joints: a model with joint 7 locked is padded with zeros
-    q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
-    wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
-
-    items = []
-    for k, ns in enumerate(t_ns):
-        matrix = np.eye(4)
-        matrix[:3, :3] = quat_to_matrix(trial["pose"][k, 3:])
-        matrix[:3, 3] = trial["pose"][k, :3]
-        msg = state(
-            header=_header(typestore.types, ns, frame_id),
-            q=q[k].copy(), dq=qd[k].copy(), tau_J=tau[k].copy(), O_F_ext_hat_K=wrench[k].copy(),
-            O_T_EE=matrix.reshape(16, order="F").copy(),
-        )  # fmt: skip
-        items.append((int(ns), msg))
-    messages[topics.pose] = (FRANKA_STATE, items)
+    else:
+        messages[topics.pose] = _franka_states(typestore, layout, trial, t_ns, frame_id, arm)
     return write_bag(out, messages, typestore)
