@@ -7,13 +7,18 @@ from pathlib import Path
 
 from ilckit.errors import RobotError
 from ilckit.robots.base import Robot, build_robot
-from ilckit.robots.panda import panda
+from ilckit.robots.panda import panda, panda7
 from ilckit.robots.panda import typical_mismatch as _panda_mismatch
+from ilckit.robots.panda import typical_mismatch7 as _panda7_mismatch
 from ilckit.robots.ra605 import ra605
 from ilckit.robots.ra605 import typical_mismatch as _ra605_mismatch
 
 BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
     "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
+    "panda7": (
+        panda7,
+        "Franka Emika Panda, all 7 joints (as franka_ros's example controllers run it), TCP panda_hand_tcp",
+    ),
     "ra605": (ra605, "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)"),
 }
 
@@ -48,7 +53,7 @@ def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-de
     Raises:
         RobotError: The robot is not built in.
     """
-    table = {"panda": _panda_mismatch, "ra605": _ra605_mismatch}
+    table = {"panda": _panda_mismatch, "panda7": _panda7_mismatch, "ra605": _ra605_mismatch}
     if robot.name not in table:
         raise RobotError(
             f"mismatch 'typical' is defined for {', '.join(table)}, not '{robot.name}'; use --mismatch none"
@@ -56,4 +61,4 @@ def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-de
     return table[robot.name](seed)
 
 
-__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "ra605", "typical_mismatch"]
+__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "panda7", "ra605", "typical_mismatch"]

@@ -1,4 +1,6 @@
-"""Franka Emika Panda, joints 1-6 controlled and joint 7 locked at pi/2.
+"""Franka Emika Panda: ``panda`` (joint 7 locked at pi/2, the IRLC paper's arm) and ``panda7`` (all 7 joints).
+
+``panda7`` is the arm as franka_ros's example controllers run it.
 
 The URDF is example-robot-data's ``panda.urdf``, whose inertial parameters are the
 identified ones of Gaz et al., "Dynamic Identification of the Franka Emika Panda
@@ -48,6 +50,8 @@ TORQUE_RATE_MAX = 1000.0  # [N m/s]
 Q_HOME = np.array([0.0, 0.3, 0.0, -2.2, 0.0, 2.5])
 
 JOINT7_LOCK = math.pi / 2
+#: Joint 7's limits (franka_description, libfranka): +-2.8973 rad, 12 N m, 2.61 rad/s.
+JOINT7 = {"q_min": -2.8973, "q_max": 2.8973, "tau_max": 12.0, "qd_max": 2.61}
 
 
 def robots_dir() -> Path:
@@ -78,6 +82,30 @@ def panda() -> Robot:
         tau_max=TAU_MAX,
         notes=__doc__ or "",
     )
+
+
+def panda7() -> Robot:
+    """The Panda with all seven joints (fingers locked closed); home: :data:`Q_HOME` with joint 7 at pi/2."""
+    root = robots_dir()
+    return build_robot(
+        root / "panda_description" / "urdf" / "panda.urdf",
+        name="panda7",
+        ee_frame="panda_hand_tcp",
+        lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        package_dirs={"example-robot-data/robots": root},
+        q_home=np.append(Q_HOME, JOINT7_LOCK),
+        q_limits=(np.append(Q_MIN, JOINT7["q_min"]), np.append(Q_MAX, JOINT7["q_max"])),
+        qd_max=np.append(QD_MAX, JOINT7["qd_max"]),
+        tau_max=np.append(TAU_MAX, JOINT7["tau_max"]),
+        notes=__doc__ or "",
+    )
+
+
+def typical_mismatch7(seed: int = 0) -> Mismatch:
+    """:func:`typical_mismatch` of :func:`panda7`: the same draws, with joint 7's friction too."""
+    base = typical_mismatch(seed)
+    friction = {k: tuple(v) for k, v in GAZ_FRICTION.items()}
+    return Mismatch(mass_scale=base.mass_scale, inertia_scale=base.inertia_scale, sigmoid_friction=friction, seed=seed)
 
 
 def typical_mismatch(seed: int = 0) -> Mismatch:

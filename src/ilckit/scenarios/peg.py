@@ -71,7 +71,8 @@ import math
 
 import numpy as np
 
-from ilckit.control import CartesianImpedance
+from ilckit.control import CartesianImpedance, FrankaExampleImpedance
+from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
@@ -190,15 +191,25 @@ def peg_in_hole(
     plant: PlantSpec | str = "calibrated",
     dt: float = 1e-3,
     substeps: int = 2,
+    controller: str = "impedance",
 ) -> Scenario:
-    """The peg-in-hole scenario on a named plant; ``friction`` overrides its joint friction (module docstring)."""
+    """The peg-in-hole scenario on a named plant; ``friction`` overrides its joint friction (module docstring).
+
+    ``controller``: ``impedance`` (the IRLC paper's eq. 8) or ``franka-example`` (franka_example_controllers'
+    Cartesian impedance example, :mod:`ilckit.control.franka_example`, with the same K and D).
+    """
     robot = get_robot("panda")
     model = NominalModel(robot)
     spec = get_plant("panda", plant)
     mismatch = spec.mismatch(seed, friction=friction)
     simulated = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    controller = CartesianImpedance(model, stiffness, damping, dt=dt)
+    if controller not in ("impedance", "franka-example"):
+        raise ConfigError(f"controller {controller!r}: choose impedance or franka-example")
+    if controller == "impedance":
+        closing: object = CartesianImpedance(model, stiffness, damping, dt=dt)
+    else:
+        closing = FrankaExampleImpedance(model, stiffness, damping, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
     parameters = {
         "hole_xy_m": HOLE_XY, "top_face_z_m": TOP_Z, "peg_radius_m": PEG_RADIUS, "radial_clearance_m": clearance,
@@ -214,4 +225,5 @@ def peg_in_hole(
     def tip_depth(trial: Trial) -> np.ndarray:
         return TOP_Z - tip_positions(model, trial)[:, 2]
 
-    return Scenario("peg-in-hole", simulated, controller, desired, make_success(model), q0, parameters, tip_depth)
+    parameters["controller"] = controller
+    return Scenario("peg-in-hole", simulated, closing, desired, make_success(model), q0, parameters, tip_depth)
