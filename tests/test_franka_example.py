@@ -176,3 +176,33 @@ def test_the_peg_in_hole_runs_through_either_controller() -> None:
     assert scenario.parameters["controller"] == "franka-example"
     with pytest.raises(ConfigError, match="choose impedance or franka-example"):
         peg_in_hole(controller="franka")
+
+
+def test_a_redundant_arms_cartesian_dynamics_are_the_operational_space_ones(panda_model, panda7_model) -> None:
+    """panda7: M_xi = (J M^-1 J^T)^-1 and J J# = I; with joint 7's inertia made huge it is the 6-joint arm's."""
+    q7 = panda7_model.robot.q_home
+    qd7 = np.array([0.1, -0.2, 0.15, 0.05, -0.1, 0.2, 0.3])
+    m_xi, c_xi, g_xi = panda7_model.cartesian_dynamics(q7, qd7)
+    jac, mass = panda7_model.jacobian(q7), panda7_model.mass_matrix(q7)
+    np.testing.assert_allclose(m_xi @ jac @ np.linalg.solve(mass, jac.T), np.eye(6), atol=1e-9)
+    np.testing.assert_allclose(m_xi, m_xi.T, atol=1e-9)
+    # a joint 7 too heavy to move: the TCP sees the 6-joint arm with joint 7 locked
+    heavy = NominalModel(get_robot("panda7"))
+    heavy.model.armature[6] = 1e9
+    m6, c6, g6 = panda_model.cartesian_dynamics(panda_model.robot.q_home, qd7[:6])
+    m7, _, g7 = heavy.cartesian_dynamics(q7, np.append(qd7[:6], 0.0))
+    np.testing.assert_allclose(m7, m6, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(g7, g6, atol=1e-6)
+    # the IRLC conditions along the 7 joints: a finite admissible beta
+    from ilckit.analysis.irlc import check_conditions
+    from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
+
+    report = check_conditions(
+        m_xi[None],
+        c_xi[None],
+        np.array(PAPER_DAMPING),
+        np.array(PAPER_STIFFNESS),
+        0.5,
+        np.array([2.5] * 3 + [0.92] * 3),
+    )
+    assert 0 < report.as_dict()["beta_max"] < 10

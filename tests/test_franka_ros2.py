@@ -74,7 +74,8 @@ def test_every_field_read_is_what_was_written(pressed, tmp_path, layout: str) ->
     for name in ("q", "qd", "tau"):
         assert trial[name].shape == (len(pressed.t), 7)
         np.testing.assert_allclose(trial[name][:, :n], pressed[name], atol=1e-12, rtol=0, err_msg=name)
-        assert np.all(trial[name][:, n:] == 0.0)
+        locked = np.pi / 2 if name == "q" else 0.0  # joint 7 at its locked position, at rest
+        assert np.all(trial[name][:, n:] == locked)
     np.testing.assert_allclose(trial["wrench_ext"], pressed["wrench_ext"], atol=1e-12, rtol=0)
     assert np.abs(trial["wrench_ext"][:, 2]).max() > 7.0 and trial.metadata["has_wrench"]
     topic = list(FRANKA_STATE_TOPICS)[1 if layout.startswith("franka_ros2") else 0]
@@ -218,3 +219,28 @@ def test_the_output_frame_follows_the_input(pressed, tmp_path, capsys) -> None:
                 connections=[c for c in reader.connections if c.topic == BagTopics().cmd]
             )
             assert reader.deserialize(raw, connection.msgtype).header.frame_id == frame
+
+
+def test_panda7_conditions_along_seven_logged_joints(tmp_path, capsys) -> None:
+    """--robot panda7 on the shipped franka_ros2 bag: Theorem III.1 along its 7 joints (operational-space
+    dynamics); on a log without joints the redundant arm's conditions are refused, in a real process."""
+    root = Path(__file__).resolve().parent.parent / "examples" / "logs"
+    config = irlc_config(tmp_path, capsys)
+    base = ["update", "--method", "irlc", "--config", str(config), "--json"]
+    capsys.readouterr()
+    bag = root / "panda_trial_000_franka_ros2.mcap"
+    assert cli.main([*base, "--log", str(bag), "--robot", "panda7", "--out", str(tmp_path / "a.csv")]) == 0
+    seven = json.loads(capsys.readouterr()[0])["conditions"]
+    assert cli.main([*base, "--log", str(bag), "--robot", "panda", "--out", str(tmp_path / "b.csv")]) == 0
+    six = json.loads(capsys.readouterr()[0])["conditions"]
+    assert seven["from"] == six["from"] == "logged joints" and seven["robot"] == "panda7"
+    # a seventh joint lowers the TCP's apparent inertia: the admissible beta is not the 6-joint arm's
+    assert 0 < seven["beta_max"] < 10 and seven["beta_max"] != pytest.approx(six["beta_max"], rel=1e-3)
+    header, *rows = (root / "panda_trial_000.csv").read_text().splitlines()
+    keep = [i for i, name in enumerate(header.split(",")) if not (name[:1] == "q" and name[1:].isdigit())]
+    no_joints = tmp_path / "no_joints.csv"
+    no_joints.write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in [header, *rows]) + "\n")
+    out = tmp_path / "c.csv"
+    done = run_ilckit(*base, "--log", str(no_joints), "--robot", "panda7", "--out", str(out))
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "--robot panda7 has 7 joints: its conditions need the logged joints" in done.stderr and not out.exists()

@@ -81,18 +81,26 @@ class NominalModel:
         """M_xi, C_xi and G_xi of IRLC eqs. (3)-(5).
 
         M_xi = J^-T M J^-1, C_xi = J^-T (C - M J^-1 dJ/dt) J^-1, G_xi = J^-T G, for a
-        square, full-rank J (a non-redundant 6-DOF arm).
+        square, full-rank J (a non-redundant 6-DOF arm). A redundant arm (J is 6 x n, n > 6)
+        takes the dynamically consistent inverse J# = M^-1 J^T M_xi in place of J^-1, with
+        M_xi = (J M^-1 J^T)^-1 (Khatib's operational-space inertia): the same formulas, the
+        6 x 6 dynamics the TCP shows when the nullspace carries no load. For a square J the
+        two are the same.
 
         Raises:
-            ConfigError: J is not square or is singular at q.
+            ConfigError: J has fewer than 6 columns or is singular at q.
         """
         jac = self.jacobian(q)
-        if jac.shape[0] != jac.shape[1]:
-            raise ConfigError(f"cartesian_dynamics needs a square Jacobian; this robot has {jac.shape}")
+        if jac.shape[1] < jac.shape[0]:
+            raise ConfigError(f"cartesian_dynamics needs at least 6 joints; this robot's Jacobian is {jac.shape}")
         if np.linalg.cond(jac) > 1e8:
             raise ConfigError(f"cartesian_dynamics: the Jacobian is singular at q = {np.round(q, 4).tolist()}")
-        jinv = np.linalg.inv(jac)
         m = self.mass_matrix(q)
+        if jac.shape[0] == jac.shape[1]:
+            jinv = np.linalg.inv(jac)
+        else:  # the dynamically consistent inverse
+            m_inv_jt = np.linalg.solve(m, jac.T)
+            jinv = m_inv_jt @ np.linalg.inv(jac @ m_inv_jt)
         m_xi = jinv.T @ m @ jinv
         c_xi = jinv.T @ (self.coriolis(q, qd) - m @ jinv @ self.jacobian_dot(q, qd)) @ jinv
         g_xi = jinv.T @ self.gravity(q)

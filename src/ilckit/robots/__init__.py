@@ -15,11 +15,11 @@ from ilckit.robots.ra605 import typical_mismatch as _ra605_mismatch
 
 BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
     "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
+    "ra605": (ra605, "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)"),
     "panda7": (
         panda7,
         "Franka Emika Panda, all 7 joints (as franka_ros's example controllers run it), TCP panda_hand_tcp",
     ),
-    "ra605": (ra605, "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)"),
 }
 
 

@@ -153,8 +153,12 @@ def _franka_states(typestore, layout: str, trial: Trial, t_ns: np.ndarray, frame
     """The measured state of every sample as the robot's stack records it (``layout``: see :data:`LAYOUTS`)."""
     typestore.register(franka_types(layout))
     types = typestore.types
-    # a Franka state has 7 joints: a model with joint 7 locked is padded with zeros
+    # a Franka state has 7 joints: a model with joint 7 locked is padded with its locked position, at rest
     q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
+    robot = trial.metadata.get("robot")
+    locked = robot.get("locked", {}) if isinstance(robot, dict) else {}
+    for j in range(trial["q"].shape[1], 7):
+        q[:, j] = float(locked.get(f"{arm}_joint{j + 1}", locked.get(f"panda_joint{j + 1}", 0.0)))
     wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
     vector = types["geometry_msgs/msg/Vector3"]
     items = []
