@@ -206,3 +206,38 @@ def test_a_redundant_arms_cartesian_dynamics_are_the_operational_space_ones(pand
         np.array([2.5] * 3 + [0.92] * 3),
     )
     assert 0 < report.as_dict()["beta_max"] < 10
+
+
+def test_simulate_and_learn_through_the_example_on_panda7(tmp_path, monkeypatch, capsys) -> None:
+    from ilckit import cli
+    from ilckit.trial import Trial
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["simulate", "--robot", "panda7", "--controller", "franka-example", "--nullspace-stiffness", "10"]
+    assert cli.main([*argv, "--duration", "2", "--out", "a.npz", "--quiet"]) == 0
+    trial = Trial.load("a.npz")
+    controller = trial.metadata["controller"]
+    assert controller["kind"] == "franka-example" and controller["nullspace_stiffness"] == 10.0
+    assert trial["q"].shape[1] == 7 and trial["term_equilibrium"].shape == (len(trial.t), 7)
+    assert cli.main(["learn", "--robot", "panda7", "--controller", "franka-example", "--method", "irlc",
+                     "--iterations", "2", "--out", "run", "--quiet"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert cli.main(["simulate", "--robot", "panda", "--filter-params", "0.01", "--out", "b.npz", "--quiet"]) == 2
+    assert "--filter-params does not apply to --controller impedance" in capsys.readouterr()[1]
+    assert cli.main(["simulate", "--robot", "panda7", "--plant", "estimate", "--out", "c.npz", "--quiet"]) == 2
+    assert "panda7 has no named plants yet" in capsys.readouterr()[1]
+
+
+def test_sweeps_and_the_snap_fit_take_the_example(tmp_path) -> None:
+    from ilckit.scenarios.snap_fit import snap_fit
+    from ilckit.sweep import SweepConfig
+    from ilckit.sweep.settings import Setting, _build
+
+    assert isinstance(snap_fit(controller="franka-example").controller, FrankaExampleImpedance)
+    config = SweepConfig.for_scenario("peg-in-hole", iterations=1, controller="franka-example")
+    _, controller, law, *_ = _build(config, Setting(parameters=(("stiffness", 300.0),), seed=0))
+    assert isinstance(controller, FrankaExampleImpedance) and controller.stiffness[0] == 300.0
+    np.testing.assert_array_equal(law.stiffness, controller.stiffness)
+    assert "controller" not in SweepConfig.for_scenario("peg-in-hole", iterations=1).identity()  # old folders resume
+    with pytest.raises(ConfigError, match="--controller applies to --scenario"):
+        SweepConfig.for_scenario("joint-tracking", iterations=1, controller="franka-example")

@@ -19,7 +19,9 @@ BUILTIN_REFERENCES = {
     "point-to-point": "minimum-jerk TCP motion by (0.05, 0.15, 0.05) m from the robot's home pose, fixed orientation",
     "sinusoids": "per joint, 4 sinusoids at 0.5, 1, 2, 3 Hz around home, ramped in and out (computed-torque paper)",
 }
-DEFAULT_CONTROLLER = {"panda": "impedance", "ra605": "computed-torque"}
+DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "computed-torque"}
+#: The controllers that follow a Cartesian reference: the IRLC paper's eq. (8) and franka's example.
+CARTESIAN = ("impedance", "franka-example")
 
 
 def floats(text: str, field: str) -> list[float]:
@@ -95,7 +97,17 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--lock", action="append", default=[], metavar="JOINT=POS", help="lock a URDF joint (repeatable)"
     )
-    parser.add_argument("--controller", choices=("impedance", "computed-torque"), help="default: by robot")
+    parser.add_argument(
+        "--controller", choices=("impedance", "franka-example", "computed-torque"),
+        help="default: by robot; franka-example is franka_example_controllers' Cartesian impedance example",
+    )  # fmt: skip
+    parser.add_argument(
+        "--nullspace-stiffness", type=float, help="franka-example: nullspace stiffness [N m/rad] (default 20)"
+    )
+    parser.add_argument(
+        "--filter-params", type=float, help="franka-example: equilibrium filter per sample, (0, 1] (default 0.005)"
+    )
+    parser.add_argument("--delta-tau-max", type=float, help="franka-example: torque change per sample [N m] (1)")
     parser.add_argument("--dob", action="store_true", help="add the disturbance observer (computed torque)")
     parser.add_argument("--dob-cutoff", help="DOB cut-offs [Hz], comma-separated (default: the paper's)")
     parser.add_argument("--bandwidth", help="computed-torque natural frequencies [rad/s], comma-separated")
@@ -147,11 +159,11 @@ def validate_common(args: argparse.Namespace) -> None:
 
 def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
     """Robot, nominal model, controller, reference and plant from the set-up options."""
-    from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver
+    from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver, FrankaExampleImpedance
     from ilckit.control.dob import PAPER_CUTOFFS
     from ilckit.model import NominalModel
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
-    from ilckit.robots import BUILTIN, get_robot
+    from ilckit.robots import BUILTIN, get_robot, typical_mismatch
     from ilckit.sim.mismatch import Mismatch
     from ilckit.sim.plant import Plant
     from ilckit.sim.plants import get_plant
@@ -164,24 +176,40 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
                 f"mismatch 'typical' is the plant of a built-in robot ({', '.join(BUILTIN)}), not of '{robot.name}'; "
                 "use --mismatch none"
             )
-        spec = get_plant(robot.name, getattr(args, "plant", None) or "calibrated")
+        if robot.name == "panda7":  # no calibrated plant yet: the robot's typical mismatch
+            if getattr(args, "plant", None) is not None:
+                raise ConfigError(
+                    f"--plant {args.plant}: panda7 has no named plants yet; --mismatch typical is its typical mismatch"
+                )
+        else:
+            spec = get_plant(robot.name, getattr(args, "plant", None) or "calibrated")
     elif getattr(args, "plant", None) is not None:
         raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
     model = NominalModel(robot)
     kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")
-    wrong = ["--stiffness", "--damping"] if kind != "impedance" else ["--bandwidth", "--dob", "--dob-cutoff"]
+    example = ["--nullspace-stiffness", "--filter-params", "--delta-tau-max"]
+    wrong = ["--stiffness", "--damping"] if kind not in CARTESIAN else ["--bandwidth", "--dob", "--dob-cutoff"]
+    wrong += example if kind != "franka-example" else []
     given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
     given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff})
+    given.update({flag: getattr(args, flag[2:].replace("-", "_"), None) is not None for flag in example})
     for flag in wrong:
         if given[flag]:
             raise ConfigError(f"{flag} does not apply to --controller {kind}")
-    if kind == "impedance":
-        kw = {}
+    if kind in CARTESIAN:
+        kw: dict[str, object] = {}
         if args.stiffness:
             kw["stiffness"] = floats(args.stiffness, "stiffness")
         if args.damping:
             kw["damping"] = floats(args.damping, "damping")
-        controller: object = CartesianImpedance(model, dt=args.dt, **kw)
+        if kind == "impedance":
+            controller: object = CartesianImpedance(model, dt=args.dt, **kw)
+        else:
+            for flag in example:
+                value = getattr(args, flag[2:].replace("-", "_"))
+                if value is not None:
+                    kw[flag[2:].replace("-", "_")] = value
+            controller = FrankaExampleImpedance(model, dt=args.dt, **kw)
     else:
         dob = None
         if args.dob:
@@ -193,7 +221,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         friction = None if spec is None else spec.nominal_friction  # the F0 that the plant's controller knows
         controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, friction=friction, dt=args.dt)
 
-    reference_name = args.reference or ("point-to-point" if kind == "impedance" else "sinusoids")
+    reference_name = args.reference or ("point-to-point" if kind in CARTESIAN else "sinusoids")
     if reference_name == "point-to-point":
         duration, options = (default_reference or {}).get("point-to-point", (5.0, {}))
         p0, r0 = model.pose(robot.q_home)
@@ -207,13 +235,15 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
             names = ", ".join(BUILTIN_REFERENCES)
             raise ConfigError(f"--reference '{reference_name}' is neither a file nor a built-in reference ({names})")
         reference = trim(load_reference_csv(reference_name), args.duration, args.dt)
-    if kind == "impedance" and not hasattr(reference, "position"):
-        raise ConfigError("--controller impedance needs a Cartesian reference (t,x,y,z,qx,qy,qz,qw)")
+    if kind in CARTESIAN and not hasattr(reference, "position"):
+        raise ConfigError(f"--controller {kind} needs a Cartesian reference (t,x,y,z,qx,qy,qz,qw)")
     if kind == "computed-torque" and hasattr(reference, "position"):
         raise ConfigError("--controller computed-torque needs a joint reference (t,q1..qn)")
     if hasattr(reference, "q") and reference.q.shape[1] != robot.dof:  # type: ignore[attr-defined]
         raise ConfigError(f"--reference has {reference.q.shape[1]} joint columns, robot '{robot.name}' has {robot.dof}")  # type: ignore[attr-defined]
     mismatch = spec.mismatch(args.seed) if spec is not None else Mismatch(seed=args.seed)
+    if spec is None and args.mismatch == "typical":
+        mismatch = typical_mismatch(robot, args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
     return Setup(robot, model, controller, kind, reference, plant, spec)
 

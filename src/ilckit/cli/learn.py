@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ilckit.cli.common import add_setup_arguments, build_setup, check_output_dir, floats, validate_common, vector
+from ilckit.cli.common import (
+    CARTESIAN,
+    add_setup_arguments,
+    build_setup,
+    check_output_dir,
+    floats,
+    validate_common,
+    vector,
+)
 from ilckit.errors import ConfigError
 
 CARTESIAN_METHODS = ("irlc", "ilc", "p-ilc", "pd-ilc", "norm-optimal")
@@ -18,13 +26,13 @@ def build_law(args: argparse.Namespace, setup: object) -> object:
     from ilckit.learning import make_law
 
     kind = setup.controller_kind  # type: ignore[attr-defined]
-    allowed = CARTESIAN_METHODS if kind == "impedance" else JOINT_METHODS
+    allowed = CARTESIAN_METHODS if kind in CARTESIAN else JOINT_METHODS
     if args.method not in allowed:
         raise ConfigError(
             f"--method {args.method} does not apply to --controller {kind}; choose one of {', '.join(allowed)}"
         )
     controller = setup.controller  # type: ignore[attr-defined]
-    n = 6 if kind == "impedance" else setup.robot.dof  # type: ignore[attr-defined]
+    n = 6 if kind in CARTESIAN else setup.robot.dof  # type: ignore[attr-defined]
     options: dict[str, object] = {}
     if args.method == "irlc":
         from ilckit.learning.irlc import PAPER_SETTINGS
@@ -67,13 +75,13 @@ def build_law(args: argparse.Namespace, setup: object) -> object:
             weight_change=args.weight_change,
             target=_target(args, kind),
         )
-        if kind != "impedance":
+        if kind not in CARTESIAN:
             options["joint_gains"] = (controller.kp, controller.kd, controller.dt)
     return make_law(args.method, **options)
 
 
 def _target(args: argparse.Namespace, kind: str) -> str:
-    if kind == "impedance":
+    if kind in CARTESIAN:
         if args.target not in (None, "reference"):
             raise ConfigError(
                 f"--target {args.target} does not apply to --controller impedance (it learns the reference)"
@@ -105,11 +113,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
         divergence_factor=args.divergence_factor,
         max_step=None
         if args.stop_step is None
-        else tuple(vector(args.stop_step, "stop-step", 6 if setup.controller_kind == "impedance" else setup.robot.dof)),  # type: ignore[arg-type,attr-defined]
+        else tuple(vector(args.stop_step, "stop-step", 6 if setup.controller_kind in CARTESIAN else setup.robot.dof)),  # type: ignore[arg-type,attr-defined]
     )
     bar = Progress(args.iterations, f"learn {args.method}", enabled=not args.quiet)
 
-    unit = "mm" if setup.controller_kind == "impedance" else "mrad"
+    unit = "mm" if setup.controller_kind in CARTESIAN else "mrad"
 
     def report(row: dict[str, object]) -> None:
         error = 1000 * float(row["error_norm"])  # type: ignore[arg-type]

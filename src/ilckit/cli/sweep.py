@@ -50,6 +50,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     config = SweepConfig.for_scenario(
         args.scenario, iterations=args.iterations, seed=args.seed, base=args.base, contact_mode=args.contact_mode,
+        controller=args.controller,
         method=args.method, duration=args.duration, success_rms_mrad=args.success_rms,
         divergence_factor=args.divergence_factor, stop_on_success=args.stop_on_success,
     )  # fmt: skip
@@ -125,6 +126,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("peg-in-hole, snap-fit (IRLC)")
     g.add_argument("--base", choices=("recommended", "paper"), help="law the grid varies (default recommended)")
     g.add_argument("--contact-mode", choices=("leak", "freeze"), help="above the contact threshold (default: base's)")
+    g.add_argument(
+        "--controller", choices=("franka-example",),
+        help="the controller every trial runs: franka_example_controllers' example (default: the paper's eq. 8)",
+    )  # fmt: skip
     g = p.add_argument_group("joint-tracking (RA605, computed torque + DOB + plant-inversion ILC)")
     g.add_argument("--method", choices=("ctrl-ilc", "cmd-ilc"), help="control- or command-based (default ctrl-ilc)")
     g.add_argument("--duration", type=float, help="trial length [s] (default 10)")

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilckit.control import CartesianImpedance
+from ilckit.control import CartesianImpedance, FrankaExampleImpedance
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import NominalModel
@@ -139,12 +139,15 @@ def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
 
 def snap_fit(
     *, seed: int = 0, plant: PlantSpec | str = "calibrated", latch_scale: float = 1.0, dt: float = 1e-3,
-    substeps: int = 2,
+    substeps: int = 2, controller: str = "impedance",
 ) -> Scenario:  # fmt: skip
     """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`.
 
     ``latch_scale`` scales the latch's spring and preload, so its force, for isolating experiments.
+    ``controller``: ``impedance`` (eq. 8) or ``franka-example`` (:mod:`ilckit.control.franka_example`), same K, D.
     """
+    if controller not in ("impedance", "franka-example"):
+        raise ConfigError(f"controller {controller!r}: choose impedance or franka-example")
     if not (np.isfinite(latch_scale) and latch_scale > 0):
         raise ConfigError(f"latch_scale = {latch_scale}: give a factor > 0 on the latch's spring and preload")
     robot = get_robot("panda")
@@ -153,7 +156,8 @@ def snap_fit(
     mismatch = spec.mismatch(seed)
     simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(latch_scale), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    controller = CartesianImpedance(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
+    kind = CartesianImpedance if controller == "impedance" else FrankaExampleImpedance
+    closing = kind(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
 
     def success(trial: Trial) -> bool:
@@ -179,4 +183,5 @@ def snap_fit(
         "seed": seed,
     }
     depth = lambda tr: tab_depth(model, tr)  # noqa: E731
-    return Scenario("snap-fit", simulated, controller, desired, success, q0, parameters, depth)
+    parameters["controller"] = controller
+    return Scenario("snap-fit", simulated, closing, desired, success, q0, parameters, depth)

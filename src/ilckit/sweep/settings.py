@@ -25,6 +25,7 @@ class SweepConfig:
         seed: Plant seed of every setting unless ``seed`` is a grid axis.
         base: IRLC scenarios: the law the grid varies, ``recommended`` or ``paper``.
         contact_mode: IRLC scenarios: ``leak`` or ``freeze`` above the contact threshold.
+        controller: IRLC scenarios: ``franka-example`` for franka's example controller; None: the paper's (eq. 8).
         method: joint-tracking: ``ctrl-ilc`` or ``cmd-ilc``.
         duration: joint-tracking: trial length [s].
         success_rms_mrad: joint-tracking: success when the RMS joint-error norm is at most this [mrad].
@@ -37,6 +38,7 @@ class SweepConfig:
     seed: int = 0
     base: str | None = None
     contact_mode: str | None = None
+    controller: str | None = None
     method: str | None = None
     duration: float | None = None
     success_rms_mrad: float | None = None
@@ -60,6 +62,7 @@ class SweepConfig:
             "base": ("recommended", "paper"),
             "contact_mode": ("leak", "freeze"),
             "method": ("ctrl-ilc", "cmd-ilc"),
+            "controller": ("franka-example",),
         }
         for name, allowed in choices.items():
             value = getattr(self, name)
@@ -71,7 +74,7 @@ class SweepConfig:
         """A configuration with the scenario's defaults; options of the other scenarios are refused."""
         if scenario not in SCENARIOS:
             raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
-        joint_only, irlc_only = ("method", "duration", "success_rms_mrad"), ("base", "contact_mode")
+        joint_only, irlc_only = ("method", "duration", "success_rms_mrad"), ("base", "contact_mode", "controller")
         wrong = irlc_only if scenario == "joint-tracking" else joint_only
         where = "the IRLC scenarios (peg-in-hole, snap-fit)" if scenario == "joint-tracking" else "joint-tracking"
         for name in wrong:
@@ -86,8 +89,12 @@ class SweepConfig:
         return cls(scenario, DEFAULT_ITERATIONS[scenario] if iterations is None else iterations, **resolved)  # type: ignore[arg-type]
 
     def identity(self) -> dict[str, object]:
-        """What a resumed sweep must share with the sweep in its folder (all but the seed)."""
-        return {k: v for k, v in dataclasses.asdict(self).items() if k != "seed"}
+        """What a resumed sweep must share with the sweep in its folder (all but the seed).
+
+        ``controller`` appears only when set, so a sweep folder from before that option resumes.
+        """
+        fields = dataclasses.asdict(self)
+        return {k: v for k, v in fields.items() if k != "seed" and not (k == "controller" and v is None)}
 
     @property
     def error_column(self) -> str:
@@ -196,7 +203,7 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
             return error_norm(trial) <= tolerance  # type: ignore[arg-type]
 
         return task.plant(), controller, law, task.reference, None, success
-    from ilckit.control import CartesianImpedance
+    from ilckit.control import CartesianImpedance, FrankaExampleImpedance
     from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
     from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
@@ -208,12 +215,16 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
     damping = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
     if config.scenario == "peg-in-hole":
         clearance = chosen["clearance"] / 1000 if "clearance" in chosen else CLEARANCE
-        scenario = peg_in_hole(seed=setting.seed, stiffness=stiffness, damping=damping, clearance=clearance)
+        controller_kind = config.controller or "impedance"
+        scenario = peg_in_hole(
+            seed=setting.seed, stiffness=stiffness, damping=damping, clearance=clearance, controller=controller_kind
+        )
     else:
-        scenario = snap_fit(seed=setting.seed)
+        scenario = snap_fit(seed=setting.seed, controller=config.controller or "impedance")
         if "stiffness" in chosen or "damping" in chosen:
             model, dt = scenario.controller.model, scenario.controller.dt
-            scenario.controller = CartesianImpedance(model, stiffness, damping, dt=dt)
+            kind = CartesianImpedance if config.controller is None else FrankaExampleImpedance
+            scenario.controller = kind(model, stiffness, damping, dt=dt)
     options = dict(RECOMMENDED_SETTINGS if config.base == "recommended" else PAPER_SETTINGS)
     r_gain = list(options["r_gain"])  # type: ignore[call-overload]
     r_gain[:3] = [chosen.get("R", r_gain[0])] * 3
