@@ -152,7 +152,7 @@ def test_it_holds_a_pose_on_the_seven_joint_arm() -> None:
     for stiffness in (PUBLISHED["nullspace_stiffness"], 0.0):
         controller = FrankaExampleImpedance(model, nullspace_stiffness=stiffness)
         trial = run_trial(Plant(robot, mismatch=typical_mismatch(robot, 0)), controller, reference, progress=False)
-        assert trial.metadata["backend"] == "python"
+        assert trial.metadata["backend"] == "native"
         assert np.abs(trial["pose"][-1, :3] - position).max() < 0.01
         drift[stiffness] = np.abs(trial["q"][-1] - robot.q_home).max()
     assert drift[PUBLISHED["nullspace_stiffness"]] < 0.5 * drift[0.0]

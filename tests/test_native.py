@@ -331,3 +331,35 @@ def test_the_python_loop_calls_a_wrench_function_as_the_trial_runs(panda, panda_
     )
     np.testing.assert_allclose(trial["wrench_ext"][-1], push, atol=0.01)  # switched on by the plant's own clock
     assert np.abs(trial["wrench_ext"][:150]).max() == 0.0
+
+
+@pytest.mark.parametrize("robot_name", ["panda7", "panda"])
+def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str) -> None:
+    """Nullspace term, Coriolis, equilibrium filter and torque-rate limit, compiled as in Python, on a moving
+    reference with contact (the 6-joint arm pressed onto a table) and on the free 7-joint arm."""
+    from ilckit.control import FrankaExampleImpedance
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+
+    robot = get_robot(robot_name)
+    model = NominalModel(robot)
+    position, rotation = model.pose(robot.q_home)
+    reference = point_to_point(position, rotation, np.array([0.05, 0.1, -0.04]), 1.5, 1e-3)
+    scene = None
+    if robot_name == "panda":
+        scene = Scene().add_table(top_height=position[2] - 0.03, center=(position[0], position[1]))
+        scene.add_tool(Shape("ball", "sphere", (0.01,)))
+
+    def plant() -> Plant:
+        return Plant(robot, mismatch=typical_mismatch(robot, 0), scene=scene, substeps=2 if scene else 1)
+
+    jumped = reference.position.copy()
+    jumped[700:] += [0.0, 0.03, 0.0]  # a jump the unfiltered controller meets at the torque-rate limit
+    reference = CartesianReference(reference.t, jumped, reference.rotation)
+    for filter_params in (0.005, 1.0):
+        make = lambda a=filter_params: FrankaExampleImpedance(model, filter_params=a)  # noqa: E731
+        py, nat = run_both(plant, make, reference)
+        assert np.abs(py["term_tau_nullspace"]).max() > 1e-3  # the nullspace term acts
+    assert np.abs(np.diff(py["tau"], axis=0)).max() > 0.9  # the rate limit binds (1 N m per sample)
+    if scene is not None:
+        assert np.abs(py["wrench_ext"]).max() > 1.0  # the table pushes back

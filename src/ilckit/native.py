@@ -1,7 +1,8 @@
 """Glue to the compiled closed loop (``ilckit._loop``); the Python loop in :mod:`ilckit.runner` is the reference.
 
 The compiled loop runs :func:`ilckit.runner.run_trial`'s loop for a
-:class:`~ilckit.control.CartesianImpedance` or a :class:`~ilckit.control.ComputedTorque`
+:class:`~ilckit.control.CartesianImpedance`, a :class:`~ilckit.control.FrankaExampleImpedance` or a
+:class:`~ilckit.control.ComputedTorque`
 (with or without its :class:`~ilckit.control.DisturbanceObserver`) on a
 :class:`~ilckit.sim.plant.Plant`, with the same arithmetic: Pinocchio's C++ library on
 a model built from the same URDF with the same armature, and ``mj_step`` on the
@@ -112,6 +113,7 @@ def why_not(plant: object, controller: object, wrench: object) -> str:
         return problem
     from ilckit.control.computed_torque import ComputedTorque
     from ilckit.control.dob import DisturbanceObserver
+    from ilckit.control.franka_example import FrankaExampleImpedance
     from ilckit.control.impedance import CartesianImpedance
     from ilckit.sim.plant import Plant
     from ilckit.sim.sensors import SensorState
@@ -120,10 +122,10 @@ def why_not(plant: object, controller: object, wrench: object) -> str:
         return f"the plant is a {type(plant).__name__}, the compiled loop knows Plant only"
     if type(plant.sensors) is not SensorState:
         return f"the plant's sensors are a {type(plant.sensors).__name__}, the compiled loop knows SensorState only"
-    if type(controller) not in (CartesianImpedance, ComputedTorque):
+    if type(controller) not in (CartesianImpedance, FrankaExampleImpedance, ComputedTorque):
         return (
-            f"the controller is a {type(controller).__name__}; the compiled loop runs CartesianImpedance "
-            "and ComputedTorque (not subclasses)"
+            f"the controller is a {type(controller).__name__}; the compiled loop runs CartesianImpedance, "
+            "FrankaExampleImpedance and ComputedTorque (not subclasses)"
         )
     dob = getattr(controller, "dob", None)
     if dob is not None and type(dob) is not DisturbanceObserver:
@@ -176,7 +178,8 @@ def run_loop(
     :func:`ilckit.runner.external_wrenches` gives it.
 
     Returns:
-        For a :class:`~ilckit.control.CartesianImpedance`, the trial's ``pose`` (N, 7), ``twist``
+        For a :class:`~ilckit.control.CartesianImpedance` or a
+        :class:`~ilckit.control.FrankaExampleImpedance`, the trial's ``pose`` (N, 7), ``twist``
         and ``wrench_ext`` (N, 6), recorded from the controller's own kinematics at each sample
         (:func:`cartesian_signals` would compute them again); None for a computed-torque trial.
 
@@ -184,7 +187,8 @@ def run_loop(
         RuntimeError: :func:`supports` is False for this plant and controller.
         mujoco.FatalError: MuJoCo raised an error in ``mj_step`` (as in the Python loop).
     """
-    from ilckit.control.impedance import CartesianImpedance
+    from ilckit.control.computed_torque import ComputedTorque
+    from ilckit.control.franka_example import FrankaExampleImpedance
 
     if getattr(getattr(progress, "__self__", None), "enabled", True) is False:
         progress = None  # a disabled ilckit.progress.Progress: the loop then never takes the GIL
@@ -202,14 +206,17 @@ def run_loop(
         plant.sensors.loop_state(),  # type: ignore[attr-defined]
     )
     signals = None
-    if isinstance(controller, CartesianImpedance):
+    if not isinstance(controller, ComputedTorque):  # the Cartesian controllers record their own kinematics
         signals = {
             "pose": np.empty((samples, 7)),
             "twist": np.empty((samples, 6)),
             "wrench_ext": np.empty((samples, 6)),
         }
         record.update(signals)
-    run = _loop.run_impedance if signals is not None else _loop.run_computed_torque
+    run = (
+        _loop.run_franka_example if isinstance(controller, FrankaExampleImpedance)
+        else _loop.run_impedance if signals is not None else _loop.run_computed_torque
+    )  # fmt: skip
     _run(run, *args, controller.loop_state(), record, progress)  # type: ignore[attr-defined]
     return signals
 

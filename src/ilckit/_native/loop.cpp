@@ -7,10 +7,12 @@
 // operations that are not bit-identical are numpy's small BLAS products (J qd, J^T F,
 // R_d R^T), which OpenBLAS sums in its own order: they differ in the last bits.
 #include <cmath>
+#include <limits>
 #include <csetjmp>
 #include <cstdio>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -280,6 +282,138 @@ struct Impedance {
   }
 };
 
+// geometry.quat_to_matrix of one quaternion (x, y, z, w): normalize, then R = I + 2 w [v]x + 2 [v]x^2.
+Eigen::Matrix3d quat_to_matrix(const double* quat) {
+  const double norm = std::sqrt(quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]);
+  const double x = quat[0] / norm, y = quat[1] / norm, z = quat[2] / norm, w = quat[3] / norm;
+  Eigen::Matrix3d r;
+  r << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),  //
+      2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),   //
+      2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y);
+  return r;
+}
+
+// Eigen's Quaterniond::slerp(a, q1) from q0, as franka_example.slerp: into q0.
+void slerp_into(double* q0, const double* q1, double a) {
+  const double d = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3];
+  const double abs_d = std::abs(d);
+  double s0, s1;
+  if (abs_d >= 1.0 - std::numeric_limits<double>::epsilon()) {
+    s0 = 1.0 - a, s1 = a;
+  } else {
+    const double theta = std::acos(abs_d), sin_theta = std::sin(theta);
+    s0 = std::sin((1.0 - a) * theta) / sin_theta, s1 = std::sin(a * theta) / sin_theta;
+  }
+  if (d < 0) s1 = -s1;
+  for (int i = 0; i < 4; ++i) q0[i] = s0 * q0[i] + s1 * q1[i];
+}
+
+// franka_example_controllers' Cartesian impedance example (ilckit.control.franka_example), the same
+// arithmetic; like the impedance loop it records the trial's pose, twist and wrench from its kinematics.
+struct FrankaExample {
+  NativeModel& nm;
+  const FrankaExampleIO& io;
+  const RecordIO& rec;
+  int n;
+  Vector q, qd, v, ns, gravity, tau_d;  // preallocated: no heap allocation per sample
+  Matrix6x jac;
+
+  FrankaExample(NativeModel& m, const FrankaExampleIO& c, const RecordIO& r, int dof)
+      : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), tau_d(dof), jac(6, dof) {}
+
+  void after_step(long k) {
+    double* f = rec.wrench + 6 * k;
+    if (any_nonzero(rec.tau_ext + k * n, n)) {
+      wrench_from_torque(jac, rec.tau_ext + k * n, f);
+    } else {
+      for (int i = 0; i < 6; ++i) f[i] = 0.0;
+    }
+  }
+
+  void torque(const double* q_in, const double* qd_in, long k, double* tau) {
+    const pinocchio::Model& m = nm.model;
+    pinocchio::Data& d = nm.data;
+    for (int i = 0; i < n; ++i) q[i] = q_in[i], qd[i] = qd_in[i];
+    if (io.q_ns_set[0] == 0.0) {
+      for (int i = 0; i < n; ++i) io.q_ns[i] = q_in[i];
+      io.q_ns_set[0] = 1.0;
+    }
+    pinocchio::computeJointJacobians(m, d, q);
+    const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m, d, nm.ee);
+    jac.setZero();
+    pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, jac);
+    double* eq = io.equilibrium + 7 * k;
+    for (int i = 0; i < 3; ++i) eq[i] = io.p_d[i];
+    for (int i = 0; i < 4; ++i) eq[3 + i] = io.q_d[i];
+    const Eigen::Matrix3d rotation_d = quat_to_matrix(io.q_d);
+    const auto& p = placement.translation();
+    const auto& r = placement.rotation();
+    double error[6];
+    for (int i = 0; i < 3; ++i) error[i] = p[i] - io.p_d[i];
+    const Eigen::Matrix3d relative = r * rotation_d.transpose();  // R R_d^T
+    const Eigen::Vector3d w = pinocchio::log3(relative);
+    for (int i = 0; i < 3; ++i) error[3 + i] = w[i];
+    double* pose_error = io.pose_error + 6 * k;
+    for (int i = 0; i < 6; ++i) pose_error[i] = -error[i];
+    double* force = io.force + 6 * k;
+    double* twist = rec.twist + 6 * k;
+    for (int i = 0; i < 6; ++i) {
+      double t = 0.0;
+      for (int j = 0; j < n; ++j) t += jac(i, j) * qd[j];
+      twist[i] = t;
+      force[i] = -io.stiffness[i] * error[i] - io.damping[i] * t;
+    }
+    double* pose = rec.pose + 7 * k;
+    for (int i = 0; i < 3; ++i) pose[i] = p[i];
+    matrix_to_quat(r, pose + 3);
+    // nullspace: (I - J^T (J J^T + lambda^2 I)^-1 J) (k_ns (q_ns - q) - 2 sqrt(k_ns) dq)
+    // (small products written out: Eigen's general kernels cost more than the arithmetic at n = 7)
+    Eigen::Matrix<double, 6, 6> gram;
+    for (int i = 0; i < 6; ++i)
+      for (int l = 0; l <= i; ++l) {
+        double g = 0.0;
+        for (int j = 0; j < n; ++j) g += jac(i, j) * jac(l, j);
+        gram(i, l) = gram(l, i) = g;
+      }
+    for (int i = 0; i < 6; ++i) gram(i, i) += io.pinv_damping * io.pinv_damping;
+    const double kd_ns = 2.0 * std::sqrt(io.nullspace_stiffness);
+    for (int j = 0; j < n; ++j) v[j] = io.nullspace_stiffness * (io.q_ns[j] - q[j]) - kd_ns * qd[j];
+    Eigen::Matrix<double, 6, 1> jv;
+    for (int i = 0; i < 6; ++i) {
+      double t = 0.0;
+      for (int j = 0; j < n; ++j) t += jac(i, j) * v[j];
+      jv[i] = t;
+    }
+    const Eigen::Matrix<double, 6, 1> x = gram.llt().solve(jv);  // J J^T + lambda^2 I: symmetric positive definite
+    double* tau_ns = io.tau_nullspace + k * n;
+    gravity = pinocchio::computeGeneralizedGravity(m, d, q);
+    for (int j = 0; j < n; ++j) {
+      double back = 0.0, task = 0.0;
+      for (int i = 0; i < 6; ++i) back += jac(i, j) * x[i], task += jac(i, j) * force[i];
+      ns[j] = v[j] - back;
+      tau_d[j] = task;
+    }
+    for (int j = 0; j < n; ++j) {
+      tau_ns[j] = ns[j];
+      tau_d[j] = tau_d[j] + ns[j];
+    }
+    if (io.coriolis) {
+      const Vector& nle = pinocchio::nonLinearEffects(m, d, q, qd);
+      for (int j = 0; j < n; ++j) tau_d[j] = tau_d[j] + (nle[j] - gravity[j]);
+    }
+    for (int j = 0; j < n; ++j) {
+      const double change = np_minimum(np_maximum(tau_d[j] - io.tau_prev[j], -io.delta_tau_max), io.delta_tau_max);
+      const double command = io.tau_prev[j] + change;
+      io.tau_prev[j] = command;
+      tau[j] = np_minimum(np_maximum(command + gravity[j], -io.tau_max[j]), io.tau_max[j]);
+    }
+    // the equilibrium filter, after the command
+    const double a = io.filter_params;
+    for (int i = 0; i < 3; ++i) io.p_d[i] = a * io.position[3 * k + i] + (1.0 - a) * io.p_d[i];
+    slerp_into(io.q_d, io.target_quat + 4 * k, a);
+  }
+};
+
 struct ComputedTorque {
   NativeModel& nm;
   const ComputedTorqueIO& io;
@@ -364,6 +498,12 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
 void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const ImpedanceIO& ctrl,
                    const RecordIO& rec, long samples, const ProgressIO& progress) {
   Impedance c(model, ctrl, rec, model.model.nv);
+  run(c, plant, sensors, rec, samples, model.model.nv, progress);
+}
+
+void run_franka_example(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const FrankaExampleIO& ctrl,
+                        const RecordIO& rec, long samples, const ProgressIO& progress) {
+  FrankaExample c(model, ctrl, rec, model.model.nv);
   run(c, plant, sensors, rec, samples, model.model.nv, progress);
 }
 

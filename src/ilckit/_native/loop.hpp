@@ -94,6 +94,26 @@ struct ImpedanceIO {
   double* pose_error = nullptr;     // (N, 6) term
 };
 
+// FrankaExampleImpedance.torque (franka_example_controllers' Cartesian impedance example).
+struct FrankaExampleIO {
+  const double* stiffness = nullptr;    // (6)
+  const double* damping = nullptr;      // (6)
+  const double* position = nullptr;     // (N, 3) streamed targets
+  const double* target_quat = nullptr;  // (N, 4) their quaternions (x, y, z, w), sign continuous
+  double nullspace_stiffness = 0.0, filter_params = 1.0, delta_tau_max = 1.0, pinv_damping = 0.0;
+  bool coriolis = true;
+  const double* tau_max = nullptr;  // (n)
+  double* p_d = nullptr;            // (3) state: the filtered equilibrium
+  double* q_d = nullptr;            // (4) state
+  double* q_ns = nullptr;           // (n) state: the nullspace equilibrium
+  double* q_ns_set = nullptr;       // (1) state: 1 once q_ns is set
+  double* tau_prev = nullptr;       // (n) state: the previous command (gravity excluded)
+  double* force = nullptr;          // (N, 6) terms
+  double* pose_error = nullptr;     // (N, 6)
+  double* equilibrium = nullptr;    // (N, 7)
+  double* tau_nullspace = nullptr;  // (N, n)
+};
+
 // DisturbanceObserver.step.
 struct DobIO {
   bool enabled = true;
@@ -138,6 +158,8 @@ struct MujocoError : std::runtime_error {
 
 void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const ImpedanceIO& ctrl,
                    const RecordIO& rec, long samples, const ProgressIO& progress);
+void run_franka_example(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const FrankaExampleIO& ctrl,
+                        const RecordIO& rec, long samples, const ProgressIO& progress);
 void run_computed_torque(NativeModel& model, const PlantIO& plant, const SensorIO& sensors,
                          const ComputedTorqueIO& ctrl, const RecordIO& rec, long samples, const ProgressIO& progress);
 

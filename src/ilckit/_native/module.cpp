@@ -179,6 +179,39 @@ void run_impedance(const Model& model, std::uintptr_t mj_model, std::uintptr_t m
   });
 }
 
+void run_franka_example(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples,
+                        const nb::dict& plant, const nb::dict& sensors, const nb::dict& ctrl, const nb::dict& rec,
+                        nb::object progress) {
+  Common c = common(model, mj_model, mj_data, samples, plant, sensors, rec);
+  const long n = ilc::model_nv(*model.p);
+  ilc::FrankaExampleIO io;
+  io.stiffness = in(ctrl, "stiffness", {6});
+  io.damping = in(ctrl, "damping", {6});
+  io.position = in(ctrl, "position", {-samples, 3});
+  io.target_quat = in(ctrl, "target_quat", {-samples, 4});
+  io.nullspace_stiffness = nb::cast<double>(ctrl["nullspace_stiffness"]);
+  io.filter_params = nb::cast<double>(ctrl["filter_params"]);
+  io.delta_tau_max = nb::cast<double>(ctrl["delta_tau_max"]);
+  io.pinv_damping = nb::cast<double>(ctrl["pinv_damping"]);
+  io.coriolis = nb::cast<bool>(ctrl["coriolis"]);
+  io.tau_max = in(ctrl, "tau_max", {n});
+  io.p_d = out(ctrl, "p_d", {3});
+  io.q_d = out(ctrl, "q_d", {4});
+  io.q_ns = out(ctrl, "q_ns", {n});
+  io.q_ns_set = out(ctrl, "q_ns_set", {1});
+  io.tau_prev = out(ctrl, "tau_prev", {n});
+  io.force = out(ctrl, "force", {-samples, 6});
+  io.pose_error = out(ctrl, "pose_error", {-samples, 6});
+  io.equilibrium = out(ctrl, "equilibrium", {-samples, 7});
+  io.tau_nullspace = out(ctrl, "tau_nullspace", {-samples, n});
+  c.rec.pose = out(rec, "pose", {-samples, 7});
+  c.rec.twist = out(rec, "twist", {-samples, 6});
+  c.rec.wrench = out(rec, "wrench_ext", {-samples, 6});
+  run_locked(model, samples, std::move(progress), [&](const ilc::ProgressIO& pio) {
+    ilc::run_franka_example(*model.p, c.plant, c.sensors, io, c.rec, samples, pio);
+  });
+}
+
 void run_computed_torque(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples,
                          const nb::dict& plant, const nb::dict& sensors, const nb::dict& ctrl, const nb::dict& rec,
                          nb::object progress) {
@@ -285,6 +318,9 @@ NB_MODULE(_loop, m) {
   m.def("run_impedance", &run_impedance, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"), nb::arg("samples"),
         nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"), nb::arg("progress").none(),
         "Closed loop of CartesianImpedance on the plant for `samples` periods.");
+  m.def("run_franka_example", &run_franka_example, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"),
+        nb::arg("samples"), nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"),
+        nb::arg("progress").none(), "Closed loop of FrankaExampleImpedance on the plant for `samples` periods.");
   m.def("run_computed_torque", &run_computed_torque, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"),
         nb::arg("samples"), nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"),
         nb::arg("progress").none(), "Closed loop of ComputedTorque (+ DOB) on the plant for `samples` periods.");

@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
-from ilckit.geometry import matrix_to_quat, quat_to_matrix
+from ilckit.geometry import quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
 from ilckit.validate import positive_diagonal
@@ -71,6 +71,17 @@ def nullspace_projector(jac: np.ndarray, damping: float) -> np.ndarray:
     """``I - J^T (J^T)#``: joint torques that leave the TCP wrench zero (exactly so for damping 0)."""
     jt = jac.T
     return np.eye(jt.shape[0]) - jt @ damped_pinv(jt, damping)
+
+
+def damped_projector(jac: np.ndarray, damping: float) -> np.ndarray:
+    """:func:`nullspace_projector` in closed form, ``I - J^T (J J^T + damping^2 I)^-1 J`` (a full-rank J).
+
+    The damped least-squares identity ``(J^T)# = (J J^T + lambda^2 I)^-1 J``: one 6 x 6 solve
+    per sample instead of an SVD (the controller and the compiled loop use it).
+    """
+    gram = jac @ jac.T
+    gram[np.diag_indices(6)] += damping * damping
+    return np.eye(jac.shape[1]) - jac.T @ np.linalg.solve(gram, jac)
 
 
 class FrankaExampleImpedance(Controller):
@@ -129,13 +140,15 @@ class FrankaExampleImpedance(Controller):
         if len(reference.t) < samples:
             raise ConfigError(f"reference has {len(reference.t)} samples, the trial needs {samples}")
         self._position = reference.position
-        self._target_quat = matrix_to_quat(reference.rotation)
+        self._target_quat = reference.poses[:, 3:].copy()  # the reference's quaternions (computed once per reference)
         # the callback keeps each new target on the hemisphere of the previous one
         flips = np.sign(np.einsum("ij,ij->i", self._target_quat[1:], self._target_quat[:-1]) + 0.5)
         self._target_quat[1:] *= np.cumprod(flips)[:, None]
+        # the controller's state (written in place: the compiled loop writes the same arrays)
         self._p_d = reference.position[0].copy()
         self._q_d = self._target_quat[0].copy()
-        self._q_ns: np.ndarray | None = None
+        self._q_ns = np.zeros(self.n)
+        self._q_ns_set = np.zeros(1)  # 1 once q_ns is the configuration at start
         self._tau_prev = np.zeros(self.n)
         self.terms = {
             "force": np.zeros((samples, 6)),
@@ -147,8 +160,9 @@ class FrankaExampleImpedance(Controller):
     def torque(self, q: np.ndarray, qd: np.ndarray, k: int) -> np.ndarray:
         """The example's command at sample ``k`` plus the robot's gravity compensation."""
         m, d, fid = self.model.model, self.model.data, self.model.ee_id
-        if self._q_ns is None:
-            self._q_ns = np.array(q, dtype=float)  # the nullspace equilibrium: the configuration at start
+        if not self._q_ns_set[0]:
+            self._q_ns[:] = q  # the nullspace equilibrium: the configuration at start
+            self._q_ns_set[0] = 1.0
         pin.computeJointJacobians(m, d, q)
         placement = pin.updateFramePlacement(m, d, fid)
         jac = pin.getFrameJacobian(m, d, fid, LWA)
@@ -158,7 +172,7 @@ class FrankaExampleImpedance(Controller):
         self.terms["pose_error"][k] = -error  # xi_d - xi, as the other impedance controller records it
         force = -self.stiffness * error - self.damping * (jac @ qd)
         self.terms["force"][k] = force
-        ns = nullspace_projector(jac, self.pinv_damping) @ (
+        ns = damped_projector(jac, self.pinv_damping) @ (
             self.nullspace_stiffness * (self._q_ns - q) - 2.0 * np.sqrt(self.nullspace_stiffness) * qd
         )
         self.terms["tau_nullspace"][k] = ns
@@ -167,12 +181,37 @@ class FrankaExampleImpedance(Controller):
         if self.coriolis:
             tau_d += pin.nonLinearEffects(m, d, q, qd) - gravity
         tau_d = self._tau_prev + np.clip(tau_d - self._tau_prev, -self.delta_tau_max, self.delta_tau_max)
-        self._tau_prev = tau_d
+        self._tau_prev[:] = tau_d
         # the equilibrium filter, after the command (as the example updates it)
         a = self.filter_params
-        self._p_d = a * self._position[k] + (1.0 - a) * self._p_d
-        self._q_d = slerp(self._q_d, self._target_quat[k], a)
+        self._p_d[:] = a * self._position[k] + (1.0 - a) * self._p_d
+        self._q_d[:] = slerp(self._q_d, self._target_quat[k], a)
         return np.clip(tau_d + gravity, -self.tau_max, self.tau_max)
+
+    def loop_state(self) -> dict[str, object]:
+        """What the compiled loop needs of the controller: gains, the started reference, its state and terms.
+
+        The arrays it writes are this object's own: see :mod:`ilckit.native`.
+        """
+        f64 = np.ascontiguousarray
+        return {
+            "stiffness": f64(self.stiffness, dtype=float),
+            "damping": f64(self.damping, dtype=float),
+            "position": f64(self._position, dtype=float),
+            "target_quat": f64(self._target_quat, dtype=float),
+            "nullspace_stiffness": self.nullspace_stiffness,
+            "filter_params": self.filter_params,
+            "delta_tau_max": self.delta_tau_max,
+            "pinv_damping": self.pinv_damping,
+            "coriolis": bool(self.coriolis),
+            "tau_max": f64(self.tau_max, dtype=float),
+            "p_d": self._p_d,
+            "q_d": self._q_d,
+            "q_ns": self._q_ns,
+            "q_ns_set": self._q_ns_set,
+            "tau_prev": self._tau_prev,
+            **{name: self.terms[name] for name in ("force", "pose_error", "equilibrium", "tau_nullspace")},
+        }
 
     def metadata(self) -> dict[str, object]:
         """Gains and options, JSON-ready."""
