@@ -241,3 +241,19 @@ def test_sweeps_and_the_snap_fit_take_the_example(tmp_path) -> None:
     assert "controller" not in SweepConfig.for_scenario("peg-in-hole", iterations=1).identity()  # old folders resume
     with pytest.raises(ConfigError, match="--controller applies to --scenario"):
         SweepConfig.for_scenario("joint-tracking", iterations=1, controller="franka-example")
+
+
+def test_the_peg_in_hole_on_panda7_keeps_the_calibrated_plant() -> None:
+    """The 7-joint peg-in-hole: the calibrated plant's links and joints 1-6 as drawn for the 6-joint arm, joint 7
+    the nominal one."""
+    from ilckit.scenarios import peg_in_hole
+
+    six, seven = peg_in_hole(seed=3), peg_in_hole(seed=3, arm="panda7", controller="franka-example")
+    a, b = six.plant.mismatch, seven.plant.mismatch
+    assert b.mass_scale == a.mass_scale and b.armature == (*a.armature, 0.0)
+    assert seven.plant.n == 7 and seven.parameters["arm"] == "panda7"
+    np.testing.assert_allclose(
+        seven.controller.model.pose(seven.q0)[0], six.controller.model.pose(six.q0)[0], atol=1e-9
+    )
+    with pytest.raises(ConfigError, match="choose panda or panda7"):
+        peg_in_hole(arm="fr3")

@@ -80,7 +80,7 @@ from ilckit.references import CartesianReference, minimum_jerk
 from ilckit.robots import get_robot
 from ilckit.scenarios.base import Scenario
 from ilckit.sim.plant import Plant
-from ilckit.sim.plants import PlantSpec, get_plant
+from ilckit.sim.plants import PlantSpec, get_plant, seven_joint
 from ilckit.sim.scene import Scene, Shape
 from ilckit.trial import Trial
 
@@ -192,16 +192,23 @@ def peg_in_hole(
     dt: float = 1e-3,
     substeps: int = 2,
     controller: str = "impedance",
+    arm: str = "panda",
 ) -> Scenario:
     """The peg-in-hole scenario on a named plant; ``friction`` overrides its joint friction (module docstring).
 
     ``controller``: ``impedance`` (the IRLC paper's eq. 8) or ``franka-example`` (franka_example_controllers'
-    Cartesian impedance example, :mod:`ilckit.control.franka_example`, with the same K and D).
+    Cartesian impedance example, :mod:`ilckit.control.franka_example`, with the same K and D). ``arm``:
+    ``panda`` (joint 7 locked, the paper's) or ``panda7`` (all 7 joints; the plant's joint 7 is the
+    nominal one, :func:`ilckit.sim.plants.seven_joint`).
     """
-    robot = get_robot("panda")
+    if arm not in ("panda", "panda7"):
+        raise ConfigError(f"arm {arm!r}: choose panda or panda7")
+    robot = get_robot(arm)
     model = NominalModel(robot)
     spec = get_plant("panda", plant)
     mismatch = spec.mismatch(seed, friction=friction)
+    if arm == "panda7":
+        mismatch = seven_joint(mismatch)
     simulated = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
     desired = demonstration(dt)
     if controller not in ("impedance", "franka-example"):
@@ -225,5 +232,5 @@ def peg_in_hole(
     def tip_depth(trial: Trial) -> np.ndarray:
         return TOP_Z - tip_positions(model, trial)[:, 2]
 
-    parameters["controller"] = controller
+    parameters.update(controller=controller, arm=arm)
     return Scenario("peg-in-hole", simulated, closing, desired, make_success(model), q0, parameters, tip_depth)

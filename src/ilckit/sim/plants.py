@@ -241,3 +241,25 @@ def get_plant(robot: str, plant: str | PlantSpec = "calibrated") -> PlantSpec:
     if spec.robot != robot:
         raise ConfigError(f"--plant '{spec.name}' is a plant of {spec.robot}, not of {robot}")
     return spec
+
+
+def seven_joint(mismatch: Mismatch) -> Mismatch:
+    """A Panda plant's mismatch for ``panda7``: the same links and joints 1-6, joint 7 added as the nominal one.
+
+    Joint 7 has no rotor inertia, friction, noise or offset beyond the model's (the calibrations
+    are on the 6-joint arm, which holds joint 7 locked; nothing measured says more about it).
+    """
+
+    def pad(value):  # type: ignore[no-untyped-def]
+        if value is None or np.ndim(value) == 0:
+            return value
+        return (*tuple(value)[:6], 0.0)
+
+    sigmoid = mismatch.sigmoid_friction
+    if sigmoid is not None:
+        sigmoid = {k: (*tuple(v)[:6], 0.0 if k == "phi1" else 1.0) for k, v in sigmoid.items()}
+    return dataclasses.replace(
+        mismatch, armature=pad(mismatch.armature), viscous=pad(mismatch.viscous), coulomb=pad(mismatch.coulomb),
+        sigmoid_friction=sigmoid, torque_noise=pad(mismatch.torque_noise), torque_offset=pad(mismatch.torque_offset),
+        noise_bandwidth=pad(mismatch.noise_bandwidth),
+    )  # fmt: skip
