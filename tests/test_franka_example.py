@@ -111,18 +111,22 @@ def test_the_torque_rate_limit_ramps_by_delta_per_sample(panda7_model) -> None:
     np.testing.assert_allclose(commands[-1], target, atol=1e-9)  # arrived
 
 
-def test_its_pose_error_is_the_impedance_controllers(panda7_model) -> None:
-    """xi_d - xi with the rotation log(R_d R^T): a target turned by delta reads +delta."""
+@pytest.mark.parametrize("form", ["quaternion", "axis-angle"])
+def test_its_pose_error_is_the_published_one(panda7_model, form: str) -> None:
+    """xi_d - xi; a target turned by delta (base frame) reads sin(|delta|/2) delta/|delta| in the quaternion form
+    (R vec(Q^-1 Q_d)), and delta itself in the axis-angle one (log(R_d R^T), as the paper's controller)."""
     q = panda7_model.robot.q_home
     position, rotation = panda7_model.pose(q)
     delta = np.array([0.05, -0.02, 0.04])
     reference = CartesianReference(
         np.arange(2) * 1e-3, np.repeat(position[None], 2, 0), np.repeat((so3_exp(delta) @ rotation)[None], 2, 0)
     )
-    controller = FrankaExampleImpedance(panda7_model)
+    controller = FrankaExampleImpedance(panda7_model, orientation_error=form)
     controller.start(reference, 2)
     controller.torque(q, np.zeros(7), 0)
-    np.testing.assert_allclose(controller.terms["pose_error"][0], [0, 0, 0, *delta], atol=1e-12)
+    angle = np.linalg.norm(delta)
+    expected = delta if form == "axis-angle" else np.sin(angle / 2) * delta / angle
+    np.testing.assert_allclose(controller.terms["pose_error"][0], [0, 0, 0, *expected], atol=1e-12)
 
 
 def test_slerp_is_eigens() -> None:
@@ -160,7 +164,8 @@ def test_it_holds_a_pose_on_the_seven_joint_arm() -> None:
 
 def test_bad_parameters_are_refused(panda7_model) -> None:
     for kwargs, name in (({"filter_params": 0.0}, "filter_params"), ({"delta_tau_max": -1}, "delta_tau_max"),
-                         ({"nullspace_stiffness": np.nan}, "nullspace_stiffness")):  # fmt: skip
+                         ({"nullspace_stiffness": np.nan}, "nullspace_stiffness"),
+        ({"orientation_error": "log"}, "orientation_error")):  # fmt: skip
         with pytest.raises(ConfigError, match=name):
             FrankaExampleImpedance(panda7_model, **kwargs)
 
@@ -190,8 +195,9 @@ def test_a_redundant_arms_cartesian_dynamics_are_the_operational_space_ones(pand
     heavy = NominalModel(get_robot("panda7"))
     heavy.model.armature[6] = 1e9
     m6, c6, g6 = panda_model.cartesian_dynamics(panda_model.robot.q_home, qd7[:6])
-    m7, _, g7 = heavy.cartesian_dynamics(q7, np.append(qd7[:6], 0.0))
+    m7, c7, g7 = heavy.cartesian_dynamics(q7, np.append(qd7[:6], 0.0))
     np.testing.assert_allclose(m7, m6, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(c7, c6, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(g7, g6, atol=1e-6)
     # the IRLC conditions along the 7 joints: a finite admissible beta
     from ilckit.analysis.irlc import check_conditions

@@ -333,8 +333,10 @@ def test_the_python_loop_calls_a_wrench_function_as_the_trial_runs(panda, panda_
     assert np.abs(trial["wrench_ext"][:150]).max() == 0.0
 
 
-@pytest.mark.parametrize("robot_name", ["panda7", "panda"])
-def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str) -> None:
+@pytest.mark.parametrize(
+    ("robot_name", "form"), [("panda7", "quaternion"), ("panda", "quaternion"), ("panda7", "axis-angle")]
+)
+def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, form: str) -> None:
     """Nullspace term, Coriolis, equilibrium filter and torque-rate limit, compiled as in Python, on a moving
     reference with contact (the 6-joint arm pressed onto a table) and on the free 7-joint arm."""
     from ilckit.control import FrankaExampleImpedance
@@ -357,7 +359,7 @@ def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str) -> None
     jumped[700:] += [0.0, 0.03, 0.0]  # a jump the unfiltered controller meets at the torque-rate limit
     reference = CartesianReference(reference.t, jumped, reference.rotation)
     for filter_params in (0.005, 1.0):
-        make = lambda a=filter_params: FrankaExampleImpedance(model, filter_params=a)  # noqa: E731
+        make = lambda a=filter_params: FrankaExampleImpedance(model, filter_params=a, orientation_error=form)  # noqa: E731
         py, nat = run_both(plant, make, reference)
         assert np.abs(py["term_tau_nullspace"]).max() > 1e-3  # the nullspace term acts
     assert np.abs(np.diff(py["tau"], axis=0)).max() > 0.9  # the rate limit binds (1 N m per sample)

@@ -345,14 +345,31 @@ struct FrankaExample {
     double* eq = io.equilibrium + 7 * k;
     for (int i = 0; i < 3; ++i) eq[i] = io.p_d[i];
     for (int i = 0; i < 4; ++i) eq[3 + i] = io.q_d[i];
-    const Eigen::Matrix3d rotation_d = quat_to_matrix(io.q_d);
     const auto& p = placement.translation();
     const auto& r = placement.rotation();
     double error[6];
     for (int i = 0; i < 3; ++i) error[i] = p[i] - io.p_d[i];
-    const Eigen::Matrix3d relative = r * rotation_d.transpose();  // R R_d^T
-    const Eigen::Vector3d w = pinocchio::log3(relative);
-    for (int i = 0; i < 3; ++i) error[3 + i] = w[i];
+    if (io.quaternion_error) {  // -R vec(Q^-1 Q_d), Q on Q_d's hemisphere (franka_example.quaternion_error)
+      double qm[4];
+      matrix_to_quat(r, qm);
+      const double* qd_ = io.q_d;
+      if (qd_[0] * qm[0] + qd_[1] * qm[1] + qd_[2] * qm[2] + qd_[3] * qm[3] < 0.0)
+        for (int i = 0; i < 4; ++i) qm[i] = -qm[i];
+      const double norm2 = qm[0] * qm[0] + qm[1] * qm[1] + qm[2] * qm[2] + qm[3] * qm[3];
+      const double v1[3] = {-qm[0] / norm2, -qm[1] / norm2, -qm[2] / norm2}, w1 = qm[3] / norm2;
+      const double* v2 = qd_;
+      const double w2 = qd_[3];
+      const double vec[3] = {
+          w1 * v2[0] + w2 * v1[0] + (v1[1] * v2[2] - v1[2] * v2[1]),
+          w1 * v2[1] + w2 * v1[1] + (v1[2] * v2[0] - v1[0] * v2[2]),
+          w1 * v2[2] + w2 * v1[2] + (v1[0] * v2[1] - v1[1] * v2[0]),
+      };
+      for (int i = 0; i < 3; ++i) error[3 + i] = -(r(i, 0) * vec[0] + r(i, 1) * vec[1] + r(i, 2) * vec[2]);
+    } else {
+      const Eigen::Matrix3d relative = r * quat_to_matrix(io.q_d).transpose();  // R R_d^T
+      const Eigen::Vector3d w = pinocchio::log3(relative);
+      for (int i = 0; i < 3; ++i) error[3 + i] = w[i];
+    }
     double* pose_error = io.pose_error + 6 * k;
     for (int i = 0; i < 6; ++i) pose_error[i] = -error[i];
     double* force = io.force + 6 * k;

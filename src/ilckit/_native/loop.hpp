@@ -102,6 +102,7 @@ struct FrankaExampleIO {
   const double* target_quat = nullptr;  // (N, 4) their quaternions (x, y, z, w), sign continuous
   double nullspace_stiffness = 0.0, filter_params = 1.0, delta_tau_max = 1.0, pinv_damping = 0.0;
   bool coriolis = true;
+  bool quaternion_error = true;     // -R vec(Q^-1 Q_d); false: log(R R_d^T)
   const double* tau_max = nullptr;  // (n)
   double* p_d = nullptr;            // (3) state: the filtered equilibrium
   double* q_d = nullptr;            // (4) state

@@ -194,6 +194,7 @@ void run_franka_example(const Model& model, std::uintptr_t mj_model, std::uintpt
   io.delta_tau_max = nb::cast<double>(ctrl["delta_tau_max"]);
   io.pinv_damping = nb::cast<double>(ctrl["pinv_damping"]);
   io.coriolis = nb::cast<bool>(ctrl["coriolis"]);
+  io.quaternion_error = nb::cast<bool>(ctrl["quaternion_error"]);
   io.tau_max = in(ctrl, "tau_max", {n});
   io.p_d = out(ctrl, "p_d", {3});
   io.q_d = out(ctrl, "q_d", {4});

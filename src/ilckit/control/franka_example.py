@@ -4,14 +4,16 @@ What the robot runs when ilckit's reference is played into that controller's
 ``equilibrium_pose`` topic (franka_ros's ``cartesian_impedance_example_controller``; franka_ros2's
 example has the same structure). Per control period, with the measured q, dq:
 
-    e = (p - p_d, log(R R_d^T))                                  pose error to the equilibrium
+    e = (p - p_d, -R vec(Q^-1 Q_d))                              pose error to the equilibrium
     tau_task = J^T (-K e - D J dq)                               Cartesian PD
     tau_ns = (I - J^T J^T#) (k_ns (q_ns - q) - 2 sqrt(k_ns) dq)   nullspace PD toward the start q_ns
     tau_d = tau_task + tau_ns + C(q, dq) dq
     tau_d = tau_d[k-1] + clip(tau_d - tau_d[k-1], -delta, delta) torque-rate limit
     p_d <- a p_t + (1 - a) p_d,  Q_d <- slerp(Q_d, Q_t, a)       equilibrium filter, after the command
 
-and the robot adds its own gravity compensation G(q) to the command (libfranka's torque
+with Q, Q_d the measured and the equilibrium orientations as unit quaternions (Q on Q_d's
+hemisphere), so the rotational error is sin(theta/2) times the axis (half the angle for small
+errors). The robot adds its own gravity compensation G(q) to the command (libfranka's torque
 interface excludes gravity); the sum is saturated at the joint limits. J is the TCP Jacobian
 in the base frame, J^T# its damped pseudo-inverse ``V diag(s / (s^2 + lambda^2)) U^T`` (the
 example's ``pseudoInverse`` with damping 0.2), p_t, Q_t the streamed target (the reference's
@@ -23,7 +25,10 @@ of time constant h / a = 0.2 s), ``delta_tau_max`` 1 N m per sample. Choices whe
 publications differ: the orientation filter is a slerp (franka_ros's later versions blend
 axis and angle separately; the two agree to first order in a); the gains are taken at their
 targets (the example also low-passes online gain changes, which a fixed-gain trial never
-makes); the rate limit's previous command starts at zero. The arm is the 7-joint Panda
+makes); the rate limit's previous command starts at zero. Later franka_ros versions take the full
+angle instead, e = (p - p_d, log(R R_d^T)) (``orientation_error="axis-angle"``), which doubles the
+rotational stiffness for small errors; the default is the quaternion form of franka_ros2's example
+and of the franka_ros versions that filter with slerp. The arm is the 7-joint Panda
 (``panda7``); on the 6-joint ``panda`` the damped projector is small but not zero.
 """
 
@@ -34,7 +39,7 @@ import pinocchio as pin
 
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
-from ilckit.geometry import quat_to_matrix
+from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
 from ilckit.validate import positive_diagonal
@@ -47,6 +52,20 @@ PUBLISHED = {
     "delta_tau_max": 1.0,  # [N m] per control period
     "pinv_damping": 0.2,  # lambda of the damped pseudo-inverse
 }
+
+
+ORIENTATION_ERRORS = ("quaternion", "axis-angle")
+
+
+def quaternion_error(rotation: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+    """The example's rotational error ``-R vec(Q^-1 Q_d)`` of the TCP rotation R (Q on Q_d's hemisphere)."""
+    q = matrix_to_quat(rotation)
+    if float(np.dot(q_d, q)) < 0.0:
+        q = -q
+    inverse = np.array([-q[0], -q[1], -q[2], q[3]]) / float(np.dot(q, q))
+    v1, w1, v2, w2 = inverse[:3], inverse[3], q_d[:3], q_d[3]
+    vec = w1 * v2 + w2 * v1 + np.cross(v1, v2)  # the vector part of the Hamilton product Q^-1 Q_d
+    return -rotation @ vec
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, a: float) -> np.ndarray:
@@ -96,6 +115,7 @@ class FrankaExampleImpedance(Controller):
         delta_tau_max: Largest change of the command per control period [N m].
         pinv_damping: lambda of the damped pseudo-inverse in the nullspace projector (0: exact).
         coriolis: Add C(q, dq) dq, as the example does.
+        orientation_error: ``quaternion`` (-R vec(Q^-1 Q_d), the default) or ``axis-angle`` (log(R R_d^T)).
         dt: Control period [s].
     """
 
@@ -112,9 +132,13 @@ class FrankaExampleImpedance(Controller):
         delta_tau_max: float = PUBLISHED["delta_tau_max"],  # type: ignore[assignment]
         pinv_damping: float = PUBLISHED["pinv_damping"],  # type: ignore[assignment]
         coriolis: bool = True,
+        orientation_error: str = "quaternion",
         dt: float = 1e-3,
     ) -> None:
         super().__init__(model, dt)
+        if orientation_error not in ORIENTATION_ERRORS:
+            raise ConfigError(f"orientation_error = {orientation_error!r}: choose {' or '.join(ORIENTATION_ERRORS)}")
+        self.orientation_error = orientation_error
         self.stiffness = positive_diagonal("stiffness K", stiffness, 6, "N/m, N m/rad")
         self.damping = positive_diagonal(
             "damping D", 2.0 * np.sqrt(self.stiffness) if damping is None else damping, 6, "N s/m, N m s/rad"
@@ -166,9 +190,12 @@ class FrankaExampleImpedance(Controller):
         pin.computeJointJacobians(m, d, q)
         placement = pin.updateFramePlacement(m, d, fid)
         jac = pin.getFrameJacobian(m, d, fid, LWA)
-        rotation_d = quat_to_matrix(self._q_d)
         self.terms["equilibrium"][k, :3], self.terms["equilibrium"][k, 3:] = self._p_d, self._q_d
-        error = np.concatenate([placement.translation - self._p_d, pin.log3(placement.rotation @ rotation_d.T)])
+        if self.orientation_error == "quaternion":
+            rotational = quaternion_error(placement.rotation, self._q_d)
+        else:
+            rotational = pin.log3(placement.rotation @ quat_to_matrix(self._q_d).T)
+        error = np.concatenate([placement.translation - self._p_d, rotational])
         self.terms["pose_error"][k] = -error  # xi_d - xi, as the other impedance controller records it
         force = -self.stiffness * error - self.damping * (jac @ qd)
         self.terms["force"][k] = force
@@ -204,6 +231,7 @@ class FrankaExampleImpedance(Controller):
             "delta_tau_max": self.delta_tau_max,
             "pinv_damping": self.pinv_damping,
             "coriolis": bool(self.coriolis),
+            "quaternion_error": self.orientation_error == "quaternion",
             "tau_max": f64(self.tau_max, dtype=float),
             "p_d": self._p_d,
             "q_d": self._q_d,
@@ -224,4 +252,5 @@ class FrankaExampleImpedance(Controller):
             "delta_tau_max": self.delta_tau_max,
             "pinv_damping": self.pinv_damping,
             "coriolis": self.coriolis,
+            "orientation_error": self.orientation_error,
         }

@@ -174,6 +174,9 @@ def cartesian_trial(
         values["twist"] = reference_twist(pose, h)  # central differences of the measured pose
         warnings.append("no twist columns: velocities from central differences of the pose")
     n = values["q"].shape[1] if "q" in values else 0
+    for name, what in (("qd", "velocities (dq1..dqn, a Franka state's dq)"), ("tau", "torques (tau1..taun, tau_J)")):
+        if n and name not in values:
+            warnings.append(f"the log has joints but no joint {what}: zero in the trial")
     arrays = {
         "t": t,
         **{name: values.get(name, np.zeros((len(t), n))) for name in ("q", "qd", "tau")},

@@ -250,10 +250,11 @@ def seven_joint(mismatch: Mismatch) -> Mismatch:
     are on the 6-joint arm, which holds joint 7 locked; nothing measured says more about it).
     """
 
-    def pad(value):  # type: ignore[no-untyped-def]
-        if value is None or np.ndim(value) == 0:
+    def pad(value, joint7: float = 0.0):  # type: ignore[no-untyped-def]
+        if value is None:
             return value
-        return (*tuple(value)[:6], 0.0)
+        values = (float(value),) * 6 if np.ndim(value) == 0 else tuple(value)[:6]
+        return (*values, joint7)
 
     sigmoid = mismatch.sigmoid_friction
     if sigmoid is not None:
@@ -261,5 +262,6 @@ def seven_joint(mismatch: Mismatch) -> Mismatch:
     return dataclasses.replace(
         mismatch, armature=pad(mismatch.armature), viscous=pad(mismatch.viscous), coulomb=pad(mismatch.coulomb),
         sigmoid_friction=sigmoid, torque_noise=pad(mismatch.torque_noise), torque_offset=pad(mismatch.torque_offset),
-        noise_bandwidth=pad(mismatch.noise_bandwidth),
+        # joint 7's cut-off is arbitrary (its noise is zero) but must be > 0
+        noise_bandwidth=None if mismatch.noise_bandwidth is None else pad(mismatch.noise_bandwidth, 1.0),
     )  # fmt: skip

@@ -89,7 +89,9 @@ def _check_resumable(out: Path, config: SweepConfig, axes: Sequence[Axis]) -> No
         raise ConfigError(
             f"--out '{out}' holds a sweep of scenario {scenario}, not {config.scenario}; choose a new --out"
         )
-    for name, value in config.identity().items():
+    current = config.identity()
+    for name in [*current, *(k for k in identity if k not in current and k != "seed")]:  # either side's options
+        value = current.get(name)
         if identity.get(name) != value:
             raise ConfigError(
                 f"{option_flag(name)} {value}: the sweep in '{out}' used {identity.get(name)}; "

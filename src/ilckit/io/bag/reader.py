@@ -111,6 +111,13 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 raise TrajectoryError(
                     f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
                 )
+            for key, found in extras.items():
+                if len(found) != len(stamps):
+                    field = {"q": "position", "qd": "velocity", "tau": "effort", "wrench_ext": "wrench"}[key]
+                    raise TrajectoryError(
+                        f"bag '{path}' topic '{name}': joint {field} in {len(found)} of {len(stamps)} messages; "
+                        "record every message with it (or none)"
+                    )
             order = np.argsort(np.asarray(stamps), kind="stable")  # bags store in receive order
             array = np.asarray(values)[order]
             if kind == "pose" and not hasattr(getattr(msg, "pose", None), "position"):

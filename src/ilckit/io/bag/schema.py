@@ -171,6 +171,9 @@ def pose_of(msg: object) -> np.ndarray | None:
             continue
         if hasattr(value, "pose"):  # franka_ros2's FrankaRobotState: o_t_ee is a PoseStamped
             return pose_of(value)
+        if hasattr(value, "transform"):  # a TransformStamped (franka_ros2's FrankaState draft)
+            p, q = value.transform.translation, value.transform.rotation
+            return np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w], dtype=float)
         matrix = np.asarray(value, dtype=float).reshape(4, 4, order="F")  # libfranka: column-major
         return np.concatenate([matrix[:3, 3], matrix_to_quat(matrix[:3, :3])])
     return None
