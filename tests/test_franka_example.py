@@ -263,3 +263,18 @@ def test_the_peg_in_hole_on_panda7_keeps_the_calibrated_plant() -> None:
     )
     with pytest.raises(ConfigError, match="choose panda or panda7"):
         peg_in_hole(arm="fr3")
+
+
+def test_a_franka_sweep_folder_resumes_only_with_the_same_controller(tmp_path) -> None:
+    import json
+
+    from ilckit.sweep import SweepConfig, _check_resumable
+    from ilckit.sweep.grid import parse_grid
+
+    axes = parse_grid(["beta=0.5"], "peg-in-hole")
+    franka = SweepConfig.for_scenario("peg-in-hole", iterations=1, controller="franka-example")
+    meta = {"scenario": "peg-in-hole", "config": franka.identity(), "grid": [{"name": a.name} for a in axes]}
+    (tmp_path / "sweep.json").write_text(json.dumps(meta))
+    _check_resumable(tmp_path, franka, axes)  # the same options: resumes
+    with pytest.raises(ConfigError, match=r"--controller \(not given\): the sweep in .* used franka-example"):
+        _check_resumable(tmp_path, SweepConfig.for_scenario("peg-in-hole", iterations=1), axes)

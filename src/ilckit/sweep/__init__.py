@@ -94,7 +94,8 @@ def _check_resumable(out: Path, config: SweepConfig, axes: Sequence[Axis]) -> No
         value = current.get(name)
         if identity.get(name) != value:
             raise ConfigError(
-                f"{option_flag(name)} {value}: the sweep in '{out}' used {identity.get(name)}; "
+                f"{option_flag(name)} {'(not given)' if value is None else value}: the sweep in '{out}' used "
+                f"{identity.get(name)}; "
                 "rerun with the same options to resume it, or choose a new --out"
             )
     wanted = {a.name for a in axes} - {"seed"}
