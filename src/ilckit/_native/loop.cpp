@@ -95,6 +95,16 @@ void wrench_from_torque(const Matrix6x& J, const double* tau_ext, double* f) {
   for (int i = 0; i < 6; ++i) f[i] = F[i];
 }
 
+// The trial's external wrench at sample k from its tau_ext row and the controller's J at the same q.
+void record_wrench(const RecordIO& rec, const Matrix6x& jac, long k, int n) {
+  double* f = rec.wrench + 6 * k;
+  if (any_nonzero(rec.tau_ext + k * n, n)) {
+    wrench_from_torque(jac, rec.tau_ext + k * n, f);
+  } else {
+    for (int i = 0; i < 6; ++i) f[i] = 0.0;
+  }
+}
+
 // ---------------------------------------------------------------- MuJoCo errors
 thread_local std::jmp_buf mj_jump;
 thread_local char mj_message[1100];
@@ -223,14 +233,7 @@ struct Impedance {
   Impedance(NativeModel& m, const ImpedanceIO& c, const RecordIO& r, int dof)
       : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), jac(6, dof) {}
 
-  void after_step(long k) {
-    double* f = rec.wrench + 6 * k;
-    if (any_nonzero(rec.tau_ext + k * n, n)) {
-      wrench_from_torque(jac, rec.tau_ext + k * n, f);
-    } else {
-      for (int i = 0; i < 6; ++i) f[i] = 0.0;
-    }
-  }
+  void after_step(long k) { record_wrench(rec, jac, k, n); }
 
   void torque(const double* q_in, const double* qd_in, long k, double* tau) {
     const pinocchio::Model& m = nm.model;
@@ -321,14 +324,7 @@ struct FrankaExample {
   FrankaExample(NativeModel& m, const FrankaExampleIO& c, const RecordIO& r, int dof)
       : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), tau_d(dof), jac(6, dof) {}
 
-  void after_step(long k) {
-    double* f = rec.wrench + 6 * k;
-    if (any_nonzero(rec.tau_ext + k * n, n)) {
-      wrench_from_torque(jac, rec.tau_ext + k * n, f);
-    } else {
-      for (int i = 0; i < 6; ++i) f[i] = 0.0;
-    }
-  }
+  void after_step(long k) { record_wrench(rec, jac, k, n); }
 
   void torque(const double* q_in, const double* qd_in, long k, double* tau) {
     const pinocchio::Model& m = nm.model;
