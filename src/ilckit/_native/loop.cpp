@@ -105,6 +105,27 @@ void record_wrench(const RecordIO& rec, const Matrix6x& jac, long k, int n) {
   }
 }
 
+// g(q) from the joint Jacobians and placements computeJointJacobians left in d (no second kinematics pass):
+// tau_j = -S_j . (sum over the subtree of j of the gravity wrench m_i g0, c_i x m_i g0), in world axes at the
+// origin. Equal to pinocchio::computeGeneralizedGravity to rounding (1e-14 on the built-in arms).
+using Wrench6 = Eigen::Matrix<double, 6, 1>;
+using Wrenches = std::vector<Wrench6, Eigen::aligned_allocator<Wrench6>>;
+
+void gravity_from_jacobians(const pinocchio::Model& m, const pinocchio::Data& d, Vector& g, Wrenches& f) {
+  f.assign(m.njoints, Wrench6::Zero());
+  const Eigen::Vector3d g0 = m.gravity.linear();
+  for (int j = m.njoints - 1; j > 0; --j) {
+    const pinocchio::Inertia& inertia = m.inertias[j];
+    const Eigen::Vector3d c = d.oMi[j].rotation() * inertia.lever() + d.oMi[j].translation();
+    const Eigen::Vector3d weight = inertia.mass() * g0;
+    f[j].head<3>() += weight;
+    f[j].tail<3>() += c.cross(weight);
+    const int idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
+    for (int k = 0; k < nv; ++k) g[idx + k] = -d.J.col(idx + k).dot(f[j]);
+    f[m.parents[j]] += f[j];
+  }
+}
+
 // ---------------------------------------------------------------- MuJoCo errors
 thread_local std::jmp_buf mj_jump;
 thread_local char mj_message[1100];
@@ -320,6 +341,7 @@ struct FrankaExample {
   int n;
   Vector q, qd, v, ns, gravity, tau_d;  // preallocated: no heap allocation per sample
   Matrix6x jac;
+  Wrenches wrenches;
 
   FrankaExample(NativeModel& m, const FrankaExampleIO& c, const RecordIO& r, int dof)
       : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), tau_d(dof), jac(6, dof) {}
@@ -399,7 +421,7 @@ struct FrankaExample {
     }
     const Eigen::Matrix<double, 6, 1> x = gram.llt().solve(jv);  // J J^T + lambda^2 I: symmetric positive definite
     double* tau_ns = io.tau_nullspace + k * n;
-    gravity = pinocchio::computeGeneralizedGravity(m, d, q);
+    gravity_from_jacobians(m, d, gravity, wrenches);  // d.J and d.oMi from computeJointJacobians above
     for (int j = 0; j < n; ++j) {
       double back = 0.0, task = 0.0;
       for (int i = 0; i < 6; ++i) back += jac(i, j) * x[i], task += jac(i, j) * force[i];
