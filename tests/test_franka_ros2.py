@@ -244,3 +244,15 @@ def test_panda7_conditions_along_seven_logged_joints(tmp_path, capsys) -> None:
     done = run_ilckit(*base, "--log", str(no_joints), "--robot", "panda7", "--out", str(out))
     assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
     assert "--robot panda7 has 7 joints: its conditions need the logged joints" in done.stderr and not out.exists()
+
+
+def test_a_franka_states_unused_fields_are_named(pressed, tmp_path) -> None:
+    """Nothing a bag carries is dropped silently: the state's fields ilckit does not read are listed."""
+    bag = write_cartesian_bag(pressed, tmp_path / "trial.mcap", BagTopics(pose=None), layout="franka_ros2")
+    (note,) = [w for w in read_cartesian_bag(bag).warnings if "fields not used" in w]
+    assert "tau_ext_hat_filtered" in note and "desired_joint_state" in note and "o_t_ee_d" in note
+    assert (
+        "measured_joint_state" not in note.split("not used:")[1] and "o_f_ext_hat_k" not in note.split("not used:")[1]
+    )
+    bag = write_cartesian_bag(pressed, tmp_path / "ros1.mcap")  # the subset of FrankaState ilckit writes: all read
+    assert not [w for w in read_cartesian_bag(bag).warnings if "fields not used" in w]

@@ -19,6 +19,7 @@ from ilckit.io.bag.schema import (
     pose_of,
     stamp_ns,
     twist_of,
+    unused_fields,
 )
 from ilckit.io.trial_log import Stream, TrialLog, cartesian_trial, unit_quaternions
 from ilckit.references import CartesianReference
@@ -76,7 +77,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
         for name in topics:
             if name not in present:
                 continue
-            stamps, values, extras, kind, frame = [], [], {}, "pose", ""
+            stamps, values, extras, kind, frame, unused = [], [], {}, "pose", "", []
             for connection, timestamp, raw in reader.messages(connections=[present[name]]):
                 try:
                     msg = reader.deserialize(raw, connection.msgtype)
@@ -106,7 +107,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 for key, extra in found.items():
                     extras.setdefault(key, []).append(extra)
                 if len(stamps) == 1:
-                    frame = frame_of(msg)
+                    frame, unused = frame_of(msg), unused_fields(msg)
             if len(stamps) < 2:
                 raise TrajectoryError(
                     f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
@@ -129,6 +130,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 kind: array,
                 **{k: np.asarray(v)[order] for k, v in extras.items()},
                 "frame_id": frame,
+                "unused": unused,
             }
         return out
     finally:
@@ -192,8 +194,10 @@ def read_cartesian_bag(
         )
         if name == "pose":
             streams.update(
-                {k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose", "frame_id")}  # type: ignore[arg-type]
+                {k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose", "frame_id", "unused")}  # type: ignore[arg-type]
             )
+            if data[topic]["unused"]:
+                warnings.append(f"topic '{topic}': fields not used: {', '.join(data[topic]['unused'])}")  # type: ignore[arg-type]
     if topics.twist in data:
         if "twist" not in data[topics.twist]:
             raise TrajectoryError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")

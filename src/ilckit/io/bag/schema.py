@@ -251,6 +251,31 @@ def extras_of(msg: object) -> dict[str, np.ndarray]:
     return out
 
 
+#: The fields of a Franka state message ilckit reads (every layout); the others are named in the warnings.
+READ_FIELDS = frozenset(
+    {
+        "header",
+        "q",
+        "dq",
+        "tau_J",
+        "tau_j",
+        "O_F_ext_hat_K",
+        "o_f_ext_hat_k",
+        "O_T_EE",
+        "o_t_ee",
+        "measured_joint_state",
+    }
+)
+
+
+def unused_fields(msg: object) -> list[str]:
+    """The fields of a Franka state message that ilckit does not read (empty for other messages)."""
+    if getattr(msg, "__msgtype__", "") not in (FRANKA_STATE, FRANKA_ROBOT_STATE):
+        return []
+    names = getattr(msg, "__dataclass_fields__", {})
+    return [name for name in names if name not in READ_FIELDS and not name.startswith("__")]
+
+
 def frame_of(msg: object) -> str:
     """The base frame a pose message names: its pose's own header (franka_ros2's o_t_ee) or its header; '' if none."""
     for owner in (getattr(msg, "o_t_ee", None), msg):
