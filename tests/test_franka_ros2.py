@@ -251,8 +251,8 @@ def test_a_franka_states_unused_fields_are_named(pressed, tmp_path) -> None:
     bag = write_cartesian_bag(pressed, tmp_path / "trial.mcap", BagTopics(pose=None), layout="franka_ros2")
     (note,) = [w for w in read_cartesian_bag(bag).warnings if "fields not used" in w]
     assert "tau_ext_hat_filtered" in note and "desired_joint_state" in note and "o_t_ee_d" in note
-    assert (
-        "measured_joint_state" not in note.split("not used:")[1] and "o_f_ext_hat_k" not in note.split("not used:")[1]
-    )
+    listed = note.split("not used:")[1]
+    assert "measured_joint_state" not in listed and "o_f_ext_hat_k" not in listed
+    assert "ROBOT_MODE" not in listed and "robot_mode" in listed  # constants are not data; the mode field is
     bag = write_cartesian_bag(pressed, tmp_path / "ros1.mcap")  # the subset of FrankaState ilckit writes: all read
     assert not [w for w in read_cartesian_bag(bag).warnings if "fields not used" in w]

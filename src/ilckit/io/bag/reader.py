@@ -114,9 +114,9 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 )
             for key, found in extras.items():
                 if len(found) != len(stamps):
-                    field = {"q": "position", "qd": "velocity", "tau": "effort", "wrench_ext": "wrench"}[key]
+                    field = {"q": "joint position", "qd": "joint velocity", "tau": "joint effort"}.get(key, "wrench")
                     raise TrajectoryError(
-                        f"bag '{path}' topic '{name}': joint {field} in {len(found)} of {len(stamps)} messages; "
+                        f"bag '{path}' topic '{name}': {field} in {len(found)} of {len(stamps)} messages; "
                         "record every message with it (or none)"
                     )
             order = np.argsort(np.asarray(stamps), kind="stable")  # bags store in receive order

@@ -273,7 +273,8 @@ def unused_fields(msg: object) -> list[str]:
     if getattr(msg, "__msgtype__", "") not in (FRANKA_STATE, FRANKA_ROBOT_STATE):
         return []
     names = getattr(msg, "__dataclass_fields__", {})
-    return [name for name in names if name not in READ_FIELDS and not name.startswith("__")]
+    # constants (ROBOT_MODE_*) are ClassVar entries of the rosbags dataclass, not carried data
+    return [n for n, f in names.items() if n not in READ_FIELDS and not str(f.type).startswith("ClassVar")]
 
 
 def frame_of(msg: object) -> str:
