@@ -116,3 +116,40 @@ def test_inverse_kinematics_unreachable(panda_model: NominalModel) -> None:
 
     with pytest.raises(ConfigError, match="not reachable"):
         panda_model.inverse_kinematics(np.array([3.0, 0, 0]), np.eye(3), panda_model.robot.q_home, iters=30)
+
+
+WORLD_ROOTED = {  # example-robot-data arms fixed to the ground by a root link named "world"
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link7"),
+    "z1": ("z1_description/urdf/z1.urdf", "link06"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(WORLD_ROOTED))
+def test_an_arm_rooted_at_a_world_link_simulates_and_matches(name: str) -> None:
+    """A root link named "world" is MuJoCo's own world body (its name is reserved there): the plant builds,
+    Pinocchio's M, G and J equal MuJoCo's to 1e-6, and a 3 s computed-torque trial stays finite."""
+    from ilckit.control import ComputedTorque
+    from ilckit.references import sinusoid_mixture
+    from ilckit.robots import get_robot
+    from ilckit.robots.panda import robots_dir
+    from ilckit.runner import run_trial
+
+    path, ee = WORLD_ROOTED[name]
+    r = get_robot(str(robots_dir() / path), ee_frame=ee)
+    assert r.tree.root == "world"
+    model, plant = NominalModel(r), Plant(r)
+    m, d = plant.model, plant.data
+    full = np.zeros((r.dof, r.dof))
+    jacp, jacr = np.zeros((3, r.dof)), np.zeros((3, r.dof))
+    for q in random_configurations(r, count=5):
+        d.qpos[:] = q
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, full)
+        mujoco.mj_jacSite(m, d, jacp, jacr, plant.ee_site)
+        np.testing.assert_allclose(model.mass_matrix(q), full, atol=TOL, rtol=0)
+        np.testing.assert_allclose(model.gravity(q), d.qfrc_bias, atol=TOL, rtol=0)
+        np.testing.assert_allclose(model.jacobian(q), np.vstack([jacp, jacr]), atol=TOL, rtol=0)
+    trial = run_trial(plant, ComputedTorque(model, bandwidth=[30.0]), sinusoid_mixture(r.q_home, 3.0, 1e-3))
+    assert all(np.all(np.isfinite(v)) for v in trial.arrays.values())

@@ -67,7 +67,10 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
         if joint is not None:
             attrs["pos"] = _fmt(joint.origin[:3, 3])
             attrs["quat"] = _fmt(_quat_wxyz(joint.origin[:3, :3]))
-        body = ET.SubElement(parent_el, "body", attrs)
+        # a URDF root link named "world" (the usual way to fix an arm to the ground) is MuJoCo's own world
+        # body, whose name is reserved: its children attach to the worldbody directly
+        world_root = joint is None and link.name == "world"
+        body = parent_el if world_root else ET.SubElement(parent_el, "body", attrs)
         if joint is not None and joint.type != "fixed":
             i = joint_index[joint.name]
             ET.SubElement(
