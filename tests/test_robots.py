@@ -124,3 +124,38 @@ def test_robot_errors(tmp_path) -> None:
     bad.write_text("<robot><link name='a'><inertial><mass value='heavy'/></inertial></link></robot>")
     with pytest.raises(RobotError, match="malformed"):
         UrdfTree.from_file(bad)
+
+
+def test_a_urdf_with_placeholder_efforts_simulates_with_the_assumption_said(tmp_path, capsys) -> None:
+    """ROS-Industrial descriptions write effort="0": no torque limit, said in the warnings and the metadata; a
+    missing velocity too; --tau-max sets the limits. Before, MuJoCo refused the actuators' empty range."""
+    import re
+    from pathlib import Path
+
+    from ilckit import cli
+    from ilckit.robots import get_robot
+    from ilckit.trial import Trial
+
+    source = (Path(__file__).resolve().parent.parent / "src/ilckit/robots/data/ra605.urdf").read_text()
+    text = re.sub(r'effort="[0-9.]+"', 'effort="0"', source)
+    text = re.sub(r' velocity="[0-9.]+"', "", text, count=1)  # joint_1 without a velocity limit
+    urdf = tmp_path / "kr.urdf"
+    urdf.write_text(text)
+    robot = get_robot(str(urdf), ee_frame="tool0")
+    assert np.all(np.isinf(robot.tau_max)) and np.isinf(robot.qd_max[0]) and np.isfinite(robot.qd_max[1])
+    assert len(robot.assumptions) == 2 and "joint_1, joint_2" in robot.assumptions[0]
+    argv = ["simulate", "--robot", str(urdf), "--ee-frame", "tool0", "--controller", "computed-torque",
+            "--mismatch", "none", "--duration", "3", "--quiet"]  # fmt: skip
+    capsys.readouterr()
+    assert cli.main([*argv, "--out", str(tmp_path / "a.npz")]) == 0
+    out = capsys.readouterr()[0]
+    assert "no effort limit in the URDF for joint_1" in out and "give --tau-max" in out
+    trial = Trial.load(tmp_path / "a.npz")
+    assert trial.metadata["robot"]["assumptions"] == list(robot.assumptions)
+    assert all(np.all(np.isfinite(v)) for v in trial.arrays.values())
+    assert cli.main([*argv, "--tau-max", "100", "--out", str(tmp_path / "b.npz")]) == 0
+    limited = Trial.load(tmp_path / "b.npz")
+    assert not any("effort" in w for w in limited.metadata["robot"]["assumptions"])
+    assert np.abs(limited["tau"]).max() <= 100.0 + 1e-9
+    assert cli.main([*argv, "--tau-max", "0", "--out", str(tmp_path / "c.npz")]) == 2
+    assert "--tau-max 0: give torque limits > 0" in capsys.readouterr()[1]

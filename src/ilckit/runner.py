@@ -175,7 +175,7 @@ def run_trial(
         "substeps": plant.substeps,
         "sensors": dataclasses.asdict(plant.sensor_spec),
         "reference_kind": "cartesian" if isinstance(reference, CartesianReference) else "joint",
-        "warnings": limit_warnings(robot, q_true, qd),
+        "warnings": [*getattr(robot, "assumptions", ()), *limit_warnings(robot, q_true, qd)],
         "backend": "native" if use_native else "python",
         **(extra_metadata or {}),
     }

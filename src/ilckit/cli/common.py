@@ -95,6 +95,9 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", default="panda", help="panda, ra605, or the path of a URDF file")
     parser.add_argument("--ee-frame", help="end-effector link of a URDF robot")
     parser.add_argument(
+        "--tau-max", help="torque limits of a URDF robot [N m], 1 or n comma-separated (default: its <limit effort>)"
+    )
+    parser.add_argument(
         "--lock", action="append", default=[], metavar="JOINT=POS", help="lock a URDF joint (repeatable)"
     )
     parser.add_argument(
@@ -168,7 +171,10 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     from ilckit.sim.plant import Plant
     from ilckit.sim.plants import get_plant
 
-    robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=locks(args.lock))
+    tau_max = floats(args.tau_max, "tau-max") if getattr(args, "tau_max", None) else None
+    if tau_max is not None and not all(np.isfinite(v) and v > 0 for v in tau_max):
+        raise ConfigError(f"--tau-max {args.tau_max}: give torque limits > 0 [N m]")
+    robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max)
     spec = None
     if args.mismatch == "typical":
         if robot.name not in BUILTIN:

@@ -23,18 +23,23 @@ BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
 }
 
 
-def get_robot(name_or_path: str, *, ee_frame: str | None = None, lock: dict[str, float] | None = None) -> Robot:
+def get_robot(
+    name_or_path: str, *, ee_frame: str | None = None, lock: dict[str, float] | None = None, tau_max: object = None
+) -> Robot:
     """A built-in robot by name, or a robot from a URDF path.
 
     Args:
         name_or_path: ``panda``, ``ra605`` or the path of a ``.urdf`` file.
         ee_frame: End-effector link of a URDF robot (required for a path).
         lock: Joints of a URDF robot to lock, with their positions.
+        tau_max: Torque limits of a URDF robot [N m], one or one per joint (default: the URDF's efforts).
 
     Raises:
         RobotError: Unknown name, missing file, or missing end-effector frame.
     """
     if name_or_path in BUILTIN:
+        if tau_max is not None:
+            raise RobotError(f"tau_max applies to a URDF robot; the built-in {name_or_path} has its own limits")
         return BUILTIN[name_or_path][0]()
     path = Path(name_or_path)
     if path.suffix.lower() != ".urdf" and not path.exists():
@@ -44,7 +49,7 @@ def get_robot(name_or_path: str, *, ee_frame: str | None = None, lock: dict[str,
         raise RobotError(f"robot '{name_or_path}': URDF file does not exist; check the path")
     if ee_frame is None:
         raise RobotError(f"robot '{name_or_path}': a URDF robot needs its end-effector frame (--ee-frame LINK)")
-    return build_robot(path, ee_frame=ee_frame, lock=lock)
+    return build_robot(path, ee_frame=ee_frame, lock=lock, tau_max=tau_max)
 
 
 def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]

@@ -64,6 +64,7 @@ class Robot:
     viscous: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     coulomb: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     notes: str = ""
+    assumptions: tuple[str, ...] = ()  # what the description left open and ilckit assumed (metadata, warnings)
 
     @property
     def dof(self) -> int:
@@ -90,6 +91,7 @@ class Robot:
             "ee_frame": self.ee_frame,
             "locked": self.locked,
             "joints": self.joint_names,
+            "assumptions": list(self.assumptions),
         }
 
 
@@ -150,6 +152,20 @@ def build_robot(
     lower = np.array([j.lower for j in joints]) if q_limits is None else q_limits[0]
     upper = np.array([j.upper for j in joints]) if q_limits is None else q_limits[1]
     q_min, q_max = _vector(label, "q_min", lower, n), _vector(label, "q_max", upper, n)
+    assumptions = []
+    limits = {}
+    for key, given, unit in (("effort", tau_max, "N m"), ("velocity", qd_max, "rad/s")):
+        values = [getattr(j, key) for j in joints]
+        if given is None:  # effort="0" (ROS-Industrial's placeholder) or no limit: none, and said so
+            open_ = [j.name for j, v in zip(joints, values, strict=True) if not (math.isfinite(v) and v > 0)]
+            if open_:
+                fix = "give --tau-max to set one" if key == "effort" else "no speed warnings for them"
+                assumptions.append(
+                    f"no {key} limit in the URDF for {', '.join(open_)} (missing or <= 0): taken as unlimited [{unit}]"
+                    f"; {fix}"
+                )
+            values = [v if math.isfinite(v) and v > 0 else math.inf for v in values]
+        limits[key] = values if given is None else given
     if q_home is None:
         finite = np.isfinite(q_min) & np.isfinite(q_max)
         q_home = np.where(finite, 0.5 * (np.where(finite, q_min, 0) + np.where(finite, q_max, 0)), 0.0)
@@ -161,8 +177,8 @@ def build_robot(
         locked=lock,
         q_min=q_min,
         q_max=q_max,
-        qd_max=_vector(label, "qd_max", [j.velocity for j in joints] if qd_max is None else qd_max, n),
-        tau_max=_vector(label, "tau_max", [j.effort for j in joints] if tau_max is None else tau_max, n),
+        qd_max=_vector(label, "qd_max", limits["velocity"], n),
+        tau_max=_vector(label, "tau_max", limits["effort"], n),
         q_home=_vector(label, "q_home", q_home, n),
         gear_ratios=None if gear_ratios is None else _vector(label, "gear_ratios", gear_ratios, n),
         encoder_counts=encoder_counts,
@@ -170,4 +186,5 @@ def build_robot(
         viscous=_vector(label, "viscous", viscous, n),
         coulomb=_vector(label, "coulomb", coulomb, n),
         notes=notes,
+        assumptions=tuple(assumptions),
     )
