@@ -267,13 +267,15 @@ class UrdfTree:
             ET.SubElement(el, "child", link=joint.child)
             if joint.type in MOVING_TYPES:
                 ET.SubElement(el, "axis", xyz=_fmt(joint.axis))
-                limit = {"lower": joint.lower, "upper": joint.upper}
-                attrs = {k: _num(v) for k, v in limit.items() if math.isfinite(v)}
-                # urdfdom requires effort and velocity on a limit; none (inf) is written as 1e300: Pinocchio keeps
-                # them as its limit fields only, the dynamics never read them (ilckit's limits are the Robot's)
-                for key in ("effort", "velocity"):
-                    value = getattr(joint, key)
-                    attrs[key] = _num(value) if math.isfinite(value) and value > 0 else "1e300"
+                # urdfdom requires effort and velocity on a limit; none (inf, or <= 0) is written as 1e300:
+                # Pinocchio keeps them as its limit fields only, the dynamics never read them (ilckit's are the Robot's)
+                attrs = {
+                    key: _num(value) if math.isfinite(value) and value > 0 else "1e300"
+                    for key, value in (("effort", joint.effort), ("velocity", joint.velocity))
+                }
+                attrs.update(
+                    {k: _num(v) for k, v in (("lower", joint.lower), ("upper", joint.upper)) if math.isfinite(v)}
+                )
                 ET.SubElement(el, "limit", attrs)
         return ET.tostring(robot, encoding="unicode")
 
