@@ -159,3 +159,20 @@ def test_a_urdf_with_placeholder_efforts_simulates_with_the_assumption_said(tmp_
     assert np.abs(limited["tau"]).max() <= 100.0 + 1e-9
     assert cli.main([*argv, "--tau-max", "0", "--out", str(tmp_path / "c.npz")]) == 2
     assert "--tau-max 0: give torque limits > 0" in capsys.readouterr()[1]
+
+
+def test_a_moving_joint_with_a_zero_axis_is_refused_and_a_fixed_one_is_fine(tmp_path) -> None:
+    from pathlib import Path
+
+    from ilckit.robots import get_robot
+
+    source = (Path(__file__).resolve().parent.parent / "src/ilckit/robots/data/ra605.urdf").read_text()
+    fixed = source.replace(
+        '<joint name="flange" type="fixed">', '<joint name="flange" type="fixed"><axis xyz="0 0 0" />'
+    )
+    (tmp_path / "a.urdf").write_text(fixed)
+    assert get_robot(str(tmp_path / "a.urdf"), ee_frame="tool0").dof == 6
+    moving = source.replace('<axis xyz="0.0 0.0 1.0" />', '<axis xyz="0 0 0" />', 1)
+    (tmp_path / "b.urdf").write_text(moving)
+    with pytest.raises(RobotError, match=r"joint 'joint_1' \(revolute\) has the zero axis"):
+        get_robot(str(tmp_path / "b.urdf"), ee_frame="tool0")

@@ -371,13 +371,18 @@ def _parse_joint(el: ET.Element) -> Joint:
     limit = el.find("limit")
     lim = (lambda k, d: float(limit.get(k, d))) if limit is not None else (lambda k, d: float(d))
     lower, upper = (lim("lower", "-inf"), lim("upper", "inf")) if kind != "continuous" else (-math.inf, math.inf)
+    norm = float(np.linalg.norm(axis))
+    if not norm > 0:
+        if kind != "fixed":  # a fixed joint's axis means nothing (URDFs write "0 0 0" there)
+            raise RobotError(f"urdf: joint '{name}' ({kind}) has the zero axis {axis.tolist()}; give its axis xyz")
+        axis, norm = np.array([1.0, 0.0, 0.0]), 1.0
     return Joint(
         name=name,
         type=kind,
         parent=parent.get("link", ""),
         child=child.get("link", ""),
         origin=_origin(el.find("origin")),
-        axis=axis / np.linalg.norm(axis),
+        axis=axis / norm,
         lower=lower,
         upper=upper,
         velocity=lim("velocity", "inf"),

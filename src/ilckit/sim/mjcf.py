@@ -21,6 +21,9 @@ from ilckit.robots.urdf import Joint, Link
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.scene import ROBOT, TOOL, WORLD, Scene, Shape
 
+#: The inertia [kg m^2] added about each axis of a link whose inertia is not positive definite (a point mass).
+INERTIA_FLOOR = 1e-12
+
 
 def _fmt(values: object) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.ravel(values))
@@ -81,6 +84,10 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
         if link.inertial is not None and link.inertial.mass > 0:
             mass = link.inertial.mass * mismatch.scale_for("mass_scale", link.name)
             inertia = link.inertial.inertia * mismatch.scale_for("inertia_scale", link.name)
+            if np.linalg.eigvalsh(inertia).min() <= 0:
+                # a frame link (tool0, *_frame_link) often carries a point mass with zero inertia, which MuJoCo
+                # refuses: the smallest inertia it takes, 1e-12 kg m^2 about each axis (the model keeps 0)
+                inertia = inertia + INERTIA_FLOOR * np.eye(3)
             full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
             ET.SubElement(body, "inertial", pos=_fmt(link.inertial.com), mass=repr(mass), fullinertia=_fmt(full))
         ET.SubElement(body, "site", name=link.name, size="0.005", rgba="1 0 0 0.5")
