@@ -20,15 +20,14 @@ def random_configurations(r, count: int = 20, seed: int = 7) -> np.ndarray:
     return rng.uniform(lo, hi, size=(count, r.dof))
 
 
-@pytest.mark.parametrize("name", ["panda", "ra605"])
-def test_pinocchio_matches_mujoco(name: str) -> None:
-    r = robot(name)
+def assert_model_is_plant(r, count: int = 20) -> tuple[NominalModel, Plant]:  # type: ignore[no-untyped-def]
+    """Pinocchio's M, G, J and TCP pose equal MuJoCo's (no mismatch) to TOL at seeded configurations."""
     model = NominalModel(r)
     plant = Plant(r)
     m, d = plant.model, plant.data
     full = np.zeros((r.dof, r.dof))
     jacp, jacr = np.zeros((3, r.dof)), np.zeros((3, r.dof))
-    for q in random_configurations(r):
+    for q in random_configurations(r, count=count):
         d.qpos[:] = q
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
@@ -40,6 +39,12 @@ def test_pinocchio_matches_mujoco(name: str) -> None:
         position, rotation = model.pose(q)
         np.testing.assert_allclose(position, d.site_xpos[plant.ee_site], atol=TOL, rtol=0)
         np.testing.assert_allclose(rotation, d.site_xmat[plant.ee_site].reshape(3, 3), atol=TOL, rtol=0)
+    return model, plant
+
+
+@pytest.mark.parametrize("name", ["panda", "ra605"])
+def test_pinocchio_matches_mujoco(name: str) -> None:
+    assert_model_is_plant(robot(name))
 
 
 @pytest.mark.parametrize("name", ["panda", "ra605"])
@@ -141,18 +146,6 @@ def test_public_arms_simulate_and_match(name: str) -> None:
     path, ee, root = PUBLIC_ARMS[name]
     r = get_robot(str(robots_dir() / path), ee_frame=ee)
     assert r.tree.root == root
-    model, plant = NominalModel(r), Plant(r)
-    m, d = plant.model, plant.data
-    full = np.zeros((r.dof, r.dof))
-    jacp, jacr = np.zeros((3, r.dof)), np.zeros((3, r.dof))
-    for q in random_configurations(r, count=5):
-        d.qpos[:] = q
-        d.qvel[:] = 0.0
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, full)
-        mujoco.mj_jacSite(m, d, jacp, jacr, plant.ee_site)
-        np.testing.assert_allclose(model.mass_matrix(q), full, atol=TOL, rtol=0)
-        np.testing.assert_allclose(model.gravity(q), d.qfrc_bias, atol=TOL, rtol=0)
-        np.testing.assert_allclose(model.jacobian(q), np.vstack([jacp, jacr]), atol=TOL, rtol=0)
+    model, plant = assert_model_is_plant(r, count=5)
     trial = run_trial(plant, ComputedTorque(model, bandwidth=[30.0]), sinusoid_mixture(r.q_home, 3.0, 1e-3))
     assert all(np.all(np.isfinite(v)) for v in trial.arrays.values())
