@@ -67,38 +67,34 @@ def robots_dir() -> Path:
     raise RobotError("robot 'panda' needs the example-robot-data package: pip install example-robot-data")
 
 
-def panda() -> Robot:
-    """The Panda with joint 7 locked at pi/2 and both fingers locked closed."""
+def _panda(name: str, lock: dict[str, float], **limits: object) -> Robot:
+    """example-robot-data's Panda URDF with ``lock`` (the fingers always closed) and the given limits."""
     root = robots_dir()
     return build_robot(
         root / "panda_description" / "urdf" / "panda.urdf",
-        name="panda",
+        name=name,
         ee_frame="panda_hand_tcp",
-        lock={"panda_joint7": JOINT7_LOCK, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        lock={**lock, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
         package_dirs={"example-robot-data/robots": root},
-        q_home=Q_HOME,
-        q_limits=(Q_MIN, Q_MAX),
-        qd_max=QD_MAX,
-        tau_max=TAU_MAX,
         notes=__doc__ or "",
+        **limits,  # type: ignore[arg-type]
+    )
+
+
+def panda() -> Robot:
+    """The Panda with joint 7 locked at pi/2 and both fingers locked closed."""
+    return _panda(
+        "panda", {"panda_joint7": JOINT7_LOCK}, q_home=Q_HOME, q_limits=(Q_MIN, Q_MAX), qd_max=QD_MAX, tau_max=TAU_MAX
     )
 
 
 def panda7() -> Robot:
     """The Panda with all seven joints (fingers locked closed); home: :data:`Q_HOME` with joint 7 at pi/2."""
-    root = robots_dir()
-    return build_robot(
-        root / "panda_description" / "urdf" / "panda.urdf",
-        name="panda7",
-        ee_frame="panda_hand_tcp",
-        lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
-        package_dirs={"example-robot-data/robots": root},
-        q_home=np.append(Q_HOME, JOINT7_LOCK),
+    return _panda(
+        "panda7", {}, q_home=np.append(Q_HOME, JOINT7_LOCK),
         q_limits=(np.append(Q_MIN, JOINT7["q_min"]), np.append(Q_MAX, JOINT7["q_max"])),
-        qd_max=np.append(QD_MAX, JOINT7["qd_max"]),
-        tau_max=np.append(TAU_MAX, JOINT7["tau_max"]),
-        notes=__doc__ or "",
-    )
+        qd_max=np.append(QD_MAX, JOINT7["qd_max"]), tau_max=np.append(TAU_MAX, JOINT7["tau_max"]),
+    )  # fmt: skip
 
 
 def typical_mismatch7(seed: int = 0) -> Mismatch:
