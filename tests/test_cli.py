@@ -127,7 +127,11 @@ BAD_INPUT = [
     ("robot-unknown", ["--robot", "nope"], ["robot 'nope'", "unknown", "panda, ra605"]),
     ("robot-urdf-missing", ["--robot", "{tmp}/missing.urdf", "--ee-frame", "tool0"], ["urdf", "does not exist"]),
     ("robot-urdf-no-ee-frame", ["--robot", "{panda_urdf}"], ["--ee-frame"]),
-    ("robot-ee-frame-unknown", ["--robot", "{panda_urdf}", "--ee-frame", "X"], ["ee_frame 'X'", "does not exist"]),
+    (
+        "robot-ee-frame-unknown",
+        ["--robot", "{panda_urdf}", "--ee-frame", "X"],
+        ["ee_frame 'X'", "is not a link of the URDF", "candidates"],
+    ),
     ("robot-urdf-not-xml", ["--robot", "{not_xml}", "--ee-frame", "tool0"], ["urdf", "not valid XML"]),
     (
         "lock-unknown-joint",
@@ -145,7 +149,11 @@ BAD_INPUT = [
         ["--lock 'panda_joint7'", "JOINT=POSITION"],
     ),
     ("lock-not-a-number", ["--robot", "{panda_urdf}", "--lock", "panda_joint7=abc"], ["--lock 'abc'", "numbers"]),
-    ("mismatch-typical-urdf", ["--robot", "{ra605_urdf}", "--ee-frame", "tool0"], ["mismatch 'typical'", "ra605_710"]),
+    (
+        "plant-urdf",
+        ["--robot", "{ra605_urdf}", "--ee-frame", "tool0", "--plant", "estimate"],
+        ["--plant estimate", "URDF robot has none"],
+    ),
     ("plant-unknown", ["--plant", "nope"], ["--plant 'nope'", "calibrated, estimate"]),
     ("plant-other-robot", ["--robot", "ra605", "--plant", "{panda_plant}"], ["plant of panda", "not of ra605"]),
     ("plant-default-without-mismatch", ["--mismatch", "none", "--plant", "calibrated"], ["--plant calibrated"]),
@@ -288,7 +296,7 @@ def test_bad_input_is_one_error_line_and_exit_2(argv, words, files, existing_out
 def test_error_output_is_a_single_line_even_for_long_messages(files, capsys):
     """The ee-frame message lists every frame of the Panda: still one line."""
     code, _, err = run(["simulate", "--robot", files["panda_urdf"], "--ee-frame", "nope"], capsys)
-    assert_user_error(code, err, "Available frames:", "panda_hand_tcp", "panda_link0")
+    assert_user_error(code, err, "all links:", "panda_hand_tcp", "panda_link0")
 
 
 @pytest.mark.parametrize(
@@ -585,7 +593,7 @@ def test_robot_errors_are_ilckit_and_value_errors():
 
 def test_build_robot_errors():
     urdf = panda_urdf()
-    with pytest.raises(RobotError, match="ee_frame 'tool0' does not exist"):
+    with pytest.raises(RobotError, match="ee_frame 'tool0' is not a link of the URDF"):
         build_robot(urdf, ee_frame="tool0")
     moving = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]
     with pytest.raises(RobotError, match="no moving joints left"):

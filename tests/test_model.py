@@ -128,7 +128,7 @@ PUBLIC_ARMS = {  # example-robot-data arms: a root link named "world" (UR5, xArm
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link7", "world"),
     "z1": ("z1_description/urdf/z1.urdf", "link06", "world"),
     "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link", "base_link"),
-    "so100": ("so_arm_description/urdf/so100.urdf", "jaw", "base"),
+    "so100": ("so_arm_description/urdf/so100.urdf", "gripper", "base"),
 }
 
 

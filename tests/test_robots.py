@@ -113,7 +113,7 @@ def test_robot_errors(tmp_path) -> None:
     with pytest.raises(RobotError, match="type 'ball'"):
         UrdfTree.from_file(bad)
     bad.write_text(f"<robot><link name='a'/><link name='b'/>{joint.format('fixed')}</robot>")
-    with pytest.raises(RobotError, match="no moving joints"):
+    with pytest.raises(RobotError, match="no movable joint between the root"):
         build_robot(bad, ee_frame="b")
     bad.write_text("<robot><link name='a'")
     with pytest.raises(RobotError, match="not valid XML"):
@@ -143,7 +143,8 @@ def test_a_urdf_with_placeholder_efforts_simulates_with_the_assumption_said(tmp_
     urdf.write_text(text)
     robot = get_robot(str(urdf), ee_frame="tool0")
     assert np.all(np.isinf(robot.tau_max)) and np.isinf(robot.qd_max[0]) and np.isfinite(robot.qd_max[1])
-    assert len(robot.assumptions) == 2 and "joint_1, joint_2" in robot.assumptions[0]
+    limits = [a for a in robot.assumptions if not a.startswith("home chosen")]
+    assert len(limits) == 2 and "joint_1, joint_2" in limits[0]
     argv = ["simulate", "--robot", str(urdf), "--ee-frame", "tool0", "--controller", "computed-torque",
             "--mismatch", "none", "--duration", "3", "--quiet"]  # fmt: skip
     capsys.readouterr()

@@ -33,7 +33,8 @@ class NominalModel:
         self.model = pin.buildModelFromXML(robot.tree.to_urdf())
         self.model.armature = np.asarray(robot.armature, dtype=float).copy()
         self.data = self.model.createData()
-        self.ee_id = self.model.getFrameId(robot.ee_frame)
+        # the link's frame: a joint may carry the link's name (SO-100's "gripper"), and its frame differs
+        self.ee_id = self.model.getFrameId(robot.ee_frame, pin.FrameType.BODY)
         self.nq = self.model.nq
 
     def _check(self, q: np.ndarray) -> np.ndarray:

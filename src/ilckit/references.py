@@ -274,10 +274,13 @@ SINUSOID_FREQUENCIES = (0.5, 1.0, 2.0, 3.0)  # [Hz]
 SINUSOID_AMPLITUDES = (0.06, 0.03, 0.012, 0.006)  # [rad]
 
 
-def sinusoid_mixture(q0: np.ndarray, duration: float, dt: float, *, ramp: float = 0.5) -> JointReference:
-    """Each joint follows q0 + sum_i A_i sin(2 pi f_i t + phi_j,i) under a smooth ramp-in/out.
+def sinusoid_mixture(
+    q0: np.ndarray, duration: float, dt: float, *, ramp: float = 0.5, scale: object = None
+) -> JointReference:
+    """Each joint follows q0 + s_j sum_i A_i sin(2 pi f_i t + phi_j,i) under a smooth ramp-in/out.
 
-    Frequencies 0.5, 1, 2, 3 Hz with amplitudes 0.06, 0.03, 0.012, 0.006 rad; the phase of
+    Frequencies 0.5, 1, 2, 3 Hz with amplitudes 0.06, 0.03, 0.012, 0.006 rad, times the
+    joint's factor s_j (``scale``: one or one per joint, default 1); the phase of
     joint j's i-th sinusoid is (j + 1) i pi / 4 so that joints differ. The window is a
     minimum-jerk ramp over ``ramp`` seconds at each end, so the trial starts and ends at
     rest. Derivatives are analytic.
@@ -292,6 +295,7 @@ def sinusoid_mixture(q0: np.ndarray, duration: float, dt: float, *, ramp: float 
     # window w(t) and its derivatives (minimum-jerk up, flat, minimum-jerk down)
     w, wd, wdd = _window(t, duration, ramp)
     dof = len(q0)
+    factors = np.broadcast_to(np.asarray(1.0 if scale is None else scale, dtype=float), (dof,))
     q, qd, qdd = (np.zeros((n, dof)) for _ in range(3))
     for j in range(dof):
         s = sd = sdd = 0.0
@@ -300,6 +304,7 @@ def sinusoid_mixture(q0: np.ndarray, duration: float, dt: float, *, ramp: float 
             s = s + a * np.sin(om * t + ph)
             sd = sd + a * om * np.cos(om * t + ph)
             sdd = sdd - a * om * om * np.sin(om * t + ph)
+        s, sd, sdd = factors[j] * s, factors[j] * sd, factors[j] * sdd
         q[:, j] = q0[j] + w * s
         qd[:, j] = wd * s + w * sd
         qdd[:, j] = wdd * s + 2 * wd * sd + w * sdd

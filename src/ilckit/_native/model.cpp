@@ -15,8 +15,11 @@ std::shared_ptr<NativeModel> build_model(const std::string& urdf_xml, const doub
                                 std::to_string(model.nv) + " velocities");
   }
   for (int i = 0; i < model.nv; ++i) model.armature[i] = armature[i];
-  if (!model.existFrame(ee_frame)) throw std::invalid_argument("frame '" + ee_frame + "' is not in the URDF model");
-  const pinocchio::FrameIndex ee = model.getFrameId(ee_frame);
+  // the link's (BODY) frame: a joint may have the link's name (SO-100's "gripper"), and its frame differs
+  if (!model.existFrame(ee_frame, pinocchio::BODY)) {
+    throw std::invalid_argument("link '" + ee_frame + "' is not in the URDF model");
+  }
+  const pinocchio::FrameIndex ee = model.getFrameId(ee_frame, pinocchio::BODY);
   return std::make_shared<NativeModel>(std::move(model), ee);
 }
 

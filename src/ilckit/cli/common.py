@@ -45,6 +45,20 @@ def vector(text: str | None, field: str, n: int, default: Sequence[float] | None
     return values
 
 
+def package_dirs(items: Sequence[str]) -> dict[str, Path]:
+    """``--package-dir NAME=DIR`` options as a dict; each folder must exist."""
+    out = {}
+    for item in items:
+        name, sep, folder = item.partition("=")
+        if not sep or not name or not folder:
+            raise ConfigError(f"--package-dir '{item}': write NAME=DIR, e.g. kuka_kr16_support=~/ws/src/kuka_kr16")
+        path = Path(folder).expanduser()
+        if not path.is_dir():
+            raise ConfigError(f"--package-dir '{item}': folder '{path}' does not exist; give the package's folder")
+        out[name] = path
+    return out
+
+
 def locks(items: Sequence[str]) -> dict[str, float]:
     """``--lock JOINT=POS`` options as a dict."""
     out = {}
@@ -101,6 +115,16 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
         "--lock", action="append", default=[], metavar="JOINT=POS", help="lock a URDF joint (repeatable)"
     )
     parser.add_argument(
+        "--keep", action="append", default=[], metavar="JOINT",
+        help="keep a URDF joint off the chain to --ee-frame moving (those are locked at 0 by default; repeatable)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--package-dir", action="append", default=[], metavar="NAME=DIR",
+        help="folder of ROS package NAME for package:// meshes (repeatable; else ROS_PACKAGE_PATH, the URDF's folders)",
+    )  # fmt: skip
+    parser.add_argument("--inertials", metavar="FILE", help="TOML of link masses and inertias for a URDF without them")
+    parser.add_argument("--q-home", help="home configuration of a URDF robot [rad], n comma-separated (default chosen)")
+    parser.add_argument(
         "--controller", choices=("impedance", "franka-example", "computed-torque"),
         help="default: by robot; franka-example is franka_example_controllers' Cartesian impedance example",
     )  # fmt: skip
@@ -123,7 +147,8 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--substeps", type=int, default=1, help="physics steps per control period")
     parser.add_argument(
         "--mismatch", choices=("none", "typical"), default="typical",
-        help="plant-versus-model difference: typical is the built-in robot's --plant, none the nominal model itself",
+        help="plant-versus-model difference: typical is the built-in robot's --plant (a URDF robot's: masses and "
+        "inertias +-10 %%, friction 1 %% of the limits), none the nominal model itself",
     )  # fmt: skip
     parser.add_argument(
         "--plant", metavar="NAME|PATH",
@@ -156,8 +181,10 @@ def validate_common(args: argparse.Namespace) -> None:
         raise ConfigError(f"--duration {args.duration}: must be > 0 [s]")
     if args.seed < 0:
         raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
-    if args.robot in BUILTIN and (args.lock or args.ee_frame):
-        raise ConfigError(f"--lock and --ee-frame apply to a URDF robot, not to built-in '{args.robot}'")
+    urdf_only = ("lock", "ee_frame", "keep", "package_dir", "inertials", "q_home", "tau_max")
+    given = ["--" + flag.replace("_", "-") for flag in urdf_only if getattr(args, flag, None)]
+    if args.robot in BUILTIN and given:
+        raise ConfigError(f"{', '.join(given)} apply to a URDF robot, not to built-in '{args.robot}'")
 
 
 def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
@@ -166,7 +193,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     from ilckit.control.dob import PAPER_CUTOFFS
     from ilckit.model import NominalModel
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
-    from ilckit.robots import BUILTIN, get_robot, typical_mismatch
+    from ilckit.robots import BUILTIN, defaults, get_robot, typical_mismatch
     from ilckit.sim.mismatch import Mismatch
     from ilckit.sim.plant import Plant
     from ilckit.sim.plants import get_plant
@@ -174,15 +201,18 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     tau_max = floats(args.tau_max, "tau-max") if getattr(args, "tau_max", None) else None
     if tau_max is not None and not all(np.isfinite(v) and v > 0 for v in tau_max):
         raise ConfigError(f"--tau-max {args.tau_max}: give torque limits > 0 [N m]")
-    robot = get_robot(args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max)
+    robot = get_robot(
+        args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max, keep=getattr(args, "keep", ()),
+        package_dirs=package_dirs(getattr(args, "package_dir", None) or []), inertials=getattr(args, "inertials", None),
+        q_home=floats(args.q_home, "q-home") if getattr(args, "q_home", None) else None,
+    )  # fmt: skip
+    builtin = args.robot in BUILTIN
     spec = None
     if args.mismatch == "typical":
-        if robot.name not in BUILTIN:
-            raise ConfigError(
-                f"mismatch 'typical' is the plant of a built-in robot ({', '.join(BUILTIN)}), not of '{robot.name}'; "
-                "use --mismatch none"
-            )
-        if robot.name == "panda7":  # no calibrated plant yet: the robot's typical mismatch
+        if not builtin:  # the generic mismatch of ilckit.robots.defaults
+            if getattr(args, "plant", None) is not None:
+                raise ConfigError(f"--plant {args.plant} names a built-in robot's plant; a URDF robot has none yet")
+        elif robot.name == "panda7":  # no calibrated plant yet: the robot's typical mismatch
             if getattr(args, "plant", None) is not None:
                 raise ConfigError(
                     f"--plant {args.plant}: panda7 has no named plants yet; --mismatch typical is its typical mismatch"
@@ -192,7 +222,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     elif getattr(args, "plant", None) is not None:
         raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
     model = NominalModel(robot)
-    kind = args.controller or DEFAULT_CONTROLLER.get(robot.name, "impedance")
+    kind = args.controller or (DEFAULT_CONTROLLER[robot.name] if builtin else "impedance")
     example = ["--nullspace-stiffness", "--filter-params", "--delta-tau-max"]
     wrong = ["--stiffness", "--damping"] if kind not in CARTESIAN else ["--bandwidth", "--dob", "--dob-cutoff"]
     wrong += example if kind != "franka-example" else []
@@ -204,6 +234,8 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
             raise ConfigError(f"{flag} does not apply to --controller {kind}")
     if kind in CARTESIAN:
         kw: dict[str, object] = {}
+        if not builtin:  # K, D from the arm's apparent mass (ilckit.robots.defaults)
+            kw["stiffness"], kw["damping"] = defaults.impedance_gains(robot, model, args.dt)
         if args.stiffness:
             kw["stiffness"] = floats(args.stiffness, "stiffness")
         if args.damping:
@@ -219,11 +251,12 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     else:
         dob = None
         if args.dob:
-            cutoffs = vector(args.dob_cutoff, "dob-cutoff", robot.dof, PAPER_CUTOFFS)
+            default = PAPER_CUTOFFS if robot.dof == len(PAPER_CUTOFFS) else [defaults.DOB_CUTOFF] * robot.dof
+            cutoffs = vector(args.dob_cutoff, "dob-cutoff", robot.dof, default)
             dob = DisturbanceObserver(cutoffs, args.dt)
         bandwidth = floats(args.bandwidth, "bandwidth") if args.bandwidth else None
         if bandwidth is None and robot.name != "ra605":
-            bandwidth = [30.0]
+            bandwidth = [defaults.CT_BANDWIDTH]
         friction = None if spec is None else spec.nominal_friction  # the F0 that the plant's controller knows
         controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, friction=friction, dt=args.dt)
 
@@ -231,11 +264,13 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     if reference_name == "point-to-point":
         duration, options = (default_reference or {}).get("point-to-point", (5.0, {}))
         p0, r0 = model.pose(robot.q_home)
-        reference: object = point_to_point(
-            p0, r0, np.array(POINT_TO_POINT_DISPLACEMENT), args.duration or duration, args.dt, **options
-        )
+        displacement = np.array(POINT_TO_POINT_DISPLACEMENT)
+        if not builtin:  # within the arm's reach (ilckit.robots.defaults)
+            displacement = defaults.point_to_point_displacement(robot, model, POINT_TO_POINT_DISPLACEMENT)
+        reference: object = point_to_point(p0, r0, displacement, args.duration or duration, args.dt, **options)
     elif reference_name == "sinusoids":
-        reference = sinusoid_mixture(robot.q_home, args.duration or 10.0, args.dt)
+        scale = None if builtin else defaults.sinusoid_scale(robot)
+        reference = sinusoid_mixture(robot.q_home, args.duration or 10.0, args.dt, scale=scale)
     else:
         if not Path(reference_name).exists():
             names = ", ".join(BUILTIN_REFERENCES)
@@ -249,7 +284,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         raise ConfigError(f"--reference has {reference.q.shape[1]} joint columns, robot '{robot.name}' has {robot.dof}")  # type: ignore[attr-defined]
     mismatch = spec.mismatch(args.seed) if spec is not None else Mismatch(seed=args.seed)
     if spec is None and args.mismatch == "typical":
-        mismatch = typical_mismatch(robot, args.seed)
+        mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
     return Setup(robot, model, controller, kind, reference, plant, spec)
 

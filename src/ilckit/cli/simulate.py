@@ -10,13 +10,32 @@ from ilckit.cli.common import add_setup_arguments, build_setup, check_output_pat
 from ilckit.errors import ConfigError
 
 
-def cmd_robots(_args: argparse.Namespace) -> int:
-    """List the built-in robots."""
+def cmd_robots(args: argparse.Namespace) -> int:
+    """List the built-in robots, or report what ilckit will do with a URDF (``--inspect``)."""
     from ilckit.robots import BUILTIN
 
-    for name, (factory, summary) in BUILTIN.items():
-        robot = factory()
-        print(f"{name:8s} {robot.dof} DOF  {summary}")
+    if args.inspect is None:
+        urdf_only = ("ee_frame", "json", "lock", "keep", "package_dir", "inertials", "tau_max")
+        given = [flag for flag in urdf_only if getattr(args, flag)]
+        if given:
+            raise ConfigError(f"--{given[0].replace('_', '-')} applies with --inspect URDF")
+        for name, (factory, summary) in BUILTIN.items():
+            robot = factory()
+            print(f"{name:8s} {robot.dof} DOF  {summary}")
+        return 0
+    import json
+
+    from ilckit.cli.common import floats, locks, package_dirs
+    from ilckit.robots.inspect import format_report, inspect_urdf
+
+    report = inspect_urdf(
+        args.inspect, ee_frame=args.ee_frame, lock=locks(args.lock), keep=args.keep,
+        package_dirs=package_dirs(args.package_dir), inertials=args.inertials,
+        tau_max=floats(args.tau_max, "tau-max") if args.tau_max else None,
+    )  # fmt: skip
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    if "refused" in report:
+        raise ConfigError(f"ilckit cannot simulate '{args.inspect}': {report['refused']}")
     return 0
 
 
@@ -65,7 +84,16 @@ def print_summary(trial) -> None:  # type: ignore[no-untyped-def]
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``robots`` and ``simulate``."""
-    sub.add_parser("robots", help="list the built-in robots").set_defaults(func=cmd_robots)
+    robots = sub.add_parser("robots", help="list the built-in robots, or inspect a URDF (--inspect)")
+    robots.add_argument("--inspect", metavar="URDF", help="report what ilckit will do with this URDF")
+    robots.add_argument("--ee-frame", help="end-effector link (default: the chain tip with the most moving joints)")
+    robots.add_argument("--json", action="store_true", help="the report as JSON")
+    robots.add_argument("--lock", action="append", default=[], metavar="JOINT=POS", help="lock a joint (repeatable)")
+    robots.add_argument("--keep", action="append", default=[], metavar="JOINT", help="keep an off-chain joint")
+    robots.add_argument("--package-dir", action="append", default=[], metavar="NAME=DIR", help="a ROS package's folder")
+    robots.add_argument("--inertials", metavar="FILE", help="TOML of link masses and inertias")
+    robots.add_argument("--tau-max", help="torque limits [N m], 1 or n comma-separated")
+    robots.set_defaults(func=cmd_robots)
     sim = sub.add_parser("simulate", help="simulate one trial and save it as .npz")
     add_setup_arguments(sim)
     sim.add_argument("--out", default="trial.npz", help="trial file to write (.npz)")

@@ -24,22 +24,41 @@ BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
 
 
 def get_robot(
-    name_or_path: str, *, ee_frame: str | None = None, lock: dict[str, float] | None = None, tau_max: object = None
+    name_or_path: str,
+    *,
+    ee_frame: str | None = None,
+    lock: dict[str, float] | None = None,
+    tau_max: object = None,
+    keep: tuple[str, ...] | list[str] = (),
+    package_dirs: dict[str, Path] | None = None,
+    inertials: str | Path | None = None,
+    q_home: object = None,
 ) -> Robot:
     """A built-in robot by name, or a robot from a URDF path.
+
+    A URDF robot gets the defaults of :mod:`ilckit.robots.defaults`: its off-chain joints
+    locked, and a home configuration chosen from its kinematics unless ``q_home`` is given.
 
     Args:
         name_or_path: ``panda``, ``ra605`` or the path of a ``.urdf`` file.
         ee_frame: End-effector link of a URDF robot (required for a path).
         lock: Joints of a URDF robot to lock, with their positions.
         tau_max: Torque limits of a URDF robot [N m], one or one per joint (default: the URDF's efforts).
+        keep: Joints off the chain to the end-effector to keep moving.
+        package_dirs: ``package://`` names resolved to local folders.
+        inertials: A TOML file of link mass properties (:mod:`ilckit.robots.inertials`).
+        q_home: Home configuration [rad], one per joint.
 
     Raises:
-        RobotError: Unknown name, missing file, or missing end-effector frame.
+        RobotError: Unknown name, missing file, missing end-effector frame (the message lists
+            the candidates), or a URDF ilckit cannot simulate.
     """
     if name_or_path in BUILTIN:
-        if tau_max is not None:
-            raise RobotError(f"tau_max applies to a URDF robot; the built-in {name_or_path} has its own limits")
+        given = {"tau_max": tau_max, "keep": keep, "package_dirs": package_dirs, "inertials": inertials}
+        given.update(q_home=q_home, lock=lock, ee_frame=ee_frame)
+        extra = [k for k, v in given.items() if v is not None and not (isinstance(v, (list, tuple, dict)) and not v)]
+        if extra:
+            raise RobotError(f"{', '.join(extra)} apply to a URDF robot; the built-in {name_or_path} has its own")
         return BUILTIN[name_or_path][0]()
     path = Path(name_or_path)
     if path.suffix.lower() != ".urdf" and not path.exists():
@@ -48,8 +67,24 @@ def get_robot(
     if not path.is_file():
         raise RobotError(f"robot '{name_or_path}': URDF file does not exist; check the path")
     if ee_frame is None:
-        raise RobotError(f"robot '{name_or_path}': a URDF robot needs its end-effector frame (--ee-frame LINK)")
-    return build_robot(path, ee_frame=ee_frame, lock=lock, tau_max=tau_max)
+        from ilckit.robots.base import candidate_frames
+        from ilckit.robots.urdf import UrdfTree
+
+        tips = candidate_frames(UrdfTree.from_file(path, package_dirs=package_dirs))
+        raise RobotError(
+            f"robot '{name_or_path}': a URDF robot needs its end-effector frame (--ee-frame LINK); "
+            f"candidates (chain tips): {', '.join(tips) or 'none'}"
+        )
+    from ilckit.robots.defaults import check_mass_matrix, with_home
+    from ilckit.robots.inertials import load_inertials
+
+    robot = build_robot(
+        path, ee_frame=ee_frame, lock=lock, tau_max=tau_max, keep=keep, package_dirs=package_dirs,
+        inertials=None if inertials is None else load_inertials(inertials), q_home=q_home,
+    )  # fmt: skip
+    robot = robot if q_home is not None else with_home(robot)
+    check_mass_matrix(robot)
+    return robot
 
 
 def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
-from ilckit.robots.urdf import UrdfTree
+from ilckit.robots.meshes import summary as mesh_summary
+from ilckit.robots.urdf import MOVING_TYPES, Inertial, UrdfTree
 
 
 def _vector(name: str, field: str, values: object, n: int) -> np.ndarray:
@@ -35,6 +36,8 @@ class Robot:
         tree: Kinematic tree with locked joints fixed.
         ee_frame: Name of the end-effector (TCP) link.
         locked: Locked joints and their positions [rad] or [m].
+        lock_reasons: Why each locked joint is locked (given, off the chain to the end-effector, a mimic).
+        home_choice: How :func:`ilckit.robots.defaults.with_home` chose ``q_home`` (empty if given).
         q_min: Lower joint limits [rad], (n,).
         q_max: Upper joint limits [rad], (n,).
         qd_max: Joint speed limits [rad/s], (n,).
@@ -65,6 +68,8 @@ class Robot:
     coulomb: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     notes: str = ""
     assumptions: tuple[str, ...] = ()  # what the description left open and ilckit assumed (metadata, warnings)
+    lock_reasons: dict[str, str] = dataclasses.field(default_factory=dict)
+    home_choice: dict[str, object] = dataclasses.field(default_factory=dict)  # how an automatic home was chosen
 
     @property
     def dof(self) -> int:
@@ -90,9 +95,18 @@ class Robot:
             "urdf": str(self.urdf_path),
             "ee_frame": self.ee_frame,
             "locked": self.locked,
+            "locked_reasons": self.lock_reasons,
             "joints": self.joint_names,
             "assumptions": list(self.assumptions),
+            **({"home_choice": self.home_choice} if self.home_choice else {}),
         }
+
+
+def candidate_frames(tree: UrdfTree) -> list[str]:
+    """The links an end-effector frame is usually chosen from: the tips of chains with a moving joint."""
+    parents = {j.parent for j in tree.joints}
+    tips = [name for name in tree.links if name not in parents]
+    return [name for name in tips if any(j.type in MOVING_TYPES for j in tree.chain(name))]
 
 
 def build_robot(
@@ -100,8 +114,10 @@ def build_robot(
     *,
     ee_frame: str,
     lock: dict[str, float] | None = None,
+    keep: tuple[str, ...] | list[str] = (),
     name: str | None = None,
     package_dirs: dict[str, Path] | None = None,
+    inertials: dict[str, Inertial] | None = None,
     q_home: object = None,
     q_limits: tuple[object, object] | None = None,
     qd_max: object = None,
@@ -112,17 +128,22 @@ def build_robot(
     viscous: object = 0.0,
     coulomb: object = 0.0,
     notes: str = "",
+    builtin: bool = False,
 ) -> Robot:
     """Describe a robot from a URDF file.
 
-    Limits not given are read from the URDF's ``<limit>`` tags.
+    Limits not given are read from the URDF's ``<limit>`` tags. The moving joints that are
+    not on the chain from the root to ``ee_frame`` (fingers, grippers) are locked at 0
+    clipped into their range, unless ``keep`` names them; ``lock`` locks any joint.
 
     Args:
         urdf_path: The URDF file.
-        ee_frame: The end-effector link; must exist after locking.
+        ee_frame: The end-effector link.
         lock: Joints to lock, with their positions [rad] or [m].
+        keep: Joints off the chain to ``ee_frame`` to keep moving.
         name: Short name; defaults to the URDF's robot name.
-        package_dirs: ``package://`` prefixes resolved to local folders (meshes).
+        package_dirs: ``package://`` names resolved to local folders (meshes).
+        inertials: Mass properties by link name, replacing the URDF's (``--inertials``).
         q_home: Default configuration [rad]; defaults to the middle of the limits.
         q_limits: (lower, upper) joint limits [rad].
         qd_max: Joint speed limits [rad/s].
@@ -133,26 +154,44 @@ def build_robot(
         viscous: Viscous friction known to the controller [N m s/rad].
         coulomb: Coulomb friction known to the controller [N m].
         notes: Provenance of the numbers.
+        builtin: A built-in robot, whose notes say what is locked and which meshes are used:
+            those two are not repeated in :attr:`Robot.assumptions` (the trials' warnings).
 
     Raises:
-        RobotError: Missing file, unknown locked joint or end-effector frame, or arrays
-            of the wrong length.
+        RobotError: Missing file, unknown or missing end-effector frame, no moving joint on
+            its chain, a coupled (mimic) joint on the chain, links without mass properties or
+            with impossible ones, or arrays of the wrong length.
     """
     tree = UrdfTree.from_file(urdf_path, package_dirs=package_dirs)
-    lock = dict(lock or {})
-    tree = tree.locked(lock)
     label = name or tree.name
     if ee_frame not in tree.links:
-        frames = ", ".join(tree.links)
-        raise RobotError(f"ee_frame '{ee_frame}' does not exist in the model. Available frames: {frames}")
+        raise RobotError(
+            f"robot '{label}': ee_frame '{ee_frame}' is not a link of the URDF; candidates (chain tips): "
+            f"{', '.join(candidate_frames(tree)) or 'none'} (all links: {', '.join(tree.links)})"
+        )
+    if inertials:
+        unknown = sorted(set(inertials) - set(tree.links))
+        if unknown:
+            raise RobotError(f"robot '{label}': inertials for {', '.join(unknown)}, which are not links of the URDF")
+        for link, inertial in inertials.items():
+            tree.links[link] = dataclasses.replace(tree.links[link], inertial=inertial)
+    lock, reasons = _locks(tree, label, ee_frame, dict(lock or {}), tuple(keep))
+    tree = tree.locked(lock)
     joints = tree.moving_joints
     n = len(joints)
     if n == 0:
-        raise RobotError(f"robot '{label}': no moving joints left after locking {sorted(lock)}")
+        raise RobotError(f"robot '{label}': no moving joints left after locking {', '.join(lock)}; lock fewer")
+    _check_inertias(tree, label)
     lower = np.array([j.lower for j in joints]) if q_limits is None else q_limits[0]
     upper = np.array([j.upper for j in joints]) if q_limits is None else q_limits[1]
     q_min, q_max = _vector(label, "q_min", lower, n), _vector(label, "q_max", upper, n)
     assumptions = []
+    auto = [k for k, why in reasons.items() if why != "given"]
+    if auto and not builtin:
+        assumptions.append(
+            f"locked {', '.join(f'{k}={lock[k]:g}' for k in auto)}: not on the chain from {tree.root} to {ee_frame} "
+            "(--keep JOINT keeps one)"
+        )
     limits = {}
     for key, given, unit in (("effort", tau_max, "N m"), ("velocity", qd_max, "rad/s")):
         values = [getattr(j, key) for j in joints]
@@ -166,6 +205,7 @@ def build_robot(
                 )
             values = [v if math.isfinite(v) and v > 0 else math.inf for v in values]
         limits[key] = values if given is None else given
+    assumptions += [] if builtin else mesh_summary(tree.meshes)
     if q_home is None:
         finite = np.isfinite(q_min) & np.isfinite(q_max)
         q_home = np.where(finite, 0.5 * (np.where(finite, q_min, 0) + np.where(finite, q_max, 0)), 0.0)
@@ -187,4 +227,81 @@ def build_robot(
         coulomb=_vector(label, "coulomb", coulomb, n),
         notes=notes,
         assumptions=tuple(assumptions),
+        lock_reasons=reasons,
     )
+
+
+def _locks(
+    tree: UrdfTree, label: str, ee_frame: str, lock: dict[str, float], keep: tuple[str, ...]
+) -> tuple[dict[str, float], dict[str, str]]:
+    """The joints to lock and why: the given ones, then every moving joint off the chain to ``ee_frame``."""
+    chain = {j.name for j in tree.chain(ee_frame)}
+    if not any(tree.joint(name).type in MOVING_TYPES for name in chain):
+        raise RobotError(
+            f"robot '{label}': no movable joint between the root '{tree.root}' and ee_frame '{ee_frame}'; "
+            f"choose a frame at the end of the arm (candidates: {', '.join(candidate_frames(tree)) or 'none'})"
+        )
+    for name in (*lock, *keep):
+        tree.joint(name)  # refuses an unknown name, listing the joints
+    both = sorted(set(lock) & set(keep))
+    if both:
+        raise RobotError(f"robot '{label}': {', '.join(both)} is both locked (--lock) and kept (--keep); choose one")
+    reasons = {name: "given" for name in lock}
+    out = dict(lock)
+    for joint in tree.moving_joints:
+        if joint.name in out or joint.name in keep or joint.name in chain:
+            continue
+        value = 0.0
+        if joint.mimic is not None:
+            if joint.mimic[0] not in out:  # its leader moves: locking it would break the coupling
+                continue  # refused below
+            value = joint.mimic[1] * out[joint.mimic[0]] + joint.mimic[2]  # follows its locked leader
+        out[joint.name] = float(np.clip(value, joint.lower, joint.upper))
+        reasons[joint.name] = f"not on the chain from {tree.root} to {ee_frame}"
+    for joint in tree.moving_joints:
+        if joint.mimic is not None and joint.name not in out:
+            raise RobotError(
+                f"robot '{label}': joint '{joint.name}' mimics '{joint.mimic[0]}' (a coupled joint), and ilckit drives "
+                f"each joint by its own motor; lock it (--lock {joint.name}=POS) or choose an ee_frame before it"
+            )
+    return out, reasons
+
+
+def _check_inertias(tree: UrdfTree, label: str) -> None:
+    """Refuse impossible mass properties, and moving bodies with no mass at all.
+
+    A moving body is a moving joint's child link with every link fixed to it (what
+    Pinocchio merges into one body). Frame links without ``<inertial>`` are normal; a body
+    whose links all lack one leaves the mass matrix singular.
+    """
+    for link in tree.links.values():
+        if link.inertial is None:
+            continue
+        eig = np.linalg.eigvalsh(link.inertial.inertia)
+        scale = max(float(np.abs(eig).max()), 1e-12)
+        triangle = eig[0] + eig[1] >= eig[2] - 1e-9 * scale
+        if link.inertial.mass < 0 or eig.min() < -1e-9 * scale or not triangle:
+            raise RobotError(
+                f"robot '{label}': link '{link.name}' has an impossible inertia (mass {link.inertial.mass:g} kg, "
+                f"principal moments {', '.join(f'{v:.3g}' for v in eig)} kg m^2): the mass must be >= 0 and the "
+                "moments >= 0 with each at most the sum of the other two; fix its <inertial>"
+            )
+    fixed_children: dict[str, list[str]] = {}
+    for joint in tree.joints:
+        if joint.type == "fixed":
+            fixed_children.setdefault(joint.parent, []).append(joint.child)
+
+    def body(link: str) -> list[str]:
+        return [link] + [x for child in fixed_children.get(link, []) for x in body(child)]
+
+    massless = []
+    for joint in tree.moving_joints:
+        links = body(joint.child)
+        if sum(tree.links[k].inertial.mass for k in links if tree.links[k].inertial is not None) <= 0:
+            massless.append(joint.child)  # the links fixed to it (flange, tool0) are frames and may stay massless
+    if massless:
+        raise RobotError(
+            f"robot '{label}': links {', '.join(massless)} have no <inertial> (mass, centre of mass, inertia), and a "
+            "dynamics model needs them; add <inertial> to those links in the URDF, or give their mass properties "
+            "with --inertials FILE (README, Robots)"
+        )

@@ -74,9 +74,10 @@ def _panda(name: str, lock: dict[str, float], **limits: object) -> Robot:
         root / "panda_description" / "urdf" / "panda.urdf",
         name=name,
         ee_frame="panda_hand_tcp",
-        lock={**lock, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        lock=lock,  # the fingers are off the chain to the TCP: locked at 0 (closed) by default
         package_dirs={"example-robot-data/robots": root},
         notes=__doc__ or "",
+        builtin=True,
         **limits,  # type: ignore[arg-type]
     )
 

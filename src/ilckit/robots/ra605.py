@@ -140,6 +140,7 @@ def ra605() -> Robot:
         encoder_counts=ENCODER_COUNTS,
         armature=ARMATURE,
         notes=__doc__ or "",
+        builtin=True,
     )
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
+from ilckit.robots.meshes import MeshRef, PackageResolver
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 
@@ -86,11 +87,12 @@ class Geometry:
 
 @dataclasses.dataclass
 class Link:
-    """A URDF link: an optional inertial and its collision shapes."""
+    """A URDF link: an optional inertial, its collision shapes and its loadable visual shapes."""
 
     name: str
     inertial: Inertial | None
     collisions: list[Geometry]
+    visuals: list[Geometry] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -108,6 +110,7 @@ class Joint:
         upper: Upper position limit.
         velocity: Velocity limit [rad/s] or [m/s] (``inf`` if none).
         effort: Effort limit [N m] or [N] (``inf`` if none).
+        mimic: ``(joint, multiplier, offset)`` of a ``<mimic>`` joint: q = multiplier q_joint + offset.
     """
 
     name: str
@@ -120,6 +123,7 @@ class Joint:
     upper: float = math.inf
     velocity: float = math.inf
     effort: float = math.inf
+    mimic: tuple[str, float, float] | None = None
 
 
 def _transform(xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
@@ -148,12 +152,14 @@ class UrdfTree:
         links: Links by name.
         joints: Joints in depth-first order from the root.
         root: Name of the root link.
+        meshes: Every mesh the URDF names, loaded or skipped with the reason.
     """
 
     name: str
     links: dict[str, Link]
     joints: list[Joint]
     root: str
+    meshes: list[MeshRef] = dataclasses.field(default_factory=list)
 
     @classmethod
     def from_file(cls, path: str | Path, package_dirs: dict[str, Path] | None = None) -> UrdfTree:
@@ -161,8 +167,10 @@ class UrdfTree:
 
         Args:
             path: The URDF file.
-            package_dirs: Map from a ``package://NAME`` prefix to a local folder, used to
-                resolve mesh paths. Paths that cannot be resolved keep no mesh.
+            package_dirs: Map from a ``package://NAME`` prefix to a local folder, searched
+                before ``ROS_PACKAGE_PATH`` and the URDF's folder tree
+                (:mod:`ilckit.robots.meshes`). Meshes that cannot be found or loaded are
+                left out and listed in :attr:`meshes`.
 
         Raises:
             RobotError: The file is missing or is not a URDF.
@@ -175,30 +183,60 @@ class UrdfTree:
         except ET.ParseError as exc:
             raise RobotError(f"urdf: '{path}' is not valid XML ({exc}); check the file") from exc
         try:
-            return cls.from_element(root, base_dir=path.parent, package_dirs=package_dirs or {})
+            return cls.from_element(root, PackageResolver(path.parent, package_dirs))
         except (ValueError, AttributeError, ZeroDivisionError) as exc:
             if isinstance(exc, RobotError):
                 raise
             raise RobotError(f"urdf: '{path}' has a malformed element ({exc}); check the file") from exc
 
     @classmethod
-    def from_element(cls, robot: ET.Element, base_dir: Path, package_dirs: dict[str, Path]) -> UrdfTree:
-        """Build the tree from a parsed ``<robot>`` element."""
+    def from_element(cls, robot: ET.Element, resolver: PackageResolver) -> UrdfTree:
+        """Build the tree from a parsed ``<robot>`` element.
+
+        Raises:
+            RobotError: Not a ``<robot>``, no links, a joint to an unknown link, a link that two
+                joints move (a kinematic loop), or more than one root.
+        """
         if robot.tag != "robot":
             raise RobotError(f"urdf: root element is <{robot.tag}>, expected <robot>; is this a URDF file?")
-        links = {el.get("name", ""): _parse_link(el, base_dir, package_dirs) for el in robot.findall("link")}
+        meshes: list[MeshRef] = []
+        links = {el.get("name", ""): _parse_link(el, resolver, meshes) for el in robot.findall("link")}
+        if not links:
+            raise RobotError("urdf: the file has no <link>; a robot needs links and joints")
         joints = [_parse_joint(el) for el in robot.findall("joint")]
-        children = {j.child for j in joints}
-        roots = [name for name in links if name not in children]
-        if len(roots) != 1:
-            raise RobotError(f"urdf: expected one root link, found {roots}; the joints must form a tree")
+        parent_of: dict[str, str] = {}
         by_parent: dict[str, list[Joint]] = {}
         for joint in joints:
             if joint.parent not in links or joint.child not in links:
                 raise RobotError(f"urdf: joint '{joint.name}' connects unknown links '{joint.parent}', '{joint.child}'")
+            if joint.child in parent_of:
+                raise RobotError(
+                    f"urdf: link '{joint.child}' is the child of both '{parent_of[joint.child]}' and '{joint.name}': "
+                    "a kinematic loop (closed chain); ilckit simulates open chains, each link with one parent joint"
+                )
+            parent_of[joint.child] = joint.name
             by_parent.setdefault(joint.parent, []).append(joint)
+        roots = [name for name in links if name not in parent_of]
+        if not roots:
+            raise RobotError("urdf: every link is some joint's child: a kinematic loop; ilckit simulates open chains")
+        if len(roots) != 1:
+            raise RobotError(
+                f"urdf: {len(roots)} links have no parent joint ({', '.join(roots)}); the joints must connect "
+                "every link to one root"
+            )
         ordered = _depth_first(roots[0], by_parent)
-        return cls(name=robot.get("name", "robot"), links=links, joints=ordered, root=roots[0])
+        if len(ordered) != len(joints):  # a cycle detached from the root
+            raise RobotError("urdf: some joints form a loop not connected to the root; ilckit simulates open chains")
+        return cls(name=robot.get("name", "robot"), links=links, joints=ordered, root=roots[0], meshes=meshes)
+
+    def chain(self, link: str) -> list[Joint]:
+        """The joints from the root to ``link``, in order (fixed ones included)."""
+        by_child = {j.child: j for j in self.joints}
+        out = []
+        while link in by_child:
+            out.append(by_child[link])
+            link = by_child[link].parent
+        return out[::-1]
 
     @property
     def moving_joints(self) -> list[Joint]:
@@ -261,7 +299,10 @@ class UrdfTree:
                     iyy=_num(i[1, 1]), iyz=_num(i[1, 2]), izz=_num(i[2, 2]),
                 )  # fmt: skip
         for joint in self.joints:
-            el = ET.SubElement(robot, "joint", name=joint.name, type=joint.type)
+            # a continuous joint is written as an unbounded revolute one: Pinocchio then gives it one
+            # angle (nq = 1, not cos and sin), so q has one entry per DOF like MuJoCo's hinge
+            kind = "revolute" if joint.type == "continuous" else joint.type
+            el = ET.SubElement(robot, "joint", name=joint.name, type=kind)
             ET.SubElement(el, "origin", xyz=_fmt(joint.origin[:3, 3]), rpy=_fmt(matrix_to_rpy(joint.origin[:3, :3])))
             ET.SubElement(el, "parent", link=joint.parent)
             ET.SubElement(el, "child", link=joint.child)
@@ -274,8 +315,9 @@ class UrdfTree:
                     for key, value in (("effort", joint.effort), ("velocity", joint.velocity))
                 }
                 attrs.update(
-                    {k: _num(v) for k, v in (("lower", joint.lower), ("upper", joint.upper)) if math.isfinite(v)}
-                )
+                    {k: _num(v) if math.isfinite(v) else f"{sign}1e300"
+                     for k, v, sign in (("lower", joint.lower, "-"), ("upper", joint.upper, ""))}
+                )  # fmt: skip
                 ET.SubElement(el, "limit", attrs)
         return ET.tostring(robot, encoding="unicode")
 
@@ -300,11 +342,13 @@ def _fmt(values: np.ndarray) -> str:
     return " ".join(_num(v) for v in values)
 
 
-def _parse_link(el: ET.Element, base_dir: Path, package_dirs: dict[str, Path]) -> Link:
+def _parse_link(el: ET.Element, resolver: PackageResolver, meshes: list[MeshRef]) -> Link:
+    name = el.get("name", "")
     inertial = None
     ine = el.find("inertial")
     if ine is not None:
-        mass = float(ine.find("mass").get("value", "0"))  # type: ignore[union-attr]
+        mass_el = ine.find("mass")
+        mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
         frame = _origin(ine.find("origin"))
         ie = ine.find("inertia")
         get = (lambda k: float(ie.get(k, "0"))) if ie is not None else (lambda k: 0.0)
@@ -315,46 +359,40 @@ def _parse_link(el: ET.Element, base_dir: Path, package_dirs: dict[str, Path]) -
                 [get("ixz"), get("iyz"), get("izz")],
             ]
         )
+        if not (math.isfinite(mass) and np.all(np.isfinite(local)) and np.all(np.isfinite(frame))):
+            raise RobotError(f"urdf: link '{name}' has a non-finite mass, inertia or origin; give numbers")
         rot = frame[:3, :3]
         inertial = Inertial(mass=mass, com=frame[:3, 3].copy(), inertia=rot @ local @ rot.T)
-    collisions = []
-    for col in el.findall("collision"):
-        geo = col.find("geometry")
+    return Link(
+        name=name,
+        inertial=inertial,
+        collisions=_shapes(el, "collision", resolver, meshes),
+        visuals=_shapes(el, "visual", resolver, meshes),
+    )
+
+
+def _shapes(el: ET.Element, role: str, resolver: PackageResolver, meshes: list[MeshRef]) -> list[Geometry]:
+    """The ``<collision>`` or ``<visual>`` shapes of a link that MuJoCo can load; every mesh goes to ``meshes``."""
+    shapes = []
+    for item in el.findall(role):
+        geo = item.find("geometry")
         if geo is None or len(geo) == 0:
             continue
         shape = geo[0]
-        origin = _origin(col.find("origin"))
+        origin = _origin(item.find("origin"))
         if shape.tag == "box":
-            collisions.append(Geometry("box", _floats(shape.get("size"), "0 0 0"), origin))
+            shapes.append(Geometry("box", _floats(shape.get("size"), "0 0 0"), origin))
         elif shape.tag == "cylinder":
             size = np.array([float(shape.get("radius", "0")), float(shape.get("length", "0"))])
-            collisions.append(Geometry("cylinder", size, origin))
+            shapes.append(Geometry("cylinder", size, origin))
         elif shape.tag == "sphere":
-            collisions.append(Geometry("sphere", np.array([float(shape.get("radius", "0"))]), origin))
+            shapes.append(Geometry("sphere", np.array([float(shape.get("radius", "0"))]), origin))
         elif shape.tag == "mesh":
-            filename = _resolve(shape.get("filename", ""), base_dir, package_dirs)
-            if filename:
-                collisions.append(Geometry("mesh", _floats(shape.get("scale"), "1 1 1"), origin, filename))
-    return Link(name=el.get("name", ""), inertial=inertial, collisions=collisions)
-
-
-def _resolve(filename: str, base_dir: Path, package_dirs: dict[str, Path]) -> str:
-    """A local path for a mesh, or ``""`` if it cannot be resolved or loaded by MuJoCo."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        for prefix, folder in package_dirs.items():
-            if rest.startswith(prefix + "/"):
-                candidate = Path(folder) / rest[len(prefix) + 1 :]
-                break
-        else:
-            return ""
-    elif filename.startswith("file://"):
-        candidate = Path(filename[len("file://") :])
-    else:
-        candidate = base_dir / filename
-    if candidate.suffix.lower() not in (".stl", ".obj") or not candidate.is_file():
-        return ""
-    return str(candidate)
+            ref = resolver.resolve(el.get("name", ""), role, shape.get("filename", ""))
+            meshes.append(ref)
+            if ref.path:
+                shapes.append(Geometry("mesh", _floats(shape.get("scale"), "1 1 1"), origin, ref.path))
+    return shapes
 
 
 def _parse_joint(el: ET.Element) -> Joint:
@@ -376,6 +414,10 @@ def _parse_joint(el: ET.Element) -> Joint:
         if kind != "fixed":  # a fixed joint's axis means nothing (URDFs write "0 0 0" there)
             raise RobotError(f"urdf: joint '{name}' ({kind}) has the zero axis {axis.tolist()}; give its axis xyz")
         axis, norm = np.array([1.0, 0.0, 0.0]), 1.0
+    mimic_el = el.find("mimic")
+    mimic = None
+    if mimic_el is not None and kind != "fixed":
+        mimic = (mimic_el.get("joint", ""), float(mimic_el.get("multiplier", "1")), float(mimic_el.get("offset", "0")))
     return Joint(
         name=name,
         type=kind,
@@ -387,4 +429,5 @@ def _parse_joint(el: ET.Element) -> Joint:
         upper=upper,
         velocity=lim("velocity", "inf"),
         effort=lim("effort", "inf"),
+        mimic=mimic,
     )

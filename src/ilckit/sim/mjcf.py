@@ -1,8 +1,10 @@
 """Compile a robot, its mismatch and its scene into MuJoCo's MJCF.
 
-The body tree mirrors the URDF tree link by link (fixed joints become bodies
-without joints), so MuJoCo and Pinocchio describe the same mechanism. Every link
-gets a site at its origin, named like the link, for Jacobians and poses. Joints
+The body tree is the URDF tree with every link fixed to a moving joint's link merged
+into that one body, as Pinocchio merges them (masses add, inertias move to the common
+centre of mass), so MuJoCo and Pinocchio describe the same mechanism with the same
+bodies. Every link keeps a site at its origin, named like the link, for Jacobians and
+poses; tools attach at the end-effector link's frame. Joints
 are unlimited (the runner reports limit violations instead of the physics
 stopping them) and torque-driven by one motor each.
 """
@@ -34,7 +36,9 @@ def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
     return np.array([w, x, y, z])
 
 
-def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, *, geometry: bool = True) -> str:
+def build_mjcf(
+    robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, *, geometry: bool = True, visuals: bool = False
+) -> str:
     """MJCF text of the plant.
 
     Args:
@@ -43,6 +47,7 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
         scene: Objects around the robot.
         timestep: Physics time step [s].
         geometry: Include the robot's collision shapes (meshes and primitives).
+        visuals: Include its loadable visual shapes (group 2, no contact, no mass), for rendering.
     """
     root = ET.Element("mujoco", model=robot.name)
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", eulerseq="xyz", balanceinertia="false")
@@ -60,12 +65,21 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
     viscous = mismatch.per_joint("viscous", robot.viscous)
     coulomb = mismatch.per_joint("coulomb", robot.coulomb)
     joint_index = {name: i for i, name in enumerate(robot.joint_names)}
-    by_parent: dict[str, list[Joint]] = {}
-    for joint in robot.tree.joints:
-        by_parent.setdefault(joint.parent, []).append(joint)
     meshes: dict[str, str] = {}
 
-    def add_link(parent_el: ET.Element, link: Link, joint: Joint | None) -> None:
+    fixed_children: dict[str, list[Joint]] = {}
+    moving_children: dict[str, list[Joint]] = {}
+    for joint in robot.tree.joints:
+        (fixed_children if joint.type == "fixed" else moving_children).setdefault(joint.parent, []).append(joint)
+
+    def merged(link: str, frame: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """``link`` and every link fixed to it, with each one's frame in ``link``'s (as Pinocchio merges them)."""
+        out = [(link, frame)]
+        for joint in fixed_children.get(link, []):
+            out += merged(joint.child, frame @ joint.origin)
+        return out
+
+    def add_body(parent_el: ET.Element, link: Link, joint: Joint | None) -> None:
         attrs = {"name": link.name}
         if joint is not None:
             attrs["pos"] = _fmt(joint.origin[:3, 3])
@@ -74,45 +88,34 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
         # body, whose name is reserved: its children attach to the worldbody directly
         world_root = joint is None and link.name == "world"
         body = parent_el if world_root else ET.SubElement(parent_el, "body", attrs)
-        if joint is not None and joint.type != "fixed":
+        if joint is not None:
             i = joint_index[joint.name]
             ET.SubElement(
                 body, "joint", name=joint.name, type="slide" if joint.type == "prismatic" else "hinge",
                 axis=_fmt(joint.axis), armature=repr(float(armature[i])), damping=repr(float(viscous[i])),
                 frictionloss=repr(float(coulomb[i])), limited="false",
             )  # fmt: skip
-        if link.inertial is not None and link.inertial.mass > 0:
-            mass = link.inertial.mass * mismatch.scale_for("mass_scale", link.name)
-            inertia = link.inertial.inertia * mismatch.scale_for("inertia_scale", link.name)
-            if np.linalg.eigvalsh(inertia).min() <= 0:
-                # a frame link (tool0, *_frame_link) often carries a point mass with zero inertia, which MuJoCo
-                # refuses: the smallest inertia it takes, 1e-12 kg m^2 about each axis (the model keeps 0)
-                inertia = inertia + INERTIA_FLOOR * np.eye(3)
-            full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
-            ET.SubElement(body, "inertial", pos=_fmt(link.inertial.com), mass=repr(mass), fullinertia=_fmt(full))
-        ET.SubElement(body, "site", name=link.name, size="0.005", rgba="1 0 0 0.5")
-        if geometry:
-            for k, geo in enumerate(link.collisions):
-                g = {"name": f"{link.name}_col{k}", "contype": str(ROBOT), "conaffinity": str(WORLD), "group": "1"}
-                g["pos"], g["quat"] = _fmt(geo.origin[:3, 3]), _fmt(_quat_wxyz(geo.origin[:3, :3]))
-                if geo.kind == "mesh":
-                    mesh_name = meshes.setdefault(geo.filename, f"mesh{len(meshes)}")
-                    g.update(type="mesh", mesh=mesh_name)
-                elif geo.kind == "box":
-                    g.update(type="box", size=_fmt(np.asarray(geo.size) / 2))
-                elif geo.kind == "cylinder":
-                    g.update(type="cylinder", size=_fmt([geo.size[0], geo.size[1] / 2]))
-                else:
-                    g.update(type="sphere", size=_fmt(geo.size))
-                ET.SubElement(body, "geom", g)
-        if link.name == robot.ee_frame:
-            _add_tool(body, scene, mismatch)
-        for child_joint in by_parent.get(link.name, []):
-            add_link(body, robot.tree.links[child_joint.child], child_joint)
+        parts = merged(link.name, np.eye(4))
+        inertial = _combined(robot, mismatch, parts) if joint is not None or not world_root else None
+        if inertial is not None:
+            ET.SubElement(body, "inertial", inertial)
+        for name, frame in parts:
+            part = robot.tree.links[name]
+            ET.SubElement(body, "site", name=name, size="0.005", rgba="1 0 0 0.5", **_pose(frame))
+            if geometry:
+                _add_shapes(body, part, frame, meshes)
+            if visuals:
+                _add_shapes(body, part, frame, meshes, visual=True)
+            if name == robot.ee_frame:
+                _add_tool(body, scene, mismatch, frame)
+            for child_joint in moving_children.get(name, []):
+                moved = dataclasses.replace(child_joint, origin=frame @ child_joint.origin)
+                add_body(body, robot.tree.links[child_joint.child], moved)
 
-    add_link(world, robot.tree.links[robot.tree.root], None)
-    for filename, mesh_name in meshes.items():
-        ET.SubElement(asset, "mesh", name=mesh_name, file=filename)
+    add_body(world, robot.tree.links[robot.tree.root], None)
+    for key, mesh_name in meshes.items():
+        filename, _, scale = key.partition("|")
+        ET.SubElement(asset, "mesh", name=mesh_name, file=filename, **({"scale": scale} if scale else {}))
     for shape in scene.shapes:
         if not shape.on_tool:
             ET.SubElement(world, "geom", _shape_attrs(shape, WORLD, ROBOT | TOOL, scene))
@@ -126,6 +129,60 @@ def build_mjcf(robot: Robot, mismatch: Mismatch, scene: Scene, timestep: float, 
             attrs.update(ctrllimited="true", ctrlrange=_fmt([-limit, limit]))
         ET.SubElement(actuators, "motor", attrs)
     return ET.tostring(root, encoding="unicode")
+
+
+def _pose(frame: np.ndarray) -> dict[str, str]:
+    return {"pos": _fmt(frame[:3, 3]), "quat": _fmt(_quat_wxyz(frame[:3, :3]))}
+
+
+def _combined(robot: Robot, mismatch: Mismatch, parts: list[tuple[str, np.ndarray]]) -> dict[str, str] | None:
+    """One body's inertial from the links merged into it (the mismatch scaled per link), or None if massless.
+
+    Masses add; the centre of mass is their weighted mean; each link's inertia is rotated
+    into the body frame and moved to the common centre of mass (parallel axes).
+    """
+    items = []
+    for name, frame in parts:
+        inertial = robot.tree.links[name].inertial
+        if inertial is None or inertial.mass <= 0:
+            continue
+        mass = inertial.mass * mismatch.scale_for("mass_scale", name)
+        rot = frame[:3, :3]
+        inertia = rot @ (inertial.inertia * mismatch.scale_for("inertia_scale", name)) @ rot.T
+        items.append((mass, frame[:3, :3] @ inertial.com + frame[:3, 3], inertia))
+    if not items:
+        return None
+    mass = sum(m for m, _, _ in items)
+    com = sum(m * c for m, c, _ in items) / mass
+    inertia = sum(i + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com)) for m, c, i in items)
+    if np.linalg.eigvalsh(inertia).min() <= 0:
+        # a frame link (tool0, *_frame_link) often carries a point mass with zero inertia, which MuJoCo
+        # refuses: the smallest inertia it takes, 1e-12 kg m^2 about each axis (the model keeps 0)
+        inertia = inertia + INERTIA_FLOOR * np.eye(3)
+    full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    return {"pos": _fmt(com), "mass": repr(float(mass)), "fullinertia": _fmt(full)}
+
+
+def _add_shapes(body: ET.Element, link: Link, frame: np.ndarray, meshes: dict[str, str], visual: bool = False) -> None:
+    """A link's collision shapes (robot contact group), or its visual ones (group 2, no contact), in ``body``."""
+    for k, geo in enumerate(link.visuals if visual else link.collisions):
+        if visual:
+            g = {"name": f"{link.name}_vis{k}", "contype": "0", "conaffinity": "0", "group": "2", "mass": "0"}
+        else:
+            g = {"name": f"{link.name}_col{k}", "contype": str(ROBOT), "conaffinity": str(WORLD), "group": "1"}
+        g.update(_pose(frame @ geo.origin))
+        if geo.kind == "mesh":
+            mesh_name = meshes.setdefault(geo.filename, f"mesh{len(meshes)}")
+            g.update(type="mesh", mesh=mesh_name)
+            if not np.allclose(geo.size, 1.0):
+                g["mesh"] = meshes.setdefault(f"{geo.filename}|{_fmt(geo.size)}", f"mesh{len(meshes)}")
+        elif geo.kind == "box":
+            g.update(type="box", size=_fmt(np.asarray(geo.size) / 2))
+        elif geo.kind == "cylinder":
+            g.update(type="cylinder", size=_fmt([geo.size[0], geo.size[1] / 2]))
+        else:
+            g.update(type="sphere", size=_fmt(geo.size))
+        ET.SubElement(body, "geom", g)
 
 
 def _shape_attrs(shape: Shape, contype: int, conaffinity: int, scene: Scene) -> dict[str, str]:
@@ -144,12 +201,13 @@ def _shape_attrs(shape: Shape, contype: int, conaffinity: int, scene: Scene) -> 
     }
 
 
-def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch) -> None:
-    """Tool shapes and the mismatch payload, as child bodies of the end-effector."""
+def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch, frame: np.ndarray) -> None:
+    """Tool shapes and the mismatch payload, as child bodies of the end-effector (at ``frame`` in ``body``)."""
     for shape in scene.shapes:
         if not shape.on_tool:
             continue
-        tool = ET.SubElement(body, "body", name=f"tool_{shape.name}", pos=_fmt(shape.pos), euler=_fmt(shape.euler))
+        mount = ET.SubElement(body, "frame", **_pose(frame))
+        tool = ET.SubElement(mount, "body", name=f"tool_{shape.name}", pos=_fmt(shape.pos), euler=_fmt(shape.euler))
         if shape.mass > 0:
             r = max(shape.size)
             ET.SubElement(
@@ -159,7 +217,9 @@ def _add_tool(body: ET.Element, scene: Scene, mismatch: Mismatch) -> None:
         attrs = _shape_attrs(dataclasses.replace(shape, pos=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)), TOOL, WORLD, scene)
         ET.SubElement(tool, "geom", attrs)
     if mismatch.payload_mass > 0:
-        payload = ET.SubElement(body, "body", name="payload", pos=_fmt(mismatch.payload_com))
+        payload_pos = frame[:3, :3] @ np.asarray(mismatch.payload_com, dtype=float) + frame[:3, 3]
+        quat = _fmt(_quat_wxyz(frame[:3, :3]))
+        payload = ET.SubElement(body, "body", name="payload", pos=_fmt(payload_pos), quat=quat)
         inertia = 0.4 * mismatch.payload_mass * 0.02**2  # a 2 cm solid sphere
         ET.SubElement(
             payload, "inertial", pos="0 0 0", mass=repr(mismatch.payload_mass), diaginertia=_fmt([inertia] * 3)

@@ -1,0 +1,238 @@
+"""Defaults that work on any arm: home, references, gains and plant mismatch of a URDF robot.
+
+The built-in robots have their papers' numbers. A robot from a URDF gets these,
+each computed from its own model and stated in its metadata:
+
+- **Home** (:func:`with_home`): of 4000 seeded configurations inside the joint limits
+  (10 % of each range kept free at both ends; an unlimited joint within +-pi), the one
+  with the best-conditioned TCP Jacobian among those with the TCP in front of the base
+  (x >= 0.3 reach, |y| <= 0.5 x, z >= 0 in the root frame, x forward as in ROS REP-103) and
+  gravity torques within half of every finite torque limit. The condition number is that
+  of J with its translational rows divided by the arm's reach (a characteristic length,
+  so it depends neither on the unit nor on the arm's size); for a 7-DOF Panda at
+  ilckit's home it is 9. Where no sample meets a test, the test is dropped and the
+  metadata says which.
+- **Point-to-point reference** (:func:`point_to_point_displacement`): the Panda's
+  (0.05, 0.15, 0.05) m scaled by reach / 0.855 m (the Panda's reach) when the arm is
+  smaller, then halved until the end pose is reachable from home by inverse kinematics.
+- **Sinusoids** (:func:`sinusoid_scale`): the DOB paper's amplitudes, reduced per joint
+  where a quarter of the distance from home to the nearer limit, or a quarter of the
+  speed limit, is smaller than the mixture's amplitude or peak speed; never enlarged.
+- **Impedance gains** (:func:`impedance_gains`): K = m w^2 and D = 2 m w, critically
+  damped at w = 12 rad/s, for translation and rotation separately, m the largest apparent
+  mass (inertia) of the TCP at home; w is lowered where the sampled damping would be
+  unstable.
+- **Computed-torque gains**: kp = w^2, kd = 2 w at w = 30 rad/s
+  (:data:`CT_BANDWIDTH`), the DOB cut-offs :data:`DOB_CUTOFF` for every joint.
+- **Typical mismatch** (:func:`typical_mismatch`): link masses and inertias within
+  +-10 % (uniform, seeded, as for the Panda), Coulomb friction 1 % of each joint's torque
+  limit and viscous friction 1 % of it at the speed limit (the Panda's identified
+  friction is 0.6-2.5 % of its limits). A joint without a torque limit takes twice its
+  largest gravity torque over the home samples in its place, a joint without a speed
+  limit 2 rad/s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ilckit.robots.base import Robot
+
+SAMPLES = 4000
+LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
+CONDITION_TARGET = 30.0
+PANDA_REACH = 0.855  # [m], Franka's datasheet
+IMPEDANCE_BANDWIDTH = 12.0  # [rad/s]
+CT_BANDWIDTH = 30.0  # [rad/s]
+DOB_CUTOFF = 15.0  # [Hz], the DOB paper's value for its three base joints
+FRICTION_FRACTION = 0.01
+SINUSOID_SHARE = 0.25  # of the room to the nearer limit, and of the speed limit
+
+
+def sample_space(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the home search, (n,) each [rad] or [m]."""
+    lo, hi = np.array(robot.q_min, dtype=float), np.array(robot.q_max, dtype=float)
+    unlimited = ~(np.isfinite(lo) & np.isfinite(hi))
+    lo[unlimited], hi[unlimited] = -math.pi, math.pi
+    margin = LIMIT_MARGIN * (hi - lo)
+    return lo + margin, hi - margin
+
+
+def _samples(robot: Robot, model) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Seeded configurations with their TCP position, scaled-Jacobian condition and gravity."""
+    lo, hi = sample_space(robot)
+    rng = np.random.default_rng(0)
+    q = np.vstack([0.5 * (lo + hi), lo + (hi - lo) * rng.random((SAMPLES - 1, robot.dof))])
+    tcp = np.array([model.pose(x)[0] for x in q])
+    shoulder = model.data.oMi[1].translation  # the first joint's origin (fixed by the joints before it)
+    reach = float(np.linalg.norm(tcp - shoulder, axis=1).max())
+    scale = np.diag([1.0 / max(reach, 1e-6)] * 3 + [1.0] * 3)
+    cond = np.array([np.linalg.cond(scale @ model.jacobian(x)) for x in q])
+    gravity = np.array([model.gravity(x) for x in q])
+    return {"q": q, "tcp": tcp, "cond": cond, "gravity": gravity, "reach": np.array(reach)}
+
+
+def with_home(robot: Robot) -> Robot:
+    """``robot`` with the home configuration of the module docstring, stated in its metadata."""
+    from ilckit.model import NominalModel
+
+    model = NominalModel(robot)
+    s = _samples(robot, model)
+    reach = float(s["reach"])
+    x, y, z = s["tcp"].T
+    tests = {
+        "TCP in front of the base": (x >= 0.3 * reach) & (np.abs(y) <= 0.5 * x) & (z >= 0),
+        "gravity within half the torque limits": np.all(np.abs(s["gravity"]) <= 0.5 * robot.tau_max, axis=1),
+    }
+    ok = np.ones(len(x), dtype=bool)
+    dropped = []
+    for name, passed in tests.items():
+        if np.any(ok & passed):
+            ok &= passed
+        else:
+            dropped.append(name)
+    best = int(np.flatnonzero(ok)[np.argmin(s["cond"][ok])])
+    q_home = s["q"][best]
+    choice = {
+        "q_home": q_home.round(6).tolist(),
+        "tcp": s["tcp"][best].round(4).tolist(),
+        "condition": round(float(s["cond"][best]), 2),
+        "reach": round(reach, 4),
+        "samples": SAMPLES,
+        "dropped_tests": dropped,
+    }
+    line = (
+        f"home chosen automatically: q = [{', '.join(f'{v:.3f}' for v in q_home)}] rad, TCP at "
+        f"({', '.join(f'{v:.3f}' for v in s['tcp'][best])}) m, Jacobian condition {choice['condition']:.1f}"
+        " (--q-home sets it)"
+    )
+    if dropped:
+        line += f"; no configuration met: {', '.join(dropped)}"
+    if choice["condition"] > CONDITION_TARGET:
+        line += f"; the arm allows no condition below {CONDITION_TARGET:g} in the samples"
+    q_home.setflags(write=False)
+    return dataclasses.replace(robot, q_home=q_home, home_choice=choice, assumptions=(*robot.assumptions, line))
+
+
+def check_mass_matrix(robot: Robot) -> None:
+    """Refuse a model whose mass matrix is singular at home (a joint that moves no inertia).
+
+    Raises:
+        RobotError: M(q_home) has an eigenvalue below 1e-9 of its largest; names the joints.
+    """
+    from ilckit.errors import RobotError
+    from ilckit.model import NominalModel
+
+    mass = NominalModel(robot).mass_matrix(robot.q_home)
+    eig, vectors = np.linalg.eigh(mass)
+    if eig[0] > 1e-9 * max(eig[-1], 1e-300):
+        return
+    weak = [robot.joint_names[j] for j in np.flatnonzero(np.abs(vectors[:, 0]) > 0.3)]
+    raise RobotError(
+        f"robot '{robot.name}': the mass matrix is singular at home: joint {', '.join(weak)} moves no inertia "
+        f"(smallest eigenvalue {eig[0]:.3g}); give the links beyond it their rotational inertia in <inertial>"
+    )
+
+
+def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float], list[float]]:  # type: ignore[no-untyped-def]
+    """Stiffness and damping diagonals (6,) of the module docstring at the robot's home.
+
+    Per block (translation, rotation): K = m w^2, D = 2 m w with m the largest eigenvalue
+    of that block of the apparent Cartesian inertia (J M^-1 J^T)^-1 (a pseudo-inverse
+    for an arm with fewer than six joints). Isotropic, as the IRLC paper's gains, and
+    with D at least 2 w times every apparent inertia, so IRLC's condition (18) leaves
+    room for its R. Where a block's gains would make the sampled damping unstable (the
+    largest eigenvalue of M^-1 J^T D J times ``dt`` above 0.5: a light wrist under a
+    heavy arm), that block's w is lowered until it is not.
+    """
+    q = robot.q_home
+    jac = model.jacobian(q)
+    mass = model.mass_matrix(q)
+    apparent = np.linalg.pinv(jac @ np.linalg.solve(mass, jac.T), rcond=1e-9, hermitian=True)
+    stiffness, damping = np.zeros(6), np.zeros(6)
+    for block in (slice(0, 3), slice(3, 6)):
+        m = max(float(np.linalg.eigvalsh(apparent[block, block]).max()), 1e-9)
+        w = IMPEDANCE_BANDWIDTH
+        d = np.zeros(6)
+        d[block] = 2.0 * m * w
+        rate = np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max()
+        w *= min(1.0, 0.5 / (rate * dt))
+        stiffness[block], damping[block] = m * w * w, 2.0 * m * w
+    return stiffness.tolist(), damping.tolist()
+
+
+def point_to_point_displacement(robot: Robot, model, base: tuple[float, float, float]) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The point-to-point motion [m], (3,), scaled and checked as in the module docstring."""
+    from ilckit.errors import RobotError
+
+    reach = float(robot.home_choice.get("reach", PANDA_REACH)) if robot.home_choice else PANDA_REACH
+    displacement = np.asarray(base, dtype=float) * min(1.0, reach / PANDA_REACH)
+    p0, r0 = model.pose(robot.q_home)
+    for _ in range(5):
+        if _reachable(robot, model, p0 + displacement, r0):
+            return displacement
+        displacement = displacement / 2
+    raise RobotError(
+        f"robot '{robot.name}': no point-to-point motion of at least {np.linalg.norm(displacement) * 1000:.0f} mm from "
+        "home is reachable; give --q-home or a --reference file"
+    )
+
+
+def _reachable(robot: Robot, model, position: np.ndarray, rotation: np.ndarray) -> bool:  # type: ignore[no-untyped-def]
+    """Damped least-squares inverse kinematics from home to the pose, inside the joint limits.
+
+    An arm with fewer than six joints is asked for the position only.
+    """
+    from ilckit.geometry import so3_log
+
+    lo, hi = robot.q_min, robot.q_max
+    q = np.array(robot.q_home, dtype=float)
+    rows = slice(0, 6) if robot.dof >= 6 else slice(0, 3)
+    for _ in range(200):
+        p, r = model.pose(q)
+        error = np.concatenate([position - p, so3_log(rotation @ r.T)])[rows]
+        if np.linalg.norm(error[:3]) < 1e-4 and np.linalg.norm(error[3:]) < 1e-3:
+            return True
+        jac = model.jacobian(q)[rows]
+        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(len(error)), error)
+        q = np.clip(q + step, lo, hi)
+    return False
+
+
+def sinusoid_scale(robot: Robot) -> np.ndarray:
+    """Per-joint factor (n,) on the DOB paper's sinusoid amplitudes, in (0, 1]."""
+    from ilckit.references import SINUSOID_AMPLITUDES, SINUSOID_FREQUENCIES
+
+    amplitude = sum(SINUSOID_AMPLITUDES)
+    speed = sum(a * 2 * math.pi * f for a, f in zip(SINUSOID_AMPLITUDES, SINUSOID_FREQUENCIES, strict=True))
+    room = np.minimum(robot.q_home - robot.q_min, robot.q_max - robot.q_home)
+    factor = np.minimum(SINUSOID_SHARE * room / amplitude, SINUSOID_SHARE * robot.qd_max / speed)
+    return np.clip(factor, 1e-3, 1.0)
+
+
+def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]
+    """The generic plant mismatch of the module docstring for ``robot``."""
+    from ilckit.model import NominalModel
+    from ilckit.sim.mismatch import Mismatch
+
+    rng = np.random.default_rng(seed)
+    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in robot.tree.links}
+    reference = np.array(robot.tau_max, dtype=float)
+    if not np.all(np.isfinite(reference)):
+        model = NominalModel(robot)
+        lo, hi = sample_space(robot)
+        q = lo + (hi - lo) * np.random.default_rng(0).random((200, robot.dof))
+        peak = 2.0 * np.abs(np.array([model.gravity(x) for x in q])).max(axis=0)
+        reference = np.where(np.isfinite(reference), reference, np.maximum(peak, 1e-3))
+    speed = np.where(np.isfinite(robot.qd_max), robot.qd_max, 2.0)
+    coulomb = FRICTION_FRACTION * reference
+    return Mismatch(
+        mass_scale=scale,
+        inertia_scale=scale,
+        coulomb=tuple(coulomb.tolist()),
+        viscous=tuple((coulomb / speed).tolist()),
+        seed=seed,
+    )
