@@ -121,31 +121,3 @@ def test_inverse_kinematics_unreachable(panda_model: NominalModel) -> None:
 
     with pytest.raises(ConfigError, match="not reachable"):
         panda_model.inverse_kinematics(np.array([3.0, 0, 0]), np.eye(3), panda_model.robot.q_home, iters=30)
-
-
-PUBLIC_ARMS = {  # example-robot-data arms: a root link named "world" (UR5, xArm7, Z1), zero-inertia frame links (SO)
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", "world"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link7", "world"),
-    "z1": ("z1_description/urdf/z1.urdf", "link06", "world"),
-    "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link", "base_link"),
-    "so100": ("so_arm_description/urdf/so100.urdf", "gripper", "base"),
-}
-
-
-@pytest.mark.parametrize("name", sorted(PUBLIC_ARMS))
-def test_public_arms_simulate_and_match(name: str) -> None:
-    """A root link named "world" is MuJoCo's own world body (its name is reserved there), and a frame link's point
-    mass gets MuJoCo's smallest inertia: the plant builds, Pinocchio's M, G and J equal MuJoCo's to 1e-6, and a
-    3 s computed-torque trial stays finite."""
-    from ilckit.control import ComputedTorque
-    from ilckit.references import sinusoid_mixture
-    from ilckit.robots import get_robot
-    from ilckit.robots.panda import robots_dir
-    from ilckit.runner import run_trial
-
-    path, ee, root = PUBLIC_ARMS[name]
-    r = get_robot(str(robots_dir() / path), ee_frame=ee)
-    assert r.tree.root == root
-    model, plant = assert_model_is_plant(r, count=5)
-    trial = run_trial(plant, ComputedTorque(model, bandwidth=[30.0]), sinusoid_mixture(r.q_home, 3.0, 1e-3))
-    assert all(np.all(np.isfinite(v)) for v in trial.arrays.values())

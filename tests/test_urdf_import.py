@@ -3,6 +3,7 @@ chain locked, mimic and continuous joints, merged bodies, and the defaults chose
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -409,8 +410,35 @@ PUBLIC = {  # every arm of example-robot-data: URDF, end-effector link, joints l
         "panda_hand_tcp",
         ["panda_finger_joint1", "panda_finger_joint2"],
     ),
-    "talos-left-arm": ("talos_data/robots/talos_left_arm.urdf", "arm_left_7_link", None),
+    "talos-left-arm": ("talos_data/robots/talos_left_arm.urdf", "arm_left_7_link", ["gripper_left_joint"]),
 }
+
+
+@pytest.mark.parametrize("name", sorted(PUBLIC))
+def test_every_public_arm_model_is_its_plant(name: str) -> None:
+    """With no mismatch, Pinocchio's M, G, J, TCP pose and bias forces at speed equal MuJoCo's to 1e-6 at seeded
+    configurations: the merged bodies, locked joints and continuous joints describe one mechanism."""
+    import mujoco
+
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+    from ilckit.robots.panda import robots_dir
+
+    spec = importlib.util.spec_from_file_location("model_checks", Path(__file__).parent / "test_model.py")
+    checks = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(checks)  # type: ignore[union-attr]
+    assert_model_is_plant, random_configurations = checks.assert_model_is_plant, checks.random_configurations
+    path, ee, _ = PUBLIC[name]
+    robot = get_robot(str(robots_dir() / path), ee_frame=ee)
+    model, plant = assert_model_is_plant(robot, count=5)
+    rng = np.random.default_rng(1)
+    for q in random_configurations(robot, 3):
+        qd = rng.uniform(-1, 1, robot.dof)
+        plant.data.qpos[:], plant.data.qvel[:] = q, qd
+        mujoco.mj_forward(plant.model, plant.data)
+        expected = model.inverse_dynamics(q, qd, np.zeros(robot.dof))
+        np.testing.assert_allclose(expected, plant.data.qfrc_bias, atol=1e-6, rtol=0)
+    assert isinstance(model, NominalModel)
 
 
 @pytest.mark.parametrize("name", sorted(PUBLIC))
@@ -452,12 +480,37 @@ def test_irlc_learns_on_a_ur5_under_impedance(tmp_path: Path) -> None:
     assert all(b < a for a, b in zip(error, error[1:], strict=False)) and error[-1] < 0.5 * error[0]
 
 
+def test_irlc_with_the_papers_error_rate_slows_the_ur5(tmp_path: Path) -> None:
+    """The README's finding: with e_dot = -xi_dot, eq. (16) is at rest where R e = xi_dot, so V falls while the TCP
+    error rises towards RMS(xi_dot_R) / R and the TCP slows down."""
+    from ilckit.robots.panda import robots_dir
+    from ilckit.trial import Trial
+
+    urdf = str(robots_dir() / "ur_description/urdf/ur5_robot.urdf")
+    out = tmp_path / "paper"
+    argv = ["learn", "--robot", urdf, "--ee-frame", "tool0", "--method", "irlc", "--iterations", "4", "--quiet"]
+    assert cli.main([*argv, "--out", str(out)]) == 0
+    rows = _rows(out)
+    v, error = [r["V"] for r in rows], [r["position_rms_mm"] for r in rows]
+    assert all(b < a for a, b in zip(v, v[1:], strict=False))
+    assert all(b > a for a, b in zip(error, error[1:], strict=False))
+    speed = []
+    for i in range(4):
+        trial = Trial.load(out / f"trial_{i:03d}.npz")
+        speed.append(float(np.sqrt(np.mean(np.sum(trial["twist"][:, :3] ** 2, axis=1)))))
+    assert all(b < a for a, b in zip(speed, speed[1:], strict=False))
+    ref_speed = np.linalg.norm(np.gradient(trial["ref_pose"][:, :3], 1e-3, axis=0), axis=1)
+    limit = 1000 * np.sqrt(np.mean(ref_speed**2)) / 2.5  # RMS of |xi_dot_R| / R [mm], R = 2.5 1/s
+    assert error[0] < error[-1] < limit
+
+
 def test_control_based_ilc_learns_on_a_kuka_under_computed_torque_and_dob(tmp_path: Path) -> None:
     """A ROS-Industrial KR 16-2 with --inertials, CT + DOB, control-based ILC: the joint RMS error norm falls
     by more than 5x in two iterations (README, Your robot)."""
     urdf = str(EXAMPLES / "kuka_kr16_2.urdf")
-    argv = ["learn", "--robot", urdf, "--ee-frame", "tool0", "--inertials", str(EXAMPLES / "kuka_kr16_2_inertials.toml"),
-            "--controller", "computed-torque", "--dob", "--method", "ctrl-ilc", "--iterations", "3", "--quiet",
+    inertials = str(EXAMPLES / "kuka_kr16_2_inertials.toml")
+    argv = ["learn", "--robot", urdf, "--ee-frame", "tool0", "--inertials", inertials, "--controller",
+            "computed-torque", "--dob", "--method", "ctrl-ilc", "--iterations", "3", "--quiet",
             "--out", str(tmp_path / "kr16")]  # fmt: skip
     assert cli.main(argv) == 0
     error = [r["error_norm"] for r in _rows(tmp_path / "kr16")]
