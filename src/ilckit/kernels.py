@@ -25,7 +25,6 @@ import contextlib
 from collections.abc import Iterator
 
 import numpy as np
-from scipy import signal
 
 _state: dict[str, object] = {"enabled": True, "module": None, "loaded": False, "error": ""}
 
@@ -385,6 +384,8 @@ def lfilter(
     module = _module()
     n = rows.shape[1]
     if module is None or taps > 17:
+        from scipy import signal  # the reference path only: importing scipy costs 0.5 s or more
+
         x = rows[:, ::-1] if reverse else rows
         if len(b) == 1:
             y, _ = signal.lfilter(b[0], a[0], x, axis=-1, zi=zi)

@@ -205,10 +205,36 @@ class Session:
     def _write(self, i: int, trial: Trial, row: dict[str, object]) -> None:
         if self.out_dir is None:
             return
+        if i == 0:
+            self._write_run_info(trial)
         trial.save(self._trial_path(i))
         with (self.out_dir / "summary.jsonl").open("a") as handle:
             handle.write(json.dumps(row) + "\n")
             handle.flush()
+
+    def _write_run_info(self, trial: Trial) -> None:
+        """``run.json`` (the law's settings, IRLC's conditions along the first trial) and ``plant.xml`` (for videos).
+
+        The conditions (18)-(20) are evaluated at every 25th sample of the first trial's measured
+        joint path (M_xi and C_xi there), for the report; ``ilckit check irlc`` evaluates them
+        along the reference instead.
+        """
+        assert self.out_dir is not None
+        info: dict[str, object] = {"law": self.law.name, "settings": self.law.settings()}
+        law = self.law
+        if all(hasattr(law, k) for k in ("stiffness", "damping", "r_gain", "beta")) and self.plant.n >= 6:
+            from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
+            from ilckit.errors import IlckitError
+
+            every = slice(None, None, 25)
+            try:
+                m_xi, c_xi = cartesian_dynamics_along(self.controller.model, trial["q_true"][every], trial["qd"][every])
+                report = check_conditions(m_xi, c_xi, law.damping, law.stiffness, law.beta, law.r_gain)  # type: ignore[attr-defined]
+                info["conditions"] = {"along": "first trial, every 25th sample", "beta": law.beta, **report.as_dict()}
+            except IlckitError as exc:  # a singular Jacobian on the way: said, not hidden
+                info["conditions"] = {"not_computed": str(exc)}
+        (self.out_dir / "run.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
+        (self.out_dir / "plant.xml").write_text(self.plant.xml)
 
     def _replay(self, summary: Path) -> tuple[list[dict[str, object]], CartesianReference | JointReference, _Forces]:
         """Rebuild rows, the law's state, the next reference and the plant's RNG from a run directory."""

@@ -93,8 +93,13 @@ class Trial:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> Trial:
+    def load(cls, path: str | Path, fields: tuple[str, ...] | None = None) -> Trial:
         """Read a trial written by :meth:`save`.
+
+        Args:
+            path: The ``.npz`` file.
+            fields: Read only these arrays (and the required ones) of the file, where present;
+                None reads every array. Each array is a compressed member, so reading fewer is faster.
 
         Raises:
             TrialFormatError: Missing, corrupt, not a trial, or from a newer format.
@@ -117,7 +122,10 @@ class Trial:
             if not isinstance(loaded, np.lib.npyio.NpzFile):
                 raise TrialFormatError(f"trial file '{path}' holds a bare array, not an .npz trial")
             with loaded as npz:
-                arrays = {name: npz[name] for name in npz.files}
+                wanted = (
+                    npz.files if fields is None else [n for n in npz.files if n in {*fields, *REQUIRED, "metadata"}]
+                )
+                arrays = {name: npz[name] for name in wanted}
         except corrupt as exc:
             raise TrialFormatError(f"trial file '{path}' is corrupt or not an .npz ({exc}); re-run the trial") from exc
         if "metadata" not in arrays:

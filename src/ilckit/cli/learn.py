@@ -14,6 +14,7 @@ from ilckit.cli.common import (
     validate_common,
     vector,
 )
+from ilckit.cli.report import add_report_options
 from ilckit.errors import ConfigError
 
 CARTESIAN_METHODS = ("irlc", "ilc", "p-ilc", "pd-ilc", "norm-optimal")
@@ -132,6 +133,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
     figure = plot_learning(out)
     print(f"stopped: {result.stop_reason}; best iteration {result.best_iteration}")
     print(f"wrote {out / 'summary.jsonl'} and {len(result.rows)} trials; plots: {figure}")
+    if not args.no_report:
+        from ilckit.report import write_report
+
+        print(f"report: {write_report(out, video=not args.no_video, progress=not args.quiet)}")
     return 0
 
 
@@ -143,6 +148,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--iterations", type=int, default=6, help="trials to run at most (default 6)")
     p.add_argument("--out", required=True, help="run directory (trial_NNN.npz, summary.jsonl, learning.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    add_report_options(p)
     p.add_argument("--tolerance", type=float, help="stop when the RMS error norm falls below this [m or rad]")
     p.add_argument("--divergence-factor", type=float, default=3.0, help="stop if the error norm grows this much")
     p.add_argument("--stop-step", help="stop if a reference step exceeds this per DOF")

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ilckit.cli.common import check_output_dir
+from ilckit.cli.report import add_report_options
 from ilckit.errors import ConfigError
 
 #: Experiments by name; those without a function are not rebuilt yet.
@@ -85,6 +86,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         bar.close()
     report = write_report(out, results)
+    page = None
+    if not args.no_report:
+        from ilckit.report import write_report as write_html
+
+        page = write_html(out, video=not args.no_video, progress=show)
     if args.json:
         print(json.dumps(results[names[0]] if len(names) == 1 else results))
         return 0
@@ -100,7 +106,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             print(f"{name} {law}: {text}")
         for plot in summary.get("plots", []):  # type: ignore[attr-defined]
             print(f"  plot: {plot}")
-    print(f"wrote {report}")
+    print(f"wrote {report}" + (f" and {page}" if page is not None else ""))
     return 0
 
 
@@ -118,4 +124,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_report_options(p)
     p.set_defaults(func=cmd_reproduce)

@@ -1,0 +1,202 @@
+"""``ilckit report``: one self-contained, interactive HTML file of a learning run, a reproduction or a sweep.
+
+:func:`write_report` finds what ``folder`` holds:
+
+- a learning run (``summary.jsonl``, ``trial_NNN.npz``; ``ilckit learn``);
+- a reproduction (``REPORT.md`` with one run directory per law; ``ilckit reproduce``):
+  REPORT.md's tables, the paper's numbers next to ilckit's, then each law's run (the
+  ``seeds`` folders are summarised in those tables, not drawn);
+- a sweep (``sweep.json``, ``results.csv``; ``ilckit sweep``): the heat map, each cell
+  linked to its settings' rows.
+
+Each run gets an iteration control over its time plots (pose error per DOF, desired /
+commanded / measured pose, external force, the correction the law applied), V and Delta
+V, success per iteration, the law's settings and IRLC's conditions with beta_max, and
+videos of iteration 0, the first success and the last (:mod:`ilckit.report.video`).
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import html
+import json
+import os
+import re
+import time
+from pathlib import Path
+
+from ilckit.errors import ConfigError
+
+__all__ = ["find_runs", "write_report"]
+
+
+def find_runs(folder: Path) -> tuple[str, list[Path]]:
+    """What ``folder`` is (``run``, ``reproduction`` or ``sweep``) and its run directories.
+
+    Raises:
+        ConfigError: It is none of them.
+    """
+    if not folder.is_dir():
+        raise ConfigError(f"report: '{folder}' is not a folder; give the --out folder of learn, reproduce or sweep")
+    if (folder / "sweep.json").is_file():
+        return "sweep", []
+    if (folder / "summary.jsonl").is_file():
+        return "run", [folder]
+    runs = sorted(p.parent for p in folder.rglob("summary.jsonl") if "seeds" not in p.relative_to(folder).parts)
+    if (folder / "REPORT.md").is_file() or runs:
+        return "reproduction", runs
+    raise ConfigError(
+        f"report: '{folder}' holds no learning run (summary.jsonl), reproduction (REPORT.md) or sweep (sweep.json); "
+        "give the --out folder of ilckit learn, reproduce or sweep"
+    )
+
+
+def _video_jobs(folder: Path) -> list[tuple[str, dict[str, object]]]:
+    """The iterations to film (0, the first success, the last), each with its caption and replay data."""
+    from ilckit.report.data import read_rows
+    from ilckit.trial import Trial
+
+    rows = read_rows(folder)
+    iterations = [int(r["iteration"]) for r in rows]  # type: ignore[index, union-attr]
+    chosen = {iterations[0]: "iteration 0"}
+    success = [int(r["iteration"]) for r in rows if r.get("success")]  # type: ignore[union-attr]
+    if success:
+        chosen.setdefault(success[0], f"iteration {success[0]}: first success")
+    chosen.setdefault(iterations[-1], f"iteration {iterations[-1]}: the last")
+    xml = (folder / "plant.xml").read_text()
+    jobs = []
+    for i, caption in chosen.items():
+        trial = Trial.load(folder / f"trial_{i:03d}.npz", ("q_true", "pose"))
+        jobs.append((caption, {"xml": xml, "q": trial["q_true"], "t": trial["t"], "tcp": trial["pose"][:, :3]}))
+    return jobs
+
+
+def _markdown(path: Path) -> str:
+    """REPORT.md as HTML, its PNG images inlined as data URIs (after rendering: a long URI slows the parser)."""
+    from markdown_it import MarkdownIt
+
+    page = MarkdownIt("commonmark", {"html": True}).enable("table").render(path.read_text())  # ilckit's own file
+
+    def inline(match: re.Match[str]) -> str:
+        image = path.parent / html.unescape(match.group(1))
+        if not image.is_file() or image.suffix.lower() != ".png":
+            return match.group(0)
+        return f'src="data:image/png;base64,{base64.b64encode(image.read_bytes()).decode("ascii")}"'
+
+    return re.sub(r'src="([^"]+)"', inline, page)
+
+
+def _sweep(folder: Path) -> tuple[dict[str, object], str, str]:
+    """The heat map's data, the settings table (HTML) and a title."""
+    import math
+
+    from ilckit.sweep.grid import Axis
+    from ilckit.sweep.heatmap import heatmap_table
+    from ilckit.sweep.results import ResultsFile, parse_row
+
+    meta = json.loads((folder / "sweep.json").read_text())
+    axes = [Axis(a["name"], tuple(a["values"])) for a in meta["grid"]]
+    rows = [parse_row(r) for r in ResultsFile(folder / "results.csv", meta["columns"]).load()]
+    if not rows:
+        raise ConfigError(f"report: sweep '{folder}' has no finished setting in results.csv yet")
+    metric, reduce = meta["heatmap"]["metric"], meta["heatmap"].get("reduce", "best")
+    values, texts = heatmap_table(rows, axes, metric, reduce)
+    x_axis, y_axis = axes[0], axes[1] if len(axes) > 1 else Axis("", ("",))
+    cells: dict[str, list[int]] = {}  # "ix|iy" (the heat map's column and row) -> the rows of that cell
+    for k, row in enumerate(rows):
+        ix = x_axis.values.index(row[x_axis.name])  # type: ignore[arg-type]
+        iy = y_axis.values.index(row[y_axis.name]) if y_axis.name else 0  # type: ignore[arg-type]
+        cells.setdefault(f"{ix}|{iy}", []).append(k)
+    columns = meta["columns"]
+    head = "<tr><th>#</th>" + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>"
+    body = "".join(
+        f"<tr id='row-{k}'><td>{k}</td>"
+        + "".join(f"<td>{html.escape(str(row.get(c)))}</td>" for c in columns)
+        + "</tr>"
+        for k, row in enumerate(rows)
+    )
+    table = f"<h2>every setting</h2><table id='sweep-table'>{head}{body}</table>"
+    sweep = {
+        "x": list(x_axis.values), "y": list(y_axis.values), "x_name": x_axis.name, "y_name": y_axis.name or " ",
+        "z": [[None if not math.isfinite(v) else v for v in line] for line in values], "text": texts,
+        "cells": cells, "title": f"{meta['scenario']}: {metric} ({reduce} over the other axes)",
+        "lower_is_better": True,
+    }  # fmt: skip
+    return sweep, table, f"sweep of {meta['scenario']} ({meta.get('status', '')})"
+
+
+def write_report(
+    folder: str | Path, out: str | Path | None = None, *, video: bool = True, progress: bool | None = None
+) -> Path:
+    """Write the report of ``folder`` (see the module docstring) to ``out`` (default ``folder/report.html``).
+
+    The file is written to a temporary name and renamed, so an existing report is never
+    left half-written.
+
+    Raises:
+        ConfigError: ``folder`` holds nothing to report, or ``out`` cannot be written.
+    """
+    from ilckit.progress import Progress
+    from ilckit.report.data import load_run
+    from ilckit.report.page import render_page
+    from ilckit.report.video import Videos
+
+    folder = Path(folder)
+    kind, dirs = find_runs(folder)
+    target = Path(out) if out is not None else folder / "report.html"
+    bar = Progress(len(dirs) + 2, f"report {folder.name}", enabled=progress is not False)
+    notes: list[str] = []
+    owners: list[list[tuple[str, int]]] = [[] for _ in dirs]
+    pending = None
+    if video and dirs:  # the clips render in the background while the data loads
+        jobs, seen = [], {}
+        missing = [str(d) for d in dirs if not (d / "plant.xml").is_file()]
+        if missing:
+            notes.append(f"no plant.xml in {', '.join(missing)} (runs before this version): no video of those")
+        for k, run_dir in enumerate(dirs):
+            if (run_dir / "plant.xml").is_file():
+                for caption, job in _video_jobs(run_dir):
+                    key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
+                    if key not in seen:
+                        seen[key] = len(jobs)
+                        jobs.append(job)
+                    owners[k].append((caption, seen[key]))
+        pending = Videos(jobs, workers=max(1, min(2, (os.cpu_count() or 1) - 1)))  # one core stays for the data
+    elif not video:
+        notes.append("videos not rendered (--no-video)")
+    runs = []
+    for k, run_dir in enumerate(dirs):
+        name = str(run_dir.relative_to(folder)) if run_dir != folder else folder.name
+        runs.append(load_run(run_dir, name))
+        bar.update(k + 1)
+    videos: list[list[dict[str, str]]] = [[] for _ in runs]
+    if pending is not None:
+        uris, note = pending.result()
+        if note:
+            notes.append(note)
+        for k, clips in enumerate(owners):
+            videos[k] = [{"src": uris[i], "caption": c} for c, i in clips if uris[i] is not None]  # type: ignore[misc]
+    bar.update(len(dirs) + 1)
+    markdown_html, sweep, table = "", None, ""
+    title = f"ilckit report: {folder.name}"
+    if kind == "reproduction" and (folder / "REPORT.md").is_file():
+        markdown_html = _markdown(folder / "REPORT.md")
+    if kind == "sweep":
+        sweep, table, title = _sweep(folder)
+    from ilckit import __version__
+
+    subtitle = f"{folder.resolve()}; written {time.strftime('%Y-%m-%d %H:%M')} by ilckit {__version__}"
+    text = render_page(
+        title, subtitle, runs, videos, notes, markdown_html=markdown_html, sweep=sweep, sweep_table=table
+    )
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(target.name + ".partial")
+        partial.write_text(text)
+        partial.replace(target)
+    except OSError as exc:
+        raise ConfigError(f"report: cannot write '{target}' ({exc.strerror}); choose another --out") from exc
+    bar.update(len(dirs) + 2)
+    bar.close()
+    return target
