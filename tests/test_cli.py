@@ -597,7 +597,7 @@ def test_build_robot_errors():
         build_robot(urdf, ee_frame="tool0")
     moving = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]
     with pytest.raises(RobotError, match="no moving joints left"):
-        build_robot(urdf, ee_frame="panda_hand_tcp", lock=dict.fromkeys(moving, 0.0))
+        build_robot(urdf, ee_frame="panda_hand_tcp", lock={**dict.fromkeys(moving, 0.0), "panda_joint4": -1.0})
     with pytest.raises(RobotError, match="q_home has 3 values, expected one per joint"):
         build_robot(urdf, ee_frame="panda_hand_tcp", q_home=[0.0, 0.1, 0.2])
     with pytest.raises(RobotError, match="tau_max has 2 values"):

@@ -159,7 +159,7 @@ def test_a_urdf_with_placeholder_efforts_simulates_with_the_assumption_said(tmp_
     assert not any("effort" in w for w in limited.metadata["robot"]["assumptions"])
     assert np.abs(limited["tau"]).max() <= 100.0 + 1e-9
     assert cli.main([*argv, "--tau-max", "0", "--out", str(tmp_path / "c.npz")]) == 2
-    assert "--tau-max 0: give torque limits > 0" in capsys.readouterr()[1]
+    assert "--tau-max 0: give finite torque limits > 0" in capsys.readouterr()[1]
 
 
 def test_a_moving_joint_with_a_zero_axis_is_refused_and_a_fixed_one_is_fine(tmp_path) -> None:

@@ -42,12 +42,21 @@ CORPUS = {
     "not_xml.urdf": ("tool", "is not valid XML"),
     "empty.urdf": ("tool", "is not valid XML"),
     "singular_mass_matrix.urdf": ("tool", "the mass matrix is singular at home: joint j1 moves no inertia"),
+    "axis_two_numbers.urdf": ("tool", "joint 'j2' axis is '0 1'; give three finite numbers"),
+    "origin_not_finite.urdf": ("tool", "joint 'j1' origin xyz is '0 inf 0.2'; give three finite numbers"),
+    "limits_reversed.urdf": ("tool", "joint 'j2' has the limits lower=2, upper=-2; give lower <= upper"),
+    "limit_not_a_number.urdf": ("tool", "joint 'j2' has the limits lower=nan"),
+    "duplicate_joint_name.urdf": ("tool", "joint name(s) j1 appear more than once"),
+    "joint_without_type.urdf": ("tool", "joint 'j2' has no type"),
+    "box_zero_size.urdf": ("tool", "link 'l2' <collision> box size is '0 0.1 0.1'; give 3 positive number(s)"),
+    "link_without_name.urdf": ("tool", "a <link> has no name"),
+    "inertia_just_impossible.urdf": ("tool", "link 'l2' has an impossible inertia"),
 }
 
 
-def _simulate(args: list[str], tmp_path: Path, capsys) -> tuple[int, str, Path]:  # type: ignore[no-untyped-def]
+def _simulate(args: list[str], tmp_path: Path, capsys, duration: str = "1") -> tuple[int, str, Path]:  # type: ignore[no-untyped-def]
     out = tmp_path / "trial.npz"
-    rc = cli.main(["simulate", *args, "--duration", "1", "--out", str(out), "--quiet"])
+    rc = cli.main(["simulate", *args, "--duration", duration, "--out", str(out), "--quiet"])
     return rc, capsys.readouterr().err, out
 
 
@@ -187,7 +196,15 @@ def test_off_chain_joints_are_locked_and_listed(tmp_path: Path) -> None:
     kept = get_robot(urdf, ee_frame="link06", keep=["jointGripper"])
     assert kept.dof == 7 and kept.locked == {} and kept.joint_names[-1] == "jointGripper"
     with pytest.raises(RobotError, match="both locked .--lock. and kept .--keep."):
-        get_robot(urdf, ee_frame="link06", keep=["jointGripper"], lock={"jointGripper": 0.1})
+        get_robot(urdf, ee_frame="link06", keep=["jointGripper"], lock={"jointGripper": -0.1})
+    with pytest.raises(RobotError, match=r"--lock jointGripper=0.5: give a finite position inside its limits"):
+        get_robot(urdf, ee_frame="link06", lock={"jointGripper": 0.5})
+    with pytest.raises(RobotError, match=r"--lock jointGripper=nan"):
+        get_robot(urdf, ee_frame="link06", lock={"jointGripper": math.nan})
+    with pytest.raises(RobotError, match=r"--keep joint3: the joint is on the chain to link06"):
+        get_robot(urdf, ee_frame="link06", keep=["joint3"])
+    with pytest.raises(RobotError, match=r"--keep gripperStator: the joint is fixed"):
+        get_robot(urdf, ee_frame="link06", keep=["gripperStator"])
     with pytest.raises(RobotError, match="joint 'nope' does not exist"):
         get_robot(urdf, ee_frame="link06", keep=["nope"])
 
@@ -286,18 +303,27 @@ def test_defaults_for_any_arm_are_what_the_readme_says() -> None:
     assert robot.home_choice["condition"] < defaults.CONDITION_TARGET
     stiffness, damping = (np.array(v) for v in defaults.impedance_gains(robot, model))
     jac, mass = model.jacobian(robot.q_home), model.mass_matrix(robot.q_home)
-    apparent = np.linalg.inv(jac @ np.linalg.solve(mass, jac.T))  # the UR5's J is square and regular at home
-    for block in (slice(0, 3), slice(3, 6)):
-        m = np.linalg.eigvalsh(apparent[block, block]).max()
-        w = np.sqrt(stiffness[block] / m)
-        np.testing.assert_allclose(w, w[0], rtol=1e-12)  # isotropic in the block
-        np.testing.assert_allclose(damping[block], 2 * m * w, rtol=1e-12)  # critically damped on the largest inertia
-        assert w[0] <= defaults.IMPEDANCE_BANDWIDTH + 1e-12
-    # the sampled damping is stable: the joint-space damping rate times dt is at most 0.5 per block
-    for block in (slice(0, 3), slice(3, 6)):
+    apparent = 1 / np.diag(jac @ np.linalg.solve(mass, jac.T))  # Khatib's effective mass along each axis
+    bandwidths = defaults.impedance_bandwidths(robot, model)
+    for block, w in zip((slice(0, 3), slice(3, 6)), bandwidths, strict=True):
+        np.testing.assert_allclose(stiffness[block], apparent[block] * w**2, rtol=1e-12)
+        np.testing.assert_allclose(damping[block], 2 * apparent[block] * w, rtol=1e-12)  # critically damped
+        # the sampled damping is stable: the joint-space damping rate times dt is at most 0.5
         d = np.zeros(6)
         d[block] = damping[block]
-        assert np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max() * 1e-3 <= 0.5 + 1e-9
+        rate = np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max() * 1e-3
+        assert rate <= 0.5 + 1e-9
+    assert bandwidths == (12.0, 36.0)  # the UR5 keeps the stated bandwidths at 1 kHz
+    # at 50 Hz both are lowered, each to the edge of stability: the damping rate times dt is 0.5
+    slow = defaults.impedance_bandwidths(robot, model, 0.02)
+    _, damping_slow = (np.array(v) for v in defaults.impedance_gains(robot, model, 0.02))
+    for block, w, target in zip((slice(0, 3), slice(3, 6)), slow, (12.0, 36.0), strict=True):
+        d = np.zeros(6)
+        d[block] = damping_slow[block]
+        assert w < target
+        assert np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max() * 0.02 == pytest.approx(
+            0.5
+        )
     ref = sinusoid_mixture(robot.q_home, 10.0, 1e-3, scale=defaults.sinusoid_scale(robot))
     room = np.minimum(robot.q_home - robot.q_min, robot.q_max - robot.q_home)
     assert np.all(np.abs(ref.q - robot.q_home).max(axis=0) <= 0.25 * room + 1e-12)
@@ -377,7 +403,9 @@ def test_inspect_reports_what_ilckit_will_do(capsys) -> None:  # type: ignore[no
                                  "reason": "not on the chain from world to link06"}]  # fmt: skip
     assert report["joints"][1] == {"name": "joint2", "type": "revolute", "lower": 0.0, "upper": pytest.approx(2.96706),
                                    "velocity": 3.1415, "effort": 60.0}  # fmt: skip
-    assert report["inertias"]["merged"]["link06"] == ["gripperStator"] and "world" in report["inertias"]["missing"]
+    # after locking, the gripper's moving jaw is merged into link06 too
+    assert report["inertias"]["merged"]["link06"] == ["gripperStator", "gripperMover"]
+    assert "world" in report["inertias"]["missing"]
     assert len(report["meshes"]["skipped"]) == 9 and all(".dae" in m["reason"] for m in report["meshes"]["skipped"])
     assert report["home"]["condition"] < 30 and len(report["home"]["q_home"]) == 6
     assert report["defaults"]["computed_torque"]["bandwidth"] == 30.0
@@ -457,8 +485,12 @@ def test_every_public_arm_runs_with_the_defaults(name: str, tmp_path: Path, caps
         trial = Trial.load(out)
         assert all(np.all(np.isfinite(v)) for v in trial.arrays.values())
         assert len(trial.t) == 3001
-        if locked is not None:
-            assert sorted(trial.metadata["robot"]["locked"]) == sorted(locked)
+        assert sorted(trial.metadata["robot"]["locked"]) == sorted(locked)
+        if controller == "impedance":  # a sane default: the TCP follows within a few cm and a few tenths of a radian
+            from ilckit.geometry import pose_error_series
+
+            error = np.abs(pose_error_series(trial["ref_pose"], trial["pose"])).max(axis=0)
+            assert error[:3].max() < 0.15 and error[3:].max() < 0.5, (name, error)
 
 
 def _rows(folder: Path) -> list[dict]:  # type: ignore[type-arg]
@@ -515,3 +547,187 @@ def test_control_based_ilc_learns_on_a_kuka_under_computed_torque_and_dob(tmp_pa
     assert cli.main(argv) == 0
     error = [r["error_norm"] for r in _rows(tmp_path / "kr16")]
     assert error[1] < error[0] / 5 and error[2] <= error[1]
+
+
+def _arm(tmp_path: Path, extra: str = "", name: str = "arm.urdf") -> Path:
+    """The broken corpus's two-joint arm (fixed axes), with ``extra`` before </robot>."""
+    text = (BROKEN / "zero_axis.urdf").read_text().replace('axis xyz="0 0 0"', 'axis xyz="0 1 0"')
+    path = tmp_path / name
+    path.write_text(text.replace("</robot>", extra + "</robot>"))
+    return path
+
+
+def test_mimic_followers_lock_in_any_order_and_in_chains(tmp_path: Path) -> None:
+    """A follower listed before its leader, and a follower of a follower, lock where their leaders are (the TIAGo
+    Pro's gripper has both)."""
+    from ilckit.robots import get_robot
+    from ilckit.robots.base import build_robot
+    from ilckit.robots.panda import robots_dir
+
+    finger = ('<link name="{c}"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" '
+              'ixz="0" iyz="0"/></inertial></link><joint name="{j}" type="revolute"><parent link="{p}"/><child '
+              'link="{c}"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>{m}'
+              '</joint>')  # fmt: skip
+    mimic = '<mimic joint="{0}" multiplier="{1}" offset="{2}"/>'
+    extra = (
+        finger.format(c="f2", j="follower2", p="l1", m=mimic.format("follower1", 2, 0.1))  # a follower of a follower
+        + finger.format(c="f1", j="follower1", p="l1", m=mimic.format("leader", -1, 0.0))  # listed before its leader
+        + finger.format(c="f0", j="leader", p="l1", m="")
+    )
+    robot = build_robot(_arm(tmp_path, extra), ee_frame="tool", lock={"leader": 0.2})
+    assert robot.locked["follower1"] == pytest.approx(-0.2) and robot.locked["follower2"] == pytest.approx(-0.3)
+    assert robot.lock_reasons["follower2"] == "mimics follower1 (off the chain to tool)"
+    unlocked = build_robot(_arm(tmp_path, extra), ee_frame="tool")  # the leader locked at 0 by default
+    assert unlocked.locked == {"leader": 0.0, "follower1": 0.0, "follower2": pytest.approx(0.1)}
+    tiago = get_robot(str(robots_dir() / "tiago_pro_description/robots/tiago_pro.urdf"), ee_frame="arm_left_7_link")
+    assert tiago.dof == 8 and any(r.startswith("mimics ") for r in tiago.lock_reasons.values())
+
+
+def test_one_joint_arm_and_a_long_chain(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from ilckit.robots.panda import robots_dir
+
+    pendulum = str(robots_dir() / "double_pendulum_description/urdf/double_pendulum.urdf")
+    argv = ["simulate", "--robot", pendulum, "--ee-frame", "link2", "--lock", "joint1=0", "--controller",
+            "computed-torque", "--duration", "1.5", "--out", str(tmp_path / "p.npz"), "--quiet"]  # fmt: skip
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    parents = ["l2"] + [f"c{k}" for k in range(299)]
+    links = "".join(f'<link name="c{k}"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+                    f'iyz="0"/></inertial></link><joint name="k{k}" type="revolute"><parent link="{parents[k]}"/>'
+                    f'<child link="c{k}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                    "</joint>" for k in range(300))  # fmt: skip
+    rc, err, _ = _simulate(["--robot", str(_arm(tmp_path, links, "long.urdf")), "--ee-frame", "c299"], tmp_path, capsys)
+    assert rc == 2 and "a chain is more than 256 links deep" in err
+
+
+def test_q_home_is_checked_and_keeps_the_scaled_motion(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """--q-home: one finite value per joint inside the limits; the point-to-point motion is scaled by the reach all
+    the same, and the home is in the trial's metadata."""
+    from ilckit.model import NominalModel
+    from ilckit.references import POINT_TO_POINT_DISPLACEMENT
+    from ilckit.robots import defaults, get_robot
+    from ilckit.robots.panda import robots_dir
+    from ilckit.trial import Trial
+
+    urdf = str(robots_dir() / "so_arm_description/urdf/so101.urdf")
+    auto = get_robot(urdf, ee_frame="gripper_frame_link")
+    given = get_robot(urdf, ee_frame="gripper_frame_link", q_home=auto.q_home)
+    moves = [
+        defaults.point_to_point_displacement(r, NominalModel(r), POINT_TO_POINT_DISPLACEMENT) for r in (auto, given)
+    ]
+    np.testing.assert_allclose(moves[0], moves[1], rtol=1e-9)
+    assert np.linalg.norm(moves[1]) < 0.6 * np.linalg.norm(POINT_TO_POINT_DISPLACEMENT)  # a small arm's motion
+    home = ",".join(f"{v:.6f}" for v in auto.q_home)
+    base = ["--robot", urdf, "--ee-frame", "gripper_frame_link"]
+    for bad, message in ((home + ",0", "--q-home has 6 value(s); give 5 finite numbers"),
+                         ("nan," + home.split(",", 1)[1], "not all finite"), ("0", "--q-home has 1 value(s)"),
+                         ("9,0,0,0,0", "shoulder_pan outside the joint limits"),
+                         ("", "give comma-separated numbers")):  # fmt: skip
+        rc, err, _ = _simulate([*base, "--q-home", bad], tmp_path, capsys)
+        assert rc == 2 and message in err, (bad, err)
+    rc, err, out = _simulate([*base, "--q-home", home], tmp_path, capsys, "2")
+    assert rc == 0, err
+    np.testing.assert_allclose(Trial.load(out).metadata["robot"]["q_home"], auto.q_home, atol=1e-6)
+
+
+def test_user_choices_and_open_limits_are_in_the_warnings(tmp_path: Path) -> None:
+    from ilckit.robots import get_robot
+
+    robot = get_robot(str(EXAMPLES / "kuka_kr16_2.urdf"), ee_frame="tool0", tau_max=[500.0],
+                      inertials=EXAMPLES / "kuka_kr16_2_inertials.toml")  # fmt: skip
+    text = " | ".join(robot.assumptions)
+    assert "torque limits from --tau-max: 500 N m" in text
+    assert "mass properties of link_1, link_2, link_3, link_4, link_5, link_6 from --inertials" in text
+    text = _arm(tmp_path).read_text()
+    limit = '<limit lower="-2" upper="2" effort="10" velocity="2"/>'
+    first = text.index(limit) + len(limit)
+    path = text[:first] + text[first:].replace(limit, '<limit effort="10" velocity="2"/>', 1)  # j2: no position limits
+    free = tmp_path / "free.urdf"
+    free.write_text(path)
+    robot = get_robot(str(free), ee_frame="tool", package_dirs={"nowhere": tmp_path})
+    text = " | ".join(robot.assumptions)
+    assert "no position limits in the URDF for j2: taken as unlimited" in text
+    assert "--package-dir nowhere: no mesh of the URDF names that package" in text
+
+
+def test_broken_meshes_are_left_out_with_the_reason(tmp_path: Path) -> None:
+    """A Git LFS pointer or an ASCII STL in place of a binary STL: skipped and said, the robot still builds."""
+    from ilckit.robots import get_robot
+    from ilckit.sim.plant import Plant
+
+    (tmp_path / "lfs.stl").write_text("version https://git-lfs.github.com/spec/v1\noid sha256:0\nsize 1\n")
+    (tmp_path / "ascii.stl").write_text("solid x\nendsolid x\n")
+    meshes = "".join(f'<link name="m{k}"><collision><geometry><mesh filename="{f}"/></geometry></collision></link>'
+                     f'<joint name="mj{k}" type="fixed"><parent link="l2"/><child link="m{k}"/></joint>'
+                     for k, f in enumerate(("lfs.stl", "ascii.stl")))  # fmt: skip
+    robot = get_robot(str(_arm(tmp_path, meshes)), ee_frame="tool")
+    reasons = sorted(m.reason for m in robot.tree.meshes)
+    assert reasons == ["a Git LFS pointer, not the mesh (run git lfs pull)",
+                       "an ASCII or damaged STL (MuJoCo reads binary STL)"]  # fmt: skip
+    assert Plant(robot).model.nmesh == 0
+
+
+def test_a_link_named_world_below_the_root_and_an_off_chain_impossible_inertia(tmp_path: Path) -> None:
+    """MuJoCo reserves the body name 'world': a link of that name below the root gets another body name. An
+    impossible inertia off the arm's chain (a sensor mount) is used as given and said; iCub-sized round-off in
+    a zero inertia is no impossibility."""
+    from ilckit.robots import get_robot
+    from ilckit.sim.plant import Plant
+
+    extra = ('<link name="world"><inertial><mass value="0.1"/><inertia ixx="1e-3" iyy="1e-3" izz="5e-3" ixy="0" '
+             'ixz="0" iyz="0"/></inertial></link><joint name="w" type="fixed"><parent link="l1"/><child link="world"/>'
+             '</joint><link name="dust"><inertial><mass value="0.1"/><inertia ixx="0" iyy="0" izz="0" ixy="0" '
+             'ixz="1.36e-20" iyz="0"/></inertial></link><joint name="dj" type="fixed"><parent link="l2"/>'
+             '<child link="dust"/></joint>')  # fmt: skip
+    robot = get_robot(str(_arm(tmp_path, extra)), ee_frame="tool")
+    assert any("link 'world' has an impossible inertia" in a and "used as given" in a for a in robot.assumptions)
+    assert not any("'dust'" in a for a in robot.assumptions)
+    Plant(robot)  # builds: the merged body of l1 is physical
+
+
+def test_update_checks_a_urdf_without_inertials_by_its_kinematics() -> None:
+    """``ilckit update --robot`` needs the kinematics only for its joint check: a ROS-Industrial URDF serves it."""
+    from ilckit.update.robot import robot_model
+
+    model = robot_model(str(ROS_INDUSTRIAL / "abb_irb140.urdf"), "tool0")
+    assert model.kinematics_only and model.nq == 6
+    warnings: list[str] = []
+    from ilckit.update.robot import conditions
+
+    assert conditions("abb_irb140.urdf", model, None, None, warnings) == {
+        "checked": False, "reason": "the URDF has no mass properties"}  # fmt: skip
+    assert "conditions (18)-(20) not checked" in warnings[0]
+
+
+def test_inspect_states_what_simulate_does(capsys) -> None:  # type: ignore[no-untyped-def]
+    """The DOB cut-offs and impedance bandwidths inspect reports are the ones the commands use; bad flags exit 2."""
+    from ilckit.robots.panda import robots_dir
+
+    urdf = str(robots_dir() / "xarm_description/urdf/xarm7.urdf")
+    assert cli.main(["robots", "--inspect", urdf, "--ee-frame", "link7", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["defaults"]["computed_torque"]["dob_cutoff"] == [15.0] * 7
+    bandwidth = report["defaults"]["impedance"]["bandwidth"]
+    assert bandwidth == {"translation": 12.0, "rotation": 36.0, "target": [12.0, 36.0]}
+    assert cli.main(["robots", "--inspect", urdf, "--tau-max", "nan"]) == 2
+    assert "--tau-max nan: give finite torque limits > 0" in capsys.readouterr().err
+    assert cli.main(["robots", "--inspect", str(EXAMPLES)]) == 2
+    assert "is a folder; give the path of a .urdf file" in capsys.readouterr().err
+    ur5 = str(robots_dir() / "ur_description/urdf/ur5_robot.urdf")
+    assert cli.main(["robots", "--inspect", ur5, "--ee-frame", "tool0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["defaults"]["computed_torque"]["dob_cutoff"] == [15, 15, 8, 15, 30, 30]
+
+
+def test_lowered_impedance_bandwidth_is_said_and_check_irlc_needs_six_joints(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from ilckit.robots.panda import robots_dir
+    from ilckit.trial import Trial
+
+    urdf = str(robots_dir() / "xarm_description/urdf/xarm7.urdf")
+    args = ["--robot", urdf, "--ee-frame", "link7", "--mismatch", "none", "--dt", "0.01"]
+    rc, err, out = _simulate(args, tmp_path, capsys, "2")
+    assert rc == 0, err
+    assert any(w.startswith("default impedance bandwidth lowered: rotation 13.1 rad/s (not 36)")
+               for w in Trial.load(out).metadata["warnings"])  # fmt: skip
+    so101 = str(robots_dir() / "so_arm_description/urdf/so101.urdf")
+    assert cli.main(["check", "irlc", "--robot", so101, "--ee-frame", "gripper_frame_link", "--quiet"]) == 2
+    assert "need the Cartesian inertia M_xi of a robot with at least 6 joints; 'so101_new_calib' has 5" in (
+        capsys.readouterr().err)  # fmt: skip

@@ -26,6 +26,11 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     if args.R is not None and args.upsilon is not None:
         raise ConfigError("give --R or --upsilon, not both")
     setup = build_setup(args)
+    if setup.robot.dof < 6:  # type: ignore[attr-defined]
+        raise ConfigError(
+            f"check irlc: conditions (18)-(20) need the Cartesian inertia M_xi of a robot with at least 6 joints; "
+            f"'{setup.robot.name}' has {setup.robot.dof}"  # type: ignore[attr-defined]
+        )
     k, d = setup.controller.stiffness, setup.controller.damping  # type: ignore[attr-defined]
     if args.upsilon is not None:
         upsilon = np.array(vector(args.upsilon, "upsilon", 6))

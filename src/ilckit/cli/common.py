@@ -59,6 +59,16 @@ def package_dirs(items: Sequence[str]) -> dict[str, Path]:
     return out
 
 
+def tau_max(text: str | None) -> list[float] | None:
+    """``--tau-max``: torque limits > 0 [N m], or None if not given."""
+    if text is None:
+        return None
+    values = floats(text, "tau-max")
+    if not all(np.isfinite(v) and v > 0 for v in values):
+        raise ConfigError(f"--tau-max {text}: give finite torque limits > 0 [N m], 1 or one per joint")
+    return values
+
+
 def locks(items: Sequence[str]) -> dict[str, float]:
     """``--lock JOINT=POS`` options as a dict."""
     out = {}
@@ -182,7 +192,7 @@ def validate_common(args: argparse.Namespace) -> None:
     if args.seed < 0:
         raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
     urdf_only = ("lock", "ee_frame", "keep", "package_dir", "inertials", "q_home", "tau_max")
-    given = ["--" + flag.replace("_", "-") for flag in urdf_only if getattr(args, flag, None)]
+    given = ["--" + flag.replace("_", "-") for flag in urdf_only if getattr(args, flag, None) not in (None, [], False)]
     if args.robot in BUILTIN and given:
         raise ConfigError(f"{', '.join(given)} apply to a URDF robot, not to built-in '{args.robot}'")
 
@@ -198,13 +208,11 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     from ilckit.sim.plant import Plant
     from ilckit.sim.plants import get_plant
 
-    tau_max = floats(args.tau_max, "tau-max") if getattr(args, "tau_max", None) else None
-    if tau_max is not None and not all(np.isfinite(v) and v > 0 for v in tau_max):
-        raise ConfigError(f"--tau-max {args.tau_max}: give torque limits > 0 [N m]")
     robot = get_robot(
-        args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max, keep=getattr(args, "keep", ()),
+        args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max(getattr(args, "tau_max", None)),
+        keep=getattr(args, "keep", ()),
         package_dirs=package_dirs(getattr(args, "package_dir", None) or []), inertials=getattr(args, "inertials", None),
-        q_home=floats(args.q_home, "q-home") if getattr(args, "q_home", None) else None,
+        q_home=floats(args.q_home, "q-home") if getattr(args, "q_home", None) is not None else None,
     )  # fmt: skip
     builtin = args.robot in BUILTIN
     spec = None
@@ -234,8 +242,19 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
             raise ConfigError(f"{flag} does not apply to --controller {kind}")
     if kind in CARTESIAN:
         kw: dict[str, object] = {}
-        if not builtin:  # K, D from the arm's apparent mass (ilckit.robots.defaults)
+        if not builtin and not (args.stiffness and args.damping):  # K, D from the arm's apparent mass
             kw["stiffness"], kw["damping"] = defaults.impedance_gains(robot, model, args.dt)
+            targets = (defaults.IMPEDANCE_BANDWIDTH, defaults.ROTATION_BANDWIDTH)
+            achieved = defaults.impedance_bandwidths(robot, model, args.dt)
+            lowered = [
+                f"{name} {w:.3g} rad/s (not {target:g})"
+                for name, w, target in zip(("translation", "rotation"), achieved, targets, strict=True)
+                if w < target - 1e-9
+            ]
+            if lowered:
+                note = (f"default impedance bandwidth lowered: {', '.join(lowered)}, its sampled damping being "
+                        f"unstable above at --dt {args.dt:g}; --stiffness and --damping set others")  # fmt: skip
+                robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, note))
         if args.stiffness:
             kw["stiffness"] = floats(args.stiffness, "stiffness")
         if args.damping:
@@ -251,7 +270,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     else:
         dob = None
         if args.dob:
-            default = PAPER_CUTOFFS if robot.dof == len(PAPER_CUTOFFS) else [defaults.DOB_CUTOFF] * robot.dof
+            default = PAPER_CUTOFFS if builtin else defaults.dob_cutoffs(robot)
             cutoffs = vector(args.dob_cutoff, "dob-cutoff", robot.dof, default)
             dob = DisturbanceObserver(cutoffs, args.dt)
         bandwidth = floats(args.bandwidth, "bandwidth") if args.bandwidth else None
@@ -286,7 +305,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     if spec is None and args.mismatch == "typical":
         mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
-    return Setup(robot, model, controller, kind, reference, plant, spec)
+    return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions
 
 
 def trim(reference, duration, dt):  # type: ignore[no-untyped-def]

@@ -25,13 +25,13 @@ def cmd_robots(args: argparse.Namespace) -> int:
         return 0
     import json
 
-    from ilckit.cli.common import floats, locks, package_dirs
+    from ilckit.cli.common import locks, package_dirs, tau_max
     from ilckit.robots.inspect import format_report, inspect_urdf
 
     report = inspect_urdf(
         args.inspect, ee_frame=args.ee_frame, lock=locks(args.lock), keep=args.keep,
         package_dirs=package_dirs(args.package_dir), inertials=args.inertials,
-        tau_max=floats(args.tau_max, "tau-max") if args.tau_max else None,
+        tau_max=tau_max(args.tau_max),
     )  # fmt: skip
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     if "refused" in report:

@@ -147,7 +147,8 @@ function drawRun(run, index) {
       text: run.rows.map((r) => r.success ? "success" : "no success"), hoverinfo: "x+text"});
     Plotly.react(id("succ"), st, base(hasSuccess ? "success per iteration, peak contact force" : "peak contact force",
       {hovermode: "closest", shapes: marker(i), xaxis: {title: {text: "iteration"}, dtick: 1},
-       yaxis: {title: {text: "[N]"}}, yaxis2: {overlaying: "y", side: "right", visible: false, range: [-1, 1]}}),
+       yaxis: {title: {text: "[N]"}, rangemode: "tozero", autorange: true},
+       yaxis2: {overlaying: "y", side: "right", visible: false, range: [-1, 1]}}),
       CONFIG);
   }
   function select(i) {

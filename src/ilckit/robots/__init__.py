@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from ilckit.errors import RobotError
 from ilckit.robots.base import Robot, build_robot
@@ -33,6 +36,7 @@ def get_robot(
     package_dirs: dict[str, Path] | None = None,
     inertials: str | Path | None = None,
     q_home: object = None,
+    dynamics: bool = True,
 ) -> Robot:
     """A built-in robot by name, or a robot from a URDF path.
 
@@ -47,7 +51,9 @@ def get_robot(
         keep: Joints off the chain to the end-effector to keep moving.
         package_dirs: ``package://`` names resolved to local folders.
         inertials: A TOML file of link mass properties (:mod:`ilckit.robots.inertials`).
-        q_home: Home configuration [rad], one per joint.
+        q_home: Home configuration [rad], one per joint, inside the joint limits.
+        dynamics: False for kinematics only: no mass properties needed, no home search
+            (``ilckit update``'s checks).
 
     Raises:
         RobotError: Unknown name, missing file, missing end-effector frame (the message lists
@@ -80,10 +86,29 @@ def get_robot(
 
     robot = build_robot(
         path, ee_frame=ee_frame, lock=lock, tau_max=tau_max, keep=keep, package_dirs=package_dirs,
-        inertials=None if inertials is None else load_inertials(inertials), q_home=q_home,
+        inertials=None if inertials is None else load_inertials(inertials), dynamics=dynamics,
     )  # fmt: skip
-    robot = robot if q_home is not None else with_home(robot)
-    check_mass_matrix(robot)
+    unused = sorted(set(package_dirs or {}) - {m.source[len("package://") :].split("/")[0] for m in robot.tree.meshes})
+    if unused:
+        note = f"--package-dir {', '.join(unused)}: no mesh of the URDF names that package"
+        robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, note))
+    if q_home is not None:
+        home = np.array(q_home, dtype=float).reshape(-1)
+        if home.shape != (robot.dof,) or not np.all(np.isfinite(home)):
+            raise RobotError(
+                f"--q-home has {home.size} value(s){'' if np.all(np.isfinite(home)) else ' not all finite'}; give "
+                f"{robot.dof} finite numbers [rad] in the order {', '.join(robot.joint_names)}"
+            )
+        outside = [n for n, v, lo, hi in zip(robot.joint_names, home, robot.q_min, robot.q_max, strict=True)
+                   if not lo <= v <= hi]  # fmt: skip
+        if outside:
+            raise RobotError(f"--q-home: {', '.join(outside)} outside the joint limits; give a home inside them")
+        home.setflags(write=False)
+        robot = dataclasses.replace(robot, q_home=home)
+    elif dynamics:
+        robot = with_home(robot)
+    if dynamics:
+        check_mass_matrix(robot)
     return robot
 
 

@@ -97,6 +97,7 @@ class Robot:
             "locked": self.locked,
             "locked_reasons": self.lock_reasons,
             "joints": self.joint_names,
+            "q_home": [float(v) for v in self.q_home],
             "assumptions": list(self.assumptions),
             **({"home_choice": self.home_choice} if self.home_choice else {}),
         }
@@ -129,6 +130,7 @@ def build_robot(
     coulomb: object = 0.0,
     notes: str = "",
     builtin: bool = False,
+    dynamics: bool = True,
 ) -> Robot:
     """Describe a robot from a URDF file.
 
@@ -156,6 +158,8 @@ def build_robot(
         notes: Provenance of the numbers.
         builtin: A built-in robot, whose notes say what is locked and which meshes are used:
             those two are not repeated in :attr:`Robot.assumptions` (the trials' warnings).
+        dynamics: False for kinematics only (``ilckit update``'s checks): mass properties are
+            not required or checked.
 
     Raises:
         RobotError: Missing file, unknown or missing end-effector frame, no moving joint on
@@ -181,7 +185,7 @@ def build_robot(
     n = len(joints)
     if n == 0:
         raise RobotError(f"robot '{label}': no moving joints left after locking {', '.join(lock)}; lock fewer")
-    _check_inertias(tree, label)
+    inertia_warnings = _check_inertias(tree, label, ee_frame) if dynamics else []
     lower = np.array([j.lower for j in joints]) if q_limits is None else q_limits[0]
     upper = np.array([j.upper for j in joints]) if q_limits is None else q_limits[1]
     q_min, q_max = _vector(label, "q_min", lower, n), _vector(label, "q_max", upper, n)
@@ -206,6 +210,17 @@ def build_robot(
             values = [v if math.isfinite(v) and v > 0 else math.inf for v in values]
         limits[key] = values if given is None else given
     assumptions += [] if builtin else mesh_summary(tree.meshes)
+    assumptions += inertia_warnings
+    unlimited = [j.name for j in joints if j.type != "continuous" and not math.isfinite(j.upper - j.lower)]
+    if unlimited and q_limits is None:
+        assumptions.append(
+            f"no position limits in the URDF for {', '.join(unlimited)}: taken as unlimited (the home search uses "
+            "+-pi rad, +-0.5 m)"
+        )
+    if tau_max is not None and not builtin:
+        assumptions.append(f"torque limits from --tau-max: {', '.join(f'{v:g}' for v in np.ravel(tau_max))} N m")
+    if inertials:
+        assumptions.append(f"mass properties of {', '.join(inertials)} from --inertials (not the URDF)")
     if q_home is None:
         finite = np.isfinite(q_min) & np.isfinite(q_max)
         q_home = np.where(finite, 0.5 * (np.where(finite, q_min, 0) + np.where(finite, q_max, 0)), 0.0)
@@ -234,7 +249,12 @@ def build_robot(
 def _locks(
     tree: UrdfTree, label: str, ee_frame: str, lock: dict[str, float], keep: tuple[str, ...]
 ) -> tuple[dict[str, float], dict[str, str]]:
-    """The joints to lock and why: the given ones, then every moving joint off the chain to ``ee_frame``."""
+    """The joints to lock and why: the given ones, then every moving joint off the chain to ``ee_frame``.
+
+    A ``<mimic>`` follower off the chain is locked where its leader is (multiplier x leader + offset),
+    once its leader is locked, so chains of followers resolve in any order. A follower that would
+    move (on the chain, kept, or with a moving leader) is refused.
+    """
     chain = {j.name for j in tree.chain(ee_frame)}
     if not any(tree.joint(name).type in MOVING_TYPES for name in chain):
         raise RobotError(
@@ -243,21 +263,37 @@ def _locks(
         )
     for name in (*lock, *keep):
         tree.joint(name)  # refuses an unknown name, listing the joints
+    for name in keep:
+        joint = tree.joint(name)
+        if joint.type not in MOVING_TYPES or name in chain:
+            where = "is fixed" if joint.type not in MOVING_TYPES else f"is on the chain to {ee_frame} (it moves)"
+            raise RobotError(f"--keep {name}: the joint {where}; --keep applies to moving joints off that chain")
+    for name, value in lock.items():
+        joint = tree.joint(name)
+        if not (math.isfinite(value) and joint.lower <= value <= joint.upper):
+            raise RobotError(
+                f"--lock {name}={value:g}: give a finite position inside its limits [{joint.lower:g}, {joint.upper:g}]"
+            )
     both = sorted(set(lock) & set(keep))
     if both:
         raise RobotError(f"robot '{label}': {', '.join(both)} is both locked (--lock) and kept (--keep); choose one")
     reasons = {name: "given" for name in lock}
     out = dict(lock)
-    for joint in tree.moving_joints:
-        if joint.name in out or joint.name in keep or joint.name in chain:
-            continue
-        value = 0.0
-        if joint.mimic is not None:
-            if joint.mimic[0] not in out:  # its leader moves: locking it would break the coupling
-                continue  # refused below
-            value = joint.mimic[1] * out[joint.mimic[0]] + joint.mimic[2]  # follows its locked leader
-        out[joint.name] = float(np.clip(value, joint.lower, joint.upper))
-        reasons[joint.name] = f"not on the chain from {tree.root} to {ee_frame}"
+    off_chain = [j for j in tree.moving_joints if j.name not in out and j.name not in keep and j.name not in chain]
+    for joint in off_chain:
+        if joint.mimic is None:
+            out[joint.name] = float(np.clip(0.0, joint.lower, joint.upper))
+            reasons[joint.name] = f"not on the chain from {tree.root} to {ee_frame}"
+    followers = [j for j in off_chain if j.mimic is not None]
+    while followers:  # each pass locks the followers whose leader is locked
+        ready = [j for j in followers if j.mimic[0] in out]  # type: ignore[index]
+        if not ready:
+            break
+        for joint in ready:
+            leader, multiplier, offset = joint.mimic  # type: ignore[misc]
+            out[joint.name] = float(np.clip(multiplier * out[leader] + offset, joint.lower, joint.upper))
+            reasons[joint.name] = f"mimics {leader} (off the chain to {ee_frame})"
+        followers = [j for j in followers if j.name not in out]
     for joint in tree.moving_joints:
         if joint.mimic is not None and joint.name not in out:
             raise RobotError(
@@ -267,25 +303,37 @@ def _locks(
     return out, reasons
 
 
-def _check_inertias(tree: UrdfTree, label: str) -> None:
-    """Refuse impossible mass properties, and moving bodies with no mass at all.
+def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
+    """Refuse impossible mass properties on the arm, and moving bodies with no mass at all.
 
     A moving body is a moving joint's child link with every link fixed to it (what
     Pinocchio merges into one body). Frame links without ``<inertial>`` are normal; a body
-    whose links all lack one leaves the mass matrix singular.
+    whose links all lack one leaves the mass matrix singular. An impossible inertia (a
+    negative mass or principal moment, or one moment larger than the other two together)
+    on the chain to ``ee_frame`` is refused; elsewhere (a locked finger, a sensor mount) it
+    is used as given and named in the returned warnings.
     """
+    on_chain = {tree.root, *(j.child for j in tree.chain(ee_frame))}
+    warnings = []
     for link in tree.links.values():
         if link.inertial is None:
             continue
         eig = np.linalg.eigvalsh(link.inertial.inertia)
-        scale = max(float(np.abs(eig).max()), 1e-12)
-        triangle = eig[0] + eig[1] >= eig[2] - 1e-9 * scale
-        if link.inertial.mass < 0 or eig.min() < -1e-9 * scale or not triangle:
-            raise RobotError(
-                f"robot '{label}': link '{link.name}' has an impossible inertia (mass {link.inertial.mass:g} kg, "
-                f"principal moments {', '.join(f'{v:.3g}' for v in eig)} kg m^2): the mass must be >= 0 and the "
-                "moments >= 0 with each at most the sum of the other two; fix its <inertial>"
-            )
+        scale = max(float(np.abs(eig).max()), 1e-9)
+        triangle = eig[0] + eig[1] >= eig[2] - max(1e-12 * scale, 1e-15)  # MuJoCo refuses 1e-10 over
+        if link.inertial.mass >= 0 and eig.min() >= -1e-9 * scale and triangle:
+            continue
+        what = (
+            f"link '{link.name}' has an impossible inertia (mass {link.inertial.mass:g} kg, principal moments "
+            f"{', '.join(f'{v:.3g}' for v in eig)} kg m^2)"
+        )
+        if link.name not in on_chain:
+            warnings.append(f"{what}, off the arm's chain: used as given")
+            continue
+        raise RobotError(
+            f"robot '{label}': {what}: the mass must be >= 0 and the moments >= 0 with each at most the sum of the "
+            "other two; fix its <inertial>"
+        )
     fixed_children: dict[str, list[str]] = {}
     for joint in tree.joints:
         if joint.type == "fixed":
@@ -305,3 +353,4 @@ def _check_inertias(tree: UrdfTree, label: str) -> None:
             "dynamics model needs them; add <inertial> to those links in the URDF, or give their mass properties "
             "with --inertials FILE (README, Robots)"
         )
+    return warnings

@@ -18,12 +18,17 @@ each computed from its own model and stated in its metadata:
 - **Sinusoids** (:func:`sinusoid_scale`): the DOB paper's amplitudes, reduced per joint
   where a quarter of the distance from home to the nearer limit, or a quarter of the
   speed limit, is smaller than the mixture's amplitude or peak speed; never enlarged.
-- **Impedance gains** (:func:`impedance_gains`): K = m w^2 and D = 2 m w, critically
-  damped at w = 12 rad/s, for translation and rotation separately, m the largest apparent
-  mass (inertia) of the TCP at home; w is lowered where the sampled damping would be
-  unstable.
+- **Impedance gains** (:func:`impedance_gains`): per Cartesian axis, K = m w^2 and
+  D = 2 m w, critically damped, m the TCP's apparent mass (or inertia) along that axis at
+  home; w = 12 rad/s for translation and 36 rad/s for rotation (the IRLC paper's Panda
+  gains, 150 N/m and 15 N m/rad, on the Panda's smallest apparent mass, 1.1 kg, and its
+  rotational inertia, 0.012 kg m^2, are 11.6 and 35 rad/s). For translation or rotation,
+  w is lowered where the sampled damping would be unstable (a long sample period), and
+  the warnings say so. These gains need not meet IRLC's conditions (18)-(20):
+  ``ilckit check irlc`` says whether they do.
 - **Computed-torque gains**: kp = w^2, kd = 2 w at w = 30 rad/s
-  (:data:`CT_BANDWIDTH`), the DOB cut-offs :data:`DOB_CUTOFF` for every joint.
+  (:data:`CT_BANDWIDTH`); the DOB cut-offs are the paper's six (15, 15, 8, 15, 30, 30 Hz)
+  on a six-joint arm, :data:`DOB_CUTOFF` on every joint of another.
 - **Typical mismatch** (:func:`typical_mismatch`): link masses and inertias within
   +-10 % (uniform, seeded, as for the Panda), Coulomb friction 1 % of each joint's torque
   limit and viscous friction 1 % of it at the speed limit (the Panda's identified
@@ -45,7 +50,8 @@ SAMPLES = 4000
 LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
 CONDITION_TARGET = 30.0
 PANDA_REACH = 0.855  # [m], Franka's datasheet
-IMPEDANCE_BANDWIDTH = 12.0  # [rad/s]
+IMPEDANCE_BANDWIDTH = 12.0  # [rad/s], translation
+ROTATION_BANDWIDTH = 36.0  # [rad/s], rotation
 CT_BANDWIDTH = 30.0  # [rad/s]
 DOB_CUTOFF = 15.0  # [Hz], the DOB paper's value for its three base joints
 FRICTION_FRACTION = 0.01
@@ -56,7 +62,9 @@ def sample_space(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the home search, (n,) each [rad] or [m]."""
     lo, hi = np.array(robot.q_min, dtype=float), np.array(robot.q_max, dtype=float)
     unlimited = ~(np.isfinite(lo) & np.isfinite(hi))
-    lo[unlimited], hi[unlimited] = -math.pi, math.pi
+    prismatic = np.array([j.type == "prismatic" for j in robot.tree.moving_joints])
+    half = np.where(prismatic, 0.5, math.pi)  # [m] or [rad]
+    lo[unlimited], hi[unlimited] = -half[unlimited], half[unlimited]
     margin = LIMIT_MARGIN * (hi - lo)
     return lo + margin, hi - margin
 
@@ -70,9 +78,18 @@ def _samples(robot: Robot, model) -> dict[str, np.ndarray]:  # type: ignore[no-u
     shoulder = model.data.oMi[1].translation  # the first joint's origin (fixed by the joints before it)
     reach = float(np.linalg.norm(tcp - shoulder, axis=1).max())
     scale = np.diag([1.0 / max(reach, 1e-6)] * 3 + [1.0] * 3)
-    cond = np.array([np.linalg.cond(scale @ model.jacobian(x)) for x in q])
+    cond = np.array([np.linalg.cond(scale @ np.reshape(model.jacobian(x), (6, -1))) for x in q])
     gravity = np.array([model.gravity(x) for x in q])
     return {"q": q, "tcp": tcp, "cond": cond, "gravity": gravity, "reach": np.array(reach)}
+
+
+def reach(robot: Robot, model=None) -> float:  # type: ignore[no-untyped-def]
+    """The arm's reach [m]: the largest distance of the TCP from the first joint over the home samples."""
+    if robot.home_choice:
+        return float(robot.home_choice["reach"])  # type: ignore[arg-type]
+    from ilckit.model import NominalModel
+
+    return float(_samples(robot, model or NominalModel(robot))["reach"])
 
 
 def with_home(robot: Robot) -> Robot:
@@ -100,7 +117,7 @@ def with_home(robot: Robot) -> Robot:
         "q_home": q_home.round(6).tolist(),
         "tcp": s["tcp"][best].round(4).tolist(),
         "condition": round(float(s["cond"][best]), 2),
-        "reach": round(reach, 4),
+        "reach": reach,
         "samples": SAMPLES,
         "dropped_tests": dropped,
     }
@@ -137,47 +154,64 @@ def check_mass_matrix(robot: Robot) -> None:
     )
 
 
+def dob_cutoffs(robot: Robot) -> list[float]:
+    """The DOB cut-offs [Hz] a URDF robot gets: the paper's six on a six-joint arm, else :data:`DOB_CUTOFF` each."""
+    from ilckit.control.dob import PAPER_CUTOFFS
+
+    return list(PAPER_CUTOFFS) if robot.dof == len(PAPER_CUTOFFS) else [DOB_CUTOFF] * robot.dof
+
+
 def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float], list[float]]:  # type: ignore[no-untyped-def]
     """Stiffness and damping diagonals (6,) of the module docstring at the robot's home.
 
-    Per block (translation, rotation): K = m w^2, D = 2 m w with m the largest eigenvalue
-    of that block of the apparent Cartesian inertia (J M^-1 J^T)^-1 (a pseudo-inverse
-    for an arm with fewer than six joints). Isotropic, as the IRLC paper's gains, and
-    with D at least 2 w times every apparent inertia, so IRLC's condition (18) leaves
-    room for its R. Where a block's gains would make the sampled damping unstable (the
-    largest eigenvalue of M^-1 J^T D J times ``dt`` above 0.5: a light wrist under a
-    heavy arm), that block's w is lowered until it is not.
+    Per Cartesian axis u, m_u = 1 / (u^T J M^-1 J^T u) is the TCP's apparent mass (or
+    inertia) along u alone (Khatib's effective mass): K_u = m_u w^2, D_u = 2 m_u w,
+    critically damped at w. Where a block's gains would make the sampled damping
+    unstable (the largest eigenvalue of M^-1 J^T D J times ``dt`` above 0.5: a light wrist
+    under a heavy arm), that block's w is lowered until it is not; :func:`impedance_bandwidths`
+    says which w each block got.
     """
+    stiffness, damping, _ = _impedance(robot, model, dt)
+    return stiffness, damping
+
+
+def impedance_bandwidths(robot: Robot, model, dt: float = 1e-3) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """The translational and rotational w [rad/s] of :func:`impedance_gains` (below 12 and 36 where lowered)."""
+    return _impedance(robot, model, dt)[2]
+
+
+def _impedance(robot: Robot, model, dt: float) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
     q = robot.q_home
-    jac = model.jacobian(q)
+    jac = np.reshape(model.jacobian(q), (6, -1))
     mass = model.mass_matrix(q)
-    apparent = np.linalg.pinv(jac @ np.linalg.solve(mass, jac.T), rcond=1e-9, hermitian=True)
-    stiffness, damping = np.zeros(6), np.zeros(6)
-    for block in (slice(0, 3), slice(3, 6)):
-        m = max(float(np.linalg.eigvalsh(apparent[block, block]).max()), 1e-9)
-        w = IMPEDANCE_BANDWIDTH
+    mobility = np.diag(jac @ np.linalg.solve(mass, jac.T))
+    apparent = 1.0 / np.maximum(mobility, 1e-12)
+    stiffness, damping, bandwidths = np.zeros(6), np.zeros(6), []
+    for block, w in ((slice(0, 3), IMPEDANCE_BANDWIDTH), (slice(3, 6), ROTATION_BANDWIDTH)):
         d = np.zeros(6)
-        d[block] = 2.0 * m * w
+        d[block] = 2.0 * apparent[block] * w
         rate = np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max()
         w *= min(1.0, 0.5 / (rate * dt))
-        stiffness[block], damping[block] = m * w * w, 2.0 * m * w
-    return stiffness.tolist(), damping.tolist()
+        stiffness[block], damping[block] = apparent[block] * w * w, 2.0 * apparent[block] * w
+        bandwidths.append(float(w))
+    return stiffness.tolist(), damping.tolist(), (bandwidths[0], bandwidths[1])
 
 
 def point_to_point_displacement(robot: Robot, model, base: tuple[float, float, float]) -> np.ndarray:  # type: ignore[no-untyped-def]
     """The point-to-point motion [m], (3,), scaled and checked as in the module docstring."""
     from ilckit.errors import RobotError
 
-    reach = float(robot.home_choice.get("reach", PANDA_REACH)) if robot.home_choice else PANDA_REACH
-    displacement = np.asarray(base, dtype=float) * min(1.0, reach / PANDA_REACH)
+    displacement = np.asarray(base, dtype=float) * min(1.0, reach(robot, model) / PANDA_REACH)
     p0, r0 = model.pose(robot.q_home)
     for _ in range(5):
         if _reachable(robot, model, p0 + displacement, r0):
             return displacement
+        smallest = displacement
         displacement = displacement / 2
+    fix = "give a --reference file" if robot.dof < 3 else "give --q-home or a --reference file"
     raise RobotError(
-        f"robot '{robot.name}': no point-to-point motion of at least {np.linalg.norm(displacement) * 1000:.0f} mm from "
-        "home is reachable; give --q-home or a --reference file"
+        f"robot '{robot.name}': no point-to-point motion down to {np.linalg.norm(smallest) * 1000:.0f} mm from home is "
+        f"reachable with the orientation held; {fix}"
     )
 
 

@@ -112,6 +112,9 @@ def inspect_urdf(
         report["refused"] = str(exc)
         report["warnings"] = warnings
         return report
+    report["inertias"]["merged"] = {  # type: ignore[index]  # after locking: a locked finger joins its hand
+        head: links[1:] for head, links in _bodies(robot.tree).items() if len(links) > 1
+    }
     report["dof"] = robot.dof
     report["joints"] = [
         {"name": j.name, "type": j.type, "lower": _number(lo), "upper": _number(hi), "velocity": _number(v),
@@ -137,19 +140,24 @@ def _defaults(robot, dt: float) -> dict[str, object]:  # type: ignore[no-untyped
 
     model = NominalModel(robot)
     stiffness, damping = defaults.impedance_gains(robot, model, dt)
+    w_t, w_r = defaults.impedance_bandwidths(robot, model, dt)
     out: dict[str, object] = {
         "controller": "impedance",
         "impedance": {
             "stiffness": _round(stiffness),
             "damping": _round(damping),
-            "bandwidth": defaults.IMPEDANCE_BANDWIDTH,
-        },  # fmt: skip
+            "bandwidth": {
+                "translation": w_t,
+                "rotation": w_r,
+                "target": [defaults.IMPEDANCE_BANDWIDTH, defaults.ROTATION_BANDWIDTH],
+            },  # fmt: skip
+        },
         "computed_torque": {
             "bandwidth": defaults.CT_BANDWIDTH,
             "kp": defaults.CT_BANDWIDTH**2,
             "kd": 2 * defaults.CT_BANDWIDTH,
-            "dob_cutoff": defaults.DOB_CUTOFF,
-        },  # fmt: skip
+            "dob_cutoff": defaults.dob_cutoffs(robot),
+        },
         "sinusoid_scale": _round(defaults.sinusoid_scale(robot)),
     }
     try:
@@ -195,7 +203,12 @@ def format_report(report: dict[str, object]) -> str:
             f"reach {home['reach']} m"  # type: ignore[index]
         )
         d = report["defaults"]
-        lines.append(f"impedance K {d['impedance']['stiffness']}, D {d['impedance']['damping']}")  # type: ignore[index]
+        w = d["impedance"]["bandwidth"]  # type: ignore[index]
+        lines.append(
+            f"impedance K {d['impedance']['stiffness']}, D {d['impedance']['damping']} "  # type: ignore[index]
+            f"(bandwidth {w['translation']:.3g} / {w['rotation']:.3g} rad/s, target {w['target'][0]:g} / "
+            f"{w['target'][1]:g})"
+        )
         lines.append(f"computed torque: bandwidth {d['computed_torque']['bandwidth']} rad/s (kp = w^2, kd = 2 w)")  # type: ignore[index]
         lines.append(f"point-to-point displacement {d['point_to_point']} m; sinusoid scale {d['sinusoid_scale']}")  # type: ignore[index]
     for warning in report["warnings"]:  # type: ignore[attr-defined]

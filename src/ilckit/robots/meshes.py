@@ -10,8 +10,9 @@ to the URDF. ``package://NAME`` is looked up, in this order and never on the net
 3. the URDF's own folder tree: each ancestor folder that is NAME's folder, or has a
    sub-folder that is (a catkin or colcon workspace's ``src`` holds packages side by side).
 
-MuJoCo loads STL, OBJ and MSH meshes; other formats (COLLADA ``.dae`` is the common one
-in ROS descriptions) are reported as skipped with the reason.
+MuJoCo loads binary STL, OBJ and MSH meshes; other formats (COLLADA ``.dae`` is the common
+one in ROS descriptions), ASCII or damaged STL files and Git LFS pointers in place of the
+mesh are reported as skipped with the reason.
 """
 
 from __future__ import annotations
@@ -77,6 +78,22 @@ def _crawl(folder: Path, name: str, depth: int) -> Path | None:
     return None
 
 
+def _stl_problem(path: Path) -> str:
+    """Why MuJoCo would refuse an STL file (it reads binary STL only), or ``""``."""
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(84)
+        size = path.stat().st_size
+    except OSError as exc:
+        return f"file '{path}' cannot be read ({exc.strerror})"
+    if head.startswith(b"version https://git-lfs"):
+        return "a Git LFS pointer, not the mesh (run git lfs pull)"
+    faces = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    if faces >= 1 and size == 84 + 50 * faces:
+        return ""
+    return "an ASCII or damaged STL (MuJoCo reads binary STL)" if head.startswith(b"solid") else "not a binary STL"
+
+
 class PackageResolver:
     """Finds ``package://`` folders for one URDF, remembering what it found.
 
@@ -136,6 +153,9 @@ class PackageResolver:
             return MeshRef(link, role, source, reason=f"MuJoCo cannot load {kind} meshes")
         if not candidate.is_file():
             return MeshRef(link, role, source, reason=f"file '{candidate}' does not exist")
+        problem = _stl_problem(candidate) if candidate.suffix.lower() == ".stl" else ""
+        if problem:
+            return MeshRef(link, role, source, reason=problem)
         return MeshRef(link, role, source, path=str(candidate))
 
 
@@ -145,7 +165,7 @@ def summary(meshes: list[MeshRef]) -> list[str]:
     for mesh in meshes:
         if not mesh.path:
             kind = mesh.reason.split(" (")[0] if mesh.reason.startswith("package") else mesh.reason
-            if mesh.reason.startswith("file"):
+            if mesh.reason.startswith("file") and mesh.reason.endswith("does not exist"):
                 kind = "files do not exist"
             groups.setdefault((mesh.role, kind), []).append(mesh)
     lines = []

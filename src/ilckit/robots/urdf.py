@@ -133,14 +133,28 @@ def _transform(xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The deepest chain ilckit builds (MuJoCo's MJCF nests one body per link; arms have tens).
+MAX_DEPTH = 256
+
+
 def _floats(text: str | None, default: str) -> np.ndarray:
     return np.array([float(v) for v in (text or default).split()])
 
 
-def _origin(element: ET.Element | None) -> np.ndarray:
+def _vector3(text: str | None, default: str, what: str) -> np.ndarray:
+    """Three finite numbers (an xyz, rpy or axis attribute), or a RobotError naming ``what``."""
+    values = _floats(text, default)
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise RobotError(f"urdf: {what} is '{text}'; give three finite numbers")
+    return values
+
+
+def _origin(element: ET.Element | None, what: str = "an <origin>") -> np.ndarray:
     if element is None:
         return np.eye(4)
-    return _transform(_floats(element.get("xyz"), "0 0 0"), rpy_to_matrix(_floats(element.get("rpy"), "0 0 0")))
+    xyz = _vector3(element.get("xyz"), "0 0 0", f"{what} xyz")
+    rpy = _vector3(element.get("rpy"), "0 0 0", f"{what} rpy")
+    return _transform(xyz, rpy_to_matrix(rpy))
 
 
 @dataclasses.dataclass
@@ -176,6 +190,8 @@ class UrdfTree:
             RobotError: The file is missing or is not a URDF.
         """
         path = Path(path)
+        if path.is_dir():
+            raise RobotError(f"urdf: '{path}' is a folder; give the path of a .urdf file in it")
         if not path.is_file():
             raise RobotError(f"urdf: file '{path}' does not exist; give the path of a .urdf file")
         try:
@@ -200,10 +216,18 @@ class UrdfTree:
         if robot.tag != "robot":
             raise RobotError(f"urdf: root element is <{robot.tag}>, expected <robot>; is this a URDF file?")
         meshes: list[MeshRef] = []
-        links = {el.get("name", ""): _parse_link(el, resolver, meshes) for el in robot.findall("link")}
+        link_elements, joint_elements = robot.findall("link"), robot.findall("joint")
+        for tag, elements in (("link", link_elements), ("joint", joint_elements)):
+            names = [el.get("name", "") for el in elements]
+            if "" in names:
+                raise RobotError(f"urdf: a <{tag}> has no name; give every {tag} a unique name")
+            repeated = sorted({n for n in names if names.count(n) > 1})
+            if repeated:
+                raise RobotError(f"urdf: {tag} name(s) {', '.join(repeated)} appear more than once; make them unique")
+        links = {el.get("name", ""): _parse_link(el, resolver, meshes) for el in link_elements}
         if not links:
             raise RobotError("urdf: the file has no <link>; a robot needs links and joints")
-        joints = [_parse_joint(el) for el in robot.findall("joint")]
+        joints = [_parse_joint(el) for el in joint_elements]
         parent_of: dict[str, str] = {}
         by_parent: dict[str, list[Joint]] = {}
         for joint in joints:
@@ -323,14 +347,19 @@ class UrdfTree:
 
 
 def _depth_first(root: str, by_parent: dict[str, list[Joint]]) -> list[Joint]:
+    """The joints in depth-first order from ``root`` (iterative: no recursion limit).
+
+    Raises:
+        RobotError: A chain is deeper than :data:`MAX_DEPTH` links.
+    """
     ordered: list[Joint] = []
-
-    def visit(link: str) -> None:
-        for joint in by_parent.get(link, []):
-            ordered.append(joint)
-            visit(joint.child)
-
-    visit(root)
+    stack = [(joint, 1) for joint in reversed(by_parent.get(root, []))]
+    while stack:
+        joint, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise RobotError(f"urdf: a chain is more than {MAX_DEPTH} links deep (at '{joint.child}'); is this an arm?")
+        ordered.append(joint)
+        stack.extend((child, depth + 1) for child in reversed(by_parent.get(joint.child, [])))
     return ordered
 
 
@@ -349,7 +378,7 @@ def _parse_link(el: ET.Element, resolver: PackageResolver, meshes: list[MeshRef]
     if ine is not None:
         mass_el = ine.find("mass")
         mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
-        frame = _origin(ine.find("origin"))
+        frame = _origin(ine.find("origin"), f"link '{name}' <inertial> origin")
         ie = ine.find("inertia")
         get = (lambda k: float(ie.get(k, "0"))) if ie is not None else (lambda k: 0.0)
         local = np.array(
@@ -371,6 +400,11 @@ def _parse_link(el: ET.Element, resolver: PackageResolver, meshes: list[MeshRef]
     )
 
 
+def _check_size(size: np.ndarray, count: int, what: str, text: object) -> None:
+    if size.shape != (count,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
+        raise RobotError(f"urdf: {what} is '{text}'; give {count} positive number(s) [m]")
+
+
 def _shapes(el: ET.Element, role: str, resolver: PackageResolver, meshes: list[MeshRef]) -> list[Geometry]:
     """The ``<collision>`` or ``<visual>`` shapes of a link that MuJoCo can load; every mesh goes to ``meshes``."""
     shapes = []
@@ -379,25 +413,36 @@ def _shapes(el: ET.Element, role: str, resolver: PackageResolver, meshes: list[M
         if geo is None or len(geo) == 0:
             continue
         shape = geo[0]
-        origin = _origin(item.find("origin"))
+        where = f"link '{el.get('name', '')}' <{role}>"
+        origin = _origin(item.find("origin"), f"{where} origin")
         if shape.tag == "box":
-            shapes.append(Geometry("box", _floats(shape.get("size"), "0 0 0"), origin))
+            size = _floats(shape.get("size"), "0 0 0")
+            _check_size(size, 3, f"{where} box size", shape.get("size"))
+            shapes.append(Geometry("box", size, origin))
         elif shape.tag == "cylinder":
             size = np.array([float(shape.get("radius", "0")), float(shape.get("length", "0"))])
+            _check_size(size, 2, f"{where} cylinder radius and length", f"{size[0]:g}, {size[1]:g}")
             shapes.append(Geometry("cylinder", size, origin))
         elif shape.tag == "sphere":
-            shapes.append(Geometry("sphere", np.array([float(shape.get("radius", "0"))]), origin))
+            size = np.array([float(shape.get("radius", "0"))])
+            _check_size(size, 1, f"{where} sphere radius", shape.get("radius"))
+            shapes.append(Geometry("sphere", size, origin))
         elif shape.tag == "mesh":
             ref = resolver.resolve(el.get("name", ""), role, shape.get("filename", ""))
+            scale = _floats(shape.get("scale"), "1 1 1")
+            if scale.shape != (3,) or not np.all(np.isfinite(scale)) or np.any(scale == 0):
+                raise RobotError(f"urdf: {where} mesh scale is '{shape.get('scale')}'; give three non-zero numbers")
             meshes.append(ref)
             if ref.path:
-                shapes.append(Geometry("mesh", _floats(shape.get("scale"), "1 1 1"), origin, ref.path))
+                shapes.append(Geometry("mesh", scale, origin, ref.path))
     return shapes
 
 
 def _parse_joint(el: ET.Element) -> Joint:
     name = el.get("name", "")
-    kind = el.get("type", "fixed")
+    kind = el.get("type")
+    if kind is None:
+        raise RobotError(f'urdf: joint \'{name}\' has no type; give type="revolute", "prismatic", ... or "fixed"')
     if kind not in (*MOVING_TYPES, "fixed"):
         raise RobotError(
             f"urdf: joint '{name}' has type '{kind}'; ilckit supports revolute, continuous, prismatic, fixed"
@@ -405,10 +450,19 @@ def _parse_joint(el: ET.Element) -> Joint:
     parent, child = el.find("parent"), el.find("child")
     if parent is None or child is None:
         raise RobotError(f"urdf: joint '{name}' lacks <parent> or <child>")
-    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, "1 0 0")  # type: ignore[union-attr]
+    axis_el = el.find("axis")
+    axis = _vector3(axis_el.get("xyz") if axis_el is not None else None, "1 0 0", f"joint '{name}' axis")
     limit = el.find("limit")
     lim = (lambda k, d: float(limit.get(k, d))) if limit is not None else (lambda k, d: float(d))
     lower, upper = (lim("lower", "-inf"), lim("upper", "inf")) if kind != "continuous" else (-math.inf, math.inf)
+    velocity, effort = lim("velocity", "inf"), lim("effort", "inf")
+    if kind != "fixed":
+        if math.isnan(lower) or math.isnan(upper) or lower > upper:
+            raise RobotError(
+                f"urdf: joint '{name}' has the limits lower={lower:g}, upper={upper:g}; give lower <= upper (numbers)"
+            )
+        if math.isnan(velocity) or math.isnan(effort):
+            raise RobotError(f"urdf: joint '{name}' has a velocity or effort limit that is not a number")
     norm = float(np.linalg.norm(axis))
     if not norm > 0:
         if kind != "fixed":  # a fixed joint's axis means nothing (URDFs write "0 0 0" there)
@@ -418,16 +472,18 @@ def _parse_joint(el: ET.Element) -> Joint:
     mimic = None
     if mimic_el is not None and kind != "fixed":
         mimic = (mimic_el.get("joint", ""), float(mimic_el.get("multiplier", "1")), float(mimic_el.get("offset", "0")))
+        if not (math.isfinite(mimic[1]) and math.isfinite(mimic[2])):
+            raise RobotError(f"urdf: joint '{name}' <mimic> multiplier and offset must be finite numbers")
     return Joint(
         name=name,
         type=kind,
         parent=parent.get("link", ""),
         child=child.get("link", ""),
-        origin=_origin(el.find("origin")),
+        origin=_origin(el.find("origin"), f"joint '{name}' origin"),
         axis=axis / norm,
         lower=lower,
         upper=upper,
-        velocity=lim("velocity", "inf"),
-        effort=lim("effort", "inf"),
+        velocity=velocity,
+        effort=effort,
         mimic=mimic,
     )

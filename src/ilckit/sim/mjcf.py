@@ -80,7 +80,7 @@ def build_mjcf(
         return out
 
     def add_body(parent_el: ET.Element, link: Link, joint: Joint | None) -> None:
-        attrs = {"name": link.name}
+        attrs = {"name": link.name if link.name != "world" else "world_link"}  # MuJoCo reserves the body name
         if joint is not None:
             attrs["pos"] = _fmt(joint.origin[:3, 3])
             attrs["quat"] = _fmt(_quat_wxyz(joint.origin[:3, :3]))

@@ -9,7 +9,7 @@ import numpy as np
 from scipy import signal
 from scipy.special import expit
 
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, RobotError
 from ilckit.robots.base import Robot
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.mjcf import build_mjcf
@@ -71,7 +71,14 @@ class Plant:
         self.dt = float(dt)
         self.substeps = substeps
         self.xml = build_mjcf(robot, self.mismatch, self.scene, self.dt / substeps, geometry=geometry)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as exc:  # a mesh MuJoCo cannot read, an inertia it refuses: one line, not a traceback
+            reason = " ".join(str(exc).split())
+            raise RobotError(
+                f"robot '{robot.name}': MuJoCo cannot build its plant ({reason}); fix that element of the URDF, or "
+                "leave the robot's collision shapes out (Plant(geometry=False))"
+            ) from None
         self.data = mujoco.MjData(self.model)
         n = robot.dof
         self.n = n

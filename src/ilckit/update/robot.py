@@ -20,7 +20,16 @@ def robot_model(robot: str, ee_frame: str | None):  # type: ignore[no-untyped-de
 
     if ee_frame and robot in BUILTIN:
         raise ConfigError(f"--ee-frame applies to a URDF --robot; the built-in {robot} has its own TCP")
-    return NominalModel(get_robot(robot, ee_frame=ee_frame))
+    if robot in BUILTIN:
+        return NominalModel(get_robot(robot))
+    # kinematics suffice for the joint check and --twist-from-joints: a URDF without mass properties
+    # (ROS-Industrial's) still serves them; the conditions, which need M_xi, refuse it (``conditions``)
+    described = get_robot(robot, ee_frame=ee_frame, dynamics=False)
+    model = NominalModel(described)
+    model.kinematics_only = any(  # type: ignore[attr-defined]
+        described.tree.links[j.child].inertial is None for j in described.tree.moving_joints
+    )
+    return model
 
 
 def logged_joints(robot: str, model, trial, warnings: list[str]):  # type: ignore[no-untyped-def]
@@ -82,6 +91,12 @@ def conditions(robot: str, model, trial, law, warnings: list[str]) -> dict[str, 
     from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, joint_trajectory
     from ilckit.references import CartesianReference
 
+    if getattr(model, "kinematics_only", False):
+        warnings.append(
+            f"--robot {robot}: conditions (18)-(20) not checked: its URDF has moving links without <inertial>, and "
+            "they need M_xi (masses and inertias); the joint check used its kinematics"
+        )
+        return {"checked": False, "reason": "the URDF has no mass properties"}
     every = max(1, len(trial.t) // 400)
     joints = logged_joints(robot, model, trial, warnings)
     if joints is None and model.nq > 6:
