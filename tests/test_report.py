@@ -19,6 +19,7 @@ from ilckit.report.data import decimate, decimate_time, pack
 from ilckit.trial import Trial
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+NO_GL = "no OpenGL context for MuJoCo"  # the page escapes what follows (MuJoCo&#x27;s)
 
 
 def unpack(text: str) -> np.ndarray:
@@ -77,7 +78,7 @@ def test_learn_writes_a_self_contained_report_of_its_trials(learn_run: Path) -> 
     """The page's data are the trials' signals (decimated); nothing is fetched: no src/href to another file."""
     page = (learn_run / "report.html").read_text()
     assert not re.search(r"<script[^>]+src=|<link[^>]+href=|<img[^>]+src=\"(?!data:)", page)
-    assert "<video" in page and "data:video/webm;base64," in page
+    assert ("<video" in page and "data:video/webm;base64," in page) or NO_GL in page  # a clip, or the one line why not
     data = _data(page)
     (run,) = data["runs"]
     assert [r["iteration"] for r in run["rows"]] == [0, 1, 2]
@@ -113,7 +114,7 @@ def test_without_an_opengl_context_the_report_says_so_in_one_line(learn_run: Pat
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     page = write_report(learn_run, tmp_path / "r.html", progress=False).read_text()
     notes = re.findall(r"<p class='note'>([^<]*)</p>", page)
-    assert len(notes) == 1 and notes[0].startswith("no OpenGL context for MuJoCo") and "videos are left out" in notes[0]
+    assert len(notes) == 1 and notes[0].startswith(NO_GL) and "videos are left out" in notes[0]
     assert "<video" not in page
 
 
@@ -124,7 +125,8 @@ def test_reproduction_report_has_the_papers_numbers_and_each_law(reproduction: P
     assert "(paper: 2)" in page  # REPORT.md's table: the paper's number next to ilckit's
     assert "data:image/png;base64," in page  # its figures inlined
     assert all(r["success"] is not None for run in data["runs"] for r in run["rows"])
-    assert page.count("<video") >= 3  # iteration 0 (shared by both laws), first success or the last of each
+    if NO_GL not in page:  # iteration 0 (shared by both laws), first success or the last of each
+        assert page.count("<video") >= 3
 
 
 def test_sweep_report_links_each_cell_to_its_settings(tmp_path: Path) -> None:
@@ -170,9 +172,11 @@ def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> Non
         page.eval_on_selector("#iter-0", "el => { el.value = el.max; el.dispatchEvent(new Event('input')); }")
         after = page.evaluate("Array.from(document.getElementById('err-0').data[2].y)")
         label = page.inner_text("#iter-label-0")
-        page.wait_for_function(
-            "Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 2)", timeout=30000
-        )
+        rendered = NO_GL not in (reproduction / "report.html").read_text()
+        if rendered:
+            page.wait_for_function(
+                "Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 2)", timeout=30000
+            )
         videos = page.evaluate(
             "Array.from(document.querySelectorAll('video')).map(v => [v.readyState, v.duration, v.videoWidth,"
             " v.canPlayType('video/webm; codecs=\"vp9\"')])"
@@ -186,5 +190,125 @@ def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> Non
     np.testing.assert_allclose(after, unpack(last), rtol=1e-6)  # z error of the last iteration
     assert not np.allclose(before, after)
     assert label == "iteration 1 of 1"
-    assert videos and all(v[0] >= 2 and v[1] > 5.0 and v[2] == 320 and v[3] for v in videos)
+    if rendered:  # where rendering was possible, every video has a playable source
+        assert videos and all(v[0] >= 2 and v[1] > 5.0 and v[2] == 320 and v[3] for v in videos)
+    else:
+        assert videos == []
     assert shot.stat().st_size > 50_000
+
+
+def _browse(path: Path, script) -> tuple[list[str], list[str], object]:  # type: ignore[no-untyped-def]
+    """Open ``path`` in headless Chromium, run ``script(page)``; the console errors, outside requests, its result."""
+    from playwright.sync_api import sync_playwright
+
+    assert CHROMIUM, "the browser test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
+    errors: list[str] = []
+    requests: list[str] = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1400, "height": 1800})
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: None if r.url.startswith(("file:", "data:")) else requests.append(r.url))
+        page.goto(path.as_uri())
+        page.wait_for_load_state("load")
+        result = script(page)
+        browser.close()
+    return errors, requests, result
+
+
+@pytest.fixture(scope="module")
+def joint_runs(tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
+    """Control- and command-based ILC on the RA605 (no success test, no contact, no V), reported together."""
+    root = tmp_path_factory.mktemp("joint") / "res"
+    for method in ("ctrl-ilc", "cmd-ilc"):
+        argv = ["learn", "--robot", "ra605", "--method", method, "--iterations", "2", "--duration", "2", "--quiet",
+                "--no-report", "--out", str(root / method)]  # fmt: skip
+        assert cli.main(argv) == 0
+    (root / "REPORT.md").write_text("# two joint laws\n")
+    assert cli.main(["report", str(root), "--quiet"]) == 0
+    return root
+
+
+def test_joint_corrections_are_what_the_controller_applies(joint_runs: Path) -> None:
+    """ctrl-ILC: -u_ILC [rad/s^2] (added to the acceleration with a minus); cmd-ILC: the robot tracks q_des - r, so
+    the commanded trace is q_des - r and the correction -r [mrad]."""
+    page = (joint_runs / "report.html").read_text()
+    cmd, ctrl = _data(page)["runs"]  # sorted by folder name
+    assert (ctrl["correction_kind"], cmd["correction_kind"]) == ("feedforward", "offset")
+    assert ctrl["units"]["correction"] == ["rad/s^2"] * 6 and cmd["units"]["correction"] == ["mrad"] * 6
+    trial = Trial.load(joint_runs / "ctrl-ilc" / "trial_001.npz")
+    np.testing.assert_allclose(unpack(ctrl["iterations"][1]["correction"][2]), decimate(-trial["u_ilc"][:, 2]),
+                               rtol=1e-6, atol=1e-6)  # fmt: skip
+    trial = Trial.load(joint_runs / "cmd-ilc" / "trial_001.npz")
+    assert np.any(trial["r"])
+    np.testing.assert_allclose(unpack(cmd["iterations"][1]["commanded"][0]),
+                               decimate(1000 * (trial["q_des"][:, 0] - trial["r"][:, 0])), rtol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(unpack(cmd["iterations"][1]["correction"][0]), decimate(-1000 * trial["r"][:, 0]),
+                               rtol=1e-6, atol=1e-6)  # fmt: skip
+
+
+def test_joint_runs_in_a_real_browser(joint_runs: Path) -> None:
+    """A run without a success test, contact or V draws every plot of every run (the second one too), and its
+    iteration control works."""
+
+    def script(page):  # type: ignore[no-untyped-def]
+        page.wait_for_function("document.getElementById('err-1') && document.getElementById('err-1').data")
+        before = page.evaluate("Array.from(document.getElementById('corr-1').data[0].y)")
+        page.eval_on_selector("#iter-1", "el => { el.value = 1; el.dispatchEvent(new Event('input')); }")
+        after = page.evaluate("Array.from(document.getElementById('corr-1').data[0].y)")
+        return before, after, page.inner_text("#succ-0"), page.evaluate("!!document.getElementById('vdv-1').data")
+
+    errors, requests, (before, after, succ, vdv) = _browse(joint_runs / "report.html", script)
+    assert errors == [] and requests == []
+    assert not np.allclose(before, after) and "no success test and no contact" in succ and vdv
+
+
+def test_sweep_cells_link_to_their_rows_in_a_real_browser(tmp_path: Path) -> None:
+    """A click on any cell, one with a value or one without (grey), marks that cell's rows of the table."""
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--scenario", "joint-tracking", "--grid", "q_cutoff=10,20", "--grid", "lead=0,1", "--duration",
+            "1.5", "--iterations", "2", "--quiet", "--out", str(out)]  # fmt: skip
+    assert cli.main(argv) == 0 and cli.main(["report", str(out), "--quiet"]) == 0
+    cells = _data((out / "report.html").read_text())["sweep"]["cells"]
+
+    def script(page):  # type: ignore[no-untyped-def]
+        page.wait_for_function("document.getElementById('sweep-heatmap').data")
+        marked = {}
+        for key in cells:
+            ix, iy = (int(v) for v in key.split("|"))
+            page.evaluate(
+                "([ix, iy]) => { const d = document.getElementById('sweep-heatmap');"
+                " d.emit('plotly_click', {points: [{pointIndex: [iy, ix]}]}); }",
+                [ix, iy],
+            )
+            marked[key] = page.evaluate("Array.from(document.querySelectorAll('#sweep-table tr.hit')).map(r => r.id)")
+        return marked
+
+    errors, requests, marked = _browse(out / "report.html", script)
+    assert errors == [] and requests == []
+    assert marked == {key: [f"row-{k}" for k in rows] for key, rows in cells.items()}
+
+
+def test_report_refuses_broken_records_in_one_line(learn_run: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import shutil as sh
+
+    run = tmp_path / "run"
+    sh.copytree(learn_run, run)
+    (run / "run.json").write_text('{"law": "irl')  # cut by a kill
+    assert cli.main(["report", str(run), "--no-video", "--quiet"]) == 0
+    assert "is not valid JSON" in (run / "report.html").read_text()  # said in the run's warnings
+    (run / "summary.jsonl").write_text('{"iterat')
+    assert cli.main(["report", str(run), "--quiet"]) == 2
+    assert "has no iteration in summary.jsonl" in capsys.readouterr().err
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "sweep.json").write_text("{")
+    assert cli.main(["report", str(sweep), "--quiet"]) == 2
+    assert "is not a sweep's record" in capsys.readouterr().err
+    blocked = tmp_path / "blocked"
+    sh.copytree(learn_run, blocked)
+    (blocked / "report.html").unlink()
+    (blocked / "report.html").mkdir()  # the report cannot be written: refused, no .partial left behind
+    assert cli.main(["report", str(blocked), "--no-video", "--quiet"]) == 2
+    assert not (blocked / "report.html.partial").exists()

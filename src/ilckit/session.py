@@ -233,8 +233,10 @@ class Session:
                 info["conditions"] = {"along": "first trial, every 25th sample", "beta": law.beta, **report.as_dict()}
             except IlckitError as exc:  # a singular Jacobian on the way: said, not hidden
                 info["conditions"] = {"not_computed": str(exc)}
-        (self.out_dir / "run.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
-        (self.out_dir / "plant.xml").write_text(self.plant.xml)
+        for name, text in (("run.json", json.dumps(info, indent=1, default=str) + "\n"), ("plant.xml", self.plant.xml)):
+            partial = self.out_dir / f".{name}.partial"  # whole or not at all: a kill leaves no cut file
+            partial.write_text(text, encoding="utf-8")
+            partial.replace(self.out_dir / name)
 
     def _replay(self, summary: Path) -> tuple[list[dict[str, object]], CartesianReference | JointReference, _Forces]:
         """Rebuild rows, the law's state, the next reference and the plant's RNG from a run directory."""

@@ -86,14 +86,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         bar.close()
     report = write_report(out, results)
-    page = None
-    if not args.no_report:
+    if args.json:
+        print(json.dumps(results[names[0]] if len(names) == 1 else results))
+    else:
+        _print_results(results)
+        print(f"wrote {report}")
+    if not args.no_report:  # after the results: a report that cannot be written loses none of them
         from ilckit.report import write_report as write_html
 
         page = write_html(out, video=not args.no_video, progress=show)
-    if args.json:
-        print(json.dumps(results[names[0]] if len(names) == 1 else results))
-        return 0
+        if not args.json:
+            print(f"wrote {page}")
+    return 0
+
+
+def _print_results(results: dict[str, dict[str, object]]) -> None:
+    """Each law's first success (seed 0, and over the seeds) and the plots."""
     for name, summary in results.items():
         laws = [k for k, v in summary.items() if isinstance(v, dict) and "iterations_to_success" in v]
         for law in laws:
@@ -106,8 +114,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             print(f"{name} {law}: {text}")
         for plot in summary.get("plots", []):  # type: ignore[attr-defined]
             print(f"  plot: {plot}")
-    print(f"wrote {report}" + (f" and {page}" if page is not None else ""))
-    return 0
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:

@@ -52,19 +52,25 @@ def find_runs(folder: Path) -> tuple[str, list[Path]]:
     )
 
 
+def _text(path: Path) -> str:
+    return path.read_text(encoding="utf-8", errors="replace")
+
+
 def _video_jobs(folder: Path) -> list[tuple[str, dict[str, object]]]:
     """The iterations to film (0, the first success, the last), each with its caption and replay data."""
     from ilckit.report.data import read_rows
     from ilckit.trial import Trial
 
-    rows = read_rows(folder)
+    rows = [r for r in read_rows(folder) if isinstance(r.get("iteration"), int)]
+    if not rows:
+        return []
     iterations = [int(r["iteration"]) for r in rows]  # type: ignore[index, union-attr]
     chosen = {iterations[0]: "iteration 0"}
     success = [int(r["iteration"]) for r in rows if r.get("success")]  # type: ignore[union-attr]
     if success:
         chosen.setdefault(success[0], f"iteration {success[0]}: first success")
     chosen.setdefault(iterations[-1], f"iteration {iterations[-1]}: the last")
-    xml = (folder / "plant.xml").read_text()
+    xml = _text(folder / "plant.xml")
     jobs = []
     for i, caption in chosen.items():
         trial = Trial.load(folder / f"trial_{i:03d}.npz", ("q_true", "pose"))
@@ -95,12 +101,21 @@ def _sweep(folder: Path) -> tuple[dict[str, object], str, str]:
     from ilckit.sweep.heatmap import heatmap_table
     from ilckit.sweep.results import ResultsFile, parse_row
 
-    meta = json.loads((folder / "sweep.json").read_text())
-    axes = [Axis(a["name"], tuple(a["values"])) for a in meta["grid"]]
-    rows = [parse_row(r) for r in ResultsFile(folder / "results.csv", meta["columns"]).load()]
+    try:
+        meta = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
+        axes = [Axis(a["name"], tuple(a["values"])) for a in meta["grid"]]
+        columns, heatmap = list(meta["columns"]), dict(meta["heatmap"])
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        record = folder / "sweep.json"
+        raise ConfigError(f"report: '{record}' is not a sweep's record ({exc}); rerun the sweep") from None
+    # rows of an earlier grid in the same folder (a resumed sweep keeps them) are not on this heat map
+    rows = [
+        row for row in (parse_row(r) for r in ResultsFile(folder / "results.csv", columns).load())
+        if all(row.get(a.name) in a.values for a in axes)
+    ]  # fmt: skip
     if not rows:
         raise ConfigError(f"report: sweep '{folder}' has no finished setting in results.csv yet")
-    metric, reduce = meta["heatmap"]["metric"], meta["heatmap"].get("reduce", "best")
+    metric, reduce = heatmap["metric"], heatmap.get("reduce", "best")
     values, texts = heatmap_table(rows, axes, metric, reduce)
     x_axis, y_axis = axes[0], axes[1] if len(axes) > 1 else Axis("", ("",))
     cells: dict[str, list[int]] = {}  # "ix|iy" (the heat map's column and row) -> the rows of that cell
@@ -108,7 +123,6 @@ def _sweep(folder: Path) -> tuple[dict[str, object], str, str]:
         ix = x_axis.values.index(row[x_axis.name])  # type: ignore[arg-type]
         iy = y_axis.values.index(row[y_axis.name]) if y_axis.name else 0  # type: ignore[arg-type]
         cells.setdefault(f"{ix}|{iy}", []).append(k)
-    columns = meta["columns"]
     head = "<tr><th>#</th>" + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>"
     body = "".join(
         f"<tr id='row-{k}'><td>{k}</td>"
@@ -154,8 +168,14 @@ def write_report(
         missing = [str(d) for d in dirs if not (d / "plant.xml").is_file()]
         if missing:
             notes.append(f"no plant.xml in {', '.join(missing)} (runs before this version): no video of those")
+        robot_geom = re.compile(r'<geom [^>]*name="[^"]+_(?:col|vis)\d+"')  # the robot's own shapes (sim/mjcf.py)
+        shapeless = [
+            str(d) for d in dirs if (d / "plant.xml").is_file() and not robot_geom.search(_text(d / "plant.xml"))
+        ]
+        if shapeless:
+            notes.append(f"no video of {', '.join(shapeless)}: its plant has no shapes to draw (the URDF has none)")
         for k, run_dir in enumerate(dirs):
-            if (run_dir / "plant.xml").is_file():
+            if (run_dir / "plant.xml").is_file() and str(run_dir) not in shapeless:
                 for caption, job in _video_jobs(run_dir):
                     key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
                     if key not in seen:
@@ -190,12 +210,13 @@ def write_report(
     text = render_page(
         title, subtitle, runs, videos, notes, markdown_html=markdown_html, sweep=sweep, sweep_table=table
     )
+    partial = target.with_name(target.name + ".partial")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(target.name + ".partial")
-        partial.write_text(text)
+        partial.write_text(text, encoding="utf-8")
         partial.replace(target)
     except OSError as exc:
+        partial.unlink(missing_ok=True)
         raise ConfigError(f"report: cannot write '{target}' ({exc.strerror}); choose another --out") from exc
     bar.update(len(dirs) + 2)
     bar.close()

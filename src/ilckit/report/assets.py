@@ -60,7 +60,7 @@ function drawRun(run, index) {
   const its = run.iterations.map((it) => ({
     error: it.error.map(f32), desired: it.desired.map(f32), measured: it.measured.map(f32),
     commanded: it.commanded ? it.commanded.map(f32) : null, force: it.force ? it.force.map(f32) : null,
-    correction: it.correction.map(f32), unit: it.correction_unit,
+    correction: it.correction.map(f32),
   }));
   const id = (name) => name + "-" + index;
   const n = run.labels.length;
@@ -84,7 +84,7 @@ function drawRun(run, index) {
     }
     const force = it.force ? ["Fx", "Fy", "Fz", "|F|"].map((nm, k) => ({x: t, y: it.force[k], name: nm + " [N]",
       line: {color: k === 3 ? "#000" : COLORS[k], width: k === 3 ? 1.8 : 1}})) : [];
-    const corrUnit = (k) => cart ? run.units.error[k] : (it.unit || "");
+    const corrUnit = (k) => run.units.correction[k];
     const corr = it.correction.map((y, k) => ({x: t, y: y, name: run.labels[k] + " [" + corrUnit(k) + "]",
       line: {color: COLORS[k % 7], width: 1.2}, yaxis: cart ? axisOf(k < 3 ? 0 : 1) : "y"}));
     return {err, pose, force, corr};
@@ -97,18 +97,27 @@ function drawRun(run, index) {
     pose: base(cart ? "TCP position: desired, commanded, measured" : "joints: desired, commanded, measured",
                rows(poseNames.length, poseNames)),
     force: base("external force at the TCP", {xaxis: {title: {text: "time [s]"}}, yaxis: {title: {text: "[N]"}}}),
-    corr: base(cart ? "correction the law applied: commanded - desired" : "correction the law applied",
+    corr: base({pose: "correction the law applied: commanded - desired pose",
+                wrench: "the learned wrench (eq. 13)",
+                offset: "correction the law applied: command offset -r",
+                feedforward: "correction the law applied: -u_ILC"}[run.correction_kind] || "correction",
                cart ? rows(2, rowsY) : {xaxis: {title: {text: "time [s]"}}}),
   };
   function drawTime(i) {
     const tr = timeTraces(i);
     Plotly.react(id("err"), tr.err, layouts.err, CONFIG);
     Plotly.react(id("pose"), tr.pose, layouts.pose, CONFIG);
-    if (tr.force.length) Plotly.react(id("force"), tr.force, layouts.force, CONFIG);
+    const forceDiv = document.getElementById(id("force"));
+    if (tr.force.length) {
+      if (forceDiv.dataset.empty) { forceDiv.innerHTML = ""; delete forceDiv.dataset.empty; }
+      Plotly.react(forceDiv, tr.force, layouts.force, CONFIG);
+    } else if (!forceDiv.dataset.empty) {
+      Plotly.purge(forceDiv);
+      forceDiv.dataset.empty = "1";
+      forceDiv.innerHTML = "<p class='meta' style='padding:1em'>no external force in this iteration</p>";
+    }
     Plotly.react(id("corr"), tr.corr, layouts.corr, CONFIG);
   }
-  if (!its[0].force) document.getElementById(id("force")).innerHTML =
-    "<p class='meta' style='padding:1em'>no external force in this run's trials</p>";
 
   const iters = run.rows.map((r) => r.iteration);
   const hasV = run.rows.some((r) => r.V !== undefined && r.V !== null);
@@ -164,7 +173,9 @@ function drawRun(run, index) {
   slider.addEventListener("input", () => select(Number(slider.value)));
   select(0);
   for (const name of ["vdv", "succ"]) {
-    document.getElementById(id(name)).on("plotly_click", (ev) => {
+    const div = document.getElementById(id(name));
+    if (typeof div.on !== "function") continue;  // not a plot (no success test and no contact)
+    div.on("plotly_click", (ev) => {
       const k = iters.indexOf(Math.round(ev.points[0].x));
       if (k >= 0) select(k);
     });
@@ -176,7 +187,11 @@ function drawSweep(sweep) {
   const trace = {type: "heatmap", x: sweep.x.map(String), y: sweep.y.map(String), z: sweep.z, text: sweep.text,
                  texttemplate: "%{text}", colorscale: "Viridis", reversescale: sweep.lower_is_better,
                  hovertemplate: sweep.x_name + " %{x}<br>" + sweep.y_name + " %{y}<br>%{text}<extra></extra>"};
-  Plotly.react(div, [trace], base(sweep.title, {hovermode: "closest",
+  const blank = sweep.z.map((row) => row.map((v) => v === null ? 0 : null));
+  const empty = {type: "heatmap", x: trace.x, y: trace.y, z: blank,
+                 text: sweep.text, texttemplate: "%{text}", colorscale: [[0, "#d0d7de"], [1, "#d0d7de"]],
+                 showscale: false, hovertemplate: trace.hovertemplate};  // cells without a value: grey, clickable
+  Plotly.react(div, [trace, empty], base(sweep.title, {hovermode: "closest",
     xaxis: {title: {text: sweep.x_name}, type: "category"}, yaxis: {title: {text: sweep.y_name}, type: "category"}}),
     CONFIG);
   div.on("plotly_click", (ev) => {
@@ -190,7 +205,7 @@ function drawSweep(sweep) {
 }
 
 window.addEventListener("DOMContentLoaded", () => {
-  (DATA.runs || []).forEach((run, k) => drawRun(run, k));
   if (DATA.sweep) drawSweep(DATA.sweep);
+  (DATA.runs || []).forEach((run, k) => drawRun(run, k));
 });
 """

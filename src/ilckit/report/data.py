@@ -26,7 +26,7 @@ from ilckit.trial import Trial
 
 BUCKETS = 600
 #: The arrays a report reads of a trial (the others are not decompressed).
-FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "wrench_ext", "q_des", "cmd_q", "u_ilc")
+FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "cmd_wrench", "wrench_ext", "q_des", "r", "u_ilc")
 POSITION_LABELS = ("x", "y", "z")
 POSE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -77,14 +77,29 @@ def _clean(value: object) -> object:
 
 
 def read_rows(folder: Path) -> list[dict[str, object]]:
-    """The rows of ``summary.jsonl`` (a line cut by a kill ends them)."""
+    """The rows of ``summary.jsonl`` (a line cut by a kill ends them; rows that are not objects too)."""
     rows = []
-    for line in (folder / "summary.jsonl").read_text().splitlines():
+    for line in (folder / "summary.jsonl").read_text(encoding="utf-8", errors="replace").splitlines():
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
             break
+        if not isinstance(row, dict):
+            break
+        rows.append(row)
     return rows
+
+
+def read_info(folder: Path) -> dict[str, object]:
+    """``run.json`` (the law's settings and conditions), or {} with ``unreadable`` where it is cut or not an object."""
+    path = folder / "run.json"
+    if not path.is_file():
+        return {}
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {"unreadable": f"'{path}' is not valid JSON"}
+    return info if isinstance(info, dict) else {"unreadable": f"'{path}' is not a JSON object"}
 
 
 def _force(trial: Trial) -> list[str] | None:
@@ -95,43 +110,62 @@ def _force(trial: Trial) -> list[str] | None:
     return _series(np.column_stack([force, np.linalg.norm(force, axis=1)]))
 
 
-def iteration_signals(trial: Trial) -> dict[str, object]:
-    """One iteration's decimated signals: error, desired / commanded / measured, force, correction."""
+def correction_kind(trial: Trial) -> str:
+    """What a run's law changes, from one of its later trials.
+
+    ``pose`` or ``wrench`` for Cartesian laws (IRLC eq. 16 or 13); ``offset`` (a command offset r:
+    the robot tracks q_des - r) or ``feedforward`` (u_ILC) for joint laws.
+    """
+    if "cmd_pose" in trial:
+        return "wrench" if "cmd_wrench" in trial and np.any(trial["cmd_wrench"]) else "pose"
+    if "u_ilc" in trial and np.any(trial["u_ilc"]):
+        return "feedforward"
+    return "offset"
+
+
+#: The correction's unit per DOF, by kind (the page's axis labels).
+CORRECTION_UNITS = {"pose": ["mm"] * 3 + ["mrad"] * 3, "wrench": ["N"] * 3 + ["N m"] * 3}
+
+
+def iteration_signals(trial: Trial, kind: str) -> dict[str, object]:
+    """One iteration's decimated signals: error, desired / commanded / measured, force, the correction of ``kind``.
+
+    Cartesian: the error is xi_R - xi, desired ``ref_pose``, commanded ``cmd_pose`` (the learned reference), the
+    correction ``cmd_pose - ref_pose`` (mm, mrad) or the learned wrench ``cmd_wrench`` (N, N m). Joints: the
+    error is q_des - q; with a command offset r (command-based ILC) the robot tracks q_des - r, which is the
+    commanded trace, and the correction is -r (mrad); with u_ILC (control-based ILC, added to the acceleration
+    as -u_ILC) the correction is -u_ILC [rad/s^2].
+    """
     if "cmd_pose" in trial:  # Cartesian: positions in mm, rotations in mrad
         from ilckit.geometry import pose_error_series
 
+        scale = np.array([1000.0] * 6)
         error = pose_error_series(trial["ref_pose"], trial["pose"])
-        scale = np.array([1000.0] * 3 + [1000.0] * 3)
-        correction = pose_error_series(trial["cmd_pose"], trial["ref_pose"])
+        if kind == "wrench":
+            correction = trial["cmd_wrench"] if "cmd_wrench" in trial else np.zeros((len(trial.t), 6))
+        else:
+            correction = pose_error_series(trial["cmd_pose"], trial["ref_pose"]) * scale
         return {
             "error": _series(error * scale),
             "desired": _series(trial["ref_pose"][:, :3], 1000.0),
             "commanded": _series(trial["cmd_pose"][:, :3], 1000.0),
             "measured": _series(trial["pose"][:, :3], 1000.0),
-            "force": _series(
-                np.column_stack([trial["wrench_ext"][:, :3], np.linalg.norm(trial["wrench_ext"][:, :3], axis=1)])
-            ),  # fmt: skip
-            "correction": _series(correction * scale),
+            "force": _force(trial),
+            "correction": _series(correction),
         }
     scale = 1000.0  # joints: mrad
-    if "u_ilc" in trial and np.any(trial["u_ilc"]):
-        correction, unit = trial["u_ilc"], "N m"
-    elif "cmd_q" in trial:
-        correction, unit = (trial["cmd_q"] - trial["q_des"]) * scale, "mrad"
+    offset = trial["r"] if "r" in trial else np.zeros_like(trial["q"])
+    if kind == "feedforward":
+        correction = -trial["u_ilc"]
     else:
-        correction, unit = np.zeros_like(trial["q"]), ""
+        correction = -offset * scale
     return {
         "error": _series(trial["q_des"] - trial["q"], scale),
         "desired": _series(trial["q_des"], scale),
-        "commanded": _series(trial["cmd_q"], scale) if "cmd_q" in trial else None,
+        "commanded": _series(trial["q_des"] - offset, scale) if kind == "offset" else None,
         "measured": _series(trial["q"], scale),
-        "force": _series(
-            np.column_stack([trial["wrench_ext"][:, :3], np.linalg.norm(trial["wrench_ext"][:, :3], axis=1)])
-        )  # fmt: skip
-        if np.any(trial["wrench_ext"])
-        else None,
+        "force": _force(trial),
         "correction": _series(correction),
-        "correction_unit": unit,
     }
 
 
@@ -142,14 +176,18 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
         from ilckit.errors import ConfigError
 
         raise ConfigError(f"report: '{folder}' has no iteration in summary.jsonl; run ilckit learn into it first")
-    first = Trial.load(folder / f"trial_{int(rows[0]['iteration']):03d}.npz", FIELDS)  # type: ignore[call-overload]
+    try:
+        numbers = [int(row["iteration"]) for row in rows]  # type: ignore[call-overload]
+    except (KeyError, TypeError, ValueError):
+        from ilckit.errors import ConfigError
+
+        raise ConfigError(f"report: '{folder / 'summary.jsonl'}' has rows without an iteration number") from None
+    trials = [Trial.load(folder / f"trial_{i:03d}.npz", FIELDS) for i in numbers]
+    first = trials[0]
     cartesian = "cmd_pose" in first
-    iterations = []
-    for row in rows:
-        path = folder / f"trial_{int(row['iteration']):03d}.npz"  # type: ignore[call-overload]
-        trial = first if row is rows[0] else Trial.load(path, FIELDS)
-        iterations.append({"iteration": row["iteration"], **iteration_signals(trial)})
-    info = json.loads((folder / "run.json").read_text()) if (folder / "run.json").is_file() else {}
+    kind = correction_kind(trials[-1])
+    iterations = [{"iteration": i, **iteration_signals(trial, kind)} for i, trial in zip(numbers, trials, strict=True)]
+    info = read_info(folder)
     dof = first["q"].shape[1]
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
     keep = ("iteration", "error_norm", "V", "dV", "success", "peak_contact_force_N", "position_rms_mm",
@@ -163,7 +201,9 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
             "units": {
                 "error": ["mm"] * 3 + ["mrad"] * 3 if cartesian else ["mrad"] * dof,
                 "pose": "mm" if cartesian else "mrad",
-            },  # fmt: skip
+                "correction": CORRECTION_UNITS.get(kind) or [{"offset": "mrad"}.get(kind, "rad/s^2")] * dof,
+            },
+            "correction_kind": kind,
             "t": pack(decimate_time(first["t"])),
             "duration": float(first["t"][-1]),
             "rows": [{k: row.get(k) for k in keep if k in row} for row in rows],
@@ -171,7 +211,7 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
             "law": info.get("law"),
             "conditions": info.get("conditions"),
             "robot": first.metadata.get("robot", {}).get("name"),
-            "warnings": first.metadata.get("warnings", []),
+            "warnings": [*first.metadata.get("warnings", []), *[str(info[k]) for k in ("unreadable",) if k in info]],
             "iterations": iterations,
         }
     )  # type: ignore[return-value]

@@ -162,9 +162,9 @@ class Videos:
                     for i, out in enumerate(self.outs)
                 ]  # fmt: skip
                 return uris, "; ".join(f"clip {i}: {e}" for i, e in failed.items())
-            return [None] * len(self.outs), (
-                f"no OpenGL context for MuJoCo's offscreen renderer ({'; '.join(tried)}): the videos are left out"
-            )
+            gl = any(word in " ".join(tried) for word in ("GL", "gl", "context", "display", "EGL"))
+            what = "no OpenGL context for MuJoCo's offscreen renderer" if gl else "the videos could not be rendered"
+            return [None] * len(self.outs), f"{what} ({'; '.join(tried)}): the videos are left out"
         finally:
             self._tmp.cleanup()
 
