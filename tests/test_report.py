@@ -154,25 +154,15 @@ def test_report_size_is_bounded_by_decimation(reproduction: Path) -> None:
 def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> None:
     """From a file:// URL: no console error, no request but file: and data:, the iteration control changes the plotted
     error trace, every video has a playable source; a screenshot is kept for a person to look at."""
-    from playwright.sync_api import sync_playwright
+    rendered = NO_GL not in (reproduction / "report.html").read_text()
+    shot = Path(os.environ.get("ILCKIT_SCREENSHOT", tmp_path / "report.png"))
 
-    assert CHROMIUM, "the browser test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
-
-    errors: list[str] = []
-    requests: list[str] = []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        page = browser.new_page(viewport={"width": 1400, "height": 1800})
-        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("request", lambda r: None if r.url.startswith(("file:", "data:")) else requests.append(r.url))
-        page.goto((reproduction / "report.html").as_uri())
+    def script(page):  # type: ignore[no-untyped-def]
         page.wait_for_function("document.getElementById('err-0') && document.getElementById('err-0').data")
         before = page.evaluate("Array.from(document.getElementById('err-0').data[2].y)")
         page.eval_on_selector("#iter-0", "el => { el.value = el.max; el.dispatchEvent(new Event('input')); }")
         after = page.evaluate("Array.from(document.getElementById('err-0').data[2].y)")
         label = page.inner_text("#iter-label-0")
-        rendered = NO_GL not in (reproduction / "report.html").read_text()
         if rendered:
             page.wait_for_function(
                 "Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 2)", timeout=30000
@@ -181,9 +171,10 @@ def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> Non
             "Array.from(document.querySelectorAll('video')).map(v => [v.readyState, v.duration, v.videoWidth,"
             " v.canPlayType('video/webm; codecs=\"vp9\"')])"
         )
-        shot = Path(os.environ.get("ILCKIT_SCREENSHOT", tmp_path / "report.png"))
         page.screenshot(path=str(shot), full_page=False)
-        browser.close()
+        return before, after, label, videos
+
+    errors, requests, (before, after, label, videos) = _browse(reproduction / "report.html", script)
     assert errors == [] and requests == []
     data = _data((reproduction / "report.html").read_text())
     last = data["runs"][0]["iterations"][-1]["error"][2]

@@ -334,17 +334,10 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
             f"robot '{label}': {what}: the mass must be >= 0 and the moments >= 0 with each at most the sum of the "
             "other two; fix its <inertial>"
         )
-    fixed_children: dict[str, list[str]] = {}
-    for joint in tree.joints:
-        if joint.type == "fixed":
-            fixed_children.setdefault(joint.parent, []).append(joint.child)
-
-    def body(link: str) -> list[str]:
-        return [link] + [x for child in fixed_children.get(link, []) for x in body(child)]
-
+    bodies = tree.bodies()
     massless = []
     for joint in tree.moving_joints:
-        links = body(joint.child)
+        links = bodies[joint.child]
         if sum(tree.links[k].inertial.mass for k in links if tree.links[k].inertial is not None) <= 0:
             massless.append(joint.child)  # the links fixed to it (flange, tool0) are frames and may stay massless
     if massless:

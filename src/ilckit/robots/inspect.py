@@ -36,20 +36,6 @@ def guess_ee_frame(tree: UrdfTree) -> tuple[str | None, str]:
     return best, why + (f"; other tips: {', '.join(others)}" if others else "")
 
 
-def _bodies(tree: UrdfTree) -> dict[str, list[str]]:
-    """Each moving joint's child link and the links fixed to it (merged into one body)."""
-    fixed: dict[str, list[str]] = {}
-    for joint in tree.joints:
-        if joint.type == "fixed":
-            fixed.setdefault(joint.parent, []).append(joint.child)
-
-    def body(link: str) -> list[str]:
-        return [link] + [x for child in fixed.get(link, []) for x in body(child)]
-
-    heads = [tree.root] + [j.child for j in tree.joints if j.type != "fixed"]
-    return {head: body(head) for head in heads}
-
-
 def inspect_urdf(
     path: str | Path,
     *,
@@ -97,7 +83,7 @@ def inspect_urdf(
     }
     chain = tree.chain(ee_frame) if ee_frame in tree.links else []
     report["chain"] = [{"joint": j.name, "type": j.type, "parent": j.parent, "child": j.child} for j in chain]
-    bodies = _bodies(tree)
+    bodies = tree.bodies()
     report["inertias"] = {
         "found": [name for name, link in tree.links.items() if link.inertial is not None and link.inertial.mass > 0],
         "missing": [name for name, link in tree.links.items() if link.inertial is None or link.inertial.mass <= 0],
@@ -113,7 +99,7 @@ def inspect_urdf(
         report["warnings"] = warnings
         return report
     report["inertias"]["merged"] = {  # type: ignore[index]  # after locking: a locked finger joins its hand
-        head: links[1:] for head, links in _bodies(robot.tree).items() if len(links) > 1
+        head: links[1:] for head, links in robot.tree.bodies().items() if len(links) > 1
     }
     report["dof"] = robot.dof
     report["joints"] = [

@@ -253,6 +253,26 @@ class UrdfTree:
             raise RobotError("urdf: some joints form a loop not connected to the root; ilckit simulates open chains")
         return cls(name=robot.get("name", "robot"), links=links, joints=ordered, root=roots[0], meshes=meshes)
 
+    def bodies(self) -> dict[str, list[str]]:
+        """Each rigid body's links, by its head link.
+
+        The head is the root or a moving joint's child; the links fixed to it follow, depth
+        first, as Pinocchio and ilckit's MuJoCo plant merge them into one body.
+        """
+        fixed: dict[str, list[str]] = {}
+        for joint in self.joints:
+            if joint.type == "fixed":
+                fixed.setdefault(joint.parent, []).append(joint.child)
+        out = {}
+        for head in [self.root] + [j.child for j in self.joints if j.type != "fixed"]:
+            links, stack = [], [head]
+            while stack:
+                link = stack.pop()
+                links.append(link)
+                stack.extend(reversed(fixed.get(link, [])))
+            out[head] = links
+        return out
+
     def chain(self, link: str) -> list[Joint]:
         """The joints from the root to ``link``, in order (fixed ones included)."""
         by_child = {j.child: j for j in self.joints}
