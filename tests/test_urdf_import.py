@@ -23,7 +23,8 @@ ROS_INDUSTRIAL = Path(__file__).parent / "data" / "urdf" / "ros_industrial"
 
 #: Each broken file, the --ee-frame given, and what the one-line refusal must say.
 CORPUS = {
-    "no_inertial.urdf": ("tool", "links l1, l2 have no <inertial>"),
+    "no_inertial.urdf": ("tool", "links l1, l2 have no mass (no <inertial>, or mass 0)"),
+    "inertia_huge.urdf": ("tool", "link 'l2' has mass 1 kg and inertia up to 1e+300 kg m^2: beyond 1e6"),
     "no_movable_joint.urdf": ("tool", "no movable joint between the root 'base' and ee_frame 'tool'"),
     "kinematic_loop.urdf": ("tool", "a kinematic loop (closed chain)"),
     "cycle.urdf": ("b", "every link is some joint's child: a kinematic loop"),
@@ -86,7 +87,7 @@ def test_a_refusal_in_a_real_process_has_no_traceback(tmp_path: Path) -> None:
     )  # fmt: skip
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
-    assert "link_1, link_2, link_3, link_4, link_5, link_6 have no <inertial>" in proc.stderr
+    assert "link_1, link_2, link_3, link_4, link_5, link_6 have no mass (no <inertial>, or mass 0)" in proc.stderr
     assert "add <inertial>" in proc.stderr and "--inertials FILE" in proc.stderr
     assert not out.exists()
 
@@ -419,7 +420,7 @@ def test_inspect_reports_what_ilckit_will_do(capsys) -> None:  # type: ignore[no
     out, err = capsys.readouterr()
     report = json.loads(out)
     assert report["inertias"]["found"] == [] and report["inertias"]["merged"]["link_6"] == ["flange", "tool0"]
-    assert "have no <inertial>" in report["refused"] and err.count("\n") == 1
+    assert "have no mass" in report["refused"] and err.count("\n") == 1
     assert cli.main(["robots", "--json"]) == 2 and "--json applies with --inspect URDF" in capsys.readouterr().err
 
 
@@ -666,22 +667,29 @@ def test_broken_meshes_are_left_out_with_the_reason(tmp_path: Path) -> None:
     assert Plant(robot).model.nmesh == 0
 
 
-def test_a_link_named_world_below_the_root_and_an_off_chain_impossible_inertia(tmp_path: Path) -> None:
+def test_a_link_named_world_below_the_root_and_impossible_inertias_that_move_or_not(tmp_path: Path) -> None:
     """MuJoCo reserves the body name 'world': a link of that name below the root gets another body name. An
-    impossible inertia off the arm's chain (a sensor mount) is used as given and said; iCub-sized round-off in
-    a zero inertia is no impossibility."""
+    impossible inertia on a link fixed to the base moves nothing: used as given and said; on a link merged into a
+    moving body (a locked finger, a sensor on the arm) it is refused; iCub-sized round-off in a zero inertia is no
+    impossibility."""
     from ilckit.robots import get_robot
     from ilckit.sim.plant import Plant
 
-    extra = ('<link name="world"><inertial><mass value="0.1"/><inertia ixx="1e-3" iyy="1e-3" izz="5e-3" ixy="0" '
-             'ixz="0" iyz="0"/></inertial></link><joint name="w" type="fixed"><parent link="l1"/><child link="world"/>'
+    bad = ('<inertial><mass value="0.1"/><inertia ixx="1e-3" iyy="1e-3" izz="5e-3" ixy="0" ixz="0" iyz="0"/>'
+           "</inertial>")  # fmt: skip
+    extra = (f'<link name="world">{bad}</link><joint name="w" type="fixed"><parent link="base"/><child link="world"/>'
              '</joint><link name="dust"><inertial><mass value="0.1"/><inertia ixx="0" iyy="0" izz="0" ixy="0" '
              'ixz="1.36e-20" iyz="0"/></inertial></link><joint name="dj" type="fixed"><parent link="l2"/>'
              '<child link="dust"/></joint>')  # fmt: skip
     robot = get_robot(str(_arm(tmp_path, extra)), ee_frame="tool")
-    assert any("link 'world' has an impossible inertia" in a and "used as given" in a for a in robot.assumptions)
+    assert any("link 'world' has an impossible inertia" in a and "fixed to the base" in a for a in robot.assumptions)
     assert not any("'dust'" in a for a in robot.assumptions)
-    Plant(robot)  # builds: the merged body of l1 is physical
+    Plant(robot)  # builds: the body the world link is merged into is the (static) base
+    moving = (
+        f'<link name="mount">{bad}</link><joint name="m" type="fixed"><parent link="l1"/><child link="mount"/></joint>'
+    )
+    with pytest.raises(RobotError, match="link 'mount' has an impossible inertia"):
+        get_robot(str(_arm(tmp_path, moving, "moving.urdf")), ee_frame="tool")
 
 
 def test_update_checks_a_urdf_without_inertials_by_its_kinematics() -> None:
@@ -694,7 +702,7 @@ def test_update_checks_a_urdf_without_inertials_by_its_kinematics() -> None:
     from ilckit.update.robot import conditions
 
     assert conditions("abb_irb140.urdf", model, None, None, warnings) == {
-        "checked": False, "reason": "the URDF has no mass properties"}  # fmt: skip
+        "checked": False, "reason": "the URDF's mass properties do not serve a dynamics model"}  # fmt: skip
     assert "conditions (18)-(20) not checked" in warnings[0]
 
 
@@ -731,3 +739,27 @@ def test_lowered_impedance_bandwidth_is_said_and_check_irlc_needs_six_joints(tmp
     assert cli.main(["check", "irlc", "--robot", so101, "--ee-frame", "gripper_frame_link", "--quiet"]) == 2
     assert "need the Cartesian inertia M_xi of a robot with at least 6 joints; 'so101_new_calib' has 5" in (
         capsys.readouterr().err)  # fmt: skip
+
+
+def test_gains_stay_finite_on_axes_an_arm_cannot_move_and_clipped_mimics_are_said(tmp_path: Path) -> None:
+    from ilckit.model import NominalModel
+    from ilckit.robots import defaults, get_robot
+    from ilckit.robots.base import build_robot
+    from ilckit.robots.panda import robots_dir
+
+    pendulum = get_robot(str(robots_dir() / "double_pendulum_description/urdf/double_pendulum.urdf"),
+                         ee_frame="link2", lock={"joint1": 0.0})  # fmt: skip
+    stiffness, damping = defaults.impedance_gains(pendulum, NominalModel(pendulum))
+    assert max(stiffness) < 1e4 and max(damping) < 1e3 and min(stiffness) > 0
+    finger = ('<link name="f"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" '
+              'ixz="0" iyz="0"/></inertial></link><joint name="g" type="prismatic"><parent link="l1"/><child '
+              'link="f"/><axis xyz="1 0 0"/><limit lower="-0.05" upper="0.05" effort="1" velocity="1"/>'
+              '<mimic joint="j1" multiplier="1"/></joint>')  # fmt: skip
+    text = _arm(tmp_path, finger).read_text().replace('<link name="tool"/>', '<link name="tool"/><link name="tip"/>')
+    text = text.replace("</robot>", '<joint name="tj" type="fixed"><parent link="l1"/><child link="tip"/></joint>'
+                        "</robot>")  # fmt: skip
+    (tmp_path / "m.urdf").write_text(text)
+    robot = build_robot(tmp_path / "m.urdf", ee_frame="tip", lock={"j1": 0.5}, keep=["j2"])
+    assert robot.locked["g"] == 0.05 and "clipped from 0.5 to its limit" in robot.lock_reasons["g"]
+    with pytest.raises(RobotError, match="--q-home"):
+        get_robot(str(robots_dir() / "ur_description/urdf/ur5_robot.urdf"), ee_frame="tool0", q_home=[[0.0] * 6])

@@ -93,8 +93,11 @@ def get_robot(
         note = f"--package-dir {', '.join(unused)}: no mesh of the URDF names that package"
         robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, note))
     if q_home is not None:
-        home = np.array(q_home, dtype=float).reshape(-1)
-        if home.shape != (robot.dof,) or not np.all(np.isfinite(home)):
+        try:
+            home = np.array(q_home, dtype=float)
+        except (TypeError, ValueError):
+            raise RobotError(f"--q-home {q_home!r}: give {robot.dof} numbers [rad]") from None
+        if home.ndim != 1 or home.shape != (robot.dof,) or not np.all(np.isfinite(home)):
             raise RobotError(
                 f"--q-home has {home.size} value(s){'' if np.all(np.isfinite(home)) else ' not all finite'}; give "
                 f"{robot.dof} finite numbers [rad] in the order {', '.join(robot.joint_names)}"

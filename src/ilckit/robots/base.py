@@ -291,8 +291,10 @@ def _locks(
             break
         for joint in ready:
             leader, multiplier, offset = joint.mimic  # type: ignore[misc]
-            out[joint.name] = float(np.clip(multiplier * out[leader] + offset, joint.lower, joint.upper))
-            reasons[joint.name] = f"mimics {leader} (off the chain to {ee_frame})"
+            value = multiplier * out[leader] + offset
+            out[joint.name] = float(np.clip(value, joint.lower, joint.upper))
+            clipped = "" if out[joint.name] == value else f", clipped from {value:g} to its limit"
+            reasons[joint.name] = f"mimics {leader} (off the chain to {ee_frame}{clipped})"
         followers = [j for j in followers if j.name not in out]
     for joint in tree.moving_joints:
         if joint.mimic is not None and joint.name not in out:
@@ -310,10 +312,11 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
     Pinocchio merges into one body). Frame links without ``<inertial>`` are normal; a body
     whose links all lack one leaves the mass matrix singular. An impossible inertia (a
     negative mass or principal moment, or one moment larger than the other two together)
-    on the chain to ``ee_frame`` is refused; elsewhere (a locked finger, a sensor mount) it
-    is used as given and named in the returned warnings.
+    on a link that moves (the arm's, or a locked finger's, merged into an arm link) is
+    refused; on a link fixed to the base (a sensor mount there) it moves nothing and is
+    used as given, named in the returned warnings.
     """
-    on_chain = {tree.root, *(j.child for j in tree.chain(ee_frame))}
+    static = set(tree.bodies()[tree.root])  # links merged into the fixed base: they move nothing
     warnings = []
     for link in tree.links.values():
         if link.inertial is None:
@@ -327,8 +330,8 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
             f"link '{link.name}' has an impossible inertia (mass {link.inertial.mass:g} kg, principal moments "
             f"{', '.join(f'{v:.3g}' for v in eig)} kg m^2)"
         )
-        if link.name not in on_chain:
-            warnings.append(f"{what}, off the arm's chain: used as given")
+        if link.name in static:
+            warnings.append(f"{what}, fixed to the base: used as given (it moves nothing)")
             continue
         raise RobotError(
             f"robot '{label}': {what}: the mass must be >= 0 and the moments >= 0 with each at most the sum of the "
@@ -342,7 +345,7 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
             massless.append(joint.child)  # the links fixed to it (flange, tool0) are frames and may stay massless
     if massless:
         raise RobotError(
-            f"robot '{label}': links {', '.join(massless)} have no <inertial> (mass, centre of mass, inertia), and a "
+            f"robot '{label}': links {', '.join(massless)} have no mass (no <inertial>, or mass 0), and a "
             "dynamics model needs them; add <inertial> to those links in the URDF, or give their mass properties "
             "with --inertials FILE (README, Robots)"
         )

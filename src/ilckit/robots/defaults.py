@@ -185,13 +185,18 @@ def _impedance(robot: Robot, model, dt: float) -> tuple[list[float], list[float]
     jac = np.reshape(model.jacobian(q), (6, -1))
     mass = model.mass_matrix(q)
     mobility = np.diag(jac @ np.linalg.solve(mass, jac.T))
-    apparent = 1.0 / np.maximum(mobility, 1e-12)
+    movable = mobility > 1e-9 * mobility.max()
+    apparent = np.where(movable, 1.0 / np.where(movable, mobility, 1.0), 0.0)
+    for block in (slice(0, 3), slice(3, 6)):  # an axis the arm cannot move: its gain acts on nothing (J's row is 0);
+        free = apparent[block][movable[block]]  # it gets its block's smallest, or 1, to stay finite and positive
+        apparent[block] = np.where(movable[block], apparent[block], free.min() if free.size else 1.0)
     stiffness, damping, bandwidths = np.zeros(6), np.zeros(6), []
     for block, w in ((slice(0, 3), IMPEDANCE_BANDWIDTH), (slice(3, 6), ROTATION_BANDWIDTH)):
         d = np.zeros(6)
         d[block] = 2.0 * apparent[block] * w
         rate = np.linalg.eigvals(np.linalg.solve(mass, jac.T @ np.diag(d) @ jac)).real.max()
-        w *= min(1.0, 0.5 / (rate * dt))
+        if rate * dt > 0.5:  # (a block the arm cannot move has rate 0)
+            w *= 0.5 / (rate * dt)
         stiffness[block], damping[block] = apparent[block] * w * w, 2.0 * apparent[block] * w
         bandwidths.append(float(w))
     return stiffness.tolist(), damping.tolist(), (bandwidths[0], bandwidths[1])
@@ -208,7 +213,14 @@ def point_to_point_displacement(robot: Robot, model, base: tuple[float, float, f
             return displacement
         smallest = displacement
         displacement = displacement / 2
-    fix = "give a --reference file" if robot.dof < 3 else "give --q-home or a --reference file"
+    if robot.dof < 3:
+        fix = "give a --reference file"
+    else:
+        fix = (
+            "give --q-home or a --reference file"
+            if robot.home_choice
+            else "give another --q-home or a --reference file"
+        )
     raise RobotError(
         f"robot '{robot.name}': no point-to-point motion down to {np.linalg.norm(smallest) * 1000:.0f} mm from home is "
         f"reachable with the orientation held; {fix}"

@@ -410,6 +410,11 @@ def _parse_link(el: ET.Element, resolver: PackageResolver, meshes: list[MeshRef]
         )
         if not (math.isfinite(mass) and np.all(np.isfinite(local)) and np.all(np.isfinite(frame))):
             raise RobotError(f"urdf: link '{name}' has a non-finite mass, inertia or origin; give numbers")
+        if abs(mass) > 1e6 or np.abs(local).max() > 1e6:  # a typo or a placeholder, not a robot link
+            raise RobotError(
+                f"urdf: link '{name}' has mass {mass:g} kg and inertia up to {np.abs(local).max():g} kg m^2: beyond "
+                "1e6 of either, fix its <inertial> (units kg and kg m^2)"
+            )
         rot = frame[:3, :3]
         inertial = Inertial(mass=mass, com=frame[:3, 3].copy(), inertia=rot @ local @ rot.T)
     return Link(

@@ -76,8 +76,8 @@ class Plant:
         except ValueError as exc:  # a mesh MuJoCo cannot read, an inertia it refuses: one line, not a traceback
             reason = " ".join(str(exc).split())
             raise RobotError(
-                f"robot '{robot.name}': MuJoCo cannot build its plant ({reason}); fix that element of the URDF, or "
-                "leave the robot's collision shapes out (Plant(geometry=False))"
+                f"robot '{robot.name}': MuJoCo cannot build its plant ({reason}); fix that element of the URDF (a "
+                "body's inertia is its links' merged: check the links fixed to it too)"
             ) from None
         self.data = mujoco.MjData(self.model)
         n = robot.dof

@@ -24,11 +24,14 @@ def robot_model(robot: str, ee_frame: str | None):  # type: ignore[no-untyped-de
         return NominalModel(get_robot(robot))
     # kinematics suffice for the joint check and --twist-from-joints: a URDF without mass properties
     # (ROS-Industrial's) still serves them; the conditions, which need M_xi, refuse it (``conditions``)
-    described = get_robot(robot, ee_frame=ee_frame, dynamics=False)
-    model = NominalModel(described)
-    model.kinematics_only = any(  # type: ignore[attr-defined]
-        described.tree.links[j.child].inertial is None for j in described.tree.moving_joints
-    )
+    from ilckit.errors import RobotError
+
+    try:  # the dynamics, where the URDF's mass properties pass every check
+        model = NominalModel(get_robot(robot, ee_frame=ee_frame))
+        model.kinematics_only = False  # type: ignore[attr-defined]
+    except RobotError as exc:
+        model = NominalModel(get_robot(robot, ee_frame=ee_frame, dynamics=False))  # refuses a bad URDF all the same
+        model.kinematics_only = str(exc)  # type: ignore[attr-defined]
     return model
 
 
@@ -93,10 +96,10 @@ def conditions(robot: str, model, trial, law, warnings: list[str]) -> dict[str, 
 
     if getattr(model, "kinematics_only", False):
         warnings.append(
-            f"--robot {robot}: conditions (18)-(20) not checked: its URDF has moving links without <inertial>, and "
-            "they need M_xi (masses and inertias); the joint check used its kinematics"
+            f"--robot {robot}: conditions (18)-(20) not checked: they need M_xi, and the URDF's mass properties do not "
+            f"serve ({model.kinematics_only}); the joint check used its kinematics"
         )
-        return {"checked": False, "reason": "the URDF has no mass properties"}
+        return {"checked": False, "reason": "the URDF's mass properties do not serve a dynamics model"}
     every = max(1, len(trial.t) // 400)
     joints = logged_joints(robot, model, trial, warnings)
     if joints is None and model.nq > 6:
