@@ -125,21 +125,43 @@ class NominalModel:
         return poses, twists
 
     def inverse_kinematics(
-        self, position: np.ndarray, rotation: np.ndarray, q_init: np.ndarray, *, tol: float = 1e-10, iters: int = 200
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        q_init: np.ndarray,
+        *,
+        tol: float = 1e-10,
+        iters: int = 200,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        position_only: bool = False,
+        damping: float = 1e-8,
     ) -> np.ndarray:
         """Joint positions that put the TCP at (position, rotation), by damped Newton steps.
+
+        Args:
+            position: TCP position [m], (3,).
+            rotation: TCP rotation (base <- TCP), (3, 3); ignored with ``position_only``.
+            q_init: Start [rad], (n,).
+            tol: Stop when the norm of the error (position [m], rotation vector [rad]) is below it.
+            iters: Newton steps at most.
+            bounds: (lower, upper) joint limits to clip every step into, or None.
+            position_only: Ask for the position alone (an arm with fewer than six joints).
+            damping: Levenberg-Marquardt damping of J J^T.
 
         Raises:
             ConfigError: No solution within ``iters`` steps (pose out of reach).
         """
         q = self._check(q_init).copy()
+        rows = slice(0, 3) if position_only else slice(0, 6)
         for _ in range(iters):
             p, r = self.pose(q)
-            err = np.concatenate([position - p, pin.log3(rotation @ r.T)])
+            err = np.concatenate([position - p, pin.log3(rotation @ r.T)])[rows]
             if np.linalg.norm(err) < tol:
                 return q
-            jac = self.jacobian(q)
-            q += jac.T @ np.linalg.solve(jac @ jac.T + 1e-8 * np.eye(6), err)
+            jac = self.jacobian(q)[rows]
+            q += jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(len(err)), err)
+            if bounds is not None:
+                np.clip(q, bounds[0], bounds[1], out=q)
         raise ConfigError(
             f"inverse kinematics: pose p = {np.round(position, 4).tolist()} is not reachable from "
             f"q = {np.round(q_init, 3).tolist()} (residual {np.linalg.norm(err):.2e}); move the target"

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import base64
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -63,17 +62,6 @@ def decimate(y: np.ndarray, buckets: int = BUCKETS) -> np.ndarray:
 
 def _series(array: np.ndarray, scale: float = 1.0) -> list[str]:
     return [pack(decimate(scale * array[:, j])) for j in range(array.shape[1])]
-
-
-def _clean(value: object) -> object:
-    """JSON for a browser: NaN and infinities become null (JSON.parse refuses them)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
 
 
 def read_rows(folder: Path) -> list[dict[str, object]]:
@@ -192,26 +180,24 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
     keep = ("iteration", "error_norm", "V", "dV", "success", "peak_contact_force_N", "position_rms_mm",
             "final_position_error_mm", "rms", "stop_reason")  # fmt: skip
-    return _clean(
-        {
-            "name": name,
-            "folder": str(folder),
-            "kind": "cartesian" if cartesian else "joint",
-            "labels": labels,
-            "units": {
-                "error": ["mm"] * 3 + ["mrad"] * 3 if cartesian else ["mrad"] * dof,
-                "pose": "mm" if cartesian else "mrad",
-                "correction": CORRECTION_UNITS.get(kind) or [{"offset": "mrad"}.get(kind, "rad/s^2")] * dof,
-            },
-            "correction_kind": kind,
-            "t": pack(decimate_time(first["t"])),
-            "duration": float(first["t"][-1]),
-            "rows": [{k: row.get(k) for k in keep if k in row} for row in rows],
-            "settings": info.get("settings"),
-            "law": info.get("law"),
-            "conditions": info.get("conditions"),
-            "robot": first.metadata.get("robot", {}).get("name"),
-            "warnings": [*first.metadata.get("warnings", []), *[str(info[k]) for k in ("unreadable",) if k in info]],
-            "iterations": iterations,
-        }
-    )  # type: ignore[return-value]
+    return {
+        "name": name,
+        "folder": str(folder),
+        "kind": "cartesian" if cartesian else "joint",
+        "labels": labels,
+        "units": {
+            "error": ["mm"] * 3 + ["mrad"] * 3 if cartesian else ["mrad"] * dof,
+            "pose": "mm" if cartesian else "mrad",
+            "correction": CORRECTION_UNITS.get(kind) or [{"offset": "mrad"}.get(kind, "rad/s^2")] * dof,
+        },
+        "correction_kind": kind,
+        "t": pack(decimate_time(first["t"])),
+        "duration": float(first["t"][-1]),
+        "rows": [{k: row.get(k) for k in keep if k in row} for row in rows],
+        "settings": info.get("settings"),
+        "law": info.get("law"),
+        "conditions": info.get("conditions"),
+        "robot": first.metadata.get("robot", {}).get("name"),
+        "warnings": [*first.metadata.get("warnings", []), *[str(info[k]) for k in ("unreadable",) if k in info]],
+        "iterations": iterations,
+    }

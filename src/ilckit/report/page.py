@@ -7,7 +7,6 @@ videos and images are data URIs, and the page opens from disk.
 from __future__ import annotations
 
 import html
-import json
 
 from ilckit.report.assets import APP_JS, CSS
 
@@ -107,7 +106,9 @@ def render_page(
     """The whole page."""
     from plotly.offline import get_plotlyjs
 
-    data = json.dumps({"runs": runs, "sweep": sweep}, separators=(",", ":"), allow_nan=False)
+    from ilckit.io.outputs import strict_json
+
+    data = strict_json({"runs": runs, "sweep": sweep}, separators=(",", ":"))  # NaN as null: JSON.parse takes no NaN
     data = data.replace("</", "<\\/")  # no "</script>" inside the script
     body = "".join(f"<p class='note'>{html.escape(n)}</p>" for n in notes)
     if markdown_html:

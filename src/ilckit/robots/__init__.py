@@ -108,10 +108,12 @@ def get_robot(
             raise RobotError(f"--q-home: {', '.join(outside)} outside the joint limits; give a home inside them")
         home.setflags(write=False)
         robot = dataclasses.replace(robot, q_home=home)
-    elif dynamics:
-        robot = with_home(robot)
-    if dynamics:
-        check_mass_matrix(robot)
+    if dynamics:  # one model for the home search and the mass-matrix check (the home does not change it)
+        from ilckit.model import NominalModel
+
+        model = NominalModel(robot)
+        robot = robot if q_home is not None else with_home(robot, model)
+        check_mass_matrix(robot, model)
     return robot
 
 

@@ -92,11 +92,14 @@ def reach(robot: Robot, model=None) -> float:  # type: ignore[no-untyped-def]
     return float(_samples(robot, model or NominalModel(robot))["reach"])
 
 
-def with_home(robot: Robot) -> Robot:
-    """``robot`` with the home configuration of the module docstring, stated in its metadata."""
+def with_home(robot: Robot, model=None) -> Robot:  # type: ignore[no-untyped-def]
+    """``robot`` with the home configuration of the module docstring, stated in its metadata.
+
+    ``model``: its :class:`~ilckit.model.NominalModel` if one is at hand (the home does not change it).
+    """
     from ilckit.model import NominalModel
 
-    model = NominalModel(robot)
+    model = model or NominalModel(robot)
     s = _samples(robot, model)
     reach = float(s["reach"])
     x, y, z = s["tcp"].T
@@ -134,7 +137,7 @@ def with_home(robot: Robot) -> Robot:
     return dataclasses.replace(robot, q_home=q_home, home_choice=choice, assumptions=(*robot.assumptions, line))
 
 
-def check_mass_matrix(robot: Robot) -> None:
+def check_mass_matrix(robot: Robot, model=None) -> None:  # type: ignore[no-untyped-def]
     """Refuse a model whose mass matrix is singular at home (a joint that moves no inertia).
 
     Raises:
@@ -143,7 +146,7 @@ def check_mass_matrix(robot: Robot) -> None:
     from ilckit.errors import RobotError
     from ilckit.model import NominalModel
 
-    mass = NominalModel(robot).mass_matrix(robot.q_home)
+    mass = (model or NominalModel(robot)).mass_matrix(robot.q_home)
     eig, vectors = np.linalg.eigh(mass)
     if eig[0] > 1e-9 * max(eig[-1], 1e-300):
         return
@@ -171,16 +174,17 @@ def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float],
     under a heavy arm), that block's w is lowered until it is not; :func:`impedance_bandwidths`
     says which w each block got.
     """
-    stiffness, damping, _ = _impedance(robot, model, dt)
+    stiffness, damping, _ = impedance_defaults(robot, model, dt)
     return stiffness, damping
 
 
 def impedance_bandwidths(robot: Robot, model, dt: float = 1e-3) -> tuple[float, float]:  # type: ignore[no-untyped-def]
     """The translational and rotational w [rad/s] of :func:`impedance_gains` (below 12 and 36 where lowered)."""
-    return _impedance(robot, model, dt)[2]
+    return impedance_defaults(robot, model, dt)[2]
 
 
-def _impedance(robot: Robot, model, dt: float) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
+def impedance_defaults(robot: Robot, model, dt: float) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
+    """:func:`impedance_gains` and :func:`impedance_bandwidths` from one evaluation."""
     q = robot.q_home
     jac = np.reshape(model.jacobian(q), (6, -1))
     mass = model.mass_matrix(q)
@@ -228,24 +232,20 @@ def point_to_point_displacement(robot: Robot, model, base: tuple[float, float, f
 
 
 def _reachable(robot: Robot, model, position: np.ndarray, rotation: np.ndarray) -> bool:  # type: ignore[no-untyped-def]
-    """Damped least-squares inverse kinematics from home to the pose, inside the joint limits.
+    """Whether inverse kinematics reaches the pose from home inside the joint limits (to 0.1 mm).
 
     An arm with fewer than six joints is asked for the position only.
     """
-    from ilckit.geometry import so3_log
+    from ilckit.errors import ConfigError
 
-    lo, hi = robot.q_min, robot.q_max
-    q = np.array(robot.q_home, dtype=float)
-    rows = slice(0, 6) if robot.dof >= 6 else slice(0, 3)
-    for _ in range(200):
-        p, r = model.pose(q)
-        error = np.concatenate([position - p, so3_log(rotation @ r.T)])[rows]
-        if np.linalg.norm(error[:3]) < 1e-4 and np.linalg.norm(error[3:]) < 1e-3:
-            return True
-        jac = model.jacobian(q)[rows]
-        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(len(error)), error)
-        q = np.clip(q + step, lo, hi)
-    return False
+    try:
+        model.inverse_kinematics(
+            position, rotation, robot.q_home, tol=1e-4, bounds=(robot.q_min, robot.q_max),
+            position_only=robot.dof < 6, damping=1e-4,
+        )  # fmt: skip
+    except ConfigError:
+        return False
+    return True
 
 
 def sinusoid_scale(robot: Robot) -> np.ndarray:
