@@ -169,10 +169,5 @@ class Videos:
             self._tmp.cleanup()
 
 
-def render_videos(jobs: list[dict[str, object]], *, workers: int = 2) -> tuple[list[str | None], str]:
-    """:class:`Videos` of ``jobs``, waited for."""
-    return Videos(jobs, workers=workers).result()
-
-
 if __name__ == "__main__":
     sys.exit(_child(sys.argv[1]))
