@@ -108,11 +108,15 @@ def test_report_command_and_its_refusals(learn_run: Path, tmp_path: Path, capsys
 
 
 def test_without_an_opengl_context_the_report_says_so_in_one_line(learn_run: Path, tmp_path: Path, monkeypatch) -> None:
-    """A backend that cannot make a context (osmesa is not installed here, or fails like one that is missing)."""
+    """A backend that cannot make a context (osmesa is not installed here, or fails like one that is missing), for
+    clips the report renders itself (a run filmed nothing: its clips folder removed)."""
     from ilckit.report import write_report
 
+    run = tmp_path / "run"
+    shutil.copytree(learn_run, run)
+    shutil.rmtree(run / "clips", ignore_errors=True)
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
-    page = write_report(learn_run, tmp_path / "r.html", progress=False).read_text()
+    page = write_report(run, tmp_path / "r.html", progress=False).read_text()
     notes = re.findall(r"<p class='note'>([^<]*)</p>", page)
     assert len(notes) == 1 and notes[0].startswith(NO_GL) and "videos are left out" in notes[0]
     assert "<video" not in page

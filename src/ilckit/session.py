@@ -93,6 +93,9 @@ class Session:
         on_iteration: Called with each summary row as it is written (progress).
         first_reference: What trial 0 commands, if not ``desired`` (e.g. a reference learned
             in an earlier run, for a warm start).
+        videos: Film the iterations a report shows (0, the first success, the last) into
+            ``out_dir/clips`` while the run goes on, in a background process
+            (:mod:`ilckit.report.clips`); the run does not wait for it.
     """
 
     def __init__(
@@ -107,6 +110,7 @@ class Session:
         q0: np.ndarray | None = None,
         on_iteration: Callable[[dict[str, object]], None] | None = None,
         first_reference: CartesianReference | JointReference | None = None,
+        videos: bool = False,
     ) -> None:
         self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
         self.rules = rules or StopRules()
@@ -114,6 +118,7 @@ class Session:
         self.q0 = q0
         self.on_iteration = on_iteration
         self.first_reference = first_reference
+        self.videos = videos
 
     def _trial_path(self, i: int) -> Path:
         assert self.out_dir is not None
@@ -137,19 +142,32 @@ class Session:
                 last = str(rows[-1].get("stop_reason") or "") if rows else ""
                 if last and (last != "max_iterations" or start >= self.rules.max_iterations):
                     return self._result(rows, last)
-        for i in range(start, self.rules.max_iterations):
-            trial = run_trial(self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False)
-            correction = self.law.update(trial)
-            row = self._row(i, trial, forces, correction, rows)
-            reason = self._stop_reason(i, row, rows, correction)
-            row["stop_reason"] = reason
-            rows.append(row)
-            self._write(i, trial, row)
-            if self.on_iteration is not None:
-                self.on_iteration(row)
-            if reason:
-                return self._result(rows, reason)
-            forces, reference = forces.after(trial), correction.reference
+        filming = None
+        try:
+            for i in range(start, self.rules.max_iterations):
+                trial = run_trial(
+                    self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False
+                )
+                correction = self.law.update(trial)
+                row = self._row(i, trial, forces, correction, rows)
+                reason = self._stop_reason(i, row, rows, correction)
+                row["stop_reason"] = reason
+                rows.append(row)
+                self._write(i, trial, row)
+                if self.videos and self.out_dir is not None:
+                    if filming is None:  # after trial 0 is written (plant.xml with it), or on resuming
+                        from ilckit.report.clips import Filming
+
+                        filming = Filming(self.out_dir, rows[:-1])
+                    filming.after(row)
+                if self.on_iteration is not None:
+                    self.on_iteration(row)
+                if reason:
+                    return self._result(rows, reason)
+                forces, reference = forces.after(trial), correction.reference
+        finally:
+            if filming is not None:
+                filming.close()
         return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
 
     def _row(

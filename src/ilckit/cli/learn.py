@@ -126,8 +126,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
         bar.update(int(row["iteration"]) + 1)  # type: ignore[call-overload]
 
     session = Session(
-        setup.plant, setup.controller, law, setup.reference, rules=rules, out_dir=out, on_iteration=report
-    )  # type: ignore[arg-type]
+        setup.plant, setup.controller, law, setup.reference, rules=rules, out_dir=out, on_iteration=report,
+        videos=not (args.no_report or args.no_video),
+    )  # type: ignore[arg-type]  # fmt: skip
     result = session.run(resume=args.resume)
     bar.close()
     figure = plot_learning(out)

@@ -74,15 +74,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     common: dict[str, object] = {"iterations": args.iterations} if args.iterations is not None else {}
     kwargs = {name: {**common, **plant_kwargs(name, plants)} for name in names}
     show = not args.quiet and not args.json
+    videos = not (args.no_report or args.no_video)  # the report's clips are filmed as the runs go
     if args.seeds == 1:
-        results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
+        from ilckit.papers.runs import filming
+
+        with filming(videos):
+            results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
     else:
         from ilckit.papers.seeds import run_over_seeds
         from ilckit.progress import Progress
 
         bar = Progress(len(names) * args.seeds, f"reproduce over {args.seeds} seeds", enabled=show)
         results = run_over_seeds(
-            names, out, seeds=args.seeds, kwargs=kwargs, progress=lambda done, _n: bar.update(done)
+            names, out, seeds=args.seeds, kwargs=kwargs, progress=lambda done, _n: bar.update(done), videos=videos
         )
         bar.close()
     report = write_report(out, results)

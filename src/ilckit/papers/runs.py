@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 from pathlib import Path
 
 from ilckit.learning.base import LearningLaw
@@ -16,6 +18,22 @@ from ilckit.trial import Trial
 #: (ten times the 50 N a careful insertion stays under).
 DIVERGENCE_FACTOR = 5.0
 DIVERGENCE_FORCE = 500.0
+#: Whether :func:`run_learning` films the clips its report will show while it runs (see :func:`filming`).
+_FILMING = False
+
+
+@contextlib.contextmanager
+def filming(enabled: bool) -> Iterator[None]:
+    """Within it, each learning run films its report's clips as it goes (``reproduce`` without ``--no-video``).
+
+    Runs under a ``seeds`` folder (seeds 1.., which the report summarises but does not draw) are never filmed.
+    """
+    global _FILMING
+    before, _FILMING = _FILMING, enabled
+    try:
+        yield
+    finally:
+        _FILMING = before
 
 
 @dataclasses.dataclass
@@ -75,6 +93,7 @@ def run_learning(
     session = Session(
         scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
         on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
+        videos=_FILMING and "seeds" not in run_dir.parts,
     )  # fmt: skip
     result = session.run()
     bar.close()

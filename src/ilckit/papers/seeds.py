@@ -22,10 +22,12 @@ WEIGHT = {
 }  # fmt: skip
 
 
-def _run(name: str, out: str, seed: int, kwargs: dict[str, object]) -> dict[str, object]:
+def _run(name: str, out: str, seed: int, kwargs: dict[str, object], videos: bool) -> dict[str, object]:
     from ilckit.papers import EXPERIMENTS
+    from ilckit.papers.runs import filming
 
-    return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
+    with filming(videos and seed == 0):
+        return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
 
 
 def kept_fraction(success: list[bool]) -> float | None:
@@ -77,10 +79,12 @@ def run_over_seeds(
     seeds: int,
     kwargs: dict[str, dict[str, object]],
     progress=None,  # type: ignore[no-untyped-def]
+    videos: bool = False,
 ) -> dict[str, dict[str, object]]:
     """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added.
 
-    ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations).
+    ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations);
+    ``videos`` films seed 0's runs for the report as they go (:func:`ilckit.papers.runs.filming`).
     """
     # the longest jobs first, so that the last ones to finish are short and both cores stay busy
     jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))
@@ -91,7 +95,7 @@ def run_over_seeds(
         futures = {}
         for name, seed in jobs:
             folder = out / name if seed == 0 else out / name / "seeds" / f"seed_{seed}"
-            futures[pool.submit(_run, name, str(folder), seed, kwargs.get(name, {}))] = (name, seed)
+            futures[pool.submit(_run, name, str(folder), seed, kwargs.get(name, {}), videos)] = (name, seed)
         for done, future in enumerate(as_completed(futures), start=1):
             results[futures[future]] = future.result()
             if progress is not None:

@@ -56,26 +56,12 @@ def _text(path: Path) -> str:
     return path.read_text(encoding="utf-8", errors="replace")
 
 
-def _video_jobs(folder: Path) -> list[tuple[str, dict[str, object]]]:
-    """The iterations to film (0, the first success, the last), each with its caption and replay data."""
-    from ilckit.report.data import read_rows
+def _replay(folder: Path, i: int) -> dict[str, object]:
+    """What :class:`~ilckit.report.video.Videos` needs to film iteration ``i`` of the run in ``folder``."""
     from ilckit.trial import Trial
 
-    rows = [r for r in read_rows(folder) if isinstance(r.get("iteration"), int)]
-    if not rows:
-        return []
-    iterations = [int(r["iteration"]) for r in rows]  # type: ignore[index, union-attr]
-    chosen = {iterations[0]: "iteration 0"}
-    success = [int(r["iteration"]) for r in rows if r.get("success")]  # type: ignore[union-attr]
-    if success:
-        chosen.setdefault(success[0], f"iteration {success[0]}: first success")
-    chosen.setdefault(iterations[-1], f"iteration {iterations[-1]}: the last")
-    xml = _text(folder / "plant.xml")
-    jobs = []
-    for i, caption in chosen.items():
-        trial = Trial.load(folder / f"trial_{i:03d}.npz", ("q_true", "pose"))
-        jobs.append((caption, {"xml": xml, "q": trial["q_true"], "t": trial["t"], "tcp": trial["pose"][:, :3]}))
-    return jobs
+    trial = Trial.load(folder / f"trial_{i:03d}.npz", ("q_true", "pose"))
+    return {"xml": _text(folder / "plant.xml"), "q": trial["q_true"], "t": trial["t"], "tcp": trial["pose"][:, :3]}
 
 
 def _markdown(path: Path) -> str:
@@ -140,6 +126,83 @@ def _sweep(folder: Path) -> tuple[dict[str, object], str, str]:
     return sweep, table, f"sweep of {meta['scenario']} ({meta.get('status', '')})"
 
 
+class _Films:
+    """The clips of each run (iteration 0, the first success, the last), as data URIs.
+
+    Clips filmed during the run (``clips/``, :mod:`ilckit.report.clips`) are used as they are;
+    the others render now, in the background (:class:`~ilckit.report.video.Videos`), while the
+    caller loads the data. A clip shared by two runs (the same trial of the same plant: both laws'
+    iteration 0) is rendered once.
+    """
+
+    def __init__(self, dirs: list[Path], notes: list[str]) -> None:
+        from ilckit.report.clips import chosen, clip_path, drawable, requested
+        from ilckit.report.data import read_rows
+        from ilckit.report.video import Videos
+
+        self.dirs, self.notes = dirs, notes
+        self.wanted: list[dict[int, str]] = []  # per run: iteration -> caption
+        missing = [str(d) for d in dirs if not (d / "plant.xml").is_file()]
+        if missing:
+            notes.append(f"no plant.xml in {', '.join(missing)} (runs before this version): no video of those")
+        shapeless = [str(d) for d in dirs if (d / "plant.xml").is_file() and not drawable(_text(d / "plant.xml"))]
+        if shapeless:
+            notes.append(f"no video of {', '.join(shapeless)}: its plant has no shapes to draw (the URDF has none)")
+        for run_dir in dirs:
+            filmable = (run_dir / "plant.xml").is_file() and str(run_dir) not in shapeless
+            self.wanted.append(chosen(read_rows(run_dir)) if filmable else {})
+        self.jobs: list[dict[str, object]] = []
+        self.rendering: dict[tuple[int, int], int] = {}  # (run, iteration) -> job
+        seen: dict[str, int] = {}
+        for k, run_dir in enumerate(dirs):
+            asked = requested(run_dir)
+            for i in self.wanted[k]:
+                if clip_path(run_dir, i).is_file() or i in asked:
+                    continue  # filmed, or filming, during the run
+                job = _replay(run_dir, i)
+                key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
+                if key not in seen:
+                    seen[key] = len(self.jobs)
+                    self.jobs.append(job)
+                self.rendering[(k, i)] = seen[key]
+        self.pending = Videos(self.jobs, workers=max(1, min(2, (os.cpu_count() or 1) - 1))) if self.jobs else None
+
+    def result(self) -> list[list[dict[str, str]]]:
+        """Per run: ``{"src": data URI, "caption"}`` of each clip there is; why the others are not, in the notes."""
+        from ilckit.report.clips import collect
+
+        uris: dict[tuple[int, int], str | None] = {}
+        late: list[tuple[int, int]] = []  # requested during the run but not filmed there (it was interrupted)
+        run_notes = []
+        for k, run_dir in enumerate(self.dirs):
+            asked = [i for i in self.wanted[k] if (k, i) not in self.rendering]
+            ready, missing, note = collect(run_dir, asked)
+            if note:
+                run_notes.append(note)
+            uris.update({(k, i): _uri(path.read_bytes()) for i, path in ready.items()})
+            uris.update({(k, i): None for i in asked if i not in ready})
+            late += [(k, i) for i in missing]
+        job_uris, note = self.pending.result() if self.pending is not None else ([], "")
+        if late:  # rendered now, after the wait (rare: a run killed while filming, or another MUJOCO_GL)
+            from ilckit.report.video import Videos
+
+            late_uris, late_note = Videos([_replay(self.dirs[k], i) for k, i in late]).result()
+            uris.update(dict(zip(late, late_uris, strict=True)))
+            note = note or late_note
+        uris.update({key: job_uris[job] for key, job in self.rendering.items()})
+        for line in dict.fromkeys([*run_notes, note]):
+            if line:
+                self.notes.append(line)
+        return [
+            [{"src": uris[(k, i)], "caption": c} for i, c in wanted.items() if uris.get((k, i))]  # type: ignore[misc]
+            for k, wanted in enumerate(self.wanted)
+        ]
+
+
+def _uri(webm: bytes) -> str:
+    return "data:video/webm;base64," + base64.b64encode(webm).decode("ascii")
+
+
 def write_report(
     folder: str | Path, out: str | Path | None = None, *, video: bool = True, progress: bool | None = None
 ) -> Path:
@@ -154,49 +217,21 @@ def write_report(
     from ilckit.progress import Progress
     from ilckit.report.data import load_run
     from ilckit.report.page import render_page
-    from ilckit.report.video import Videos
 
     folder = Path(folder)
     kind, dirs = find_runs(folder)
     target = Path(out) if out is not None else folder / "report.html"
     bar = Progress(len(dirs) + 2, f"report {folder.name}", enabled=progress is not False)
     notes: list[str] = []
-    owners: list[list[tuple[str, int]]] = [[] for _ in dirs]
-    pending = None
-    if video and dirs:  # the clips render in the background while the data loads
-        jobs, seen = [], {}
-        missing = [str(d) for d in dirs if not (d / "plant.xml").is_file()]
-        if missing:
-            notes.append(f"no plant.xml in {', '.join(missing)} (runs before this version): no video of those")
-        robot_geom = re.compile(r'<geom [^>]*name="[^"]+_(?:col|vis)\d+"')  # the robot's own shapes (sim/mjcf.py)
-        shapeless = [
-            str(d) for d in dirs if (d / "plant.xml").is_file() and not robot_geom.search(_text(d / "plant.xml"))
-        ]
-        if shapeless:
-            notes.append(f"no video of {', '.join(shapeless)}: its plant has no shapes to draw (the URDF has none)")
-        for k, run_dir in enumerate(dirs):
-            if (run_dir / "plant.xml").is_file() and str(run_dir) not in shapeless:
-                for caption, job in _video_jobs(run_dir):
-                    key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
-                    if key not in seen:
-                        seen[key] = len(jobs)
-                        jobs.append(job)
-                    owners[k].append((caption, seen[key]))
-        pending = Videos(jobs, workers=max(1, min(2, (os.cpu_count() or 1) - 1)))  # one core stays for the data
-    elif not video:
-        notes.append("videos not rendered (--no-video)")
     runs = []
+    if not video:
+        notes.append("videos not rendered (--no-video)")
+    films = _Films(dirs, notes) if video and dirs else None  # the missing clips render while the data load
     for k, run_dir in enumerate(dirs):
         name = str(run_dir.relative_to(folder)) if run_dir != folder else folder.name
         runs.append(load_run(run_dir, name))
         bar.update(k + 1)
-    videos: list[list[dict[str, str]]] = [[] for _ in runs]
-    if pending is not None:
-        uris, note = pending.result()
-        if note:
-            notes.append(note)
-        for k, clips in enumerate(owners):
-            videos[k] = [{"src": uris[i], "caption": c} for c, i in clips if uris[i] is not None]  # type: ignore[misc]
+    videos = films.result() if films is not None else [[] for _ in runs]
     bar.update(len(dirs) + 1)
     markdown_html, sweep, table = "", None, ""
     title = f"ilckit report: {folder.name}"

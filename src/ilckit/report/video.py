@@ -27,46 +27,96 @@ WIDTH, HEIGHT, FPS = 320, 240, 12
 BACKENDS = ("egl", "osmesa")
 
 
+class _Scene:
+    """The run's plant in MuJoCo's offscreen renderer: replays a trial's joint path into a WebM file."""
+
+    def __init__(self, xml: str) -> None:
+        import mujoco
+
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.model.vis.headlight.ambient[:] = 0.35
+        self.model.vis.headlight.diffuse[:] = 0.75
+        self.model.vis.quality.offsamples = 0  # multisampling costs 2.3x per frame in software OpenGL
+        self.model.vis.quality.shadowsize = 1024
+        self.data = mujoco.MjData(self.model)
+        self.renderer = mujoco.Renderer(self.model, HEIGHT, WIDTH)  # where a missing OpenGL context shows
+
+    def camera(self, q0: np.ndarray, tcp: np.ndarray) -> object:
+        """The clip's camera: the arm's outer two thirds and the tool's path ``tcp`` (N, 3), from the front right."""
+        import mujoco
+
+        self.data.qpos[: len(q0)] = q0
+        mujoco.mj_forward(self.model, self.data)
+        base = self.data.xpos[1]  # the first body: the arm's base (or its first link)
+        centre = tcp.mean(axis=0)
+        camera = mujoco.MjvCamera()
+        camera.lookat[:] = 0.6 * centre + 0.4 * base
+        camera.distance = float(1.3 * np.linalg.norm(centre - base) + 2.0 * np.ptp(tcp, axis=0).max() + 0.4)
+        camera.azimuth, camera.elevation = 135.0, -22.0
+        return camera
+
+    def frame(self, q: np.ndarray, camera: object) -> np.ndarray:
+        """The robot at joint positions ``q`` seen by ``camera``: (HEIGHT, WIDTH, 3) uint8."""
+        import mujoco
+
+        self.data.qpos[: len(q)] = q
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer.update_scene(self.data, camera)
+        return np.ascontiguousarray(self.renderer.render())
+
+    def clip(self, q: np.ndarray, t: np.ndarray, tcp: np.ndarray, out: str) -> None:
+        """Film ``q`` (N, n) at times ``t`` (N,) at FPS frames per second, played at the trial's speed, into ``out``."""
+        import imageio_ffmpeg
+
+        camera = self.camera(q[0], tcp)
+        writer = imageio_ffmpeg.write_frames(
+            out, (WIDTH, HEIGHT), fps=FPS, codec="libvpx-vp9", quality=None, bitrate="250k", macro_block_size=8,
+            output_params=["-f", "webm", "-deadline", "realtime", "-cpu-used", "8", "-row-mt", "1"],
+            ffmpeg_log_level="error",
+        )  # fmt: skip
+        writer.send(None)
+        try:
+            for k in samples(t):
+                writer.send(self.frame(q[k], camera))
+        finally:
+            writer.close()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def samples(t: np.ndarray) -> np.ndarray:
+    """The sample shown in each frame: the first at or after each frame's time (FPS frames per second from ``t[0]``)."""
+    times = np.arange(t[0], t[-1] + 1e-9, 1.0 / FPS)
+    return np.minimum(np.searchsorted(t, times), len(t) - 1)
+
+
 def _render(xml: str, clips: list[dict[str, np.ndarray]], outs: list[str]) -> None:
     """Render each clip's replay into its WebM file (runs in a child process; one model for all clips)."""
-    import imageio_ffmpeg
-    import mujoco
-
-    model = mujoco.MjModel.from_xml_string(xml)
-    model.vis.headlight.ambient[:] = 0.35
-    model.vis.headlight.diffuse[:] = 0.75
-    model.vis.quality.offsamples = 0  # multisampling costs 2.3x per frame in software OpenGL
-    model.vis.quality.shadowsize = 1024
-    data = mujoco.MjData(model)
-    renderer = mujoco.Renderer(model, HEIGHT, WIDTH)
+    scene = _Scene(xml)
     try:
         for clip, out in zip(clips, outs, strict=True):
-            q, t, tcp = clip["q"], clip["t"], clip["tcp"]
-            data.qpos[: q.shape[1]] = q[0]
-            mujoco.mj_forward(model, data)
-            base = data.xpos[1]  # the first body: the arm's base (or its first link)
-            centre = tcp.mean(axis=0)
-            camera = mujoco.MjvCamera()  # the arm's outer two thirds and the task, from the front right, above
-            camera.lookat[:] = 0.6 * centre + 0.4 * base
-            camera.distance = float(1.3 * np.linalg.norm(centre - base) + 2.0 * np.ptp(tcp, axis=0).max() + 0.4)
-            camera.azimuth, camera.elevation = 135.0, -22.0
-            times = np.arange(t[0], t[-1] + 1e-9, 1.0 / FPS)
-            samples = np.minimum(np.searchsorted(t, times), len(t) - 1)
-            writer = imageio_ffmpeg.write_frames(
-                out, (WIDTH, HEIGHT), fps=FPS, codec="libvpx-vp9", quality=None, bitrate="250k", macro_block_size=8,
-                output_params=["-deadline", "realtime", "-cpu-used", "8", "-row-mt", "1"], ffmpeg_log_level="error",
-            )  # fmt: skip
-            writer.send(None)
-            try:
-                for k in samples:
-                    data.qpos[: q.shape[1]] = q[k]
-                    mujoco.mj_forward(model, data)
-                    renderer.update_scene(data, camera)
-                    writer.send(np.ascontiguousarray(renderer.render()))
-            finally:
-                writer.close()
+            scene.clip(clip["q"], clip["t"], clip["tcp"], out)
     finally:
-        renderer.close()
+        scene.close()
+
+
+def one_line(exc: BaseException) -> str:
+    """``Type: message``, its first line."""
+    return (f"{type(exc).__name__}: {exc}".splitlines() or [type(exc).__name__])[0]
+
+
+def failure_note(tried: list[str]) -> str:
+    """The report's one line when no backend could render (``tried``: ``MUJOCO_GL=b: error`` each)."""
+    gl = any(word in " ".join(tried) for word in ("GL", "gl", "context", "display", "EGL"))
+    what = "no OpenGL context for MuJoCo's offscreen renderer" if gl else "the videos could not be rendered"
+    return f"{what} ({'; '.join(tried)}): the videos are left out"
+
+
+def backends() -> list[str]:
+    """The ``MUJOCO_GL`` values to try in order: the user's, else egl then osmesa."""
+    user = os.environ.get("MUJOCO_GL")
+    return [user] if user else list(BACKENDS)
 
 
 def _child(job: str) -> int:
@@ -79,7 +129,7 @@ def _child(job: str) -> int:
     try:
         _render(spec["xml"], clips, spec["outs"])
     except Exception as exc:  # noqa: BLE001 - the parent reads the one line and the code
-        print(f"{type(exc).__name__}: {exc}".splitlines()[0], file=sys.stderr)
+        print(one_line(exc), file=sys.stderr)
         return 3
     return 0
 
@@ -135,8 +185,7 @@ class Videos:
             spec = json.dumps({"xml": xml, "outs": [str(self.outs[k]) for k in ks]}).encode()
             self.files.append((tmp / f"job{w}.npz", ks))
             np.savez(self.files[-1][0], spec=np.frombuffer(spec, dtype=np.uint8), **arrays)  # type: ignore[arg-type]
-        user = os.environ.get("MUJOCO_GL")
-        self.backends = [user] if user else list(BACKENDS)
+        self.backends = backends()
         self._procs = _start(self.backends[0], [path for path, _ in self.files]) if jobs else []
 
     def result(self) -> tuple[list[str | None], str]:
@@ -162,9 +211,7 @@ class Videos:
                     for i, out in enumerate(self.outs)
                 ]  # fmt: skip
                 return uris, "; ".join(f"clip {i}: {e}" for i, e in failed.items())
-            gl = any(word in " ".join(tried) for word in ("GL", "gl", "context", "display", "EGL"))
-            what = "no OpenGL context for MuJoCo's offscreen renderer" if gl else "the videos could not be rendered"
-            return [None] * len(self.outs), f"{what} ({'; '.join(tried)}): the videos are left out"
+            return [None] * len(self.outs), failure_note(tried)
         finally:
             self._tmp.cleanup()
 

@@ -1,0 +1,239 @@
+"""Clips filmed while a run goes on (:mod:`ilckit.report.clips`): which iterations, what the files show against a
+direct render of the same states, the report embedding them as they are, resume, interruption, no OpenGL context."""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ilckit import cli
+from ilckit.control import CartesianImpedance
+from ilckit.learning.irlc import IRLC
+from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
+from ilckit.report import clips, write_report
+from ilckit.report.clips import chosen, clip_path, collect
+from ilckit.robots import typical_mismatch
+from ilckit.session import Session, StopRules
+from ilckit.sim.plant import Plant
+from ilckit.trial import Trial
+
+NO_GL = "no OpenGL context for MuJoCo"
+R_PAPER = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
+WEBM = b"\x1a\x45\xdf\xa3"  # EBML's magic number: the first bytes of every WebM file
+
+
+def _gl() -> bool:
+    """Whether MuJoCo's offscreen renderer makes a context here (in a fresh process, as the renderer does)."""
+    code = "import mujoco; mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8).close()"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True).returncode == 0
+
+
+GL = _gl()
+
+
+def _session(panda, panda_model, out: Path, iterations: int, succeed_from: int | None = None, **kw) -> Session:  # type: ignore[no-untyped-def]
+    """IRLC on the Panda's 4 s point-to-point move; success from trial ``succeed_from`` on (a counter)."""
+    position, rotation = panda_model.pose(panda_model.robot.q_home)
+    ref = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 4.0, 1e-3, hold=0.2, settle=1.8)
+    calls = []
+
+    def success(_trial: Trial) -> bool:
+        calls.append(1)
+        return succeed_from is not None and len(calls) > succeed_from
+
+    mismatch = dataclasses.replace(typical_mismatch(panda, 0), torque_noise=0.05, seed=3)
+    rules = StopRules(max_iterations=iterations, success=success)
+    return Session(Plant(panda, mismatch=mismatch), CartesianImpedance(panda_model), IRLC(beta=0.5, r_gain=R_PAPER),
+                   ref, rules=rules, out_dir=out, videos=True, **kw)  # fmt: skip
+
+
+def _frames(path: Path) -> tuple[dict, list[np.ndarray]]:  # type: ignore[type-arg]
+    """The decoded frames of a clip (ffmpeg, through imageio-ffmpeg), and its stream's description."""
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    w, h = meta["size"]
+    return meta, [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+
+
+def test_the_filmed_iterations_are_zero_the_first_success_and_the_last() -> None:
+    rows = [{"iteration": i, "success": i in (2, 3)} for i in range(5)]
+    assert chosen(rows) == {0: "iteration 0", 2: "iteration 2: first success", 4: "iteration 4: the last"}
+    assert chosen(rows[:1]) == {0: "iteration 0"}
+    two = [{"iteration": 0, "success": None}, {"iteration": 1}]
+    assert chosen(two) == {0: "iteration 0", 1: "iteration 1: the last"}
+    assert chosen([{"iteration": 0, "success": True}]) == {0: "iteration 0"}
+    assert chosen([]) == {}
+
+
+@pytest.fixture(scope="module")
+def filmed(panda, tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
+    """Five iterations, success from iteration 2, filmed as they run; the run's clips waited for."""
+    from ilckit.model import NominalModel
+
+    out = tmp_path_factory.mktemp("film") / "run"
+    result = _session(panda, NominalModel(panda), out, 5, succeed_from=2).run()
+    assert [r["success"] for r in result.rows] == [False, False, True, True, True]
+    collect(out, [0, 2, 4])  # the rendering process finishes after the session returns
+    return out
+
+
+def test_a_session_films_what_the_report_shows_as_it_runs(filmed: Path) -> None:
+    """Iterations 0, 2 (first success) and 4 (the last) were handed over, in that order, and nothing else."""
+    assert (filmed / "clips" / "requested").read_text().split() == ["0", "2", "4"]
+    files = sorted(p.name for p in (filmed / "clips").iterdir())
+    if not GL:
+        note = json.loads((filmed / "clips" / "error.json").read_text())["note"]
+        assert note.startswith(NO_GL) and files == ["error.json", "renderer.pid", "requested"]
+        return
+    assert files == ["iteration_000.webm", "iteration_002.webm", "iteration_004.webm", "renderer.pid", "requested"]
+
+
+RAW = """
+import sys, numpy as np
+from pathlib import Path
+from ilckit.report.video import _Scene
+from ilckit.trial import Trial
+run, i, frames = Path(sys.argv[1]), int(sys.argv[2]), [int(k) for k in sys.argv[3].split(",")]
+trial = Trial.load(run / f"trial_{i:03d}.npz", ("q_true", "pose"))
+scene = _Scene((run / "plant.xml").read_text())
+camera = scene.camera(trial["q_true"][0], trial["pose"][:, :3])
+t = trial["t"]
+out = [scene.frame(trial["q_true"][min(int(np.searchsorted(t, t[0] + k / 12)), len(t) - 1)], camera) for k in frames]
+np.save(sys.argv[4], np.stack(out))
+"""
+
+
+@pytest.mark.skipif(not GL, reason="the clips' content needs an OpenGL context; without one the note is tested")
+def test_each_clip_is_its_trial_replayed(filmed: Path, tmp_path: Path) -> None:
+    """Against frames rendered without encoding, in a process of their own, from the trial's recorded joints at
+    each frame's time: 12 frames per second over the 4 s trial, 320 x 240, VP9; each decoded frame is within the
+    codec's loss of its own moment's render and farther from the other moment's."""
+    from ilckit.report.video import FPS, HEIGHT, WIDTH
+
+    meta, frames = _frames(clip_path(filmed, 4))
+    assert clip_path(filmed, 4).read_bytes()[:4] == WEBM and meta["codec"].startswith("vp9")
+    assert tuple(meta["size"]) == (WIDTH, HEIGHT) and meta["fps"] == FPS == 12
+    t = Trial.load(filmed / "trial_004.npz", ("q_true",))["t"]
+    assert t[-1] - t[0] == pytest.approx(4.0) and len(frames) == 4 * FPS + 1  # 0, 1/12, ..., 4 s
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    picked = (6, 24)  # 0.5 s and 2.0 s: the move's start and end
+    code = [sys.executable, "-c", RAW, str(filmed), "4", ",".join(map(str, picked)), str(tmp_path / "raw.npy")]
+    subprocess.run(code, env=env, check=True)
+    raw = np.load(tmp_path / "raw.npy").astype(float)
+    for n, k in enumerate(picked):
+        own = np.abs(frames[k] - raw[n]).mean()
+        other = np.abs(frames[k] - raw[1 - n]).mean()
+        assert own < 3.0, (k, own)  # VP9 at 250 kbit/s: a few levels of 255 on average
+        assert other > 1.5 * own, (k, own, other)  # and it shows its own moment, not another
+
+
+def test_the_report_embeds_the_run_s_clips_without_rendering(filmed: Path, tmp_path: Path, monkeypatch) -> None:
+    """The report renders nothing itself (Videos would fail the test) and carries each file's bytes as they are."""
+    import ilckit.report.video as video
+
+    def refuse(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("the report rendered a clip the run had filmed")
+
+    monkeypatch.setattr(video, "Videos", refuse)
+    page = write_report(filmed, tmp_path / "r.html", progress=False).read_text()
+    if not GL:
+        assert NO_GL in page and "<video" not in page
+        return
+    for i, caption in ((0, "iteration 0"), (2, "iteration 2: first success"), (4, "iteration 4: the last")):
+        uri = "data:video/webm;base64," + base64.b64encode(clip_path(filmed, i).read_bytes()).decode()
+        assert f"src='{uri}'" in page and f"<figcaption>{caption}</figcaption>" in page
+    assert page.count("<video") == 3 and "<p class='note'>" not in page
+
+
+def test_a_resumed_run_films_its_new_last_iteration_and_drops_the_old(panda, panda_model, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    _session(panda, panda_model, out, 2).run()
+    collect(out, [0, 1])
+    _session(panda, panda_model, out, 4).run(resume=True)
+    collect(out, [0, 3])
+    assert (out / "clips" / "requested").read_text().split() == ["3"]  # iteration 0 was filmed before
+    names = sorted(p.name for p in (out / "clips").glob("iteration_*"))
+    assert names == (["iteration_000.webm", "iteration_003.webm"] if GL else [])
+
+
+def test_a_clip_the_run_did_not_finish_is_rendered_by_the_report(filmed: Path, tmp_path: Path) -> None:
+    """The rendering process was killed before the last clip: no file, no live process; the report renders it."""
+    run = tmp_path / "run"
+    subprocess.run(["cp", "-r", str(filmed), str(run)], check=True)
+    clip_path(run, 4).unlink(missing_ok=True)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (run / "clips" / "renderer.pid").write_text(f"{dead.pid}\n")
+    ready, missing, note = collect(run, [0, 2, 4], timeout=60)
+    assert missing == ([4] if GL else []) and sorted(ready) == ([0, 2] if GL else [])
+    page = write_report(run, tmp_path / "r.html", progress=False).read_text()
+    if GL:
+        assert clip_path(run, 4).is_file() is False  # rendered for the page, not written into the run
+        assert page.count("<video") == 3 and "<figcaption>iteration 4: the last</figcaption>" in page
+    else:
+        assert NO_GL in page and "<video" not in page
+
+
+def test_without_an_opengl_context_the_run_says_so_and_another_backend_films_later(
+    panda, panda_model, tmp_path: Path, monkeypatch
+) -> None:
+    """MUJOCO_GL=osmesa (not installed here, or failing as a missing one does): one line, in the run's clips folder
+    and the report; a report written later under another MUJOCO_GL renders the clips itself."""
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    out = tmp_path / "run"
+    _session(panda, panda_model, out, 2).run()
+    collect(out, [0, 1])
+    record = out / "clips" / "error.json"
+    error = json.loads(record.read_text()) if record.exists() else {"note": ""}
+    if error["note"].startswith(NO_GL):  # osmesa cannot make a context here
+        assert error["gl"] == "osmesa" and "MUJOCO_GL=osmesa: " in error["note"]
+        page = write_report(out, tmp_path / "a.html", progress=False).read_text()
+        notes = re.findall(r"<p class='note'>([^<]*)</p>", page)
+        assert len(notes) == 1 and notes[0].startswith(NO_GL) and "<video" not in page
+    monkeypatch.delenv("MUJOCO_GL")
+    page = write_report(out, tmp_path / "b.html", progress=False).read_text()
+    assert page.count("<video") == 2 if GL else NO_GL in page
+    assert not record.exists() or json.loads(record.read_text()) == error  # the run's record is not rewritten
+
+
+def test_a_backend_that_cannot_make_a_context_hands_over_to_the_next(
+    panda, panda_model, tmp_path: Path, monkeypatch
+) -> None:
+    """MUJOCO_GL unset: osmesa first (as if it were the default), then egl, in the same process (same pid)."""
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.setattr(clips, "backends", lambda: ["osmesa", "egl"])
+    out = tmp_path / "run"
+    _session(panda, panda_model, out, 1).run()
+    collect(out, [0])
+    error = out / "clips" / "error.json"
+    if GL:
+        assert clip_path(out, 0).is_file() and not error.exists()
+    else:  # both were tried, each named
+        note = json.loads(error.read_text())["note"]
+        assert "MUJOCO_GL=osmesa: " in note and "MUJOCO_GL=egl: " in note
+
+
+def test_reproduce_films_seed_0_s_runs_and_not_the_other_seeds(tmp_path: Path) -> None:
+    out = tmp_path / "res"
+    argv = ["reproduce", "irlc-peg-in-hole", "--iterations", "1", "--seeds", "2", "--quiet", "--out", str(out)]
+    assert cli.main(argv) == 0
+    task = out / "irlc-peg-in-hole"
+    for law in ("paper_law", "recommended"):
+        assert (task / law / "clips" / "requested").read_text().split() == ["0"]
+    assert not list((task / "seeds").rglob("clips"))
+    page = (out / "report.html").read_text()
+    assert page.count("<video") == 2 if GL else NO_GL in page
+    assert cli.main([*argv[:-1], str(tmp_path / "plain"), "--no-video"]) == 0
+    assert not list((tmp_path / "plain").rglob("clips"))
