@@ -18,7 +18,7 @@ videos and without:
 costs the user in all. The targets: a file under 15 MB, and a report written in under 10 % of
 the run's time.
 
-    python benchmarks/report.py [--seeds 5] [--repeats 2]
+    python benchmarks/report.py [--seeds 5] [--repeats 2] [--single-repeats 5] [--single-only]
 """
 
 from __future__ import annotations
@@ -71,24 +71,29 @@ def main() -> None:
     """Print one table row per case, with videos and without."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--repeats", type=int, default=2, help="runs of each case (the fastest is kept)")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each reproduction (the fastest is kept)")
+    parser.add_argument("--single-repeats", type=int, default=5, help="runs of the single law's case")
+    parser.add_argument("--single-only", action="store_true", help="only the single law's case")
     args = parser.parse_args()
     from ilckit.report import write_report
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        for seeds in dict.fromkeys((args.seeds, 1)):
+        for seeds in () if args.single_only else dict.fromkeys((args.seeds, 1)):
             label = f"reproduce irlc-peg-in-hole --seeds {seeds}" + (" (README)" if seeds == 5 else "")
-            bare = min(_reproduce(root / f"bare{seeds}_{r}", seeds, False)[0] for r in range(args.repeats))
-            full = min(_reproduce(root / f"full{seeds}_{r}", seeds, True) for r in range(args.repeats))
+            pairs = []
+            for r in range(args.repeats):  # interleaved: the machine's speed drifts over minutes
+                bare_run = _reproduce(root / f"bare{seeds}_{r}", seeds, False)[0]
+                pairs.append((bare_run, _reproduce(root / f"full{seeds}_{r}", seeds, True)))
+            bare, full = min(b for b, _ in pairs), min(f for _, f in pairs)
             page = root / f"full{seeds}_0" / "report.html"
             rows.append((label, bare, full[0] - full[1], full[1], page.stat().st_size / 1e6, True))
             start = time.perf_counter()
             page = write_report(root / f"bare{seeds}_0", root / "plain.html", video=False, progress=False)
             rows.append((label, bare, bare, time.perf_counter() - start, page.stat().st_size / 1e6, False))
         cases = []
-        for r in range(args.repeats):
+        for r in range(args.single_repeats):  # interleaved: the machine's speed drifts over minutes
             bare = _session(root / f"one_bare{r}", videos=False)
             filmed = _session(root / f"one_film{r}", videos=True)
             start = time.perf_counter()

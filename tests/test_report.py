@@ -94,6 +94,29 @@ def test_learn_writes_a_self_contained_report_of_its_trials(learn_run: Path) -> 
     assert (learn_run / "plant.xml").read_text().startswith("<mujoco")
 
 
+def test_the_runs_digests_give_what_its_trials_give(learn_run: Path, tmp_path: Path) -> None:
+    """The page data read from the digests the session wrote equal those computed from the trials; a digest that
+    does not describe its trial as it is (rewritten trial, cut file, other version) is not used."""
+    from ilckit.report.data import DIGESTS, load_run
+
+    digests = sorted(p.name for p in (learn_run / DIGESTS).iterdir())
+    assert digests == ["iteration_000.json", "iteration_001.json", "iteration_002.json"]
+    run = tmp_path / "run"
+    shutil.copytree(learn_run, run)  # sizes and modification times kept: the digests still describe the trials
+    from_digests = load_run(run, "r")
+    shutil.move(run / DIGESTS, tmp_path / "kept")
+    from_trials = load_run(run, "r")
+    assert from_digests == from_trials and len(from_trials["iterations"]) == 3
+    shutil.move(tmp_path / "kept", run / DIGESTS)
+    shutil.copy(run / "trial_000.npz", run / "trial_002.npz")  # iteration 2's trial replaced: its digest is stale
+    (run / DIGESTS / "iteration_001.json").write_text('{"version": 1, "tr')  # cut
+    record = json.loads((run / DIGESTS / "iteration_000.json").read_text())
+    (run / DIGESTS / "iteration_000.json").write_text(json.dumps({**record, "version": 0, "signals": {}}))
+    data = load_run(run, "r")
+    assert data["iterations"][2] == {**from_trials["iterations"][0], "iteration": 2}  # trial 0's signals, read
+    assert data["iterations"][:2] == from_trials["iterations"][:2]
+
+
 def test_report_command_and_its_refusals(learn_run: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "r.html"
     assert cli.main(["report", str(learn_run), "--out", str(out), "--no-video", "--quiet"]) == 0

@@ -1,6 +1,7 @@
 """The learning loop: trial, update, trial, ... with stop rules and a run directory.
 
-Every finished iteration is written at once: ``trial_NNN.npz`` and one line of
+Every finished iteration is written at once: ``trial_NNN.npz``, its report data
+(``report_data/``, :func:`ilckit.report.data.write_digest`) and one line of
 ``summary.jsonl``. Of earlier trials a session keeps only their input forces (for the
 force-change columns), so at most two trials are in memory at once: the one just run and,
 while it runs, the one before. A killed run loses nothing already finished, and
@@ -24,6 +25,7 @@ from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
+from ilckit.report.data import write_digest
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
@@ -153,13 +155,15 @@ class Session:
                 reason = self._stop_reason(i, row, rows, correction)
                 row["stop_reason"] = reason
                 rows.append(row)
-                self._write(i, trial, row)
-                if self.videos and self.out_dir is not None:
-                    if filming is None:  # after trial 0 is written (plant.xml with it), or on resuming
+                if self.out_dir is not None and i == 0:
+                    self._write_run_info(trial)
+                if self.videos and self.out_dir is not None:  # before the trial's (slower) write
+                    if filming is None:  # after trial 0 (plant.xml is written with it), or on resuming
                         from ilckit.report.clips import Filming
 
                         filming = Filming(self.out_dir, rows[:-1])
-                    filming.after(row)
+                    filming.after(row, trial)
+                self._write(i, trial, row)
                 if self.on_iteration is not None:
                     self.on_iteration(row)
                 if reason:
@@ -223,9 +227,8 @@ class Session:
     def _write(self, i: int, trial: Trial, row: dict[str, object]) -> None:
         if self.out_dir is None:
             return
-        if i == 0:
-            self._write_run_info(trial)
         trial.save(self._trial_path(i))
+        write_digest(self.out_dir, i, trial)  # the report's data of it: a report then reads no trial
         with (self.out_dir / "summary.jsonl").open("a") as handle:
             handle.write(json.dumps(row) + "\n")
             handle.flush()

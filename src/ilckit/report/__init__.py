@@ -12,7 +12,8 @@
 Each run gets an iteration control over its time plots (pose error per DOF, desired /
 commanded / measured pose, external force, the correction the law applied), V and Delta
 V, success per iteration, the law's settings and IRLC's conditions with beta_max, and
-videos of iteration 0, the first success and the last (:mod:`ilckit.report.video`).
+videos of iteration 0, the first success and the last: those the run filmed as it went
+(:mod:`ilckit.report.clips`) as they are, the others rendered now (:mod:`ilckit.report.video`).
 """
 
 from __future__ import annotations

@@ -4,9 +4,12 @@ A :class:`Filming` (what :class:`~ilckit.session.Session` starts with ``videos=T
 rendering process for the run: it starts after trial 0 is written, while trial 1 runs on the
 other core, and is handed each iteration the report will show as soon as that iteration is
 written: iteration 0, the first success, and the last (known when its stop reason is). The
-process replays ``trial_NNN.npz`` in the run's ``plant.xml`` (:mod:`ilckit.report.video`) into
+process replays the trial's joint path in the run's ``plant.xml`` (:mod:`ilckit.report.video`) into
 ``clips/iteration_NNN.webm``, written to a temporary name and renamed, so a file there is whole.
 
+The joint path of an iteration is handed over in ``clips/job_NNN.npz`` (uncompressed, removed
+once filmed), so that filming starts before the trial's compressed file is written: the last
+clip is then the only thing a report waits for, and it starts 0.13 s sooner (a 6 s trial).
 ``clips/`` also holds ``requested`` (the iterations handed over, a line each), ``renderer.pid``
 and, where rendering failed, ``iteration_NNN.error`` or ``error.json`` (no backend could make an
 OpenGL context: ``{"gl": the user's MUJOCO_GL, "note": the report's line}``). The report
@@ -29,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.report.video import backends, failure_note, one_line
+from ilckit.trial import Trial
 
 CLIPS = "clips"
 _REST, _TRIED, _USER = "ILCKIT_GL_REST", "ILCKIT_GL_TRIED", "ILCKIT_GL_USER"
@@ -39,6 +43,11 @@ _LIVE: list[subprocess.Popen[bytes]] = []
 def clip_path(run_dir: Path, i: int) -> Path:
     """Where iteration ``i``'s clip is."""
     return run_dir / CLIPS / f"iteration_{i:03d}.webm"
+
+
+def _job(run_dir: Path, i: int) -> Path:
+    """The joint path of iteration ``i`` handed to the rendering process (the trial's file is read without it)."""
+    return run_dir / CLIPS / f"job_{i:03d}.npz"
 
 
 def chosen(rows: list[dict[str, object]]) -> dict[int, str]:
@@ -82,7 +91,7 @@ class Filming:
         if not xml.is_file() or not drawable(xml.read_text(encoding="utf-8")):
             return  # nothing to draw: the report says why
         self.folder.mkdir(exist_ok=True)
-        for stale in ("requested", "error.json"):
+        for stale in ("requested", "error.json", *(p.name for p in self.folder.glob("job_*.npz"))):
             (self.folder / stale).unlink(missing_ok=True)
         order = backends()
         env = {**os.environ, "MUJOCO_GL": order[0], _REST: json.dumps(order[1:]), _TRIED: "[]",
@@ -100,20 +109,29 @@ class Filming:
             if not clip_path(run_dir, i).is_file():
                 self._request(i)
 
-    def after(self, row: dict[str, object]) -> None:
-        """``row`` was written: film it if the report will show it."""
+    def after(self, row: dict[str, object], trial: Trial) -> None:
+        """``trial`` ran and ``row`` is its summary: film it if the report will show it.
+
+        The joint path goes to the process in a file of its own (uncompressed, deleted once
+        filmed), so filming starts before the trial's compressed ``.npz`` is written.
+        """
         earlier = self._rows
         self._rows = [*earlier, row]
         i = int(row["iteration"])  # type: ignore[call-overload]
         first_success = bool(row.get("success")) and not any(r.get("success") for r in earlier)
         if not earlier or first_success or row.get("stop_reason"):
-            self._request(i)
+            self._request(i, trial)
 
-    def _request(self, i: int) -> None:
+    def _request(self, i: int, trial: Trial | None = None) -> None:
         if self._proc is None or self._proc.stdin is None:
             return
         clip_path(self.run_dir, i).unlink(missing_ok=True)
         (self.folder / f"iteration_{i:03d}.error").unlink(missing_ok=True)
+        if trial is not None:
+            partial = self.folder / f".job_{i:03d}.npz"
+            with partial.open("wb") as handle:
+                np.savez(handle, q=trial["q_true"], t=trial["t"], tcp=np.asarray(trial["pose"])[:, :3])
+            partial.replace(_job(self.run_dir, i))
         with (self.folder / "requested").open("a") as handle:
             handle.write(f"{i}\n")
         try:
@@ -233,19 +251,24 @@ def _serve(run_dir: Path) -> int:
         partial.write_text(json.dumps(error) + "\n", encoding="utf-8")
         partial.replace(folder / "error.json")
         return 3
-    from ilckit.trial import Trial
-
     try:
         for line in sys.stdin:
             i = int(line)
             out = clip_path(run_dir, i)
             partial = folder / f".iteration_{i:03d}.partial.webm"
             try:
-                trial = Trial.load(run_dir / f"trial_{i:03d}.npz", ("q_true", "pose"))
-                scene.clip(trial["q_true"], trial["t"], np.asarray(trial["pose"])[:, :3], str(partial))
+                if _job(run_dir, i).is_file():
+                    with np.load(_job(run_dir, i)) as job:
+                        q, t, tcp = job["q"], job["t"], job["tcp"]
+                else:
+                    trial = Trial.load(run_dir / f"trial_{i:03d}.npz", ("q_true", "pose"))
+                    q, t, tcp = trial["q_true"], trial["t"], np.asarray(trial["pose"])[:, :3]
+                scene.clip(q, t, tcp, str(partial))
+                _job(run_dir, i).unlink(missing_ok=True)  # before the clip appears: a finished clip has no job left
                 partial.replace(out)
             except Exception as exc:  # noqa: BLE001 - the report names the failed clip
                 partial.unlink(missing_ok=True)
+                _job(run_dir, i).unlink(missing_ok=True)
                 (folder / f"iteration_{i:03d}.error").write_text(one_line(exc) + "\n", encoding="utf-8")
     finally:
         scene.close()

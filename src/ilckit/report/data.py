@@ -11,6 +11,12 @@ occur, so a 1 ms contact spike survives while 6001 samples become 1092 (546 buck
 points sit at the bucket's start and middle: a time error of at most one bucket
 (11 ms for a 6 s trial), invisible at the page's zoom levels. Arrays travel as
 base64 float32.
+
+A :class:`~ilckit.session.Session` writes each iteration's page data as it goes
+(:func:`write_digest`: ``report_data/iteration_NNN.json``, about 100 kB, 6 ms), so a
+report reads those instead of decompressing every trial (0.3 s for 16 peg-in-hole
+trials). A digest is used only if it names the trial file's size and modification time
+as they are, and this version's decimation; otherwise the trial is read.
 """
 
 from __future__ import annotations
@@ -28,6 +34,8 @@ BUCKETS = 600
 FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "cmd_wrench", "wrench_ext", "q_des", "r", "u_ilc")
 POSITION_LABELS = ("x", "y", "z")
 POSE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
+DIGESTS = "report_data"
+DIGEST_VERSION = 1
 
 
 def pack(values: np.ndarray) -> str:
@@ -157,6 +165,56 @@ def iteration_signals(trial: Trial, kind: str) -> dict[str, object]:
     }
 
 
+def digest(trial: Trial) -> dict[str, object]:
+    """What the page draws of ``trial``, for every correction kind its law may turn out to have."""
+    cartesian = "cmd_pose" in trial
+    kinds = ("pose", "wrench") if cartesian else ("offset", *(("feedforward",) if "u_ilc" in trial else ()))
+    return {
+        "version": DIGEST_VERSION,
+        "buckets": BUCKETS,
+        "kind": correction_kind(trial),
+        "signals": {kind: iteration_signals(trial, kind) for kind in kinds},
+        "t": pack(decimate_time(trial.t)),
+        "duration": float(trial.t[-1]),
+        "dof": int(trial["q"].shape[1]),
+        "cartesian": cartesian,
+        "robot": trial.metadata.get("robot", {}).get("name"),
+        "warnings": list(trial.metadata.get("warnings", [])),
+    }
+
+
+def _digest_path(folder: Path, i: int) -> Path:
+    return folder / DIGESTS / f"iteration_{i:03d}.json"
+
+
+def _stamp(path: Path) -> list[int]:
+    info = path.stat()
+    return [info.st_size, info.st_mtime_ns]
+
+
+def write_digest(folder: Path, i: int, trial: Trial) -> None:
+    """Write iteration ``i``'s page data next to its trial file (written before; whole or not at all)."""
+    path = _digest_path(folder, i)
+    path.parent.mkdir(exist_ok=True)
+    record = {**digest(trial), "trial": _stamp(folder / f"trial_{i:03d}.npz")}
+    partial = path.with_name(f".{path.name}.partial")
+    partial.write_text(json.dumps(record), encoding="utf-8")
+    partial.replace(path)
+
+
+def _read_digest(folder: Path, i: int) -> dict[str, object] | None:
+    """Iteration ``i``'s digest, or None where there is none or it does not describe its trial as it is."""
+    try:
+        record = json.loads(_digest_path(folder, i).read_text(encoding="utf-8"))
+        if not isinstance(record, dict):
+            return None
+        fresh = record["trial"] == _stamp(folder / f"trial_{i:03d}.npz")
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    same = (record.get("version"), record.get("buckets")) == (DIGEST_VERSION, BUCKETS)
+    return record if fresh and same else None
+
+
 def load_run(folder: Path, name: str) -> dict[str, object]:
     """A run directory as the page's data (see the module docstring)."""
     rows = read_rows(folder)
@@ -170,13 +228,16 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
         from ilckit.errors import ConfigError
 
         raise ConfigError(f"report: '{folder / 'summary.jsonl'}' has rows without an iteration number") from None
-    trials = [Trial.load(folder / f"trial_{i:03d}.npz", FIELDS) for i in numbers]
-    first = trials[0]
-    cartesian = "cmd_pose" in first
-    kind = correction_kind(trials[-1])
-    iterations = [{"iteration": i, **iteration_signals(trial, kind)} for i, trial in zip(numbers, trials, strict=True)]
+    digests = [_read_digest(folder, i) or digest(Trial.load(folder / f"trial_{i:03d}.npz", FIELDS)) for i in numbers]
+    first = digests[0]
+    cartesian = bool(first["cartesian"])
+    kind = str(digests[-1]["kind"])
+    iterations = []
+    for i, record in zip(numbers, digests, strict=True):
+        signals: dict[str, object] = record["signals"]  # type: ignore[assignment]
+        iterations.append({"iteration": i, **signals.get(kind, next(iter(signals.values())))})  # type: ignore[dict-item]
     info = read_info(folder)
-    dof = first["q"].shape[1]
+    dof = int(first["dof"])  # type: ignore[call-overload]
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
     keep = ("iteration", "error_norm", "V", "dV", "success", "peak_contact_force_N", "position_rms_mm",
             "final_position_error_mm", "rms", "stop_reason")  # fmt: skip
@@ -191,13 +252,13 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
             "correction": CORRECTION_UNITS.get(kind) or [{"offset": "mrad"}.get(kind, "rad/s^2")] * dof,
         },
         "correction_kind": kind,
-        "t": pack(decimate_time(first["t"])),
-        "duration": float(first["t"][-1]),
+        "t": first["t"],
+        "duration": first["duration"],
         "rows": [{k: row.get(k) for k in keep if k in row} for row in rows],
         "settings": info.get("settings"),
         "law": info.get("law"),
         "conditions": info.get("conditions"),
-        "robot": first.metadata.get("robot", {}).get("name"),
-        "warnings": [*first.metadata.get("warnings", []), *[str(info[k]) for k in ("unreadable",) if k in info]],
+        "robot": first["robot"],
+        "warnings": [*first["warnings"], *[str(info[k]) for k in ("unreadable",) if k in info]],  # type: ignore[misc]
         "iterations": iterations,
     }

@@ -3,13 +3,17 @@
 A trial records the robot's true joint positions (``q_true``); replaying them in the
 run's ``plant.xml`` shows what the simulated robot did. Rendering needs an OpenGL
 context without a display: MuJoCo reads ``MUJOCO_GL`` when it is first imported, so
-each video is rendered in a fresh process with ``MUJOCO_GL`` set to the user's choice,
+videos are rendered in processes of their own with ``MUJOCO_GL`` set to the user's choice,
 else ``egl``, else ``osmesa``. Where none works the report says so in one line.
+
+A run films its clips as it goes (:mod:`ilckit.report.clips`, one such process per run);
+:class:`Videos` renders, when the report is written, those a run did not film (older runs,
+``ilckit report`` on a run made with ``--no-report``).
 
 The clips are VP9 in WebM (every browser plays it; ffmpeg's libvpx encodes it in real
 time), 320 x 240 at 12 frames per second, played at the trial's speed. Without multisampling
-and with a 1024-pixel shadow map a frame takes 4 ms in software OpenGL (11 ms with MuJoCo's
-defaults), which keeps the report's time within a tenth of the run's.
+and with a 1024-pixel shadow map a frame takes 3-4 ms in software OpenGL (11 ms with MuJoCo's
+defaults): a 6 s clip takes 0.3 s once the process has started, which takes a second.
 """
 
 from __future__ import annotations
