@@ -8,8 +8,10 @@ import dataclasses
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +56,12 @@ def _session(panda, panda_model, out: Path, iterations: int, succeed_from: int |
     mismatch = dataclasses.replace(typical_mismatch(panda, 0), torque_noise=0.05, seed=3)
     rules = StopRules(max_iterations=iterations, success=success)
     return Session(Plant(panda, mismatch=mismatch), CartesianImpedance(panda_model), IRLC(beta=0.5, r_gain=R_PAPER),
-                   ref, rules=rules, out_dir=out, videos=True, **kw)  # fmt: skip
+                   ref, rules=rules, out_dir=out, **{"videos": True, **kw})  # fmt: skip
+
+
+def _wait(run: Path, iterations: list[int]) -> tuple[dict[int, Path], list[int], str]:
+    """The run's clips once its renderer has finished them (at most a minute)."""
+    return collect(run, iterations, deadline=time.monotonic() + 60)
 
 
 def _frames(path: Path) -> tuple[dict, list[np.ndarray]]:  # type: ignore[type-arg]
@@ -83,9 +90,21 @@ def filmed(panda, tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
     from ilckit.model import NominalModel
 
     out = tmp_path_factory.mktemp("film") / "run"
-    result = _session(panda, NominalModel(panda), out, 5, succeed_from=2).run()
+    during: list[bool] = []
+
+    def look(row: dict) -> None:  # type: ignore[type-arg]
+        if row["iteration"] == 3:  # while the run goes on: iteration 0's clip is there (or why not)
+            end = time.monotonic() + 30
+            while not (clip_path(out, 0).is_file() or (out / "clips" / "error.json").is_file()):
+                if time.monotonic() > end:
+                    break
+                time.sleep(0.02)
+            during.append(clip_path(out, 0).is_file())
+
+    result = _session(panda, NominalModel(panda), out, 5, succeed_from=2, on_iteration=look).run()
     assert [r["success"] for r in result.rows] == [False, False, True, True, True]
-    collect(out, [0, 2, 4])  # the rendering process finishes after the session returns
+    assert during == [GL]  # filmed before the run ended
+    _wait(out, [0, 2, 4])  # the last clip is finished after the session returns
     return out
 
 
@@ -95,9 +114,10 @@ def test_a_session_films_what_the_report_shows_as_it_runs(filmed: Path) -> None:
     files = sorted(p.name for p in (filmed / "clips").iterdir())
     if not GL:
         note = json.loads((filmed / "clips" / "error.json").read_text())["note"]
-        assert note.startswith(NO_GL) and files == ["error.json", "renderer.pid", "requested"]
+        assert note.startswith(NO_GL) and files == ["error.json", "renderer.log", "renderer.pid", "requested"]
         return
-    assert files == ["iteration_000.webm", "iteration_002.webm", "iteration_004.webm", "renderer.pid", "requested"]
+    assert files == ["iteration_000.webm", "iteration_002.webm", "iteration_004.webm", "renderer.log", "renderer.pid",
+                     "requested"]  # fmt: skip
 
 
 RAW = """
@@ -160,9 +180,9 @@ def test_the_report_embeds_the_run_s_clips_without_rendering(filmed: Path, tmp_p
 def test_a_resumed_run_films_its_new_last_iteration_and_drops_the_old(panda, panda_model, tmp_path: Path) -> None:
     out = tmp_path / "run"
     _session(panda, panda_model, out, 2).run()
-    collect(out, [0, 1])
+    _wait(out, [0, 1])
     _session(panda, panda_model, out, 4).run(resume=True)
-    collect(out, [0, 3])
+    _wait(out, [0, 3])
     assert (out / "clips" / "requested").read_text().split() == ["3"]  # iteration 0 was filmed before
     names = sorted(p.name for p in (out / "clips").glob("iteration_*"))
     assert names == (["iteration_000.webm", "iteration_003.webm"] if GL else [])
@@ -176,7 +196,7 @@ def test_a_clip_the_run_did_not_finish_is_rendered_by_the_report(filmed: Path, t
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     (run / "clips" / "renderer.pid").write_text(f"{dead.pid}\n")
-    ready, missing, note = collect(run, [0, 2, 4], timeout=60)
+    ready, missing, note = _wait(run, [0, 2, 4])
     assert missing == ([4] if GL else []) and sorted(ready) == ([0, 2] if GL else [])
     page = write_report(run, tmp_path / "r.html", progress=False).read_text()
     if GL:
@@ -194,7 +214,7 @@ def test_without_an_opengl_context_the_run_says_so_and_another_backend_films_lat
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     out = tmp_path / "run"
     _session(panda, panda_model, out, 2).run()
-    collect(out, [0, 1])
+    _wait(out, [0, 1])
     record = out / "clips" / "error.json"
     error = json.loads(record.read_text()) if record.exists() else {"note": ""}
     if error["note"].startswith(NO_GL):  # osmesa cannot make a context here
@@ -211,18 +231,46 @@ def test_without_an_opengl_context_the_run_says_so_and_another_backend_films_lat
 def test_a_backend_that_cannot_make_a_context_hands_over_to_the_next(
     panda, panda_model, tmp_path: Path, monkeypatch
 ) -> None:
-    """MUJOCO_GL unset: osmesa first (as if it were the default), then egl, in the same process (same pid)."""
+    """MUJOCO_GL unset and a first backend that fails everywhere (MuJoCo refuses an unknown MUJOCO_GL at import):
+    the process replaces itself with egl, keeping its pid and the iterations handed to it."""
     monkeypatch.delenv("MUJOCO_GL", raising=False)
-    monkeypatch.setattr(clips, "backends", lambda: ["osmesa", "egl"])
+    monkeypatch.setattr(clips, "backends", lambda: ["no-such-backend", "egl"])
     out = tmp_path / "run"
-    _session(panda, panda_model, out, 1).run()
-    collect(out, [0])
+    _session(panda, panda_model, out, 2).run()
+    _wait(out, [0, 1])
+    log = (out / "clips" / "renderer.log").read_text()
+    pid = int((out / "clips" / "renderer.pid").read_text())
+    assert "MUJOCO_GL=no-such-backend: RuntimeError: invalid value for environment variable MUJOCO_GL" in log
+    assert "trying MUJOCO_GL=egl" in log
     error = out / "clips" / "error.json"
     if GL:
-        assert clip_path(out, 0).is_file() and not error.exists()
+        assert f"rendering with MUJOCO_GL=egl (pid {pid})" in log  # the same process
+        assert clip_path(out, 0).is_file() and clip_path(out, 1).is_file() and not error.exists()
     else:  # both were tried, each named
         note = json.loads(error.read_text())["note"]
-        assert "MUJOCO_GL=osmesa: " in note and "MUJOCO_GL=egl: " in note
+        assert "MUJOCO_GL=no-such-backend: " in note and "MUJOCO_GL=egl: " in note
+
+
+def test_a_renderer_publishes_only_while_its_folder_names_it(panda, panda_model, filmed: Path, tmp_path: Path) -> None:
+    """A renderer left by an earlier run (renderer.pid now names another process) writes nothing and exits; a fresh
+    run in the folder stops the earlier renderer and removes its clips, and its digests."""
+    run = tmp_path / "run"
+    shutil.copytree(filmed, run)
+    filming = clips.Filming(run, [])
+    (run / "clips" / "renderer.pid").write_text("1\n")  # a new run's renderer took the folder over
+    filming._request(1, Trial.load(run / "trial_001.npz"))
+    filming.close()
+    assert filming._proc is not None and filming._proc.wait(timeout=60) == 0
+    assert not clip_path(run, 1).exists() and not list((run / "clips").glob(".iteration_*"))
+    assert (run / "clips" / "job_001.npz").exists()  # not its own to remove any more
+    # a fresh run here: the earlier renderer is stopped, its clips and the digests of the earlier run go
+    (run / "summary.jsonl").unlink()
+    filming = clips.Filming(run, [])
+    proc = filming._proc
+    _session(panda, panda_model, run, 1, videos=False).run()
+    assert proc is not None and proc.poll() is not None  # stopped
+    assert not (run / "clips").exists()
+    assert sorted(p.name for p in (run / "report_data").iterdir()) == ["iteration_000.json"]
 
 
 def test_reproduce_films_seed_0_s_runs_and_not_the_other_seeds(tmp_path: Path) -> None:

@@ -117,6 +117,38 @@ def test_the_runs_digests_give_what_its_trials_give(learn_run: Path, tmp_path: P
     assert data["iterations"][:2] == from_trials["iterations"][:2]
 
 
+def test_a_report_reads_no_trial_where_the_digests_serve(learn_run: Path, monkeypatch) -> None:
+    import ilckit.report.data as data
+
+    expected = data.load_run(learn_run, "r")
+
+    def refuse(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("a trial was read")
+
+    monkeypatch.setattr(data.Trial, "load", refuse)
+    assert data.load_run(learn_run, "r") == expected
+
+
+@pytest.mark.parametrize("method", ["wrench", "ctrl-ilc", "cmd-ilc"])
+def test_digests_of_every_correction_kind(method: str, joint_runs: Path, tmp_path: Path) -> None:
+    """The learned wrench (IRLC eq. 13), u_ILC and the command offset: digests give what the trials give."""
+    from ilckit.report.data import DIGESTS, load_run
+
+    if method == "wrench":
+        run = tmp_path / "wrench"
+        argv = ["learn", "--robot", "panda", "--method", "irlc", "--form", "feedforward", "--iterations", "2",
+                "--duration", "3", "--quiet", "--no-report", "--out", str(run)]  # fmt: skip
+        assert cli.main(argv) == 0
+    else:
+        run = tmp_path / method
+        shutil.copytree(joint_runs / method, run)
+    from_digests = load_run(run, "r")
+    shutil.rmtree(run / DIGESTS)
+    from_trials = load_run(run, "r")
+    kind = {"wrench": "wrench", "ctrl-ilc": "feedforward", "cmd-ilc": "offset"}[method]
+    assert from_digests == from_trials and from_trials["correction_kind"] == kind
+
+
 def test_report_command_and_its_refusals(learn_run: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "r.html"
     assert cli.main(["report", str(learn_run), "--out", str(out), "--no-video", "--quiet"]) == 0

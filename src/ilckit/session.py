@@ -25,7 +25,8 @@ from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
-from ilckit.report.data import write_digest
+from ilckit.report.clips import Filming, discard
+from ilckit.report.data import DIGESTS, write_digest
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
@@ -98,6 +99,10 @@ class Session:
         videos: Film the iterations a report shows (0, the first success, the last) into
             ``out_dir/clips`` while the run goes on, in a background process
             (:mod:`ilckit.report.clips`); the run does not wait for it.
+        digests: Write each iteration's report data (``out_dir/report_data``).
+
+    Filming and digests only serve the report: where either fails (a full disk, no process
+    can start) the run goes on without it and the report reads the trials or renders itself.
     """
 
     def __init__(
@@ -113,6 +118,7 @@ class Session:
         on_iteration: Callable[[dict[str, object]], None] | None = None,
         first_reference: CartesianReference | JointReference | None = None,
         videos: bool = False,
+        digests: bool = True,
     ) -> None:
         self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
         self.rules = rules or StopRules()
@@ -120,7 +126,7 @@ class Session:
         self.q0 = q0
         self.on_iteration = on_iteration
         self.first_reference = first_reference
-        self.videos = videos
+        self.videos, self.digests = videos, digests
 
     def _trial_path(self, i: int) -> Path:
         assert self.out_dir is not None
@@ -144,7 +150,12 @@ class Session:
                 last = str(rows[-1].get("stop_reason") or "") if rows else ""
                 if last and (last != "max_iterations" or start >= self.rules.max_iterations):
                     return self._result(rows, last)
-        filming = None
+        if self.out_dir is not None and start == 0:  # a fresh run: no clip or digest of an earlier one stays
+            import shutil
+
+            discard(self.out_dir)
+            shutil.rmtree(self.out_dir / DIGESTS, ignore_errors=True)
+        filming: Filming | bool | None = None
         try:
             for i in range(start, self.rules.max_iterations):
                 trial = run_trial(
@@ -158,11 +169,7 @@ class Session:
                 if self.out_dir is not None and i == 0:
                     self._write_run_info(trial)
                 if self.videos and self.out_dir is not None:  # before the trial's (slower) write
-                    if filming is None:  # after trial 0 (plant.xml is written with it), or on resuming
-                        from ilckit.report.clips import Filming
-
-                        filming = Filming(self.out_dir, rows[:-1])
-                    filming.after(row, trial)
+                    filming = self._film(filming, row, trial, rows[:-1])
                 self._write(i, trial, row)
                 if self.on_iteration is not None:
                     self.on_iteration(row)
@@ -170,7 +177,7 @@ class Session:
                     return self._result(rows, reason)
                 forces, reference = forces.after(trial), correction.reference
         finally:
-            if filming is not None:
+            if isinstance(filming, Filming):
                 filming.close()
         return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
 
@@ -228,10 +235,28 @@ class Session:
         if self.out_dir is None:
             return
         trial.save(self._trial_path(i))
-        write_digest(self.out_dir, i, trial)  # the report's data of it: a report then reads no trial
+        if self.digests:  # the report's data of it: a report then reads no trial
+            try:
+                write_digest(self.out_dir, i, trial)
+            except OSError:  # a full disk: the report reads the trial instead
+                (self.out_dir / DIGESTS / f"iteration_{i:03d}.json").unlink(missing_ok=True)
         with (self.out_dir / "summary.jsonl").open("a") as handle:
             handle.write(json.dumps(row) + "\n")
             handle.flush()
+
+    def _film(
+        self, filming: Filming | bool | None, row: dict[str, object], trial: Trial, earlier: list[dict[str, object]]
+    ) -> Filming | bool:
+        """Hand ``trial`` to the run's renderer (started after trial 0, or on resuming); False once that failed."""
+        if filming is False:
+            return False
+        assert self.out_dir is not None
+        try:
+            filming = filming if isinstance(filming, Filming) else Filming(self.out_dir, earlier)
+            filming.after(row, trial)
+        except OSError:  # no process could start (a full disk, no memory): the report renders the clips
+            return False
+        return filming
 
     def _write_run_info(self, trial: Trial) -> None:
         """``run.json`` (the law's settings, IRLC's conditions along the first trial) and ``plant.xml`` (for videos).

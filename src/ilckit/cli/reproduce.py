@@ -76,9 +76,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     show = not args.quiet and not args.json
     videos = not (args.no_report or args.no_video)  # the report's clips are filmed as the runs go
     if args.seeds == 1:
-        from ilckit.papers.runs import filming
+        from ilckit.papers.runs import for_report
 
-        with filming(videos):
+        with for_report(drawn=True, videos=videos):
             results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
     else:
         from ilckit.papers.seeds import run_over_seeds

@@ -18,22 +18,24 @@ from ilckit.trial import Trial
 #: (ten times the 50 N a careful insertion stays under).
 DIVERGENCE_FACTOR = 5.0
 DIVERGENCE_FORCE = 500.0
-#: Whether :func:`run_learning` films the clips its report will show while it runs (see :func:`filming`).
-_FILMING = False
+#: Whether :func:`run_learning`'s runs are drawn by the report (their digests written) and filmed (see
+#: :func:`for_report`).
+_DRAWN, _FILMED = True, False
 
 
 @contextlib.contextmanager
-def filming(enabled: bool) -> Iterator[None]:
-    """Within it, each learning run films its report's clips as it goes (``reproduce`` without ``--no-video``).
+def for_report(*, drawn: bool, videos: bool) -> Iterator[None]:
+    """Within it, each learning run prepares what the report shows of it as it goes (``reproduce``).
 
-    Runs under a ``seeds`` folder (seeds 1.., which the report summarises but does not draw) are never filmed.
+    ``drawn``: the report draws these runs (seed 0's; the other seeds are only summarised), so each
+    iteration's report data is written; ``videos``: they film their clips too.
     """
-    global _FILMING
-    before, _FILMING = _FILMING, enabled
+    global _DRAWN, _FILMED
+    before, (_DRAWN, _FILMED) = (_DRAWN, _FILMED), (drawn, drawn and videos)
     try:
         yield
     finally:
-        _FILMING = before
+        _DRAWN, _FILMED = before
 
 
 @dataclasses.dataclass
@@ -84,6 +86,9 @@ def run_learning(
     import shutil
 
     if run_dir.exists():
+        from ilckit.report.clips import stop
+
+        stop(run_dir)  # a renderer an earlier, killed run left writing there
         shutil.rmtree(run_dir)
     bar = Progress(iterations, label, enabled=progress)
     rules = StopRules(
@@ -93,7 +98,7 @@ def run_learning(
     session = Session(
         scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
         on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
-        videos=_FILMING and "seeds" not in run_dir.parts,
+        videos=_FILMED, digests=_DRAWN,
     )  # fmt: skip
     result = session.run()
     bar.close()

@@ -24,9 +24,9 @@ WEIGHT = {
 
 def _run(name: str, out: str, seed: int, kwargs: dict[str, object], videos: bool) -> dict[str, object]:
     from ilckit.papers import EXPERIMENTS
-    from ilckit.papers.runs import filming
+    from ilckit.papers.runs import for_report
 
-    with filming(videos and seed == 0):
+    with for_report(drawn=seed == 0, videos=videos):
         return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
 
 
@@ -84,7 +84,7 @@ def run_over_seeds(
     """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added.
 
     ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations);
-    ``videos`` films seed 0's runs for the report as they go (:func:`ilckit.papers.runs.filming`).
+    ``videos`` films seed 0's runs for the report as they go (:func:`ilckit.papers.runs.for_report`).
     """
     # the longest jobs first, so that the last ones to finish are short and both cores stay busy
     jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))

@@ -31,6 +31,9 @@ from ilckit.errors import ConfigError
 
 __all__ = ["find_runs", "write_report"]
 
+#: How long a report waits at most for the clips its runs are still filming [s] (three 6 s clips take 1 s).
+WAIT = 120.0
+
 
 def find_runs(folder: Path) -> tuple[str, list[Path]]:
     """What ``folder`` is (``run``, ``reproduction`` or ``sweep``) and its run directories.
@@ -175,9 +178,10 @@ class _Films:
         uris: dict[tuple[int, int], str | None] = {}
         late: list[tuple[int, int]] = []  # requested during the run but not filmed there (it was interrupted)
         run_notes = []
+        deadline = time.monotonic() + WAIT  # for every run's clips together
         for k, run_dir in enumerate(self.dirs):
             asked = [i for i in self.wanted[k] if (k, i) not in self.rendering]
-            ready, missing, note = collect(run_dir, asked)
+            ready, missing, note = collect(run_dir, asked, deadline=deadline)
             if note:
                 run_notes.append(note)
             uris.update({(k, i): _uri(path.read_bytes()) for i, path in ready.items()})

@@ -1,29 +1,37 @@
 """Clips filmed while a learning run goes on, so that its report only embeds finished files.
 
 A :class:`Filming` (what :class:`~ilckit.session.Session` starts with ``videos=True``) keeps one
-rendering process for the run: it starts after trial 0 is written, while trial 1 runs on the
-other core, and is handed each iteration the report will show as soon as that iteration is
-written: iteration 0, the first success, and the last (known when its stop reason is). The
-process replays the trial's joint path in the run's ``plant.xml`` (:mod:`ilckit.report.video`) into
+rendering process for the run: it starts after trial 0, while trial 1 runs on the other core,
+and is handed each iteration the report will show as soon as that iteration has run:
+iteration 0, the first success, and the last (known when its stop reason is). The process
+replays the trial's joint path in the run's ``plant.xml`` (:mod:`ilckit.report.video`) into
 ``clips/iteration_NNN.webm``, written to a temporary name and renamed, so a file there is whole.
 
-The joint path of an iteration is handed over in ``clips/job_NNN.npz`` (uncompressed, removed
-once filmed), so that filming starts before the trial's compressed file is written: the last
-clip is then the only thing a report waits for, and it starts 0.13 s sooner (a 6 s trial).
-``clips/`` also holds ``requested`` (the iterations handed over, a line each), ``renderer.pid``
-and, where rendering failed, ``iteration_NNN.error`` or ``error.json`` (no backend could make an
-OpenGL context: ``{"gl": the user's MUJOCO_GL, "note": the report's line}``). The report
-(:func:`collect`) waits for requested clips while their process lives, and renders itself what
-is missing (older runs, a run reported with another ``MUJOCO_GL``, an interrupted one).
+The joint path is handed over in ``clips/job_NNN.npz`` (uncompressed, removed once filmed), so
+filming starts before the trial's compressed file is written. ``clips/`` also holds
+``requested`` (the iterations handed over, a line each), ``renderer.pid``, ``renderer.log``
+(the process's own account: the backend it uses, what failed) and, where rendering failed,
+``iteration_NNN.error`` or ``error.json`` (no backend could make an OpenGL context:
+``{"gl": the user's MUJOCO_GL, "note": the report's line}``; remove it to try again under the
+same ``MUJOCO_GL``). The report (:func:`collect`) waits for requested clips while their
+process lives, and renders itself what is missing (older runs, a run reported with another
+``MUJOCO_GL``, an interrupted one).
 
 The process tries ``MUJOCO_GL`` (the user's, else egl, then osmesa) by replacing itself with the
-next backend when the first cannot make a context; it has read no job before it does.
+next backend when one cannot make a context; it has read no job before it does. It publishes a
+file only while ``renderer.pid`` names it, so a renderer left over from an earlier run in the same
+folder (a killed ``reproduce``) writes nothing into the next one; a new run stops it first. On
+Windows nothing is filmed during the run (no ``execve``, no ``/proc``): the report renders.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -36,8 +44,9 @@ from ilckit.trial import Trial
 
 CLIPS = "clips"
 _REST, _TRIED, _USER = "ILCKIT_GL_REST", "ILCKIT_GL_TRIED", "ILCKIT_GL_USER"
-#: The rendering processes started here (kept so that none is collected while it runs).
-_LIVE: list[subprocess.Popen[bytes]] = []
+_MODULE = b"ilckit.report.clips"
+#: The rendering processes started by this process, by resolved run directory.
+_LIVE: dict[str, subprocess.Popen[bytes]] = {}
 
 
 def clip_path(run_dir: Path, i: int) -> Path:
@@ -73,8 +82,89 @@ def drawable(xml: str) -> bool:
     return re.search(r'<geom [^>]*name="[^"]+_(?:col|vis)\d+"', xml) is not None
 
 
+def _key(run_dir: Path) -> str:
+    return str(run_dir.resolve())
+
+
+def _pid(run_dir: Path) -> int:
+    try:
+        return int((run_dir / CLIPS / "renderer.pid").read_text())
+    except (OSError, ValueError):
+        return -1
+
+
+def running(run_dir: Path) -> bool:
+    """Whether the rendering process of ``run_dir`` still runs.
+
+    This process's own child is asked directly; another's (a ``reproduce`` worker's) by its
+    pid, which counts only if its command line is this module's on this folder (Linux), or
+    if the pid exists (macOS, no ``/proc``). On Windows nothing films during a run.
+    """
+    own = _LIVE.get(_key(run_dir))
+    if own is not None:
+        return own.poll() is None
+    pid = _pid(run_dir)
+    if pid <= 0 or os.name == "nt":  # no pid (kill(-1, 0) would ask about every process); Windows
+        return False
+    try:
+        os.kill(pid, 0)
+    except (OSError, OverflowError):
+        return False
+    proc = Path(f"/proc/{pid}")
+    if not Path("/proc/self").is_dir():
+        return True
+    for attempt in range(2):  # a process replacing itself (the next backend) can read empty for a moment
+        try:
+            state = (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
+            words = (proc / "cmdline").read_bytes().split(b"\0")
+        except (OSError, IndexError):
+            return False
+        if state != "Z" and _MODULE in words and _key(run_dir).encode() in words:
+            return True
+        if attempt == 0:
+            time.sleep(0.05)
+    return False
+
+
+def stop(run_dir: Path, *, grace: float = 0.0) -> None:
+    """Stop the rendering process of ``run_dir`` if one runs.
+
+    This process's own child is given ``grace`` seconds to finish what it was handed (a resumed
+    run keeps the earlier part's clips); another process's renderer is stopped at once (a new
+    run in a folder a killed run left, or a report that gave up waiting).
+    """
+    own = _LIVE.pop(_key(run_dir), None)
+    if own is not None:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            own.wait(timeout=grace)
+        if own.poll() is None:
+            own.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                own.wait(timeout=5)
+        return
+    if running(run_dir):
+        with contextlib.suppress(OSError):
+            os.kill(_pid(run_dir), signal.SIGTERM)
+
+
+def discard(run_dir: Path) -> None:
+    """Stop the folder's renderer and remove its clips (a fresh run starts in the folder)."""
+    stop(run_dir)
+    shutil.rmtree(run_dir / CLIPS, ignore_errors=True)
+
+
+@atexit.register
+def _finish() -> None:  # the clips handed over are finished before this process ends (or a minute passes)
+    end = time.monotonic() + 60.0
+    for proc in _LIVE.values():
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=max(0.0, end - time.monotonic()))
+
+
 class Filming:
-    """The rendering process of one run directory, handed the iterations to film as they are written.
+    """The rendering process of one run directory, handed the iterations to film as they run.
+
+    Nothing here stops the run: a clip that cannot be handed over is left to the report.
 
     Args:
         run_dir: The run directory (``plant.xml`` and the trials are read from it).
@@ -88,19 +178,22 @@ class Filming:
         self._proc: subprocess.Popen[bytes] | None = None
         self._rows: list[dict[str, object]] = list(rows or [])
         xml = run_dir / "plant.xml"
-        if not xml.is_file() or not drawable(xml.read_text(encoding="utf-8")):
-            return  # nothing to draw: the report says why
+        if os.name == "nt" or not xml.is_file() or not drawable(xml.read_text(encoding="utf-8")):
+            return  # nothing to draw (the report says why), or no filming here (the report renders)
+        stop(run_dir, grace=60.0)  # the earlier part's renderer (this process's), or one a killed run left
         self.folder.mkdir(exist_ok=True)
-        for stale in ("requested", "error.json", *(p.name for p in self.folder.glob("job_*.npz"))):
-            (self.folder / stale).unlink(missing_ok=True)
+        for pattern in ("requested", "error.json", "renderer.*", "job_*.npz", ".job_*", ".iteration_*"):
+            for stale in self.folder.glob(pattern):
+                stale.unlink(missing_ok=True)
         order = backends()
         env = {**os.environ, "MUJOCO_GL": order[0], _REST: json.dumps(order[1:]), _TRIED: "[]",
                _USER: os.environ.get("MUJOCO_GL", "")}  # fmt: skip
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "ilckit.report.clips", str(run_dir)],
-            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
-        )  # fmt: skip
-        _LIVE[:] = [proc for proc in _LIVE if proc.poll() is None] + [self._proc]
+        with (self.folder / "renderer.log").open("wb") as log:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "ilckit.report.clips", _key(run_dir)],
+                stdin=subprocess.PIPE, stdout=log, stderr=log, env=env,
+            )  # fmt: skip
+        _LIVE[_key(run_dir)] = self._proc
         (self.folder / "renderer.pid").write_text(f"{self._proc.pid}\n")
         done = [r for r in self._rows if isinstance(r.get("iteration"), int)]
         success = [r for r in done if r.get("success")]
@@ -110,11 +203,7 @@ class Filming:
                 self._request(i)
 
     def after(self, row: dict[str, object], trial: Trial) -> None:
-        """``trial`` ran and ``row`` is its summary: film it if the report will show it.
-
-        The joint path goes to the process in a file of its own (uncompressed, deleted once
-        filmed), so filming starts before the trial's compressed ``.npz`` is written.
-        """
+        """``trial`` ran and ``row`` is its summary: film it if the report will show it."""
         earlier = self._rows
         self._rows = [*earlier, row]
         i = int(row["iteration"])  # type: ignore[call-overload]
@@ -123,22 +212,35 @@ class Filming:
             self._request(i, trial)
 
     def _request(self, i: int, trial: Trial | None = None) -> None:
-        if self._proc is None or self._proc.stdin is None:
+        proc = self._proc
+        if proc is None or proc.stdin is None:
+            return
+        if proc.poll() is not None:  # it stopped (no OpenGL context: error.json says so)
+            self._hang_up()
             return
         clip_path(self.run_dir, i).unlink(missing_ok=True)
         (self.folder / f"iteration_{i:03d}.error").unlink(missing_ok=True)
-        if trial is not None:
-            partial = self.folder / f".job_{i:03d}.npz"
-            with partial.open("wb") as handle:
-                np.savez(handle, q=trial["q_true"], t=trial["t"], tcp=np.asarray(trial["pose"])[:, :3])
-            partial.replace(_job(self.run_dir, i))
-        with (self.folder / "requested").open("a") as handle:
-            handle.write(f"{i}\n")
         try:
-            self._proc.stdin.write(f"{i}\n".encode())
-            self._proc.stdin.flush()
-        except (BrokenPipeError, OSError):  # it stopped (no OpenGL context): the report finds error.json
-            self._proc.stdin = None
+            if trial is not None:
+                partial = self.folder / f".job_{i:03d}.npz"
+                with partial.open("wb") as handle:
+                    np.savez(handle, q=trial["q_true"], t=trial["t"], tcp=np.asarray(trial["pose"])[:, :3])
+                partial.replace(_job(self.run_dir, i))
+            with (self.folder / "requested").open("a") as handle:
+                handle.write(f"{i}\n")
+            proc.stdin.write(f"{i}\n".encode())
+            proc.stdin.flush()
+        except OSError:  # a full disk, or the process stopped meanwhile: the report renders this one
+            (self.folder / f".job_{i:03d}.npz").unlink(missing_ok=True)
+            _job(self.run_dir, i).unlink(missing_ok=True)
+            self._hang_up()
+
+    def _hang_up(self) -> None:
+        proc = self._proc
+        if proc is not None and proc.stdin is not None:
+            with contextlib.suppress(OSError):
+                proc.stdin.close()
+            proc.stdin = None
 
     def close(self) -> None:
         """No more iterations: the process finishes what it was handed and exits (nobody waits here).
@@ -147,12 +249,10 @@ class Filming:
         """
         if self._proc is None:
             return
-        if self._proc.stdin is not None:
-            try:
-                self._proc.stdin.close()
-            except OSError:
-                pass
-            self._proc.stdin = None
+        self._hang_up()
+        if self._proc.poll() is not None:  # it stopped early: what it was handed stays unfilmed
+            for job in self.folder.glob("job_*.npz"):
+                job.unlink(missing_ok=True)
         keep = set(chosen(self._rows))
         for path in self.folder.glob("iteration_*"):
             stem = path.name.split(".")[0]
@@ -168,58 +268,36 @@ def requested(run_dir: Path) -> set[int]:
         return set()
 
 
-def _alive(pid: int) -> bool:
-    """Whether the rendering process ``pid`` still runs (a zombie, or another program under its pid, does not)."""
-    if pid <= 0:  # no pid file (kill(-1, 0) would ask about every process)
-        return False
-    try:
-        os.kill(pid, 0)
-    except (OSError, OverflowError):
-        return False
-    proc = Path(f"/proc/{pid}")
-    if not proc.is_dir():  # no /proc (macOS): the pid alone
-        return True
-    try:
-        state = (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
-        cmdline = (proc / "cmdline").read_bytes()
-    except (OSError, IndexError):
-        return False
-    # while it replaces itself with the next backend the command line can read empty for a moment
-    return state != "Z" and (not cmdline or b"ilckit.report.clips" in cmdline)
-
-
-def collect(run_dir: Path, iterations: list[int], *, timeout: float = 300.0) -> tuple[dict[int, Path], list[int], str]:
+def collect(run_dir: Path, iterations: list[int], *, deadline: float) -> tuple[dict[int, Path], list[int], str]:
     """The clips filmed during the run: ``(ready, missing, note)``.
 
-    Waits for each requested clip while its process lives (at most ``timeout`` seconds in all).
+    Waits for each requested clip while its process runs, until ``deadline``
+    (``time.monotonic()``; shared by every run of a report), then stops the process.
     ``missing`` are the iterations to render now; ``note`` is the run's one line where its
     process could make no OpenGL context under the same ``MUJOCO_GL`` as now (nothing is then
     missing: rendering again would fail the same way).
     """
     folder = run_dir / CLIPS
     asked = requested(run_dir)
-    try:
-        pid = int((folder / "renderer.pid").read_text())
-    except (OSError, ValueError):
-        pid = -1
-    end = time.monotonic() + timeout
-    ready: dict[int, Path] = {}
     waiting = [i for i in iterations if i in asked]
     while True:
-        for i in list(waiting):
-            if clip_path(run_dir, i).is_file() or (folder / f"iteration_{i:03d}.error").is_file():
-                waiting.remove(i)
-        error = _error(folder)
-        if not waiting or error is not None or not _alive(pid) or time.monotonic() > end:
+        waiting = [i for i in waiting if not (clip_path(run_dir, i).is_file() or _error_file(run_dir, i).is_file())]
+        if not waiting or _error(folder) is not None or not running(run_dir):
+            break
+        if time.monotonic() > deadline:
+            stop(run_dir)
             break
         time.sleep(0.02)
-    for i in iterations:
-        if clip_path(run_dir, i).is_file():
-            ready[i] = clip_path(run_dir, i)
+    ready = {i: clip_path(run_dir, i) for i in iterations if clip_path(run_dir, i).is_file()}
     error = _error(folder)
     if error is not None and error.get("gl") == os.environ.get("MUJOCO_GL", ""):
-        return ready, [], str(error.get("note", ""))
+        note = str(error.get("note", ""))
+        return ready, [], f"{note} (the run's {folder / 'error.json'}: remove it to try again)" if note else ""
     return ready, [i for i in iterations if i not in ready], ""
+
+
+def _error_file(run_dir: Path, i: int) -> Path:
+    return run_dir / CLIPS / f"iteration_{i:03d}.error"
 
 
 def _error(folder: Path) -> dict[str, object] | None:
@@ -232,7 +310,13 @@ def _error(folder: Path) -> dict[str, object] | None:
 
 def _serve(run_dir: Path) -> int:
     """The rendering process: film each iteration number read from stdin until it closes."""
-    folder = run_dir / CLIPS
+    folder, pid = run_dir / CLIPS, os.getpid()
+    if hasattr(os, "nice"):
+        os.nice(10)  # the run comes first
+
+    def ours() -> bool:  # the folder's renderer is still this process (not a new run's)
+        return _pid(run_dir) == pid
+
     tried: list[str] = json.loads(os.environ.get(_TRIED, "[]"))
     try:
         from ilckit.report.video import _Scene
@@ -240,22 +324,25 @@ def _serve(run_dir: Path) -> int:
         scene = _Scene((run_dir / "plant.xml").read_text(encoding="utf-8"))
     except Exception as exc:  # noqa: BLE001 - every failure to start is one line in the report
         tried.append(f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {one_line(exc)}")
+        print(tried[-1], file=sys.stderr, flush=True)
         rest: list[str] = json.loads(os.environ.get(_REST, "[]"))
         if rest:  # the next backend in a fresh interpreter (MuJoCo reads MUJOCO_GL once, at import)
             env = {**os.environ, "MUJOCO_GL": rest[0], _REST: json.dumps(rest[1:]), _TRIED: json.dumps(tried)}
             env.pop("PYOPENGL_PLATFORM", None)  # MuJoCo set it for the backend that failed; it sets it again
-            sys.stdout.flush()
+            print(f"trying MUJOCO_GL={rest[0]}", file=sys.stderr, flush=True)
             os.execve(sys.executable, [sys.executable, "-m", "ilckit.report.clips", str(run_dir)], env)
-        error = {"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}
-        partial = folder / ".error.json.partial"
-        partial.write_text(json.dumps(error) + "\n", encoding="utf-8")
-        partial.replace(folder / "error.json")
+        if ours():
+            partial = folder / f".error.{pid}.json"
+            partial.write_text(json.dumps({"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}) + "\n")
+            partial.replace(folder / "error.json")
         return 3
+    print(f"rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')} (pid {pid})", file=sys.stderr, flush=True)
     try:
         for line in sys.stdin:
+            if not ours():
+                return 0
             i = int(line)
-            out = clip_path(run_dir, i)
-            partial = folder / f".iteration_{i:03d}.partial.webm"
+            partial = folder / f".iteration_{i:03d}.{pid}.partial.webm"
             try:
                 if _job(run_dir, i).is_file():
                     with np.load(_job(run_dir, i)) as job:
@@ -264,18 +351,24 @@ def _serve(run_dir: Path) -> int:
                     trial = Trial.load(run_dir / f"trial_{i:03d}.npz", ("q_true", "pose"))
                     q, t, tcp = trial["q_true"], trial["t"], np.asarray(trial["pose"])[:, :3]
                 scene.clip(q, t, tcp, str(partial))
+                if not ours():
+                    return 0
                 _job(run_dir, i).unlink(missing_ok=True)  # before the clip appears: a finished clip has no job left
-                partial.replace(out)
+                partial.replace(clip_path(run_dir, i))
             except Exception as exc:  # noqa: BLE001 - the report names the failed clip
+                print(f"iteration {i}: {one_line(exc)}", file=sys.stderr, flush=True)
+                if ours():
+                    _job(run_dir, i).unlink(missing_ok=True)
+                    _error_file(run_dir, i).write_text(one_line(exc) + "\n", encoding="utf-8")
+            finally:
                 partial.unlink(missing_ok=True)
-                _job(run_dir, i).unlink(missing_ok=True)
-                (folder / f"iteration_{i:03d}.error").write_text(one_line(exc) + "\n", encoding="utf-8")
     finally:
         scene.close()
     return 0
 
 
-__all__ = ["CLIPS", "Filming", "chosen", "clip_path", "collect", "drawable", "requested"]
+__all__ = ["CLIPS", "Filming", "chosen", "clip_path", "collect", "discard", "drawable", "requested", "running", "stop"]
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # finally-clauses run: no partial file is left
     sys.exit(_serve(Path(sys.argv[1])))

@@ -13,10 +13,11 @@ points sit at the bucket's start and middle: a time error of at most one bucket
 base64 float32.
 
 A :class:`~ilckit.session.Session` writes each iteration's page data as it goes
-(:func:`write_digest`: ``report_data/iteration_NNN.json``, about 100 kB, 6 ms), so a
-report reads those instead of decompressing every trial (0.3 s for 16 peg-in-hole
-trials). A digest is used only if it names the trial file's size and modification time
-as they are, and this version's decimation; otherwise the trial is read.
+(:func:`write_digest`: ``report_data/iteration_NNN.json``), so a report reads those
+instead of decompressing every trial (0.3 s for 16 peg-in-hole trials). A digest is used
+only if it names the trial file's size and modification time as they are, and was
+written by this module as it is (ilckit's version and a hash of this file); otherwise
+the trial is read.
 """
 
 from __future__ import annotations
@@ -35,7 +36,18 @@ FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "cmd_wrench", "wre
 POSITION_LABELS = ("x", "y", "z")
 POSE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
 DIGESTS = "report_data"
-DIGEST_VERSION = 1
+
+
+def _version() -> str:
+    """What a digest must have been written by: this module's code and ilckit's version (any edit makes it stale)."""
+    import hashlib
+
+    from ilckit import __version__
+
+    return f"{__version__}+{hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:12]}+{BUCKETS}"
+
+
+_VERSION = _version()
 
 
 def pack(values: np.ndarray) -> str:
@@ -166,14 +178,20 @@ def iteration_signals(trial: Trial, kind: str) -> dict[str, object]:
 
 
 def digest(trial: Trial) -> dict[str, object]:
-    """What the page draws of ``trial``, for every correction kind its law may turn out to have."""
+    """What the page draws of ``trial``, for every correction kind its law may turn out to have.
+
+    The signals the kinds share are kept once (``signals``); ``kinds`` holds, per kind, those
+    that differ (the correction; for joints the commanded trace too).
+    """
     cartesian = "cmd_pose" in trial
     kinds = ("pose", "wrench") if cartesian else ("offset", *(("feedforward",) if "u_ilc" in trial else ()))
+    every = {kind: iteration_signals(trial, kind) for kind in kinds}
+    shared = {k: v for k, v in every[kinds[0]].items() if all(every[kind][k] == v for kind in kinds)}
     return {
-        "version": DIGEST_VERSION,
-        "buckets": BUCKETS,
+        "version": _VERSION,
         "kind": correction_kind(trial),
-        "signals": {kind: iteration_signals(trial, kind) for kind in kinds},
+        "signals": shared,
+        "kinds": {kind: {k: v for k, v in signals.items() if k not in shared} for kind, signals in every.items()},
         "t": pack(decimate_time(trial.t)),
         "duration": float(trial.t[-1]),
         "dof": int(trial["q"].shape[1]),
@@ -181,6 +199,12 @@ def digest(trial: Trial) -> dict[str, object]:
         "robot": trial.metadata.get("robot", {}).get("name"),
         "warnings": list(trial.metadata.get("warnings", [])),
     }
+
+
+def _signals(record: dict[str, object], kind: str) -> dict[str, object]:
+    """A digest's signals for ``kind`` (its first kind where it has not that one: a trial without u_ilc)."""
+    kinds: dict[str, dict[str, object]] = record["kinds"]  # type: ignore[assignment]
+    return {**record["signals"], **kinds.get(kind, next(iter(kinds.values())))}  # type: ignore[dict-item]
 
 
 def _digest_path(folder: Path, i: int) -> Path:
@@ -211,8 +235,7 @@ def _read_digest(folder: Path, i: int) -> dict[str, object] | None:
         fresh = record["trial"] == _stamp(folder / f"trial_{i:03d}.npz")
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    same = (record.get("version"), record.get("buckets")) == (DIGEST_VERSION, BUCKETS)
-    return record if fresh and same else None
+    return record if fresh and record.get("version") == _VERSION else None
 
 
 def load_run(folder: Path, name: str) -> dict[str, object]:
@@ -232,10 +255,7 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
     first = digests[0]
     cartesian = bool(first["cartesian"])
     kind = str(digests[-1]["kind"])
-    iterations = []
-    for i, record in zip(numbers, digests, strict=True):
-        signals: dict[str, object] = record["signals"]  # type: ignore[assignment]
-        iterations.append({"iteration": i, **signals.get(kind, next(iter(signals.values())))})  # type: ignore[dict-item]
+    iterations = [{"iteration": i, **_signals(record, kind)} for i, record in zip(numbers, digests, strict=True)]
     info = read_info(folder)
     dof = int(first["dof"])  # type: ignore[call-overload]
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
