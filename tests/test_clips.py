@@ -33,14 +33,16 @@ R_PAPER = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]
 WEBM = b"\x1a\x45\xdf\xa3"  # EBML's magic number: the first bytes of every WebM file
 
 
-def _gl() -> bool:
-    """Whether MuJoCo's offscreen renderer makes a context here (in a fresh process, as the renderer does)."""
+def _gl(backend: str) -> bool:
+    """Whether MuJoCo's offscreen renderer makes a context here with ``backend`` (in a fresh process, as it does)."""
     code = "import mujoco; mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8).close()"
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {**os.environ, "MUJOCO_GL": backend}
+    env.pop("PYOPENGL_PLATFORM", None)  # set by this process's MuJoCo for its own backend
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True).returncode == 0
 
 
-GL = _gl()
+GL = _gl(os.environ.get("MUJOCO_GL", "egl"))  # what the runs here use
+EGL = GL if os.environ.get("MUJOCO_GL", "egl") == "egl" else _gl("egl")
 
 
 def _session(panda, panda_model, out: Path, iterations: int, succeed_from: int | None = None, **kw) -> Session:  # type: ignore[no-untyped-def]
@@ -114,10 +116,11 @@ def test_a_session_films_what_the_report_shows_as_it_runs(filmed: Path) -> None:
     files = sorted(p.name for p in (filmed / "clips").iterdir())
     if not GL:
         note = json.loads((filmed / "clips" / "error.json").read_text())["note"]
-        assert note.startswith(NO_GL) and files == ["error.json", "renderer.log", "renderer.pid", "requested"]
+        assert note.startswith(NO_GL)
+        assert files == ["error.json", "renderer.lock", "renderer.log", "renderer.pid", "requested"]  # no job left
         return
-    assert files == ["iteration_000.webm", "iteration_002.webm", "iteration_004.webm", "renderer.log", "renderer.pid",
-                     "requested"]  # fmt: skip
+    assert files == ["iteration_000.webm", "iteration_002.webm", "iteration_004.webm", "renderer.lock", "renderer.log",
+                     "renderer.pid", "requested"]  # fmt: skip
 
 
 RAW = """
@@ -183,7 +186,8 @@ def test_a_resumed_run_films_its_new_last_iteration_and_drops_the_old(panda, pan
     _wait(out, [0, 1])
     _session(panda, panda_model, out, 4).run(resume=True)
     _wait(out, [0, 3])
-    assert (out / "clips" / "requested").read_text().split() == ["3"]  # iteration 0 was filmed before
+    # iteration 0 was filmed before (without an OpenGL context it was not, and is asked again)
+    assert (out / "clips" / "requested").read_text().split() == (["3"] if GL else ["0", "3"])
     names = sorted(p.name for p in (out / "clips").glob("iteration_*"))
     assert names == (["iteration_000.webm", "iteration_003.webm"] if GL else [])
 
@@ -222,9 +226,9 @@ def test_without_an_opengl_context_the_run_says_so_and_another_backend_films_lat
         page = write_report(out, tmp_path / "a.html", progress=False).read_text()
         notes = re.findall(r"<p class='note'>([^<]*)</p>", page)
         assert len(notes) == 1 and notes[0].startswith(NO_GL) and "<video" not in page
-    monkeypatch.delenv("MUJOCO_GL")
+    monkeypatch.delenv("MUJOCO_GL")  # now egl, then osmesa
     page = write_report(out, tmp_path / "b.html", progress=False).read_text()
-    assert page.count("<video") == 2 if GL else NO_GL in page
+    assert page.count("<video") == 2 if EGL or GL else NO_GL in page
     assert not record.exists() or json.loads(record.read_text()) == error  # the run's record is not rewritten
 
 
@@ -243,7 +247,7 @@ def test_a_backend_that_cannot_make_a_context_hands_over_to_the_next(
     assert "MUJOCO_GL=no-such-backend: RuntimeError: invalid value for environment variable MUJOCO_GL" in log
     assert "trying MUJOCO_GL=egl" in log
     error = out / "clips" / "error.json"
-    if GL:
+    if EGL:
         assert f"rendering with MUJOCO_GL=egl (pid {pid})" in log  # the same process
         assert clip_path(out, 0).is_file() and clip_path(out, 1).is_file() and not error.exists()
     else:  # both were tried, each named
@@ -260,17 +264,72 @@ def test_a_renderer_publishes_only_while_its_folder_names_it(panda, panda_model,
     (run / "clips" / "renderer.pid").write_text("1\n")  # a new run's renderer took the folder over
     filming._request(1, Trial.load(run / "trial_001.npz"))
     filming.close()
-    assert filming._proc is not None and filming._proc.wait(timeout=60) == 0
+    assert filming._proc is not None and filming._proc.wait(timeout=60) == (0 if GL else 3)
     assert not clip_path(run, 1).exists() and not list((run / "clips").glob(".iteration_*"))
     assert (run / "clips" / "job_001.npz").exists()  # not its own to remove any more
     # a fresh run here: the earlier renderer is stopped, its clips and the digests of the earlier run go
     (run / "summary.jsonl").unlink()
     filming = clips.Filming(run, [])
     proc = filming._proc
+    (run / "clips" / "holiday.mp4").write_bytes(b"a user's file")  # not ilckit's: it stays
+    (run / "report_data" / "notes.txt").write_text("the user's")
     _session(panda, panda_model, run, 1, videos=False).run()
     assert proc is not None and proc.poll() is not None  # stopped
-    assert not (run / "clips").exists()
-    assert sorted(p.name for p in (run / "report_data").iterdir()) == ["iteration_000.json"]
+    assert sorted(p.name for p in (run / "clips").iterdir()) == ["holiday.mp4"]
+    assert sorted(p.name for p in (run / "report_data").iterdir()) == ["iteration_000.json", "notes.txt"]
+
+
+LOCK = """
+import fcntl, os, sys, time
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT)
+fcntl.flock(fd, fcntl.LOCK_EX)
+os.write(fd, str(os.getpid()).encode())
+print("locked", flush=True)
+time.sleep(60)
+"""
+
+
+def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
+    """A live process that is not the folder's renderer (a reused pid) is neither waited for nor signalled; one
+    holding the folder's lock is, and stop() ends it."""
+    run = tmp_path / "run"
+    (run / "clips").mkdir(parents=True)
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (run / "clips" / "renderer.pid").write_text(f"{other.pid}\n")
+        assert not clips.running(run)
+        clips.stop(run)
+        assert other.poll() is None  # not signalled
+        holder = subprocess.Popen([sys.executable, "-c", LOCK, str(run / "clips" / "renderer.lock")],
+                                  stdout=subprocess.PIPE, text=True)  # fmt: skip
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
+        assert clips.running(run)
+        start = time.monotonic()
+        clips.stop(run)
+        assert holder.wait(timeout=10) == -15 and time.monotonic() - start < 5  # SIGTERM, waited for
+        assert not clips.running(run)
+    finally:
+        other.kill()
+        other.wait()
+
+
+def test_filming_and_digests_never_stop_a_run(panda, panda_model, tmp_path: Path, monkeypatch) -> None:
+    """No renderer can start (Popen fails) and report_data cannot be made (a file by that name): the run finishes
+    with every trial and row, and its report renders the clips itself."""
+
+    def fail(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise OSError(12, "Cannot allocate memory")
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "report_data").write_text("in the way")
+    monkeypatch.setattr(clips.subprocess, "Popen", fail)
+    result = _session(panda, panda_model, out, 2).run()
+    monkeypatch.undo()
+    assert len(result.rows) == 2 and all((out / f"trial_{i:03d}.npz").is_file() for i in range(2))
+    assert len((out / "summary.jsonl").read_text().splitlines()) == 2 and not clip_path(out, 0).exists()
+    page = write_report(out, tmp_path / "r.html", progress=False).read_text()
+    assert page.count("<video") == 2 if GL else NO_GL in page
 
 
 def test_reproduce_films_seed_0_s_runs_and_not_the_other_seeds(tmp_path: Path) -> None:

@@ -137,8 +137,10 @@ def test_digests_of_every_correction_kind(method: str, joint_runs: Path, tmp_pat
     if method == "wrench":
         run = tmp_path / "wrench"
         argv = ["learn", "--robot", "panda", "--method", "irlc", "--form", "feedforward", "--iterations", "2",
-                "--duration", "3", "--quiet", "--no-report", "--out", str(run)]  # fmt: skip
+                "--duration", "3", "--quiet", "--no-video", "--out", str(run)]  # fmt: skip
         assert cli.main(argv) == 0
+        assert cli.main([*argv[:-1], str(tmp_path / "none"), "--no-report"]) == 0
+        assert not (tmp_path / "none" / DIGESTS).exists()  # --no-report: nothing prepared for a report
     else:
         run = tmp_path / method
         shutil.copytree(joint_runs / method, run)
@@ -273,7 +275,7 @@ def joint_runs(tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
     root = tmp_path_factory.mktemp("joint") / "res"
     for method in ("ctrl-ilc", "cmd-ilc"):
         argv = ["learn", "--robot", "ra605", "--method", method, "--iterations", "2", "--duration", "2", "--quiet",
-                "--no-report", "--out", str(root / method)]  # fmt: skip
+                "--no-video", "--out", str(root / method)]  # fmt: skip
         assert cli.main(argv) == 0
     (root / "REPORT.md").write_text("# two joint laws\n")
     assert cli.main(["report", str(root), "--quiet"]) == 0

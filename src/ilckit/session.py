@@ -12,6 +12,7 @@ from the state saved with the last line, so a resumed run equals an uninterrupte
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -26,7 +27,7 @@ from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
 from ilckit.report.clips import Filming, discard
-from ilckit.report.data import DIGESTS, write_digest
+from ilckit.report.data import DIGESTS, discard_digests, write_digest
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
@@ -98,11 +99,14 @@ class Session:
             in an earlier run, for a warm start).
         videos: Film the iterations a report shows (0, the first success, the last) into
             ``out_dir/clips`` while the run goes on, in a background process
-            (:mod:`ilckit.report.clips`); the run does not wait for it.
+            (:mod:`ilckit.report.clips`); :meth:`run` does not wait for it, but this
+            process waits (a minute at most) for the clips it handed over before it exits.
         digests: Write each iteration's report data (``out_dir/report_data``).
 
     Filming and digests only serve the report: where either fails (a full disk, no process
     can start) the run goes on without it and the report reads the trials or renders itself.
+    A fresh run (not resumed) removes the clips and digests an earlier run left in ``out_dir``
+    (ilckit's own file names only).
     """
 
     def __init__(
@@ -151,10 +155,8 @@ class Session:
                 if last and (last != "max_iterations" or start >= self.rules.max_iterations):
                     return self._result(rows, last)
         if self.out_dir is not None and start == 0:  # a fresh run: no clip or digest of an earlier one stays
-            import shutil
-
             discard(self.out_dir)
-            shutil.rmtree(self.out_dir / DIGESTS, ignore_errors=True)
+            discard_digests(self.out_dir)
         filming: Filming | bool | None = None
         try:
             for i in range(start, self.rules.max_iterations):
@@ -178,7 +180,8 @@ class Session:
                 forces, reference = forces.after(trial), correction.reference
         finally:
             if isinstance(filming, Filming):
-                filming.close()
+                with contextlib.suppress(OSError):  # the clips serve the report only: the run's outcome stands
+                    filming.close()
         return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
 
     def _row(
@@ -239,7 +242,8 @@ class Session:
             try:
                 write_digest(self.out_dir, i, trial)
             except OSError:  # a full disk: the report reads the trial instead
-                (self.out_dir / DIGESTS / f"iteration_{i:03d}.json").unlink(missing_ok=True)
+                with contextlib.suppress(OSError):
+                    (self.out_dir / DIGESTS / f"iteration_{i:03d}.json").unlink(missing_ok=True)
         with (self.out_dir / "summary.jsonl").open("a") as handle:
             handle.write(json.dumps(row) + "\n")
             handle.flush()

@@ -127,7 +127,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
     session = Session(
         setup.plant, setup.controller, law, setup.reference, rules=rules, out_dir=out, on_iteration=report,
-        videos=not (args.no_report or args.no_video),
+        videos=not (args.no_report or args.no_video), digests=not args.no_report,
     )  # type: ignore[arg-type]  # fmt: skip
     result = session.run(resume=args.resume)
     bar.close()

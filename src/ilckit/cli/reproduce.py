@@ -78,7 +78,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.seeds == 1:
         from ilckit.papers.runs import for_report
 
-        with for_report(drawn=True, videos=videos):
+        with for_report(drawn=not args.no_report, videos=videos):
             results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
     else:
         from ilckit.papers.seeds import run_over_seeds
@@ -86,7 +86,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
         bar = Progress(len(names) * args.seeds, f"reproduce over {args.seeds} seeds", enabled=show)
         results = run_over_seeds(
-            names, out, seeds=args.seeds, kwargs=kwargs, progress=lambda done, _n: bar.update(done), videos=videos
+            names,
+            out,
+            seeds=args.seeds,
+            kwargs=kwargs,
+            progress=lambda done, _n: bar.update(done),
+            videos=videos,
+            report=not args.no_report,
         )
         bar.close()
     report = write_report(out, results)

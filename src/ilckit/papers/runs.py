@@ -88,7 +88,7 @@ def run_learning(
     if run_dir.exists():
         from ilckit.report.clips import stop
 
-        stop(run_dir)  # a renderer an earlier, killed run left writing there
+        stop(run_dir)  # a renderer an earlier, killed run left writing there (waited for until it ends)
         shutil.rmtree(run_dir)
     bar = Progress(iterations, label, enabled=progress)
     rules = StopRules(

@@ -22,11 +22,11 @@ WEIGHT = {
 }  # fmt: skip
 
 
-def _run(name: str, out: str, seed: int, kwargs: dict[str, object], videos: bool) -> dict[str, object]:
+def _run(name: str, out: str, seed: int, kwargs: dict[str, object], videos: bool, report: bool) -> dict[str, object]:
     from ilckit.papers import EXPERIMENTS
     from ilckit.papers.runs import for_report
 
-    with for_report(drawn=seed == 0, videos=videos):
+    with for_report(drawn=report and seed == 0, videos=videos):
         return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
 
 
@@ -80,11 +80,13 @@ def run_over_seeds(
     kwargs: dict[str, dict[str, object]],
     progress=None,  # type: ignore[no-untyped-def]
     videos: bool = False,
+    report: bool = True,
 ) -> dict[str, dict[str, object]]:
     """Run each experiment for seeds 0..seeds-1 on a process per usable core; seed 0's summary with ``seeds`` added.
 
     ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations);
-    ``videos`` films seed 0's runs for the report as they go (:func:`ilckit.papers.runs.for_report`).
+    ``report`` prepares seed 0's runs for the report as they go (their digests), ``videos`` films them too
+    (:func:`ilckit.papers.runs.for_report`).
     """
     # the longest jobs first, so that the last ones to finish are short and both cores stay busy
     jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))
@@ -95,7 +97,7 @@ def run_over_seeds(
         futures = {}
         for name, seed in jobs:
             folder = out / name if seed == 0 else out / name / "seeds" / f"seed_{seed}"
-            futures[pool.submit(_run, name, str(folder), seed, kwargs.get(name, {}), videos)] = (name, seed)
+            futures[pool.submit(_run, name, str(folder), seed, kwargs.get(name, {}), videos, report)] = (name, seed)
         for done, future in enumerate(as_completed(futures), start=1):
             results[futures[future]] = future.result()
             if progress is not None:

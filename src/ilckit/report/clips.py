@@ -20,8 +20,11 @@ process lives, and renders itself what is missing (older runs, a run reported wi
 The process tries ``MUJOCO_GL`` (the user's, else egl, then osmesa) by replacing itself with the
 next backend when one cannot make a context; it has read no job before it does. It publishes a
 file only while ``renderer.pid`` names it, so a renderer left over from an earlier run in the same
-folder (a killed ``reproduce``) writes nothing into the next one; a new run stops it first. On
-Windows nothing is filmed during the run (no ``execve``, no ``/proc``): the report renders.
+folder (a killed ``reproduce``) writes nothing into the next one; a new run stops it first. A
+renderer holds ``clips/renderer.lock`` (``flock``) for as long as it runs, which is how another
+process tells that it does (no pid is trusted alone: pids are reused). On Windows nothing is
+filmed during the run (no ``flock``, no ``execve``): the report renders. A process that handed
+clips over waits for them (a minute at most) before it exits.
 """
 
 from __future__ import annotations
@@ -30,7 +33,6 @@ import atexit
 import contextlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -39,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.report.video import backends, failure_note, one_line
+from ilckit.report.video import backends, failure_note, gl_env, one_line
 from ilckit.trial import Trial
 
 CLIPS = "clips"
@@ -93,72 +95,106 @@ def _pid(run_dir: Path) -> int:
         return -1
 
 
-def running(run_dir: Path) -> bool:
-    """Whether the rendering process of ``run_dir`` still runs.
+def _holder(run_dir: Path) -> int | None:
+    """The pid of the process holding the folder's ``renderer.lock``, or None where none holds it.
 
-    This process's own child is asked directly; another's (a ``reproduce`` worker's) by its
-    pid, which counts only if its command line is this module's on this folder (Linux), or
-    if the pid exists (macOS, no ``/proc``). On Windows nothing films during a run.
+    A renderer takes the lock (``flock``) when it starts and holds it until it ends, across
+    its replacements by the next backend, and writes its pid into it; a lock cannot outlive
+    its process, so neither a reused pid nor a zombie passes for a renderer.
     """
-    own = _LIVE.get(_key(run_dir))
-    if own is not None:
-        return own.poll() is None
-    pid = _pid(run_dir)
-    if pid <= 0 or os.name == "nt":  # no pid (kill(-1, 0) would ask about every process); Windows
-        return False
     try:
-        os.kill(pid, 0)
-    except (OSError, OverflowError):
-        return False
-    proc = Path(f"/proc/{pid}")
-    if not Path("/proc/self").is_dir():
+        import fcntl
+    except ImportError:  # Windows: nothing films during a run
+        return None
+    try:
+        with (run_dir / CLIPS / "renderer.lock").open("rb") as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:  # held: a renderer runs
+                try:
+                    return int(handle.read() or b"0") or 0
+                except ValueError:
+                    return 0
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            return None
+    except OSError:
+        return None
+
+
+def running(run_dir: Path) -> bool:
+    """Whether a rendering process of ``run_dir`` still runs (this process's own child, or any holding its lock)."""
+    own = _LIVE.get(_key(run_dir))
+    if own is not None and own.poll() is None:
         return True
-    for attempt in range(2):  # a process replacing itself (the next backend) can read empty for a moment
-        try:
-            state = (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
-            words = (proc / "cmdline").read_bytes().split(b"\0")
-        except (OSError, IndexError):
-            return False
-        if state != "Z" and _MODULE in words and _key(run_dir).encode() in words:
-            return True
-        if attempt == 0:
-            time.sleep(0.05)
-    return False
+    if own is not None:
+        _LIVE.pop(_key(run_dir), None)  # reaped: no zombie stays in a long session
+    return _holder(run_dir) is not None
 
 
 def stop(run_dir: Path, *, grace: float = 0.0) -> None:
-    """Stop the rendering process of ``run_dir`` if one runs.
+    """Stop the rendering process of ``run_dir`` if one runs, and wait (5 s at most) until it has.
 
-    This process's own child is given ``grace`` seconds to finish what it was handed (a resumed
-    run keeps the earlier part's clips); another process's renderer is stopped at once (a new
-    run in a folder a killed run left, or a report that gave up waiting).
+    This process's own child is given ``grace`` seconds to finish what it was handed; another
+    process's renderer (one a killed run left) is stopped at once.
     """
     own = _LIVE.pop(_key(run_dir), None)
     if own is not None:
+        _hang_up(own)
         with contextlib.suppress(subprocess.TimeoutExpired):
             own.wait(timeout=grace)
         if own.poll() is None:
             own.terminate()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 own.wait(timeout=5)
+    pid = _holder(run_dir)
+    if pid is None or pid <= 1:  # no renderer, or one that has not written its pid yet: nothing to signal
         return
-    if running(run_dir):
-        with contextlib.suppress(OSError):
-            os.kill(_pid(run_dir), signal.SIGTERM)
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGTERM)
+    end = time.monotonic() + 5.0
+    while _holder(run_dir) is not None and time.monotonic() < end:
+        time.sleep(0.02)
+
+
+#: ilckit's own files in a run's clips folder (a fresh run removes these, and nothing else).
+_OURS = ("iteration_*.webm", "iteration_*.error", "job_*.npz", ".job_*", ".iteration_*", ".error.*", "requested",
+         "renderer.pid", "renderer.log", "renderer.lock", "error.json")  # fmt: skip
 
 
 def discard(run_dir: Path) -> None:
-    """Stop the folder's renderer and remove its clips (a fresh run starts in the folder)."""
+    """Stop the folder's renderer and remove its clips (a fresh run starts in the folder); other files stay."""
     stop(run_dir)
-    shutil.rmtree(run_dir / CLIPS, ignore_errors=True)
+    folder = run_dir / CLIPS
+    for pattern in _OURS:
+        for path in folder.glob(pattern):
+            with contextlib.suppress(OSError):
+                path.unlink()
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # only if it is empty now
+
+
+def _hang_up(proc: subprocess.Popen[bytes]) -> None:
+    """Close the pipe to a renderer: it finishes what it was handed and exits."""
+    if proc.stdin is not None:
+        with contextlib.suppress(OSError):
+            proc.stdin.close()
+        proc.stdin = None
 
 
 @atexit.register
 def _finish() -> None:  # the clips handed over are finished before this process ends (or a minute passes)
     end = time.monotonic() + 60.0
-    for proc in _LIVE.values():
+    for proc in list(_LIVE.values()):
+        _hang_up(proc)
         with contextlib.suppress(subprocess.TimeoutExpired):
             proc.wait(timeout=max(0.0, end - time.monotonic()))
+
+
+def _write(path: Path, text: str) -> None:
+    """``text`` into ``path`` whole or not at all (a reader never sees it cut or empty)."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial.write_text(text, encoding="utf-8")
+    partial.replace(path)
 
 
 class Filming:
@@ -180,21 +216,26 @@ class Filming:
         xml = run_dir / "plant.xml"
         if os.name == "nt" or not xml.is_file() or not drawable(xml.read_text(encoding="utf-8")):
             return  # nothing to draw (the report says why), or no filming here (the report renders)
-        stop(run_dir, grace=60.0)  # the earlier part's renderer (this process's), or one a killed run left
+        stop(run_dir, grace=2.0)  # the earlier part's renderer (what it has not filmed is asked again below)
         self.folder.mkdir(exist_ok=True)
-        for pattern in ("requested", "error.json", "renderer.*", "job_*.npz", ".job_*", ".iteration_*"):
+        stale_names = ("requested", "error.json", "renderer.pid", "renderer.log", "job_*.npz", ".job_*", ".iteration_*")
+        for pattern in stale_names:
             for stale in self.folder.glob(pattern):
                 stale.unlink(missing_ok=True)
         order = backends()
-        env = {**os.environ, "MUJOCO_GL": order[0], _REST: json.dumps(order[1:]), _TRIED: "[]",
-               _USER: os.environ.get("MUJOCO_GL", "")}  # fmt: skip
+        env = {**gl_env(order[0]), _REST: json.dumps(order[1:]), _TRIED: "[]", _USER: os.environ.get("MUJOCO_GL", "")}
         with (self.folder / "renderer.log").open("wb") as log:
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "ilckit.report.clips", _key(run_dir)],
                 stdin=subprocess.PIPE, stdout=log, stderr=log, env=env,
             )  # fmt: skip
         _LIVE[_key(run_dir)] = self._proc
-        (self.folder / "renderer.pid").write_text(f"{self._proc.pid}\n")
+        try:
+            _write(self.folder / "renderer.pid", f"{self._proc.pid}\n")
+        except OSError:
+            stop(run_dir)
+            self._proc = None
+            raise
         done = [r for r in self._rows if isinstance(r.get("iteration"), int)]
         success = [r for r in done if r.get("success")]
         earlier = dict.fromkeys(int(r["iteration"]) for r in done[:1] + success[:1])  # type: ignore[call-overload]
@@ -236,11 +277,8 @@ class Filming:
             self._hang_up()
 
     def _hang_up(self) -> None:
-        proc = self._proc
-        if proc is not None and proc.stdin is not None:
-            with contextlib.suppress(OSError):
-                proc.stdin.close()
-            proc.stdin = None
+        if self._proc is not None:
+            _hang_up(self._proc)
 
     def close(self) -> None:
         """No more iterations: the process finishes what it was handed and exits (nobody waits here).
@@ -250,14 +288,20 @@ class Filming:
         if self._proc is None:
             return
         self._hang_up()
-        if self._proc.poll() is not None:  # it stopped early: what it was handed stays unfilmed
-            for job in self.folder.glob("job_*.npz"):
-                job.unlink(missing_ok=True)
+        if self._proc.poll() is not None or (self.folder / "error.json").exists():  # it stopped early
+            _drop_jobs(self.folder)
         keep = set(chosen(self._rows))
         for path in self.folder.glob("iteration_*"):
             stem = path.name.split(".")[0]
             if stem[10:].isdigit() and int(stem[10:]) not in keep:
                 path.unlink(missing_ok=True)
+
+
+def _drop_jobs(folder: Path) -> None:
+    """Remove the joint paths handed over (a renderer that stopped will film none of them)."""
+    for job in folder.glob("job_*.npz"):
+        with contextlib.suppress(OSError):
+            job.unlink()
 
 
 def requested(run_dir: Path) -> set[int]:
@@ -284,12 +328,15 @@ def collect(run_dir: Path, iterations: list[int], *, deadline: float) -> tuple[d
         waiting = [i for i in waiting if not (clip_path(run_dir, i).is_file() or _error_file(run_dir, i).is_file())]
         if not waiting or _error(folder) is not None or not running(run_dir):
             break
-        if time.monotonic() > deadline:
-            stop(run_dir)
+        if time.monotonic() > deadline:  # this process's own renderer is stopped; another run's is left alone
+            if _key(run_dir) in _LIVE:
+                stop(run_dir)
             break
         time.sleep(0.02)
     ready = {i: clip_path(run_dir, i) for i in iterations if clip_path(run_dir, i).is_file()}
     error = _error(folder)
+    if error is not None or not running(run_dir):
+        _drop_jobs(folder)
     if error is not None and error.get("gl") == os.environ.get("MUJOCO_GL", ""):
         note = str(error.get("note", ""))
         return ready, [], f"{note} (the run's {folder / 'error.json'}: remove it to try again)" if note else ""
@@ -311,8 +358,17 @@ def _error(folder: Path) -> dict[str, object] | None:
 def _serve(run_dir: Path) -> int:
     """The rendering process: film each iteration number read from stdin until it closes."""
     folder, pid = run_dir / CLIPS, os.getpid()
-    if hasattr(os, "nice"):
-        os.nice(10)  # the run comes first
+    first = os.environ.get(_TRIED, "[]") == "[]"
+    if first:  # not again after replacing itself: the lock and the priority are kept across execve
+        import fcntl
+
+        lock = os.open(folder / "renderer.lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fcntl.flock(lock, fcntl.LOCK_EX)  # held until this process ends
+        os.ftruncate(lock, 0)
+        os.write(lock, str(pid).encode())
+        os.set_inheritable(lock, True)
+        if hasattr(os, "nice"):
+            os.nice(10)  # the run comes first
 
     def ours() -> bool:  # the folder's renderer is still this process (not a new run's)
         return _pid(run_dir) == pid
@@ -332,9 +388,8 @@ def _serve(run_dir: Path) -> int:
             print(f"trying MUJOCO_GL={rest[0]}", file=sys.stderr, flush=True)
             os.execve(sys.executable, [sys.executable, "-m", "ilckit.report.clips", str(run_dir)], env)
         if ours():
-            partial = folder / f".error.{pid}.json"
-            partial.write_text(json.dumps({"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}) + "\n")
-            partial.replace(folder / "error.json")
+            _write(folder / "error.json", json.dumps({"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}))
+            _drop_jobs(folder)
         return 3
     print(f"rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')} (pid {pid})", file=sys.stderr, flush=True)
     try:

@@ -16,8 +16,8 @@ A :class:`~ilckit.session.Session` writes each iteration's page data as it goes
 (:func:`write_digest`: ``report_data/iteration_NNN.json``), so a report reads those
 instead of decompressing every trial (0.3 s for 16 peg-in-hole trials). A digest is used
 only if it names the trial file's size and modification time as they are, and was
-written by this module as it is (ilckit's version and a hash of this file); otherwise
-the trial is read.
+written by the code as it is (ilckit's version and a hash of this module and of
+:mod:`ilckit.geometry`, whose pose errors it draws); otherwise the trial is read.
 """
 
 from __future__ import annotations
@@ -39,12 +39,14 @@ DIGESTS = "report_data"
 
 
 def _version() -> str:
-    """What a digest must have been written by: this module's code and ilckit's version (any edit makes it stale)."""
+    """What a digest must have been written by: ilckit's version and the code of this module and of the pose errors."""
     import hashlib
 
     from ilckit import __version__
 
-    return f"{__version__}+{hashlib.sha1(Path(__file__).read_bytes()).hexdigest()[:12]}+{BUCKETS}"
+    here = Path(__file__)
+    code = here.read_bytes() + (here.parent.parent / "geometry.py").read_bytes()  # decimation, the pose errors
+    return f"{__version__}+{hashlib.sha1(code).hexdigest()[:12]}+{BUCKETS}"
 
 
 _VERSION = _version()
@@ -224,6 +226,18 @@ def write_digest(folder: Path, i: int, trial: Trial) -> None:
     partial = path.with_name(f".{path.name}.partial")
     partial.write_text(json.dumps(record), encoding="utf-8")
     partial.replace(path)
+
+
+def discard_digests(folder: Path) -> None:
+    """Remove the digests of ``folder`` (a fresh run starts there); other files in ``report_data/`` stay."""
+    import contextlib
+
+    for pattern in ("iteration_*.json", ".iteration_*.json.partial"):
+        for path in (folder / DIGESTS).glob(pattern):
+            with contextlib.suppress(OSError):
+                path.unlink()
+    with contextlib.suppress(OSError):
+        (folder / DIGESTS).rmdir()  # only if it is empty now
 
 
 def _read_digest(folder: Path, i: int) -> dict[str, object] | None:

@@ -117,6 +117,19 @@ def failure_note(tried: list[str]) -> str:
     return f"{what} ({'; '.join(tried)}): the videos are left out"
 
 
+def gl_env(backend: str) -> dict[str, str]:
+    """This process's environment with ``MUJOCO_GL=backend`` for a rendering process.
+
+    Importing MuJoCo sets ``PYOPENGL_PLATFORM`` for its backend; where the user chose no
+    ``MUJOCO_GL`` that value is ours (this process's MuJoCo import), not theirs, and would
+    make the child's backend fail: it is left out.
+    """
+    env = {**os.environ, "MUJOCO_GL": backend}
+    if not os.environ.get("MUJOCO_GL"):
+        env.pop("PYOPENGL_PLATFORM", None)
+    return env
+
+
 def backends() -> list[str]:
     """The ``MUJOCO_GL`` values to try in order: the user's, else egl then osmesa."""
     user = os.environ.get("MUJOCO_GL")
@@ -140,11 +153,10 @@ def _child(job: str) -> int:
 
 def _start(backend: str, jobs: list[Path]) -> list[subprocess.Popen[bytes]]:
     """Start one child process per job file with ``MUJOCO_GL=backend``."""
-    env = {**os.environ, "MUJOCO_GL": backend}
     return [
         subprocess.Popen(
             [sys.executable, "-m", "ilckit.report.video", str(job)],
-            env=env,
+            env=gl_env(backend),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
         )  # fmt: skip
