@@ -37,7 +37,7 @@ def _gl(backend: str) -> bool:
     """Whether MuJoCo's offscreen renderer makes a context here with ``backend`` (in a fresh process, as it does)."""
     code = "import mujoco; mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8).close()"
     env = {**os.environ, "MUJOCO_GL": backend}
-    env.pop("PYOPENGL_PLATFORM", None)  # set by this process's MuJoCo for its own backend
+    env.pop("PYOPENGL_PLATFORM", None)  # egl refuses another backend's value (as the renderers' environment drops it)
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True).returncode == 0
 
 
@@ -111,8 +111,10 @@ def filmed(panda, tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
 
 
 def test_a_session_films_what_the_report_shows_as_it_runs(filmed: Path) -> None:
-    """Iterations 0, 2 (first success) and 4 (the last) were handed over, in that order, and nothing else."""
-    assert (filmed / "clips" / "requested").read_text().split() == ["0", "2", "4"]
+    """Iterations 0, 2 (first success) and 4 (the last) were handed over, in that order, and nothing else (without
+    an OpenGL context, until its renderer had stopped)."""
+    asked = (filmed / "clips" / "requested").read_text().split()
+    assert asked == ["0", "2", "4"] if GL else asked == ["0", "2", "4"][: len(asked)] and asked
     files = sorted(p.name for p in (filmed / "clips").iterdir())
     if not GL:
         note = json.loads((filmed / "clips" / "error.json").read_text())["note"]
@@ -290,8 +292,8 @@ time.sleep(60)
 
 
 def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
-    """A live process that is not the folder's renderer (a reused pid) is neither waited for nor signalled; one
-    holding the folder's lock is, and stop() ends it."""
+    """A live process that is not the folder's renderer (a reused pid) is neither waited for nor signalled, nor is
+    one holding the lock whose command line is not a renderer's on this folder; a renderer is, and stop() ends it."""
     run = tmp_path / "run"
     (run / "clips").mkdir(parents=True)
     other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
@@ -300,7 +302,16 @@ def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
         assert not clips.running(run)
         clips.stop(run)
         assert other.poll() is None  # not signalled
-        holder = subprocess.Popen([sys.executable, "-c", LOCK, str(run / "clips" / "renderer.lock")],
+        lock = str(run / "clips" / "renderer.lock")
+        stranger = subprocess.Popen([sys.executable, "-c", LOCK, lock], stdout=subprocess.PIPE, text=True)
+        assert stranger.stdout is not None and stranger.stdout.readline().strip() == "locked"
+        assert clips.running(run)  # something holds the lock, but its command line is not a renderer's
+        clips.stop(run)
+        assert stranger.poll() is None  # not signalled (stop gave up after 5 s)
+        stranger.kill()
+        stranger.wait()
+        # a renderer's command line: this module on this folder
+        holder = subprocess.Popen([sys.executable, "-c", LOCK, lock, "ilckit.report.clips", str(run.resolve())],
                                   stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
         assert clips.running(run)

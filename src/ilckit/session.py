@@ -100,7 +100,8 @@ class Session:
         videos: Film the iterations a report shows (0, the first success, the last) into
             ``out_dir/clips`` while the run goes on, in a background process
             (:mod:`ilckit.report.clips`); :meth:`run` does not wait for it, but this
-            process waits (a minute at most) for the clips it handed over before it exits.
+            process waits (a minute at most) for the clips it handed over before it exits
+            (unless it leaves by ``os._exit``, as pool workers do; a report still waits for them).
         digests: Write each iteration's report data (``out_dir/report_data``).
 
     Filming and digests only serve the report: where either fails (a full disk, no process

@@ -140,7 +140,7 @@ class _Films:
     """
 
     def __init__(self, dirs: list[Path], notes: list[str]) -> None:
-        from ilckit.report.clips import chosen, clip_path, drawable, requested
+        from ilckit.report.clips import chosen, clip_path, drawable, gl_failure, requested
         from ilckit.report.data import read_rows
         from ilckit.report.video import Videos
 
@@ -159,10 +159,10 @@ class _Films:
         self.rendering: dict[tuple[int, int], int] = {}  # (run, iteration) -> job
         seen: dict[str, int] = {}
         for k, run_dir in enumerate(dirs):
-            asked = requested(run_dir)
+            asked, failed = requested(run_dir), gl_failure(run_dir)
             for i in self.wanted[k]:
-                if clip_path(run_dir, i).is_file() or i in asked:
-                    continue  # filmed, or filming, during the run
+                if clip_path(run_dir, i).is_file() or i in asked or failed:
+                    continue  # filmed, or filming, during the run; or its renderer found no OpenGL context
                 job = _replay(run_dir, i)
                 key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
                 if key not in seen:

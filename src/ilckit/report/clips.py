@@ -24,7 +24,8 @@ folder (a killed ``reproduce``) writes nothing into the next one; a new run stop
 renderer holds ``clips/renderer.lock`` (``flock``) for as long as it runs, which is how another
 process tells that it does (no pid is trusted alone: pids are reused). On Windows nothing is
 filmed during the run (no ``flock``, no ``execve``): the report renders. A process that handed
-clips over waits for them (a minute at most) before it exits.
+clips over waits for them (a minute at most) before it exits, unless it leaves with ``os._exit``
+(``reproduce``'s seed workers): a report then waits for them through the lock.
 """
 
 from __future__ import annotations
@@ -110,15 +111,31 @@ def _holder(run_dir: Path) -> int | None:
         with (run_dir / CLIPS / "renderer.lock").open("rb") as handle:
             try:
                 fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
-            except OSError:  # held: a renderer runs
+            except BlockingIOError:  # held: a renderer runs
                 try:
                     return int(handle.read() or b"0") or 0
                 except ValueError:
                     return 0
+            except OSError:  # no locks on this file system (NFS without lockd): no renderer is known to run
+                return None
             fcntl.flock(handle, fcntl.LOCK_UN)
             return None
     except OSError:
         return None
+
+
+def _is_renderer(pid: int, run_dir: Path) -> bool:
+    """Whether ``pid`` is this module rendering ``run_dir`` (where /proc can tell; elsewhere the lock's word)."""
+    if pid <= 1 or pid == os.getpid():
+        return False
+    proc = Path(f"/proc/{pid}/cmdline")
+    if not Path("/proc/self/cmdline").exists():
+        return True
+    try:
+        words = proc.read_bytes().split(b"\0")
+    except OSError:
+        return False
+    return _MODULE in words and _key(run_dir).encode() in words
 
 
 def running(run_dir: Path) -> bool:
@@ -146,19 +163,19 @@ def stop(run_dir: Path, *, grace: float = 0.0) -> None:
             own.terminate()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 own.wait(timeout=5)
-    pid = _holder(run_dir)
-    if pid is None or pid <= 1:  # no renderer, or one that has not written its pid yet: nothing to signal
-        return
-    with contextlib.suppress(OSError):
-        os.kill(pid, signal.SIGTERM)
-    end = time.monotonic() + 5.0
-    while _holder(run_dir) is not None and time.monotonic() < end:
+    end, signalled = time.monotonic() + 5.0, False
+    while (pid := _holder(run_dir)) is not None and time.monotonic() < end:
+        if not signalled and _is_renderer(pid, run_dir):  # 0: it holds the lock but has not written its pid yet
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGTERM)
+            signalled = True
         time.sleep(0.02)
 
 
-#: ilckit's own files in a run's clips folder (a fresh run removes these, and nothing else).
-_OURS = ("iteration_*.webm", "iteration_*.error", "job_*.npz", ".job_*", ".iteration_*", ".error.*", "requested",
-         "renderer.pid", "renderer.log", "renderer.lock", "error.json")  # fmt: skip
+#: ilckit's own files in a run's clips folder (a fresh run removes these, and nothing else; the lock
+#: only when no renderer holds it).
+_OURS = ("iteration_*.webm", "iteration_*.error", "job_*.npz", ".job_*", ".iteration_*", ".error.*", ".renderer.*",
+         "requested", "renderer.pid", "renderer.log", "error.json")  # fmt: skip
 
 
 def discard(run_dir: Path) -> None:
@@ -169,8 +186,16 @@ def discard(run_dir: Path) -> None:
         for path in folder.glob(pattern):
             with contextlib.suppress(OSError):
                 path.unlink()
+    _drop_lock(run_dir)
     with contextlib.suppress(OSError):
         folder.rmdir()  # only if it is empty now
+
+
+def _drop_lock(run_dir: Path) -> None:
+    """Remove a lock file no renderer holds (a new renderer then starts from an empty one: no stale pid in it)."""
+    if _holder(run_dir) is None:
+        with contextlib.suppress(OSError):
+            (run_dir / CLIPS / "renderer.lock").unlink()
 
 
 def _hang_up(proc: subprocess.Popen[bytes]) -> None:
@@ -193,8 +218,11 @@ def _finish() -> None:  # the clips handed over are finished before this process
 def _write(path: Path, text: str) -> None:
     """``text`` into ``path`` whole or not at all (a reader never sees it cut or empty)."""
     partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    partial.write_text(text, encoding="utf-8")
-    partial.replace(path)
+    try:
+        partial.write_text(text, encoding="utf-8")
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 class Filming:
@@ -222,6 +250,7 @@ class Filming:
         for pattern in stale_names:
             for stale in self.folder.glob(pattern):
                 stale.unlink(missing_ok=True)
+        _drop_lock(run_dir)
         order = backends()
         env = {**gl_env(order[0]), _REST: json.dumps(order[1:]), _TRIED: "[]", _USER: os.environ.get("MUJOCO_GL", "")}
         with (self.folder / "renderer.log").open("wb") as log:
@@ -334,13 +363,19 @@ def collect(run_dir: Path, iterations: list[int], *, deadline: float) -> tuple[d
             break
         time.sleep(0.02)
     ready = {i: clip_path(run_dir, i) for i in iterations if clip_path(run_dir, i).is_file()}
-    error = _error(folder)
-    if error is not None or not running(run_dir):
+    if _error(folder) is not None or not running(run_dir):
         _drop_jobs(folder)
-    if error is not None and error.get("gl") == os.environ.get("MUJOCO_GL", ""):
-        note = str(error.get("note", ""))
-        return ready, [], f"{note} (the run's {folder / 'error.json'}: remove it to try again)" if note else ""
-    return ready, [i for i in iterations if i not in ready], ""
+    note = gl_failure(run_dir)
+    return ready, [] if note else [i for i in iterations if i not in ready], note
+
+
+def gl_failure(run_dir: Path) -> str:
+    """The run's one line where its renderer could make no OpenGL context under the same ``MUJOCO_GL`` as now, or ""."""
+    folder = run_dir / CLIPS
+    error = _error(folder)
+    if error is None or error.get("gl") != os.environ.get("MUJOCO_GL", "") or not error.get("note"):
+        return ""
+    return f"{error['note']} (the run's {folder / 'error.json'}: remove it to try again)"
 
 
 def _error_file(run_dir: Path, i: int) -> Path:
@@ -363,10 +398,13 @@ def _serve(run_dir: Path) -> int:
         import fcntl
 
         lock = os.open(folder / "renderer.lock", os.O_RDWR | os.O_CREAT, 0o644)
-        fcntl.flock(lock, fcntl.LOCK_EX)  # held until this process ends
-        os.ftruncate(lock, 0)
-        os.write(lock, str(pid).encode())
-        os.set_inheritable(lock, True)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # held until this process ends
+            os.ftruncate(lock, 0)
+            os.write(lock, str(pid).encode())
+            os.set_inheritable(lock, True)
+        except OSError as exc:  # no locks on this file system: it films, but others cannot tell that it runs
+            print(f"no lock on {folder / 'renderer.lock'}: {one_line(exc)}", file=sys.stderr, flush=True)
         if hasattr(os, "nice"):
             os.nice(10)  # the run comes first
 
@@ -422,7 +460,8 @@ def _serve(run_dir: Path) -> int:
     return 0
 
 
-__all__ = ["CLIPS", "Filming", "chosen", "clip_path", "collect", "discard", "drawable", "requested", "running", "stop"]
+__all__ = ["CLIPS", "Filming", "chosen", "clip_path", "collect", "discard", "drawable", "gl_failure", "requested",
+           "running", "stop"]  # fmt: skip
 
 if __name__ == "__main__":
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # finally-clauses run: no partial file is left

@@ -120,9 +120,9 @@ def failure_note(tried: list[str]) -> str:
 def gl_env(backend: str) -> dict[str, str]:
     """This process's environment with ``MUJOCO_GL=backend`` for a rendering process.
 
-    Importing MuJoCo sets ``PYOPENGL_PLATFORM`` for its backend; where the user chose no
-    ``MUJOCO_GL`` that value is ours (this process's MuJoCo import), not theirs, and would
-    make the child's backend fail: it is left out.
+    MuJoCo's egl and osmesa backends require ``PYOPENGL_PLATFORM`` unset or their own (and
+    set it at import); where the user chose no ``MUJOCO_GL``, ilckit picks the backend, so
+    a ``PYOPENGL_PLATFORM`` inherited from elsewhere would make it fail: it is left out.
     """
     env = {**os.environ, "MUJOCO_GL": backend}
     if not os.environ.get("MUJOCO_GL"):
