@@ -186,12 +186,13 @@ def test_a_resumed_run_films_its_new_last_iteration_and_drops_the_old(panda, pan
     out = tmp_path / "run"
     _session(panda, panda_model, out, 2).run()
     _wait(out, [0, 1])
+    (out / "clips" / "iteration_001.png").write_bytes(b"a user's still")  # not ilckit's: it stays
     _session(panda, panda_model, out, 4).run(resume=True)
     _wait(out, [0, 3])
     # iteration 0 was filmed before (without an OpenGL context it was not, and is asked again)
     assert (out / "clips" / "requested").read_text().split() == (["3"] if GL else ["0", "3"])
     names = sorted(p.name for p in (out / "clips").glob("iteration_*"))
-    assert names == (["iteration_000.webm", "iteration_003.webm"] if GL else [])
+    assert names == (["iteration_000.webm", "iteration_001.png", "iteration_003.webm"] if GL else ["iteration_001.png"])
 
 
 def test_a_clip_the_run_did_not_finish_is_rendered_by_the_report(filmed: Path, tmp_path: Path) -> None:
@@ -305,9 +306,10 @@ def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
         lock = str(run / "clips" / "renderer.lock")
         stranger = subprocess.Popen([sys.executable, "-c", LOCK, lock], stdout=subprocess.PIPE, text=True)
         assert stranger.stdout is not None and stranger.stdout.readline().strip() == "locked"
-        assert clips.running(run)  # something holds the lock, but its command line is not a renderer's
+        assert not clips.running(run)  # something holds the lock, but its command line is not a renderer's
+        start = time.monotonic()
         clips.stop(run)
-        assert stranger.poll() is None  # not signalled (stop gave up after 5 s)
+        assert stranger.poll() is None and time.monotonic() - start < 1.0  # neither signalled nor waited for
         stranger.kill()
         stranger.wait()
         # a renderer's command line: this module on this folder
@@ -322,6 +324,31 @@ def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
     finally:
         other.kill()
         other.wait()
+
+
+def test_a_renderer_that_cannot_take_the_lock_leaves_its_clips_to_the_report(filmed: Path, tmp_path: Path) -> None:
+    """Another process holds the folder's lock and is not stopped: the new renderer gives up after 5 s, says why in
+    renderer.log, and a report waits no longer than that for what it was handed (it renders it)."""
+    run = tmp_path / "run"
+    shutil.copytree(filmed, run)
+    clips.discard(run)
+    (run / "clips").mkdir()
+    stranger = subprocess.Popen([sys.executable, "-c", LOCK, str(run / "clips" / "renderer.lock")],
+                                stdout=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert stranger.stdout is not None and stranger.stdout.readline().strip() == "locked"
+        filming = clips.Filming(run, [])
+        filming._request(0, Trial.load(run / "trial_000.npz"))
+        start = time.monotonic()
+        ready, missing, _ = collect(run, [0], deadline=start + 60)
+        assert ready == {} and missing == [0] and time.monotonic() - start < 10
+        assert filming._proc is not None and filming._proc.wait(timeout=10) == 1
+        assert "is held by another process: not filming" in (run / "clips" / "renderer.log").read_text()
+        filming.close()
+        assert stranger.poll() is None  # not signalled
+    finally:
+        stranger.kill()
+        stranger.wait()
 
 
 def test_filming_and_digests_never_stop_a_run(panda, panda_model, tmp_path: Path, monkeypatch) -> None:

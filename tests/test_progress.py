@@ -68,3 +68,17 @@ def test_a_terminal_gets_a_live_bar_with_rate_and_time_left(tmp_path: Path) -> N
     text = b"".join(chunks).decode(errors="replace")
     assert "\r" in text and "learn irlc" in text
     assert re.search(r"\d+/3 \[[\d:]+<[\d:?]+, [\d.?]+ ?(s/it|it/s)\]", text), text
+
+
+def test_the_report_command_prints_stage_lines_in_a_log_and_nothing_with_quiet(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    learn = subprocess.run([sys.executable, *LEARN, "--quiet", "--out", str(run)], capture_output=True, timeout=300)
+    assert learn.returncode == 0
+    report = [sys.executable, "-m", "ilckit.cli", "report", str(run), "--no-video", "--out"]
+    logged = subprocess.run([*report, str(tmp_path / "a.html")], capture_output=True, text=True, timeout=300)
+    assert logged.returncode == 0 and "\r" not in logged.stderr and "wrote" in logged.stdout
+    lines = logged.stderr.strip().splitlines()
+    # one line per stage: the run's data loaded, the videos (none), the page written
+    assert [re.match(r"report run: (\d)/3 \(\d+%\), [\d.]+ s", line).group(1) for line in lines] == ["1", "2", "3"]
+    quiet = subprocess.run([*report, str(tmp_path / "q.html"), "--quiet"], capture_output=True, text=True, timeout=300)
+    assert quiet.returncode == 0 and quiet.stderr == "" and "wrote" in quiet.stdout

@@ -212,9 +212,33 @@ def test_report_size_is_bounded_by_decimation(reproduction: Path) -> None:
             assert all(len(unpack(s)) == 1092 for s in it["error"] + it["desired"] + it["correction"])
 
 
+def test_the_report_of_a_16_iteration_6_s_peg_in_hole_run_stays_under_15_mb(tmp_path: Path) -> None:
+    """The issue's case, as ``benchmarks/report.py`` runs it (which also times it): the recommended law on the
+    peg-in-hole for 16 iterations, its clips filmed as it runs."""
+    from ilckit.learning import IRLC
+    from ilckit.learning.irlc import RECOMMENDED_SETTINGS
+    from ilckit.papers.runs import DIVERGENCE_FACTOR
+    from ilckit.report import write_report
+    from ilckit.scenarios import peg_in_hole
+    from ilckit.session import Session, StopRules
+
+    scenario = peg_in_hole(seed=0)
+    law = IRLC(scenario.controller.stiffness, scenario.controller.damping, **RECOMMENDED_SETTINGS)  # type: ignore[attr-defined,arg-type]
+    rules = StopRules(max_iterations=16, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR)
+    out = tmp_path / "run"
+    Session(scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=out, q0=scenario.q0,
+            videos=True).run()  # fmt: skip
+    page = write_report(out, progress=False)
+    data = _data(page.read_text())
+    iterations = data["runs"][0]["iterations"]
+    assert len(iterations) == 16 and data["runs"][0]["duration"] == pytest.approx(6.0, abs=0.01)
+    assert page.stat().st_size < 15e6
+
+
 def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> None:
-    """From a file:// URL: no console error, no request but file: and data:, the iteration control changes the plotted
-    error trace, every video has a playable source; a screenshot is kept for a person to look at."""
+    """From a file:// URL: no console error, no request but the page itself and data: URIs, the iteration control
+    changes the plotted error trace, every video has a playable source and plays; a screenshot is kept for a person to
+    look at."""
     rendered = NO_GL not in (reproduction / "report.html").read_text()
     shot = Path(os.environ.get("ILCKIT_SCREENSHOT", tmp_path / "report.png"))
 
@@ -232,11 +256,20 @@ def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> Non
             "Array.from(document.querySelectorAll('video')).map(v => [v.readyState, v.duration, v.videoWidth,"
             " v.canPlayType('video/webm; codecs=\"vp9\"')])"
         )
+        played = []
+        if rendered:  # each plays: its clock advances
+            page.evaluate("Array.from(document.querySelectorAll('video')).forEach(v => { v.muted = true; v.play(); })")
+            page.wait_for_function(
+                "Array.from(document.querySelectorAll('video')).every(v => v.currentTime > 0.5)", timeout=30000
+            )
+            played = page.evaluate("Array.from(document.querySelectorAll('video')).map(v => v.currentTime)")
         page.screenshot(path=str(shot), full_page=False)
-        return before, after, label, videos
+        return before, after, label, videos, played
 
-    errors, requests, (before, after, label, videos) = _browse(reproduction / "report.html", script)
+    errors, requests, (before, after, label, videos, played) = _browse(reproduction / "report.html", script)
     assert errors == [] and requests == []
+    html = (reproduction / "report.html").read_text()
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=|<img[^>]+src=\"(?!data:)|<source[^>]+src=\"(?!data:)", html)
     data = _data((reproduction / "report.html").read_text())
     last = data["runs"][0]["iterations"][-1]["error"][2]
     np.testing.assert_allclose(after, unpack(last), rtol=1e-6)  # z error of the last iteration
@@ -244,13 +277,15 @@ def test_the_report_in_a_real_browser(reproduction: Path, tmp_path: Path) -> Non
     assert label == "iteration 1 of 1"
     if rendered:  # where rendering was possible, every video has a playable source
         assert videos and all(v[0] >= 2 and v[1] > 5.0 and v[2] == 320 and v[3] for v in videos)
+        assert len(played) == len(videos) and all(t > 0.5 for t in played)
     else:
         assert videos == []
     assert shot.stat().st_size > 50_000
 
 
 def _browse(path: Path, script) -> tuple[list[str], list[str], object]:  # type: ignore[no-untyped-def]
-    """Open ``path`` in headless Chromium, run ``script(page)``; the console errors, outside requests, its result."""
+    """Open ``path`` in headless Chromium, run ``script(page)``; the console errors, requests for anything but the page
+    itself and data: URIs (another file beside it included), and its result."""
     from playwright.sync_api import sync_playwright
 
     assert CHROMIUM, "the browser test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
@@ -261,7 +296,8 @@ def _browse(path: Path, script) -> tuple[list[str], list[str], object]:  # type:
         page = browser.new_page(viewport={"width": 1400, "height": 1800})
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("request", lambda r: None if r.url.startswith(("file:", "data:")) else requests.append(r.url))
+        own = path.as_uri()
+        page.on("request", lambda r: None if r.url.startswith("data:") or r.url == own else requests.append(r.url))
         page.goto(path.as_uri())
         page.wait_for_load_state("load")
         result = script(page)

@@ -138,14 +138,23 @@ def _is_renderer(pid: int, run_dir: Path) -> bool:
     return _MODULE in words and _key(run_dir).encode() in words
 
 
+def _renderer(run_dir: Path) -> int | None:
+    """The pid of the renderer holding ``run_dir``'s lock (0: it has not written it yet), or None.
+
+    A process holding the lock whose command line is not this module on this folder is none.
+    """
+    pid = _holder(run_dir)
+    return pid if pid == 0 or (pid is not None and _is_renderer(pid, run_dir)) else None
+
+
 def running(run_dir: Path) -> bool:
-    """Whether a rendering process of ``run_dir`` still runs (this process's own child, or any holding its lock)."""
+    """Whether a rendering process of ``run_dir`` still runs (this process's own child, or one holding its lock)."""
     own = _LIVE.get(_key(run_dir))
     if own is not None and own.poll() is None:
         return True
     if own is not None:
         _LIVE.pop(_key(run_dir), None)  # reaped: no zombie stays in a long session
-    return _holder(run_dir) is not None
+    return _renderer(run_dir) is not None
 
 
 def stop(run_dir: Path, *, grace: float = 0.0) -> None:
@@ -161,11 +170,14 @@ def stop(run_dir: Path, *, grace: float = 0.0) -> None:
             own.wait(timeout=grace)
         if own.poll() is None:
             own.terminate()
-            with contextlib.suppress(subprocess.TimeoutExpired):
+            try:
                 own.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                own.kill()
+                own.wait()
     end, signalled = time.monotonic() + 5.0, False
-    while (pid := _holder(run_dir)) is not None and time.monotonic() < end:
-        if not signalled and _is_renderer(pid, run_dir):  # 0: it holds the lock but has not written its pid yet
+    while (pid := _renderer(run_dir)) is not None and time.monotonic() < end:
+        if pid and not signalled:  # 0: it holds the lock but has not written its pid yet
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGTERM)
             signalled = True
@@ -174,8 +186,8 @@ def stop(run_dir: Path, *, grace: float = 0.0) -> None:
 
 #: ilckit's own files in a run's clips folder (a fresh run removes these, and nothing else; the lock
 #: only when no renderer holds it).
-_OURS = ("iteration_*.webm", "iteration_*.error", "job_*.npz", ".job_*", ".iteration_*", ".error.*", ".renderer.*",
-         "requested", "renderer.pid", "renderer.log", "error.json")  # fmt: skip
+_OURS = ("iteration_*.webm", "iteration_*.error", "job_*.npz", ".job_*", ".iteration_*", ".error.json.*",
+         ".renderer.pid.*", "requested", "renderer.pid", "renderer.log", "error.json")  # fmt: skip
 
 
 def discard(run_dir: Path) -> None:
@@ -246,11 +258,11 @@ class Filming:
             return  # nothing to draw (the report says why), or no filming here (the report renders)
         stop(run_dir, grace=2.0)  # the earlier part's renderer (what it has not filmed is asked again below)
         self.folder.mkdir(exist_ok=True)
-        stale_names = ("requested", "error.json", "renderer.pid", "renderer.log", "job_*.npz", ".job_*", ".iteration_*")
+        stale_names = ("requested", "error.json", "renderer.pid", "renderer.log", "job_*.npz", ".job_*", ".iteration_*",
+                       ".error.json.*", ".renderer.pid.*")  # fmt: skip
         for pattern in stale_names:
             for stale in self.folder.glob(pattern):
                 stale.unlink(missing_ok=True)
-        _drop_lock(run_dir)
         order = backends()
         env = {**gl_env(order[0]), _REST: json.dumps(order[1:]), _TRIED: "[]", _USER: os.environ.get("MUJOCO_GL", "")}
         with (self.folder / "renderer.log").open("wb") as log:
@@ -320,7 +332,7 @@ class Filming:
         if self._proc.poll() is not None or (self.folder / "error.json").exists():  # it stopped early
             _drop_jobs(self.folder)
         keep = set(chosen(self._rows))
-        for path in self.folder.glob("iteration_*"):
+        for path in [*self.folder.glob("iteration_*.webm"), *self.folder.glob("iteration_*.error")]:
             stem = path.name.split(".")[0]
             if stem[10:].isdigit() and int(stem[10:]) not in keep:
                 path.unlink(missing_ok=True)
@@ -370,7 +382,11 @@ def collect(run_dir: Path, iterations: list[int], *, deadline: float) -> tuple[d
 
 
 def gl_failure(run_dir: Path) -> str:
-    """The run's one line where its renderer could make no OpenGL context under the same ``MUJOCO_GL`` as now, or ""."""
+    """The run's one line where its renderer could not start under the same ``MUJOCO_GL`` as now, or "".
+
+    That is no OpenGL context with any backend, or a scene that would not load: rendering here
+    would fail the same way, so the report says so and leaves the videos out.
+    """
     folder = run_dir / CLIPS
     error = _error(folder)
     if error is None or error.get("gl") != os.environ.get("MUJOCO_GL", "") or not error.get("note"):
@@ -390,21 +406,43 @@ def _error(folder: Path) -> dict[str, object] | None:
     return value if isinstance(value, dict) else None
 
 
+def _lock(fd: int, path: Path, *, wait: float = 5.0) -> bool:
+    """Hold ``path``'s lock until this process ends (across execve); False where another holds it ``wait`` seconds.
+
+    Where the file system has no locks the renderer films all the same (others cannot tell that it runs).
+    """
+    import fcntl
+
+    end = time.monotonic() + wait
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except BlockingIOError:
+            if time.monotonic() > end:
+                print(f"{path} is held by another process: not filming (the report renders)", file=sys.stderr)
+                return False
+            time.sleep(0.05)
+        except OSError as exc:
+            print(f"no lock on {path}: {one_line(exc)}", file=sys.stderr, flush=True)
+            return True
+    os.set_inheritable(fd, True)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
+    except OSError as exc:  # a full disk: it holds the lock, its pid is not known (it is not signalled)
+        print(f"could not write its pid to {path}: {one_line(exc)}", file=sys.stderr, flush=True)
+    return True
+
+
 def _serve(run_dir: Path) -> int:
     """The rendering process: film each iteration number read from stdin until it closes."""
     folder, pid = run_dir / CLIPS, os.getpid()
     first = os.environ.get(_TRIED, "[]") == "[]"
     if first:  # not again after replacing itself: the lock and the priority are kept across execve
-        import fcntl
-
         lock = os.open(folder / "renderer.lock", os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX)  # held until this process ends
-            os.ftruncate(lock, 0)
-            os.write(lock, str(pid).encode())
-            os.set_inheritable(lock, True)
-        except OSError as exc:  # no locks on this file system: it films, but others cannot tell that it runs
-            print(f"no lock on {folder / 'renderer.lock'}: {one_line(exc)}", file=sys.stderr, flush=True)
+        if not _lock(lock, folder / "renderer.lock"):
+            return 1  # another process holds it: the report renders what this one would have filmed
         if hasattr(os, "nice"):
             os.nice(10)  # the run comes first
 
