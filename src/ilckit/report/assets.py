@@ -133,7 +133,8 @@ function drawRun(run, index) {
                  marker: {color: run.rows.map((r) => (r.dV !== null && r.dV > 0) ? "#d62728" : "#2ca02c")}}];
       layout = base("performance index V and Delta V", {hovermode: "closest", shapes: marker(i),
         xaxis: {title: {text: "iteration"}, dtick: 1}, yaxis: {title: {text: "V"}},
-        yaxis2: {title: {text: "Delta V"}, overlaying: "y", side: "right", zeroline: true}});
+        yaxis2: {title: {text: "Delta V"}, overlaying: "y", side: "right", zeroline: true,
+                 tickformat: ".2~g", automargin: true}});
     } else {
       traces = [{x: iters, y: run.rows.map((r) => r.error_norm * 1000), name: "RMS error norm", mode: "lines+markers"}];
       layout = base("error norm per iteration [mm or mrad]", {hovermode: "closest", shapes: marker(i),
