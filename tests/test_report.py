@@ -400,3 +400,4 @@ def test_report_refuses_broken_records_in_one_line(learn_run: Path, tmp_path: Pa
     (blocked / "report.html").mkdir()  # the report cannot be written: refused, no .partial left behind
     assert cli.main(["report", str(blocked), "--no-video", "--quiet"]) == 2
     assert not (blocked / "report.html.partial").exists()
+    assert not list(blocked.glob("*.partial")) and not list(blocked.glob(".*.partial"))

@@ -24,6 +24,7 @@ import numpy as np
 from ilckit.analysis.metrics import error_summary, force_change, input_force, peak_contact_force
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
+from ilckit.io.outputs import write_whole
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
 from ilckit.report.clips import Filming, discard
@@ -284,10 +285,8 @@ class Session:
                 info["conditions"] = {"along": "first trial, every 25th sample", "beta": law.beta, **report.as_dict()}
             except IlckitError as exc:  # a singular Jacobian on the way: said, not hidden
                 info["conditions"] = {"not_computed": str(exc)}
-        for name, text in (("run.json", json.dumps(info, indent=1, default=str) + "\n"), ("plant.xml", self.plant.xml)):
-            partial = self.out_dir / f".{name}.partial"  # whole or not at all: a kill leaves no cut file
-            partial.write_text(text, encoding="utf-8")
-            partial.replace(self.out_dir / name)
+        write_whole(self.out_dir / "run.json", json.dumps(info, indent=1, default=str) + "\n")  # a kill cuts neither
+        write_whole(self.out_dir / "plant.xml", self.plant.xml)
 
     def _replay(self, summary: Path) -> tuple[list[dict[str, object]], CartesianReference | JointReference, _Forces]:
         """Rebuild rows, the law's state, the next reference and the plant's RNG from a run directory."""

@@ -56,6 +56,26 @@ def sidecar_path(out: Path) -> Path:
     return out.with_suffix(".json")
 
 
+def write_whole(path: Path, data: str | bytes) -> None:
+    """``data`` (text as UTF-8) into ``path`` whole or not at all.
+
+    It is written beside ``path`` as ``.NAME.PID.partial`` and renamed into place, so a reader
+    never sees it cut and a kill leaves ``path`` as it was; a failure leaves no partial file.
+
+    Raises:
+        OSError: It cannot be written.
+    """
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        if isinstance(data, bytes):
+            partial.write_bytes(data)
+        else:
+            partial.write_text(data, encoding="utf-8")
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
 def commit_files(contents: list[tuple[Path, Callable[[Path], None]]]) -> None:
     """Write each file to a fresh temporary file beside its target, then rename them all into place.
 

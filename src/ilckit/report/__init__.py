@@ -250,13 +250,12 @@ def write_report(
     text = render_page(
         title, subtitle, runs, videos, notes, markdown_html=markdown_html, sweep=sweep, sweep_table=table
     )
-    partial = target.with_name(target.name + ".partial")
+    from ilckit.io.outputs import write_whole
+
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        partial.write_text(text, encoding="utf-8")
-        partial.replace(target)
+        write_whole(target, text)
     except OSError as exc:
-        partial.unlink(missing_ok=True)
         raise ConfigError(f"report: cannot write '{target}' ({exc.strerror}); choose another --out") from exc
     bar.update(len(dirs) + 2)
     bar.close()

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.io.outputs import write_whole
 from ilckit.report.video import backends, failure_note, gl_env, one_line
 from ilckit.trial import Trial
 
@@ -227,16 +228,6 @@ def _finish() -> None:  # the clips handed over are finished before this process
             proc.wait(timeout=max(0.0, end - time.monotonic()))
 
 
-def _write(path: Path, text: str) -> None:
-    """``text`` into ``path`` whole or not at all (a reader never sees it cut or empty)."""
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    try:
-        partial.write_text(text, encoding="utf-8")
-        partial.replace(path)
-    finally:
-        partial.unlink(missing_ok=True)
-
-
 class Filming:
     """The rendering process of one run directory, handed the iterations to film as they run.
 
@@ -272,7 +263,7 @@ class Filming:
             )  # fmt: skip
         _LIVE[_key(run_dir)] = self._proc
         try:
-            _write(self.folder / "renderer.pid", f"{self._proc.pid}\n")
+            write_whole(self.folder / "renderer.pid", f"{self._proc.pid}\n")
         except OSError:
             stop(run_dir)
             self._proc = None
@@ -464,7 +455,8 @@ def _serve(run_dir: Path) -> int:
             print(f"trying MUJOCO_GL={rest[0]}", file=sys.stderr, flush=True)
             os.execve(sys.executable, [sys.executable, "-m", "ilckit.report.clips", str(run_dir)], env)
         if ours():
-            _write(folder / "error.json", json.dumps({"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}))
+            error = {"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}
+            write_whole(folder / "error.json", json.dumps(error))
             _drop_jobs(folder)
         return 3
     print(f"rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')} (pid {pid})", file=sys.stderr, flush=True)

@@ -222,17 +222,16 @@ def write_digest(folder: Path, i: int, trial: Trial) -> None:
     """Write iteration ``i``'s page data next to its trial file (written before; whole or not at all)."""
     path = _digest_path(folder, i)
     path.parent.mkdir(exist_ok=True)
-    record = {**digest(trial), "trial": _stamp(folder / f"trial_{i:03d}.npz")}
-    partial = path.with_name(f".{path.name}.partial")
-    partial.write_text(json.dumps(record), encoding="utf-8")
-    partial.replace(path)
+    from ilckit.io.outputs import write_whole
+
+    write_whole(path, json.dumps({**digest(trial), "trial": _stamp(folder / f"trial_{i:03d}.npz")}))
 
 
 def discard_digests(folder: Path) -> None:
     """Remove the digests of ``folder`` (a fresh run starts there); other files in ``report_data/`` stay."""
     import contextlib
 
-    for pattern in ("iteration_*.json", ".iteration_*.json.partial"):
+    for pattern in ("iteration_*.json", ".iteration_*.json.*.partial"):
         for path in (folder / DIGESTS).glob(pattern):
             with contextlib.suppress(OSError):
                 path.unlink()
