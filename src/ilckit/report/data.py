@@ -137,46 +137,49 @@ def correction_kind(trial: Trial) -> str:
 CORRECTION_UNITS = {"pose": ["mm"] * 3 + ["mrad"] * 3, "wrench": ["N"] * 3 + ["N m"] * 3}
 
 
-def iteration_signals(trial: Trial, kind: str) -> dict[str, object]:
-    """One iteration's decimated signals: error, desired / commanded / measured, force, the correction of ``kind``.
+def _shared_signals(trial: Trial) -> dict[str, object]:
+    """One iteration's decimated signals that do not depend on what the law corrects.
 
-    Cartesian: the error is xi_R - xi, desired ``ref_pose``, commanded ``cmd_pose`` (the learned reference), the
-    correction ``cmd_pose - ref_pose`` (mm, mrad) or the learned wrench ``cmd_wrench`` (N, N m). Joints: the
-    error is q_des - q; with a command offset r (command-based ILC) the robot tracks q_des - r, which is the
-    commanded trace, and the correction is -r (mrad); with u_ILC (control-based ILC, added to the acceleration
-    as -u_ILC) the correction is -u_ILC [rad/s^2].
+    Cartesian: the error xi_R - xi (mm, mrad), desired ``ref_pose``, commanded ``cmd_pose`` (the learned
+    reference), measured, the external force. Joints: the error q_des - q, desired, measured (mrad), the force.
     """
     if "cmd_pose" in trial:  # Cartesian: positions in mm, rotations in mrad
         from ilckit.geometry import pose_error_series
 
-        scale = np.array([1000.0] * 6)
-        error = pose_error_series(trial["ref_pose"], trial["pose"])
-        if kind == "wrench":
-            correction = trial["cmd_wrench"] if "cmd_wrench" in trial else np.zeros((len(trial.t), 6))
-        else:
-            correction = pose_error_series(trial["cmd_pose"], trial["ref_pose"]) * scale
         return {
-            "error": _series(error * scale),
+            "error": _series(pose_error_series(trial["ref_pose"], trial["pose"]), 1000.0),
             "desired": _series(trial["ref_pose"][:, :3], 1000.0),
             "commanded": _series(trial["cmd_pose"][:, :3], 1000.0),
             "measured": _series(trial["pose"][:, :3], 1000.0),
             "force": _force(trial),
-            "correction": _series(correction),
         }
-    scale = 1000.0  # joints: mrad
-    offset = trial["r"] if "r" in trial else np.zeros_like(trial["q"])
-    if kind == "feedforward":
-        correction = -trial["u_ilc"]
-    else:
-        correction = -offset * scale
-    return {
-        "error": _series(trial["q_des"] - trial["q"], scale),
-        "desired": _series(trial["q_des"], scale),
-        "commanded": _series(trial["q_des"] - offset, scale) if kind == "offset" else None,
-        "measured": _series(trial["q"], scale),
+    return {  # joints: mrad
+        "error": _series(trial["q_des"] - trial["q"], 1000.0),
+        "desired": _series(trial["q_des"], 1000.0),
+        "measured": _series(trial["q"], 1000.0),
         "force": _force(trial),
-        "correction": _series(correction),
     }
+
+
+def _kind_signals(trial: Trial, kind: str) -> dict[str, object]:
+    """The correction of ``kind``, decimated; for joints the commanded trace too.
+
+    Cartesian: ``cmd_pose - ref_pose`` (mm, mrad) or the learned wrench ``cmd_wrench`` (N, N m). Joints: with a
+    command offset r (command-based ILC) the robot tracks q_des - r, which is the commanded trace, and the
+    correction is -r (mrad); with u_ILC (control-based ILC, added to the acceleration as -u_ILC) the correction
+    is -u_ILC [rad/s^2] and there is no commanded trace.
+    """
+    if "cmd_pose" in trial:
+        if kind == "wrench":
+            wrench = trial["cmd_wrench"] if "cmd_wrench" in trial else np.zeros((len(trial.t), 6))
+            return {"correction": _series(wrench)}
+        from ilckit.geometry import pose_error_series
+
+        return {"correction": _series(pose_error_series(trial["cmd_pose"], trial["ref_pose"]), 1000.0)}
+    if kind == "feedforward":
+        return {"commanded": None, "correction": _series(-trial["u_ilc"])}
+    offset = trial["r"] if "r" in trial else np.zeros_like(trial["q"])
+    return {"commanded": _series(trial["q_des"] - offset, 1000.0), "correction": _series(-offset, 1000.0)}
 
 
 def digest(trial: Trial) -> dict[str, object]:
@@ -187,13 +190,11 @@ def digest(trial: Trial) -> dict[str, object]:
     """
     cartesian = "cmd_pose" in trial
     kinds = ("pose", "wrench") if cartesian else ("offset", *(("feedforward",) if "u_ilc" in trial else ()))
-    every = {kind: iteration_signals(trial, kind) for kind in kinds}
-    shared = {k: v for k, v in every[kinds[0]].items() if all(every[kind][k] == v for kind in kinds)}
     return {
         "version": _VERSION,
         "kind": correction_kind(trial),
-        "signals": shared,
-        "kinds": {kind: {k: v for k, v in signals.items() if k not in shared} for kind, signals in every.items()},
+        "signals": _shared_signals(trial),
+        "kinds": {kind: _kind_signals(trial, kind) for kind in kinds},
         "t": pack(decimate_time(trial.t)),
         "duration": float(trial.t[-1]),
         "dof": int(trial["q"].shape[1]),
