@@ -313,7 +313,7 @@ def test_a_renderer_is_told_by_its_lock_not_by_a_pid(tmp_path: Path) -> None:
         stranger.kill()
         stranger.wait()
         # a renderer's command line: this module on this folder
-        holder = subprocess.Popen([sys.executable, "-c", LOCK, lock, "ilckit.report.clips", str(run.resolve())],
+        holder = subprocess.Popen([sys.executable, "-c", LOCK, lock, "ilckit.report.renderer", str(run.resolve())],
                                   stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
         assert clips.running(run)

@@ -17,12 +17,11 @@ same ``MUJOCO_GL``). The report (:func:`collect`) waits for requested clips whil
 process lives, and renders itself what is missing (older runs, a run reported with another
 ``MUJOCO_GL``, an interrupted one).
 
-The process tries ``MUJOCO_GL`` (the user's, else egl, then osmesa) by replacing itself with the
-next backend when one cannot make a context; it has read no job before it does. It publishes a
-file only while ``renderer.pid`` names it, so a renderer left over from an earlier run in the same
-folder (a killed ``reproduce``) writes nothing into the next one; a new run stops it first. A
-renderer holds ``clips/renderer.lock`` (``flock``) for as long as it runs, which is how another
-process tells that it does (no pid is trusted alone: pids are reused). On Windows nothing is
+The process (:mod:`ilckit.report.renderer`) tries ``MUJOCO_GL`` (the user's, else egl, then
+osmesa). It publishes a file only while ``renderer.pid`` names it, so a renderer left over from an
+earlier run in the same folder (a killed ``reproduce``) writes nothing into the next one; a new run
+stops it first. It holds ``clips/renderer.lock`` (``flock``) for as long as it runs, which is how
+another process tells that it does (no pid is trusted alone: pids are reused). On Windows nothing is
 filmed during the run (no ``flock``, no ``execve``): the report renders. A process that handed
 clips over waits for them (a minute at most) before it exits, unless it leaves with ``os._exit``
 (``reproduce``'s seed workers): a report then waits for them through the lock.
@@ -43,12 +42,12 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.io.outputs import write_whole
-from ilckit.report.video import backends, failure_note, gl_env, one_line
+from ilckit.report.video import backends, gl_env
 from ilckit.trial import Trial
 
 CLIPS = "clips"
 _REST, _TRIED, _USER = "ILCKIT_GL_REST", "ILCKIT_GL_TRIED", "ILCKIT_GL_USER"
-_MODULE = b"ilckit.report.clips"
+_MODULE = "ilckit.report.renderer"  # the rendering process (its command line names it)
 #: The rendering processes started by this process, by resolved run directory.
 _LIVE: dict[str, subprocess.Popen[bytes]] = {}
 
@@ -136,7 +135,7 @@ def _is_renderer(pid: int, run_dir: Path) -> bool:
         words = proc.read_bytes().split(b"\0")
     except OSError:
         return False
-    return _MODULE in words and _key(run_dir).encode() in words
+    return _MODULE.encode() in words and _key(run_dir).encode() in words
 
 
 def _renderer(run_dir: Path) -> int | None:
@@ -258,7 +257,7 @@ class Filming:
         env = {**gl_env(order[0]), _REST: json.dumps(order[1:]), _TRIED: "[]", _USER: os.environ.get("MUJOCO_GL", "")}
         with (self.folder / "renderer.log").open("wb") as log:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "ilckit.report.clips", _key(run_dir)],
+                [sys.executable, "-m", _MODULE, _key(run_dir)],
                 stdin=subprocess.PIPE, stdout=log, stderr=log, env=env,
             )  # fmt: skip
         _LIVE[_key(run_dir)] = self._proc
@@ -397,102 +396,5 @@ def _error(folder: Path) -> dict[str, object] | None:
     return value if isinstance(value, dict) else None
 
 
-def _lock(fd: int, path: Path, *, wait: float = 5.0) -> bool:
-    """Hold ``path``'s lock until this process ends (across execve); False where another holds it ``wait`` seconds.
-
-    Where the file system has no locks the renderer films all the same (others cannot tell that it runs).
-    """
-    import fcntl
-
-    end = time.monotonic() + wait
-    while True:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            break
-        except BlockingIOError:
-            if time.monotonic() > end:
-                print(f"{path} is held by another process: not filming (the report renders)", file=sys.stderr)
-                return False
-            time.sleep(0.05)
-        except OSError as exc:
-            print(f"no lock on {path}: {one_line(exc)}", file=sys.stderr, flush=True)
-            return True
-    os.set_inheritable(fd, True)
-    try:
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode())
-    except OSError as exc:  # a full disk: it holds the lock, its pid is not known (it is not signalled)
-        print(f"could not write its pid to {path}: {one_line(exc)}", file=sys.stderr, flush=True)
-    return True
-
-
-def _serve(run_dir: Path) -> int:
-    """The rendering process: film each iteration number read from stdin until it closes."""
-    folder, pid = run_dir / CLIPS, os.getpid()
-    first = os.environ.get(_TRIED, "[]") == "[]"
-    if first:  # not again after replacing itself: the lock and the priority are kept across execve
-        lock = os.open(folder / "renderer.lock", os.O_RDWR | os.O_CREAT, 0o644)
-        if not _lock(lock, folder / "renderer.lock"):
-            return 1  # another process holds it: the report renders what this one would have filmed
-        if hasattr(os, "nice"):
-            os.nice(10)  # the run comes first
-
-    def ours() -> bool:  # the folder's renderer is still this process (not a new run's)
-        return _pid(run_dir) == pid
-
-    tried: list[str] = json.loads(os.environ.get(_TRIED, "[]"))
-    try:
-        from ilckit.report.video import _Scene
-
-        scene = _Scene((run_dir / "plant.xml").read_text(encoding="utf-8"))
-    except Exception as exc:  # noqa: BLE001 - every failure to start is one line in the report
-        tried.append(f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {one_line(exc)}")
-        print(tried[-1], file=sys.stderr, flush=True)
-        rest: list[str] = json.loads(os.environ.get(_REST, "[]"))
-        if rest:  # the next backend in a fresh interpreter (MuJoCo reads MUJOCO_GL once, at import)
-            env = {**os.environ, "MUJOCO_GL": rest[0], _REST: json.dumps(rest[1:]), _TRIED: json.dumps(tried)}
-            env.pop("PYOPENGL_PLATFORM", None)  # MuJoCo set it for the backend that failed; it sets it again
-            print(f"trying MUJOCO_GL={rest[0]}", file=sys.stderr, flush=True)
-            os.execve(sys.executable, [sys.executable, "-m", "ilckit.report.clips", str(run_dir)], env)
-        if ours():
-            error = {"gl": os.environ.get(_USER, ""), "note": failure_note(tried)}
-            write_whole(folder / "error.json", json.dumps(error))
-            _drop_jobs(folder)
-        return 3
-    print(f"rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')} (pid {pid})", file=sys.stderr, flush=True)
-    try:
-        for line in sys.stdin:
-            if not ours():
-                return 0
-            i = int(line)
-            partial = folder / f".iteration_{i:03d}.{pid}.partial.webm"
-            try:
-                if _job(run_dir, i).is_file():
-                    with np.load(_job(run_dir, i)) as job:
-                        q, t, tcp = job["q"], job["t"], job["tcp"]
-                else:
-                    trial = Trial.load(run_dir / f"trial_{i:03d}.npz", ("q_true", "pose"))
-                    q, t, tcp = trial["q_true"], trial["t"], np.asarray(trial["pose"])[:, :3]
-                scene.clip(q, t, tcp, str(partial))
-                if not ours():
-                    return 0
-                _job(run_dir, i).unlink(missing_ok=True)  # before the clip appears: a finished clip has no job left
-                partial.replace(clip_path(run_dir, i))
-            except Exception as exc:  # noqa: BLE001 - the report names the failed clip
-                print(f"iteration {i}: {one_line(exc)}", file=sys.stderr, flush=True)
-                if ours():
-                    _job(run_dir, i).unlink(missing_ok=True)
-                    _error_file(run_dir, i).write_text(one_line(exc) + "\n", encoding="utf-8")
-            finally:
-                partial.unlink(missing_ok=True)
-    finally:
-        scene.close()
-    return 0
-
-
 __all__ = ["CLIPS", "Filming", "chosen", "clip_path", "collect", "discard", "drawable", "gl_failure", "requested",
            "running", "stop"]  # fmt: skip
-
-if __name__ == "__main__":
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # finally-clauses run: no partial file is left
-    sys.exit(_serve(Path(sys.argv[1])))
