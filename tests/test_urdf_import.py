@@ -302,10 +302,10 @@ def test_defaults_for_any_arm_are_what_the_readme_says() -> None:
     condition = np.linalg.cond(scale @ model.jacobian(robot.q_home))
     assert condition == pytest.approx(robot.home_choice["condition"], abs=0.01)
     assert robot.home_choice["condition"] < defaults.CONDITION_TARGET
-    stiffness, damping = (np.array(v) for v in defaults.impedance_gains(robot, model))
+    stiffness, damping, bandwidths = defaults.impedance_gains(robot, model)
+    stiffness, damping = np.array(stiffness), np.array(damping)
     jac, mass = model.jacobian(robot.q_home), model.mass_matrix(robot.q_home)
     apparent = 1 / np.diag(jac @ np.linalg.solve(mass, jac.T))  # Khatib's effective mass along each axis
-    bandwidths = defaults.impedance_bandwidths(robot, model)
     for block, w in zip((slice(0, 3), slice(3, 6)), bandwidths, strict=True):
         np.testing.assert_allclose(stiffness[block], apparent[block] * w**2, rtol=1e-12)
         np.testing.assert_allclose(damping[block], 2 * apparent[block] * w, rtol=1e-12)  # critically damped
@@ -316,8 +316,8 @@ def test_defaults_for_any_arm_are_what_the_readme_says() -> None:
         assert rate <= 0.5 + 1e-9
     assert bandwidths == (12.0, 36.0)  # the UR5 keeps the stated bandwidths at 1 kHz
     # at 50 Hz both are lowered, each to the edge of stability: the damping rate times dt is 0.5
-    slow = defaults.impedance_bandwidths(robot, model, 0.02)
-    _, damping_slow = (np.array(v) for v in defaults.impedance_gains(robot, model, 0.02))
+    _, damping_slow, slow = defaults.impedance_gains(robot, model, 0.02)
+    damping_slow = np.array(damping_slow)
     for block, w, target in zip((slice(0, 3), slice(3, 6)), slow, (12.0, 36.0), strict=True):
         d = np.zeros(6)
         d[block] = damping_slow[block]
@@ -749,7 +749,7 @@ def test_gains_stay_finite_on_axes_an_arm_cannot_move_and_clipped_mimics_are_sai
 
     pendulum = get_robot(str(robots_dir() / "double_pendulum_description/urdf/double_pendulum.urdf"),
                          ee_frame="link2", lock={"joint1": 0.0})  # fmt: skip
-    stiffness, damping = defaults.impedance_gains(pendulum, NominalModel(pendulum))
+    stiffness, damping, _ = defaults.impedance_gains(pendulum, NominalModel(pendulum))
     assert max(stiffness) < 1e4 and max(damping) < 1e3 and min(stiffness) > 0
     finger = ('<link name="f"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" '
               'ixz="0" iyz="0"/></inertial></link><joint name="g" type="prismatic"><parent link="l1"/><child '

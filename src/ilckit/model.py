@@ -26,10 +26,13 @@ class NominalModel:
 
     Args:
         robot: The robot description.
+        kinematics_only: Why its dynamics are not to be used (its URDF's mass properties failed
+            a check; ``ilckit update`` still checks joints with its kinematics), or "".
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, *, kinematics_only: str = "") -> None:
         self.robot = robot
+        self.kinematics_only = kinematics_only
         self.model = pin.buildModelFromXML(robot.tree.to_urdf())
         self.model.armature = np.asarray(robot.armature, dtype=float).copy()
         self.data = self.model.createData()

@@ -243,7 +243,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     if kind in CARTESIAN:
         kw: dict[str, object] = {}
         if not builtin and not (args.stiffness and args.damping):  # K, D from the arm's apparent mass
-            kw["stiffness"], kw["damping"], achieved = defaults.impedance_defaults(robot, model, args.dt)
+            kw["stiffness"], kw["damping"], achieved = defaults.impedance_gains(robot, model, args.dt)
             targets = (defaults.IMPEDANCE_BANDWIDTH, defaults.ROTATION_BANDWIDTH)
             lowered = [
                 f"{name} {w:.3g} rad/s (not {target:g})"

@@ -88,7 +88,10 @@ def get_robot(
         path, ee_frame=ee_frame, lock=lock, tau_max=tau_max, keep=keep, package_dirs=package_dirs,
         inertials=None if inertials is None else load_inertials(inertials), dynamics=dynamics,
     )  # fmt: skip
-    unused = sorted(set(package_dirs or {}) - {m.source[len("package://") :].split("/")[0] for m in robot.tree.meshes})
+    named = {
+        m.source[len("package://") :].split("/")[0] for m in robot.tree.meshes if m.source.startswith("package://")
+    }
+    unused = sorted(set(package_dirs or {}) - named)
     if unused:
         note = f"--package-dir {', '.join(unused)}: no mesh of the URDF names that package"
         robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, note))

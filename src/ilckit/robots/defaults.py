@@ -164,27 +164,16 @@ def dob_cutoffs(robot: Robot) -> list[float]:
     return list(PAPER_CUTOFFS) if robot.dof == len(PAPER_CUTOFFS) else [DOB_CUTOFF] * robot.dof
 
 
-def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float], list[float]]:  # type: ignore[no-untyped-def]
-    """Stiffness and damping diagonals (6,) of the module docstring at the robot's home.
+def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
+    """Stiffness and damping diagonals (6,) of the module docstring at the robot's home, and the w each block got.
 
     Per Cartesian axis u, m_u = 1 / (u^T J M^-1 J^T u) is the TCP's apparent mass (or
     inertia) along u alone (Khatib's effective mass): K_u = m_u w^2, D_u = 2 m_u w,
     critically damped at w. Where a block's gains would make the sampled damping
     unstable (the largest eigenvalue of M^-1 J^T D J times ``dt`` above 0.5: a light wrist
-    under a heavy arm), that block's w is lowered until it is not; :func:`impedance_bandwidths`
-    says which w each block got.
+    under a heavy arm), that block's w is lowered until it is not: the translational and
+    rotational w [rad/s] returned are below 12 and 36 where they were lowered.
     """
-    stiffness, damping, _ = impedance_defaults(robot, model, dt)
-    return stiffness, damping
-
-
-def impedance_bandwidths(robot: Robot, model, dt: float = 1e-3) -> tuple[float, float]:  # type: ignore[no-untyped-def]
-    """The translational and rotational w [rad/s] of :func:`impedance_gains` (below 12 and 36 where lowered)."""
-    return impedance_defaults(robot, model, dt)[2]
-
-
-def impedance_defaults(robot: Robot, model, dt: float) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
-    """:func:`impedance_gains` and :func:`impedance_bandwidths` from one evaluation."""
     q = robot.q_home
     jac = np.reshape(model.jacobian(q), (6, -1))
     mass = model.mass_matrix(q)

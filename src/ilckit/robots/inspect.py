@@ -125,7 +125,7 @@ def _defaults(robot, dt: float) -> dict[str, object]:  # type: ignore[no-untyped
     from ilckit.robots import defaults
 
     model = NominalModel(robot)
-    stiffness, damping, (w_t, w_r) = defaults.impedance_defaults(robot, model, dt)
+    stiffness, damping, (w_t, w_r) = defaults.impedance_gains(robot, model, dt)
     out: dict[str, object] = {
         "controller": "impedance",
         "impedance": {

@@ -27,12 +27,9 @@ def robot_model(robot: str, ee_frame: str | None):  # type: ignore[no-untyped-de
     from ilckit.errors import RobotError
 
     try:  # the dynamics, where the URDF's mass properties pass every check
-        model = NominalModel(get_robot(robot, ee_frame=ee_frame))
-        model.kinematics_only = False  # type: ignore[attr-defined]
-    except RobotError as exc:
-        model = NominalModel(get_robot(robot, ee_frame=ee_frame, dynamics=False))  # refuses a bad URDF all the same
-        model.kinematics_only = str(exc)  # type: ignore[attr-defined]
-    return model
+        return NominalModel(get_robot(robot, ee_frame=ee_frame))
+    except RobotError as exc:  # a URDF bad in other ways is refused all the same
+        return NominalModel(get_robot(robot, ee_frame=ee_frame, dynamics=False), kinematics_only=str(exc))
 
 
 def logged_joints(robot: str, model, trial, warnings: list[str]):  # type: ignore[no-untyped-def]
@@ -94,7 +91,7 @@ def conditions(robot: str, model, trial, law, warnings: list[str]) -> dict[str, 
     from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, joint_trajectory
     from ilckit.references import CartesianReference
 
-    if getattr(model, "kinematics_only", False):
+    if model.kinematics_only:
         warnings.append(
             f"--robot {robot}: conditions (18)-(20) not checked: they need M_xi, and the URDF's mass properties do not "
             f"serve ({model.kinematics_only}); the joint check used its kinematics"
