@@ -316,7 +316,8 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
     refused; on a link fixed to the base (a sensor mount there) it moves nothing and is
     used as given, named in the returned warnings.
     """
-    static = set(tree.bodies()[tree.root])  # links merged into the fixed base: they move nothing
+    bodies = tree.bodies()
+    static = set(bodies[tree.root])  # links merged into the fixed base: they move nothing
     warnings = []
     for link in tree.links.values():
         if link.inertial is None:
@@ -337,7 +338,6 @@ def _check_inertias(tree: UrdfTree, label: str, ee_frame: str) -> list[str]:
             f"robot '{label}': {what}: the mass must be >= 0 and the moments >= 0 with each at most the sum of the "
             "other two; fix its <inertial>"
         )
-    bodies = tree.bodies()
     massless = []
     for joint in tree.moving_joints:
         links = bodies[joint.child]
