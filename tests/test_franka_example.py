@@ -1,4 +1,4 @@
-"""The franka-example controller piece by piece against closed forms, and panda7."""
+"""The Franka example controller piece by piece against closed forms, each stack's profile, and panda7."""
 
 from __future__ import annotations
 
@@ -7,8 +7,9 @@ import pinocchio as pin
 import pytest
 
 from ilckit.control import FrankaExampleImpedance
-from ilckit.control.franka_example import PUBLISHED, damped_pinv, nullspace_projector, slerp
+from ilckit.control.franka_example import damped_pinv, nullspace_projector, slerp
 from ilckit.errors import ConfigError
+from ilckit.franka import LIBFRANKA_MAX_TORQUE_RATE, PROFILES
 from ilckit.geometry import matrix_to_quat, quat_to_matrix, so3_exp
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
@@ -48,7 +49,7 @@ def test_the_nullspace_projector_spans_the_jacobians_null_space(panda7_model) ->
         np.testing.assert_allclose(n @ n, n, atol=1e-12)
         np.testing.assert_allclose(n, n.T, atol=1e-12)
         np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(n)), [0.0] * 6 + [1.0], atol=1e-10)
-        lam = PUBLISHED["pinv_damping"]
+        lam = PROFILES["franka_ros"].pinv_damping
         closed = np.linalg.solve(jac @ jac.T + lam**2 * np.eye(6), jac)
         np.testing.assert_allclose(damped_pinv(jac.T, lam), closed, atol=1e-12)
         np.testing.assert_allclose(nullspace_projector(jac, lam), np.eye(7) - jac.T @ closed, atol=1e-12)
@@ -69,11 +70,11 @@ def test_the_equilibrium_filter_is_a_first_order_lag(panda7_model) -> None:
     q = panda7_model.robot.q_home
     position, rotation = panda7_model.pose(q)
     samples, dp, angle = 1500, np.array([0.02, -0.01, 0.03]), 0.3
-    controller = FrankaExampleImpedance(panda7_model, delta_tau_max=1e6)
+    controller = FrankaExampleImpedance(panda7_model, profile="franka_ros2-stream", torque_rate_limit=None)
     controller.start(step_reference(position, rotation, samples, dp, angle), samples)
     for k in range(samples):
         controller.torque(q, np.zeros(7), k)
-    a = PUBLISHED["filter_params"]
+    a = PROFILES["franka_ros2-stream"].filter_params
     k = np.arange(1, samples)
     remaining = (1 - a) ** (k - 1)
     equilibrium = controller.terms["equilibrium"]
@@ -89,13 +90,16 @@ def test_the_equilibrium_filter_is_a_first_order_lag(panda7_model) -> None:
 
 
 def test_the_torque_rate_limit_ramps_by_delta_per_sample(panda7_model) -> None:
-    """A far target: the command (gravity excluded) moves by exactly delta_tau_max per sample until it arrives."""
+    """A far target: the command (gravity excluded) moves by exactly delta_tau_max per sample until it arrives
+    (the controller's own limit, franka_ros's saturateTorqueRate; the hardware's path off)."""
     q = panda7_model.robot.q_home
     position, rotation = panda7_model.pose(q)
     samples = 60
     reference = step_reference(position, rotation, samples, np.array([0.0, 0.0, -0.3]), 0.0)
-    controller = FrankaExampleImpedance(panda7_model, filter_params=1.0, nullspace_stiffness=0.0)
-    unlimited = FrankaExampleImpedance(panda7_model, filter_params=1.0, nullspace_stiffness=0.0, delta_tau_max=1e9)
+    common = {"filter_params": 1.0, "nullspace_stiffness": 0.0, "nullspace_stiffness_start": 0.0,
+              "gains_from_zero": False, "command_cutoff_hz": None, "torque_rate_limit": None}  # fmt: skip
+    controller = FrankaExampleImpedance(panda7_model, **common)
+    unlimited = FrankaExampleImpedance(panda7_model, **common, delta_tau_max=None)
     controller.start(reference, samples)
     unlimited.start(reference, samples)
     gravity = pin.computeGeneralizedGravity(panda7_model.model, panda7_model.data, q).copy()
@@ -121,12 +125,16 @@ def test_its_pose_error_is_the_published_one(panda7_model, form: str) -> None:
     reference = CartesianReference(
         np.arange(2) * 1e-3, np.repeat(position[None], 2, 0), np.repeat((so3_exp(delta) @ rotation)[None], 2, 0)
     )
-    controller = FrankaExampleImpedance(panda7_model, orientation_error=form)
+    controller = FrankaExampleImpedance(
+        panda7_model, profile="franka_ros2-stream", orientation_error=form, filter_params=1.0
+    )
     controller.start(reference, 2)
-    controller.torque(q, np.zeros(7), 0)
+    controller.torque(q, np.zeros(7), 0)  # activation: the equilibrium is the measured pose, no error
+    np.testing.assert_allclose(controller.terms["pose_error"][0], 0.0, atol=1e-15)
+    controller.torque(q, np.zeros(7), 1)  # a = 1: the equilibrium is the target of period 0
     angle = np.linalg.norm(delta)
     expected = delta if form == "axis-angle" else np.sin(angle / 2) * delta / angle
-    np.testing.assert_allclose(controller.terms["pose_error"][0], [0, 0, 0, *expected], atol=1e-12)
+    np.testing.assert_allclose(controller.terms["pose_error"][1], [0, 0, 0, *expected], atol=1e-12)
 
 
 def test_slerp_is_eigens() -> None:
@@ -153,19 +161,23 @@ def test_it_holds_a_pose_on_the_seven_joint_arm() -> None:
         np.arange(samples) * 1e-3, np.repeat(position[None], samples, 0), np.repeat(rotation[None], samples, 0)
     )
     drift = {}
-    for stiffness in (PUBLISHED["nullspace_stiffness"], 0.0):
-        controller = FrankaExampleImpedance(model, nullspace_stiffness=stiffness)
+    for stiffness in (20.0, 0.0):  # franka_ros2's nullspace stiffness
+        controller = FrankaExampleImpedance(model, profile="franka_ros2-stream", nullspace_stiffness=stiffness,
+                                            nullspace_stiffness_start=stiffness)  # fmt: skip
         trial = run_trial(Plant(robot, mismatch=typical_mismatch(robot, 0)), controller, reference, progress=False)
         assert trial.metadata["backend"] == "native"
         assert np.abs(trial["pose"][-1, :3] - position).max() < 0.01
         drift[stiffness] = np.abs(trial["q"][-1] - robot.q_home).max()
-    assert drift[PUBLISHED["nullspace_stiffness"]] < 0.5 * drift[0.0]
+    assert drift[20.0] < 0.5 * drift[0.0]
 
 
 def test_bad_parameters_are_refused(panda7_model) -> None:
     for kwargs, name in (({"filter_params": 0.0}, "filter_params"), ({"delta_tau_max": -1}, "delta_tau_max"),
                          ({"nullspace_stiffness": np.nan}, "nullspace_stiffness"),
-        ({"orientation_error": "log"}, "orientation_error")):  # fmt: skip
+                         ({"orientation_error": "log"}, "orientation_error"), ({"stream_hz": 300.0}, "stream_hz"),
+                         ({"command_cutoff_hz": 0.0}, "command_cutoff_hz"), ({"profile": "franka"}, "franka"),
+                         ({"collision_force": (20.0,) * 5}, "collision force"), ({"pinv": 0.1}, "unknown option"),
+        ({"collision_torque": (20.0,) * 6 + (-1.0,)}, "collision torque")):  # fmt: skip
         with pytest.raises(ConfigError, match=name):
             FrankaExampleImpedance(panda7_model, **kwargs)
 
@@ -174,12 +186,15 @@ def test_the_peg_in_hole_runs_through_either_controller() -> None:
     from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.scenarios import peg_in_hole
 
-    scenario = peg_in_hole(controller="franka-example")
+    scenario = peg_in_hole(controller="franka-example")  # the earlier name of franka_ros
     assert isinstance(scenario.controller, FrankaExampleImpedance)
-    np.testing.assert_array_equal(scenario.controller.stiffness, PAPER_STIFFNESS)  # the same K and D as the paper's
-    np.testing.assert_array_equal(scenario.controller.damping, PAPER_DAMPING)
-    assert scenario.parameters["controller"] == "franka-example"
-    with pytest.raises(ConfigError, match="choose impedance or franka-example"):
+    np.testing.assert_array_equal(scenario.controller.stiffness, PROFILES["franka_ros"].stiffness)  # published K
+    np.testing.assert_allclose(scenario.controller.damping, 2 * np.sqrt(PROFILES["franka_ros"].stiffness), rtol=1e-15)
+    assert scenario.parameters["controller"] == "franka_ros"
+    given = peg_in_hole(controller="franka_ros2-stream", stiffness=PAPER_STIFFNESS, damping=PAPER_DAMPING)
+    np.testing.assert_array_equal(given.controller.stiffness, PAPER_STIFFNESS)
+    np.testing.assert_array_equal(given.controller.damping, PAPER_DAMPING)
+    with pytest.raises(ConfigError, match="controller 'franka' is unknown; choose one of impedance, franka_ros"):
         peg_in_hole(controller="franka")
 
 
@@ -223,7 +238,7 @@ def test_simulate_and_learn_through_the_example_on_panda7(tmp_path, monkeypatch,
     assert cli.main([*argv, "--duration", "2", "--out", "a.npz", "--quiet"]) == 0
     trial = Trial.load("a.npz")
     controller = trial.metadata["controller"]
-    assert controller["kind"] == "franka-example" and controller["nullspace_stiffness"] == 10.0
+    assert controller["kind"] == controller["profile"] == "franka_ros" and controller["nullspace_stiffness"] == 10.0
     assert trial["q"].shape[1] == 7 and trial["term_equilibrium"].shape == (len(trial.t), 7)
     assert cli.main(["learn", "--robot", "panda7", "--controller", "franka-example", "--method", "irlc",
                      "--iterations", "2", "--out", "run", "--quiet"]) == 0  # fmt: skip
@@ -278,3 +293,156 @@ def test_a_franka_sweep_folder_resumes_only_with_the_same_controller(tmp_path) -
     _check_resumable(tmp_path, franka, axes)  # the same options: resumes
     with pytest.raises(ConfigError, match=r"--controller \(not given\): the sweep in .* used franka-example"):
         _check_resumable(tmp_path, SweepConfig.for_scenario("peg-in-hole", iterations=1), axes)
+
+
+# ---------------------------------------------------------------- each stack's profile, from its published source
+#: The published values, written here from the sources the profiles cite (franka_ros: compliance_param.cfg,
+#: the controller's header, franka_control_node.yaml; franka_ros2 jazzy v3.4.0: the fr3 example's on_init,
+#: franka_hardware's robot.cpp, default_robot_behavior_utils.hpp), independently of ilckit.franka.
+PUBLISHED = {
+    "franka_ros": {"K": (200, 10), "k_ns": 0.5, "k_ns_start": 20.0, "from_zero": True, "delta": 1.0, "cutoff": 100.0,
+                   "demo": False, "force": (20, 20, 20, 25, 25, 25), "torque": (20, 20, 18, 18, 16, 14, 12)},
+    "franka_ros2-jazzy": {"K": (150, 10), "k_ns": 20.0, "k_ns_start": 20.0, "from_zero": False, "delta": None,
+                          "cutoff": None, "demo": True, "force": (40, 40, 40, 35, 35, 35),
+                          "torque": (35, 35, 32, 30, 29, 27, 24)},
+    "franka_ros2-stream": {"K": (150, 10), "k_ns": 20.0, "k_ns_start": 20.0, "from_zero": False, "delta": None,
+                           "cutoff": None, "demo": False, "force": (40, 40, 40, 35, 35, 35),
+                           "torque": (35, 35, 32, 30, 29, 27, 24)},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(PUBLISHED))
+def test_each_profile_has_its_stacks_published_constants(name: str, panda7_model) -> None:
+    value, profile = PUBLISHED[name], PROFILES[name]
+    assert profile.stiffness == (value["K"][0],) * 3 + (value["K"][1],) * 3
+    assert (profile.nullspace_stiffness, profile.nullspace_stiffness_start) == (value["k_ns"], value["k_ns_start"])
+    assert profile.gains_from_zero is value["from_zero"] and profile.demo_motion is value["demo"]
+    assert profile.delta_tau_max == value["delta"] and profile.command_cutoff_hz == value["cutoff"]
+    assert profile.filter_params == 0.005 and profile.pinv_damping == 0.2 and profile.orientation_error == "quaternion"
+    assert profile.torque_rate_limit == pytest.approx(1000.0 - 1e-3, abs=1e-12)  # libfranka's kMaxTorqueRate
+    assert profile.collision_force == value["force"] and profile.collision_torque == value["torque"]
+    controller = FrankaExampleImpedance(panda7_model, profile=name)
+    np.testing.assert_allclose(controller.damping, 2 * np.sqrt(controller.stiffness), rtol=1e-15)  # D = 2 sqrt(K)
+    # libfranka's lowpassFilter gain at 100 Hz and 1 ms: 1e-3 / (1e-3 + 1 / (200 pi)) = 0.38586
+    assert controller.command_gain == (pytest.approx(0.385869, abs=1e-6) if value["cutoff"] else 1.0)
+    assert controller.rate_step == pytest.approx(LIBFRANKA_MAX_TORQUE_RATE * 1e-3, rel=1e-15)
+
+
+def held(model: NominalModel, samples: int, offset=(0.0, 0.0, 0.0)) -> CartesianReference:
+    position, rotation = model.pose(model.robot.q_home)
+    return CartesianReference(
+        np.arange(samples) * 1e-3,
+        np.repeat((position + offset)[None], samples, 0),
+        np.repeat(rotation[None], samples, 0),
+    )
+
+
+def test_activation_takes_the_measured_state_so_a_first_sample_is_no_step(panda7_model) -> None:
+    """Both stacks: the equilibrium starts at the measured pose and q_ns at the measured q; a reference whose
+    first sample is 3 cm away is reached through the filter, not as a step (first command: gravity alone)."""
+    q = panda7_model.robot.q_home + 0.02
+    position, _ = panda7_model.pose(q)
+    target = held(panda7_model, 3, offset=(0.0, 0.03, 0.0)).position[0]
+    for name in PROFILES:
+        controller = FrankaExampleImpedance(panda7_model, profile=name, gains_from_zero=False, delta_tau_max=None)
+        controller.start(held(panda7_model, 3, offset=(0.0, 0.03, 0.0)), 3)
+        if name == "franka_ros2-jazzy":
+            controller = FrankaExampleImpedance(panda7_model, profile=name, stream_hz=1000.0)  # every period
+            controller.start(held(panda7_model, 3, offset=(0.0, 0.03, 0.0)), 3)
+        gravity = pin.computeGeneralizedGravity(panda7_model.model, panda7_model.data, q).copy()
+        tau = controller.torque(q, np.zeros(7), 0)
+        np.testing.assert_allclose(controller.terms["equilibrium"][0, :3], position, atol=1e-15)
+        np.testing.assert_allclose(tau, gravity, atol=1e-12)  # no error, no nullspace pull, no velocity
+        np.testing.assert_allclose(controller.loop_state()["q_ns"], q, atol=0)
+        controller.torque(q, np.zeros(7), 1)  # then a step of a = 0.005 toward the target
+        np.testing.assert_allclose(
+            controller.terms["equilibrium"][1, :3], position + 0.005 * (target - position), atol=1e-12
+        )
+
+
+def test_franka_ros_ramps_its_gains_from_zero(panda7_model) -> None:
+    """franka_ros: K and D start at 0 and follow K_k = K (1 - (1 - a)^k); k_ns runs from the header's 20 to the
+    reconfigured 0.5; franka_ros2 starts at its targets. Read off the Cartesian force at a fixed 1 cm error."""
+    q = panda7_model.robot.q_home
+    samples, a = 400, 0.005
+    for name in ("franka_ros", "franka_ros2-stream"):
+        controller = FrankaExampleImpedance(panda7_model, profile=name, filter_params=a)
+        controller.start(held(panda7_model, samples), samples)
+        controller.torque(q, np.zeros(7), 0)  # activation at home
+        controller._p_d[:] += [0.0, 0.0, 0.01]  # hold a 1 cm error (the filter would close it)
+        kns = []
+        for k in range(1, samples):
+            controller._p_d[:] = controller.terms["equilibrium"][0, :3] + [0.0, 0.0, 0.01]
+            controller.torque(q, np.zeros(7), k)
+            kns.append(float(controller.loop_state()["kns_now"][0]))
+        k = np.arange(1, samples)
+        ramp = 1 - (1 - a) ** k if name == "franka_ros" else np.ones_like(k, dtype=float)
+        np.testing.assert_allclose(controller.terms["force"][1:, 2], controller.stiffness[2] * 0.01 * ramp, rtol=1e-9)
+        start, target = PROFILES[name].nullspace_stiffness_start, PROFILES[name].nullspace_stiffness
+        np.testing.assert_allclose(kns, target + (start - target) * (1 - a) ** (k + 1), rtol=1e-12)
+
+
+def test_franka_ros_low_passes_the_command_then_limits_its_rate(panda7_model) -> None:
+    """franka_control's 100 Hz low-pass and libfranka's rate limit, both against tau_J_d: a command that jumps by
+    D_tau goes out as tau_J_d + min(g D_tau, 1 N m - 1e-6) per joint (gains at targets, the controller's own
+    limit off)."""
+    q = panda7_model.robot.q_home
+    changes = {"gains_from_zero": False, "delta_tau_max": None, "filter_params": 1.0, "nullspace_stiffness": 0.0,
+               "nullspace_stiffness_start": 0.0}  # fmt: skip
+    path = FrankaExampleImpedance(panda7_model, **changes)
+    bare = FrankaExampleImpedance(panda7_model, **changes, command_cutoff_hz=None, torque_rate_limit=None)
+    reference = held(panda7_model, 3, offset=(0.0, 0.0, 0.002))
+    gravity = pin.computeGeneralizedGravity(panda7_model.model, panda7_model.data, q).copy()
+    out = []
+    for controller in (path, bare):
+        controller.start(reference, 3)
+        out.append([controller.torque(q, np.zeros(7), k) - gravity for k in range(3)])
+    demand = np.array(out[1][1])  # the equilibrium reached the target at period 1
+    g, step = path.command_gain, LIBFRANKA_MAX_TORQUE_RATE * 1e-3
+    np.testing.assert_allclose(out[0][1], np.clip(g * demand, -step, step), atol=1e-12)
+    assert np.abs(g * demand).max() < step  # a 2 mm error: the low-pass alone acts here
+    np.testing.assert_allclose(out[0][2], out[0][1] + np.clip(g * (demand - out[0][1]), -step, step), atol=1e-9)
+
+
+def test_jazzys_example_follows_its_demo_arc_not_the_stream(panda7_model) -> None:
+    """franka_ros2 jazzy: a period that no streamed pose reached targets p_0 + (0.1 sin phi, 0, 0.1 (cos phi - 1)),
+    phi = pi/4 (1 - cos(pi t / 5)); the equilibrium is the filter's recursion over that target sequence. Closed loop
+    on the calibrated arm: a streamed 5 cm offset in y at 100 Hz moves the TCP by a tenth of it, the arc by all."""
+    from ilckit.franka import demo_offset
+    from ilckit.robots import typical_mismatch
+
+    q = panda7_model.robot.q_home
+    samples, every = 1000, 2  # the profile's 500 Hz stream at 1 kHz
+    controller = FrankaExampleImpedance(panda7_model, profile="franka_ros2-jazzy")
+    reference = held(panda7_model, samples, offset=(0.0, 0.05, 0.0))
+    controller.start(reference, samples)
+    for k in range(samples):
+        controller.torque(q, np.zeros(7), k)
+    p0, _ = panda7_model.pose(q)
+    a = 0.005
+    expected, p_d = [], p0.copy()
+    for k in range(samples):
+        expected.append(p_d.copy())
+        target = reference.position[k] if k % every == 0 else p0 + np.array(demo_offset(k * 1e-3))
+        p_d = a * target + (1 - a) * p_d
+    np.testing.assert_allclose(controller.terms["equilibrium"][:, :3], expected, atol=1e-12)
+    assert demo_offset(5.0) == pytest.approx((0.1, 0.0, -0.1), abs=1e-12)  # the arc's far end at half the period
+    # closed loop, 6 s: the TCP does what the fork does on the mixed target, the arc's 90 % and the offset's 10 %
+    robot = panda7_model.robot
+    samples = 6001
+    reference = held(panda7_model, samples, offset=(0.0, 0.05, 0.0))
+    arc = np.array([demo_offset(k * 1e-3) for k in range(samples)])
+    k = np.arange(samples)  # the period's target: the stream's every 10th, else the arc
+    mixed_position = np.where((k % 10 == 0)[:, None], reference.position, p0 + arc)
+    mixed = CartesianReference(reference.t, mixed_position, reference.rotation)
+    runs = {}
+    for name, stream_hz, ref in (("franka_ros2-jazzy", 100.0, reference), ("franka_ros2-stream", None, mixed),
+                                 ("fork on the offset", 100.0, reference)):  # fmt: skip
+        profile = "franka_ros2-stream" if name.startswith("fork") else name
+        controller = FrankaExampleImpedance(panda7_model, profile=profile, stream_hz=stream_hz)
+        runs[name] = run_trial(Plant(robot, mismatch=typical_mismatch(robot, 0)), controller, ref, q0=q,
+                               progress=False)["pose"][:, :3] - p0  # fmt: skip
+    np.testing.assert_allclose(runs["franka_ros2-jazzy"], runs["franka_ros2-stream"], atol=2e-3)
+    moved = np.abs(runs["franka_ros2-jazzy"][-1, [0, 2]]).max()
+    assert moved > 0.01  # the demo arc moves the TCP by centimetres
+    assert runs["fork on the offset"][-1, 1] > 5 * runs["franka_ros2-jazzy"][-1, 1]  # the fork follows the offset

@@ -38,9 +38,15 @@ def run_both(make_plant, make_controller, reference, **kwargs):  # type: ignore[
     assert py.arrays.keys() == nat.arrays.keys()
     for name, values in py.arrays.items():
         assert_same(values, nat.arrays[name], name)
-    assert {k: v for k, v in py.metadata.items() if k != "backend"} == {
-        k: v for k, v in nat.metadata.items() if k != "backend"
+    assert {k: v for k, v in py.metadata.items() if k not in ("backend", "reflex")} == {
+        k: v for k, v in nat.metadata.items() if k not in ("backend", "reflex")
     }
+    assert ("reflex" in py.metadata) == ("reflex" in nat.metadata)
+    if "reflex" in py.metadata:  # estimated from the recorded signals: equal to their tolerance
+        a, b = py.metadata["reflex"], nat.metadata["reflex"]
+        assert a["thresholds"] == b["thresholds"] and (a["crossed"] is None) == (b["crossed"] is None)
+        assert a["peak_force_N"] == pytest.approx(b["peak_force_N"], abs=ATOL)
+        np.testing.assert_allclose(a["peak_joint_torque_Nm"], b["peak_joint_torque_Nm"], atol=ATOL)
     # the state a following trial (in either loop) starts from
     for attr in ("q", "qd", "_prev"):
         assert_same(getattr(py_plant.sensors, attr), getattr(nat_plant.sensors, attr), f"sensors.{attr}")
@@ -334,11 +340,20 @@ def test_the_python_loop_calls_a_wrench_function_as_the_trial_runs(panda, panda_
 
 
 @pytest.mark.parametrize(
-    ("robot_name", "form"), [("panda7", "quaternion"), ("panda", "quaternion"), ("panda7", "axis-angle")]
+    ("robot_name", "profile", "form"),
+    [
+        ("panda7", "franka_ros", "quaternion"),
+        ("panda", "franka_ros", "quaternion"),
+        ("panda7", "franka_ros", "axis-angle"),
+        ("panda7", "franka_ros2-jazzy", "quaternion"),
+        ("panda7", "franka_ros2-stream", "quaternion"),
+    ],
 )
-def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, form: str) -> None:
-    """Nullspace term, Coriolis, equilibrium filter and torque-rate limit, compiled as in Python, on a moving
-    reference with contact (the 6-joint arm pressed onto a table) and on the free 7-joint arm."""
+def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, profile: str, form: str) -> None:
+    """Each stack's profile, compiled as in Python: activation at the measured state, gain ramp, nullspace term,
+    Coriolis, equilibrium filter, the demo target, and the torque path (the controller's rate limit, the
+    hardware low-pass and rate limit), on a moving reference with contact (the 6-joint arm pressed onto a
+    table) and on the free 7-joint arm; the controller's state after the trial too."""
     from ilckit.control import FrankaExampleImpedance
     from ilckit.model import NominalModel
     from ilckit.robots import get_robot
@@ -358,9 +373,20 @@ def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, form: s
     jumped = reference.position.copy()
     jumped[700:] += [0.0, 0.03, 0.0]  # a jump the unfiltered controller meets at the torque-rate limit
     reference = CartesianReference(reference.t, jumped, reference.rotation)
+    controllers = {}
     for filter_params in (0.005, 1.0):
-        make = lambda a=filter_params: FrankaExampleImpedance(model, filter_params=a, orientation_error=form)  # noqa: E731
+        changes = {"filter_params": filter_params, "orientation_error": form}
+        if filter_params == 1.0:
+            changes.update(command_cutoff_hz=None, gains_from_zero=False)  # the rate limits alone shape a jump
+
+        def make(changes=changes):  # type: ignore[no-untyped-def]
+            controllers.setdefault("made", []).append(FrankaExampleImpedance(model, profile=profile, **changes))
+            return controllers["made"][-1]
+
         py, nat = run_both(plant, make, reference)
+        py_state, nat_state = controllers["made"][-2].loop_state(), controllers["made"][-1].loop_state()
+        for name in ("p_d", "q_d", "p_0", "q_ns", "tau_sent", "k_now", "d_now", "kns_now", "active"):
+            assert_same(py_state[name], nat_state[name], f"controller.{name}")
         assert np.abs(py["term_tau_nullspace"]).max() > 1e-3  # the nullspace term acts
     assert np.abs(np.diff(py["tau"], axis=0)).max() > 0.9  # the rate limit binds (1 N m per sample)
     if scene is not None:

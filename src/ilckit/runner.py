@@ -9,8 +9,10 @@ import numpy as np
 
 import ilckit
 from ilckit import native
+from ilckit.analysis.reflex import reflex_summary
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
+from ilckit.franka import CollisionThresholds
 from ilckit.model import NominalModel, cartesian_signals
 from ilckit.progress import Progress
 from ilckit.references import CartesianReference, JointReference
@@ -71,6 +73,8 @@ def run_trial(
     progress: bool | None = None,
     extra_metadata: dict[str, object] | None = None,
     backend: str = "auto",
+    collision: CollisionThresholds | str | None = "default",
+    stop_at_reflex: bool = False,
 ) -> Trial:
     """Simulate one trial and return its :class:`~ilckit.trial.Trial`.
 
@@ -94,6 +98,12 @@ def run_trial(
         backend: ``"python"`` runs the reference loop in Python; ``"native"`` the compiled
             loop (identical trials, faster); ``"auto"`` the compiled one where it supports
             the plant and controller.
+        collision: The collision thresholds of the robot's reflex (:mod:`ilckit.analysis.reflex`):
+            ``"default"`` the controller's (a Franka profile's stack), else the robot's (the Panda's:
+            franka_ros's); None: no reflex. The trial's metadata ``reflex`` says where it would
+            have stopped the robot.
+        stop_at_reflex: End the trial where the reflex would stop the robot (every signal cut
+            after that sample; the simulation is causal, so the record up to it is the same).
 
     Raises:
         ConfigError: Sample periods of reference, controller and plant disagree.
@@ -179,7 +189,25 @@ def run_trial(
         "backend": "native" if use_native else "python",
         **(extra_metadata or {}),
     }
-    return Trial(arrays=arrays, metadata=metadata)
+    trial = Trial(arrays=arrays, metadata=metadata)
+    thresholds = collision_thresholds(controller, robot) if collision == "default" else collision
+    if thresholds is not None and "wrench_ext" in trial:
+        if isinstance(thresholds, str):
+            raise ConfigError(f"collision = {thresholds!r}: give CollisionThresholds, 'default' or None")
+        reflex = reflex_summary(trial, thresholds)
+        crossed = reflex["crossed"]
+        if stop_at_reflex and isinstance(crossed, dict):
+            end = int(crossed["sample"]) + 1  # type: ignore[call-overload]
+            trial = Trial(arrays={k: v[:end] for k, v in arrays.items()}, metadata=metadata)
+            reflex["stopped"] = True
+        metadata["reflex"] = reflex
+    return trial
+
+
+def collision_thresholds(controller: Controller, robot: object) -> CollisionThresholds | None:
+    """The thresholds a trial's reflex uses by default: the controller's (a Franka profile), else the robot's."""
+    own = getattr(controller, "collision", None)
+    return own if own is not None else getattr(robot, "collision", None)
 
 
 def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:

@@ -104,6 +104,8 @@ class Session:
             process waits (a minute at most) for the clips it handed over before it exits
             (unless it leaves by ``os._exit``, as pool workers do; a report still waits for them).
         digests: Write each iteration's report data (``out_dir/report_data``).
+        stop_at_reflex: End a trial where the robot's collision reflex would stop it
+            (:func:`ilckit.runner.run_trial`), and the session with it (stop reason ``reflex``).
 
     Filming and digests only serve the report: where either fails (a full disk, no process
     can start) the run goes on without it and the report reads the trials or renders itself.
@@ -125,6 +127,7 @@ class Session:
         first_reference: CartesianReference | JointReference | None = None,
         videos: bool = False,
         digests: bool = True,
+        stop_at_reflex: bool = False,
     ) -> None:
         self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
         self.rules = rules or StopRules()
@@ -133,6 +136,7 @@ class Session:
         self.on_iteration = on_iteration
         self.first_reference = first_reference
         self.videos, self.digests = videos, digests
+        self.stop_at_reflex = stop_at_reflex
 
     def _trial_path(self, i: int) -> Path:
         assert self.out_dir is not None
@@ -163,8 +167,17 @@ class Session:
         try:
             for i in range(start, self.rules.max_iterations):
                 trial = run_trial(
-                    self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False
-                )
+                    self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False,
+                    stop_at_reflex=self.stop_at_reflex,
+                )  # fmt: skip
+                reflex = trial.metadata.get("reflex") or {}
+                if reflex.get("stopped"):  # a trial the robot stopped: nothing to learn from, the run ends
+                    row = self._stopped_row(i, trial, reflex)
+                    rows.append(row)
+                    self._write(i, trial, row)
+                    if self.on_iteration is not None:
+                        self.on_iteration(row)
+                    return self._result(rows, str(row["stop_reason"]))
                 correction = self.law.update(trial)
                 row = self._row(i, trial, forces, correction, rows)
                 reason = self._stop_reason(i, row, rows, correction)
@@ -201,6 +214,11 @@ class Session:
             row["dV"] = None if not rows else float(correction.info["V"]) - float(rows[-1]["V"])  # type: ignore[arg-type]
         if "wrench_ext" in trial:
             row["peak_contact_force_N"] = peak_contact_force(trial)
+        reflex = trial.metadata.get("reflex")
+        if isinstance(reflex, dict):  # where a real robot's collision reflex would have stopped this trial
+            crossed = reflex.get("crossed")
+            row["reflex"] = crossed["text"] if isinstance(crossed, dict) else None
+            row["reflex_t_s"] = crossed["t"] if isinstance(crossed, dict) else None
         if "term_force" in trial and forces.previous is not None and forces.first is not None:
             row["mean_force_change_N"] = float(force_change(forces.previous, trial).mean())
             row["mean_force_change_from_0_N"] = float(force_change(forces.first, trial).mean())
@@ -211,6 +229,15 @@ class Session:
         row["correction_kind"] = correction.kind
         row["rng_state"] = _jsonable(self.plant._rng.bit_generator.state)
         return row
+
+    def _stopped_row(self, i: int, trial: Trial, reflex: dict[str, object]) -> dict[str, object]:
+        """The row of a trial the robot's reflex stopped (its error norm over the part that ran)."""
+        crossed: dict[str, object] = reflex["crossed"]  # type: ignore[assignment]
+        return {
+            "iteration": i, "error_norm": error_norm(trial), "success": False, "reflex": crossed["text"],
+            "reflex_t_s": crossed["t"], "rng_state": _jsonable(self.plant._rng.bit_generator.state),
+            "stop_reason": f"reflex: the robot stopped trial {i} at {crossed['text']}",
+        }  # fmt: skip
 
     def _stop_reason(
         self, i: int, row: dict[str, object], rows: list[dict[str, object]], correction: Correction
@@ -306,6 +333,8 @@ class Session:
         reference: CartesianReference | JointReference = self.first_reference or self.desired
         forces = _Forces()
         for row in rows:
+            if str(row.get("stop_reason") or "").startswith("reflex"):
+                break  # the robot stopped that trial: the run ended there, nothing was learned from it
             trial = Trial.load(self._trial_path(int(row["iteration"])))  # type: ignore[arg-type]
             reference = self.law.update(trial).reference
             forces = forces.after(trial)

@@ -332,8 +332,9 @@ void slerp_into(double* q0, const double* q1, double a) {
   for (int i = 0; i < 4; ++i) q0[i] = s0 * q0[i] + s1 * q1[i];
 }
 
-// franka_example_controllers' Cartesian impedance example (ilckit.control.franka_example), the same
-// arithmetic; like the impedance loop it records the trial's pose, twist and wrench from its kinematics.
+// franka_example_controllers' Cartesian impedance example (ilckit.control.franka_example) through a stack's
+// torque path, the same arithmetic; like the impedance loop it records the trial's pose, twist and wrench
+// from its kinematics.
 struct FrankaExample {
   NativeModel& nm;
   const FrankaExampleIO& io;
@@ -352,19 +353,21 @@ struct FrankaExample {
     const pinocchio::Model& m = nm.model;
     pinocchio::Data& d = nm.data;
     for (int i = 0; i < n; ++i) q[i] = q_in[i], qd[i] = qd_in[i];
-    if (io.q_ns_set[0] == 0.0) {
-      for (int i = 0; i < n; ++i) io.q_ns[i] = q_in[i];
-      io.q_ns_set[0] = 1.0;
-    }
     pinocchio::computeJointJacobians(m, d, q);
     const pinocchio::SE3& placement = pinocchio::updateFramePlacement(m, d, nm.ee);
     jac.setZero();
     pinocchio::getFrameJacobian(m, d, nm.ee, pinocchio::LOCAL_WORLD_ALIGNED, jac);
+    const auto& p = placement.translation();
+    const auto& r = placement.rotation();
+    if (io.active[0] == 0.0) {  // activation: the measured pose is equilibrium and demo origin, q the nullspace target
+      for (int i = 0; i < 3; ++i) io.p_d[i] = p[i], io.p_0[i] = p[i];
+      matrix_to_quat(r, io.q_d);
+      for (int i = 0; i < n; ++i) io.q_ns[i] = q_in[i];
+      io.active[0] = 1.0;
+    }
     double* eq = io.equilibrium + 7 * k;
     for (int i = 0; i < 3; ++i) eq[i] = io.p_d[i];
     for (int i = 0; i < 4; ++i) eq[3 + i] = io.q_d[i];
-    const auto& p = placement.translation();
-    const auto& r = placement.rotation();
     double error[6];
     for (int i = 0; i < 3; ++i) error[i] = p[i] - io.p_d[i];
     if (io.quaternion_error) {  // -R vec(Q^-1 Q_d), Q on Q_d's hemisphere (franka_example.quaternion_error)
@@ -396,7 +399,7 @@ struct FrankaExample {
       double t = 0.0;
       for (int j = 0; j < n; ++j) t += jac(i, j) * qd[j];
       twist[i] = t;
-      force[i] = -io.stiffness[i] * error[i] - io.damping[i] * t;
+      force[i] = -io.k_now[i] * error[i] - io.d_now[i] * t;
     }
     double* pose = rec.pose + 7 * k;
     for (int i = 0; i < 3; ++i) pose[i] = p[i];
@@ -411,8 +414,9 @@ struct FrankaExample {
         gram(i, l) = gram(l, i) = g;
       }
     for (int i = 0; i < 6; ++i) gram(i, i) += io.pinv_damping * io.pinv_damping;
-    const double kd_ns = 2.0 * std::sqrt(io.nullspace_stiffness);
-    for (int j = 0; j < n; ++j) v[j] = io.nullspace_stiffness * (io.q_ns[j] - q[j]) - kd_ns * qd[j];
+    const double kns = io.kns_now[0];
+    const double kd_ns = 2.0 * std::sqrt(kns);
+    for (int j = 0; j < n; ++j) v[j] = kns * (io.q_ns[j] - q[j]) - kd_ns * qd[j];
     Eigen::Matrix<double, 6, 1> jv;
     for (int i = 0; i < 6; ++i) {
       double t = 0.0;
@@ -436,15 +440,31 @@ struct FrankaExample {
       const Vector& nle = pinocchio::nonLinearEffects(m, d, q, qd);
       for (int j = 0; j < n; ++j) tau_d[j] = tau_d[j] + (nle[j] - gravity[j]);
     }
+    // the torque path against tau_J_d: the controller's rate limit, the hardware low-pass, libfranka's rate limit
+    const bool saturate = std::isfinite(io.delta_tau_max), lowpass = io.command_gain != 1.0;
+    const bool limit = std::isfinite(io.rate_step);
+    const double h = io.dt, rate = io.rate_step / h, g = io.command_gain;
     for (int j = 0; j < n; ++j) {
-      const double change = np_minimum(np_maximum(tau_d[j] - io.tau_prev[j], -io.delta_tau_max), io.delta_tau_max);
-      const double command = io.tau_prev[j] + change;
-      io.tau_prev[j] = command;
+      const double last = io.tau_sent[j];
+      double command = tau_d[j];
+      if (saturate) command = last + np_minimum(np_maximum(command - last, -io.delta_tau_max), io.delta_tau_max);
+      if (lowpass) command = g * command + (1.0 - g) * last;
+      if (limit) command = last + np_minimum(np_maximum((command - last) / h, -rate), rate) * h;
+      io.tau_sent[j] = command;
       tau[j] = np_minimum(np_maximum(command + gravity[j], -io.tau_max[j]), io.tau_max[j]);
     }
-    // the equilibrium filter, after the command
+    // the gain and equilibrium filters, after the command
     const double a = io.filter_params;
-    for (int i = 0; i < 3; ++i) io.p_d[i] = a * io.position[3 * k + i] + (1.0 - a) * io.p_d[i];
+    for (int i = 0; i < 6; ++i) {
+      io.k_now[i] = a * io.stiffness[i] + (1.0 - a) * io.k_now[i];
+      io.d_now[i] = a * io.damping[i] + (1.0 - a) * io.d_now[i];
+    }
+    io.kns_now[0] = a * io.nullspace_stiffness + (1.0 - a) * kns;
+    const bool demo = io.demo[k] != 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double target = demo ? io.p_0[i] + io.demo_offset[3 * k + i] : io.position[3 * k + i];
+      io.p_d[i] = a * target + (1.0 - a) * io.p_d[i];
+    }
     slerp_into(io.q_d, io.target_quat + 4 * k, a);
   }
 };

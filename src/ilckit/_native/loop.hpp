@@ -94,21 +94,31 @@ struct ImpedanceIO {
   double* pose_error = nullptr;     // (N, 6) term
 };
 
-// FrankaExampleImpedance.torque (franka_example_controllers' Cartesian impedance example).
+// FrankaExampleImpedance.torque (franka_example_controllers' Cartesian impedance example, a stack's profile).
 struct FrankaExampleIO {
-  const double* stiffness = nullptr;    // (6)
-  const double* damping = nullptr;      // (6)
-  const double* position = nullptr;     // (N, 3) streamed targets
-  const double* target_quat = nullptr;  // (N, 4) their quaternions (x, y, z, w), sign continuous
-  double nullspace_stiffness = 0.0, filter_params = 1.0, delta_tau_max = 1.0, pinv_damping = 0.0;
+  const double* stiffness = nullptr;    // (6) target K
+  const double* damping = nullptr;      // (6) target D
+  const double* position = nullptr;     // (N, 3) the streamed target that reached period k
+  const double* target_quat = nullptr;  // (N, 4) its quaternion (x, y, z, w), sign continuous
+  const double* demo = nullptr;         // (N) 1 where the demo target replaces the stream's position
+  const double* demo_offset = nullptr;  // (N, 3) the demo target's offset from the activation position
+  double nullspace_stiffness = 0.0, filter_params = 1.0, pinv_damping = 0.0;
+  double delta_tau_max = 0.0;  // the controller's rate limit per period [N m]; inf: none
+  double command_gain = 1.0;   // the hardware low-pass gain; 1: none
+  double rate_step = 0.0;      // the hardware rate limit per period [N m]; inf: none
+  double dt = 1e-3;            // the control period [s]
   bool coriolis = true;
   bool quaternion_error = true;     // -R vec(Q^-1 Q_d); false: log(R R_d^T)
   const double* tau_max = nullptr;  // (n)
   double* p_d = nullptr;            // (3) state: the filtered equilibrium
   double* q_d = nullptr;            // (4) state
+  double* p_0 = nullptr;            // (3) state: the position at activation
   double* q_ns = nullptr;           // (n) state: the nullspace equilibrium
-  double* q_ns_set = nullptr;       // (1) state: 1 once q_ns is set
-  double* tau_prev = nullptr;       // (n) state: the previous command (gravity excluded)
+  double* active = nullptr;         // (1) state: 1 once activated
+  double* tau_sent = nullptr;       // (n) state: tau_J_d, the last command received (gravity excluded)
+  double* k_now = nullptr;          // (6) state: the filtered K
+  double* d_now = nullptr;          // (6) state: the filtered D
+  double* kns_now = nullptr;        // (1) state: the filtered nullspace stiffness
   double* force = nullptr;          // (N, 6) terms
   double* pose_error = nullptr;     // (N, 6)
   double* equilibrium = nullptr;    // (N, 7)

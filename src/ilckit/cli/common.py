@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.controllers import CONTROLLERS, canonical, cartesian_names, choices, stream_warning
 from ilckit.errors import ConfigError
 
 BUILTIN_REFERENCES = {
@@ -20,8 +21,17 @@ BUILTIN_REFERENCES = {
     "sinusoids": "per joint, 4 sinusoids at 0.5, 1, 2, 3 Hz around home, ramped in and out (computed-torque paper)",
 }
 DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "computed-torque"}
-#: The controllers that follow a Cartesian reference: the IRLC paper's eq. (8) and franka's example.
-CARTESIAN = ("impedance", "franka-example")
+#: The controllers that follow a Cartesian reference: the IRLC paper's eq. (8) and the Franka profiles.
+CARTESIAN = cartesian_names()
+#: The options of a Franka profile on the command line: flag -> (profile field, help).
+FRANKA_OPTIONS = {
+    "--nullspace-stiffness": ("nullspace_stiffness", "nullspace stiffness [N m/rad] (franka_ros 0.5, franka_ros2 20)"),
+    "--filter-params": ("filter_params", "filter of pose and gains per period, (0, 1] (0.005)"),
+    "--delta-tau-max": ("delta_tau_max", "the controller's torque change per period [N m] (franka_ros 1; ros2 none)"),
+    "--stream-hz": ("stream_hz", "rate at which the streamed reference reaches the controller [Hz] (jazzy 500)"),
+    "--collision-force": ("collision_force", "upper Cartesian collision thresholds, 6 values [N, N m]"),
+    "--collision-torque": ("collision_torque", "upper joint collision thresholds, 7 values [N m]"),
+}
 
 
 def floats(text: str, field: str) -> list[float]:
@@ -134,17 +144,17 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--inertials", metavar="FILE", help="TOML of link masses and inertias for a URDF without them")
     parser.add_argument("--q-home", help="home configuration of a URDF robot [rad], n comma-separated (default chosen)")
+    described = "; ".join(f"{name}: {entry.description}" for name, entry in CONTROLLERS.items())
     parser.add_argument(
-        "--controller", choices=("impedance", "franka-example", "computed-torque"),
-        help="default: by robot; franka-example is franka_example_controllers' Cartesian impedance example",
+        "--controller", choices=choices(), metavar="NAME",
+        help=f"default: by robot ({described}; franka-example: franka_ros)",
     )  # fmt: skip
+    for flag, (_, text) in FRANKA_OPTIONS.items():
+        parser.add_argument(flag, help=f"Franka profiles: {text}")
     parser.add_argument(
-        "--nullspace-stiffness", type=float, help="franka-example: nullspace stiffness [N m/rad] (default 20)"
-    )
-    parser.add_argument(
-        "--filter-params", type=float, help="franka-example: equilibrium filter per sample, (0, 1] (default 0.005)"
-    )
-    parser.add_argument("--delta-tau-max", type=float, help="franka-example: torque change per sample [N m] (1)")
+        "--stop-at-reflex", action="store_true",
+        help="Franka profiles: end a trial where the robot's collision reflex would stop it",
+    )  # fmt: skip
     parser.add_argument("--dob", action="store_true", help="add the disturbance observer (computed torque)")
     parser.add_argument("--dob-cutoff", help="DOB cut-offs [Hz], comma-separated (default: the paper's)")
     parser.add_argument("--bandwidth", help="computed-torque natural frequencies [rad/s], comma-separated")
@@ -166,6 +176,23 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch and the noise")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def franka_options(args: argparse.Namespace) -> dict[str, object]:
+    """The Franka profile fields given as flags (:data:`FRANKA_OPTIONS`)."""
+    out: dict[str, object] = {}
+    for flag, (field, _) in FRANKA_OPTIONS.items():
+        text = getattr(args, flag[2:].replace("-", "_"), None)
+        if text is None:
+            continue
+        values = floats(str(text), flag[2:])
+        if field in ("collision_force", "collision_torque"):
+            out[field] = tuple(values)
+        elif len(values) != 1:
+            raise ConfigError(f"{flag} {text}: give one number")
+        else:
+            out[field] = values[0]
+    return out
 
 
 @dataclasses.dataclass
@@ -199,8 +226,9 @@ def validate_common(args: argparse.Namespace) -> None:
 
 def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
     """Robot, nominal model, controller, reference and plant from the set-up options."""
-    from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver, FrankaExampleImpedance
+    from ilckit.control import ComputedTorque, DisturbanceObserver
     from ilckit.control.dob import PAPER_CUTOFFS
+    from ilckit.controllers import cartesian_controller
     from ilckit.model import NominalModel
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
     from ilckit.robots import BUILTIN, defaults, get_robot, typical_mismatch
@@ -230,19 +258,20 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     elif getattr(args, "plant", None) is not None:
         raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
     model = NominalModel(robot)
-    kind = args.controller or (DEFAULT_CONTROLLER[robot.name] if builtin else "impedance")
-    example = ["--nullspace-stiffness", "--filter-params", "--delta-tau-max"]
+    default = DEFAULT_CONTROLLER[robot.name] if builtin else "impedance"
+    kind = canonical(args.controller) if args.controller else default
+    franka = CONTROLLERS[kind].profile is not None
     wrong = ["--stiffness", "--damping"] if kind not in CARTESIAN else ["--bandwidth", "--dob", "--dob-cutoff"]
-    wrong += example if kind != "franka-example" else []
+    wrong += [*FRANKA_OPTIONS, "--stop-at-reflex"] if not franka else []
     given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
-    given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff})
-    given.update({flag: getattr(args, flag[2:].replace("-", "_"), None) is not None for flag in example})
+    given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff, "--stop-at-reflex": args.stop_at_reflex})
+    given.update({flag: getattr(args, flag[2:].replace("-", "_"), None) is not None for flag in FRANKA_OPTIONS})
     for flag in wrong:
         if given[flag]:
             raise ConfigError(f"{flag} does not apply to --controller {kind}")
     if kind in CARTESIAN:
         kw: dict[str, object] = {}
-        if not builtin and not (args.stiffness and args.damping):  # K, D from the arm's apparent mass
+        if not builtin and not franka and not (args.stiffness and args.damping):  # K, D from the arm's apparent mass
             kw["stiffness"], kw["damping"], achieved = defaults.impedance_gains(robot, model, args.dt)
             targets = (defaults.IMPEDANCE_BANDWIDTH, defaults.ROTATION_BANDWIDTH)
             lowered = [
@@ -258,14 +287,13 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
             kw["stiffness"] = floats(args.stiffness, "stiffness")
         if args.damping:
             kw["damping"] = floats(args.damping, "damping")
-        if kind == "impedance":
-            controller: object = CartesianImpedance(model, dt=args.dt, **kw)
-        else:
-            for flag in example:
-                value = getattr(args, flag[2:].replace("-", "_"))
-                if value is not None:
-                    kw[flag[2:].replace("-", "_")] = value
-            controller = FrankaExampleImpedance(model, dt=args.dt, **kw)
+        options = franka_options(args) if franka else {}
+        controller: object = cartesian_controller(
+            kind, model, kw.get("stiffness"), kw.get("damping"), dt=args.dt, **options
+        )
+        warning = stream_warning(kind)
+        if warning:
+            robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, warning))
     else:
         dob = None
         if args.dob:

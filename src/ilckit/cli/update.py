@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ilckit.controllers import choices
 from ilckit.update import METHODS, UpdateOptions, UpdateResult, run, template
 
 
@@ -57,7 +58,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", required=True, choices=METHODS)
     p.add_argument("--log", required=True, help="the trial's log: CSV, rosbag2 directory or .mcap file")
     p.add_argument("--config", required=True, help="gains (TOML; see ilckit init-config)")
-    p.add_argument("--out", required=True, help="the next reference: .csv, or .mcap for a Cartesian law (+ .json)")
+    p.add_argument(
+        "--out", required=True,
+        help="the next reference: .csv, or for a Cartesian law .mcap (ROS 2) or .bag (ROS 1, rosbag play) (+ .json)",
+    )  # fmt: skip
     p.add_argument("--previous-log", help="the trial before, for Delta V and the divergence warning")
     p.add_argument(
         "--state", help="the previous update's .json sidecar: the law's state to continue (Q/L model, last correction)"
@@ -90,8 +94,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--frame-id",
         default=UpdateOptions.frame_id,
-        help=f"frame_id of a .mcap output's poses (default: the input bag's, else {FRAME_ID})",
+        help=f"frame_id of a .mcap or .bag output's poses (default: the input bag's, else {FRAME_ID})",
     )
+    p.add_argument(
+        "--controller", choices=[n for n in choices() if n != "computed-torque"], metavar="NAME",
+        help="Cartesian laws: the controller the next reference streams into (franka_ros, franka_ros2-jazzy, "
+        "franka_ros2-stream, impedance); warns where its published example does not follow a stream",
+    )  # fmt: skip
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")
     c.add_argument("--method", required=True, choices=METHODS)

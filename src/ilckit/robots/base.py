@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
+from ilckit.franka import CollisionThresholds
 from ilckit.robots.meshes import summary as mesh_summary
 from ilckit.robots.urdf import MOVING_TYPES, Inertial, UrdfTree
 
@@ -38,6 +39,8 @@ class Robot:
         locked: Locked joints and their positions [rad] or [m].
         lock_reasons: Why each locked joint is locked (given, off the chain to the end-effector, a mimic).
         home_choice: How :func:`ilckit.robots.defaults.with_home` chose ``q_home`` (empty if given).
+        collision: The thresholds above which the robot's own reflex stops a trial (the Panda's: franka_ros's
+            franka_control defaults; a Franka profile sets its stack's); None for an arm without one.
         q_min: Lower joint limits [rad], (n,).
         q_max: Upper joint limits [rad], (n,).
         qd_max: Joint speed limits [rad/s], (n,).
@@ -70,6 +73,7 @@ class Robot:
     assumptions: tuple[str, ...] = ()  # what the description left open and ilckit assumed (metadata, warnings)
     lock_reasons: dict[str, str] = dataclasses.field(default_factory=dict)
     home_choice: dict[str, object] = dataclasses.field(default_factory=dict)  # how an automatic home was chosen
+    collision: CollisionThresholds | None = None  # the thresholds of the robot's collision reflex, where it has one
 
     @property
     def dof(self) -> int:
@@ -100,6 +104,7 @@ class Robot:
             "q_home": [float(v) for v in self.q_home],
             "assumptions": list(self.assumptions),
             **({"home_choice": self.home_choice} if self.home_choice else {}),
+            **({"collision": self.collision.as_dict()} if self.collision is not None else {}),
         }
 
 

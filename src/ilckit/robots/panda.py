@@ -13,6 +13,7 @@ friction model of the same paper is :data:`GAZ_FRICTION`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sysconfig
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
+from ilckit.franka import FRANKA_ROS_COLLISION
 from ilckit.robots.base import Robot, build_robot
 from ilckit.sim.mismatch import Mismatch
 
@@ -84,18 +86,20 @@ def _panda(name: str, lock: dict[str, float], **limits: object) -> Robot:
 
 def panda() -> Robot:
     """The Panda with joint 7 locked at pi/2 and both fingers locked closed."""
-    return _panda(
+    robot = _panda(
         "panda", {"panda_joint7": JOINT7_LOCK}, q_home=Q_HOME, q_limits=(Q_MIN, Q_MAX), qd_max=QD_MAX, tau_max=TAU_MAX
     )
+    return dataclasses.replace(robot, collision=FRANKA_ROS_COLLISION)  # franka_control's defaults
 
 
 def panda7() -> Robot:
     """The Panda with all seven joints (fingers locked closed); home: :data:`Q_HOME` with joint 7 at pi/2."""
-    return _panda(
+    robot = _panda(
         "panda7", {}, q_home=np.append(Q_HOME, JOINT7_LOCK),
         q_limits=(np.append(Q_MIN, JOINT7["q_min"]), np.append(Q_MAX, JOINT7["q_max"])),
         qd_max=np.append(QD_MAX, JOINT7["qd_max"]), tau_max=np.append(TAU_MAX, JOINT7["tau_max"]),
     )  # fmt: skip
+    return dataclasses.replace(robot, collision=FRANKA_ROS_COLLISION)
 
 
 def typical_mismatch7(seed: int = 0) -> Mismatch:

@@ -71,9 +71,8 @@ import math
 
 import numpy as np
 
-from ilckit.control import CartesianImpedance, FrankaExampleImpedance
+from ilckit.controllers import canonical, cartesian_controller
 from ilckit.errors import ConfigError
-from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.geometry import quat_to_matrix
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, minimum_jerk
@@ -184,22 +183,26 @@ def make_success(model: NominalModel):  # type: ignore[no-untyped-def]
 def peg_in_hole(
     *,
     seed: int = 0,
-    stiffness: object = PAPER_STIFFNESS,
-    damping: object = PAPER_DAMPING,
+    stiffness: object = None,
+    damping: object = None,
     friction: str | None = None,
     clearance: float = CLEARANCE,
     plant: PlantSpec | str = "calibrated",
     dt: float = 1e-3,
     substeps: int = 2,
     controller: str = "impedance",
+    controller_options: dict[str, object] | None = None,
     arm: str = "panda",
 ) -> Scenario:
     """The peg-in-hole scenario on a named plant; ``friction`` overrides its joint friction (module docstring).
 
-    ``controller``: ``impedance`` (the IRLC paper's eq. 8) or ``franka-example`` (franka_example_controllers'
-    Cartesian impedance example, :mod:`ilckit.control.franka_example`, with the same K and D). ``arm``:
-    ``panda`` (joint 7 locked, the paper's) or ``panda7`` (all 7 joints; the plant's joint 7 is the
-    nominal one, :func:`ilckit.sim.plants.seven_joint`).
+    ``controller``: a Cartesian controller of :mod:`ilckit.controllers`: ``impedance`` (the IRLC
+    paper's eq. 8) or a Franka profile (``franka_ros``, ``franka_ros2-jazzy``, ``franka_ros2-stream``;
+    franka_example_controllers' Cartesian impedance example as each stack ships it), with
+    ``controller_options`` (a profile's fields). ``stiffness``, ``damping`` None: the controller's own
+    (the paper's K and D for eq. 8, a profile's published ones). ``arm``: ``panda`` (joint 7 locked, the
+    paper's) or ``panda7`` (all 7 joints; the plant's joint 7 is the nominal one,
+    :func:`ilckit.sim.plants.seven_joint`).
     """
     if arm not in ("panda", "panda7"):
         raise ConfigError(f"arm {arm!r}: choose panda or panda7")
@@ -211,12 +214,8 @@ def peg_in_hole(
         mismatch = seven_joint(mismatch)
     simulated = Plant(robot, mismatch=mismatch, scene=hole_scene(clearance), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    if controller not in ("impedance", "franka-example"):
-        raise ConfigError(f"controller {controller!r}: choose impedance or franka-example")
-    if controller == "impedance":
-        closing: object = CartesianImpedance(model, stiffness, damping, dt=dt)
-    else:
-        closing = FrankaExampleImpedance(model, stiffness, damping, dt=dt)
+    controller = canonical(controller)
+    closing = cartesian_controller(controller, model, stiffness, damping, dt=dt, **(controller_options or {}))
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
     parameters = {
         "hole_xy_m": HOLE_XY, "top_face_z_m": TOP_Z, "peg_radius_m": PEG_RADIUS, "radial_clearance_m": clearance,

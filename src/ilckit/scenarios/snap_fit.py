@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilckit.control import CartesianImpedance, FrankaExampleImpedance
+from ilckit.controllers import canonical, cartesian_controller
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import NominalModel
@@ -144,10 +144,10 @@ def snap_fit(
     """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`.
 
     ``latch_scale`` scales the latch's spring and preload, so its force, for isolating experiments.
-    ``controller``: ``impedance`` (eq. 8) or ``franka-example`` (:mod:`ilckit.control.franka_example`), same K, D.
+    ``controller``: a Cartesian controller of :mod:`ilckit.controllers` (``impedance``, eq. 8, or a
+    Franka profile), with the paper's K and D.
     """
-    if controller not in ("impedance", "franka-example"):
-        raise ConfigError(f"controller {controller!r}: choose impedance or franka-example")
+    controller = canonical(controller)
     if not (np.isfinite(latch_scale) and latch_scale > 0):
         raise ConfigError(f"latch_scale = {latch_scale}: give a factor > 0 on the latch's spring and preload")
     robot = get_robot("panda")
@@ -156,8 +156,7 @@ def snap_fit(
     mismatch = spec.mismatch(seed)
     simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(latch_scale), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    kind = CartesianImpedance if controller == "impedance" else FrankaExampleImpedance
-    closing = kind(model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
+    closing = cartesian_controller(controller, model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
 
     def success(trial: Trial) -> bool:

@@ -25,7 +25,8 @@ class SweepConfig:
         seed: Plant seed of every setting unless ``seed`` is a grid axis.
         base: IRLC scenarios: the law the grid varies, ``recommended`` or ``paper``.
         contact_mode: IRLC scenarios: ``leak`` or ``freeze`` above the contact threshold.
-        controller: IRLC scenarios: ``franka-example`` for franka's example controller; None: the paper's (eq. 8).
+        controller: IRLC scenarios: a Cartesian controller of :mod:`ilckit.controllers` (a Franka profile,
+            ``franka_ros``, ``franka_ros2-jazzy``, ``franka_ros2-stream``); None: the paper's (eq. 8).
         method: joint-tracking: ``ctrl-ilc`` or ``cmd-ilc``.
         duration: joint-tracking: trial length [s].
         success_rms_mrad: joint-tracking: success when the RMS joint-error norm is at most this [mrad].
@@ -62,8 +63,13 @@ class SweepConfig:
             "base": ("recommended", "paper"),
             "contact_mode": ("leak", "freeze"),
             "method": ("ctrl-ilc", "cmd-ilc"),
-            "controller": ("franka-example",),
         }
+        if self.controller is not None:
+            from ilckit.controllers import cartesian_names
+
+            if self.controller not in cartesian_names() or self.controller == "impedance":
+                names = [n for n in cartesian_names() if n != "impedance"]
+                raise ConfigError(f"{option_flag('controller')} {self.controller}: choose {' or '.join(names)}")
         for name, allowed in choices.items():
             value = getattr(self, name)
             if value is not None and value not in allowed:
@@ -203,7 +209,7 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
             return error_norm(trial) <= tolerance  # type: ignore[arg-type]
 
         return task.plant(), controller, law, task.reference, None, success
-    from ilckit.control import CartesianImpedance, FrankaExampleImpedance
+    from ilckit.controllers import cartesian_controller
     from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
     from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
@@ -211,20 +217,21 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
     from ilckit.scenarios.peg import CLEARANCE
     from ilckit.scenarios.snap_fit import snap_fit
 
+    controller_name = config.controller or "impedance"
+    gains_set = "stiffness" in chosen or "damping" in chosen
     stiffness = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
     damping = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
     if config.scenario == "peg-in-hole":
         clearance = chosen["clearance"] / 1000 if "clearance" in chosen else CLEARANCE
-        controller_kind = config.controller or "impedance"
         scenario = peg_in_hole(
-            seed=setting.seed, stiffness=stiffness, damping=damping, clearance=clearance, controller=controller_kind
-        )
+            seed=setting.seed, stiffness=stiffness if gains_set else None, damping=damping if gains_set else None,
+            clearance=clearance, controller=controller_name,
+        )  # fmt: skip
     else:
-        scenario = snap_fit(seed=setting.seed, controller=config.controller or "impedance")
-        if "stiffness" in chosen or "damping" in chosen:
+        scenario = snap_fit(seed=setting.seed, controller=controller_name)
+        if gains_set:
             model, dt = scenario.controller.model, scenario.controller.dt
-            kind = CartesianImpedance if config.controller is None else FrankaExampleImpedance
-            scenario.controller = kind(model, stiffness, damping, dt=dt)
+            scenario.controller = cartesian_controller(controller_name, model, stiffness, damping, dt=dt)
     options = dict(RECOMMENDED_SETTINGS if config.base == "recommended" else PAPER_SETTINGS)
     r_gain = list(options["r_gain"])  # type: ignore[call-overload]
     r_gain[:3] = [chosen.get("R", r_gain[0])] * 3

@@ -21,7 +21,8 @@ class UpdateOptions:
         method: ``irlc``, ``ilc`` (Cartesian), ``ctrl-ilc`` or ``cmd-ilc`` (joint).
         log: The trial's log: a CSV file, a rosbag2 directory or an ``.mcap`` file.
         config: The TOML gains file (``ilckit init-config``).
-        out: The next reference: ``.csv``, or ``.mcap`` for a Cartesian law; a ``.json`` sidecar beside it.
+        out: The next reference: ``.csv``; for a Cartesian law also ``.mcap`` (ROS 2) or ``.bag`` (ROS 1); a ``.json``
+            sidecar beside it.
         previous_log: The trial before, for Delta V and the divergence warning.
         state: The previous update's sidecar: the law's state (Q/L model, last correction).
         robot: ``panda``, ``ra605`` or a URDF: Theorem III.1's conditions along the logged trajectory.
@@ -34,8 +35,10 @@ class UpdateOptions:
         pose_topic, cmd_topic, desired_topic, twist_topic: A bag's topics (``cmd_topic`` is also the output's);
             ``pose_topic`` None: franka_ros's robot-state topic if the bag has it, else franka_ros2's.
         twist_from_joints: No twist in the log: J(q) dq of the logged joints (needs ``robot``).
-        frame_id: ``frame_id`` of an ``.mcap`` output's poses; None: the input bag's (its commanded
-            reference's, else its measured state's), else :data:`~ilckit.io.bag.schema.FRAME_ID`.
+        frame_id: ``frame_id`` of an ``.mcap`` or ``.bag`` output's poses; None: the input bag's (its
+            commanded reference's, else its measured state's), else :data:`~ilckit.io.bag.schema.FRAME_ID`.
+        controller: The controller the next reference streams into (:mod:`ilckit.controllers`, a
+            Cartesian law): a profile whose published example does not follow a stream is warned of.
     """
 
     method: str
@@ -57,6 +60,7 @@ class UpdateOptions:
     twist_topic: str = _TOPICS.twist
     twist_from_joints: bool = False
     frame_id: str | None = None
+    controller: str | None = None
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:

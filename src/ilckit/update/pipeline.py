@@ -175,6 +175,15 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     log = read_cartesian(options, options.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
+    if options.controller is not None:  # the controller the next reference streams into
+        from ilckit.controllers import CONTROLLERS, canonical, stream_warning
+
+        name = canonical(options.controller)
+        if CONTROLLERS[name].space != "cartesian":
+            raise ConfigError(f"--controller {name} follows a joint reference; a Cartesian law streams a pose")
+        warning = stream_warning(name)
+        if warning:
+            warnings.insert(0, warning)
     _check_filter(options, trial)
     if options.method == "ilc" and len(trial.t) < MIN_ILC_SAMPLES:
         raise ConfigError(
@@ -232,7 +241,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
         "state": {
             "method": options.method,
             "file": out.name,
-            "topic": options.cmd_topic if out.suffix == ".mcap" else None,
+            "topic": options.cmd_topic if out.suffix in (".mcap", ".bag") else None,
             "identified": settings.get("identified"),
         },
     }
@@ -251,6 +260,8 @@ def joint(options: UpdateOptions) -> UpdateResult:
     ):
         if value:
             raise ConfigError(f"{flag} applies to the Cartesian laws (irlc, ilc), not --method {options.method}")
+    if options.controller is not None:
+        raise ConfigError(f"--controller applies to the Cartesian laws (irlc, ilc), not --method {options.method}")
     out = check_out(options, cartesian=False)
     config = gains.load_config(options.config, options.method)
     state, state_path = load_state(options)

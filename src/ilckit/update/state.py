@@ -1,6 +1,6 @@
 """The files between two updates: the output and its sidecar, and the state a later call continues from.
 
-An update writes NEXT (``.csv``, or ``.mcap`` for a Cartesian law) and NEXT's ``.json``
+An update writes NEXT (``.csv``, or ``.mcap`` / ``.bag`` for a Cartesian law) and NEXT's ``.json``
 sidecar, which keeps the law's state under ``"state"``: the method, the file it wrote (the
 correction the next trial runs, with its SHA-256) and, for the Q/L ILC, the identified model.
 The next call reads it from ``--state`` only, never implicitly: rerunning an update must not
@@ -24,9 +24,12 @@ from ilckit.update.options import UpdateOptions
 def check_out(options: UpdateOptions, cartesian: bool) -> Path:
     """``options.out``, refused before any work if it is the wrong kind, an input, or exists without ``force``."""
     out = Path(options.out)
-    allowed = (".csv", ".mcap") if cartesian else (".csv",)
+    allowed = (".csv", ".mcap", ".bag") if cartesian else (".csv",)
     if out.suffix not in allowed:
-        kinds = "a .csv (reference CSV) or a .mcap (ROS 2 bag of PoseStamped)" if cartesian else "a .csv"
+        kinds = (
+            "a .csv (reference CSV), a .mcap (ROS 2 bag of PoseStamped) or a .bag (ROS 1 bag of PoseStamped)"
+            if cartesian else "a .csv"
+        )  # fmt: skip
         raise ConfigError(f"--out '{out}': give {kinds} file name")
     inputs = {
         flag: Path(value).resolve()
@@ -83,6 +86,10 @@ def state_reference(state: dict[str, object], path: Path, columns: tuple[str, ..
         raise ConfigError(f"--state '{path}': its reference file '{file}' is gone; give the log's commanded columns")
     if sha256(file) != state.get("sha256"):
         warnings.append(f"'{file}' changed since ilckit wrote it: using it as it is now")
+    if file.suffix == ".bag":
+        from ilckit.io.bag.ros1 import read_poses_bag1
+
+        return read_poses_bag1(file, str(state.get("topic")))
     if file.suffix == ".mcap":
         from ilckit.io.bag import read_topics
 
@@ -100,14 +107,20 @@ def state_reference(state: dict[str, object], path: Path, columns: tuple[str, ..
 
 
 def write(options: UpdateOptions, out: Path, trial, columns: dict[str, np.ndarray], sidecar: dict, *, poses=None):  # type: ignore[no-untyped-def]
-    """Write NEXT (CSV, or MCAP of ``poses`` and the desired pose) and its sidecar; a refusal writes nothing."""
+    """Write NEXT (CSV, or an MCAP or ROS 1 bag of ``poses`` and the desired pose) and its sidecar.
+
+    A refusal writes nothing.
+    """
     if out.suffix == ".csv":
         write_reference(out, trial.t, columns, sidecar, force=options.force)
         return
     from ilckit.io.bag import write_reference_mcap
+    from ilckit.io.bag.ros1 import write_reference_bag1
+
+    writer = write_reference_bag1 if out.suffix == ".bag" else write_reference_mcap
 
     def bag(path: Path) -> None:
-        write_reference_mcap(
+        writer(
             path, trial.t, poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)), topic=options.cmd_topic,
             frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID), desired=trial["ref_pose"],
             desired_topic=options.desired_topic,
