@@ -153,7 +153,7 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(flag, help=f"Franka profiles: {text}")
     parser.add_argument(
         "--stop-at-reflex", action="store_true",
-        help="Franka profiles: end a trial where the robot's collision reflex would stop it",
+        help="a Franka (panda, panda7, the Franka profiles): end a trial where its collision reflex would stop it",
     )  # fmt: skip
     parser.add_argument("--dob", action="store_true", help="add the disturbance observer (computed torque)")
     parser.add_argument("--dob-cutoff", help="DOB cut-offs [Hz], comma-separated (default: the paper's)")
@@ -262,7 +262,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     kind = canonical(args.controller) if args.controller else default
     franka = CONTROLLERS[kind].profile is not None
     wrong = ["--stiffness", "--damping"] if kind not in CARTESIAN else ["--bandwidth", "--dob", "--dob-cutoff"]
-    wrong += [*FRANKA_OPTIONS, "--stop-at-reflex"] if not franka else []
+    wrong += [*FRANKA_OPTIONS] if not franka else []
     given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
     given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff, "--stop-at-reflex": args.stop_at_reflex})
     given.update({flag: getattr(args, flag[2:].replace("-", "_"), None) is not None for flag in FRANKA_OPTIONS})
@@ -332,6 +332,8 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     if spec is None and args.mismatch == "typical":
         mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
+    if getattr(args, "stop_at_reflex", False) and getattr(controller, "collision", robot.collision) is None:
+        raise ConfigError(f"--stop-at-reflex: robot '{robot.name}' has no collision reflex (a Franka has one)")
     return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions
 
 

@@ -127,18 +127,36 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
     session = Session(
         setup.plant, setup.controller, law, setup.reference, rules=rules, out_dir=out, on_iteration=report,
-        videos=not (args.no_report or args.no_video), digests=not args.no_report,
+        videos=not (args.no_report or args.no_video), digests=not args.no_report, stop_at_reflex=args.stop_at_reflex,
     )  # type: ignore[arg-type]  # fmt: skip
     result = session.run(resume=args.resume)
     bar.close()
     figure = plot_learning(out)
     print(f"stopped: {result.stop_reason}; best iteration {result.best_iteration}")
+    line = reflex_line(result.rows, setup.controller, setup.robot)
+    if line:
+        print(line)
     print(f"wrote {out / 'summary.jsonl'} and {len(result.rows)} trials; plots: {figure}")
     if not args.no_report:
         from ilckit.report import write_report
 
         print(f"report: {write_report(out, video=not args.no_video, progress=not args.quiet)}")
     return 0
+
+
+def reflex_line(rows: list[dict[str, object]], controller: object, robot: object) -> str:
+    """Where a real robot's collision reflex would have stopped the run's trials, in one line ('' without one)."""
+    from ilckit.runner import collision_thresholds
+
+    thresholds = collision_thresholds(controller, robot)  # type: ignore[arg-type]
+    if thresholds is None:
+        return ""
+    hit = [r for r in rows if r.get("reflex")]
+    where = f"the collision reflex ({thresholds.source} thresholds)"
+    if not hit:
+        return ""
+    iterations = ", ".join(str(r["iteration"]) for r in hit)
+    return f"reflex: {where} would have stopped iterations {iterations} of {len(rows)}; first: {hit[0]['reflex']}"
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:

@@ -51,7 +51,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     plant = {"plant": setup.plant_spec.metadata()} if setup.plant_spec is not None else {}  # type: ignore[attr-defined]
     trial = run_trial(
         setup.plant, setup.controller, setup.reference, progress=None if not args.quiet else False,  # type: ignore[arg-type]
-        extra_metadata=plant,
+        extra_metadata=plant, stop_at_reflex=args.stop_at_reflex,
     )  # fmt: skip
     try:
         out = trial.save(args.out)
@@ -78,6 +78,12 @@ def print_summary(trial) -> None:  # type: ignore[no-untyped-def]
         rms = np.sqrt(np.mean(err**2, axis=0))
         print("joint RMS error [deg]: " + ", ".join(f"{v:.4f}" for v in rms))
         print("joint max error [deg]: " + ", ".join(f"{v:.4f}" for v in np.abs(err).max(axis=0)))
+    reflex = trial.metadata.get("reflex")
+    if isinstance(reflex, dict):
+        crossed, source = reflex["crossed"], reflex["thresholds"]["source"]
+        if isinstance(crossed, dict):
+            stop = "stopped the trial" if reflex.get("stopped") else "would have stopped the robot"
+            print(f"reflex: the collision reflex ({source} thresholds) {stop} at {crossed['text']}")
     for warning in trial.metadata.get("warnings", []):
         print(f"warning: {warning}")
 

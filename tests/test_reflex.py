@@ -1,0 +1,97 @@
+"""The collision reflex a real Franka would trigger: the modelled estimate against closed forms, the stop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ilckit.analysis.reflex import ESTIMATE_CUTOFF_HZ, estimates, first_reflex
+from ilckit.control import CartesianImpedance
+from ilckit.errors import ConfigError
+from ilckit.franka import FRANKA_ROS_COLLISION, CollisionThresholds, lowpass_gain
+from ilckit.learning import IRLC
+from ilckit.references import point_to_point
+from ilckit.runner import run_trial
+from ilckit.session import Session, StopRules
+from ilckit.sim.plant import Plant
+from ilckit.trial import Trial
+
+
+def synthetic(wrench: np.ndarray, tau: np.ndarray) -> Trial:
+    return Trial(arrays={"t": np.arange(len(wrench)) * 1e-3, "wrench_ext": wrench, "tau_ext": tau}, metadata={})
+
+
+def test_a_force_step_crosses_where_the_first_order_estimate_does() -> None:
+    """30 N in -z from sample 100: the estimate is 30 (1 - (1 - g)^(k - 99)), above 20 N first at
+    k = 99 + ceil(ln(1/3) / ln(1 - g)) with libfranka's discretization g = h / (h + 1 / (2 pi f_c))."""
+    n = 400
+    wrench, tau = np.zeros((n, 6)), np.zeros((n, 7))
+    wrench[100:, 2] = -30.0
+    g = lowpass_gain(ESTIMATE_CUTOFF_HZ, 1e-3)
+    estimate, _ = estimates(synthetic(wrench, tau))
+    k = np.arange(100, n)
+    np.testing.assert_allclose(estimate[100:, 2], -30.0 * (1 - (1 - g) ** (k - 99)), rtol=1e-12)
+    reflex = first_reflex(synthetic(wrench, tau), FRANKA_ROS_COLLISION)
+    expected = 99 + math.ceil(math.log(1 / 3) / math.log(1 - g))
+    assert reflex is not None and (reflex.sample, reflex.signal, reflex.threshold) == (expected, "Fz", 20.0)
+    assert reflex.value < -20.0 and reflex.t == pytest.approx(expected * 1e-3)
+    assert reflex.describe().startswith(f"t = {expected * 1e-3:.3f} s, Fz -")
+    # below the threshold: no reflex; a moment against its own 25 N m; a joint torque against its row
+    wrench[100:, 2] = -19.9
+    assert first_reflex(synthetic(wrench, tau), FRANKA_ROS_COLLISION) is None
+    wrench[:] = 0.0
+    wrench[50:, 4] = 26.0
+    assert first_reflex(synthetic(wrench, tau), FRANKA_ROS_COLLISION).signal == "My"  # type: ignore[union-attr]
+    wrench[:] = 0.0
+    tau[200:, 6] = 12.5  # joint 7's threshold is 12 N m
+    assert first_reflex(synthetic(wrench, tau), FRANKA_ROS_COLLISION).signal == "tau_7"  # type: ignore[union-attr]
+    assert first_reflex(synthetic(wrench, tau[:, :6]), FRANKA_ROS_COLLISION) is None  # a 6-joint model: joints 1-6
+
+
+def test_thresholds_are_checked() -> None:
+    with pytest.raises(ConfigError, match=r"collision force thresholds .* give 6 finite values > 0"):
+        CollisionThresholds((20.0,) * 5, (20.0,) * 7)
+    with pytest.raises(ConfigError, match="collision torque thresholds"):
+        CollisionThresholds((20.0,) * 6, (20.0,) * 6 + (math.nan,))
+
+
+def test_a_trial_stopped_at_the_reflex_is_the_prefix_of_the_whole_one(panda, panda_model) -> None:
+    """The Panda pressed 4 cm into a table (K 150 N/m: about 6 N, then more as it rises): thresholds of 4 N make the
+    reflex fire; the stopped trial ends at that sample and equals the whole trial up to it (causality); a session
+    then stops with the reason."""
+    from ilckit.sim.scene import Scene, Shape
+
+    position, rotation = panda_model.pose(panda.q_home)
+    scene = Scene().add_table(top_height=position[2] - 0.065, center=(position[0], position[1]))
+    scene.add_tool(Shape("ball", "sphere", (0.02,)))
+    reference = point_to_point(position, rotation, np.array([0.0, 0.0, -0.08]), 1.5, 1e-3)
+    low = CollisionThresholds((4.0, 4.0, 4.0, 25.0, 25.0, 25.0), FRANKA_ROS_COLLISION.torque, "test")
+
+    def trial(stop: bool) -> Trial:
+        plant = Plant(panda, scene=scene, substeps=2)
+        return run_trial(plant, CartesianImpedance(panda_model), reference, progress=False, collision=low,
+                         stop_at_reflex=stop)  # fmt: skip
+
+    whole, stopped = trial(False), trial(True)
+    crossed = whole.metadata["reflex"]["crossed"]
+    assert crossed is not None and crossed["signal"] in ("Fx", "Fy", "Fz") and stopped.metadata["reflex"]["stopped"]
+    assert len(stopped.t) == crossed["sample"] + 1 < len(whole.t)
+    for name, values in stopped.arrays.items():
+        np.testing.assert_array_equal(values, whole[name][: len(stopped.t)], err_msg=name)
+    default = run_trial(Plant(panda, scene=scene, substeps=2), CartesianImpedance(panda_model), reference,
+                        progress=False)  # fmt: skip
+    assert default.metadata["reflex"]["thresholds"]["source"] == "franka_ros franka_control_node.yaml"  # the Panda's
+    assert "reflex" not in run_trial(Plant(panda), CartesianImpedance(panda_model), reference, progress=False,
+                                     collision=None).metadata  # fmt: skip
+    # the session: the robot stopped the trial, so the run ends there with the reason
+    import dataclasses
+
+    plant = Plant(dataclasses.replace(panda, collision=low), scene=scene, substeps=2)
+    law = IRLC(np.array([150.0] * 3 + [15.0] * 3), np.array([50.0] * 3 + [10.0] * 3), r_gain=[2.5] * 3 + [0.92] * 3)
+    session = Session(plant, CartesianImpedance(panda_model), law, reference, rules=StopRules(max_iterations=3),
+                      stop_at_reflex=True)  # fmt: skip
+    result = session.run()
+    assert len(result.rows) == 1 and result.stop_reason.startswith("reflex: the robot stopped trial 0 at t = ")
+    assert result.rows[0]["reflex_t_s"] == pytest.approx(crossed["t"])
