@@ -5,8 +5,10 @@
 - ``snap``: the snap-fit scenario's trial, contact with the latch pawls, whose slide joints
   follow the robot's in the MuJoCo model (6 s, 2 substeps); target <= 1.3.
 - ``free``: a free-space Panda impedance point-to-point trial (1 substep); target <= 1.3.
-- ``franka``: franka_example_controllers' Cartesian impedance example on the 7-joint Panda
-  (``panda7``, its typical mismatch), the same point-to-point move (1 substep); target <= 1.5.
+- ``franka``, ``franka-jazzy``, ``franka-stream``: franka_example_controllers' Cartesian impedance
+  example on the 7-joint Panda (``panda7``, its typical mismatch) as franka_ros, franka_ros2 jazzy
+  (its demo target) and the franka_ros2 fork ship it, the same point-to-point move (1 substep);
+  target <= 1.3.
 - ``ra605``: the RA605 computed-torque + DOB trial of the joint-tracking scenario, with its
   torque noise (1 substep); target <= 1.3.
 
@@ -23,7 +25,7 @@ too: the call cost is measured as ``mj_step`` called once per step minus one
 ``mj_step(m, d, nstep)`` over the same 1000 steps (same start, the first inputs held, so the
 same physics).
 
-    python benchmarks/closed_loop.py [--scenario all|peg|snap|free|franka|ra605] [--repeats 5] [--seconds 5]
+    python benchmarks/closed_loop.py [--scenario all|peg|snap|free|franka|franka-jazzy|franka-stream|ra605] [--repeats 5] [--seconds 5]
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ from ilckit.scenarios.snap_fit import snap_fit
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
 
-TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.3, "franka": 1.5, "ra605": 1.3}
+TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.3, "franka": 1.3, "franka-jazzy": 1.3, "franka-stream": 1.3, "ra605": 1.3}
+PROFILE = {"franka": "franka_ros", "franka-jazzy": "franka_ros2-jazzy", "franka-stream": "franka_ros2-stream"}
 
 
 @dataclasses.dataclass
@@ -77,13 +80,13 @@ def build(name: str, seconds: float) -> Case:
     if name in ("peg", "snap"):
         s = peg_in_hole() if name == "peg" else snap_fit()
         return Case(name, s.plant, s.controller, s.desired, np.asarray(s.q0))
-    if name in ("free", "franka"):
+    if name == "free" or name in PROFILE:
         robot = get_robot("panda" if name == "free" else "panda7")
         model = NominalModel(robot)
         position, rotation = model.pose(robot.q_home)
         reference = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), seconds, 1e-3)
         plant = Plant(robot, mismatch=typical_mismatch(robot, 0))
-        controller = CartesianImpedance(model) if name == "free" else FrankaExampleImpedance(model)
+        controller = CartesianImpedance(model) if name == "free" else FrankaExampleImpedance(model, profile=PROFILE[name])
         return Case(name, plant, controller, reference, initial_configuration(model, reference))
     task = JointTracking(duration=seconds)
     reference = task.reference

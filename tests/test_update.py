@@ -332,7 +332,7 @@ def test_joint_laws_continue_from_the_state_when_the_log_lacks_the_correction(
         ("unknown key", "unknown key(s) ['gamma']"),
         ("wrong length", "[impedance].stiffness: give 1 or 6 finite numbers"),
         ("non-positive gain", "positive definite"),
-        ("bad out suffix", "give a .csv (reference CSV) or a .mcap"),
+        ("bad out suffix", "give a .csv (reference CSV), a .mcap (ROS 2 bag of PoseStamped) or a .bag"),
         ("state of another law", "is the state of --method cmd-ilc"),
         ("damaged bag", "cannot be read"),
         ("directory", "directory without metadata.yaml"),
