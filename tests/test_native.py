@@ -45,8 +45,9 @@ def run_both(make_plant, make_controller, reference, **kwargs):  # type: ignore[
     if "reflex" in py.metadata:  # estimated from the recorded signals: equal to their tolerance
         a, b = py.metadata["reflex"], nat.metadata["reflex"]
         assert a["thresholds"] == b["thresholds"] and (a["crossed"] is None) == (b["crossed"] is None)
-        assert a["peak_force_N"] == pytest.approx(b["peak_force_N"], abs=ATOL)
-        np.testing.assert_allclose(a["peak_joint_torque_Nm"], b["peak_joint_torque_Nm"], atol=ATOL)
+        if a["crossed"] is not None:
+            assert a["crossed"]["sample"] == b["crossed"]["sample"]
+            assert a["crossed"]["value"] == pytest.approx(b["crossed"]["value"], abs=ATOL)
     # the state a following trial (in either loop) starts from
     for attr in ("q", "qd", "_prev"):
         assert_same(getattr(py_plant.sensors, attr), getattr(nat_plant.sensors, attr), f"sensors.{attr}")

@@ -60,6 +60,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from ilckit.errors import ConfigError
 
 #: libfranka ``include/franka/rate_limiting.h``: ``kMaxTorqueRate`` per joint [N m/s] (1000 - ``kLimitEps``).
@@ -233,6 +235,12 @@ def demo_offset(t: float) -> tuple[float, float, float]:
     """franka_ros2 jazzy's ``updateMotionTarget()``: the demo target's offset [m] from the start position at t [s]."""
     phi = math.pi / 4.0 * (1.0 - math.cos(2.0 * math.pi / DEMO_PERIOD * t))
     return DEMO_RADIUS * math.sin(phi), 0.0, DEMO_RADIUS * (math.cos(phi) - 1.0)
+
+
+def demo_offsets(t: np.ndarray) -> np.ndarray:
+    """:func:`demo_offset` at every time of ``t`` [s], (N, 3) [m]."""
+    phi = np.pi / 4.0 * (1.0 - np.cos(2.0 * np.pi / DEMO_PERIOD * np.asarray(t, dtype=float)))
+    return np.stack([DEMO_RADIUS * np.sin(phi), np.zeros_like(phi), DEMO_RADIUS * (np.cos(phi) - 1.0)], axis=1)
 
 
 def lowpass_gain(cutoff_hz: float, dt: float) -> float:

@@ -126,6 +126,39 @@ void gravity_from_jacobians(const pinocchio::Model& m, const pinocchio::Data& d,
   }
 }
 
+// C(q, qd) qd from the joint Jacobians and placements computeJointJacobians left in d (no second kinematics
+// pass): the Newton-Euler recursion in world axes at the origin with qdd = 0 and no gravity,
+//   v_j = v_parent + S_j qd_j,  a_j = a_parent + v_j x (S_j qd_j),  f_j = Y_j a_j + v_j x* (Y_j v_j),
+//   tau_j = S_j . (sum of f over the subtree of j),
+// with S_j the world joint axis (d.J's columns) and Y_j body j's inertia in world axes. Equal to
+// pinocchio::nonLinearEffects - computeGeneralizedGravity to rounding (1e-13 on the built-in arms).
+using Motions = std::vector<pinocchio::Motion, Eigen::aligned_allocator<pinocchio::Motion>>;
+using Forces = std::vector<pinocchio::Force, Eigen::aligned_allocator<pinocchio::Force>>;
+
+void coriolis_from_jacobians(const pinocchio::Model& m, const pinocchio::Data& d, const Vector& qd, Vector& c,
+                             Motions& v, Motions& a, Forces& f) {
+  if (static_cast<int>(v.size()) != m.njoints) {  // sized once; entry 0 (the base) stays zero
+    v.assign(m.njoints, pinocchio::Motion::Zero());
+    a.assign(m.njoints, pinocchio::Motion::Zero());
+    f.assign(m.njoints, pinocchio::Force::Zero());
+  }
+  f[0].setZero();
+  for (int j = 1; j < m.njoints; ++j) {
+    const int parent = m.parents[j], idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
+    pinocchio::Motion s_qd = pinocchio::Motion::Zero();
+    for (int k = 0; k < nv; ++k) s_qd += pinocchio::Motion(Eigen::Matrix<double, 6, 1>(d.J.col(idx + k))) * qd[idx + k];
+    v[j] = v[parent] + s_qd;
+    a[j] = a[parent] + v[j].cross(s_qd);
+    const pinocchio::Inertia inertia = d.oMi[j].act(m.inertias[j]);
+    f[j] = inertia * a[j] + v[j].cross(inertia * v[j]);
+  }
+  for (int j = m.njoints - 1; j > 0; --j) {
+    const int idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
+    for (int k = 0; k < nv; ++k) c[idx + k] = d.J.col(idx + k).dot(f[j].toVector());
+    f[m.parents[j]] += f[j];
+  }
+}
+
 // ---------------------------------------------------------------- MuJoCo errors
 thread_local std::jmp_buf mj_jump;
 thread_local char mj_message[1100];
@@ -340,12 +373,15 @@ struct FrankaExample {
   const FrankaExampleIO& io;
   const RecordIO& rec;
   int n;
-  Vector q, qd, v, ns, gravity, tau_d;  // preallocated: no heap allocation per sample
+  Vector q, qd, v, ns, gravity, coriolis, tau_d;  // preallocated: no heap allocation per sample
   Matrix6x jac;
   Wrenches wrenches;
+  Motions velocities, accelerations;
+  Forces forces;
 
   FrankaExample(NativeModel& m, const FrankaExampleIO& c, const RecordIO& r, int dof)
-      : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), tau_d(dof), jac(6, dof) {}
+      : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), coriolis(dof), tau_d(dof),
+        jac(6, dof) {}
 
   void after_step(long k) { record_wrench(rec, jac, k, n); }
 
@@ -370,9 +406,11 @@ struct FrankaExample {
     for (int i = 0; i < 4; ++i) eq[3 + i] = io.q_d[i];
     double error[6];
     for (int i = 0; i < 3; ++i) error[i] = p[i] - io.p_d[i];
+    double* pose = rec.pose + 7 * k;
+    for (int i = 0; i < 3; ++i) pose[i] = p[i];
+    matrix_to_quat(r, pose + 3);  // the measured orientation, recorded and used below
     if (io.quaternion_error) {  // -R vec(Q^-1 Q_d), Q on Q_d's hemisphere (franka_example.quaternion_error)
-      double qm[4];
-      matrix_to_quat(r, qm);
+      double qm[4] = {pose[3], pose[4], pose[5], pose[6]};
       const double* qd_ = io.q_d;
       if (qd_[0] * qm[0] + qd_[1] * qm[1] + qd_[2] * qm[2] + qd_[3] * qm[3] < 0.0)
         for (int i = 0; i < 4; ++i) qm[i] = -qm[i];
@@ -401,9 +439,6 @@ struct FrankaExample {
       twist[i] = t;
       force[i] = -io.k_now[i] * error[i] - io.d_now[i] * t;
     }
-    double* pose = rec.pose + 7 * k;
-    for (int i = 0; i < 3; ++i) pose[i] = p[i];
-    matrix_to_quat(r, pose + 3);
     // nullspace: (I - J^T (J J^T + lambda^2 I)^-1 J) (k_ns (q_ns - q) - 2 sqrt(k_ns) dq)
     // (small products written out: Eigen's general kernels cost more than the arithmetic at n = 7)
     Eigen::Matrix<double, 6, 6> gram;
@@ -437,8 +472,8 @@ struct FrankaExample {
       tau_d[j] = tau_d[j] + ns[j];
     }
     if (io.coriolis) {
-      const Vector& nle = pinocchio::nonLinearEffects(m, d, q, qd);
-      for (int j = 0; j < n; ++j) tau_d[j] = tau_d[j] + (nle[j] - gravity[j]);
+      coriolis_from_jacobians(m, d, qd, coriolis, velocities, accelerations, forces);
+      for (int j = 0; j < n; ++j) tau_d[j] = tau_d[j] + coriolis[j];
     }
     // the torque path against tau_J_d: the controller's rate limit, the hardware low-pass, libfranka's rate limit
     const bool saturate = std::isfinite(io.delta_tau_max), lowpass = io.command_gain != 1.0;

@@ -25,6 +25,7 @@ import dataclasses
 
 import numpy as np
 
+from ilckit import kernels
 from ilckit.franka import CollisionThresholds, lowpass_gain
 from ilckit.trial import Trial
 
@@ -59,43 +60,56 @@ class Reflex:
 
 def estimates(trial: Trial, cutoff_hz: float = ESTIMATE_CUTOFF_HZ) -> tuple[np.ndarray, np.ndarray]:
     """The modelled ``O_F_ext_hat_K`` (N, 6) and ``tau_ext_hat_filtered`` (N, n) of a trial with ``wrench_ext``."""
-    from scipy.signal import lfilter
+    rows = _estimate_rows(trial, cutoff_hz)
+    return rows[:6].T, rows[6:].T
 
+
+def _estimate_rows(trial: Trial, cutoff_hz: float) -> np.ndarray:
+    """The estimates as rows (6 + n, N): one first-order pass (:func:`ilckit.kernels.lfilter`, scipy its reference)."""
     dt = float(trial.t[1] - trial.t[0]) if len(trial.t) > 1 else 1e-3
     g = lowpass_gain(cutoff_hz, dt)
-    smooth = lambda x: lfilter([g], [1.0, g - 1.0], np.asarray(x, dtype=float), axis=0)  # noqa: E731
-    return smooth(trial["wrench_ext"]), smooth(trial["tau_ext"])
+    rows = np.concatenate([np.asarray(trial["wrench_ext"], dtype=float).T, np.asarray(trial["tau_ext"], dtype=float).T])
+    return kernels.lfilter(np.array([[g, 0.0]]), np.array([[1.0, g - 1.0]]), rows, np.zeros((len(rows), 1)))
 
 
-def first_reflex(trial: Trial, thresholds: CollisionThresholds, cutoff_hz: float = ESTIMATE_CUTOFF_HZ) -> Reflex | None:
-    """The first sample where a modelled estimate exceeds its threshold in magnitude, or None."""
-    return _crossing(trial.t, *estimates(trial, cutoff_hz), thresholds)
+def first_reflex(
+    trial: Trial, thresholds: CollisionThresholds, cutoff_hz: float = ESTIMATE_CUTOFF_HZ
+) -> Reflex | None:
+    """The first sample where a modelled estimate exceeds its threshold in magnitude, or None.
 
-
-def _crossing(t: np.ndarray, wrench: np.ndarray, torque: np.ndarray, thresholds: CollisionThresholds) -> Reflex | None:
+    The filter has unit gain at rest and a positive impulse response, so an estimate never
+    exceeds its signal's largest magnitude: only the signals that do exceed a threshold are
+    filtered (a free-space trial filters none).
+    """
+    wrench, torque = np.asarray(trial["wrench_ext"], dtype=float), np.asarray(trial["tau_ext"], dtype=float)
     n = min(torque.shape[1], len(thresholds.torque))
     limits = np.concatenate([np.asarray(thresholds.force, float), np.asarray(thresholds.torque, float)[:n]])
-    values = np.hstack([wrench, torque[:, :n]])
-    over = np.abs(values) > limits
-    rows = np.flatnonzero(over.any(axis=1))
-    if rows.size == 0:
+    peaks = np.concatenate([np.abs(wrench).max(axis=0, initial=0.0), np.abs(torque[:, :n]).max(axis=0, initial=0.0)])
+    candidates = np.flatnonzero(peaks > limits)
+    if candidates.size == 0:
         return None
-    k = int(rows[0])
-    j = int(np.flatnonzero(over[k])[0])
+    rows = np.stack([wrench[:, j] if j < 6 else torque[:, j - 6] for j in candidates])
+    dt = float(trial.t[1] - trial.t[0]) if len(trial.t) > 1 else 1e-3
+    g = lowpass_gain(cutoff_hz, dt)
+    smooth = kernels.lfilter(np.array([[g, 0.0]]), np.array([[1.0, g - 1.0]]), rows, np.zeros((len(rows), 1)))
+    over = np.abs(smooth) > limits[candidates][:, None]
+    samples = np.flatnonzero(over.any(axis=0))
+    if samples.size == 0:
+        return None
+    k = int(samples[0])
+    i = int(np.flatnonzero(over[:, k])[0])
+    j = int(candidates[i])
     name = WRENCH_NAMES[j] if j < 6 else f"tau_{j - 5}"
-    return Reflex(k, float(t[k]), name, float(values[k, j]), float(limits[j]))
+    return Reflex(k, float(trial.t[k]), name, float(smooth[i, k]), float(limits[j]))
 
 
 def reflex_summary(
     trial: Trial, thresholds: CollisionThresholds, cutoff_hz: float = ESTIMATE_CUTOFF_HZ
 ) -> dict[str, object]:
-    """A trial's reflex record (JSON-ready): the thresholds, the estimate's model, the peaks and the first crossing."""
-    wrench, torque = estimates(trial, cutoff_hz)
-    crossed = _crossing(trial.t, wrench, torque, thresholds)
+    """A trial's reflex record (JSON-ready): the thresholds, the estimate's model and the first crossing (or None)."""
+    crossed = first_reflex(trial, thresholds, cutoff_hz)
     return {
         "thresholds": thresholds.as_dict(),
         "estimate": f"contact wrench and joint torques, first-order low-pass at {cutoff_hz:g} Hz",
-        "peak_force_N": float(np.linalg.norm(wrench[:, :3], axis=1).max(initial=0.0)),
-        "peak_joint_torque_Nm": [float(v) for v in np.abs(torque).max(axis=0, initial=0.0)],
         "crossed": None if crossed is None else {**dataclasses.asdict(crossed), "text": crossed.describe()},
     }

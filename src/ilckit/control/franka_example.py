@@ -44,7 +44,7 @@ import pinocchio as pin
 
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
-from ilckit.franka import FrankaProfile, demo_offset, get_profile, lowpass_gain
+from ilckit.franka import FrankaProfile, demo_offsets, get_profile, lowpass_gain
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
@@ -201,7 +201,7 @@ class FrankaExampleImpedance(Controller):
             self.profile.demo_motion
         ):  # no new pose this period: the buffer holds the demo target written after the last read
             demo[k % every != 0] = 1.0
-            offsets[:] = [demo_offset(float(i) * self.dt) for i in k]
+            offsets[:] = demo_offsets(k * self.dt)
         self._demo, self._demo_offset = demo, offsets
         # the controller's state (written in place: the compiled loop writes the same arrays)
         self._p_d, self._q_d, self._p_0 = np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
