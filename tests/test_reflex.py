@@ -95,3 +95,47 @@ def test_a_trial_stopped_at_the_reflex_is_the_prefix_of_the_whole_one(panda, pan
     result = session.run()
     assert len(result.rows) == 1 and result.stop_reason.startswith("reflex: the robot stopped trial 0 at t = ")
     assert result.rows[0]["reflex_t_s"] == pytest.approx(crossed["t"])
+
+
+def test_a_run_folder_and_its_report_data_say_where_the_reflex_would_stop(panda, panda_model, tmp_path) -> None:
+    """summary.jsonl's rows carry the reflex of each trial (text and time), and the report's run data passes them
+    to the page (its iteration badge and the success plot's markers)."""
+    import dataclasses
+    import json
+
+    from ilckit.report.data import load_run
+    from ilckit.sim.scene import Scene, Shape
+
+    position, rotation = panda_model.pose(panda.q_home)
+    scene = Scene().add_table(top_height=position[2] - 0.065, center=(position[0], position[1]))
+    scene.add_tool(Shape("ball", "sphere", (0.02,)))
+    reference = point_to_point(position, rotation, np.array([0.0, 0.0, -0.08]), 1.5, 1e-3)
+    low = CollisionThresholds((4.0, 4.0, 4.0, 25.0, 25.0, 25.0), FRANKA_ROS_COLLISION.torque, "test")
+    plant = Plant(dataclasses.replace(panda, collision=low), scene=scene, substeps=2)
+    law = IRLC(np.array([150.0] * 3 + [15.0] * 3), np.array([50.0] * 3 + [10.0] * 3), r_gain=[2.5] * 3 + [0.92] * 3)
+    Session(plant, CartesianImpedance(panda_model), law, reference, rules=StopRules(max_iterations=2),
+            out_dir=tmp_path / "run").run()  # fmt: skip
+    rows = [json.loads(line) for line in (tmp_path / "run" / "summary.jsonl").read_text().splitlines()]
+    assert all(r["reflex"].startswith("t = ") and r["reflex_t_s"] > 0 for r in rows)
+    page = load_run(tmp_path / "run", "run")
+    assert [r["reflex"] for r in page["rows"]] == [r["reflex"] for r in rows]
+
+
+def test_the_thresholds_and_the_stop_are_flags_of_every_franka(tmp_path, capsys) -> None:
+    from ilckit import cli
+
+    out = str(tmp_path / "a.npz")
+    argv = ["simulate", "--robot", "panda", "--duration", "2", "--quiet", "--out", out]
+    assert cli.main([*argv, "--collision-force", "30,30,30,25,25,25", "--stop-at-reflex"]) == 0
+    assert Trial.load(out).metadata["reflex"]["thresholds"] == {
+        "force": [30.0, 30.0, 30.0, 25.0, 25.0, 25.0], "torque": list(FRANKA_ROS_COLLISION.torque), "source": "given",
+    }  # fmt: skip
+    assert cli.main([*argv, "--robot", "panda7", "--controller", "franka_ros2-stream",
+                     "--collision-torque", "9,9,9,9,9,9,9"]) == 0  # fmt: skip
+    assert Trial.load(out).metadata["reflex"]["thresholds"]["torque"] == [9.0] * 7
+    capsys.readouterr()
+    assert cli.main(["simulate", "--robot", "ra605", "--duration", "2", "--quiet", "--out", out,
+                     "--stop-at-reflex"]) == 2  # fmt: skip
+    assert "--stop-at-reflex: robot 'ra605' has no collision reflex" in capsys.readouterr()[1]
+    assert cli.main([*argv, "--collision-force", "20,20"]) == 2
+    assert "collision force thresholds (20.0, 20.0): give 6 finite values > 0" in capsys.readouterr()[1]

@@ -29,6 +29,9 @@ FRANKA_OPTIONS = {
     "--filter-params": ("filter_params", "filter of pose and gains per period, (0, 1] (0.005)"),
     "--delta-tau-max": ("delta_tau_max", "the controller's torque change per period [N m] (franka_ros 1; ros2 none)"),
     "--stream-hz": ("stream_hz", "rate at which the streamed reference reaches the controller [Hz] (jazzy 500)"),
+}
+#: The collision reflex's thresholds on the command line, for any robot that has one (a Franka).
+COLLISION_OPTIONS = {
     "--collision-force": ("collision_force", "upper Cartesian collision thresholds, 6 values [N, N m]"),
     "--collision-torque": ("collision_torque", "upper joint collision thresholds, 7 values [N m]"),
 }
@@ -151,6 +154,8 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     for flag, (_, text) in FRANKA_OPTIONS.items():
         parser.add_argument(flag, help=f"Franka profiles: {text}")
+    for flag, (_, text) in COLLISION_OPTIONS.items():
+        parser.add_argument(flag, help=f"a Franka (panda, panda7): {text} (default: the stack's)")
     parser.add_argument(
         "--stop-at-reflex", action="store_true",
         help="a Franka (panda, panda7, the Franka profiles): end a trial where its collision reflex would stop it",
@@ -178,10 +183,10 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def franka_options(args: argparse.Namespace) -> dict[str, object]:
-    """The Franka profile fields given as flags (:data:`FRANKA_OPTIONS`)."""
+def franka_options(args: argparse.Namespace, table: dict[str, tuple[str, str]] = FRANKA_OPTIONS) -> dict[str, object]:
+    """The Franka profile fields given as flags (:data:`FRANKA_OPTIONS`, :data:`COLLISION_OPTIONS`)."""
     out: dict[str, object] = {}
-    for flag, (field, _) in FRANKA_OPTIONS.items():
+    for flag, (field, _) in table.items():
         text = getattr(args, flag[2:].replace("-", "_"), None)
         if text is None:
             continue
@@ -287,7 +292,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
             kw["stiffness"] = floats(args.stiffness, "stiffness")
         if args.damping:
             kw["damping"] = floats(args.damping, "damping")
-        options = franka_options(args) if franka else {}
+        options = {**franka_options(args), **franka_options(args, COLLISION_OPTIONS)} if franka else {}
         controller: object = cartesian_controller(
             kind, model, kw.get("stiffness"), kw.get("damping"), dt=args.dt, **options
         )
@@ -332,6 +337,16 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     if spec is None and args.mismatch == "typical":
         mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
+    collision = franka_options(args, COLLISION_OPTIONS)
+    if not franka and collision:  # the robot's own thresholds (the Panda's: franka_ros's), changed
+        from ilckit.franka import CollisionThresholds
+
+        if robot.collision is None:
+            raise ConfigError(f"{', '.join(COLLISION_OPTIONS)}: robot '{robot.name}' has no collision reflex")
+        force = collision.get("collision_force", robot.collision.force)
+        torque = collision.get("collision_torque", robot.collision.torque)
+        robot = dataclasses.replace(robot, collision=CollisionThresholds(force, torque, "given"))  # type: ignore[arg-type]
+        plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
     if getattr(args, "stop_at_reflex", False) and getattr(controller, "collision", robot.collision) is None:
         raise ConfigError(f"--stop-at-reflex: robot '{robot.name}' has no collision reflex (a Franka has one)")
     return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions

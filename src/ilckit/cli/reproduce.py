@@ -122,6 +122,11 @@ def _print_results(results: dict[str, dict[str, object]]) -> None:
                 spread = "none" if seeds["median"] is None else f"median {seeds['median']:g}, range {seeds['range']}"
                 text += f" (seed 0); over {len(seeds['iterations_to_success'])} seeds: {spread}"
             print(f"{name} {law}: {text}")
+            reflex = [r for r in summary[law].get("reflex") or [] if r]  # type: ignore[union-attr]
+            if reflex:
+                count = len(summary[law]["reflex"])  # type: ignore[index]
+                print(f"  reflex: a real Panda (franka_ros's collision thresholds) would stop {len(reflex)} of "
+                      f"{count} trials (seed 0), the first at {reflex[0]}")  # fmt: skip
         for plot in summary.get("plots", []):  # type: ignore[attr-defined]
             print(f"  plot: {plot}")
 

@@ -216,7 +216,27 @@ def _irlc_section(name: str, summary: dict[str, object]) -> list[str]:
             "integrating the blocked error, and the recommended contact-aware leak removes exactly that, so for a "
             "task that must press, the paper's law (or a feedforward force) is the right choice. "
         )
+    text += reflex_sentence(summary)
     return [*lines, "\n" + text + "\n"]
+
+
+def reflex_sentence(summary: dict[str, object]) -> str:
+    """Where a real Panda's collision reflex (franka_ros's default thresholds) would have stopped the runs' trials."""
+    parts = []
+    for key, label in (("paper_law", "the paper's law"), ("recommended", "the recommended settings")):
+        reflex = summary[key].get("reflex") or []  # type: ignore[union-attr]
+        hit = [i for i, r in enumerate(reflex) if r]
+        if hit:
+            parts.append(f"{label} at iterations {', '.join(map(str, hit))} (first: {reflex[hit[0]]})")
+        elif reflex:
+            parts.append(f"no iteration of {label}")
+    if not parts:
+        return ""
+    return (
+        "A real Panda with franka_ros's default collision thresholds (20 N, 25 N m; 20-12 N m per joint) would "
+        f"have stopped {'; '.join(parts)}: raise the thresholds before learning this task on the robot "
+        "(README, What your robot runs). "
+    )
 
 
 def _vs_section(summary: dict[str, object]) -> list[str]:

@@ -73,6 +73,8 @@ class LearningRun:
             "peak_contact_force_N": [r["peak_contact_force_N"] for r in self.rows],
             "mean_force_change_per_iteration_N": [r.get("mean_force_change_from_0_N", 0.0) for r in self.rows],
             "max_step": [r["max_step"] for r in self.rows],
+            # where a real robot's collision reflex would have stopped each trial (None: it would not), if it has one
+            "reflex": [r.get("reflex") for r in self.rows],
             "stop_reason": self.stop_reason,
             "settings": self.settings,
         }

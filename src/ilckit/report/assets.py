@@ -155,6 +155,10 @@ function drawRun(run, index) {
       yaxis: "y2", marker: {size: 14, symbol: run.rows.map((r) => r.success ? "star" : "x"),
                              color: run.rows.map((r) => r.success ? "#2ca02c" : "#d62728")},
       text: run.rows.map((r) => r.success ? "success" : "no success"), hoverinfo: "x+text"});
+    const reflexes = run.rows.filter((r) => r.reflex);  // where a real Franka's collision reflex would stop the trial
+    if (reflexes.length) st.push({x: reflexes.map((r) => r.iteration), y: reflexes.map(() => 0.6), mode: "markers",
+      name: "a real Franka's reflex would stop it", yaxis: "y2", marker: {size: 11, symbol: "octagon", color: "#ff7f0e"},
+      text: reflexes.map((r) => "reflex at " + r.reflex), hoverinfo: "x+text"});
     Plotly.react(id("succ"), st, base(hasSuccess ? "success per iteration, peak contact force" : "peak contact force",
       {hovermode: "closest", shapes: marker(i), xaxis: {title: {text: "iteration"}, dtick: 1},
        yaxis: {title: {text: "[N]"}, rangemode: "tozero", autorange: true},
@@ -168,6 +172,7 @@ function drawRun(run, index) {
     if (r.success === true) { badge.textContent = "success"; badge.className = "badge ok"; }
     else if (r.success === false) { badge.textContent = "no success"; badge.className = "badge fail"; }
     else { badge.textContent = "no success test"; badge.className = "badge none"; }
+    if (r.reflex) badge.textContent += "; a real Franka's reflex would stop it at " + r.reflex;
     drawTime(i);
     drawIterationPlots(i);
   }
