@@ -162,8 +162,16 @@ def test_streaming_into_jazzys_example_is_warned_and_a_joint_law_refuses_the_fla
             "--controller", "franka_ros2-jazzy", "--json"]  # fmt: skip
     assert cli.main(argv) == 0
     warnings = json.loads(capsys.readouterr()[0])["warnings"]
-    assert warnings[0].startswith("franka_ros2-jazzy: the published cartesian_impedance_example_controller overwrites")
+    assert warnings[0].startswith("franka_ros2-jazzy: the published cartesian_impedance_example_controller writes")
     assert "franka_ros2-stream" in warnings[0]
+    argv = ["update", "--method", "irlc", "--log", str(log), "--config", str(config), "--out", str(tmp_path / "m.mcap"),
+            "--controller", "franka_ros", "--json"]  # a ROS 1 controller, a ROS 2 bag: said  # fmt: skip
+    assert cli.main(argv) == 0
+    warnings = json.loads(capsys.readouterr()[0])["warnings"]
+    assert warnings[0] == (
+        "--controller franka_ros runs on ROS 1, --out writes a ROS 2 MCAP: write .bag (rosbag play), "
+        "or bridge the topic"
+    )
     assert cli.main(["init-config", "--method", "cmd-ilc"]) == 0
     (tmp_path / "j.toml").write_text(capsys.readouterr()[0])
     argv = ["update", "--method", "cmd-ilc", "--log", str(log), "--config", str(tmp_path / "j.toml"), "--out",

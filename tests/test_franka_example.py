@@ -258,7 +258,14 @@ def test_sweeps_and_the_snap_fit_take_the_example(tmp_path) -> None:
     config = SweepConfig.for_scenario("peg-in-hole", iterations=1, controller="franka-example")
     _, controller, law, *_ = _build(config, Setting(parameters=(("stiffness", 300.0),), seed=0))
     assert isinstance(controller, FrankaExampleImpedance) and controller.stiffness[0] == 300.0
+    np.testing.assert_array_equal(controller.stiffness[3:], PROFILES["franka_ros"].stiffness[3:])  # rotation: published
+    np.testing.assert_allclose(controller.damping, 2 * np.sqrt(controller.stiffness), rtol=1e-15)  # D = 2 sqrt(K)
     np.testing.assert_array_equal(law.stiffness, controller.stiffness)
+    _, swept, *_ = _build(config, Setting(parameters=(("damping", 40.0),), seed=0))
+    np.testing.assert_allclose(swept.damping, [40.0] * 3 + [2 * np.sqrt(10.0)] * 3, rtol=1e-15)
+    np.testing.assert_array_equal(swept.stiffness, PROFILES["franka_ros"].stiffness)
+    snap = snap_fit(controller="franka_ros2-stream").controller
+    np.testing.assert_array_equal(snap.stiffness, PROFILES["franka_ros2-stream"].stiffness)  # its published K
     assert "controller" not in SweepConfig.for_scenario("peg-in-hole", iterations=1).identity()  # old folders resume
     with pytest.raises(ConfigError, match="--controller applies to --scenario"):
         SweepConfig.for_scenario("joint-tracking", iterations=1, controller="franka-example")
@@ -291,7 +298,7 @@ def test_a_franka_sweep_folder_resumes_only_with_the_same_controller(tmp_path) -
     meta = {"scenario": "peg-in-hole", "config": franka.identity(), "grid": [{"name": a.name} for a in axes]}
     (tmp_path / "sweep.json").write_text(json.dumps(meta))
     _check_resumable(tmp_path, franka, axes)  # the same options: resumes
-    with pytest.raises(ConfigError, match=r"--controller \(not given\): the sweep in .* used franka-example"):
+    with pytest.raises(ConfigError, match=r"--controller \(not given\): the sweep in .* used franka_ros"):
         _check_resumable(tmp_path, SweepConfig.for_scenario("peg-in-hole", iterations=1), axes)
 
 

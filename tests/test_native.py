@@ -389,6 +389,7 @@ def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, profile
         for name in ("p_d", "q_d", "p_0", "q_ns", "tau_sent", "k_now", "d_now", "kns_now", "active"):
             assert_same(py_state[name], nat_state[name], f"controller.{name}")
         assert np.abs(py["term_tau_nullspace"]).max() > 1e-3  # the nullspace term acts
-    assert np.abs(np.diff(py["tau"], axis=0)).max() > 0.9  # the rate limit binds (1 N m per sample)
+    steps = np.abs(np.diff(py["tau"], axis=0)).max()  # the command with the robot's gravity, which moves slowly
+    assert 0.9 < steps < 1.0 + 0.01  # the rate limit binds at 1 N m per sample (gravity's change below 0.01)
     if scene is not None:
         assert np.abs(py["wrench_ext"]).max() > 1.0  # the table pushes back

@@ -139,3 +139,62 @@ def test_the_thresholds_and_the_stop_are_flags_of_every_franka(tmp_path, capsys)
     assert "--stop-at-reflex: robot 'ra605' has no collision reflex" in capsys.readouterr()[1]
     assert cli.main([*argv, "--collision-force", "20,20"]) == 2
     assert "collision force thresholds (20.0, 20.0): give 6 finite values > 0" in capsys.readouterr()[1]
+
+
+def test_a_run_the_reflex_stopped_plots_and_reports(panda, panda_model, tmp_path) -> None:
+    """Stopped at trial 0 (run.json and plant.xml still written) and at trial 1 (after a learning iteration: trial 0
+    commands a shallower press, IRLC's next reference presses deeper, measured 130 -> 180 N): learning.png and the
+    report's data are made; the stopped row has the errors and no V; the best iteration leaves it out; a resume
+    keeps it."""
+    import dataclasses
+    import json
+
+    from ilckit.plotting import plot_learning
+    from ilckit.report.data import load_run, read_info
+    from ilckit.sim.scene import Scene, Shape
+
+    position, rotation = panda_model.pose(panda.q_home)
+    scene = Scene().add_table(top_height=position[2] - 0.065, center=(position[0], position[1]))
+    scene.add_tool(Shape("ball", "sphere", (0.02,)))
+    desired = point_to_point(position, rotation, np.array([0.0, 0.0, -0.08]), 1.5, 1e-3)
+    start = point_to_point(position, rotation, np.array([0.0, 0.0, -0.055]), 1.5, 1e-3)
+    law = IRLC(np.array([150.0] * 3 + [15.0] * 3), np.array([50.0] * 3 + [10.0] * 3), r_gain=[2.5] * 3 + [0.92] * 3)
+    first = run_trial(Plant(panda, scene=scene, substeps=2), CartesianImpedance(panda_model), start, desired=desired,
+                      progress=False, collision=None)  # fmt: skip
+    peak = float(np.abs(estimates(first)[0][:, :3]).max())  # trial 0's largest force component, as estimated
+    for name, force, stopped_at in (("at0", 4.0, 0), ("at1", 1.1 * peak, 1)):
+        low = CollisionThresholds((force,) * 3 + (1e4,) * 3, (1e4,) * 7, "test")  # the force alone decides
+
+        def session(plant: Plant, name: str = name) -> Session:
+            return Session(plant, CartesianImpedance(panda_model), law, desired, rules=StopRules(max_iterations=4),
+                           out_dir=tmp_path / name, stop_at_reflex=True, first_reference=start)  # fmt: skip
+
+        result = session(Plant(dataclasses.replace(panda, collision=low), scene=scene, substeps=2)).run()
+        assert result.stop_reason.startswith(f"reflex: the robot stopped trial {stopped_at} at t = ")
+        assert result.best_iteration == 0  # the stopped trial is no candidate
+        rows = [json.loads(line) for line in (tmp_path / name / "summary.jsonl").read_text().splitlines()]
+        assert len(rows) == stopped_at + 1 and rows[-1]["stopped"] and rows[-1]["V"] is None
+        assert rows[-1]["position_rms_mm"] > 0 and rows[-1]["peak_contact_force_N"] > force
+        assert (tmp_path / name / "plant.xml").is_file() and "law" in read_info(tmp_path / name)
+        assert plot_learning(tmp_path / name).is_file()
+        assert load_run(tmp_path / name, name)["rows"][-1]["reflex"] == rows[-1]["reflex"]
+        plant = Plant(dataclasses.replace(panda, collision=low), scene=scene, substeps=2)
+        resumed = session(plant).run(resume=True)
+        assert resumed.stop_reason == result.stop_reason and len(resumed.rows) == len(rows)
+
+
+def test_streaming_into_jazzy_is_warned_by_simulate_and_learn(tmp_path, capsys) -> None:
+    from ilckit import cli
+
+    common = ["--robot", "panda7", "--controller", "franka_ros2-jazzy", "--quiet"]
+    assert cli.main(["simulate", *common, "--duration", "2", "--out", str(tmp_path / "a.npz")]) == 0
+    out = capsys.readouterr()[0]
+    assert "warning: franka_ros2-jazzy: the published cartesian_impedance_example_controller writes its demo arc" in out
+    assert cli.main(["learn", *common, "--method", "irlc", "--iterations", "1", "--duration", "2.5",
+                     "--out", str(tmp_path / "run"), "--no-report"]) == 0  # fmt: skip
+    err = capsys.readouterr()[1]
+    assert err.count("warning: franka_ros2-jazzy:") == 1 and "franka_ros2-stream" in err
+    assert cli.main(["simulate", *common, "--dt", "0.002", "--duration", "2", "--out", str(tmp_path / "b.npz")]) == 2
+    assert "a Franka runs its controllers at 1 kHz" in capsys.readouterr()[1]
+    assert cli.main(["check", "irlc", "--robot", "panda", "--stop-at-reflex"]) == 2
+    assert "--stop-at-reflex applies to a trial (simulate, learn), not to check irlc" in capsys.readouterr()[1]

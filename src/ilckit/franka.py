@@ -68,6 +68,8 @@ from ilckit.errors import ConfigError
 LIBFRANKA_MAX_TORQUE_RATE = 1000.0 - 1e-3
 #: libfranka ``lowpass_filter.h``: ``kDefaultCutoffFrequency`` [Hz], franka_control's ``cutoff_frequency``.
 LIBFRANKA_CUTOFF_HZ = 100.0
+#: libfranka ``rate_limiting.h``: ``kDeltaT``, the control period of every Franka [s].
+FRANKA_PERIOD = 1e-3
 #: franka_ros2 jazzy v3.4.0, ``updateMotionTarget()``: the demo arc's radius [m] and its period [s] (2 pi / (pi / 5)).
 DEMO_RADIUS = 0.1
 DEMO_PERIOD = 10.0
@@ -213,9 +215,10 @@ ALIASES = {"franka-example": "franka_ros"}
 
 #: What to do about the jazzy example's demo override (the warning every streaming command prints).
 STREAM_WARNING = (
-    "franka_ros2-jazzy: the published cartesian_impedance_example_controller overwrites a streamed position "
-    "with its demo arc (updateMotionTarget) every cycle, so the robot follows the demo, not this reference; "
-    "run a copy of the example without the updateMotionTarget() call (ilckit's franka_ros2-stream)"
+    "franka_ros2-jazzy: the published cartesian_impedance_example_controller writes its demo arc "
+    "(updateMotionTarget) over the target after every cycle, so every cycle no new streamed pose reached follows "
+    "the demo, not this reference; run a copy of the example without the updateMotionTarget() call "
+    "(ilckit's franka_ros2-stream)"
 )
 
 

@@ -68,6 +68,8 @@ def plot_learning(run_dir: str | Path) -> Path:
 
     run_dir = Path(run_dir)
     rows = [json.loads(line) for line in (run_dir / "summary.jsonl").read_text().splitlines() if line.strip()]
+    learned = [r for r in rows if not r.get("stopped")]  # a trial the robot's reflex stopped is no iteration
+    rows = learned or rows
     iterations = [r["iteration"] for r in rows]
     first = Trial.load(run_dir / f"trial_{iterations[0]:03d}.npz")
     last = Trial.load(run_dir / f"trial_{iterations[-1]:03d}.npz")
@@ -81,7 +83,7 @@ def plot_learning(run_dir: str | Path) -> Path:
             ax.plot(r["iteration"], scale * r["error_norm"], "g*" if r["success"] else "rx", ms=10)
     ax.set(xlabel="iteration", ylabel=f"RMS error norm [{unit}]", title="tracking error per iteration")
     ax = axes[0, 1]
-    if "V" in rows[0]:
+    if rows[0].get("V") is not None:
         ax.plot(iterations, [r["V"] for r in rows], "o-", label="V (eq. 21)")
         ax.plot(iterations[1:], [r["dV"] for r in rows[1:]], "s--", label="Delta V (eq. 26)")
         ax.axhline(0.0, color="k", lw=0.8)

@@ -174,6 +174,8 @@ class Session:
                 if reflex.get("stopped"):  # a trial the robot stopped: nothing to learn from, the run ends
                     row = self._stopped_row(i, trial, reflex)
                     rows.append(row)
+                    if self.out_dir is not None and i == 0:
+                        self._write_run_info(trial)
                     self._write(i, trial, row)
                     if self.on_iteration is not None:
                         self.on_iteration(row)
@@ -231,13 +233,22 @@ class Session:
         return row
 
     def _stopped_row(self, i: int, trial: Trial, reflex: dict[str, object]) -> dict[str, object]:
-        """The row of a trial the robot's reflex stopped (its error norm over the part that ran)."""
+        """The row of a trial the robot's reflex stopped: its errors over the part that ran, no law update.
+
+        ``stopped`` marks it: it is no learning iteration (no V, no step), so the learning curves,
+        the best iteration and a resume leave it out.
+        """
         crossed: dict[str, object] = reflex["crossed"]  # type: ignore[assignment]
-        return {
-            "iteration": i, "error_norm": error_norm(trial), "success": False, "reflex": crossed["text"],
-            "reflex_t_s": crossed["t"], "rng_state": _jsonable(self.plant._rng.bit_generator.state),
+        row: dict[str, object] = {"iteration": i, "error_norm": error_norm(trial), **error_summary(trial)}
+        row["success"] = None if self.rules.success is None else False
+        if "wrench_ext" in trial:
+            row["peak_contact_force_N"] = peak_contact_force(trial)
+        row.update({
+            "V": None, "dV": None, "reflex": crossed["text"], "reflex_t_s": crossed["t"], "stopped": True,
+            "rng_state": _jsonable(self.plant._rng.bit_generator.state),
             "stop_reason": f"reflex: the robot stopped trial {i} at {crossed['text']}",
-        }  # fmt: skip
+        })  # fmt: skip
+        return row
 
     def _stop_reason(
         self, i: int, row: dict[str, object], rows: list[dict[str, object]], correction: Correction
@@ -343,7 +354,7 @@ class Session:
         return rows, reference, forces
 
     def _result(self, rows: list[dict[str, object]], reason: str) -> SessionResult:
-        norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
+        norms = [math.inf if r.get("stopped") else float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
         best = int(np.argmin(norms)) if norms else 0
         return SessionResult(rows=rows, stop_reason=reason, best_iteration=best, out_dir=self.out_dir)
 

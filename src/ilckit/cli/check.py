@@ -22,6 +22,11 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     if args.controller not in (None, "impedance"):
         raise ConfigError("check irlc applies to --controller impedance")
     args.controller = "impedance"
+    trial_only = {"--stop-at-reflex": args.stop_at_reflex, "--collision-force": args.collision_force,
+                  "--collision-torque": args.collision_torque}  # fmt: skip
+    for flag, value in trial_only.items():
+        if value not in (None, False):
+            raise ConfigError(f"{flag} applies to a trial (simulate, learn), not to check irlc")
     beta = positive_scalar("beta", args.beta)
     if args.R is not None and args.upsilon is not None:
         raise ConfigError("give --R or --upsilon, not both")

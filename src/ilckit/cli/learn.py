@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ilckit.cli.common import (
@@ -108,6 +109,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out '{out}' already holds a run; add --resume to continue it or choose a new folder")
     setup = build_setup(args, default_reference={"point-to-point": (4.0, {"hold": 0.2, "settle": 1.8})})
     law = build_law(args, setup)
+    for warning in setup.robot.assumptions:  # type: ignore[attr-defined]  # what the set-up assumed, as simulate says
+        print(f"warning: {warning}", file=sys.stderr)
     rules = StopRules(
         max_iterations=args.iterations,
         tolerance=args.tolerance,
@@ -156,6 +159,8 @@ def reflex_line(rows: list[dict[str, object]], controller: object, robot: object
     if not hit:
         return ""
     iterations = ", ".join(str(r["iteration"]) for r in hit)
+    if hit[-1].get("stopped"):
+        return f"reflex: {where} stopped trial {hit[-1]['iteration']} at {hit[-1]['reflex']} (--stop-at-reflex)"
     return f"reflex: {where} would have stopped iterations {iterations} of {len(rows)}; first: {hit[0]['reflex']}"
 
 

@@ -44,7 +44,7 @@ import pinocchio as pin
 
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
-from ilckit.franka import FrankaProfile, demo_offsets, get_profile, lowpass_gain
+from ilckit.franka import FRANKA_PERIOD, FrankaProfile, demo_offsets, get_profile, lowpass_gain
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
@@ -130,6 +130,10 @@ class FrankaExampleImpedance(Controller):
         **changes: object,
     ) -> None:
         super().__init__(model, dt)
+        if abs(self.dt - FRANKA_PERIOD) > 1e-12:
+            raise ConfigError(
+                f"dt = {dt}: a Franka runs its controllers at 1 kHz (libfranka's kDeltaT); give dt = 0.001 s"
+            )
         base = get_profile(profile) if isinstance(profile, str) else profile
         unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(FrankaProfile)} - {"name", "description"})
         if unknown:
@@ -183,12 +187,12 @@ class FrankaExampleImpedance(Controller):
     def start(self, reference: object, samples: int) -> None:
         """Bind a :class:`CartesianReference` as the stream; the state is set at the first period, measured."""
         if not isinstance(reference, CartesianReference):
-            raise ConfigError("the franka-example controller needs a Cartesian reference (t, x, y, z, qx, qy, qz, qw)")
+            raise ConfigError(f"the {self.kind} controller needs a Cartesian reference (t, x, y, z, qx, qy, qz, qw)")
         if len(reference.t) < samples:
             raise ConfigError(f"reference has {len(reference.t)} samples, the trial needs {samples}")
         quat = reference.poses[:samples, 3:].copy()
         # the callback keeps each new target on the hemisphere of the previous one
-        flips = np.sign(np.einsum("ij,ij->i", quat[1:], quat[:-1]) + 0.5)
+        flips = np.where(np.einsum("ij,ij->i", quat[1:], quat[:-1]) < 0.0, -1.0, 1.0)
         quat[1:] *= np.cumprod(flips)[:, None]
         k = np.arange(samples)
         every = 1 if self.profile.stream_hz is None else int(round(1.0 / (self.profile.stream_hz * self.dt)))

@@ -157,7 +157,8 @@ function drawRun(run, index) {
       text: run.rows.map((r) => r.success ? "success" : "no success"), hoverinfo: "x+text"});
     const reflexes = run.rows.filter((r) => r.reflex);  // where a real Franka's collision reflex would stop the trial
     if (reflexes.length) st.push({x: reflexes.map((r) => r.iteration), y: reflexes.map(() => 0.6), mode: "markers",
-      name: "a real Franka's reflex would stop it", yaxis: "y2", marker: {size: 11, symbol: "octagon", color: "#ff7f0e"},
+      name: "a real Franka's reflex would stop it", yaxis: "y2",
+      marker: {size: 11, symbol: "octagon", color: "#ff7f0e"},
       text: reflexes.map((r) => "reflex at " + r.reflex), hoverinfo: "x+text"});
     Plotly.react(id("succ"), st, base(hasSuccess ? "success per iteration, peak contact force" : "peak contact force",
       {hovermode: "closest", shapes: marker(i), xaxis: {title: {text: "iteration"}, dtick: 1},

@@ -104,7 +104,6 @@ class Robot:
             "q_home": [float(v) for v in self.q_home],
             "assumptions": list(self.assumptions),
             **({"home_choice": self.home_choice} if self.home_choice else {}),
-            **({"collision": self.collision.as_dict()} if self.collision is not None else {}),
         }
 
 

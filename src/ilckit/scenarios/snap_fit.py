@@ -26,7 +26,6 @@ import numpy as np
 
 from ilckit.controllers import canonical, cartesian_controller
 from ilckit.errors import ConfigError
-from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference
 from ilckit.robots import get_robot
@@ -144,8 +143,8 @@ def snap_fit(
     """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`.
 
     ``latch_scale`` scales the latch's spring and preload, so its force, for isolating experiments.
-    ``controller``: a Cartesian controller of :mod:`ilckit.controllers` (``impedance``, eq. 8, or a
-    Franka profile), with the paper's K and D.
+    ``controller``: a Cartesian controller of :mod:`ilckit.controllers` (``impedance``, eq. 8, with the
+    paper's K and D, or a Franka profile with its published ones).
     """
     controller = canonical(controller)
     if not (np.isfinite(latch_scale) and latch_scale > 0):
@@ -156,7 +155,7 @@ def snap_fit(
     mismatch = spec.mismatch(seed)
     simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(latch_scale), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    closing = cartesian_controller(controller, model, PAPER_STIFFNESS, PAPER_DAMPING, dt=dt)
+    closing = cartesian_controller(controller, model, dt=dt)  # its own K and D: the paper's for eq. (8)
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
 
     def success(trial: Trial) -> bool:

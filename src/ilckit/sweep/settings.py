@@ -100,6 +100,10 @@ class SweepConfig:
         ``controller`` appears only when set, so a sweep folder from before that option resumes.
         """
         fields = dataclasses.asdict(self)
+        if fields["controller"] is not None:  # one name per controller: franka-example is franka_ros
+            from ilckit.controllers import canonical
+
+            fields["controller"] = canonical(str(fields["controller"]))
         return {k: v for k, v in fields.items() if k != "seed" and not (k == "controller" and v is None)}
 
     @property
@@ -209,7 +213,8 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
             return error_norm(trial) <= tolerance  # type: ignore[arg-type]
 
         return task.plant(), controller, law, task.reference, None, success
-    from ilckit.controllers import cartesian_controller
+    from ilckit.controllers import CONTROLLERS, canonical, cartesian_controller
+    from ilckit.franka import PROFILES
     from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
     from ilckit.learning import IRLC
     from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
@@ -219,8 +224,16 @@ def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
 
     controller_name = config.controller or "impedance"
     gains_set = "stiffness" in chosen or "damping" in chosen
-    stiffness = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
-    damping = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
+    profile = CONTROLLERS[canonical(controller_name)].profile
+    if profile is None:  # the paper's K and D, translation swept
+        stiffness: list[float] | None = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
+        damping: list[float] | None = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
+    else:  # the profile's K, translation swept; D = 2 sqrt(K) as the stack sets it unless swept
+        published = PROFILES[profile].stiffness
+        stiffness = [chosen.get("stiffness", published[0])] * 3 + list(published[3:])
+        damping = None
+        if "damping" in chosen:
+            damping = [chosen["damping"]] * 3 + [2.0 * math.sqrt(k) for k in published[3:]]
     if config.scenario == "peg-in-hole":
         clearance = chosen["clearance"] / 1000 if "clearance" in chosen else CLEARANCE
         scenario = peg_in_hole(

@@ -184,6 +184,12 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
         warning = stream_warning(name)
         if warning:
             warnings.insert(0, warning)
+        stack = name.split("-")[0]
+        if (stack == "franka_ros" and out.suffix == ".mcap") or (stack == "franka_ros2" and out.suffix == ".bag"):
+            kind = "a ROS 2 MCAP" if out.suffix == ".mcap" else "a ROS 1 bag"
+            other = ".bag (rosbag play)" if stack == "franka_ros" else ".mcap (ros2 bag play)"
+            warnings.insert(0, f"--controller {name} runs on {'ROS 1' if stack == 'franka_ros' else 'ROS 2'}, "
+                               f"--out writes {kind}: write {other}, or bridge the topic")  # fmt: skip
     _check_filter(options, trial)
     if options.method == "ilc" and len(trial.t) < MIN_ILC_SAMPLES:
         raise ConfigError(
