@@ -168,6 +168,7 @@ def run_loop(
     *,
     wrenches: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
+    checked: bool = False,
 ) -> dict[str, np.ndarray] | None:
     """Run the whole closed loop in compiled code, filling the arrays in place.
 
@@ -175,7 +176,8 @@ def run_loop(
     :func:`ilckit.runner.run_trial` does; ``progress(k)`` is called after every 2 % of
     the samples (with the GIL, which the loop releases otherwise). ``wrenches`` is the
     external wrench at the TCP, (1, 6) constant or (samples, 6), as
-    :func:`ilckit.runner.external_wrenches` gives it.
+    :func:`ilckit.runner.external_wrenches` gives it; ``checked``: the caller has just found
+    :func:`supports` True for this plant and controller (it is not asked again).
 
     Returns:
         For a :class:`~ilckit.control.CartesianImpedance` or a
@@ -192,10 +194,12 @@ def run_loop(
 
     if getattr(getattr(progress, "__self__", None), "enabled", True) is False:
         progress = None  # a disabled ilckit.progress.Progress: the loop then never takes the GIL
-    problem = why_not(plant, controller, None)
+    problem = "" if checked else why_not(plant, controller, None)  # checked: the caller asked supports() just now
     if problem:
         raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
-    native, _ = _native_model(controller.model)  # type: ignore[attr-defined]
+    native = _MODELS.get(controller.model) if checked else None  # type: ignore[attr-defined]
+    if native is None:
+        native, _ = _native_model(controller.model)  # type: ignore[attr-defined]
     record = {"q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
     args = (
         native,

@@ -137,7 +137,8 @@ def run_trial(
     if use_native:
         wrenches = external_wrenches(wrench, t)
         signals = native.run_loop(
-            plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update
+            plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update,
+            checked=True,
         )
     constant = None if wrench is None or callable(wrench) else wrench_row(wrench)
     for k in range(0 if not use_native else samples, samples):

@@ -105,59 +105,94 @@ void record_wrench(const RecordIO& rec, const Matrix6x& jac, long k, int n) {
   }
 }
 
-// g(q) from the joint Jacobians and placements computeJointJacobians left in d (no second kinematics pass):
-// tau_j = -S_j . (sum over the subtree of j of the gravity wrench m_i g0, c_i x m_i g0), in world axes at the
-// origin. Equal to pinocchio::computeGeneralizedGravity to rounding (1e-14 on the built-in arms).
-using Wrench6 = Eigen::Matrix<double, 6, 1>;
-using Wrenches = std::vector<Wrench6, Eigen::aligned_allocator<Wrench6>>;
-
-void gravity_from_jacobians(const pinocchio::Model& m, const pinocchio::Data& d, Vector& g, Wrenches& f) {
-  f.assign(m.njoints, Wrench6::Zero());
-  const Eigen::Vector3d g0 = m.gravity.linear();
-  for (int j = m.njoints - 1; j > 0; --j) {
-    const pinocchio::Inertia& inertia = m.inertias[j];
-    const Eigen::Vector3d c = d.oMi[j].rotation() * inertia.lever() + d.oMi[j].translation();
-    const Eigen::Vector3d weight = inertia.mass() * g0;
-    f[j].head<3>() += weight;
-    f[j].tail<3>() += c.cross(weight);
-    const int idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
-    for (int k = 0; k < nv; ++k) g[idx + k] = -d.J.col(idx + k).dot(f[j]);
-    f[m.parents[j]] += f[j];
-  }
-}
-
-// C(q, qd) qd from the joint Jacobians and placements computeJointJacobians left in d (no second kinematics
-// pass): the Newton-Euler recursion in world axes at the origin with qdd = 0 and no gravity,
+// The bias torques of franka's example, C(q, qd) qd and g(q), in one pass over the joint Jacobians and
+// placements computeJointJacobians left in d (no second kinematics pass): the Newton-Euler recursion in world
+// axes at the origin with qdd = 0,
 //   v_j = v_parent + S_j qd_j,  a_j = a_parent + v_j x (S_j qd_j),  f_j = Y_j a_j + v_j x* (Y_j v_j),
-//   tau_j = S_j . (sum of f over the subtree of j),
-// with S_j the world joint axis (d.J's columns) and Y_j body j's inertia in world axes. Equal to
-// pinocchio::nonLinearEffects - computeGeneralizedGravity to rounding (1e-13 on the built-in arms).
-using Motions = std::vector<pinocchio::Motion, Eigen::aligned_allocator<pinocchio::Motion>>;
-using Forces = std::vector<pinocchio::Force, Eigen::aligned_allocator<pinocchio::Force>>;
+//   C qd_j = S_j . (sum of f over the subtree of j),  g_j = -S_j . (sum of (m g0, c x m g0) over the subtree),
+// with S_j the world joint axes (d.J's columns, linear part first) and Y_j body j's inertia at its COM c,
+// Y (l, w) = (h, I_c w + c x h), h = m (l + w x c), I_c w = R (I (R^T w)). Equal to pinocchio's
+// nonLinearEffects - computeGeneralizedGravity and computeGeneralizedGravity to rounding (1e-13).
+struct BiasPass {
+  using Vec3 = Eigen::Vector3d;
+  using Vec3s = std::vector<Vec3, Eigen::aligned_allocator<Vec3>>;
+  std::vector<int> parent, idx, nv;  // read once: the joint models' idx_v() and nv() are variant visits
+  std::vector<double> mass;
+  Vec3s lever, vl, va, al, aa, fl, fa, gl, ga;
+  std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> rotational;  // about the COM, local axes
 
-void coriolis_from_jacobians(const pinocchio::Model& m, const pinocchio::Data& d, const Vector& qd, Vector& c,
-                             Motions& v, Motions& a, Forces& f) {
-  if (static_cast<int>(v.size()) != m.njoints) {  // sized once; entry 0 (the base) stays zero
-    v.assign(m.njoints, pinocchio::Motion::Zero());
-    a.assign(m.njoints, pinocchio::Motion::Zero());
-    f.assign(m.njoints, pinocchio::Force::Zero());
+  // R x, R^T x and I x written out (Eigen's general 3 x 3 products are calls here)
+  static Vec3 rotate(const Eigen::Matrix3d& R, const Vec3& x) {
+    return {R(0, 0) * x[0] + R(0, 1) * x[1] + R(0, 2) * x[2], R(1, 0) * x[0] + R(1, 1) * x[1] + R(1, 2) * x[2],
+            R(2, 0) * x[0] + R(2, 1) * x[1] + R(2, 2) * x[2]};
   }
-  f[0].setZero();
-  for (int j = 1; j < m.njoints; ++j) {
-    const int parent = m.parents[j], idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
-    pinocchio::Motion s_qd = pinocchio::Motion::Zero();
-    for (int k = 0; k < nv; ++k) s_qd += pinocchio::Motion(Eigen::Matrix<double, 6, 1>(d.J.col(idx + k))) * qd[idx + k];
-    v[j] = v[parent] + s_qd;
-    a[j] = a[parent] + v[j].cross(s_qd);
-    const pinocchio::Inertia inertia = d.oMi[j].act(m.inertias[j]);
-    f[j] = inertia * a[j] + v[j].cross(inertia * v[j]);
+  static Vec3 unrotate(const Eigen::Matrix3d& R, const Vec3& x) {
+    return {R(0, 0) * x[0] + R(1, 0) * x[1] + R(2, 0) * x[2], R(0, 1) * x[0] + R(1, 1) * x[1] + R(2, 1) * x[2],
+            R(0, 2) * x[0] + R(1, 2) * x[1] + R(2, 2) * x[2]};
   }
-  for (int j = m.njoints - 1; j > 0; --j) {
-    const int idx = m.joints[j].idx_v(), nv = m.joints[j].nv();
-    for (int k = 0; k < nv; ++k) c[idx + k] = d.J.col(idx + k).dot(f[j].toVector());
-    f[m.parents[j]] += f[j];
+  static Vec3 local(const Eigen::Matrix3d& I, const Vec3& x) { return rotate(I, x); }
+
+  explicit BiasPass(const pinocchio::Model& m)
+      : parent(m.njoints), idx(m.njoints), nv(m.njoints), mass(m.njoints), lever(m.njoints),
+        vl(m.njoints, Vec3::Zero()), va(m.njoints, Vec3::Zero()), al(m.njoints, Vec3::Zero()),
+        aa(m.njoints, Vec3::Zero()), fl(m.njoints), fa(m.njoints), gl(m.njoints), ga(m.njoints),
+        rotational(m.njoints) {
+    for (int j = 0; j < m.njoints; ++j) {
+      parent[j] = m.parents[j];
+      idx[j] = j > 0 ? m.joints[j].idx_v() : 0;
+      nv[j] = j > 0 ? m.joints[j].nv() : 0;
+      mass[j] = m.inertias[j].mass();
+      lever[j] = m.inertias[j].lever();
+      rotational[j] = m.inertias[j].inertia().matrix();
+    }
   }
-}
+
+  void operator()(const pinocchio::Model& m, const pinocchio::Data& d, const Vector& qd, bool coriolis, Vector& c,
+                  Vector& g) {
+    const Vec3 g0 = m.gravity.linear();
+    for (int j = 1; j < m.njoints; ++j) {
+      const int p = parent[j], first = idx[j], count = nv[j];
+      const Eigen::Matrix3d& R = d.oMi[j].rotation();
+      const Vec3 com = rotate(R, lever[j]) + d.oMi[j].translation();
+      const Vec3 weight = mass[j] * g0;
+      gl[j] = weight;
+      ga[j] = com.cross(weight);
+      if (!coriolis) continue;
+      Vec3 sl = Vec3::Zero(), sa = Vec3::Zero();
+      for (int k = first; k < first + count; ++k) {
+        const double* col = d.J.data() + 6 * k;  // column-major 6 x nv: linear, then angular
+        for (int i = 0; i < 3; ++i) sl[i] += col[i] * qd[k], sa[i] += col[3 + i] * qd[k];
+      }
+      vl[j] = vl[p] + sl;
+      va[j] = va[p] + sa;
+      al[j] = al[p] + va[j].cross(sl) + vl[j].cross(sa);
+      aa[j] = aa[p] + va[j].cross(sa);
+      const Vec3 hv = mass[j] * (vl[j] + va[j].cross(com));
+      const Vec3 lv = rotate(R, local(rotational[j], unrotate(R, va[j]))) + com.cross(hv);
+      const Vec3 ha = mass[j] * (al[j] + aa[j].cross(com));
+      const Vec3 la = rotate(R, local(rotational[j], unrotate(R, aa[j]))) + com.cross(ha);
+      fl[j] = ha + va[j].cross(hv);
+      fa[j] = la + va[j].cross(lv) + vl[j].cross(hv);
+    }
+    for (int j = m.njoints - 1; j > 0; --j) {
+      const int p = parent[j], first = idx[j], count = nv[j];
+      for (int k = first; k < first + count; ++k) {
+        const double* col = d.J.data() + 6 * k;
+        double gk = 0.0, ck = 0.0;
+        for (int i = 0; i < 3; ++i) {
+          gk += col[i] * gl[j][i] + col[3 + i] * ga[j][i];
+          ck += col[i] * fl[j][i] + col[3 + i] * fa[j][i];
+        }
+        g[k] = -gk;
+        if (coriolis) c[k] = ck;
+      }
+      if (p > 0) {
+        gl[p] += gl[j], ga[p] += ga[j];
+        if (coriolis) fl[p] += fl[j], fa[p] += fa[j];
+      }
+    }
+  }
+};
 
 // ---------------------------------------------------------------- MuJoCo errors
 thread_local std::jmp_buf mj_jump;
@@ -365,6 +400,29 @@ void slerp_into(double* q0, const double* q1, double a) {
   for (int i = 0; i < 4; ++i) q0[i] = s0 * q0[i] + s1 * q1[i];
 }
 
+// x = A^-1 b for a symmetric positive definite 6 x 6 A by Cholesky, written out (Eigen's LLT is a call per
+// factorization and per solve here, and costs more than the arithmetic).
+void solve_spd6(const Eigen::Matrix<double, 6, 6>& a, const Eigen::Matrix<double, 6, 1>& b, double* x) {
+  double l[6][6], y[6];
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      double sum = a(i, j);
+      for (int k = 0; k < j; ++k) sum -= l[i][k] * l[j][k];
+      l[i][j] = i == j ? std::sqrt(sum) : sum / l[j][j];
+    }
+  }
+  for (int i = 0; i < 6; ++i) {
+    double sum = b[i];
+    for (int k = 0; k < i; ++k) sum -= l[i][k] * y[k];
+    y[i] = sum / l[i][i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    double sum = y[i];
+    for (int k = i + 1; k < 6; ++k) sum -= l[k][i] * x[k];
+    x[i] = sum / l[i][i];
+  }
+}
+
 // franka_example_controllers' Cartesian impedance example (ilckit.control.franka_example) through a stack's
 // torque path, the same arithmetic; like the impedance loop it records the trial's pose, twist and wrench
 // from its kinematics.
@@ -375,13 +433,11 @@ struct FrankaExample {
   int n;
   Vector q, qd, v, ns, gravity, coriolis, tau_d;  // preallocated: no heap allocation per sample
   Matrix6x jac;
-  Wrenches wrenches;
-  Motions velocities, accelerations;
-  Forces forces;
+  BiasPass bias;
 
   FrankaExample(NativeModel& m, const FrankaExampleIO& c, const RecordIO& r, int dof)
       : nm(m), io(c), rec(r), n(dof), q(dof), qd(dof), v(dof), ns(dof), gravity(dof), coriolis(dof), tau_d(dof),
-        jac(6, dof) {}
+        jac(6, dof), bias(m.model) {}
 
   void after_step(long k) { record_wrench(rec, jac, k, n); }
 
@@ -458,9 +514,10 @@ struct FrankaExample {
       for (int j = 0; j < n; ++j) t += jac(i, j) * v[j];
       jv[i] = t;
     }
-    const Eigen::Matrix<double, 6, 1> x = gram.llt().solve(jv);  // J J^T + lambda^2 I: symmetric positive definite
+    double x[6];
+    solve_spd6(gram, jv, x);  // J J^T + lambda^2 I: symmetric positive definite
     double* tau_ns = io.tau_nullspace + k * n;
-    gravity_from_jacobians(m, d, gravity, wrenches);  // d.J and d.oMi from computeJointJacobians above
+    bias(m, d, qd, io.coriolis, coriolis, gravity);  // d.J and d.oMi from computeJointJacobians above
     for (int j = 0; j < n; ++j) {
       double back = 0.0, task = 0.0;
       for (int i = 0; i < 6; ++i) back += jac(i, j) * x[i], task += jac(i, j) * force[i];
@@ -471,10 +528,8 @@ struct FrankaExample {
       tau_ns[j] = ns[j];
       tau_d[j] = tau_d[j] + ns[j];
     }
-    if (io.coriolis) {
-      coriolis_from_jacobians(m, d, qd, coriolis, velocities, accelerations, forces);
+    if (io.coriolis)
       for (int j = 0; j < n; ++j) tau_d[j] = tau_d[j] + coriolis[j];
-    }
     // the torque path against tau_J_d: the controller's rate limit, the hardware low-pass, libfranka's rate limit
     const bool saturate = std::isfinite(io.delta_tau_max), lowpass = io.command_gain != 1.0;
     const bool limit = std::isfinite(io.rate_step);
