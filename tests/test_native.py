@@ -393,3 +393,39 @@ def test_the_franka_example_runs_the_same_in_both_loops(robot_name: str, profile
     assert 0.9 < steps < 1.0 + 0.01  # the rate limit binds at 1 N m per sample (gravity's change below 0.01)
     if scene is not None:
         assert np.abs(py["wrench_ext"]).max() > 1.0  # the table pushes back
+
+
+@pytest.mark.parametrize("case", ["no Coriolis", "a finger on a branch"])
+def test_the_franka_example_bias_torques_run_the_same_in_both_loops(case: str) -> None:
+    """The compiled loop's one-pass bias torques against Pinocchio's nonLinearEffects and computeGeneralizedGravity
+    (the Python loop): gravity alone, and on a tree with a prismatic joint off the chain (the Panda's finger kept
+    moving: its joint is no parent of the TCP's)."""
+    from pathlib import Path
+
+    from ilckit.control import FrankaExampleImpedance
+    from ilckit.model import NominalModel
+    from ilckit.robots import get_robot
+    from ilckit.robots.panda import robots_dir
+
+    if case == "no Coriolis":
+        robot, changes = get_robot("panda7"), {"coriolis": False}
+    else:
+        root = robots_dir()
+        robot = get_robot(
+            str(Path(root) / "panda_description" / "urdf" / "panda.urdf"), ee_frame="panda_hand_tcp",
+            keep=("panda_finger_joint1",), lock={"panda_finger_joint2": 0.02},
+            package_dirs={"example-robot-data/robots": root},
+        )  # fmt: skip
+        changes = {}
+    model = NominalModel(robot)
+    position, rotation = model.pose(robot.q_home)
+    reference = point_to_point(position, rotation, np.array([0.05, 0.1, -0.04]), 1.5, 1e-3)
+
+    def make() -> FrankaExampleImpedance:
+        return FrankaExampleImpedance(model, profile="franka_ros2-stream", **changes)
+
+    def plant() -> Plant:
+        return Plant(robot, mismatch=typical_mismatch(robot, 0)) if case == "no Coriolis" else Plant(robot)
+
+    py, nat = run_both(plant, make, reference)
+    assert np.abs(py["qd"]).max() > 0.05  # the arm moves: velocity-dependent terms act

@@ -199,7 +199,9 @@ def run_loop(
         raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
     native = _MODELS.get(controller.model) if checked else None  # type: ignore[attr-defined]
     if native is None:
-        native, _ = _native_model(controller.model)  # type: ignore[attr-defined]
+        native, problem = _native_model(controller.model)  # type: ignore[attr-defined]
+        if native is None:
+            raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
     record = {"q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
     args = (
         native,

@@ -3,9 +3,12 @@
 // Each step below names the Python statement it reproduces; element-wise numpy
 // arithmetic is written out in the same order of IEEE operations (the build turns
 // off FMA contraction), Pinocchio calls go to the same compiled library functions
-// the Python bindings call, and MuJoCo steps the Python plant's own mjData. The only
-// operations that are not bit-identical are numpy's small BLAS products (J qd, J^T F,
-// R_d R^T), which OpenBLAS sums in its own order: they differ in the last bits.
+// the Python bindings call, and MuJoCo steps the Python plant's own mjData. The
+// operations that are not bit-identical: numpy's small BLAS products (J qd, J^T F,
+// R_d R^T), which OpenBLAS sums in its own order, and, in franka's example, the bias
+// torques (one Newton-Euler pass over the joint Jacobians where Python calls Pinocchio's
+// nonLinearEffects and computeGeneralizedGravity) and the nullspace solve (a written-out
+// Cholesky where Python calls numpy's LU solve): they differ in the last bits.
 #include <cmath>
 #include <limits>
 #include <csetjmp>
@@ -112,11 +115,15 @@ void record_wrench(const RecordIO& rec, const Matrix6x& jac, long k, int n) {
 //   C qd_j = S_j . (sum of f over the subtree of j),  g_j = -S_j . (sum of (m g0, c x m g0) over the subtree),
 // with S_j the world joint axes (d.J's columns, linear part first) and Y_j body j's inertia at its COM c,
 // Y (l, w) = (h, I_c w + c x h), h = m (l + w x c), I_c w = R (I (R^T w)). Equal to pinocchio's
-// nonLinearEffects - computeGeneralizedGravity and computeGeneralizedGravity to rounding (1e-13).
+// nonLinearEffects - computeGeneralizedGravity and computeGeneralizedGravity to rounding (1e-13) for
+// joints whose axes are fixed in their body (every joint of a URDF: revolute, continuous, prismatic;
+// d/dt S_j = v_j x S_j). A joint with a configuration-dependent subspace (universal, spherical ZYX, ...)
+// has a bias term this pass omits: there `exact` is false and the caller uses Pinocchio's algorithms.
 struct BiasPass {
   using Vec3 = Eigen::Vector3d;
   using Vec3s = std::vector<Vec3, Eigen::aligned_allocator<Vec3>>;
   std::vector<int> parent, idx, nv;  // read once: the joint models' idx_v() and nv() are variant visits
+  bool exact = true;                 // every joint moves along axes fixed in its body (nv = 1)
   std::vector<double> mass;
   Vec3s lever, vl, va, al, aa, fl, fa, gl, ga;
   std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> rotational;  // about the COM, local axes
@@ -135,12 +142,13 @@ struct BiasPass {
   explicit BiasPass(const pinocchio::Model& m)
       : parent(m.njoints), idx(m.njoints), nv(m.njoints), mass(m.njoints), lever(m.njoints),
         vl(m.njoints, Vec3::Zero()), va(m.njoints, Vec3::Zero()), al(m.njoints, Vec3::Zero()),
-        aa(m.njoints, Vec3::Zero()), fl(m.njoints), fa(m.njoints), gl(m.njoints), ga(m.njoints),
-        rotational(m.njoints) {
+        aa(m.njoints, Vec3::Zero()), fl(m.njoints, Vec3::Zero()), fa(m.njoints, Vec3::Zero()),
+        gl(m.njoints, Vec3::Zero()), ga(m.njoints, Vec3::Zero()), rotational(m.njoints) {
     for (int j = 0; j < m.njoints; ++j) {
       parent[j] = m.parents[j];
       idx[j] = j > 0 ? m.joints[j].idx_v() : 0;
       nv[j] = j > 0 ? m.joints[j].nv() : 0;
+      if (nv[j] > 1) exact = false;
       mass[j] = m.inertias[j].mass();
       lever[j] = m.inertias[j].lever();
       rotational[j] = m.inertias[j].inertia().matrix();
@@ -178,13 +186,13 @@ struct BiasPass {
       const int p = parent[j], first = idx[j], count = nv[j];
       for (int k = first; k < first + count; ++k) {
         const double* col = d.J.data() + 6 * k;
-        double gk = 0.0, ck = 0.0;
-        for (int i = 0; i < 3; ++i) {
-          gk += col[i] * gl[j][i] + col[3 + i] * ga[j][i];
-          ck += col[i] * fl[j][i] + col[3 + i] * fa[j][i];
-        }
+        double gk = 0.0;
+        for (int i = 0; i < 3; ++i) gk += col[i] * gl[j][i] + col[3 + i] * ga[j][i];
         g[k] = -gk;
-        if (coriolis) c[k] = ck;
+        if (!coriolis) continue;
+        double ck = 0.0;
+        for (int i = 0; i < 3; ++i) ck += col[i] * fl[j][i] + col[3 + i] * fa[j][i];
+        c[k] = ck;
       }
       if (p > 0) {
         gl[p] += gl[j], ga[p] += ga[j];
@@ -517,7 +525,12 @@ struct FrankaExample {
     double x[6];
     solve_spd6(gram, jv, x);  // J J^T + lambda^2 I: symmetric positive definite
     double* tau_ns = io.tau_nullspace + k * n;
-    bias(m, d, qd, io.coriolis, coriolis, gravity);  // d.J and d.oMi from computeJointJacobians above
+    if (bias.exact) {
+      bias(m, d, qd, io.coriolis, coriolis, gravity);  // d.J and d.oMi from computeJointJacobians above
+    } else {  // a joint with a bias term: Pinocchio's algorithms (a second kinematics pass)
+      gravity = pinocchio::computeGeneralizedGravity(m, d, q);
+      if (io.coriolis) coriolis = pinocchio::nonLinearEffects(m, d, q, qd) - gravity;
+    }
     for (int j = 0; j < n; ++j) {
       double back = 0.0, task = 0.0;
       for (int i = 0; i < 6; ++i) back += jac(i, j) * x[i], task += jac(i, j) * force[i];

@@ -336,7 +336,6 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
     mismatch = spec.mismatch(args.seed) if spec is not None else Mismatch(seed=args.seed)
     if spec is None and args.mismatch == "typical":
         mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
-    plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
     collision = franka_options(args, COLLISION_OPTIONS)
     if not franka and collision:  # the robot's own thresholds (the Panda's: franka_ros's), changed
         from ilckit.franka import CollisionThresholds
@@ -346,7 +345,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         force = collision.get("collision_force", robot.collision.force)
         torque = collision.get("collision_torque", robot.collision.torque)
         robot = dataclasses.replace(robot, collision=CollisionThresholds(force, torque, "given"))  # type: ignore[arg-type]
-        plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
+    plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
     if getattr(args, "stop_at_reflex", False) and getattr(controller, "collision", robot.collision) is None:
         raise ConfigError(f"--stop-at-reflex: robot '{robot.name}' has no collision reflex (a Franka has one)")
     return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions

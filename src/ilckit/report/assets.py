@@ -173,7 +173,8 @@ function drawRun(run, index) {
     if (r.success === true) { badge.textContent = "success"; badge.className = "badge ok"; }
     else if (r.success === false) { badge.textContent = "no success"; badge.className = "badge fail"; }
     else { badge.textContent = "no success test"; badge.className = "badge none"; }
-    if (r.reflex) badge.textContent += "; a real Franka's reflex would stop it at " + r.reflex;
+    if (r.reflex) badge.textContent += (r.stopped ? "; the robot's reflex stopped it at "
+                                                  : "; a real Franka's reflex would stop it at ") + r.reflex;
     drawTime(i);
     drawIterationPlots(i);
   }

@@ -274,7 +274,7 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
     dof = int(first["dof"])  # type: ignore[call-overload]
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
     keep = ("iteration", "error_norm", "V", "dV", "success", "peak_contact_force_N", "position_rms_mm",
-            "final_position_error_mm", "rms", "stop_reason", "reflex", "reflex_t_s")  # fmt: skip
+            "final_position_error_mm", "rms", "stop_reason", "reflex", "reflex_t_s", "stopped")  # fmt: skip
     return {
         "name": name,
         "folder": str(folder),
