@@ -200,16 +200,16 @@ PROFILES: dict[str, FrankaProfile] = {
         "cartesian_impedance_example_controller.cpp; franka_hardware/src/robot.cpp (writeOnceJointEfforts); "
         "default_robot_behavior_utils.hpp (collision thresholds)",
     ),
-    "franka_ros2-stream": FrankaProfile(
-        name="franka_ros2-stream",
-        description="franka_ros2-jazzy's example without updateMotionTarget(): the user's fork that follows the stream",
-        stiffness=(150.0, 150.0, 150.0, 10.0, 10.0, 10.0),
-        nullspace_stiffness=20.0,
-        nullspace_stiffness_start=20.0,
-        gains_from_zero=False,
-        source="franka_ros2-jazzy with the call to updateMotionTarget() removed (a user's fork)",
-    ),
 }
+#: The user's fork: jazzy's example with the call to updateMotionTarget() removed, so it follows the stream.
+PROFILES["franka_ros2-stream"] = dataclasses.replace(
+    PROFILES["franka_ros2-jazzy"],
+    name="franka_ros2-stream",
+    description="franka_ros2-jazzy's example without updateMotionTarget(): the user's fork that follows the stream",
+    demo_motion=False,
+    stream_hz=None,
+    source="franka_ros2-jazzy with the call to updateMotionTarget() removed (a user's fork)",
+)
 #: The name ilckit used before the profiles: the ROS 1 example as franka_ros ships it.
 ALIASES = {"franka-example": "franka_ros"}
 
