@@ -61,7 +61,7 @@ def run_both(make_plant, make_controller, reference, **kwargs):  # type: ignore[
 
 
 def test_extension_is_built() -> None:
-    assert native.available(), native.why_not(None, None, None)
+    assert native.available(), native.why_not(None, None)
 
 
 # ------------------------------------------------------------------ impedance (Panda)
@@ -113,7 +113,7 @@ def test_panda_snap_fit_scene_with_its_own_joints() -> None:
         return snap_fit(seed=1)
 
     first = scenario()
-    assert first.plant.model.nq == first.plant.n + 2 and native.supports(first.plant, first.controller, None)
+    assert first.plant.model.nq == first.plant.n + 2 and native.supports(first.plant, first.controller)
     py, _ = run_both(lambda: scenario().plant, lambda: scenario().controller, first.desired, q0=first.q0)
     assert np.abs(py["tau_ext"]).max() > 0.5  # the switch met the fixture
 
@@ -127,7 +127,7 @@ def test_a_scene_joint_before_the_robots_is_refused(panda, panda_model) -> None:
     xml += "".join(f"<body><joint name='j{i}' type='hinge'/><geom size='0.1'/></body>" for i in range(plant.n))
     xml += "</worldbody><actuator>" + "".join(f"<motor joint='j{i}'/>" for i in range(plant.n)) + "</actuator></mujoco>"
     plant.model = mujoco.MjModel.from_xml_string(xml)  # nq 13, nv 12, nu 6: the sizes alone would pass
-    assert "first joints, one coordinate each" in native.why_not(plant, CartesianImpedance(panda_model), None)
+    assert "first joints, one coordinate each" in native.why_not(plant, CartesianImpedance(panda_model))
 
 
 def test_redundant_panda_non_square_jacobian() -> None:
@@ -218,14 +218,14 @@ def simple_setup(panda, panda_model):  # type: ignore[no-untyped-def]
 
 def test_unknown_controllers_are_refused_and_wrenches_run_compiled(panda, panda_model) -> None:
     plant, controller, reference = simple_setup(panda, panda_model)
-    assert native.supports(plant, controller, None)
-    assert native.supports(plant, controller, lambda t: np.zeros(6))
-    assert native.supports(plant, controller, np.zeros(6))
+    assert native.supports(plant, controller)
+    for wrench in (lambda t: np.zeros(6), np.zeros(6)):  # a wrench, constant or of time, runs compiled
+        assert run_trial(plant, controller, reference, wrench=wrench, progress=False).metadata["backend"] == "native"
 
     class Tweaked(CartesianImpedance):
         pass
 
-    assert "Tweaked" in native.why_not(plant, Tweaked(panda_model), None)
+    assert "Tweaked" in native.why_not(plant, Tweaked(panda_model))
     with pytest.raises(ConfigError, match="Tweaked"):
         run_trial(plant, Tweaked(panda_model), reference, backend="native", progress=False)
     trial = run_trial(plant, Tweaked(panda_model), reference, progress=False)
@@ -262,9 +262,9 @@ def test_an_external_wrench_runs_the_same_in_both_loops(panda, panda_model, kind
 def test_a_changed_nominal_model_is_refused(panda) -> None:
     model = NominalModel(panda)
     plant, controller = Plant(panda), CartesianImpedance(model)
-    assert native.supports(plant, controller, None)
+    assert native.supports(plant, controller)
     model.model.armature = model.model.armature + 0.1
-    assert "changed" in native.why_not(plant, controller, None)
+    assert "changed" in native.why_not(plant, controller)
 
 
 def test_progress_is_reported_and_its_errors_propagate(panda, panda_model) -> None:

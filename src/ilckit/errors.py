@@ -27,14 +27,3 @@ class TrajectoryError(IlckitError, ValueError):
 class TrialFormatError(IlckitError, ValueError):
     """A trial file is missing, corrupt or written by a newer ilckit."""
 
-
-def require(condition: bool, message: str, error: type[IlckitError] = ConfigError) -> None:
-    """Raise ``error(message)`` unless ``condition`` holds.
-
-    Args:
-        condition: The check that must be true.
-        message: Text naming the field, the value and the fix.
-        error: The exception class to raise.
-    """
-    if not condition:
-        raise error(message)

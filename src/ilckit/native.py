@@ -106,8 +106,8 @@ def _native_model(model: object) -> tuple[object | None, str]:
     return native, ""
 
 
-def why_not(plant: object, controller: object, wrench: object) -> str:
-    """Why the compiled loop cannot run this trial ('' if it can); any ``wrench`` runs compiled."""
+def why_not(plant: object, controller: object) -> str:
+    """Why the compiled loop cannot run this plant and controller ('' if it can); any external wrench runs compiled."""
     problem = _library_problem()
     if problem:
         return problem
@@ -147,9 +147,9 @@ def why_not(plant: object, controller: object, wrench: object) -> str:
     return problem
 
 
-def supports(plant: object, controller: object, wrench: object) -> bool:
+def supports(plant: object, controller: object) -> bool:
     """True if the compiled loop can run this plant and controller."""
-    return why_not(plant, controller, wrench) == ""
+    return why_not(plant, controller) == ""
 
 
 def _f64(array: object) -> np.ndarray:
@@ -194,7 +194,7 @@ def run_loop(
 
     if getattr(getattr(progress, "__self__", None), "enabled", True) is False:
         progress = None  # a disabled ilckit.progress.Progress: the loop then never takes the GIL
-    problem = "" if checked else why_not(plant, controller, None)  # checked: the caller asked supports() just now
+    problem = "" if checked else why_not(plant, controller)  # checked: the caller asked supports() just now
     if problem:
         raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
     native = _MODELS.get(controller.model) if checked else None  # type: ignore[attr-defined]
@@ -241,7 +241,7 @@ def cartesian_signals(model: object, q: np.ndarray, qd: np.ndarray, tau_ext: np.
     """
     from ilckit.model import cartesian_signals as reference
 
-    native, problem = (None, _library_problem()) if _library_problem() else _native_model(model)
+    native = None if _library_problem() else _native_model(model)[0]
     if native is None:
         return reference(model, q, qd, tau_ext)  # type: ignore[arg-type]
     q, qd, tau_ext = _f64(q), _f64(qd), _f64(tau_ext)

@@ -129,10 +129,10 @@ def run_trial(
     bar = Progress(samples, f"{controller.kind} trial", enabled=t[-1] > 1.0 if progress is None else progress)
     if backend not in ("auto", "python", "native"):
         raise ConfigError(f"backend = {backend!r}: choose 'auto', 'python' or 'native'")
-    use_native = backend != "python" and native.supports(plant, controller, wrench)
+    use_native = backend != "python" and native.supports(plant, controller)
     signals = None
     if backend == "native" and not use_native:
-        raise ConfigError(f"backend 'native': {native.why_not(plant, controller, wrench)}; use backend='python'")
+        raise ConfigError(f"backend 'native': {native.why_not(plant, controller)}; use backend='python'")
     chunk = max(samples // 50, 1)
     if use_native:
         wrenches = external_wrenches(wrench, t)

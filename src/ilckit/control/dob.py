@@ -43,9 +43,7 @@ def discrete_filters(cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarra
     """Tustin discretization of :func:`continuous_filters`: (b_q, b_u, a) in powers of z^-1."""
     num_q, num_u, den = continuous_filters(cutoff_hz)
     bq, a = signal.cont2discrete((num_q, den), dt, method="bilinear")[:2]
-    bu, a2 = signal.cont2discrete((num_u, den), dt, method="bilinear")[:2]
-    assert np.allclose(a, a2)
-    bu = np.ravel(bu)
+    bu = np.ravel(signal.cont2discrete((num_u, den), dt, method="bilinear")[0])  # the same den: the same a
     return np.ravel(bq), np.concatenate([np.zeros(3 - bu.size), bu]), np.ravel(a)
 
 

@@ -33,7 +33,6 @@ from ilckit.trial import Trial
 BUCKETS = 600
 #: The arrays a report reads of a trial (the others are not decompressed).
 FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "cmd_wrench", "wrench_ext", "q_des", "r", "u_ilc")
-POSITION_LABELS = ("x", "y", "z")
 POSE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
 DIGESTS = "report_data"
 

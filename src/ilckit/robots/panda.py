@@ -43,8 +43,6 @@ TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0])  # [N m]
 QD_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61])  # [rad/s]
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175])  # [rad]
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525])  # [rad]
-QDD_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0])  # [rad/s^2]
-TORQUE_RATE_MAX = 1000.0  # [N m/s]
 
 #: Home configuration [rad]: TCP about 0.5 m in front of the base, 0.3 m above the
 #: table, pointing down. Joint 2 away from 0, where joints 1 and 3 line up with

@@ -52,7 +52,6 @@ RAMP = np.pi / 4  # the pawls' ramp angle [rad]
 SOLREF = f"{CONTACT_SOLREF[0]} {CONTACT_SOLREF[1]}"  # the peg-in-hole's contact model (see there)
 FRICTION = 0.2
 INSERT_DEPTH = 0.032
-TAB_FROM_TIP = TAB_ABOVE_BOTTOM
 
 
 def _geom(

@@ -217,7 +217,3 @@ class Plant:
             keep = ids < self.n
             np.subtract.at(out, ids[keep], d.efc_force[rows[keep]])
         return out
-
-    def tcp_pose_true(self) -> tuple[np.ndarray, np.ndarray]:
-        """True TCP position [m] and rotation (base <- TCP) from the simulator."""
-        return self.data.site_xpos[self.ee_site].copy(), self.data.site_xmat[self.ee_site].reshape(3, 3).copy()
