@@ -117,7 +117,20 @@ def test_inverse_kinematics_round_trip(panda_model: NominalModel) -> None:
 
 
 def test_inverse_kinematics_unreachable(panda_model: NominalModel) -> None:
-    from ilckit.errors import ConfigError
+    from ilckit.errors import KinematicsError
 
-    with pytest.raises(ConfigError, match="not reachable"):
+    with pytest.raises(KinematicsError, match="not reachable"):
         panda_model.inverse_kinematics(np.array([3.0, 0, 0]), np.eye(3), panda_model.robot.q_home, iters=30)
+
+
+def test_failures_that_are_not_settings_have_their_own_kind(panda_model: NominalModel) -> None:
+    """A singular Jacobian and an unreachable pose are KinematicsError, a solve that does not finish SolverError:
+    IlckitErrors (the command line prints one line, exit 2) and RuntimeErrors, not ConfigErrors."""
+    from ilckit.errors import ConfigError, IlckitError, KinematicsError, SolverError
+
+    for kind in (KinematicsError, SolverError):
+        assert issubclass(kind, IlckitError) and issubclass(kind, RuntimeError) and not issubclass(kind, ConfigError)
+    q = np.zeros(6)  # the Panda stretched upright: joints 1, 3 and 5 on one line, the TCP Jacobian loses rank
+    assert np.linalg.cond(panda_model.jacobian(q)) > 1e8
+    with pytest.raises(KinematicsError, match="the Jacobian is singular at q"):
+        panda_model.cartesian_dynamics(q, np.zeros(6))

@@ -27,3 +27,11 @@ class TrajectoryError(IlckitError, ValueError):
 class TrialFormatError(IlckitError, ValueError):
     """A trial file is missing, corrupt or written by a newer ilckit."""
 
+
+class KinematicsError(IlckitError, RuntimeError):
+    """The robot model cannot do what was asked at a configuration: an unreachable pose, a singular Jacobian."""
+
+
+class SolverError(IlckitError, RuntimeError):
+    """A numerical solve did not converge (not a setting that was wrong, a problem the solver could not finish)."""
+

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, KinematicsError
 from ilckit.geometry import matrix_to_quat
 from ilckit.robots.base import Robot
 
@@ -92,13 +92,14 @@ class NominalModel:
         two are the same.
 
         Raises:
-            ConfigError: J has fewer than 6 columns or is singular at q.
+            ConfigError: J has fewer than 6 columns.
+            KinematicsError: J is singular at q.
         """
         jac = self.jacobian(q)
         if jac.shape[1] < jac.shape[0]:
             raise ConfigError(f"cartesian_dynamics needs at least 6 joints; this robot's Jacobian is {jac.shape}")
         if np.linalg.cond(jac) > 1e8:
-            raise ConfigError(f"cartesian_dynamics: the Jacobian is singular at q = {np.round(q, 4).tolist()}")
+            raise KinematicsError(f"cartesian_dynamics: the Jacobian is singular at q = {np.round(q, 4).tolist()}")
         m = self.mass_matrix(q)
         if jac.shape[0] == jac.shape[1]:
             jinv = np.linalg.inv(jac)
@@ -152,7 +153,7 @@ class NominalModel:
             damping: Levenberg-Marquardt damping of J J^T.
 
         Raises:
-            ConfigError: No solution within ``iters`` steps (pose out of reach).
+            KinematicsError: No solution within ``iters`` steps (pose out of reach).
         """
         q = self._check(q_init).copy()
         rows = slice(0, 3) if position_only else slice(0, 6)
@@ -165,7 +166,7 @@ class NominalModel:
             q += jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(len(err)), err)
             if bounds is not None:
                 np.clip(q, bounds[0], bounds[1], out=q)
-        raise ConfigError(
+        raise KinematicsError(
             f"inverse kinematics: pose p = {np.round(position, 4).tolist()} is not reachable from "
             f"q = {np.round(q_init, 3).tolist()} (residual {np.linalg.norm(err):.2e}); move the target"
         )

@@ -24,7 +24,7 @@ from scipy.sparse.linalg import LinearOperator, cg
 from ilckit import kernels
 from ilckit.analysis.discretize import zoh_model
 from ilckit.analysis.identify import identify_cartesian
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, SolverError
 from ilckit.learning.base import POSE_ARRAYS, Correction, LearningLaw, require_arrays
 from ilckit.learning.targets import CARTESIAN_INPUTS, TARGETS, correction, inputs
 from ilckit.trial import Trial
@@ -182,7 +182,7 @@ class NormOptimalILC(LearningLaw):
                 operator, rhs, rtol=self.tol, maxiter=20 * samples, M=self.preconditioner(model, samples), callback=tick
             )
             if status != 0:
-                raise ConfigError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
+                raise SolverError(f"norm-optimal: the solve for DOF {i} did not converge; raise weight_change")
             du[:, i] = solution
             iterations.append(count[0])
         return correction(trial, self.target, u + du, u, {"solver": "cg", "cg_iterations": iterations})

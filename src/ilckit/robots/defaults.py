@@ -225,14 +225,14 @@ def _reachable(robot: Robot, model, position: np.ndarray, rotation: np.ndarray) 
 
     An arm with fewer than six joints is asked for the position only.
     """
-    from ilckit.errors import ConfigError
+    from ilckit.errors import KinematicsError
 
     try:
         model.inverse_kinematics(
             position, rotation, robot.q_home, tol=1e-4, bounds=(robot.q_min, robot.q_max),
             position_only=robot.dof < 6, damping=1e-4,
         )  # fmt: skip
-    except ConfigError:
+    except KinematicsError:
         return False
     return True
 
