@@ -67,9 +67,9 @@ def cartesian_names() -> tuple[str, ...]:
     return tuple(n for n in choices() if CONTROLLERS[canonical(n)].space == "cartesian")
 
 
-def is_franka(name: str) -> bool:
-    """True for a Franka profile (or its alias)."""
-    return CONTROLLERS[canonical(name)].profile is not None
+def franka_names() -> tuple[str, ...]:
+    """The Franka profiles, aliases included."""
+    return tuple(n for n in choices() if CONTROLLERS[canonical(n)].profile is not None)
 
 
 def stream_warning(name: str) -> str | None:

@@ -112,6 +112,14 @@ class CollisionThresholds:
 FRANKA_ROS_COLLISION = CollisionThresholds(
     FRANKA_ROS_COLLISION_FORCE, FRANKA_ROS_COLLISION_TORQUE, "franka_ros franka_control_node.yaml"
 )
+#: Each stack's published thresholds.
+STACK_COLLISION = {
+    "franka_ros": FRANKA_ROS_COLLISION,
+    "franka_ros2": CollisionThresholds(
+        FRANKA_ROS2_COLLISION_FORCE, FRANKA_ROS2_COLLISION_TORQUE,
+        "franka_ros2 default_robot_behavior_utils.hpp (upper)",
+    ),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,10 +172,10 @@ class FrankaProfile:
     @property
     def collision(self) -> CollisionThresholds:
         """The collision thresholds the stack leaves on the robot."""
-        source = "franka_ros franka_control_node.yaml" if self.stack == "franka_ros" else (
-            "franka_ros2 default_robot_behavior_utils.hpp (upper)"
-        )  # fmt: skip
-        return CollisionThresholds(tuple(self.collision_force), tuple(self.collision_torque), source)
+        force, torque = tuple(self.collision_force), tuple(self.collision_torque)
+        published = STACK_COLLISION[self.stack]
+        source = published.source if (force, torque) == (published.force, published.torque) else "given"
+        return CollisionThresholds(force, torque, source)
 
 
 PROFILES: dict[str, FrankaProfile] = {
@@ -210,6 +218,10 @@ PROFILES["franka_ros2-stream"] = dataclasses.replace(
     stream_hz=None,
     source="franka_ros2-jazzy with the call to updateMotionTarget() removed (a user's fork)",
 )
+#: Each stack's ROS, the bag its player takes and the player.
+STACKS = {"franka_ros": ("ROS 1", ".bag", "rosbag play"), "franka_ros2": ("ROS 2", ".mcap", "ros2 bag play")}
+#: What each bag file is.
+BAGS = {".bag": "a ROS 1 bag", ".mcap": "a ROS 2 MCAP"}
 #: The name ilckit used before the profiles: the ROS 1 example as franka_ros ships it.
 ALIASES = {"franka-example": "franka_ros"}
 

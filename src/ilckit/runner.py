@@ -9,7 +9,7 @@ import numpy as np
 
 import ilckit
 from ilckit import native
-from ilckit.analysis.reflex import reflex_summary
+from ilckit.analysis.reflex import collision_thresholds, reflex_summary
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.franka import CollisionThresholds
@@ -204,11 +204,6 @@ def run_trial(
         metadata["reflex"] = reflex
     return trial
 
-
-def collision_thresholds(controller: Controller, robot: object) -> CollisionThresholds | None:
-    """The thresholds a trial's reflex uses by default: the controller's (a Franka profile), else the robot's."""
-    own = getattr(controller, "collision", None)
-    return own if own is not None else getattr(robot, "collision", None)
 
 
 def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:

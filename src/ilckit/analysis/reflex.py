@@ -65,11 +65,25 @@ def estimates(trial: Trial, cutoff_hz: float = ESTIMATE_CUTOFF_HZ) -> tuple[np.n
 
 
 def _estimate_rows(trial: Trial, cutoff_hz: float) -> np.ndarray:
-    """The estimates as rows (6 + n, N): one first-order pass (:func:`ilckit.kernels.lfilter`, scipy its reference)."""
+    """The estimates as rows (6 + n, N)."""
+    rows = np.concatenate([np.asarray(trial["wrench_ext"], dtype=float).T, np.asarray(trial["tau_ext"], dtype=float).T])
+    return _smooth(trial, rows, cutoff_hz)
+
+
+def _smooth(trial: Trial, rows: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """The modelled estimate of each row (m, N) of signals: one first-order pass from zero.
+
+    The pass is :func:`ilckit.kernels.lfilter` (compiled; scipy's ``lfilter`` its reference).
+    """
     dt = float(trial.t[1] - trial.t[0]) if len(trial.t) > 1 else 1e-3
     g = lowpass_gain(cutoff_hz, dt)
-    rows = np.concatenate([np.asarray(trial["wrench_ext"], dtype=float).T, np.asarray(trial["tau_ext"], dtype=float).T])
     return kernels.lfilter(np.array([[g, 0.0]]), np.array([[1.0, g - 1.0]]), rows, np.zeros((len(rows), 1)))
+
+
+def collision_thresholds(controller: object, robot: object) -> CollisionThresholds | None:
+    """The thresholds a trial's reflex uses by default: the controller's (a Franka profile's), else the robot's."""
+    own = getattr(controller, "collision", None)
+    return own if own is not None else getattr(robot, "collision", None)
 
 
 def first_reflex(
@@ -88,10 +102,7 @@ def first_reflex(
     candidates = np.flatnonzero(peaks > limits)
     if candidates.size == 0:
         return None
-    rows = np.stack([wrench[:, j] if j < 6 else torque[:, j - 6] for j in candidates])
-    dt = float(trial.t[1] - trial.t[0]) if len(trial.t) > 1 else 1e-3
-    g = lowpass_gain(cutoff_hz, dt)
-    smooth = kernels.lfilter(np.array([[g, 0.0]]), np.array([[1.0, g - 1.0]]), rows, np.zeros((len(rows), 1)))
+    smooth = _smooth(trial, np.stack([wrench[:, j] if j < 6 else torque[:, j - 6] for j in candidates]), cutoff_hz)
     over = np.abs(smooth) > limits[candidates][:, None]
     samples = np.flatnonzero(over.any(axis=0))
     if samples.size == 0:

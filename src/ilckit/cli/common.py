@@ -231,6 +231,7 @@ def validate_common(args: argparse.Namespace) -> None:
 
 def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
     """Robot, nominal model, controller, reference and plant from the set-up options."""
+    from ilckit.analysis.reflex import collision_thresholds
     from ilckit.control import ComputedTorque, DisturbanceObserver
     from ilckit.control.dob import PAPER_CUTOFFS
     from ilckit.controllers import cartesian_controller
@@ -346,7 +347,7 @@ def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[
         torque = collision.get("collision_torque", robot.collision.torque)
         robot = dataclasses.replace(robot, collision=CollisionThresholds(force, torque, "given"))  # type: ignore[arg-type]
     plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
-    if getattr(args, "stop_at_reflex", False) and getattr(controller, "collision", robot.collision) is None:
+    if getattr(args, "stop_at_reflex", False) and collision_thresholds(controller, robot) is None:
         raise ConfigError(f"--stop-at-reflex: robot '{robot.name}' has no collision reflex (a Franka has one)")
     return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions
 

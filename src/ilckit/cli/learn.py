@@ -149,15 +149,13 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
 def reflex_line(rows: list[dict[str, object]], controller: object, robot: object) -> str:
     """Where a real robot's collision reflex would have stopped the run's trials, in one line ('' without one)."""
-    from ilckit.runner import collision_thresholds
+    from ilckit.analysis.reflex import collision_thresholds
 
-    thresholds = collision_thresholds(controller, robot)  # type: ignore[arg-type]
-    if thresholds is None:
-        return ""
+    thresholds = collision_thresholds(controller, robot)
     hit = [r for r in rows if r.get("reflex")]
-    where = f"the collision reflex ({thresholds.source} thresholds)"
-    if not hit:
+    if thresholds is None or not hit:
         return ""
+    where = f"the collision reflex ({thresholds.source} thresholds)"
     iterations = ", ".join(str(r["iteration"]) for r in hit)
     if hit[-1].get("stopped"):
         return f"reflex: {where} stopped trial {hit[-1]['iteration']} at {hit[-1]['reflex']} (--stop-at-reflex)"

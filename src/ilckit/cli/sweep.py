@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ilckit.cli.common import check_output_dir
-from ilckit.controllers import cartesian_names
+from ilckit.controllers import franka_names
 
 EPILOG = """\
 grid items (space-separated): NAME=START:STOP:COUNT (inclusive, evenly spaced) or NAME=v1,v2,...
@@ -128,7 +128,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--base", choices=("recommended", "paper"), help="law the grid varies (default recommended)")
     g.add_argument("--contact-mode", choices=("leak", "freeze"), help="above the contact threshold (default: base's)")
     g.add_argument(
-        "--controller", choices=[n for n in cartesian_names() if n != "impedance"],
+        "--controller", choices=franka_names(),
         help="the controller every trial runs: a Franka profile, franka_example_controllers' example as each stack "
         "ships it, with its published K and D (default: the paper's eq. 8)",
     )  # fmt: skip

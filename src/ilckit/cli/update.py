@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ilckit.controllers import choices
+from ilckit.controllers import cartesian_names
 from ilckit.update import METHODS, UpdateOptions, UpdateResult, run, template
 
 
@@ -97,7 +97,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help=f"frame_id of a .mcap or .bag output's poses (default: the input bag's, else {FRAME_ID})",
     )
     p.add_argument(
-        "--controller", choices=[n for n in choices() if n != "computed-torque"], metavar="NAME",
+        "--controller", choices=cartesian_names(), metavar="NAME",
         help="Cartesian laws: the controller the next reference streams into (franka_ros, franka_ros2-jazzy, "
         "franka_ros2-stream, impedance); warns where its published example does not follow a stream",
     )  # fmt: skip

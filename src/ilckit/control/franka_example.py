@@ -164,8 +164,11 @@ class FrankaExampleImpedance(Controller):
             value = getattr(p, name)
             if value is not None and not (math.isfinite(float(value)) and float(value) > 0):
                 raise ConfigError(f"{name} = {value}: give a finite value > 0, or None for none")
+        #: Control periods per streamed pose (1: every period).
+        self.stream_every = 1
         if p.stream_hz is not None:
             every = 1.0 / (float(p.stream_hz) * self.dt)
+            self.stream_every = int(round(every))
             if abs(every - round(every)) > 1e-6 or round(every) < 1:
                 raise ConfigError(
                     f"stream_hz = {p.stream_hz}: the stream's period must be a whole number of control periods "
@@ -179,11 +182,6 @@ class FrankaExampleImpedance(Controller):
         self.command_gain = 1.0 if p.command_cutoff_hz is None else lowpass_gain(float(p.command_cutoff_hz), self.dt)
         self.rate_step = math.inf if p.torque_rate_limit is None else float(p.torque_rate_limit) * self.dt
 
-    @property
-    def streams_through_demo(self) -> bool:
-        """True where the example overwrites a streamed position with its demo arc (franka_ros2 jazzy)."""
-        return bool(self.profile.demo_motion)
-
     def start(self, reference: object, samples: int) -> None:
         """Bind a :class:`CartesianReference` as the stream; the state is set at the first period, measured."""
         if not isinstance(reference, CartesianReference):
@@ -195,15 +193,13 @@ class FrankaExampleImpedance(Controller):
         flips = np.where(np.einsum("ij,ij->i", quat[1:], quat[:-1]) < 0.0, -1.0, 1.0)
         quat[1:] *= np.cumprod(flips)[:, None]
         k = np.arange(samples)
-        every = 1 if self.profile.stream_hz is None else int(round(1.0 / (self.profile.stream_hz * self.dt)))
+        every = self.stream_every
         delivered = k - k % every  # the streamed sample that last reached the controller at period k
         self._target_position = np.ascontiguousarray(reference.position[:samples][delivered])
         self._target_quat = np.ascontiguousarray(quat[delivered])
         demo = np.zeros(samples)
         offsets = np.zeros((samples, 3))
-        if (
-            self.profile.demo_motion
-        ):  # no new pose this period: the buffer holds the demo target written after the last read
+        if self.profile.demo_motion:  # a period no new pose reached: the buffer holds the demo target
             demo[k % every != 0] = 1.0
             offsets[:] = demo_offsets(k * self.dt)
         self._demo, self._demo_offset = demo, offsets

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+from ilckit.franka import FRANKA_ROS_COLLISION
 from ilckit.geometry import DOFS
 from ilckit.learning.base import LearningLaw
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
@@ -232,10 +233,11 @@ def reflex_sentence(summary: dict[str, object]) -> str:
             parts.append(f"no iteration of {label}")
     if not parts:
         return ""
+    LIMITS = FRANKA_ROS_COLLISION  # noqa: N806
     return (
-        "A real Panda with franka_ros's default collision thresholds (20 N, 25 N m; 20-12 N m per joint) would "
-        f"have stopped {'; '.join(parts)}: raise the thresholds before learning this task on the robot "
-        "(README, What your robot runs). "
+        f"A real Panda with franka_ros's default collision thresholds ({LIMITS.force[0]:g} N, {LIMITS.force[3]:g} N m; "
+        f"{max(LIMITS.torque):g}-{min(LIMITS.torque):g} N m per joint) would have stopped {'; '.join(parts)}: raise "
+        "the thresholds before learning this task on the robot (README, What your robot runs). "
     )
 
 

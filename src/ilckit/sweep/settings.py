@@ -65,11 +65,11 @@ class SweepConfig:
             "method": ("ctrl-ilc", "cmd-ilc"),
         }
         if self.controller is not None:
-            from ilckit.controllers import cartesian_names
+            from ilckit.controllers import franka_names
 
-            if self.controller not in cartesian_names() or self.controller == "impedance":
-                names = [n for n in cartesian_names() if n != "impedance"]
-                raise ConfigError(f"{option_flag('controller')} {self.controller}: choose {' or '.join(names)}")
+            if self.controller not in franka_names():
+                choices = " or ".join(franka_names())
+                raise ConfigError(f"{option_flag('controller')} {self.controller}: choose {choices}")
         for name, allowed in choices.items():
             value = getattr(self, name)
             if value is not None and value not in allowed:

@@ -177,6 +177,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     warnings[:0] = log.warnings
     if options.controller is not None:  # the controller the next reference streams into
         from ilckit.controllers import CONTROLLERS, canonical, stream_warning
+        from ilckit.franka import BAGS, PROFILES, STACKS
 
         name = canonical(options.controller)
         if CONTROLLERS[name].space != "cartesian":
@@ -184,12 +185,11 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
         warning = stream_warning(name)
         if warning:
             warnings.insert(0, warning)
-        stack = name.split("-")[0]
-        if (stack == "franka_ros" and out.suffix == ".mcap") or (stack == "franka_ros2" and out.suffix == ".bag"):
-            kind = "a ROS 2 MCAP" if out.suffix == ".mcap" else "a ROS 1 bag"
-            other = ".bag (rosbag play)" if stack == "franka_ros" else ".mcap (ros2 bag play)"
-            warnings.insert(0, f"--controller {name} runs on {'ROS 1' if stack == 'franka_ros' else 'ROS 2'}, "
-                               f"--out writes {kind}: write {other}, or bridge the topic")  # fmt: skip
+        profile = CONTROLLERS[name].profile
+        if profile is not None and out.suffix in BAGS and out.suffix != STACKS[PROFILES[profile].stack][1]:
+            ros, suffix, play = STACKS[PROFILES[profile].stack]
+            warnings.insert(0, f"--controller {name} runs on {ros}, --out writes {BAGS[out.suffix]}: write {suffix} "
+                               f"({play}), or bridge the topic")  # fmt: skip
     _check_filter(options, trial)
     if options.method == "ilc" and len(trial.t) < MIN_ILC_SAMPLES:
         raise ConfigError(
