@@ -186,7 +186,6 @@ BAD_INPUT = [
     ("duration-zero", ["--duration", "0"], ["--duration 0.0", "> 0"]),
     ("duration-negative", ["--duration", "-1"], ["--duration -1.0", "> 0"]),
     ("duration-nan", ["--duration", "nan"], ["--duration nan"]),
-    ("duration-shorter-than-holds", ["--robot", "panda", "--duration", "0.9"], ["duration = 0.9 s", "hold"]),
     ("duration-shorter-than-ramps", ["--robot", "ra605", "--duration", "0.9"], ["duration = 0.9 s", "ramp"]),
     ("substeps-zero", ["--substeps", "0", "--reference", "{cart}"], ["substeps = 0", ">= 1"]),
     # reference: name, kind, file contents

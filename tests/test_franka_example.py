@@ -250,9 +250,14 @@ def test_simulate_and_learn_through_the_example_on_panda7(tmp_path, monkeypatch,
 
 
 def test_sweeps_and_the_snap_fit_take_the_example(tmp_path) -> None:
+    from ilckit.assembly import build
     from ilckit.scenarios.snap_fit import snap_fit
     from ilckit.sweep import SweepConfig
-    from ilckit.sweep.settings import Setting, _build
+    from ilckit.sweep.settings import Setting, setting_spec
+
+    def _build(config, setting):  # the setting's plant, controller and law, as a worker builds them
+        run = build(setting_spec(config, setting))
+        return run.plant, run.controller, run.law
 
     assert isinstance(snap_fit(controller="franka-example").controller, FrankaExampleImpedance)
     config = SweepConfig.for_scenario("peg-in-hole", iterations=1, controller="franka-example")

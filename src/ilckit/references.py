@@ -239,6 +239,16 @@ def minimum_jerk(s: np.ndarray) -> np.ndarray:
 #: robot's home pose. For the Panda it keeps the TCP Jacobian's condition number below 23
 #: and the translational Cartesian inertia below 11.5 kg along the whole path.
 POINT_TO_POINT_DISPLACEMENT = (0.05, 0.15, 0.05)
+#: The built-in references by name: what they are.
+BUILTIN_REFERENCES = {
+    "point-to-point": "minimum-jerk TCP motion by (0.05, 0.15, 0.05) m from the robot's home pose, fixed orientation",
+    "sinusoids": "per joint, 4 sinusoids at 0.5, 1, 2, 3 Hz around home, ramped in and out (computed-torque paper)",
+}
+#: Each built-in reference's one default duration [s] (simulate, learn and check alike).
+REFERENCE_DURATIONS = {"point-to-point": 4.0, "sinusoids": 10.0}
+#: The built-in point-to-point motion's hold at the start and settling at the end, as fractions of its
+#: duration (0.2 s and 1.8 s of the default 4 s), so a shorter or longer one keeps its shape.
+POINT_TO_POINT_TIMING = {"hold": 0.05, "settle": 0.45}
 
 
 def point_to_point(

@@ -313,14 +313,14 @@ class Session:
         info: dict[str, object] = {"law": self.law.name, "settings": self.law.settings()}
         law = self.law
         if all(hasattr(law, k) for k in ("stiffness", "damping", "r_gain", "beta")) and self.plant.n >= 6:
-            from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions
+            from ilckit.analysis.irlc import TRIAL_EVERY, check_conditions, dynamics_along_trial
             from ilckit.errors import IlckitError
 
-            every = slice(None, None, 25)
             try:
-                m_xi, c_xi = cartesian_dynamics_along(self.controller.model, trial["q_true"][every], trial["qd"][every])
+                m_xi, c_xi = dynamics_along_trial(self.controller.model, trial)  # type: ignore[attr-defined]
                 report = check_conditions(m_xi, c_xi, law.damping, law.stiffness, law.beta, law.r_gain)  # type: ignore[attr-defined]
-                info["conditions"] = {"along": "first trial, every 25th sample", "beta": law.beta, **report.as_dict()}
+                along = f"first trial, every {TRIAL_EVERY}th sample"
+                info["conditions"] = {"along": along, "beta": law.beta, **report.as_dict()}
             except IlckitError as exc:  # a singular Jacobian on the way: said, not hidden
                 info["conditions"] = {"not_computed": str(exc)}
         write_whole(self.out_dir / "run.json", json.dumps(info, indent=1, default=str) + "\n")  # a kill cuts neither

@@ -5,6 +5,9 @@ It needs numpy alone: a learning law that checks its gains here loads no robot m
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
+
 import numpy as np
 
 from ilckit.errors import ConfigError
@@ -53,3 +56,18 @@ def positive_diagonal(name: str, values: object, n: int, unit: str, *, allow_zer
         raise ConfigError(f"{name} must be {kind}: {name}[{i}] = {array[i]}; give {n} finite values {bound} [{unit}]")
     array.setflags(write=False)
     return array
+
+
+def read_toml(path: str | Path, flag: str, fix: str, error: type[Exception] = ConfigError) -> dict[str, object]:
+    """The tables of the TOML file ``path`` that option ``flag`` named.
+
+    Raises:
+        error: Missing (``fix`` says what to give) or not valid TOML, naming ``flag`` and the file.
+    """
+    file = Path(path)
+    if not file.is_file():
+        raise error(f"{flag} '{path}' does not exist; {fix}")
+    try:
+        return tomllib.loads(file.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise error(f"{flag} '{path}' is not valid TOML ({exc}); {fix}") from None

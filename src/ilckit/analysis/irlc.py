@@ -153,6 +153,16 @@ def cartesian_dynamics_along(
     return m_xi, c_xi
 
 
+#: The report's (and ``check irlc --scenario``'s) sampling of a first trial: every 25th sample.
+TRIAL_EVERY = 25
+
+
+def dynamics_along_trial(model: object, trial: object, every: int = TRIAL_EVERY) -> tuple[np.ndarray, np.ndarray]:
+    """M_xi and C_xi at every ``every``-th sample of a trial's measured joint path (``q_true``, ``qd``)."""
+    step = slice(None, None, every)
+    return cartesian_dynamics_along(model, trial["q_true"][step], trial["qd"][step])  # type: ignore[index]
+
+
 def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions along a Cartesian reference (inverse kinematics every ``every`` samples) and their rates."""
     idx = np.arange(0, len(reference.t), every)  # type: ignore[attr-defined]

@@ -6,22 +6,27 @@ import argparse
 
 import numpy as np
 
-from ilckit.cli.common import add_setup_arguments, build_setup, floats, validate_common, vector
+from ilckit.cli.common import add_setup_arguments, floats, spec_from_args, vector
 from ilckit.errors import ConfigError
 from ilckit.geometry import DOFS
 from ilckit.io.outputs import strict_json
 
 
 def cmd_check_irlc(args: argparse.Namespace) -> int:
-    """Theorem III.1's conditions along the reference, and the largest admissible beta."""
-    from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, joint_trajectory
+    """Theorem III.1's conditions along a named trajectory (the reference or a scenario's first trial); beta_max."""
+    from ilckit.analysis.irlc import (
+        TRIAL_EVERY,
+        cartesian_dynamics_along,
+        check_conditions,
+        joint_trajectory,
+    )
+    from ilckit.assembly import build
     from ilckit.learning.base import positive_scalar
+    from ilckit.runner import run_trial
     from ilckit.validate import positive_diagonal
 
-    validate_common(args)
     if args.controller not in (None, "impedance"):
         raise ConfigError("check irlc applies to --controller impedance")
-    args.controller = "impedance"
     trial_only = {"--stop-at-reflex": args.stop_at_reflex, "--collision-force": args.collision_force,
                   "--collision-torque": args.collision_torque}  # fmt: skip
     for flag, value in trial_only.items():
@@ -30,13 +35,15 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     beta = positive_scalar("beta", args.beta)
     if args.R is not None and args.upsilon is not None:
         raise ConfigError("give --R or --upsilon, not both")
-    setup = build_setup(args)
-    if setup.robot.dof < 6:  # type: ignore[attr-defined]
+    if args.every is not None and args.every < 1:
+        raise ConfigError(f"--every {args.every}: must be >= 1 sample")
+    run = build(spec_from_args(args, controller="impedance"))
+    if run.robot.dof < 6:
         raise ConfigError(
             f"check irlc: conditions (18)-(20) need the Cartesian inertia M_xi of a robot with at least 6 joints; "
-            f"'{setup.robot.name}' has {setup.robot.dof}"  # type: ignore[attr-defined]
+            f"'{run.robot.name}' has {run.robot.dof}"
         )
-    k, d = setup.controller.stiffness, setup.controller.damping  # type: ignore[attr-defined]
+    k, d = run.controller.stiffness, run.controller.damping  # type: ignore[attr-defined]
     if args.upsilon is not None:
         upsilon = np.array(vector(args.upsilon, "upsilon", 6))
         r_gain = positive_diagonal("R = D^-1 (K - Upsilon)", (k - upsilon) / d, 6, "1/s")
@@ -44,23 +51,29 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
         from ilckit.learning.irlc import PAPER_SETTINGS
 
         r_gain = positive_diagonal("R", vector(args.R, "R", 6, PAPER_SETTINGS["r_gain"]), 6, "1/s")
-    if args.every < 1:
-        raise ConfigError(f"--every {args.every}: must be >= 1 sample")
-    q, qd = joint_trajectory(setup.model, setup.reference, args.every)
-    m_xi, c_xi = cartesian_dynamics_along(setup.model, q, qd)
+    if run.scenario is not None:  # the report's trajectory: the measured joint path of the scenario's first trial
+        every = args.every or TRIAL_EVERY
+        trial = run_trial(run.plant, run.controller, run.desired, q0=run.q0, progress=False)
+        q, qd = trial["q_true"][::every], trial["qd"][::every]
+        along = f"the first trial of {run.trajectory} (measured joint path, every {every}th sample, as the report)"
+    else:
+        every = args.every or 20
+        q, qd = joint_trajectory(run.model, run.desired, every)
+        along = f"the reference {run.trajectory} (inverse kinematics, every {every}th sample)"
+    m_xi, c_xi = cartesian_dynamics_along(run.model, q, qd)
     report = check_conditions(m_xi, c_xi, d, k, beta, r_gain)
-    summary = {**report.as_dict(), "beta": beta, "R": r_gain.tolist(), "samples": len(q)}
+    summary = {**report.as_dict(), "beta": beta, "R": r_gain.tolist(), "samples": len(q), "along": along}
     plant_report = None
-    spec = setup.plant_spec  # --plant of --mismatch typical: the Cartesian inertia the real robot presents
+    spec = run.plant_spec  # a named plant: the Cartesian inertia the real robot presents
     if spec is not None:
-        plant_model = _plant_model(setup.robot, spec)
+        plant_model = _plant_model(run.robot, spec)
         m_plant, c_plant = cartesian_dynamics_along(plant_model, q, qd)
         plant_report = check_conditions(m_plant, c_plant, d, k, beta, r_gain)
         summary["plant"] = {"name": spec.name, "armature": list(spec.armature), **plant_report.as_dict()}
     if args.json:
         print(strict_json(summary))
         return 0
-    _print_report(report, f"IRLC conditions (18)-(20) at {len(q)} samples of the reference, beta = {beta}")
+    _print_report(report, f"IRLC conditions (18)-(20) at {len(q)} samples along {along}, beta = {beta}")
     if plant_report is not None:
         _print_report(
             plant_report, f"with plant '{spec.name}''s Cartesian inertia (rotor inertia {list(spec.armature)} kg m^2)"
@@ -170,12 +183,18 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``check irlc`` and ``check ilc``."""
     check = sub.add_parser("check", help="check a learning law's convergence conditions")
     kinds = check.add_subparsers(dest="law", required=True, parser_class=type(check))
-    irlc = kinds.add_parser("irlc", help="Theorem III.1 (eqs. 18-20) along a reference, and beta_max")
+    irlc = kinds.add_parser(
+        "irlc", help="Theorem III.1 (eqs. 18-20) along a reference or a scenario's first trial, and beta_max"
+    )
     add_setup_arguments(irlc)
     irlc.add_argument("--beta", type=float, default=0.5, help="learning gain (default 0.5)")
     irlc.add_argument("--R", help="R diagonal, 1 or 6 values [1/s] (default the paper's 2.5 / 0.92)")
     irlc.add_argument("--upsilon", help="Upsilon diagonal instead of R")
-    irlc.add_argument("--every", type=int, default=20, help="evaluate every N-th reference sample (default 20)")
+    irlc.add_argument(
+        "--every", type=int,
+        help="evaluate every N-th sample (default: 20th of the reference; with --scenario the 25th of its first trial, "
+        "as the report)",
+    )  # fmt: skip
     irlc.add_argument("--json", action="store_true", help="print one JSON object")
     irlc.set_defaults(func=cmd_check_irlc)
     ilc = kinds.add_parser("ilc", help="criterion (40) of the Q/L ILC for given models and filters")

@@ -7,22 +7,20 @@ plant from the options that ``simulate``, ``learn`` and ``check`` share.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ilckit.controllers import CONTROLLERS, canonical, cartesian_names, choices, stream_warning
+from ilckit.controllers import CONTROLLERS, choices
 from ilckit.errors import ConfigError
+from ilckit.references import BUILTIN_REFERENCES, REFERENCE_DURATIONS
+from ilckit.robots import BUILTIN
+from ilckit.scenarios.registry import SCENARIOS
+from ilckit.spec import RunSpec
 
-BUILTIN_REFERENCES = {
-    "point-to-point": "minimum-jerk TCP motion by (0.05, 0.15, 0.05) m from the robot's home pose, fixed orientation",
-    "sinusoids": "per joint, 4 sinusoids at 0.5, 1, 2, 3 Hz around home, ramped in and out (computed-torque paper)",
-}
-DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "computed-torque"}
-#: The controllers that follow a Cartesian reference: the IRLC paper's eq. (8) and the Franka profiles.
-CARTESIAN = cartesian_names()
+#: The set-up flags that apply to a URDF robot only.
+URDF_FLAGS = ("--lock", "--ee-frame", "--keep", "--package-dir", "--inertials", "--q-home", "--tau-max")
 #: The options of a Franka profile on the command line: flag -> (profile field, help).
 FRANKA_OPTIONS = {
     "--nullspace-stiffness": ("nullspace_stiffness", "nullspace stiffness [N m/rad] (franka_ros 0.5, franka_ros2 20)"),
@@ -129,7 +127,7 @@ def image_suffixes() -> tuple[str, ...]:
 
 def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     """Options that describe one trial's set-up (robot, controller, reference, plant)."""
-    parser.add_argument("--robot", default="panda", help="panda, ra605, or the path of a URDF file")
+    parser.add_argument("--robot", help="panda (default), panda7, ra605, or the path of a URDF file")
     parser.add_argument("--ee-frame", help="end-effector link of a URDF robot")
     parser.add_argument(
         "--tau-max", help="torque limits of a URDF robot [N m], 1 or n comma-separated (default: its <limit effort>)"
@@ -165,19 +163,31 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bandwidth", help="computed-torque natural frequencies [rad/s], comma-separated")
     parser.add_argument("--stiffness", help="impedance K diagonal, 1 or 6 comma-separated values [N/m, N m/rad]")
     parser.add_argument("--damping", help="impedance D diagonal, 1 or 6 comma-separated values [N s/m, N m s/rad]")
-    refs = "; ".join(f"{k}: {v}" for k, v in BUILTIN_REFERENCES.items())
-    parser.add_argument("--reference", help=f"a built-in reference or a CSV file ({refs})")
-    parser.add_argument("--duration", type=float, help="trial length [s]")
-    parser.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 0.001)")
-    parser.add_argument("--substeps", type=int, default=1, help="physics steps per control period")
     parser.add_argument(
-        "--mismatch", choices=("none", "typical"), default="typical",
-        help="plant-versus-model difference: typical is the built-in robot's --plant (a URDF robot's: masses and "
-        "inertias +-10 %%, friction 1 %% of the limits), none the nominal model itself",
+        "--scenario", metavar="NAME",
+        help="a scenario of the papers in place of --reference: "
+        + "; ".join(f"{e.name}: {e.description}" for e in SCENARIOS.entries()),
+    )  # fmt: skip
+    parser.add_argument(
+        "--scenario-option", action="append", default=[], metavar="NAME=VALUE",
+        help="a scenario's option (repeatable): " + "; ".join(
+            f"{e.name}: " + ", ".join(f"{o.name} ({o.describe()})" for o in e.options) for e in SCENARIOS.entries()
+        ),
+    )  # fmt: skip
+    refs = "; ".join(f"{k} ({REFERENCE_DURATIONS[k]:g} s): {v}" for k, v in BUILTIN_REFERENCES.items())
+    parser.add_argument("--reference", help=f"a built-in reference or a CSV file ({refs})")
+    parser.add_argument("--duration", type=float, help="trial length [s] (default: the reference's)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 0.001)")
+    parser.add_argument("--substeps", type=int, help="physics steps per control period (default 1; a scenario's own)")
+    parser.add_argument(
+        "--mismatch", choices=("none", "typical"),
+        help="the robot's typical mismatch (typical: the built-in robot's own draw; a URDF robot's: masses and "
+        "inertias +-10 %%, friction 1 %% of the limits; same as --plant typical), or none (--plant nominal)",
     )  # fmt: skip
     parser.add_argument(
         "--plant", metavar="NAME|PATH",
-        help="the built-in robot's plant with --mismatch typical: calibrated (default), estimate, or a plant JSON file",
+        help="the simulated robot: calibrated (the Panda's and RA605's default), estimate, a plant JSON file, typical "
+        "(the default of panda7 and URDF robots) or nominal",
     )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch and the noise")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -200,166 +210,60 @@ def franka_options(args: argparse.Namespace, table: dict[str, tuple[str, str]] =
     return out
 
 
-@dataclasses.dataclass
-class Setup:
-    """What one trial needs, built from the command line."""
-
-    robot: object
-    model: object
-    controller: object
-    controller_kind: str
-    reference: object
-    plant: object
-    plant_spec: object = None  # the named plant of --mismatch typical, None for --mismatch none
-
-
-def validate_common(args: argparse.Namespace) -> None:
-    """Checks that need no robot: sample period, duration, seed, locks on built-ins."""
-    from ilckit.robots import BUILTIN
-
-    if not (np.isfinite(args.dt) and args.dt > 0):
-        raise ConfigError(f"--dt {args.dt}: the sample period must be > 0 [s], e.g. 0.001")
-    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
-        raise ConfigError(f"--duration {args.duration}: must be > 0 [s]")
-    if args.seed < 0:
-        raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
-    urdf_only = ("lock", "ee_frame", "keep", "package_dir", "inertials", "q_home", "tau_max")
-    given = ["--" + flag.replace("_", "-") for flag in urdf_only if getattr(args, flag, None) not in (None, [], False)]
+def spec_from_args(args: argparse.Namespace, **fields: object) -> RunSpec:
+    """The :class:`~ilckit.spec.RunSpec` of the set-up options (``fields``: the command's own, e.g. the law)."""
+    given = [flag for flag in URDF_FLAGS if getattr(args, flag[2:].replace("-", "_"), None) not in (None, [], False)]
     if args.robot in BUILTIN and given:
         raise ConfigError(f"{', '.join(given)} apply to a URDF robot, not to built-in '{args.robot}'")
-
-
-def build_setup(args: argparse.Namespace, *, default_reference: dict[str, tuple[float, dict]] | None = None) -> Setup:
-    """Robot, nominal model, controller, reference and plant from the set-up options."""
-    from ilckit.analysis.reflex import collision_thresholds
-    from ilckit.control import ComputedTorque, DisturbanceObserver
-    from ilckit.control.dob import PAPER_CUTOFFS
-    from ilckit.controllers import cartesian_controller
-    from ilckit.model import NominalModel
-    from ilckit.references import POINT_TO_POINT_DISPLACEMENT, load_reference_csv, point_to_point, sinusoid_mixture
-    from ilckit.robots import BUILTIN, defaults, get_robot, typical_mismatch
-    from ilckit.sim.mismatch import Mismatch
-    from ilckit.sim.plant import Plant
-    from ilckit.sim.plants import get_plant
-
-    robot = get_robot(
-        args.robot, ee_frame=args.ee_frame, lock=locks(args.lock), tau_max=tau_max(getattr(args, "tau_max", None)),
-        keep=getattr(args, "keep", ()),
-        package_dirs=package_dirs(getattr(args, "package_dir", None) or []), inertials=getattr(args, "inertials", None),
-        q_home=floats(args.q_home, "q-home") if getattr(args, "q_home", None) is not None else None,
+    urdf: dict[str, object] = {
+        "ee_frame": args.ee_frame, "lock": locks(args.lock) or None, "keep": list(args.keep) or None,
+        "package_dirs": {k: str(v) for k, v in package_dirs(args.package_dir).items()} or None,
+        "inertials": args.inertials, "tau_max": tau_max(args.tau_max),
+        "q_home": floats(args.q_home, "q-home") if args.q_home is not None else None,
+    }  # fmt: skip
+    gains: dict[str, object] = {
+        "stiffness": floats(args.stiffness, "stiffness") if args.stiffness else None,
+        "damping": floats(args.damping, "damping") if args.damping else None,
+        "bandwidth": floats(args.bandwidth, "bandwidth") if args.bandwidth else None,
+        "dob": True if args.dob else None,
+        "dob_cutoff": floats(args.dob_cutoff, "dob-cutoff") if args.dob_cutoff else None,
+        **franka_options(args), **franka_options(args, COLLISION_OPTIONS),
+    }  # fmt: skip
+    if args.dob_cutoff and not args.dob:
+        raise ConfigError("--dob-cutoff applies with --dob")
+    values = dict(
+        robot=args.robot, urdf={k: v for k, v in urdf.items() if v is not None}, plant=plant_option(args),
+        seed=args.seed, dt=args.dt, substeps=args.substeps, controller=args.controller,
+        gains={k: v for k, v in gains.items() if v is not None}, reference=args.reference, duration=args.duration,
+        scenario=args.scenario, scenario_options=scenario_options(args),
+        stop_at_reflex=bool(getattr(args, "stop_at_reflex", False)),
     )  # fmt: skip
-    builtin = args.robot in BUILTIN
-    spec = None
-    if args.mismatch == "typical":
-        if not builtin:  # the generic mismatch of ilckit.robots.defaults
-            if getattr(args, "plant", None) is not None:
-                raise ConfigError(f"--plant {args.plant} names a built-in robot's plant; a URDF robot has none yet")
-        elif robot.name == "panda7":  # no calibrated plant yet: the robot's typical mismatch
-            if getattr(args, "plant", None) is not None:
-                raise ConfigError(
-                    f"--plant {args.plant}: panda7 has no named plants yet; --mismatch typical is its typical mismatch"
-                )
-        else:
-            spec = get_plant(robot.name, getattr(args, "plant", None) or "calibrated")
-    elif getattr(args, "plant", None) is not None:
-        raise ConfigError(f"--plant {args.plant} applies with --mismatch typical, not with --mismatch none")
-    model = NominalModel(robot)
-    default = DEFAULT_CONTROLLER[robot.name] if builtin else "impedance"
-    kind = canonical(args.controller) if args.controller else default
-    franka = CONTROLLERS[kind].profile is not None
-    wrong = ["--stiffness", "--damping"] if kind not in CARTESIAN else ["--bandwidth", "--dob", "--dob-cutoff"]
-    wrong += [*FRANKA_OPTIONS] if not franka else []
-    given = {"--stiffness": args.stiffness, "--damping": args.damping, "--bandwidth": args.bandwidth}
-    given.update({"--dob": args.dob, "--dob-cutoff": args.dob_cutoff, "--stop-at-reflex": args.stop_at_reflex})
-    given.update({flag: getattr(args, flag[2:].replace("-", "_"), None) is not None for flag in FRANKA_OPTIONS})
-    for flag in wrong:
-        if given[flag]:
-            raise ConfigError(f"{flag} does not apply to --controller {kind}")
-    if kind in CARTESIAN:
-        kw: dict[str, object] = {}
-        if not builtin and not franka and not (args.stiffness and args.damping):  # K, D from the arm's apparent mass
-            kw["stiffness"], kw["damping"], achieved = defaults.impedance_gains(robot, model, args.dt)
-            targets = (defaults.IMPEDANCE_BANDWIDTH, defaults.ROTATION_BANDWIDTH)
-            lowered = [
-                f"{name} {w:.3g} rad/s (not {target:g})"
-                for name, w, target in zip(("translation", "rotation"), achieved, targets, strict=True)
-                if w < target - 1e-9
-            ]
-            if lowered:
-                note = (f"default impedance bandwidth lowered: {', '.join(lowered)}, its sampled damping being "
-                        f"unstable above at --dt {args.dt:g}; --stiffness and --damping set others")  # fmt: skip
-                robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, note))
-        if args.stiffness:
-            kw["stiffness"] = floats(args.stiffness, "stiffness")
-        if args.damping:
-            kw["damping"] = floats(args.damping, "damping")
-        options = {**franka_options(args), **franka_options(args, COLLISION_OPTIONS)} if franka else {}
-        controller: object = cartesian_controller(
-            kind, model, kw.get("stiffness"), kw.get("damping"), dt=args.dt, **options
+    return RunSpec(**{**values, **fields})  # type: ignore[arg-type]
+
+
+def scenario_options(args: argparse.Namespace) -> dict[str, object]:
+    """``--scenario-option NAME=VALUE`` items, each parsed by the scenario's declared option."""
+    if args.scenario_option and args.scenario is None:
+        raise ConfigError("--scenario-option applies with --scenario NAME")
+    if not args.scenario_option:
+        return {}
+    declared = {o.name: o for o in SCENARIOS[args.scenario].options}
+    out: dict[str, object] = {}
+    for item in args.scenario_option:
+        name, sep, value = item.partition("=")
+        if not sep or name not in declared:
+            allowed = ", ".join(declared) or "none"
+            raise ConfigError(f"--scenario-option '{item}': write NAME=VALUE with NAME one of {allowed}")
+        out[name] = declared[name].parse(value)
+    return out
+
+
+def plant_option(args: argparse.Namespace) -> str | None:
+    """``--plant`` and ``--mismatch`` as the spec's one ``plant`` (``--mismatch typical``: typical, none: nominal)."""
+    mismatch = {"typical": "typical", "none": "nominal", None: None}[args.mismatch]
+    if mismatch is not None and args.plant is not None and args.plant != mismatch:
+        raise ConfigError(
+            f"--mismatch {args.mismatch} and --plant {args.plant} name two plants; give one (--plant {args.plant} "
+            "is a named plant, --mismatch typical the robot's typical mismatch)"
         )
-        warning = stream_warning(kind)
-        if warning:
-            robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, warning))
-    else:
-        dob = None
-        if args.dob:
-            default = PAPER_CUTOFFS if builtin else defaults.dob_cutoffs(robot)
-            cutoffs = vector(args.dob_cutoff, "dob-cutoff", robot.dof, default)
-            dob = DisturbanceObserver(cutoffs, args.dt)
-        bandwidth = floats(args.bandwidth, "bandwidth") if args.bandwidth else None
-        if bandwidth is None and robot.name != "ra605":
-            bandwidth = [defaults.CT_BANDWIDTH]
-        friction = None if spec is None else spec.nominal_friction  # the F0 that the plant's controller knows
-        controller = ComputedTorque(model, bandwidth=bandwidth, dob=dob, friction=friction, dt=args.dt)
-
-    reference_name = args.reference or ("point-to-point" if kind in CARTESIAN else "sinusoids")
-    if reference_name == "point-to-point":
-        duration, options = (default_reference or {}).get("point-to-point", (5.0, {}))
-        p0, r0 = model.pose(robot.q_home)
-        displacement = np.array(POINT_TO_POINT_DISPLACEMENT)
-        if not builtin:  # within the arm's reach (ilckit.robots.defaults)
-            displacement = defaults.point_to_point_displacement(robot, model, POINT_TO_POINT_DISPLACEMENT)
-        reference: object = point_to_point(p0, r0, displacement, args.duration or duration, args.dt, **options)
-    elif reference_name == "sinusoids":
-        scale = None if builtin else defaults.sinusoid_scale(robot)
-        reference = sinusoid_mixture(robot.q_home, args.duration or 10.0, args.dt, scale=scale)
-    else:
-        if not Path(reference_name).exists():
-            names = ", ".join(BUILTIN_REFERENCES)
-            raise ConfigError(f"--reference '{reference_name}' is neither a file nor a built-in reference ({names})")
-        reference = trim(load_reference_csv(reference_name), args.duration, args.dt)
-    if kind in CARTESIAN and not hasattr(reference, "position"):
-        raise ConfigError(f"--controller {kind} needs a Cartesian reference (t,x,y,z,qx,qy,qz,qw)")
-    if kind == "computed-torque" and hasattr(reference, "position"):
-        raise ConfigError("--controller computed-torque needs a joint reference (t,q1..qn)")
-    if hasattr(reference, "q") and reference.q.shape[1] != robot.dof:  # type: ignore[attr-defined]
-        raise ConfigError(f"--reference has {reference.q.shape[1]} joint columns, robot '{robot.name}' has {robot.dof}")  # type: ignore[attr-defined]
-    mismatch = spec.mismatch(args.seed) if spec is not None else Mismatch(seed=args.seed)
-    if spec is None and args.mismatch == "typical":
-        mismatch = typical_mismatch(robot, args.seed) if builtin else defaults.typical_mismatch(robot, args.seed)
-    collision = franka_options(args, COLLISION_OPTIONS)
-    if not franka and collision:  # the robot's own thresholds (the Panda's: franka_ros's), changed
-        from ilckit.franka import CollisionThresholds
-
-        if robot.collision is None:
-            raise ConfigError(f"{', '.join(COLLISION_OPTIONS)}: robot '{robot.name}' has no collision reflex")
-        force = collision.get("collision_force", robot.collision.force)
-        torque = collision.get("collision_torque", robot.collision.torque)
-        robot = dataclasses.replace(robot, collision=CollisionThresholds(force, torque, "given"))  # type: ignore[arg-type]
-    plant = Plant(robot, mismatch=mismatch, dt=args.dt, substeps=args.substeps)
-    if getattr(args, "stop_at_reflex", False) and collision_thresholds(controller, robot) is None:
-        raise ConfigError(f"--stop-at-reflex: robot '{robot.name}' has no collision reflex (a Franka has one)")
-    return Setup(robot, model, controller, kind, reference, plant, spec)  # robot: with the setup's assumptions
-
-
-def trim(reference, duration, dt):  # type: ignore[no-untyped-def]
-    """Check a file reference's sample period against --dt and cut it to --duration."""
-    if abs(reference.dt - dt) > 1e-9:
-        raise ConfigError(f"--reference has sample period {reference.dt:.6g} s but --dt is {dt} s; resample the file")
-    if duration is None:
-        return reference
-    samples = int(round(duration / dt)) + 1
-    if samples > len(reference.t):
-        raise ConfigError(f"--duration {duration} s is longer than the reference ({reference.t[-1]:.3f} s)")
-    fields = {f.name: getattr(reference, f.name) for f in dataclasses.fields(reference)}
-    return type(reference)(**{k: None if v is None else v[:samples] for k, v in fields.items()})
+    return args.plant or mismatch

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ilckit.cli.common import add_setup_arguments, build_setup, check_output_path, image_suffixes, validate_common
+from ilckit.cli.common import add_setup_arguments, check_output_path, image_suffixes, spec_from_args
 from ilckit.errors import ConfigError
 
 
@@ -41,21 +41,23 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one trial, save it and optionally plot it."""
+    from ilckit.assembly import build
     from ilckit.runner import run_trial
 
-    validate_common(args)
     check_output_path(args.out, "out", (".npz",))
     if args.plot:
         check_output_path(args.plot, "plot", image_suffixes())
-    setup = build_setup(args)
-    plant = {"plant": setup.plant_spec.metadata()} if setup.plant_spec is not None else {}  # type: ignore[attr-defined]
+    run = build(spec_from_args(args))
+    plant = {"plant": run.plant_spec.metadata()} if run.plant_spec is not None else {}
     trial = run_trial(
-        setup.plant, setup.controller, setup.reference, progress=None if not args.quiet else False,  # type: ignore[arg-type]
-        extra_metadata=plant, stop_at_reflex=args.stop_at_reflex,
+        run.plant, run.controller, run.desired, q0=run.q0, progress=None if not args.quiet else False,
+        extra_metadata={**plant, "trajectory": run.trajectory, "spec": run.spec.to_dict()},
+        stop_at_reflex=run.spec.stop_at_reflex,
     )  # fmt: skip
     try:
         out = trial.save(args.out)
         print(f"wrote {out} ({len(trial.t)} samples, {trial.t[-1]:.3f} s)")
+        print(f"trajectory: {run.trajectory}")
         if args.plot:
             from ilckit.plotting import plot_trial
 

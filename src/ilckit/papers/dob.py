@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.learning import JointILC
+from ilckit.learning.laws import build_law, gains_of
 from ilckit.papers import plots
 from ilckit.progress import Progress
 from ilckit.runner import run_trial
@@ -69,9 +69,9 @@ def reproduce_dob_table1(
         done += 1
         bar.update(done)
     per_iteration: dict[str, list[list[float]]] = {}
-    for key, kind, row in (("ctrl-ilc", "control", "CT+DOB+Ctrl-ILC"), ("cmd-ilc", "command", "CT+DOB+Cmd-ILC")):
+    for key, row in (("ctrl-ilc", "CT+DOB+Ctrl-ILC"), ("cmd-ilc", "CT+DOB+Cmd-ILC")):
         plant, controller = setup.plant(), setup.controller(True)
-        law = JointILC(controller.kp, controller.kd, setup.dt, kind=kind)
+        law = build_law(key, {}, gains_of(controller))
         command, history = reference, []
         for _ in range(iterations + 1):
             trial = run_trial(plant, controller, command, desired=reference, progress=False)

@@ -9,6 +9,7 @@ from ilckit.franka import FRANKA_ROS_COLLISION
 from ilckit.geometry import DOFS
 from ilckit.learning.base import LearningLaw
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
+from ilckit.learning.laws import build_law, gains_of
 from ilckit.papers import plots, render
 from ilckit.papers.runs import run_learning
 from ilckit.scenarios.base import Scenario
@@ -26,10 +27,7 @@ PAPER_FIGURES = {
 
 
 def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
-    from ilckit.learning import IRLC
-
-    controller = scenario.controller
-    return IRLC(controller.stiffness, controller.damping, **settings)  # type: ignore[attr-defined,arg-type]
+    return build_law("irlc", settings, gains_of(scenario.controller))
 
 
 def reproduce_peg_in_hole(
@@ -124,7 +122,6 @@ def reproduce_irlc_vs_ilc(
     seed; a DOF whose fit is still flagged takes the paper's G_c, named in the summary.
     """
     from ilckit.calibration.panda import identify
-    from ilckit.learning import QLILC
     from ilckit.scenarios import peg_in_hole
     from ilckit.sim.plants import get_plant
 
@@ -134,7 +131,7 @@ def reproduce_irlc_vs_ilc(
     irlc = run_learning(
         scenario, _irlc(scenario, PAPER_SETTINGS), iterations, out / "irlc", label="irlc", progress=progress
     )
-    ilc_law = QLILC(fits=identify(spec, seed=seed).fits, model="identified+paper")
+    ilc_law = build_law("ilc", {"model": "identified+paper"}, fits=identify(spec, seed=seed).fits)
     ilc = run_learning(
         peg_in_hole(seed=seed, plant=spec), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
     )

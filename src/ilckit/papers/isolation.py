@@ -90,8 +90,8 @@ def reproduce_isolation(
     identification without mismatch does not depend on the seed: it runs for seed 0 only.
     """
     from ilckit.calibration.panda import identify
-    from ilckit.learning import QLILC
     from ilckit.learning.irlc import PAPER_SETTINGS
+    from ilckit.learning.laws import build_law
     from ilckit.papers.dob import reproduce_dob_table1
     from ilckit.papers.irlc import _irlc
     from ilckit.progress import Progress
@@ -117,7 +117,9 @@ def reproduce_isolation(
         bar.update(len(summary) - 1)
 
     scenario = peg_in_hole(seed=seed, plant=panda)
-    done("ql-paper-gc", _learn(scenario, QLILC(model="paper"), count["ql-paper-gc"], out / "ql-paper-gc"))
+    done(
+        "ql-paper-gc", _learn(scenario, build_law("ilc", {"model": "paper"}), count["ql-paper-gc"], out / "ql-paper-gc")
+    )
     for name, beta in (("peg-beta-0.25", 0.25), ("peg-beta-1", 1.0)):
         scenario = peg_in_hole(seed=seed, plant=panda)
         done(name, _learn(scenario, _irlc(scenario, {**PAPER_SETTINGS, "beta": beta}), count[name], out / name))

@@ -15,13 +15,13 @@ The numbers replace the URDF's for the links named; other links keep theirs.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from ilckit.errors import RobotError
 from ilckit.robots.urdf import Inertial
+from ilckit.validate import read_toml
 
 KEYS = ("mass", "com", "inertia")
 
@@ -33,12 +33,7 @@ def load_inertials(path: str | Path) -> dict[str, Inertial]:
         RobotError: The file is missing, is not TOML, or a table lacks or misstates a key.
     """
     path = Path(path)
-    if not path.is_file():
-        raise RobotError(f"--inertials '{path}': file does not exist; give a TOML file (README, Robots)")
-    try:
-        tables = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RobotError(f"--inertials '{path}' is not valid TOML ({exc}); see README, Robots") from None
+    tables = read_toml(path, "--inertials", "give a TOML file of link masses and inertias (README, Robots)", RobotError)
     out = {}
     for link, table in tables.items():
         where = f"--inertials '{path}', [{link}]"

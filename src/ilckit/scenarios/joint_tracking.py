@@ -17,14 +17,20 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from ilckit.analysis.metrics import error_summary
 from ilckit.control import ComputedTorque, DisturbanceObserver
 from ilckit.model import NominalModel
 from ilckit.references import JointReference, sinusoid_mixture
 from ilckit.robots import get_robot
+from ilckit.scenarios.base import Scenario
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant
 
 DURATION = 10.0
+#: Success (the paper has no task predicate): the RMS joint-error norm at most this [mrad].
+SUCCESS_RMS_MRAD = 0.5
 
 
 class JointTracking:
@@ -72,3 +78,18 @@ class JointTracking:
             "seed": self.seed,
             "mismatch": self.plant().mismatch.metadata(),
         }
+
+
+def joint_tracking(
+    *, seed: int = 0, plant: PlantSpec | str = "calibrated", dt: float = 1e-3, duration: float = DURATION,
+    dob: bool = True, success_rms_mrad: float = SUCCESS_RMS_MRAD,
+) -> Scenario:  # fmt: skip
+    """The RA605 experiment as a scenario: CT + PD (+ the paper's DOB), success at an RMS error norm [mrad]."""
+    task = JointTracking(seed, duration, dt, plant=plant)
+    tolerance = success_rms_mrad / 1000
+
+    def success(trial: object) -> bool:
+        return bool(np.linalg.norm(error_summary(trial)["rms"]) <= tolerance)  # type: ignore[arg-type]
+
+    parameters = {**task.parameters(), "dob": dob, "success_rms_mrad": success_rms_mrad}
+    return Scenario("joint-tracking", task.plant(), task.controller(dob), task.reference, success, None, parameters)

@@ -137,13 +137,15 @@ def tab_depth(model: NominalModel, trial: Trial) -> np.ndarray:
 
 def snap_fit(
     *, seed: int = 0, plant: PlantSpec | str = "calibrated", latch_scale: float = 1.0, dt: float = 1e-3,
-    substeps: int = 2, controller: str = "impedance",
+    substeps: int = 2, controller: str = "impedance", stiffness: object = None, damping: object = None,
+    controller_options: dict[str, object] | None = None,
 ) -> Scenario:  # fmt: skip
     """The snap-fit scenario (see the module docstring) on a named plant of :mod:`ilckit.sim.plants`.
 
     ``latch_scale`` scales the latch's spring and preload, so its force, for isolating experiments.
     ``controller``: a Cartesian controller of :mod:`ilckit.controllers` (``impedance``, eq. 8, with the
-    paper's K and D, or a Franka profile with its published ones).
+    paper's K and D, or a Franka profile with its published ones); ``stiffness``, ``damping`` and
+    ``controller_options`` change them as in :func:`ilckit.scenarios.peg.peg_in_hole`.
     """
     controller = canonical(controller)
     if not (np.isfinite(latch_scale) and latch_scale > 0):
@@ -154,7 +156,7 @@ def snap_fit(
     mismatch = spec.mismatch(seed)
     simulated = Plant(robot, mismatch=mismatch, scene=fixture_scene(latch_scale), dt=dt, substeps=substeps)
     desired = demonstration(dt)
-    closing = cartesian_controller(controller, model, dt=dt)  # its own K and D: the paper's for eq. (8)
+    closing = cartesian_controller(controller, model, stiffness, damping, dt=dt, **(controller_options or {}))
     q0 = model.inverse_kinematics(desired.position[0], desired.rotation[0], robot.q_home)
 
     def success(trial: Trial) -> bool:

@@ -11,7 +11,12 @@ import time
 from collections.abc import Sequence
 from typing import NamedTuple
 
+from ilckit.controllers import CONTROLLERS, canonical, franka_names
 from ilckit.errors import ConfigError
+from ilckit.franka import PROFILES
+from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
+from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
+from ilckit.spec import RunSpec
 from ilckit.sweep.grid import DEFAULT_ITERATIONS, IRLC_SCENARIOS, JOINT_SUCCESS_RMS_MRAD, SCENARIOS, Axis, option_flag
 
 
@@ -65,8 +70,6 @@ class SweepConfig:
             "method": ("ctrl-ilc", "cmd-ilc"),
         }
         if self.controller is not None:
-            from ilckit.controllers import franka_names
-
             if self.controller not in franka_names():
                 choices = " or ".join(franka_names())
                 raise ConfigError(f"{option_flag('controller')} {self.controller}: choose {choices}")
@@ -101,8 +104,6 @@ class SweepConfig:
         """
         fields = dataclasses.asdict(self)
         if fields["controller"] is not None:  # one name per controller: franka-example is franka_ros
-            from ilckit.controllers import canonical
-
             fields["controller"] = canonical(str(fields["controller"]))
         return {k: v for k, v in fields.items() if k != "seed" and not (k == "controller" and v is None)}
 
@@ -155,15 +156,12 @@ class Outcome(NamedTuple):
 
 def run_setting(config: SweepConfig, setting: Setting) -> Outcome:
     """Run one setting's learning session (in a worker) and summarize it as a results row."""
-    from ilckit.session import Session, StopRules
+    from ilckit.assembly import build  # the worker's set-up: the sweep's parent process loads no simulator
+    from ilckit.session import Session
 
     start, cpu = time.perf_counter(), time.process_time()
-    plant, controller, law, desired, q0, success = _build(config, setting)
-    rules = StopRules(
-        max_iterations=config.iterations, success=success, stop_on_success=config.stop_on_success,
-        divergence_factor=config.divergence_factor,
-    )  # fmt: skip
-    result = Session(plant, controller, law, desired, rules=rules, q0=q0).run()  # type: ignore[arg-type]
+    run = build(setting_spec(config, setting))
+    result = Session(run.plant, run.controller, run.law, run.desired, rules=run.rules, q0=run.q0).run()  # type: ignore[arg-type]
     row = summarize(config, setting, result.rows, result.stop_reason, time.perf_counter() - start)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
     return Outcome(row, os.getpid(), peak, time.process_time() - cpu)
@@ -192,69 +190,43 @@ def summarize(
     return row
 
 
-def _build(config: SweepConfig, setting: Setting) -> tuple[object, ...]:
-    """Plant, controller, law, desired reference, q0 and success predicate of one setting."""
+def setting_spec(config: SweepConfig, setting: Setting) -> RunSpec:
+    """The run specification of one setting: the scenario, its plant seed, and the law the grid varies."""
     chosen = dict(setting.parameters)
+    common = {
+        "scenario": config.scenario, "seed": setting.seed, "iterations": config.iterations,
+        "divergence_factor": config.divergence_factor, "stop_on_success": config.stop_on_success,
+    }  # fmt: skip
     if config.scenario == "joint-tracking":
-        from ilckit.learning import JointILC
-        from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
-        from ilckit.scenarios.joint_tracking import JointTracking
-        from ilckit.session import error_norm
-
-        task = JointTracking(seed=setting.seed, duration=config.duration or 10.0)
-        controller = task.controller(dob=True)
-        cutoffs = [chosen["q_cutoff"]] * 6 if "q_cutoff" in chosen else PAPER_Q_CUTOFFS
-        kind = "control" if config.method == "ctrl-ilc" else "command"
-        law = JointILC(controller.kp, controller.kd, task.dt, kind=kind, q_cutoff_hz=cutoffs,
-                       lead=int(chosen.get("lead", 1)))  # fmt: skip
-        tolerance = (config.success_rms_mrad or JOINT_SUCCESS_RMS_MRAD) / 1000
-
-        def success(trial: object) -> bool:
-            return error_norm(trial) <= tolerance  # type: ignore[arg-type]
-
-        return task.plant(), controller, law, task.reference, None, success
-    from ilckit.controllers import CONTROLLERS, canonical, cartesian_controller
-    from ilckit.franka import PROFILES
-    from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
-    from ilckit.learning import IRLC
-    from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
-    from ilckit.scenarios import peg_in_hole
-    from ilckit.scenarios.peg import CLEARANCE
-    from ilckit.scenarios.snap_fit import snap_fit
-
-    controller_name = config.controller or "impedance"
-    gains_set = "stiffness" in chosen or "damping" in chosen
-    profile = CONTROLLERS[canonical(controller_name)].profile
-    if profile is None:  # the paper's K and D, translation swept
-        stiffness: list[float] | None = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
-        damping: list[float] | None = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
-    else:  # the profile's K, translation swept; D = 2 sqrt(K) as the stack sets it unless swept
-        published = PROFILES[profile].stiffness
-        stiffness = [chosen.get("stiffness", published[0])] * 3 + list(published[3:])
-        damping = None
-        if "damping" in chosen:
-            damping = [chosen["damping"]] * 3 + [2.0 * math.sqrt(k) for k in published[3:]]
-    if config.scenario == "peg-in-hole":
-        clearance = chosen["clearance"] / 1000 if "clearance" in chosen else CLEARANCE
-        scenario = peg_in_hole(
-            seed=setting.seed, stiffness=stiffness if gains_set else None, damping=damping if gains_set else None,
-            clearance=clearance, controller=controller_name,
-        )  # fmt: skip
-    else:
-        scenario = snap_fit(seed=setting.seed, controller=controller_name)
-        if gains_set:
-            model, dt = scenario.controller.model, scenario.controller.dt
-            scenario.controller = cartesian_controller(controller_name, model, stiffness, damping, dt=dt)
-    options = dict(RECOMMENDED_SETTINGS if config.base == "recommended" else PAPER_SETTINGS)
-    r_gain = list(options["r_gain"])  # type: ignore[call-overload]
+        law: dict[str, object] = {"lead": int(chosen.get("lead", 1))}
+        if "q_cutoff" in chosen:
+            law["q_cutoff"] = [chosen["q_cutoff"]]
+        options = {"success_rms": config.success_rms_mrad or JOINT_SUCCESS_RMS_MRAD}
+        return RunSpec(**common, method=config.method, law=law, duration=config.duration or 10.0,  # type: ignore[arg-type]
+                       scenario_options=options)  # fmt: skip
+    controller_name = canonical(config.controller or "impedance")
+    gains: dict[str, object] = {}
+    if "stiffness" in chosen or "damping" in chosen:
+        profile = CONTROLLERS[controller_name].profile
+        if profile is None:  # the paper's K and D, translation swept
+            gains["stiffness"] = [chosen.get("stiffness", PAPER_STIFFNESS[0])] * 3 + list(PAPER_STIFFNESS[3:])
+            gains["damping"] = [chosen.get("damping", PAPER_DAMPING[0])] * 3 + list(PAPER_DAMPING[3:])
+        else:  # the profile's K, translation swept; D = 2 sqrt(K) as the stack sets it unless swept
+            published = PROFILES[profile].stiffness
+            gains["stiffness"] = [chosen.get("stiffness", published[0])] * 3 + list(published[3:])
+            if "damping" in chosen:
+                gains["damping"] = [chosen["damping"]] * 3 + [2.0 * math.sqrt(k) for k in published[3:]]
+    scenario_options = {"clearance": chosen["clearance"] / 1000} if "clearance" in chosen else {}
+    law = dict(RECOMMENDED_SETTINGS if config.base == "recommended" else PAPER_SETTINGS)
+    r_gain = list(law.pop("r_gain"))  # type: ignore[call-overload]
     r_gain[:3] = [chosen.get("R", r_gain[0])] * 3
     r_gain[3:] = [chosen.get("R_rot", r_gain[3])] * 3
-    options.update(r_gain=r_gain, contact_mode=config.contact_mode)
+    law.update(R=r_gain, contact_mode=config.contact_mode)
     for name in ("beta", "leak"):
         if name in chosen:
-            options[name] = chosen[name]
+            law[name] = chosen[name]
     if "contact_threshold" in chosen:
-        options["contact_threshold"] = chosen["contact_threshold"] or None
-    controller = scenario.controller
-    law = IRLC(controller.stiffness, controller.damping, **options)  # type: ignore[attr-defined,arg-type]
-    return scenario.plant, controller, law, scenario.desired, scenario.q0, scenario.success
+        law["contact_threshold"] = chosen["contact_threshold"] or None
+    law = {k: v for k, v in law.items() if v is not None}
+    return RunSpec(**common, controller=controller_name, gains=gains, scenario_options=scenario_options,  # type: ignore[arg-type]
+                   method="irlc", law=law)  # fmt: skip

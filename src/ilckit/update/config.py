@@ -8,16 +8,16 @@ K and D and the PD gains from :mod:`ilckit.gains`, IRLC's beta and R from
 
 from __future__ import annotations
 
-import tomllib
-from pathlib import Path
-
 import numpy as np
 
+from ilckit.analysis.identify import SecondOrderFit
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
+from ilckit.learning.base import LearningLaw
+from ilckit.learning.laws import Gains, build_law
 from ilckit.learning.ql_ilc import DEFAULTS as QL_DEFAULTS
 from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
-from ilckit.validate import per_dof
+from ilckit.validate import per_dof, read_toml
 
 METHODS = ("irlc", "ilc", "ctrl-ilc", "cmd-ilc")
 SECTIONS = {
@@ -138,15 +138,7 @@ def load_config(path: str, method: str) -> dict[str, dict[str, object]]:
     Raises:
         ConfigError: Missing, not TOML, a non-table section, or an unknown section or key.
     """
-    file = Path(path)
-    if not file.is_file():
-        raise ConfigError(
-            f"--config '{path}' does not exist; write one with: ilckit init-config --method {method} > gains.toml"
-        )
-    try:
-        config = tomllib.loads(file.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--config '{path}': not valid TOML ({exc})") from exc
+    config = read_toml(path, "--config", f"write one with: ilckit init-config --method {method} > gains.toml")
     for name, section in config.items():
         if not isinstance(section, dict):
             raise ConfigError(f"--config '{path}': '{name}' must be a [table]; see ilckit init-config")
@@ -181,10 +173,8 @@ def _unknown_keys(section: dict[str, object], allowed: set[str], where: str) -> 
         raise ConfigError(f"--config {where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
 
 
-def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None):  # type: ignore[no-untyped-def]
+def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None) -> LearningLaw:
     """The IRLC law of ``[impedance]`` and ``[irlc]`` (also the Q/L ILC's performance index)."""
-    from ilckit.learning import IRLC
-
     impedance = config.get("impedance", {})
     stiffness = vector(impedance, "stiffness", 6, "[impedance]")
     damping = vector(impedance, "damping", 6, "[impedance]")
@@ -192,21 +182,12 @@ def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None):  # ty
         raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
     irlc = config.get("irlc", {})
     _unknown_keys(irlc, IRLC_KEYS, "[irlc]")
-    # only what the file gives: the law's own defaults stand for the rest
-    options: dict[str, object] = {
-        key: number(irlc, key, 0.0, "[irlc]") for key in ("beta", "contact_threshold", "leak") if key in irlc
-    }
-    options.update({key: str(irlc[key]) for key in ("error_rate", "contact_mode") if key in irlc})
-    arg = {"R": "r_gain", "upsilon": "upsilon", "max_offset": "max_offset"}
-    options.update({arg[key]: vector(irlc, key, 6, "[irlc]") for key in arg if key in irlc})
-    return IRLC(stiffness, damping, **options, lowpass_hz=lowpass)
+    gains = Gains("cartesian", 6, stiffness=tuple(stiffness), damping=tuple(damping))
+    return build_law("irlc", {**irlc, "lowpass": lowpass}, gains)  # only what the file gives: the law's defaults stand
 
 
-def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None, warnings: list[str]):  # type: ignore[no-untyped-def]
+def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None, warnings: list[str]) -> LearningLaw:
     """The Q/L ILC of ``[ilc]``, with the model a previous update identified (``state``) if given."""
-    from ilckit.analysis.identify import SecondOrderFit
-    from ilckit.learning import QLILC
-
     ilc = config.get("ilc", {})
     _unknown_keys(ilc, ILC_KEYS, "[ilc]")
     fits = None
@@ -224,34 +205,24 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
         warnings.append(
             "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"
         )
-    model = ilc.get("model", "identified")
-    if model not in QLILC.MODELS:
-        raise ConfigError(f"--config [ilc].model = {model!r}: choose one of {', '.join(QLILC.MODELS)}")
-    return QLILC(
-        **{key: number(ilc, key, 0.0, "[ilc]") for key in QL_DEFAULTS if key in ilc},
-        fits=fits,
-        model="identified" if fits is not None and model == "paper" else model,  # the state keeps its model
-    )
+    options = dict(ilc)
+    if fits is not None and options.get("model", "identified") == "paper":
+        options["model"] = "identified"  # the state keeps its model
+    return build_law("ilc", options, fits=fits)
 
 
-def joint_law(config: dict[str, dict[str, object]], method: str, n: int, dt: float):  # type: ignore[no-untyped-def]
+def joint_law(config: dict[str, dict[str, object]], method: str, n: int, dt: float) -> LearningLaw:
     """The control- (``ctrl-ilc``) or command-based (``cmd-ilc``) ILC of ``[controller]`` and ``[ilc]``, n joints."""
-    from ilckit.learning import JointILC
-    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
-
     controller, ilc = config.get("controller", {}), config.get("ilc", {})
     kp, kd = vector(controller, "kp", n, "[controller]"), vector(controller, "kd", n, "[controller]")
     if kp is None or kd is None:
         raise ConfigError(f"--config [controller] needs kp and kd ({n} values, the robot's PD gains)")
     _unknown_keys(ilc, JOINT_ILC_KEYS, "[ilc]")
-    no_filter = ilc.get("q_cutoff") == "none"
-    cutoff = None if no_filter else vector(ilc, "q_cutoff", n, "[ilc]")
-    if cutoff is None and not no_filter:
-        if n != len(PAPER_Q_CUTOFFS):
-            raise ConfigError(f'--config [ilc] needs q_cutoff ({n} values [Hz], or "none" for no robust filter)')
-        cutoff = np.asarray(PAPER_Q_CUTOFFS, dtype=float)
     lead = ilc.get("lead", 1)
     if lead not in (0, 1) or isinstance(lead, bool):
         raise ConfigError(f"[ilc].lead = {lead!r}: give 0 or 1 samples")
-    kind = "control" if method == "ctrl-ilc" else "command"
-    return JointILC(kp, kd, dt, kind=kind, q_cutoff_hz=cutoff, lead=int(lead))
+    gains = Gains("joint", n, dt, kp=tuple(kp), kd=tuple(kd))
+    try:
+        return build_law(method, ilc, gains)
+    except ConfigError as exc:
+        raise ConfigError(f"--config [ilc]: {exc}") from None

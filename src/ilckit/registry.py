@@ -1,0 +1,260 @@
+"""Registries: one entry per law, scenario, robot, plant, controller or log format, declared once.
+
+A :class:`Registry` maps a name to an entry (a frozen dataclass with at least ``name`` and
+``description``). Entries come from the package that owns them, registered where they are
+defined, and from other installed packages through entry points (group ``ilckit.laws``,
+``ilckit.scenarios``, ...): an entry point names an entry, or a function that returns one or a
+list of them. Entry points load on the first lookup, so an import of ilckit stays cheap.
+
+An entry's options are :class:`Option` s: name, type, unit, default and help, declared once;
+the command line's flags, ``init-config``'s templates, the sweep's axes and ``run.toml`` are
+read from them. The module needs the standard library and numpy alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import math
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from typing import Generic, TypeVar
+
+import numpy as np
+
+from ilckit.errors import ConfigError
+
+T = TypeVar("T")
+
+#: The kinds of value an option takes.
+KINDS = ("float", "int", "str", "bool", "per_dof")
+
+
+@dataclasses.dataclass(frozen=True)
+class Option:
+    """One setting of a registered thing, declared once.
+
+    Attributes:
+        name: The key in ``run.toml`` (and a gains file); also the Python keyword unless ``argument``.
+        kind: ``float``, ``int``, ``str``, ``bool`` or ``per_dof`` (1 or n numbers, one per DOF).
+        default: The value when not given (None: not set, the thing's own rule applies; see ``help``).
+        unit: The SI unit of the value ('' if none).
+        help: One line for ``--help`` and the templates.
+        choices: The values a ``str`` option takes, if limited.
+        flag: The command-line flag (default ``--`` + name with hyphens).
+        argument: The constructor's keyword, if it differs from ``name``.
+        optional: ``none`` switches it off (a ``float``'s value is then None, a ``per_dof``'s ``"none"``).
+    """
+
+    name: str
+    kind: str
+    default: object = None
+    unit: str = ""
+    help: str = ""
+    choices: tuple[str, ...] | None = None
+    flag: str | None = None
+    argument: str | None = None
+    optional: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"option {self.name}: kind {self.kind!r} is not one of {KINDS}")
+
+    @property
+    def cli_flag(self) -> str:
+        """The command-line flag."""
+        return self.flag or "--" + self.name.replace("_", "-")
+
+    @property
+    def keyword(self) -> str:
+        """The constructor's keyword."""
+        return self.argument or self.name
+
+    def describe(self) -> str:
+        """``help [unit] (default ...)`` for ``--help``."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        default = "" if self.default is None else f" (default {_show(self.default)})"
+        return f"{self.help}{unit}{default}"
+
+    def parse(self, text: str) -> object:
+        """A command-line string as this option's value, checked for its kind.
+
+        A ``per_dof`` value is the list of its comma-separated numbers; :meth:`coerce` checks their count.
+        """
+        if self.optional and str(text).lower() == "none":
+            return "none" if self.kind == "per_dof" else None
+        if self.kind == "str":
+            return self.coerce(text, 1)
+        if self.kind == "bool":
+            return self.coerce({"true": True, "false": False}.get(str(text).lower(), text), 1)
+        try:
+            values = [float(v) for v in str(text).split(",")]
+        except ValueError:
+            raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}") from None
+        if self.kind == "per_dof":
+            if not all(math.isfinite(v) for v in values):
+                raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}")
+            return values
+        if len(values) != 1 or (self.kind == "int" and not values[0].is_integer()):
+            raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}")
+        try:
+            return self.coerce(int(values[0]) if self.kind == "int" else values[0], 1)
+        except ConfigError:
+            raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}") from None
+
+    def coerce(self, value: object, n: int) -> object:
+        """A value from Python or TOML checked against the kind (``per_dof``: a tuple of ``n`` floats).
+
+        Raises:
+            ConfigError: A value of the wrong kind, naming the option and what it takes.
+        """
+        if value is None:
+            return None
+        if self.optional and isinstance(value, str) and value.lower() == "none":
+            return "none" if self.kind == "per_dof" else None
+        if self.kind == "per_dof":
+            items = list(value) if isinstance(value, list | tuple | np.ndarray) else [value]
+            if any(isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer) for v in items):
+                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            array = np.array(items, dtype=float)
+            if array.size == 1:
+                array = np.full(n, array[0])
+            if array.shape != (n,) or not np.all(np.isfinite(array)):
+                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            return tuple(float(v) for v in array)
+        if self.kind == "float":
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            if not math.isfinite(float(value)):
+                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            return float(value)
+        if self.kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            return int(value)
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{self.name} = {value!r}: give true or false")
+            return value
+        if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
+            raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+        return value
+
+    def _what(self, n: int) -> str:
+        unit = f" [{self.unit}]" if self.unit else ""
+        if self.kind == "per_dof":
+            return f"1 or {n or 'n (one per DOF)'} finite numbers{unit}"
+        if self.kind == "float":
+            return f"one finite number{unit}"
+        if self.kind == "int":
+            return f"one integer{unit}"
+        return f"one of {', '.join(self.choices)}" if self.choices else "a string"
+
+
+def _show(value: object) -> str:
+    if isinstance(value, tuple | list):
+        return ", ".join(_show(v) for v in value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def resolve(options: tuple[Option, ...], given: Mapping[str, object], n: int, where: str) -> dict[str, object]:
+    """``given`` (by option name or keyword) checked against ``options``: keyword -> value, defaults filled.
+
+    Raises:
+        ConfigError: A key no option declares, or a value of the wrong kind.
+    """
+    by_key = {o.name: o for o in options} | {o.keyword: o for o in options}
+    unknown = sorted(k for k in given if k not in by_key)
+    if unknown:
+        allowed = ", ".join(o.name for o in options) or "none"
+        raise ConfigError(f"{where}: unknown option(s) {', '.join(unknown)}; allowed: {allowed}")
+    out = {o.keyword: o.coerce(o.default, n) for o in options}
+    for key, value in given.items():
+        option = by_key[key]
+        try:
+            out[option.keyword] = option.coerce(value, n)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    return out
+
+
+class Registry(Generic[T]):
+    """Entries by name, from their packages and from entry points of ``group``.
+
+    Args:
+        what: What an entry is, for messages (``law``, ``scenario``).
+        group: The entry-point group other packages register into (``ilckit.laws``).
+    """
+
+    def __init__(self, what: str, group: str) -> None:
+        self.what, self.group = what, group
+        self._entries: dict[str, T] = {}
+        self._aliases: dict[str, str] = {}
+        self._loaded = False
+
+    def add(self, entry: T, *, aliases: tuple[str, ...] = (), replace: bool = False) -> T:
+        """Register ``entry`` under its ``name`` (and ``aliases``); returns it.
+
+        Raises:
+            ValueError: The name is taken and ``replace`` is False.
+        """
+        name = str(entry.name)  # type: ignore[attr-defined]
+        if name in self._entries and not replace:
+            raise ValueError(f"{self.what} {name!r} is registered already")
+        self._entries[name] = entry
+        self._aliases.update({alias: name for alias in aliases})
+        return entry
+
+    def remove(self, name: str) -> None:
+        """Unregister ``name`` (a test's toy entry)."""
+        self._entries.pop(name, None)
+        self._aliases = {a: n for a, n in self._aliases.items() if n != name}
+
+    def canonical(self, name: str) -> str:
+        """The registered name of ``name`` (an alias resolved).
+
+        Raises:
+            ConfigError: An unknown name, listing the registered ones.
+        """
+        self._load_plugins()
+        name = self._aliases.get(name, name)
+        if name not in self._entries:
+            raise ConfigError(f"{self.what} {name!r} is unknown; choose one of {', '.join(self.names())}")
+        return name
+
+    def __getitem__(self, name: str) -> T:
+        return self._entries[self.canonical(name)]
+
+    def __contains__(self, name: object) -> bool:
+        self._load_plugins()
+        return name in self._entries or name in self._aliases
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def names(self, where: Callable[[T], bool] | None = None, *, aliases: bool = False) -> tuple[str, ...]:
+        """The registered names (those ``where`` accepts), in registration order; aliases last if asked."""
+        self._load_plugins()
+        names = [n for n, e in self._entries.items() if where is None or where(e)]
+        if aliases:
+            names += [a for a, n in self._aliases.items() if n in names]
+        return tuple(names)
+
+    def entries(self) -> list[T]:
+        """Every entry, in registration order."""
+        self._load_plugins()
+        return list(self._entries.values())
+
+    def _load_plugins(self) -> None:
+        if self._loaded:
+            return
+        self._loaded = True
+        for point in importlib.metadata.entry_points(group=self.group):
+            try:
+                loaded = point.load()
+                made = loaded() if callable(loaded) and not hasattr(loaded, "name") else loaded
+                for entry in made if isinstance(made, list | tuple) else [made]:
+                    if getattr(entry, "name", None) not in self._entries:
+                        self.add(entry)
+            except Exception as exc:  # a broken plug-in is named, and the built-in entries still work
+                warnings.warn(f"{self.group} entry point {point.name!r} could not load: {exc}", stacklevel=2)
