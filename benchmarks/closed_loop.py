@@ -42,7 +42,8 @@ from ilckit.control import CartesianImpedance, FrankaExampleImpedance
 from ilckit.control.base import Controller
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, CartesianReference, JointReference, point_to_point
-from ilckit.robots import get_robot, typical_mismatch
+from ilckit.robots import get_robot
+from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import initial_configuration, run_trial
 from ilckit.scenarios import peg_in_hole
 from ilckit.scenarios.joint_tracking import JointTracking

@@ -35,7 +35,8 @@ from ilckit.control import CartesianImpedance
 from ilckit.learning import LearningLaw, make_law
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-from ilckit.robots import get_robot, typical_mismatch
+from ilckit.robots import get_robot
+from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.scenarios import peg_in_hole
 from ilckit.scenarios.joint_tracking import JointTracking

@@ -19,7 +19,8 @@ from ilckit.control import CartesianImpedance
 from ilckit.learning import IRLC
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-from ilckit.robots import get_robot, typical_mismatch
+from ilckit.robots import get_robot
+from ilckit.sim.typical import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial

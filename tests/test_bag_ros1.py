@@ -14,9 +14,9 @@ from ilckit.control import CartesianImpedance
 from ilckit.io.bag import BagTopics, write_cartesian_bag
 from ilckit.learning import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-from ilckit.robots import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 
 PAPER = {"beta": 0.5, "r_gain": [2.5] * 3 + [0.92] * 3}
 

@@ -30,11 +30,12 @@ from ilckit.references import (
     point_to_point,
     sinusoid_mixture,
 )
-from ilckit.robots import build_robot, get_robot, typical_mismatch
+from ilckit.robots import build_robot, get_robot
 from ilckit.robots.panda import robots_dir
 from ilckit.robots.ra605 import URDF_PATH as RA605_URDF
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import get_plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 from ilckit.validate import positive_diagonal
 
@@ -603,11 +604,13 @@ def test_build_robot_errors():
         build_robot(urdf, ee_frame="panda_hand_tcp", tau_max=[1.0, 2.0])
 
 
-def test_typical_mismatch_only_for_builtin_robots():
+def test_typical_mismatch_of_a_urdf_robot_is_the_generic_one():
+    """A URDF (even the RA605's own) gets the generic typical mismatch, the built-in RA605 its papers' estimate."""
     robot = build_robot(RA605_URDF, ee_frame="tool0")
-    assert robot.name == "ra605_710"
-    with pytest.raises(RobotError, match="mismatch 'typical'.*'ra605_710'"):
-        typical_mismatch(robot)
+    assert robot.name == "ra605_710" and not robot.builtin
+    generic = typical_mismatch(robot)
+    np.testing.assert_allclose(generic.coulomb, 0.01 * robot.tau_max, rtol=1e-12)
+    assert typical_mismatch(get_robot("ra605")).armature is not None and generic.armature is None
 
 
 def test_positive_diagonal():

@@ -23,9 +23,9 @@ from ilckit.learning.irlc import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.report import clips, write_report
 from ilckit.report.clips import chosen, clip_path, collect
-from ilckit.robots import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 NO_GL = "no OpenGL context for MuJoCo"

@@ -12,9 +12,9 @@ from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_BANDWIDTH, PAPER_KD, PAPER_KP
 from ilckit.model import NominalModel
 from ilckit.references import JointReference
-from ilckit.robots.ra605 import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 
 H = 1e-3
 
@@ -55,7 +55,9 @@ def test_dob_cuts_constant_disturbance_error_tenfold(ra605, ra605_model: Nominal
     samples = 3001
     t = np.arange(samples) * H
     reference = JointReference(t, np.repeat(ra605.q_home[None], samples, 0))
-    mismatch = dataclasses.replace(typical_mismatch(1), coulomb=None, torque_offset=(20.0, 20.0, 10.0, 3.0, 3.0, 1.0))
+    mismatch = dataclasses.replace(
+        typical_mismatch(ra605, 1), coulomb=None, torque_offset=(20.0, 20.0, 10.0, 3.0, 3.0, 1.0)
+    )
     steady = []
     for dob in (None, DisturbanceObserver(dt=H)):
         trial = run_trial(Plant(ra605, mismatch=mismatch), ComputedTorque(ra605_model, dob=dob), reference)
@@ -70,7 +72,9 @@ def test_dob_reduces_tracking_error_under_typical_mismatch(ra605, ra605_model: N
     reference = sinusoid_mixture(ra605.q_home, 3.0, H)
     rms = []
     for dob in (None, DisturbanceObserver(dt=H)):
-        trial = run_trial(Plant(ra605, mismatch=typical_mismatch(0)), ComputedTorque(ra605_model, dob=dob), reference)
+        trial = run_trial(
+            Plant(ra605, mismatch=typical_mismatch(ra605, 0)), ComputedTorque(ra605_model, dob=dob), reference
+        )
         rms.append(np.sqrt(np.mean((trial["q_des"] - trial["q"]) ** 2, axis=0)))
     assert np.all(rms[1] < rms[0])
 

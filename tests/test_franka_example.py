@@ -151,7 +151,7 @@ def test_it_holds_a_pose_on_the_seven_joint_arm() -> None:
     """Closed loop on panda7 with the typical mismatch: the TCP holds a constant reference within the static
     deflection of the mass errors over K, and the nullspace term keeps the joints near the start (measured:
     0.014 rad against 0.040 rad without it, after 3 s)."""
-    from ilckit.robots import typical_mismatch
+    from ilckit.sim.typical import typical_mismatch
 
     robot = get_robot("panda7")
     model = NominalModel(robot)
@@ -421,7 +421,7 @@ def test_jazzys_example_follows_its_demo_arc_not_the_stream(panda7_model) -> Non
     phi = pi/4 (1 - cos(pi t / 5)); the equilibrium is the filter's recursion over that target sequence. Closed loop
     on the calibrated arm: a streamed 5 cm offset in y at 100 Hz moves the TCP by a tenth of it, the arc by all."""
     from ilckit.franka import demo_offset
-    from ilckit.robots import typical_mismatch
+    from ilckit.sim.typical import typical_mismatch
 
     q = panda7_model.robot.q_home
     samples, every = 1000, 2  # the profile's 500 Hz stream at 1 kHz

@@ -270,9 +270,9 @@ def test_reference_and_feedforward_forms_give_the_same_trials(panda, panda_model
     """
     from ilckit.control import CartesianImpedance
     from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-    from ilckit.robots import typical_mismatch
     from ilckit.runner import run_trial
     from ilckit.sim.plant import Plant
+    from ilckit.sim.typical import typical_mismatch
 
     position, rotation = panda_model.pose(panda.q_home)
     desired = point_to_point(position, rotation, np.array(POINT_TO_POINT_DISPLACEMENT), 2.0, H)

@@ -25,10 +25,11 @@ from ilckit.learning import make_law
 from ilckit.learning.norm_optimal import state_space
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, check_time, point_to_point
-from ilckit.robots import get_robot, typical_mismatch
+from ilckit.robots import get_robot
 from ilckit.runner import run_trial
 from ilckit.scenarios.joint_tracking import JointTracking
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 
 #: Rounding: the kernels evaluate the same formulas in another order (series instead of atan,
 #: sin and cos for small angles, a cascade section by section), so they agree to a few ulps.

@@ -13,11 +13,11 @@ from ilckit.control.dob import PAPER_CUTOFFS, DisturbanceObserver
 from ilckit.errors import ConfigError
 from ilckit.model import NominalModel
 from ilckit.references import CartesianReference, JointReference, point_to_point, sinusoid_mixture
-from ilckit.robots import typical_mismatch
 from ilckit.runner import cartesian_signals, run_trial
 from ilckit.sim.plant import Plant
 from ilckit.sim.scene import Scene, Shape
 from ilckit.sim.sensors import Sensors
+from ilckit.sim.typical import typical_mismatch
 
 ATOL = 1e-9
 

@@ -12,11 +12,12 @@ from ilckit import cli
 from ilckit.control import ComputedTorque
 from ilckit.errors import ConfigError
 from ilckit.references import sinusoid_mixture
+from ilckit.robots import get_robot
 from ilckit.robots.panda import GAZ_FRICTION
-from ilckit.robots.ra605 import typical_mismatch
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant, coloured
 from ilckit.sim.plants import PlantSpec, builtin, get_plant
+from ilckit.sim.typical import typical_mismatch
 
 
 def test_the_estimates_are_the_earlier_plants_draw_for_draw() -> None:
@@ -28,7 +29,7 @@ def test_the_estimates_are_the_earlier_plants_draw_for_draw() -> None:
         assert panda.mass_scale == scale and panda.armature == (0.3, 0.3, 0.3, 0.3, 0.1, 0.1)
         assert panda.sigmoid_friction == {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
         ra = get_plant("ra605", "estimate").mismatch(seed)
-        before = typical_mismatch(seed)
+        before = typical_mismatch(get_robot("ra605"), seed)
         assert ra.mass_scale == before.mass_scale and ra.armature == before.armature
         assert ra.viscous == before.viscous and ra.coulomb == before.coulomb
         assert ra.torque_noise == (1.0, 1.0, 0.5, 0.1, 0.1, 0.05) and ra.noise_bandwidth is None

@@ -126,7 +126,7 @@ def test_irlc_reproduction_full(tmp_path) -> None:
 
 
 def test_seeds_aggregate_the_first_success_and_what_is_kept() -> None:
-    from ilckit.papers.seeds import aggregate, kept_fraction
+    from ilckit.papers.aggregate import aggregate, kept_fraction
 
     assert kept_fraction([False, True, True, False, True]) == pytest.approx(2 / 3)
     assert kept_fraction([False, False]) is None and kept_fraction([False, True]) is None

@@ -12,7 +12,8 @@ from ilckit.model import NominalModel
 from ilckit.robots import build_robot, get_robot
 from ilckit.robots.panda import robots_dir
 from ilckit.robots.ra605 import URDF_PATH, build_tree, dh_forward_kinematics
-from ilckit.robots.urdf import UrdfTree, matrix_to_rpy, rpy_to_matrix
+from ilckit.robots.urdf import UrdfTree
+from ilckit.robots.urdf_parts import matrix_to_rpy, rpy_to_matrix
 
 PANDA_URDF = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
 

@@ -13,9 +13,9 @@ from ilckit.control import CartesianImpedance
 from ilckit.errors import ConfigError
 from ilckit.learning.irlc import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-from ilckit.robots import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 R_PAPER = [2.5, 2.5, 2.5, 0.92, 0.92, 0.92]

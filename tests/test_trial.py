@@ -17,9 +17,9 @@ from ilckit.control.dob import PAPER_CUTOFFS
 from ilckit.errors import IlckitError, TrialFormatError
 from ilckit.model import NominalModel
 from ilckit.references import point_to_point, sinusoid_mixture
-from ilckit.robots import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import FORMAT_VERSION, REQUIRED, Trial
 
 DT = 1e-3

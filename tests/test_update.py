@@ -13,9 +13,9 @@ from ilckit.errors import ConfigError
 from ilckit.io.csv_log import read_cartesian_log, write_cartesian_log
 from ilckit.learning import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
-from ilckit.robots import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 
 
 @pytest.fixture()

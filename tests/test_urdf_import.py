@@ -334,15 +334,16 @@ def test_defaults_for_any_arm_are_what_the_readme_says() -> None:
 def test_typical_mismatch_for_a_urdf_robot(tmp_path: Path) -> None:
     """--mismatch typical works for any robot: masses within +-10 %, Coulomb 1 % of the torque limit, viscous
     1 % of it at the speed limit; seeded, and stated in the trial's metadata."""
-    from ilckit.robots import defaults, get_robot
+    from ilckit.robots import get_robot
     from ilckit.robots.panda import robots_dir
+    from ilckit.sim.typical import typical_mismatch
 
     robot = get_robot(str(robots_dir() / "ur_description/urdf/ur5_robot.urdf"), ee_frame="tool0")
-    mismatch = defaults.typical_mismatch(robot, seed=3)
+    mismatch = typical_mismatch(robot, seed=3)
     np.testing.assert_allclose(mismatch.coulomb, 0.01 * robot.tau_max, rtol=1e-12)
     np.testing.assert_allclose(np.array(mismatch.viscous) * robot.qd_max, 0.01 * robot.tau_max, rtol=1e-12)
     assert all(0.9 <= v <= 1.1 for v in mismatch.mass_scale.values())  # type: ignore[union-attr]
-    assert mismatch == defaults.typical_mismatch(robot, seed=3) and mismatch != defaults.typical_mismatch(robot, 4)
+    assert mismatch == typical_mismatch(robot, seed=3) and mismatch != typical_mismatch(robot, 4)
     out = tmp_path / "t.npz"
     assert cli.main(["simulate", "--robot", str(robot.urdf_path), "--ee-frame", "tool0", "--duration", "2",
                      "--out", str(out), "--quiet", "--seed", "3"]) == 0  # fmt: skip

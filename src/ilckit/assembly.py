@@ -27,10 +27,10 @@ import numpy as np
 from ilckit.analysis.reflex import collision_thresholds
 from ilckit.control import ComputedTorque, DisturbanceObserver
 from ilckit.control.base import Controller
-from ilckit.control.dob import PAPER_CUTOFFS
 from ilckit.controllers import CONTROLLERS, canonical, cartesian_controller, stream_warning
 from ilckit.errors import ConfigError
 from ilckit.franka import CollisionThresholds
+from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.learning.base import LearningLaw
 from ilckit.learning.laws import build_law, gains_of
 from ilckit.model import NominalModel
@@ -46,7 +46,7 @@ from ilckit.references import (
     sinusoid_mixture,
 )
 from ilckit.registry import resolve
-from ilckit.robots import BUILTIN, defaults, get_robot, typical_mismatch
+from ilckit.robots import BUILTIN, defaults, get_robot
 from ilckit.robots.base import Robot
 from ilckit.scenarios.base import Scenario
 from ilckit.scenarios.registry import SCENARIOS
@@ -54,6 +54,7 @@ from ilckit.session import StopRules
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.spec import DEFAULT_ITERATIONS, RunSpec
 from ilckit.trial import Trial
 from ilckit.validate import broadcast
@@ -213,9 +214,7 @@ def _plant(spec: RunSpec, robot: Robot) -> tuple[PlantSpec | None, Mismatch]:
     if name == "nominal":
         return None, Mismatch(seed=spec.seed)
     if name == "typical":
-        if spec.robot in BUILTIN:
-            return None, typical_mismatch(robot, spec.seed)
-        return None, defaults.typical_mismatch(robot, spec.seed)
+        return None, typical_mismatch(robot, spec.seed)
     if spec.robot not in BUILTIN or robot.name not in NAMED_PLANTS:
         which = "a URDF robot has none yet" if spec.robot not in BUILTIN else f"{robot.name} has no named plants yet"
         raise ConfigError(f"--plant {name}: {which}; choose --plant typical (its typical mismatch) or nominal")
@@ -240,7 +239,7 @@ def _controller(
     if entry.space == "joint":
         dob = None
         if gains.get("dob"):
-            default = PAPER_CUTOFFS if builtin else defaults.dob_cutoffs(robot)
+            default = PAPER_DOB_CUTOFFS if builtin else defaults.dob_cutoffs(robot)
             cutoffs = broadcast(gains.get("dob_cutoff", default), robot.dof)
             if cutoffs.shape != (robot.dof,):
                 raise ConfigError(f"--dob-cutoff has {cutoffs.size} values; give 1 or {robot.dof} [Hz]")

@@ -16,3 +16,6 @@ PAPER_DAMPING = (50.0, 50.0, 50.0, 10.0, 10.0, 10.0)  # D [N s/m] x3, [N m s/rad
 PAPER_KP = (3600.0, 1600.0, 1225.0, 2500.0, 5625.0, 11025.0)  # [1/s^2]
 PAPER_KD = (120.0, 80.0, 70.0, 100.0, 150.0, 210.0)  # [1/s]
 PAPER_BANDWIDTH = (60.0, 40.0, 35.0, 50.0, 75.0, 105.0)  # [rad/s]
+
+#: The DOB paper's Q_DOB cut-off frequencies [Hz] for the RA605 joints 1-6.
+PAPER_DOB_CUTOFFS = (15.0, 15.0, 8.0, 15.0, 30.0, 30.0)

@@ -68,3 +68,8 @@ def row_norms(values: np.ndarray) -> np.ndarray:
     for j in range(1, values.shape[1]):
         total += values[:, j] * values[:, j]
     return np.sqrt(total, out=total)
+
+
+def joint_errors_deg(trial: Trial) -> np.ndarray:
+    """The joint tracking error q_d - q per sample and joint [deg], (N, n) (the DOB paper's Table 1 and Fig. 8)."""
+    return np.degrees(trial["q_des"] - trial["q"])

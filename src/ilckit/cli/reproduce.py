@@ -54,7 +54,7 @@ def plant_kwargs(name: str, plants: dict[str, str]) -> dict[str, object]:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run one experiment (or all available) and write its numbers, plots and REPORT.md."""
-    from ilckit.papers import EXPERIMENTS
+    from ilckit.papers.experiments import EXPERIMENTS
     from ilckit.papers.report import write_report
 
     check_output_dir(args.out, "out")

@@ -21,10 +21,11 @@ import math
 import numpy as np
 from scipy import signal
 
+from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.validate import positive_diagonal
 
-#: The paper's Q_DOB cut-off frequencies [Hz] for the RA605 joints 1-6.
-PAPER_CUTOFFS = (15.0, 15.0, 8.0, 15.0, 30.0, 30.0)
+#: The paper's Q_DOB cut-off frequencies [Hz] for the RA605 joints 1-6 (:data:`ilckit.gains.PAPER_DOB_CUTOFFS`).
+PAPER_CUTOFFS = PAPER_DOB_CUTOFFS
 
 
 def butterworth2(cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:

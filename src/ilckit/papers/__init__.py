@@ -10,30 +10,3 @@
 Nothing here is imported by the learning path, and matplotlib is used through its
 object-oriented API only: importing a reproduction switches no backend.
 """
-
-from __future__ import annotations
-
-from collections.abc import Callable
-
-
-def _experiments() -> dict[str, Callable[..., dict[str, object]]]:
-    from ilckit.papers.dob import reproduce_dob_table1
-    from ilckit.papers.irlc import (
-        reproduce_impedance_change,
-        reproduce_irlc_vs_ilc,
-        reproduce_peg_in_hole,
-        reproduce_snap_fit,
-    )
-    from ilckit.papers.isolation import reproduce_isolation
-
-    return {
-        "irlc-peg-in-hole": reproduce_peg_in_hole,
-        "irlc-impedance-change": reproduce_impedance_change,
-        "irlc-snap-fit": reproduce_snap_fit,
-        "irlc-vs-ilc": reproduce_irlc_vs_ilc,
-        "dob-ilc-table1": reproduce_dob_table1,
-        "isolation": reproduce_isolation,
-    }
-
-
-EXPERIMENTS: dict[str, Callable[..., dict[str, object]]] = _experiments()

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.analysis.metrics import joint_errors_deg
 from ilckit.learning.laws import build_law, gains_of
 from ilckit.papers import plots
 from ilckit.progress import Progress
@@ -34,13 +35,9 @@ PAPER_TABLE1 = {
 }
 
 
-def _errors_deg(trial: object) -> np.ndarray:
-    return np.degrees(trial["q_des"] - trial["q"])  # type: ignore[index]
-
-
 def table_row(trial: object) -> dict[str, list[float]]:
     """One row of Table 1 from a trial: RMS and maximum joint error [deg] per joint."""
-    error = _errors_deg(trial)
+    error = joint_errors_deg(trial)
     return {"rms_deg": np.sqrt(np.mean(error**2, axis=0)).tolist(), "max_deg": np.abs(error).max(axis=0).tolist()}
 
 
@@ -75,7 +72,7 @@ def reproduce_dob_table1(
         command, history = reference, []
         for _ in range(iterations + 1):
             trial = run_trial(plant, controller, command, desired=reference, progress=False)
-            history.append(np.sqrt(np.mean(_errors_deg(trial) ** 2, axis=0)).tolist())
+            history.append(np.sqrt(np.mean(joint_errors_deg(trial) ** 2, axis=0)).tolist())
             command = law.update(trial).reference
             done += 1
             bar.update(done)

@@ -155,7 +155,7 @@ def reproduce_isolation(
 
 def _learning(summary: dict[str, object], name: str) -> dict[str, object]:
     """Per seed (or seed 0 alone): first successes, median and range, kept fractions, stop reasons."""
-    from ilckit.papers.seeds import aggregate
+    from ilckit.papers.aggregate import aggregate
 
     seeds = summary.get("seeds", {}).get(name)  # type: ignore[attr-defined]
     if seeds is None:

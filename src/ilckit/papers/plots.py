@@ -9,6 +9,8 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
+from ilckit.analysis.metrics import joint_errors_deg
+
 if TYPE_CHECKING:
     from ilckit.papers.runs import LearningRun
 
@@ -106,13 +108,11 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
 
 def plot_table1(out: Path, trials: dict[str, object], per_iteration: dict[str, list[list[float]]]) -> Path:
     """The joint errors of every Table 1 row over time (cf. the DOB paper's Fig. 8); ``dob_fig8_errors.png``."""
-    from ilckit.papers.dob import _errors_deg
-
     fig = Figure(figsize=(12, 9))
     axes = fig.subplots(3, 2, sharex=True)
     for j, ax in enumerate(axes.ravel()):
         for name, trial in trials.items():
-            ax.plot(trial.t, _errors_deg(trial)[:, j], lw=0.8, label=name)  # type: ignore[attr-defined]
+            ax.plot(trial.t, joint_errors_deg(trial)[:, j], lw=0.8, label=name)  # type: ignore[attr-defined]
         ax.set(title=f"joint {j + 1}", ylabel="error [deg]")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)

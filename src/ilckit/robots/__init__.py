@@ -11,10 +11,7 @@ import numpy as np
 from ilckit.errors import RobotError
 from ilckit.robots.base import Robot, build_robot
 from ilckit.robots.panda import panda, panda7
-from ilckit.robots.panda import typical_mismatch as _panda_mismatch
-from ilckit.robots.panda import typical_mismatch7 as _panda7_mismatch
 from ilckit.robots.ra605 import ra605
-from ilckit.robots.ra605 import typical_mismatch as _ra605_mismatch
 
 BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
     "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
@@ -120,18 +117,4 @@ def get_robot(
     return robot
 
 
-def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]
-    """The typical plant mismatch of a built-in robot (see each robot's ``typical_mismatch``).
-
-    Raises:
-        RobotError: The robot is not built in.
-    """
-    table = {"panda": _panda_mismatch, "panda7": _panda7_mismatch, "ra605": _ra605_mismatch}
-    if robot.name not in table:
-        raise RobotError(
-            f"mismatch 'typical' is defined for {', '.join(table)}, not '{robot.name}'; use --mismatch none"
-        )
-    return table[robot.name](seed)
-
-
-__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "panda7", "ra605", "typical_mismatch"]
+__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "panda7", "ra605"]

@@ -11,7 +11,8 @@ import numpy as np
 from ilckit.errors import RobotError
 from ilckit.franka import CollisionThresholds
 from ilckit.robots.meshes import summary as mesh_summary
-from ilckit.robots.urdf import MOVING_TYPES, Inertial, UrdfTree
+from ilckit.robots.urdf import UrdfTree
+from ilckit.robots.urdf_parts import MOVING_TYPES, Inertial
 
 
 def _vector(name: str, field: str, values: object, n: int) -> np.ndarray:
@@ -52,6 +53,7 @@ class Robot:
         viscous: Viscous joint friction known to the controller [N m s/rad], (n,).
         coulomb: Coulomb joint friction known to the controller [N m], (n,).
         notes: Where the numbers come from and which are estimates.
+        builtin: One of ilckit's robots (``ilckit robots``), with its papers' numbers; False for a URDF a user gave.
     """
 
     name: str
@@ -74,6 +76,7 @@ class Robot:
     lock_reasons: dict[str, str] = dataclasses.field(default_factory=dict)
     home_choice: dict[str, object] = dataclasses.field(default_factory=dict)  # how an automatic home was chosen
     collision: CollisionThresholds | None = None  # the thresholds of the robot's collision reflex, where it has one
+    builtin: bool = False  # one of ilckit's own robots (its papers' numbers), not a URDF a user gave
 
     @property
     def dof(self) -> int:
@@ -241,6 +244,7 @@ def build_robot(
         q_home=_vector(label, "q_home", q_home, n),
         gear_ratios=None if gear_ratios is None else _vector(label, "gear_ratios", gear_ratios, n),
         encoder_counts=encoder_counts,
+        builtin=builtin,
         armature=_vector(label, "armature", armature, n),
         viscous=_vector(label, "viscous", viscous, n),
         coulomb=_vector(label, "coulomb", coulomb, n),

@@ -29,7 +29,7 @@ each computed from its own model and stated in its metadata:
 - **Computed-torque gains**: kp = w^2, kd = 2 w at w = 30 rad/s
   (:data:`CT_BANDWIDTH`); the DOB cut-offs are the paper's six (15, 15, 8, 15, 30, 30 Hz)
   on a six-joint arm, :data:`DOB_CUTOFF` on every joint of another.
-- **Typical mismatch** (:func:`typical_mismatch`): link masses and inertias within
+- **Typical mismatch** (:func:`ilckit.sim.typical.typical_mismatch`, its fraction here): link masses and inertias within
   +-10 % (uniform, seeded, as for the Panda), Coulomb friction 1 % of each joint's torque
   limit and viscous friction 1 % of it at the speed limit (the Panda's identified
   friction is 0.6-2.5 % of its limits). A joint without a torque limit takes twice its
@@ -44,6 +44,7 @@ import math
 
 import numpy as np
 
+from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.robots.base import Robot
 
 SAMPLES = 4000
@@ -159,9 +160,7 @@ def check_mass_matrix(robot: Robot, model=None) -> None:  # type: ignore[no-unty
 
 def dob_cutoffs(robot: Robot) -> list[float]:
     """The DOB cut-offs [Hz] a URDF robot gets: the paper's six on a six-joint arm, else :data:`DOB_CUTOFF` each."""
-    from ilckit.control.dob import PAPER_CUTOFFS
-
-    return list(PAPER_CUTOFFS) if robot.dof == len(PAPER_CUTOFFS) else [DOB_CUTOFF] * robot.dof
+    return list(PAPER_DOB_CUTOFFS) if robot.dof == len(PAPER_DOB_CUTOFFS) else [DOB_CUTOFF] * robot.dof
 
 
 def impedance_gains(robot: Robot, model, dt: float = 1e-3) -> tuple[list[float], list[float], tuple[float, float]]:  # type: ignore[no-untyped-def]
@@ -248,26 +247,17 @@ def sinusoid_scale(robot: Robot) -> np.ndarray:
     return np.clip(factor, 1e-3, 1.0)
 
 
-def typical_mismatch(robot: Robot, seed: int = 0):  # type: ignore[no-untyped-def]
-    """The generic plant mismatch of the module docstring for ``robot``."""
-    from ilckit.model import NominalModel
-    from ilckit.sim.mismatch import Mismatch
-
-    rng = np.random.default_rng(seed)
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in robot.tree.links}
+def friction_levels(robot: Robot, model=None) -> tuple[tuple[float, ...], tuple[float, ...]]:  # type: ignore[no-untyped-def]
+    """The typical mismatch's Coulomb [N m] and viscous [N m s/rad] friction per joint (module docstring)."""
     reference = np.array(robot.tau_max, dtype=float)
-    if not np.all(np.isfinite(reference)):
-        model = NominalModel(robot)
+    if not np.all(np.isfinite(reference)):  # twice the largest gravity torque over the home samples
+        from ilckit.model import NominalModel
+
+        model = model or NominalModel(robot)
         lo, hi = sample_space(robot)
         q = lo + (hi - lo) * np.random.default_rng(0).random((200, robot.dof))
         peak = 2.0 * np.abs(np.array([model.gravity(x) for x in q])).max(axis=0)
         reference = np.where(np.isfinite(reference), reference, np.maximum(peak, 1e-3))
     speed = np.where(np.isfinite(robot.qd_max), robot.qd_max, 2.0)
     coulomb = FRICTION_FRACTION * reference
-    return Mismatch(
-        mass_scale=scale,
-        inertia_scale=scale,
-        coulomb=tuple(coulomb.tolist()),
-        viscous=tuple((coulomb / speed).tolist()),
-        seed=seed,
-    )
+    return tuple(coulomb.tolist()), tuple((coulomb / speed).tolist())

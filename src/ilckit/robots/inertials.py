@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
-from ilckit.robots.urdf import Inertial
+from ilckit.robots.urdf_parts import Inertial
 from ilckit.validate import read_toml
 
 KEYS = ("mass", "com", "inertia")

@@ -16,7 +16,8 @@ import numpy as np
 
 from ilckit.errors import IlckitError, RobotError
 from ilckit.robots.base import candidate_frames
-from ilckit.robots.urdf import MOVING_TYPES, UrdfTree
+from ilckit.robots.urdf import UrdfTree
+from ilckit.robots.urdf_parts import MOVING_TYPES
 
 
 def _number(value: float) -> float | None:
@@ -150,8 +151,8 @@ def _defaults(robot, dt: float) -> dict[str, object]:  # type: ignore[no-untyped
     except RobotError as exc:
         out["point_to_point"] = None
         out["point_to_point_refused"] = str(exc)
-    mismatch = defaults.typical_mismatch(robot, 0)
-    out["typical_mismatch"] = {"coulomb": _round(mismatch.coulomb), "viscous": _round(mismatch.viscous),
+    coulomb, viscous = defaults.friction_levels(robot, model)
+    out["typical_mismatch"] = {"coulomb": _round(coulomb), "viscous": _round(viscous),
                                "mass_scale": "+-10 % per link (seeded)"}  # fmt: skip
     return out
 

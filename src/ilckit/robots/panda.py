@@ -23,10 +23,11 @@ import numpy as np
 from ilckit.errors import RobotError
 from ilckit.franka import FRANKA_ROS_COLLISION
 from ilckit.robots.base import Robot, build_robot
-from ilckit.sim.mismatch import Mismatch
 
 #: Sigmoid joint friction of Gaz et al. (supplement, Table I), joints 1-7:
 #: tau_f = phi1 / (1 + exp(-phi2 (qd + phi3))) - phi1 / (1 + exp(-phi2 phi3)).
+#: The links whose masses and inertias a plant's mismatch scales, in the order of the draws.
+LINKS = tuple(f"panda_link{i}" for i in range(1, 8)) + ("panda_hand",)
 GAZ_FRICTION = {
     "phi1": np.array([0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489]),  # [N m]
     "phi2": np.array([5.1181, 9.0657, 10.136, 5.5903, 8.3469, 17.133, 10.336]),  # [s/rad]
@@ -98,24 +99,3 @@ def panda7() -> Robot:
         qd_max=np.append(QD_MAX, JOINT7["qd_max"]), tau_max=np.append(TAU_MAX, JOINT7["tau_max"]),
     )  # fmt: skip
     return dataclasses.replace(robot, collision=FRANKA_ROS_COLLISION)
-
-
-def typical_mismatch7(seed: int = 0) -> Mismatch:
-    """:func:`typical_mismatch` of :func:`panda7`: the same draws, with joint 7's friction too."""
-    base = typical_mismatch(seed)
-    friction = {k: tuple(v) for k, v in GAZ_FRICTION.items()}
-    return Mismatch(mass_scale=base.mass_scale, inertia_scale=base.inertia_scale, sigmoid_friction=friction, seed=seed)
-
-
-def typical_mismatch(seed: int = 0) -> Mismatch:
-    """A Panda plant that differs from its model as a real one does.
-
-    The sigmoid joint friction of Gaz et al. (which the controller does not compensate)
-    and link masses and inertias within +-10 % (uniform draws from ``seed``).
-    """
-    from ilckit.sim.plants import PANDA_LINKS
-
-    rng = np.random.default_rng(seed)
-    scale = {name: float(1 + rng.uniform(-0.1, 0.1)) for name in PANDA_LINKS}
-    friction = {k: tuple(v[:6]) for k, v in GAZ_FRICTION.items()}
-    return Mismatch(mass_scale=scale, inertia_scale=scale, sigmoid_friction=friction, seed=seed)

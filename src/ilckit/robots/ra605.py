@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.robots.base import Robot, build_robot
-from ilckit.robots.urdf import Inertial, Joint, Link, UrdfTree, axis_angle_matrix
-from ilckit.sim.mismatch import Mismatch
+from ilckit.robots.urdf import UrdfTree
+from ilckit.robots.urdf_parts import Inertial, Joint, Link, axis_angle_matrix
 
 URDF_PATH = Path(__file__).parent / "data" / "ra605.urdf"
 
@@ -49,6 +49,8 @@ LINK_RADII = (0.09, 0.07, 0.06, 0.05, 0.04, 0.03)
 MIN_LENGTH = 0.12
 
 #: Estimated reflected rotor inertia N^2 Jm [kg m^2].
+#: The links whose masses and inertias a plant's mismatch scales, in the order of the draws.
+LINKS = tuple(f"link_{i}" for i in range(1, 7))
 ARMATURE = np.array([0.35, 0.35, 0.15, 0.03, 0.025, 0.012])
 #: Estimated joint-side friction of a real arm (viscous [N m s/rad], Coulomb [N m]).
 FRICTION_ESTIMATE = {
@@ -141,25 +143,6 @@ def ra605() -> Robot:
         armature=ARMATURE,
         notes=__doc__ or "",
         builtin=True,
-    )
-
-
-def typical_mismatch(seed: int = 0) -> Mismatch:
-    """A plausible RA605 plant, drawn uniformly from ``seed``.
-
-    Masses and inertias within +-20 %, armature within +-20 % and the friction of
-    :data:`FRICTION_ESTIMATE` within +-50 %, none of which the nominal model knows
-    exactly (it has no friction at all).
-    """
-    return Mismatch.sampled(
-        [f"link_{i}" for i in range(1, 7)],
-        ARMATURE,
-        seed=seed,
-        mass_spread=0.2,
-        armature_spread=0.2,
-        viscous=FRICTION_ESTIMATE["viscous"],
-        coulomb=FRICTION_ESTIMATE["coulomb"],
-        friction_spread=0.5,
     )
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from ilckit.errors import RobotError
 from ilckit.robots.meshes import MeshRef, PackageResolver
-from ilckit.robots.urdf import MOVING_TYPES, Geometry, Inertial, Joint, Link, rpy_to_matrix
+from ilckit.robots.urdf_parts import MOVING_TYPES, Geometry, Inertial, Joint, Link, rpy_to_matrix
 
 
 def _transform(xyz: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ Regenerate after a new search: the values below are its best point, rounded to 6
 
 from __future__ import annotations
 
-from ilckit.sim.plants import PlantSpec
+from ilckit.sim.plant_spec import PlantSpec
 
 PANDA = PlantSpec(
     robot="panda",

@@ -9,6 +9,7 @@ equals the nominal model, which the tests use to check Pinocchio against MuJoCo.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -133,7 +134,7 @@ class Mismatch:
         and friction within +-``friction_spread`` of the given estimates.
         """
         rng = np.random.default_rng(seed)
-        masses = {name: float(1 + rng.uniform(-mass_spread, mass_spread)) for name in robot_links}
+        masses = link_scales(robot_links, mass_spread, rng)
         n = len(nominal_armature)
         arm = nominal_armature * (1 + rng.uniform(-armature_spread, armature_spread, n))
 
@@ -151,3 +152,11 @@ class Mismatch:
             torque_noise=torque_noise,
             seed=seed,
         )
+
+
+def link_scales(links: Sequence[str], spread: float, rng: np.random.Generator) -> dict[str, float]:
+    """One factor per link, uniform within 1 +- ``spread``, drawn in ``links``' order.
+
+    Every plant's mass and inertia draw is this one (the same factor scales a link's mass and its inertia).
+    """
+    return {name: float(1 + rng.uniform(-spread, spread)) for name in links}

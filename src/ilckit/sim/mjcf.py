@@ -19,7 +19,7 @@ import numpy as np
 
 from ilckit.geometry import matrix_to_quat
 from ilckit.robots.base import Robot
-from ilckit.robots.urdf import Joint, Link
+from ilckit.robots.urdf_parts import Joint, Link
 from ilckit.sim.mismatch import Mismatch
 from ilckit.sim.scene import ROBOT, TOOL, WORLD, Scene, Shape
 

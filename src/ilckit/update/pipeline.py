@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+import ilckit.update.config as gains
+import ilckit.update.safety as safety
 from ilckit.errors import ConfigError, TrajectoryError
 from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
 from ilckit.io.trial_log import POSE
-from ilckit.update import config as gains
-from ilckit.update import safety
 from ilckit.update.options import UpdateOptions
 from ilckit.update.state import check_out, load_state, state_reference, write
 
@@ -206,7 +206,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
         raise ConfigError("--twist-from-joints needs --robot (the kinematics for J(q) dq)")
     model = None
     if options.robot:
-        from ilckit.update import robot
+        import ilckit.update.robot as robot  # loads Pinocchio: only with --robot
 
         model = robot.robot_model(options.robot, options.ee_frame)
         if options.twist_from_joints:
@@ -234,7 +234,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     if options.method == "ilc":
         summary["criterion_margin"] = correction.info["criterion_margin"]
     if model is not None:
-        from ilckit.update import robot
+        import ilckit.update.robot as robot  # loads Pinocchio: only with --robot
 
         summary["conditions"] = robot.conditions(options.robot, model, trial, irlc, warnings)
     poses = continuous_quaternions(reference.poses)
