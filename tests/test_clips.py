@@ -23,6 +23,7 @@ from ilckit.learning.irlc import IRLC
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.report import clips, write_report
 from ilckit.report.clips import chosen, clip_path, collect
+from ilckit.report.observers import report_observers
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
 from ilckit.sim.typical import typical_mismatch
@@ -58,7 +59,7 @@ def _session(panda, panda_model, out: Path, iterations: int, succeed_from: int |
     mismatch = dataclasses.replace(typical_mismatch(panda, 0), torque_noise=0.05, seed=3)
     rules = StopRules(max_iterations=iterations, success=success)
     return Session(Plant(panda, mismatch=mismatch), CartesianImpedance(panda_model), IRLC(beta=0.5, r_gain=R_PAPER),
-                   ref, rules=rules, out_dir=out, **{"videos": True, **kw})  # fmt: skip
+                   ref, rules=rules, out_dir=out, **{"observers": report_observers(videos=True), **kw})  # fmt: skip
 
 
 def _wait(run: Path, iterations: list[int]) -> tuple[dict[int, Path], list[int], str]:
@@ -276,7 +277,7 @@ def test_a_renderer_publishes_only_while_its_folder_names_it(panda, panda_model,
     proc = filming._proc
     (run / "clips" / "holiday.mp4").write_bytes(b"a user's file")  # not ilckit's: it stays
     (run / "report_data" / "notes.txt").write_text("the user's")
-    _session(panda, panda_model, run, 1, videos=False).run()
+    _session(panda, panda_model, run, 1, observers=report_observers(videos=False)).run()
     assert proc is not None and proc.poll() is not None  # stopped
     assert sorted(p.name for p in (run / "clips").iterdir()) == ["holiday.mp4"]
     assert sorted(p.name for p in (run / "report_data").iterdir()) == ["iteration_000.json", "notes.txt"]

@@ -220,6 +220,7 @@ def test_the_report_of_a_16_iteration_6_s_peg_in_hole_run_stays_under_15_mb(tmp_
     from ilckit.papers.runs import DIVERGENCE_FACTOR
     from ilckit.report import write_report
     from ilckit.scenarios import peg_in_hole
+    from ilckit.report.observers import report_observers
     from ilckit.session import Session, StopRules
 
     scenario = peg_in_hole(seed=0)
@@ -227,7 +228,7 @@ def test_the_report_of_a_16_iteration_6_s_peg_in_hole_run_stays_under_15_mb(tmp_
     rules = StopRules(max_iterations=16, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR)
     out = tmp_path / "run"
     Session(scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=out, q0=scenario.q0,
-            videos=True).run()  # fmt: skip
+            observers=report_observers(videos=True)).run()  # fmt: skip
     page = write_report(out, progress=False)
     data = _data(page.read_text())
     iterations = data["runs"][0]["iterations"]

@@ -1,22 +1,21 @@
 """The learning loop: trial, update, trial, ... with stop rules and a run directory.
 
-Every finished iteration is written at once: ``trial_NNN.npz``, its report data
-(``report_data/``, :func:`ilckit.report.data.write_digest`) and one line of
-``summary.jsonl``. Of earlier trials a session keeps only their input forces (for the
-force-change columns), so at most two trials are in memory at once: the one just run and,
-while it runs, the one before. A killed run loses nothing already finished, and
-:meth:`Session.run` with ``resume=True`` continues it: the law's state is rebuilt by
-replaying its updates on the saved trials, and the plant's random stream is restored
-from the state saved with the last line, so a resumed run equals an uninterrupted one.
+Every finished iteration is written at once: ``trial_NNN.npz`` and one line of
+``summary.jsonl``; the session's observers (:class:`Observer`: the report's digests and clips,
+:mod:`ilckit.report.observers`) see each iteration as it is written. Of earlier trials a
+session keeps only their input forces (for the force-change columns), so at most two trials
+are in memory at once: the one just run and, while it runs, the one before. A killed run loses
+nothing already finished, and :meth:`Session.run` with ``resume=True`` continues it: the law's
+state is rebuilt by replaying its updates on the saved trials, and the plant's random stream
+is restored from the state saved with the last line, so a resumed run equals an uninterrupted one.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -27,11 +26,32 @@ from ilckit.errors import ConfigError
 from ilckit.io.outputs import write_whole
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
-from ilckit.report.clips import Filming, discard
-from ilckit.report.data import DIGESTS, discard_digests, write_digest
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
 from ilckit.trial import Trial
+
+
+class Observer:
+    """What watches a session from outside the learning loop (the report's digests and clips): no-ops here.
+
+    A session calls :meth:`start` once it knows its run directory (``fresh``: not a resume; ``rows``:
+    the rows already written), :meth:`trial` with each finished iteration before its files are
+    written, :meth:`saved` once its trial file is, and :meth:`close` at the end, however it ends. What
+    an observer does serves it alone: the session does not wait for it, and an observer catches
+    its own failures.
+    """
+
+    def start(self, out_dir: Path, rows: list[dict[str, object]], fresh: bool) -> None:
+        """The run directory, before the first trial of this call."""
+
+    def trial(self, i: int, trial: Trial, row: dict[str, object], earlier: list[dict[str, object]]) -> None:
+        """Iteration ``i`` ran (its ``row`` complete; ``earlier``: the rows before it), not written yet."""
+
+    def saved(self, i: int, trial: Trial) -> None:
+        """Iteration ``i``'s trial file is written (its summary line follows)."""
+
+    def close(self) -> None:
+        """The session ends."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,19 +118,10 @@ class Session:
         on_iteration: Called with each summary row as it is written (progress).
         first_reference: What trial 0 commands, if not ``desired`` (e.g. a reference learned
             in an earlier run, for a warm start).
-        videos: Film the iterations a report shows (0, the first success, the last) into
-            ``out_dir/clips`` while the run goes on, in a background process
-            (:mod:`ilckit.report.clips`); :meth:`run` does not wait for it, but this
-            process waits (a minute at most) for the clips it handed over before it exits
-            (unless it leaves by ``os._exit``, as pool workers do; a report still waits for them).
-        digests: Write each iteration's report data (``out_dir/report_data``).
         stop_at_reflex: End a trial where the robot's collision reflex would stop it
             (:func:`ilckit.runner.run_trial`), and the session with it (stop reason ``reflex``).
-
-    Filming and digests only serve the report: where either fails (a full disk, no process
-    can start) the run goes on without it and the report reads the trials or renders itself.
-    A fresh run (not resumed) removes the clips and digests an earlier run left in ``out_dir``
-    (ilckit's own file names only).
+        observers: What watches the run from outside (:class:`Observer`; with a run directory only):
+            ``learn`` and ``reproduce`` attach the report's (:func:`ilckit.report.observers.report_observers`).
     """
 
     def __init__(
@@ -125,9 +136,8 @@ class Session:
         q0: np.ndarray | None = None,
         on_iteration: Callable[[dict[str, object]], None] | None = None,
         first_reference: CartesianReference | JointReference | None = None,
-        videos: bool = False,
-        digests: bool = True,
         stop_at_reflex: bool = False,
+        observers: Sequence[Observer] = (),
     ) -> None:
         self.plant, self.controller, self.law, self.desired = plant, controller, law, desired
         self.rules = rules or StopRules()
@@ -135,8 +145,8 @@ class Session:
         self.q0 = q0
         self.on_iteration = on_iteration
         self.first_reference = first_reference
-        self.videos, self.digests = videos, digests
         self.stop_at_reflex = stop_at_reflex
+        self.observers = tuple(observers) if self.out_dir is not None else ()
 
     def _trial_path(self, i: int) -> Path:
         assert self.out_dir is not None
@@ -160,10 +170,8 @@ class Session:
                 last = str(rows[-1].get("stop_reason") or "") if rows else ""
                 if last and (last != "max_iterations" or start >= self.rules.max_iterations):
                     return self._result(rows, last)
-        if self.out_dir is not None and start == 0:  # a fresh run: no clip or digest of an earlier one stays
-            discard(self.out_dir)
-            discard_digests(self.out_dir)
-        filming: Filming | bool | None = None
+        for observer in self.observers:
+            observer.start(self.out_dir, list(rows), fresh=start == 0)  # type: ignore[arg-type]
         try:
             for i in range(start, self.rules.max_iterations):
                 trial = run_trial(
@@ -187,8 +195,8 @@ class Session:
                 rows.append(row)
                 if self.out_dir is not None and i == 0:
                     self._write_run_info(trial)
-                if self.videos and self.out_dir is not None:  # before the trial's (slower) write
-                    filming = self._film(filming, row, trial, rows[:-1])
+                for observer in self.observers:  # before the trial's (slower) write
+                    observer.trial(i, trial, row, rows[:-1])
                 self._write(i, trial, row)
                 if self.on_iteration is not None:
                     self.on_iteration(row)
@@ -196,9 +204,8 @@ class Session:
                     return self._result(rows, reason)
                 forces, reference = forces.after(trial), correction.reference
         finally:
-            if isinstance(filming, Filming):
-                with contextlib.suppress(OSError):  # the clips serve the report only: the run's outcome stands
-                    filming.close()
+            for observer in self.observers:
+                observer.close()
         return self._result(rows, "max_iterations")  # pragma: no cover - the loop returns
 
     def _row(
@@ -229,7 +236,7 @@ class Session:
                 row[key] = correction.info[key]
         row["max_step"] = correction.max_step.tolist()
         row["correction_kind"] = correction.kind
-        row["rng_state"] = _jsonable(self.plant._rng.bit_generator.state)
+        row["rng_state"] = self.plant.rng_state
         return row
 
     def _stopped_row(self, i: int, trial: Trial, reflex: dict[str, object]) -> dict[str, object]:
@@ -245,7 +252,7 @@ class Session:
             row["peak_contact_force_N"] = peak_contact_force(trial)
         row.update({
             "V": None, "dV": None, "reflex": crossed["text"], "reflex_t_s": crossed["t"], "stopped": True,
-            "rng_state": _jsonable(self.plant._rng.bit_generator.state),
+            "rng_state": self.plant.rng_state,
             "stop_reason": f"reflex: the robot stopped trial {i} at {crossed['text']}",
         })  # fmt: skip
         return row
@@ -278,29 +285,11 @@ class Session:
         if self.out_dir is None:
             return
         trial.save(self._trial_path(i))
-        if self.digests:  # the report's data of it: a report then reads no trial
-            try:
-                write_digest(self.out_dir, i, trial)
-            except OSError:  # a full disk: the report reads the trial instead
-                with contextlib.suppress(OSError):
-                    (self.out_dir / DIGESTS / f"iteration_{i:03d}.json").unlink(missing_ok=True)
+        for observer in self.observers:
+            observer.saved(i, trial)
         with (self.out_dir / "summary.jsonl").open("a") as handle:
             handle.write(json.dumps(row) + "\n")
             handle.flush()
-
-    def _film(
-        self, filming: Filming | bool | None, row: dict[str, object], trial: Trial, earlier: list[dict[str, object]]
-    ) -> Filming | bool:
-        """Hand ``trial`` to the run's renderer (started after trial 0, or on resuming); False once that failed."""
-        if filming is False:
-            return False
-        assert self.out_dir is not None
-        try:
-            filming = filming if isinstance(filming, Filming) else Filming(self.out_dir, earlier)
-            filming.after(row, trial)
-        except OSError:  # no process could start (a full disk, no memory): the report renders the clips
-            return False
-        return filming
 
     def _write_run_info(self, trial: Trial) -> None:
         """``run.json`` (the law's settings, IRLC's conditions along the first trial) and ``plant.xml`` (for videos).
@@ -350,7 +339,7 @@ class Session:
             reference = self.law.update(trial).reference
             forces = forces.after(trial)
         if rows:
-            self.plant._rng.bit_generator.state = rows[-1]["rng_state"]
+            self.plant.rng_state = rows[-1]["rng_state"]
         return rows, reference, forces
 
     def _result(self, rows: list[dict[str, object]], reason: str) -> SessionResult:
@@ -377,13 +366,3 @@ class _Forces:
         """The record once ``trial`` has run."""
         force = input_force(trial) if "term_force" in trial else None
         return _Forces(True, force if not self.started else self.first, force)
-
-
-def _jsonable(value: object) -> object:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

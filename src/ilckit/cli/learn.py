@@ -79,6 +79,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     from ilckit.assembly import build
     from ilckit.plotting import plot_learning
     from ilckit.progress import Progress
+    from ilckit.report.observers import report_observers
     from ilckit.session import Session
 
     check_output_dir(args.out, "out")
@@ -107,8 +108,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
     (out / SPEC_FILE).write_text(run.spec.to_toml())
     session = Session(
         run.plant, run.controller, run.law, run.desired, rules=run.rules, out_dir=out, q0=run.q0,  # type: ignore[arg-type]
-        on_iteration=report, videos=not (args.no_report or args.no_video), digests=not args.no_report,
-        stop_at_reflex=run.spec.stop_at_reflex,
+        on_iteration=report, stop_at_reflex=run.spec.stop_at_reflex,
+        observers=report_observers(videos=not (args.no_report or args.no_video), digests=not args.no_report),
     )  # fmt: skip
     result = session.run(resume=args.resume)
     bar.close()

@@ -56,6 +56,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run one experiment (or all available) and write its numbers, plots and REPORT.md."""
     from ilckit.papers.experiments import EXPERIMENTS
     from ilckit.papers.report import write_report
+    from ilckit.papers.runs import ReportPrep
 
     check_output_dir(args.out, "out")
     names = [n for n in NAMES if n in EXPERIMENTS] if args.name == "all" else [args.name]
@@ -76,10 +77,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     show = not args.quiet and not args.json
     videos = not (args.no_report or args.no_video)  # the report's clips are filmed as the runs go
     if args.seeds == 1:
-        from ilckit.papers.runs import for_report
-
-        with for_report(drawn=not args.no_report, videos=videos):
-            results = {name: EXPERIMENTS[name](out / name, progress=show, **kwargs[name]) for name in names}
+        prep = ReportPrep(drawn=not args.no_report, videos=videos)
+        results = {name: EXPERIMENTS[name](out / name, progress=show, report=prep, **kwargs[name]) for name in names}
     else:
         from ilckit.papers.seeds import run_over_seeds
         from ilckit.progress import Progress

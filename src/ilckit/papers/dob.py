@@ -10,6 +10,7 @@ import numpy as np
 from ilckit.analysis.metrics import joint_errors_deg
 from ilckit.learning.laws import build_law, gains_of
 from ilckit.papers import plots
+from ilckit.papers.runs import DRAWN, ReportPrep
 from ilckit.progress import Progress
 from ilckit.runner import run_trial
 from ilckit.scenarios.joint_tracking import JointTracking
@@ -50,10 +51,12 @@ def reproduce_dob_table1(
     seed: int = 0,
     plant: str = "calibrated",
     figures: bool = True,
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """CT, CT+DOB and CT+DOB with control- and command-based ILC on the RA605 (DOB paper Table 1, Figs. 7-8).
 
-    ``figures=False`` skips the plots (a run whose numbers only feed another report).
+    ``figures=False`` skips the plots (a run whose numbers only feed another report). ``report``: as every
+    reproduction takes it; Table 1's rows are plain trials, no learning run a report draws, so nothing is prepared.
     """
     out.mkdir(parents=True, exist_ok=True)
     setup = JointTracking(seed, plant=plant) if duration is None else JointTracking(seed, duration, plant=plant)

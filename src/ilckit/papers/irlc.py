@@ -11,7 +11,7 @@ from ilckit.learning.base import LearningLaw
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
 from ilckit.learning.laws import build_law, gains_of
 from ilckit.papers import plots, render
-from ilckit.papers.runs import run_learning
+from ilckit.papers.runs import DRAWN, ReportPrep, run_learning
 from ilckit.scenarios.base import Scenario
 
 #: The paper's figures for the report.
@@ -31,7 +31,13 @@ def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
 
 
 def reproduce_peg_in_hole(
-    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+    out: Path,
+    *,
+    iterations: int = 16,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
     from ilckit.scenarios import peg_in_hole
@@ -39,29 +45,43 @@ def reproduce_peg_in_hole(
 
     options = {"figure": "peg_fig3_positions.png", "lookat": (HOLE_XY[0], HOLE_XY[1], TOP_Z)}
     make = functools.partial(peg_in_hole, plant=plant)
-    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, **options)
+    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, report=report, **options)
 
 
 def reproduce_snap_fit(
-    out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+    out: Path,
+    *,
+    iterations: int = 12,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
     from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z, snap_fit
 
     options = {"figure": "snap_fig10_positions.png", "lookat": (FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z)}
     make = functools.partial(snap_fit, plant=plant)
-    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, **options)
+    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, report=report, **options)
 
 
 def _two_laws(  # type: ignore[no-untyped-def]
-    make, out: Path, *, iterations: int, progress: bool, seed: int, figure: str, lookat: tuple[float, float, float]
+    make,
+    out: Path,
+    *,
+    iterations: int,
+    progress: bool,
+    seed: int,
+    figure: str,
+    lookat: tuple[float, float, float],
+    report: ReportPrep,
 ) -> dict[str, object]:
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     for key, settings in (("paper_law", PAPER_SETTINGS), ("recommended", RECOMMENDED_SETTINGS)):
         scenario = make(seed=seed)
         law = _irlc(scenario, settings)
-        runs.append(run_learning(scenario, law, iterations, out / key, label=key, progress=progress))
+        runs.append(run_learning(scenario, law, iterations, out / key, label=key, progress=progress, report=report))
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
     summary["parameters"] = make(seed=seed).parameters
     summary["plots"] = [
@@ -77,7 +97,13 @@ def _two_laws(  # type: ignore[no-untyped-def]
 
 
 def reproduce_impedance_change(
-    out: Path, *, iterations: int = 8, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+    out: Path,
+    *,
+    iterations: int = 8,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
     from ilckit.scenarios import peg_in_hole
@@ -90,14 +116,21 @@ def reproduce_impedance_change(
         before = max(iterations, 16)  # long enough for both laws to succeed before the change
         label = f"{key} (K 150)"
         learned = run_learning(
-            base, _irlc(base, settings), before, out / f"{key}_before", label=label, progress=progress
+            base, _irlc(base, settings), before, out / f"{key}_before", label=label, progress=progress, report=report
         )
         last = learned.trial(len(learned.rows) - 1)
         start = _irlc(base, settings).update(last).reference
         scenario = peg_in_hole(seed=seed, stiffness=stiffness, damping=damping, plant=plant)
         runs.append(
             run_learning(
-                scenario, _irlc(scenario, settings), iterations, out / key, label=key, progress=progress, start=start
+                scenario,
+                _irlc(scenario, settings),
+                iterations,
+                out / key,
+                label=key,
+                progress=progress,
+                start=start,
+                report=report,
             )
         )
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
@@ -112,7 +145,13 @@ def reproduce_impedance_change(
 
 
 def reproduce_irlc_vs_ilc(
-    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated"
+    out: Path,
+    *,
+    iterations: int = 16,
+    progress: bool = True,
+    seed: int = 0,
+    plant: str = "calibrated",
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||.
 
@@ -129,11 +168,23 @@ def reproduce_irlc_vs_ilc(
     spec = get_plant("panda", plant)  # the plant itself, not its name: a file's plant may share a built-in's name
     scenario = peg_in_hole(seed=seed, plant=spec)
     irlc = run_learning(
-        scenario, _irlc(scenario, PAPER_SETTINGS), iterations, out / "irlc", label="irlc", progress=progress
+        scenario,
+        _irlc(scenario, PAPER_SETTINGS),
+        iterations,
+        out / "irlc",
+        label="irlc",
+        progress=progress,
+        report=report,
     )
     ilc_law = build_law("ilc", {"model": "identified+paper"}, fits=identify(spec, seed=seed).fits)
     ilc = run_learning(
-        peg_in_hole(seed=seed, plant=spec), ilc_law, iterations, out / "ilc", label="ilc", progress=progress
+        peg_in_hole(seed=seed, plant=spec),
+        ilc_law,
+        iterations,
+        out / "ilc",
+        label="ilc",
+        progress=progress,
+        report=report,
     )
     summary: dict[str, object] = {}
     for run in (irlc, ilc):

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.papers.runs import DRAWN, ReportPrep, run_learning
+
 #: The reproduction each variant explains, and what it changes (``{n}``: its iterations).
 VARIANTS: dict[str, tuple[str, str]] = {
     "ql-paper-gc": ("irlc-vs-ilc", "Q/L ILC inverting the paper's G_c instead of the identified one"),
@@ -57,10 +59,8 @@ def _law_summary(run: object) -> dict[str, object]:
     }
 
 
-def _learn(scenario: object, law: object, iterations: int, folder: Path) -> dict[str, object]:
-    from ilckit.papers.runs import run_learning
-
-    run = run_learning(scenario, law, iterations, folder, label=folder.name, progress=False)  # type: ignore[arg-type]
+def _learn(scenario: object, law: object, iterations: int, folder: Path, report: ReportPrep) -> dict[str, object]:
+    run = run_learning(scenario, law, iterations, folder, label=folder.name, progress=False, report=report)  # type: ignore[arg-type]
     return {**_law_summary(run), "iterations": iterations}
 
 
@@ -83,6 +83,7 @@ def reproduce_isolation(
     seed: int = 0,
     plant: str = "calibrated",
     ra605_plant: str = "calibrated",
+    report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """Every variant of :data:`VARIANTS` on one plant seed (``plant``: the Panda's, ``ra605_plant``: the RA605's).
 
@@ -118,19 +119,22 @@ def reproduce_isolation(
 
     scenario = peg_in_hole(seed=seed, plant=panda)
     done(
-        "ql-paper-gc", _learn(scenario, build_law("ilc", {"model": "paper"}), count["ql-paper-gc"], out / "ql-paper-gc")
+        "ql-paper-gc",
+        _learn(scenario, build_law("ilc", {"model": "paper"}), count["ql-paper-gc"], out / "ql-paper-gc", report),
     )
     for name, beta in (("peg-beta-0.25", 0.25), ("peg-beta-1", 1.0)):
         scenario = peg_in_hole(seed=seed, plant=panda)
-        done(name, _learn(scenario, _irlc(scenario, {**PAPER_SETTINGS, "beta": beta}), count[name], out / name))
+        done(name, _learn(scenario, _irlc(scenario, {**PAPER_SETTINGS, "beta": beta}), count[name], out / name, report))
     scenario = snap_fit(seed=seed, plant=panda)
     done(
         "snap-fit-long",
-        _learn(scenario, _irlc(scenario, PAPER_SETTINGS), count["snap-fit-long"], out / "snap-fit-long"),
+        _learn(scenario, _irlc(scenario, PAPER_SETTINGS), count["snap-fit-long"], out / "snap-fit-long", report),
     )
     scenario = snap_fit(seed=seed, plant=panda, latch_scale=SOFT_LATCH)
     law = _irlc(scenario, PAPER_SETTINGS)
-    done("snap-fit-soft-latch", _learn(scenario, law, count["snap-fit-soft-latch"], out / "snap-fit-soft-latch"))
+    done(
+        "snap-fit-soft-latch", _learn(scenario, law, count["snap-fit-soft-latch"], out / "snap-fit-soft-latch", report)
+    )
     quiet = dataclasses.replace(ra605, name=f"{ra605.name}, noise off", torque_noise=0.0)
     table = reproduce_dob_table1(
         out / "table1-noise-off",

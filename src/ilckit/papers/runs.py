@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-from collections.abc import Iterator
+import shutil
 from pathlib import Path
 
 from ilckit.learning.base import LearningLaw
 from ilckit.progress import Progress
+from ilckit.report.clips import stop
+from ilckit.report.observers import report_observers
 from ilckit.scenarios.base import Scenario
-from ilckit.session import Session, StopRules
+from ilckit.session import Observer, Session, StopRules
 from ilckit.trial import Trial
 
 #: The divergence guard of every reproduction run: it stops when the RMS position error grows this
@@ -18,24 +19,28 @@ from ilckit.trial import Trial
 #: (ten times the 50 N a careful insertion stays under).
 DIVERGENCE_FACTOR = 5.0
 DIVERGENCE_FORCE = 500.0
-#: Whether :func:`run_learning`'s runs are drawn by the report (their digests written) and filmed (see
-#: :func:`for_report`).
-_DRAWN, _FILMED = True, False
 
 
-@contextlib.contextmanager
-def for_report(*, drawn: bool, videos: bool) -> Iterator[None]:
-    """Within it, each learning run prepares what the report shows of it as it goes (``reproduce``).
+@dataclasses.dataclass(frozen=True)
+class ReportPrep:
+    """What each learning run of a reproduction prepares for the report as it goes.
 
-    ``drawn``: the report draws these runs (seed 0's; the other seeds are only summarised), so each
-    iteration's report data is written; ``videos``: they film their clips too.
+    Attributes:
+        drawn: The report draws these runs (seed 0's; other seeds are only summarised), so each
+            iteration's report data is written.
+        videos: They film their clips too.
     """
-    global _DRAWN, _FILMED
-    before, (_DRAWN, _FILMED) = (_DRAWN, _FILMED), (drawn, drawn and videos)
-    try:
-        yield
-    finally:
-        _DRAWN, _FILMED = before
+
+    drawn: bool = True
+    videos: bool = False
+
+    def observers(self) -> list[Observer]:
+        """A fresh run's observers (:func:`ilckit.report.observers.report_observers`)."""
+        return report_observers(videos=self.drawn and self.videos, digests=self.drawn)
+
+
+#: The default of every reproduction: each run's report data written, no videos.
+DRAWN = ReportPrep()
 
 
 @dataclasses.dataclass
@@ -82,14 +87,10 @@ class LearningRun:
 
 def run_learning(
     scenario: Scenario, law: LearningLaw, iterations: int, run_dir: Path, *, label: str, progress: bool = True,
-    start: object = None,
+    start: object = None, report: ReportPrep = DRAWN,
 ) -> LearningRun:  # fmt: skip
     """Run ``law`` on ``scenario`` for ``iterations`` trials into ``run_dir`` (fresh), all iterations kept."""
-    import shutil
-
     if run_dir.exists():
-        from ilckit.report.clips import stop
-
         stop(run_dir)  # a renderer an earlier, killed run left writing there (waited for until it ends)
         shutil.rmtree(run_dir)
     bar = Progress(iterations, label, enabled=progress)
@@ -100,7 +101,7 @@ def run_learning(
     session = Session(
         scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
         on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
-        videos=_FILMED, digests=_DRAWN,
+        observers=report.observers(),
     )  # fmt: skip
     result = session.run()
     bar.close()

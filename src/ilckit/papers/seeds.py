@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ilckit.papers.aggregate import aggregate
 from ilckit.papers.experiments import EXPERIMENTS
-from ilckit.papers.runs import for_report
+from ilckit.papers.runs import ReportPrep
 
 #: Relative run time of one seed of an experiment (measured on 2 cores), to start the longest first.
 WEIGHT = {
@@ -24,8 +24,8 @@ WEIGHT = {
 
 
 def _run(name: str, out: str, seed: int, kwargs: dict[str, object], videos: bool, report: bool) -> dict[str, object]:
-    with for_report(drawn=report and seed == 0, videos=videos):
-        return EXPERIMENTS[name](Path(out), progress=False, seed=seed, **kwargs)
+    prep = ReportPrep(drawn=report and seed == 0, videos=videos)
+    return EXPERIMENTS[name](Path(out), progress=False, seed=seed, report=prep, **kwargs)
 
 
 def run_over_seeds(
@@ -42,7 +42,7 @@ def run_over_seeds(
 
     ``kwargs`` holds each experiment's keyword arguments by name (its plant, the iterations);
     ``report`` prepares seed 0's runs for the report as they go (their digests), ``videos`` films them too
-    (:func:`ilckit.papers.runs.for_report`).
+    (:class:`ilckit.papers.runs.ReportPrep`).
     """
     # the longest jobs first, so that the last ones to finish are short and both cores stay busy
     jobs = sorted(((name, seed) for name in names for seed in range(seeds)), key=lambda j: -WEIGHT.get(j[0], 1))

@@ -108,6 +108,16 @@ class Plant:
         self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied[:n]
         self._qpos, self._qvel = self.data.qpos[:n], self.data.qvel[:n]
 
+
+    @property
+    def rng_state(self) -> dict[str, object]:
+        """The state of the plant's random stream (its noise): what a resumed run restores (JSON-ready)."""
+        return _plain(self._rng.bit_generator.state)
+
+    @rng_state.setter
+    def rng_state(self, state: dict[str, object]) -> None:
+        self._rng.bit_generator.state = state
+
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the plant: substeps, torque inputs and friction, by name.
 
@@ -217,3 +227,10 @@ class Plant:
             keep = ids < self.n
             np.subtract.at(out, ids[keep], d.efc_force[rows[keep]])
         return out
+
+
+def _plain(value: object) -> object:
+    """A random stream's state with numpy integers as Python ints (JSON-ready)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return int(value) if isinstance(value, np.integer) else value
