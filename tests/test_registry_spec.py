@@ -103,8 +103,9 @@ def test_toy_law_and_scenario_run_through_learn(toy_law, toy_scenario, tmp_path,
     assert code == 0, err
     done = rows(tmp_path / "toy")
     assert len(done) == 2  # the scenario's own iterations
-    spec = RunSpec.load(tmp_path / "toy")
+    spec = RunSpec.load(tmp_path / "toy")  # every setting recorded, given or default
     assert (spec.method, spec.law, spec.scenario_options) == ("half-step", {"fraction": 0.4}, {"tolerance_mm": 3.0})
+    assert (spec.robot, spec.plant, spec.controller, spec.iterations) == ("panda", "calibrated", "impedance", 2)
     # the law did what it says: trial 1's commanded position moved 0.4 of trial 0's error
     t0, t1 = Trial.load(tmp_path / "toy" / "trial_000.npz"), Trial.load(tmp_path / "toy" / "trial_001.npz")
     expected = t0["cmd_pose"][:, :3] + 0.4 * (t0["ref_pose"][:, :3] - t0["pose"][:, :3])
@@ -119,8 +120,9 @@ def test_run_toml_reruns_the_run_exactly(tmp_path, capsys) -> None:
     argv = ["--method", "irlc", "--iterations", "3", "--duration", "2.5", "--R", "2,2,2,0.9,0.9,0.9", "--seed", "3"]
     code, _, err = run(capsys, "learn", *argv, "--out", str(first), "--quiet", "--no-report")
     assert code == 0, err
-    spec = RunSpec.load(first / "run.toml")
-    assert spec.law == {"R": [2.0, 2.0, 2.0, 0.9, 0.9, 0.9]} and spec.seed == 3 and spec.plant == "calibrated"
+    spec = RunSpec.load(first / "run.toml")  # the law's every setting recorded, given or default
+    assert spec.law["R"] == [2.0, 2.0, 2.0, 0.9, 0.9, 0.9] and spec.law["beta"] == 0.5 and spec.law["leak"] == 0.5
+    assert (spec.seed, spec.plant, spec.duration) == (3, "calibrated", 2.5)
     code, _, err = run(capsys, "learn", "--spec", str(first / "run.toml"), "--out", str(tmp_path / "again"), "--quiet",
                        "--no-report")  # fmt: skip
     assert code == 0, err
@@ -159,7 +161,7 @@ def test_build_law_is_the_laws_own_constructor() -> None:
         build_law("irlc", {}, Gains("joint", 6, kp=kp, kd=kd))
     with pytest.raises(ConfigError, match="unknown option.*gamma"):
         build_law("irlc", {"gamma": 1.0}, Gains("cartesian", 6, stiffness=k, damping=d))
-    with pytest.raises(ConfigError, match="beta = 'x': give one finite number"):
+    with pytest.raises(ConfigError, match=re.escape("beta (--beta) = 'x': give one finite number")):
         resolve(LAWS["irlc"].options, {"beta": "x"}, 6, "t")
 
 
@@ -237,3 +239,92 @@ def test_the_readme_names_every_registered_law_and_scenario() -> None:
     listed = re.search(r"`learn --scenario NAME` runs\s+a paper's task \(([^)]*)\)", text)
     assert listed is not None
     assert re.findall(r"`([^`]+)`", listed.group(1)) == list(SCENARIOS.names())
+
+
+def test_resume_and_spec_take_the_stop_rules_and_refuse_the_rest(tmp_path, capsys) -> None:
+    """--resume continues a run given again with its settings (spelled out or not, tuples or lists) and new stop
+    rules; --spec takes the stop rules only, a typed flag equal to its default included."""
+    out = tmp_path / "r"
+    argv = ["learn", "--method", "irlc", "--duration", "2", "--collision-force", "20,20,20,25,25,25", "--out", str(out),
+            "--quiet", "--no-report"]  # fmt: skip
+    assert run(capsys, *argv, "--iterations", "1")[0] == 0
+    code, _, err = run(capsys, *argv, "--iterations", "2", "--beta", "0.5", "--tolerance", "1e-9", "--resume")
+    assert code == 0, err
+    assert len(rows(out)) == 2
+    code, _, err = run(capsys, *argv, "--iterations", "3", "--beta", "0.4", "--resume")
+    assert code == 2 and "another run's" in err
+    code, _, err = run(capsys, "learn", "--spec", str(out), "--seed", "0", "--out", str(tmp_path / "s"), "--quiet")
+    assert code == 2 and "--seed would change it" in err  # 0 is the default, typed all the same
+    code, _, err = run(capsys, "learn", "--spec", str(out), "--iterations", "1", "--out", str(tmp_path / "s"),
+                       "--quiet", "--no-report")  # fmt: skip
+    assert code == 0, err
+    again = rows(tmp_path / "s")
+    assert len(again) == 1 and again[0]["V"] == pytest.approx(rows(out)[0]["V"], abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("line", "words"),
+    [
+        ('stop_step = "x"', "stop_step (--stop-step) = 'x': give a list of finite numbers"),
+        ('tolerance = "x"', "tolerance (--tolerance) = 'x': give a number"),
+        ("robot = 5", "robot (--robot) = 5: give a string"),
+        ("iterations = 2.5", "iterations (--iterations) = 2.5: give an integer"),
+        ('stop_at_reflex = "no"', "stop_at_reflex (--stop-at-reflex) = 'no': give true or false"),
+        ('law = "beta"', "law (--law) = 'beta': give a [table]"),
+    ],
+)
+def test_a_hand_edited_spec_is_refused_naming_the_key(tmp_path, line: str, words: str) -> None:
+    file = tmp_path / "run.toml"
+    file.write_text(line + "\n")
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        RunSpec.load(file)
+
+
+def test_a_spec_without_a_method_is_refused_before_anything_is_written(tmp_path, capsys) -> None:
+    (tmp_path / "run.toml").write_text('robot = "panda"\n')
+    code, _, err = run(capsys, "learn", "--spec", str(tmp_path / "run.toml"), "--out", str(tmp_path / "o"), "--quiet")
+    assert code == 2 and "names no method" in err and not (tmp_path / "o").exists()
+
+
+def test_run_toml_keeps_files_as_absolute_paths(tmp_path, capsys, monkeypatch) -> None:
+    """A CSV reference given relative to the working folder reruns from another folder."""
+    from ilckit.references import sinusoid_mixture
+    from ilckit.robots import get_robot
+
+    (tmp_path / "a").mkdir()
+    monkeypatch.chdir(tmp_path / "a")
+    ref = sinusoid_mixture(get_robot("ra605").q_home, 1.5, 1e-3)
+    header = "t," + ",".join(f"q{j}" for j in range(1, 7))
+    np.savetxt("ref.csv", np.column_stack([ref.t, ref.q]), delimiter=",", header=header, comments="")
+    code, _, err = run(capsys, "learn", "--robot", "ra605", "--method", "ctrl-ilc", "--reference", "ref.csv",
+                       "--iterations", "1", "--out", "run", "--quiet", "--no-report")  # fmt: skip
+    assert code == 0, err
+    spec = RunSpec.load("run")
+    assert spec.reference == str(tmp_path / "a" / "ref.csv")
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "learn", "--spec", "a/run", "--out", "b", "--quiet", "--no-report")
+    assert code == 0, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--scenario", "joint-tracking", "--stop-at-reflex"], "--stop-at-reflex: scenario joint-tracking's robot"),
+        (["--scenario", "peg-in-hole", "--collision-force", "30,30,30,30,30,30"], "its Panda keeps franka_ros's"),
+        (["--scenario", "peg-in-hole", "--bandwidth", "30"], "--bandwidth does not apply to --controller impedance"),
+        (["--scenario", "joint-tracking", "--dob"], "--scenario-option dob=false"),
+        (["--scenario", "peg-in-hole", "--scenario-option", "clearance=0.75"], "in (0, 0.01] [m]"),
+        (["--scenario", "peg-in-hole", "--duration", "3"], "--duration: scenario peg-in-hole"),
+        (["--scenario", "peg-in-hole", "--reference", "sinusoids"], "--scenario peg-in-hole and --reference"),
+        (["--method", "irlc", "--R", "1,2"], "R (--R) = [1.0, 2.0]: give 1 or 6 finite numbers"),
+        (["--method", "irlc", "--stop-step", "1,2"], "--stop-step has 2 values"),
+        (["--lock", "a=1", "--method", "irlc"], "--lock apply to a URDF robot, not to built-in 'panda'"),
+        (["--method", "p-ilc", "--target", "offset"], "--target offset"),
+    ],
+)
+def test_a_scenario_or_law_setting_that_does_not_apply_is_refused_naming_its_flag(
+    argv: list[str], words: str, tmp_path, capsys
+) -> None:
+    code, _, err = run(capsys, "learn", *argv, "--out", str(tmp_path / "o"), "--quiet", "--no-report")
+    assert code == 2 and words in err, err
+    assert len(err.strip().splitlines()) == 1

@@ -219,8 +219,8 @@ def test_the_report_of_a_16_iteration_6_s_peg_in_hole_run_stays_under_15_mb(tmp_
     from ilckit.learning.irlc import RECOMMENDED_SETTINGS
     from ilckit.papers.runs import DIVERGENCE_FACTOR
     from ilckit.report import write_report
-    from ilckit.scenarios import peg_in_hole
     from ilckit.report.observers import report_observers
+    from ilckit.scenarios import peg_in_hole
     from ilckit.session import Session, StopRules
 
     scenario = peg_in_hole(seed=0)

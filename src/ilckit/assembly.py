@@ -3,8 +3,8 @@
 :func:`build` takes a :class:`~ilckit.spec.RunSpec` and returns a :class:`Run`: the robot,
 the nominal model, the plant, the controller, the desired reference (or the scenario's
 demonstration), the start, the law and the stop rules. ``ilckit simulate``, ``learn``,
-``check irlc``, the sweeps and the reproductions build through it, so one spec gives one
-run whichever door it comes in by.
+``check irlc`` and the sweeps build through it, so one spec gives one run whichever of these
+doors it comes in by (the reproductions, ``update`` and ``calibrate`` assemble their own yet).
 
 Defaults, each in one place:
 
@@ -32,7 +32,7 @@ from ilckit.errors import ConfigError
 from ilckit.franka import CollisionThresholds
 from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.learning.base import LearningLaw
-from ilckit.learning.laws import build_law, gains_of
+from ilckit.learning.laws import LAWS, build_law, gains_of, law_options
 from ilckit.model import NominalModel
 from ilckit.references import (
     BUILTIN_REFERENCES,
@@ -61,6 +61,10 @@ from ilckit.validate import broadcast
 
 #: A built-in robot's controller unless a spec names one.
 DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "computed-torque"}
+#: The settings of a Cartesian and of a joint controller (a Franka profile's fields besides).
+CARTESIAN_GAINS, JOINT_GAINS = frozenset({"stiffness", "damping"}), frozenset({"bandwidth", "dob", "dob_cutoff"})
+#: The collision reflex's thresholds, for any Franka.
+COLLISION = ("collision_force", "collision_torque")
 #: The robots with named plants (``calibrated``, ``estimate``; :mod:`ilckit.sim.plants`).
 NAMED_PLANTS = ("panda", "ra605")
 
@@ -130,6 +134,8 @@ def build(spec: RunSpec) -> Run:
     spec = spec.replace(plant=plant_name(spec, robot), controller=name)
     controller, robot = _controller(spec, name, robot, model, plant_spec)
     desired, trajectory = _reference(spec, name, robot, model)
+    if spec.duration is None and spec.reference in (None, *REFERENCE_DURATIONS):  # the built-in's duration, recorded
+        spec = spec.replace(duration=float(desired.t[-1]))
     robot = _collision(spec, name, robot)
     plant = Plant(robot, mismatch=mismatch, dt=spec.dt, substeps=1 if spec.substeps is None else spec.substeps)
     if spec.stop_at_reflex and collision_thresholds(controller, robot) is None:
@@ -146,20 +152,30 @@ def _build_scenario(spec: RunSpec) -> Run:
         raise ConfigError(
             f"scenario {entry.name} runs on a named plant (calibrated, estimate or a file), not {spec.plant}"
         )
-    options = resolve(entry.options, spec.scenario_options, 6, f"scenario {entry.name}")
+    options = resolve(entry.options, spec.scenario_options, 6, f"--scenario {entry.name}")
+    name = canonical(spec.controller or ("computed-torque" if entry.space == "joint" else "impedance"))
+    if entry.space == "cartesian":
+        check_gains(name, spec.gains)
+        if CONTROLLERS[name].profile is None and set(spec.gains) & set(COLLISION):
+            raise ConfigError(
+                f"--collision-force, --collision-torque with --scenario {entry.name}: its Panda keeps franka_ros's "
+                "thresholds; a Franka profile takes its own (--controller franka_ros, franka_ros2-jazzy, ...)"
+            )
     scenario = entry.build(
         seed=spec.seed, plant=spec.plant, controller=spec.controller, gains=dict(spec.gains), dt=spec.dt,
         duration=spec.duration, **options,
     )  # fmt: skip
     if spec.substeps is not None:
-        raise ConfigError(f"substeps: scenario {entry.name} sets its own physics steps")
+        raise ConfigError(f"--substeps: scenario {entry.name} sets its own physics steps; give no --substeps")
     controller = scenario.controller
-    name = canonical(spec.controller or ("computed-torque" if entry.space == "joint" else "impedance"))
-    spec = spec.replace(robot=entry.robot, plant=spec.plant or "calibrated", controller=name)
+    recorded = {o.name: options[o.keyword] for o in entry.options if options[o.keyword] is not None}
+    spec = spec.replace(robot=entry.robot, plant=spec.plant or "calibrated", controller=name, scenario_options=recorded)
     robot = scenario.plant.robot
     warning = stream_warning(name)
     if warning:
         robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, warning))
+    if spec.stop_at_reflex and collision_thresholds(controller, robot) is None:
+        raise ConfigError(f"--stop-at-reflex: scenario {entry.name}'s robot '{robot.name}' has no collision reflex")
     plant_spec = get_plant(entry.robot, spec.plant or "calibrated")
     run = Run(
         spec, robot, controller.model, scenario.plant, plant_spec, controller, name, scenario.desired,  # type: ignore[attr-defined]
@@ -175,10 +191,11 @@ def _learning(run: Run, success: Callable[[Trial], bool] | None = None) -> Run:
     n = 6 if run.space == "cartesian" else run.robot.dof
     if spec.method is not None:
         run.law = build_law(spec.method, spec.law, gains_of(run.controller))
+        spec = run.spec = spec.replace(method=LAWS.canonical(spec.method), law=law_options(spec.method, spec.law, n))
     elif spec.law:
         raise ConfigError(f"law options {', '.join(spec.law)} given without a method")
     if spec.stop_step is not None and len(spec.stop_step) not in (1, n):
-        raise ConfigError(f"stop_step has {len(spec.stop_step)} values; give 1 or {n}")
+        raise ConfigError(f"--stop-step has {len(spec.stop_step)} values; give 1 or {n} [m, rad]")
     run.rules = StopRules(
         max_iterations=spec.iterations, success=success, stop_on_success=spec.stop_on_success,
         tolerance=spec.tolerance, divergence_factor=spec.divergence_factor,
@@ -226,16 +243,10 @@ def _controller(
     spec: RunSpec, name: str, robot: Robot, model: NominalModel, plant_spec: PlantSpec | None
 ) -> tuple[Controller, Robot]:
     entry = CONTROLLERS[name]
+    check_gains(name, spec.gains)
     gains = dict(spec.gains)
-    collision = {k: gains.pop(k) for k in ("collision_force", "collision_torque") if k in gains}
+    collision = {k: gains.pop(k) for k in COLLISION if k in gains}
     builtin = spec.robot in BUILTIN
-    cartesian_only, joint_only = {"stiffness", "damping"}, {"bandwidth", "dob", "dob_cutoff"}
-    wrong = sorted(set(gains) & (joint_only if entry.space == "cartesian" else cartesian_only))
-    if entry.profile is None:
-        wrong += sorted(set(gains) - cartesian_only - joint_only)
-    if wrong:
-        flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
-        raise ConfigError(f"{flags} does not apply to --controller {name}")
     if entry.space == "joint":
         dob = None
         if gains.get("dob"):
@@ -273,6 +284,23 @@ def _controller(
     if warning:
         robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, warning))
     return controller, robot
+
+
+def check_gains(name: str, gains: dict[str, object]) -> None:
+    """Refuse a setting the controller ``name`` does not take, naming its flag.
+
+    Raises:
+        ConfigError: ``stiffness``/``damping`` for a joint controller, ``bandwidth``/``dob``/``dob_cutoff`` for
+            a Cartesian one, a Franka profile's field for another controller.
+    """
+    entry = CONTROLLERS[name]
+    keys = set(gains) - set(COLLISION)
+    wrong = sorted(keys & (JOINT_GAINS if entry.space == "cartesian" else CARTESIAN_GAINS))
+    if entry.profile is None:
+        wrong += sorted(keys - CARTESIAN_GAINS - JOINT_GAINS)
+    if wrong:
+        flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
+        raise ConfigError(f"{flags} does not apply to --controller {name}")
 
 
 def _collision(spec: RunSpec, name: str, robot: Robot) -> Robot:

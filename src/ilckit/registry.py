@@ -6,9 +6,10 @@ defined, and from other installed packages through entry points (group ``ilckit.
 ``ilckit.scenarios``, ...): an entry point names an entry, or a function that returns one or a
 list of them. Entry points load on the first lookup, so an import of ilckit stays cheap.
 
-An entry's options are :class:`Option` s: name, type, unit, default and help, declared once;
-the command line's flags, ``init-config``'s templates, the sweep's axes and ``run.toml`` are
-read from them. The module needs the standard library and numpy alone.
+An entry's options are :class:`Option` s: name, type, unit, default, range and help, declared
+once; ``learn``'s law flags and choices, ``--scenario-option`` and ``run.toml``'s keys are read
+from them (``init-config``'s templates and the sweep's axes are not yet). The module needs the
+standard library and numpy alone.
 """
 
 from __future__ import annotations
@@ -44,6 +45,9 @@ class Option:
         flag: The command-line flag (default ``--`` + name with hyphens).
         argument: The constructor's keyword, if it differs from ``name``.
         optional: ``none`` switches it off (a ``float``'s value is then None, a ``per_dof``'s ``"none"``).
+        low: The smallest value allowed (each value of a ``per_dof``), or None.
+        high: The largest, or None.
+        closed: ``low`` itself is allowed (``high`` always is).
     """
 
     name: str
@@ -55,6 +59,9 @@ class Option:
     flag: str | None = None
     argument: str | None = None
     optional: bool = False
+    low: float | None = None
+    high: float | None = None
+    closed: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -66,6 +73,11 @@ class Option:
         return self.flag or "--" + self.name.replace("_", "-")
 
     @property
+    def label(self) -> str:
+        """How a message names it: its key, and its flag where that differs (``R (--R)``, ``beta (--beta)``)."""
+        return f"{self.name} ({self.cli_flag})"
+
+    @property
     def keyword(self) -> str:
         """The constructor's keyword."""
         return self.argument or self.name
@@ -73,8 +85,9 @@ class Option:
     def describe(self) -> str:
         """``help [unit] (default ...)`` for ``--help``."""
         unit = f" [{self.unit}]" if self.unit else ""
+        bounds = f", {self.allowed()}" if self.allowed() else ""
         default = "" if self.default is None else f" (default {_show(self.default)})"
-        return f"{self.help}{unit}{default}"
+        return f"{self.help}{unit}{bounds}{default}"
 
     def parse(self, text: str) -> object:
         """A command-line string as this option's value, checked for its kind.
@@ -112,42 +125,55 @@ class Option:
             return None
         if self.optional and isinstance(value, str) and value.lower() == "none":
             return "none" if self.kind == "per_dof" else None
+        bad = f"{self.label} = {value!r}: give "
         if self.kind == "per_dof":
             items = list(value) if isinstance(value, list | tuple | np.ndarray) else [value]
             if any(isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer) for v in items):
-                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+                raise ConfigError(bad + self._what(n))
             array = np.array(items, dtype=float)
             if array.size == 1:
                 array = np.full(n, array[0])
-            if array.shape != (n,) or not np.all(np.isfinite(array)):
-                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            if array.shape != (n,) or not np.all(np.isfinite(array)) or not all(self._inside(v) for v in array):
+                raise ConfigError(bad + self._what(n))
             return tuple(float(v) for v in array)
-        if self.kind == "float":
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
-            if not math.isfinite(float(value)):
-                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
-            return float(value)
-        if self.kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int | np.integer):
-                raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
-            return int(value)
+        if self.kind in ("float", "int"):
+            kinds = int | np.integer if self.kind == "int" else int | float | np.floating | np.integer
+            if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(float(value)):
+                raise ConfigError(bad + self._what(n))
+            if not self._inside(float(value)):
+                raise ConfigError(bad + self._what(n))
+            return int(value) if self.kind == "int" else float(value)
         if self.kind == "bool":
             if not isinstance(value, bool):
-                raise ConfigError(f"{self.name} = {value!r}: give true or false")
+                raise ConfigError(bad + "true or false")
             return value
         if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
-            raise ConfigError(f"{self.name} = {value!r}: give {self._what(n)}")
+            raise ConfigError(bad + self._what(n))
         return value
+
+    def _inside(self, value: float) -> bool:
+        low_ok = self.low is None or (value >= self.low if self.closed else value > self.low)
+        return low_ok and (self.high is None or value <= self.high)
+
+    def allowed(self) -> str:
+        """The range as text ('> 0', 'in [0, 1]'), '' if unbounded."""
+        if self.low is None and self.high is None:
+            return ""
+        if self.high is None:
+            return f"{'>=' if self.closed else '>'} {self.low:g}"
+        if self.low is None:
+            return f"<= {self.high:g}"
+        return f"in {'[' if self.closed else '('}{self.low:g}, {self.high:g}]"
 
     def _what(self, n: int) -> str:
         unit = f" [{self.unit}]" if self.unit else ""
+        bounds = f" {self.allowed()}" if self.allowed() else ""
         if self.kind == "per_dof":
-            return f"1 or {n or 'n (one per DOF)'} finite numbers{unit}"
+            return f"1 or {n or 'n (one per DOF)'} finite numbers{bounds}{unit}"
         if self.kind == "float":
-            return f"one finite number{unit}"
+            return f"one finite number{bounds}{unit}"
         if self.kind == "int":
-            return f"one integer{unit}"
+            return f"one integer{bounds}{unit}"
         return f"one of {', '.join(self.choices)}" if self.choices else "a string"
 
 
@@ -254,7 +280,12 @@ class Registry(Generic[T]):
                 loaded = point.load()
                 made = loaded() if callable(loaded) and not hasattr(loaded, "name") else loaded
                 for entry in made if isinstance(made, list | tuple) else [made]:
-                    if getattr(entry, "name", None) not in self._entries:
-                        self.add(entry)
+                    if getattr(entry, "name", None) in self._entries:
+                        warnings.warn(
+                            f"{self.group} entry point {point.name!r}: {self.what} {entry.name!r} is ilckit's own; "
+                            "the plug-in's is not used (give it another name)", stacklevel=2,
+                        )  # fmt: skip
+                        continue
+                    self.add(entry)
             except Exception as exc:  # a broken plug-in is named, and the built-in entries still work
                 warnings.warn(f"{self.group} entry point {point.name!r} could not load: {exc}", stacklevel=2)

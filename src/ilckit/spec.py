@@ -84,6 +84,7 @@ class RunSpec:
     stop_at_reflex: bool = False
 
     def __post_init__(self) -> None:
+        _check_types(self)
         if not (isinstance(self.dt, int | float) and math.isfinite(self.dt) and self.dt > 0):
             raise ConfigError(f"--dt {self.dt}: the sample period must be > 0 [s], e.g. 0.001")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
@@ -95,7 +96,7 @@ class RunSpec:
         if not self.divergence_factor > 1:
             raise ConfigError(f"--divergence-factor {self.divergence_factor}: must be > 1")
         if self.scenario is not None and self.reference is not None:
-            raise ConfigError(f"give a scenario ({self.scenario}) or a reference ({self.reference}), not both")
+            raise ConfigError(f"--scenario {self.scenario} and --reference {self.reference}: give one, not both")
         if self.stop_step is not None:
             self.stop_step = tuple(float(v) for v in self.stop_step)
 
@@ -125,13 +126,9 @@ class RunSpec:
         unknown = sorted(set(data) - fields)
         if unknown:
             raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(fields))}")
-        tables = {"urdf", "gains", "scenario_options", "law"}
-        for key in tables & set(data):
-            if not isinstance(data[key], dict):
-                raise ConfigError(f"{where}: '{key}' must be a [table]")
         try:
             return cls(**data)
-        except TypeError as exc:
+        except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
 
     @classmethod
@@ -148,6 +145,37 @@ class RunSpec:
     def replace(self, **changes: Any) -> RunSpec:
         """A copy with ``changes``."""
         return dataclasses.replace(self, **changes)
+
+
+#: Each field's kind, for a spec read from a file: its flag names it in a message.
+_KINDS = {
+    "robot": "str", "plant": "str", "controller": "str", "reference": "str", "scenario": "str", "method": "str",
+    "seed": "int", "iterations": "int", "substeps": "int", "dt": "float", "duration": "float", "tolerance": "float",
+    "divergence_factor": "float", "stop_on_success": "bool", "stop_at_reflex": "bool", "urdf": "table",
+    "gains": "table", "scenario_options": "table", "law": "table", "stop_step": "numbers",
+}  # fmt: skip
+
+
+def _check_types(spec: RunSpec) -> None:
+    """Refuse a field of the wrong type (a hand-edited run.toml), naming it and its flag."""
+    for name, kind in _KINDS.items():
+        value = getattr(spec, name)
+        if value is None and kind not in ("bool", "table"):
+            continue
+        ok = {
+            "str": isinstance(value, str),
+            "int": isinstance(value, int) and not isinstance(value, bool),
+            "float": isinstance(value, int | float) and not isinstance(value, bool),
+            "bool": isinstance(value, bool),
+            "table": isinstance(value, dict),
+            "numbers": isinstance(value, list | tuple)
+            and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value),
+        }[kind]
+        if not ok:
+            what = {"str": "a string", "int": "an integer", "float": "a number", "bool": "true or false",
+                    "table": "a [table]", "numbers": "a list of finite numbers"}[kind]  # fmt: skip
+            flag = "--" + name.replace("_", "-")
+            raise ConfigError(f"{name} ({flag}) = {value!r}: give {what}")
 
 
 def _plain(value: Any) -> Any:

@@ -47,7 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ilckit``; returns the exit code (2 for user errors)."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv  # what was typed: a command tells a flag given from its default (learn --spec)
     try:
         return int(args.func(args))
     except IlckitError as exc:

@@ -213,12 +213,12 @@ def franka_options(args: argparse.Namespace, table: dict[str, tuple[str, str]] =
 def spec_from_args(args: argparse.Namespace, **fields: object) -> RunSpec:
     """The :class:`~ilckit.spec.RunSpec` of the set-up options (``fields``: the command's own, e.g. the law)."""
     given = [flag for flag in URDF_FLAGS if getattr(args, flag[2:].replace("-", "_"), None) not in (None, [], False)]
-    if args.robot in BUILTIN and given:
-        raise ConfigError(f"{', '.join(given)} apply to a URDF robot, not to built-in '{args.robot}'")
+    if (args.robot or "panda") in BUILTIN and given:
+        raise ConfigError(f"{', '.join(given)} apply to a URDF robot, not to built-in '{args.robot or 'panda'}'")
     urdf: dict[str, object] = {
         "ee_frame": args.ee_frame, "lock": locks(args.lock) or None, "keep": list(args.keep) or None,
-        "package_dirs": {k: str(v) for k, v in package_dirs(args.package_dir).items()} or None,
-        "inertials": args.inertials, "tau_max": tau_max(args.tau_max),
+        "package_dirs": {k: str(v.resolve()) for k, v in package_dirs(args.package_dir).items()} or None,
+        "inertials": _absolute(args.inertials), "tau_max": tau_max(args.tau_max),
         "q_home": floats(args.q_home, "q-home") if args.q_home is not None else None,
     }  # fmt: skip
     gains: dict[str, object] = {
@@ -232,9 +232,10 @@ def spec_from_args(args: argparse.Namespace, **fields: object) -> RunSpec:
     if args.dob_cutoff and not args.dob:
         raise ConfigError("--dob-cutoff applies with --dob")
     values = dict(
-        robot=args.robot, urdf={k: v for k, v in urdf.items() if v is not None}, plant=plant_option(args),
-        seed=args.seed, dt=args.dt, substeps=args.substeps, controller=args.controller,
-        gains={k: v for k, v in gains.items() if v is not None}, reference=args.reference, duration=args.duration,
+        robot=_absolute(args.robot, BUILTIN), urdf={k: v for k, v in urdf.items() if v is not None},
+        plant=plant_option(args), seed=args.seed, dt=args.dt, substeps=args.substeps, controller=args.controller,
+        gains={k: v for k, v in gains.items() if v is not None},
+        reference=_absolute(args.reference, BUILTIN_REFERENCES), duration=args.duration,
         scenario=args.scenario, scenario_options=scenario_options(args),
         stop_at_reflex=bool(getattr(args, "stop_at_reflex", False)),
     )  # fmt: skip
@@ -258,6 +259,13 @@ def scenario_options(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
+def _absolute(path: str | None, names: object = ()) -> str | None:
+    """A file the spec names, as an absolute path (a run.toml reruns from any folder); a name stays a name."""
+    if path is None or path in names or not Path(path).expanduser().exists():  # type: ignore[operator]
+        return path
+    return str(Path(path).expanduser().resolve())
+
+
 def plant_option(args: argparse.Namespace) -> str | None:
     """``--plant`` and ``--mismatch`` as the spec's one ``plant`` (``--mismatch typical``: typical, none: nominal)."""
     mismatch = {"typical": "typical", "none": "nominal", None: None}[args.mismatch]
@@ -266,4 +274,4 @@ def plant_option(args: argparse.Namespace) -> str | None:
             f"--mismatch {args.mismatch} and --plant {args.plant} name two plants; give one (--plant {args.plant} "
             "is a named plant, --mismatch typical the robot's typical mismatch)"
         )
-    return args.plant or mismatch
+    return _absolute(args.plant, ("calibrated", "estimate", "typical", "nominal")) or mismatch

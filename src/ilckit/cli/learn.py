@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from ilckit.cli.common import (
@@ -19,8 +20,35 @@ from ilckit.registry import Option
 from ilckit.scenarios.registry import SCENARIOS
 from ilckit.spec import SPEC_FILE, RunSpec
 
-#: What --spec leaves to the command line: where the run goes and how it shows.
-SPEC_KEEPS = {"spec", "out", "resume", "quiet", "no_report", "no_video", "func", "command", "flag_defaults"}
+#: What --spec leaves to the command line: where the run goes, how it shows, and its stop rules.
+SPEC_KEEPS = {"spec", "out", "resume", "quiet", "no_report", "no_video"}
+#: The stop rules: --spec and --resume take them from the command line (they end a run, they do not change a trial).
+STOP_RULES = {"iterations": "iterations", "tolerance": "tolerance", "divergence_factor": "divergence_factor",
+              "stop_step": "stop_step"}  # fmt: skip
+
+
+def given(args: argparse.Namespace) -> set[str]:
+    """The destinations of the flags typed on the command line (a unique prefix counts as its flag)."""
+    dests: dict[str, str] = args.flag_dests
+    out = set()
+    for token in args.argv:
+        if not token.startswith("--"):
+            continue
+        flag = token.split("=", 1)[0]
+        matches = [d for f, d in dests.items() if f == flag] or [d for f, d in dests.items() if f.startswith(flag)]
+        if len(set(matches)) == 1:
+            out.add(matches[0])
+    return out
+
+
+def stop_rules(args: argparse.Namespace) -> dict[str, object]:
+    """The stop rules the command line gives (for --spec and --resume: the flags typed only)."""
+    typed = given(args)
+    values = {
+        "iterations": args.iterations, "tolerance": args.tolerance, "divergence_factor": args.divergence_factor,
+        "stop_step": None if args.stop_step is None else tuple(floats(args.stop_step, "stop-step")),
+    }  # fmt: skip
+    return {k: v for k, v in values.items() if k in typed}
 
 
 def law_flags() -> dict[str, list[tuple[str, Option]]]:
@@ -52,16 +80,18 @@ def law_options(args: argparse.Namespace, method: str) -> dict[str, object]:
 
 
 def spec_of(args: argparse.Namespace) -> RunSpec:
-    """The run's spec: ``--spec``'s file as written, else the flags."""
-    if args.spec is not None:
-        defaults: dict[str, object] = args.flag_defaults
-        changed = sorted(k for k, v in vars(args).items() if k not in SPEC_KEEPS and v != defaults.get(k))
-        if changed:
-            flags = ", ".join("--" + k.replace("_", "-") for k in changed)
-            raise ConfigError(f"--spec reruns its run as written; {flags} would change it: edit the run.toml instead")
-        return RunSpec.load(args.spec)
+    """The run's spec: ``--spec``'s file as written (its stop rules changed by those typed), else the flags."""
     if args.iterations is not None and args.iterations < 1:
         raise ConfigError(f"--iterations {args.iterations}: run at least 1 trial")
+    if args.spec is not None:
+        changed = sorted(given(args) - SPEC_KEEPS - set(STOP_RULES))
+        if changed:
+            flags = ", ".join("--" + k.replace("_", "-") for k in changed)
+            raise ConfigError(
+                f"--spec reruns its run as written; {flags} would change it: edit the run.toml instead (only the stop "
+                "rules --iterations, --tolerance, --divergence-factor, --stop-step can be given with it)"
+            )
+        return RunSpec.load(args.spec).replace(**stop_rules(args))
     method = args.method
     if method is None:
         if args.scenario is None:
@@ -72,6 +102,14 @@ def spec_of(args: argparse.Namespace) -> RunSpec:
         divergence_factor=args.divergence_factor,
         stop_step=None if args.stop_step is None else tuple(floats(args.stop_step, "stop-step")),
     )  # fmt: skip
+
+
+def same_run(a: RunSpec, b: RunSpec) -> bool:
+    """Whether two specs run the same trials (their stop rules aside): what --resume continues."""
+    drop = {**dict.fromkeys(STOP_RULES), "stop_on_success": None}
+    return {k: v for k, v in a.to_dict().items() if k not in drop} == {
+        k: v for k, v in b.to_dict().items() if k not in drop
+    }
 
 
 def cmd_learn(args: argparse.Namespace) -> int:
@@ -87,11 +125,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if (out / "summary.jsonl").exists() and not args.resume:
         raise ConfigError(f"--out '{out}' already holds a run; add --resume to continue it or choose a new folder")
     run = build(spec_of(args))
-    if (
-        args.resume
-        and (out / SPEC_FILE).exists()
-        and RunSpec.load(out).replace(iterations=None) != run.spec.replace(iterations=None)
-    ):
+    if run.law is None:
+        raise ConfigError(f"--spec '{args.spec}' names no method: add method = NAME (ilckit learn --help lists them)")
+    if args.resume and (out / SPEC_FILE).exists() and not same_run(RunSpec.load(out), run.spec):
         raise ConfigError(f"--resume: '{out / SPEC_FILE}' is another run's; rerun it with --spec {out / SPEC_FILE}")
     for warning in run.warnings:  # what the set-up assumed, as simulate says
         print(f"warning: {warning}", file=sys.stderr)
@@ -158,9 +194,17 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stop-step", help="stop if a reference step exceeds this per DOF [m, rad]")
     g = p.add_argument_group("learning laws (each flag names the laws it applies to)")
     for flag, owners in law_flags().items():
+        if flag in p._option_string_actions:  # a plug-in law's option named like a set-up flag: run.toml sets it
+            names = ", ".join(name for name, _ in owners)
+            warnings.warn(
+                f"law {names}: option flag {flag} is taken by learn's own; set it in run.toml's [law]", stacklevel=2
+            )
+            continue
         option = owners[0][1]
         same = all(o.choices == option.choices for _, o in owners)
-        names = ", ".join(name for name, _ in owners)
-        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None,
-                       help=f"{names}: {option.describe()}")  # fmt: skip
-    p.set_defaults(func=cmd_learn, flag_defaults={a.dest: a.default for a in p._actions})
+        if len({o.describe() for _, o in owners}) == 1:
+            text = f"{', '.join(name for name, _ in owners)}: {option.describe()}"
+        else:
+            text = "; ".join(f"{name}: {o.describe()}" for name, o in owners)
+        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None, help=text)
+    p.set_defaults(func=cmd_learn, flag_dests={f: a.dest for f, a in p._option_string_actions.items()})

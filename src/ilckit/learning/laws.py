@@ -113,6 +113,20 @@ def build_law(
     return entry.build({**resolved, **runtime}, gains)
 
 
+def law_options(name: str, options: Mapping[str, object] | None, n: int) -> dict[str, object]:
+    """``options`` of law ``name`` checked and completed with the defaults, by option name (None left out).
+
+    What a run records (``run.toml``'s ``[law]``): every setting the law ran with, spelled or not.
+    """
+    entry = LAWS[name]
+    resolved = resolve(entry.options, options or {}, n, f"--method {entry.name}")
+    return {o.name: _plain(resolved[o.keyword]) for o in entry.options if resolved[o.keyword] is not None}
+
+
+def _plain(value: object) -> object:
+    return list(value) if isinstance(value, tuple) else value
+
+
 def make_law(method: str, **keywords: object) -> LearningLaw:
     """A law by name from its own keywords (``stiffness``, ``r_gain``, ...), no option resolved.
 
@@ -131,10 +145,10 @@ def _target(options: dict[str, object], gains: Gains) -> str:
     target = options.get("target")
     if gains.space == "cartesian":
         if target not in (None, "reference"):
-            raise ConfigError(f"target {target}: a Cartesian controller's law learns the reference")
+            raise ConfigError(f"--target {target}: a Cartesian controller's law learns the reference")
         return "reference"
     if target == "reference":
-        raise ConfigError("target reference applies to a Cartesian controller; use offset or feedforward")
+        raise ConfigError("--target reference applies to a Cartesian controller; use offset or feedforward")
     return str(target or "feedforward")
 
 
@@ -151,7 +165,7 @@ def _joint(kind: str) -> Callable[[dict[str, object], Gains], LearningLaw]:
         cutoff = o.pop("q_cutoff_hz")
         if cutoff is None:
             if g.n != len(PAPER_Q_CUTOFFS):
-                raise ConfigError(f"{kind}: give q_cutoff ({g.n} values [Hz], or none for no robust filter)")
+                raise ConfigError(f"q_cutoff (--q-cutoff): give {g.n} cut-offs [Hz] for this arm, or none (no filter)")
             cutoff = PAPER_Q_CUTOFFS
         return JointILC(g.kp, g.kd, g.dt, kind=kind, q_cutoff_hz=None if cutoff == "none" else cutoff, **o)  # type: ignore[arg-type]
 

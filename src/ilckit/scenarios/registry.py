@@ -76,9 +76,12 @@ def _joint(*, seed, plant, controller, gains, dt, duration, dob, success_rms):  
     from ilckit.scenarios.joint_tracking import DURATION, joint_tracking  # loaded when built (module docstring)
 
     if controller not in (None, "computed-torque"):
-        raise ConfigError(f"scenario joint-tracking runs controller computed-torque, not {controller}")
+        raise ConfigError(f"--controller {controller}: scenario joint-tracking runs computed-torque")
     if gains:
-        raise ConfigError(f"scenario joint-tracking runs the DOB paper's gains; {', '.join(gains)} cannot be set")
+        flags = ", ".join("--" + g.replace("_", "-") for g in gains)
+        raise ConfigError(
+            f"{flags}: scenario joint-tracking runs the DOB paper's gains (its observer: --scenario-option dob=false)"
+        )
     return joint_tracking(
         seed=seed,
         plant=plant or "calibrated",
@@ -91,7 +94,7 @@ def _joint(*, seed, plant, controller, gains, dt, duration, dob, success_rms):  
 
 def _no_duration(name: str, duration: float | None) -> None:
     if duration is not None:
-        raise ConfigError(f"duration: scenario {name} runs its demonstration's length; give no duration")
+        raise ConfigError(f"--duration: scenario {name} runs its demonstration's length; give no --duration")
 
 
 def _split(gains: dict[str, object]) -> tuple[object, object, dict[str, object]]:
@@ -101,17 +104,20 @@ def _split(gains: dict[str, object]) -> tuple[object, object, dict[str, object]]
 
 SCENARIOS.add(ScenarioEntry(
     "peg-in-hole", "IRLC paper Sec. IV-B: a peg into a hole of 0.75 mm clearance on the Panda", "cartesian", "panda",
-    (Option("clearance", "float", None, "m", "radial clearance of the hole (default 0.75 mm)"),), _peg, "irlc", 16,
+    (Option("clearance", "float", None, "m", "radial clearance of the hole (default 0.75 mm)", low=0.0, high=0.01,
+            flag="--scenario-option clearance"),), _peg, "irlc", 16,
 ))  # fmt: skip
 SCENARIOS.add(ScenarioEntry(
     "snap-fit", "IRLC paper Sec. IV-C: snap a switch into its socket on the Panda", "cartesian", "panda",
-    (Option("latch_scale", "float", 1.0, "", "factor on the latch's spring and preload"),), _snap, "irlc", 12,
+    (Option("latch_scale", "float", 1.0, "", "factor on the latch's spring and preload", low=0.0,
+            flag="--scenario-option latch_scale"),), _snap, "irlc", 12,
 ))  # fmt: skip
 SCENARIOS.add(ScenarioEntry(
     "joint-tracking", "DOB paper Sec. IV: 4 sinusoids per joint on the RA605, computed torque", "joint", "ra605",
     (
-        Option("dob", "bool", True, "", "with the paper's disturbance observer"),
-        Option("success_rms", "float", None, "mrad", "success: RMS joint-error norm at most this (default 0.5)"),
+        Option("dob", "bool", True, "", "with the paper's disturbance observer", flag="--scenario-option dob"),
+        Option("success_rms", "float", None, "mrad", "success: RMS joint-error norm at most this (default 0.5)",
+               low=0.0, flag="--scenario-option success_rms"),  # fmt: skip
     ),
     _joint, "ctrl-ilc", 5,
 ))  # fmt: skip

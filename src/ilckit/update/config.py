@@ -182,6 +182,8 @@ def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None) -> Lea
         raise ConfigError("--config [impedance] needs stiffness and damping (the robot's K and D)")
     irlc = config.get("irlc", {})
     _unknown_keys(irlc, IRLC_KEYS, "[irlc]")
+    if ("R" in irlc) == ("upsilon" in irlc):  # the gains file names its R (the command line defaults to the paper's)
+        raise ConfigError("--config [irlc]: give exactly one of R and upsilon (R = D^-1 (K - Upsilon))")
     gains = Gains("cartesian", 6, stiffness=tuple(stiffness), damping=tuple(damping))
     return build_law("irlc", {**irlc, "lowpass": lowpass}, gains)  # only what the file gives: the law's defaults stand
 
