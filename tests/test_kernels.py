@@ -19,7 +19,7 @@ from scipy import linalg, signal
 from ilckit import kernels
 from ilckit.analysis.irlc import index_of_zeta, zeta
 from ilckit.control import CartesianImpedance
-from ilckit.errors import ConfigError
+from ilckit.errors import LogError
 from ilckit.geometry import offset_poses, pose_error_series, quat_to_matrix
 from ilckit.learning import make_law
 from ilckit.learning.norm_optimal import state_space
@@ -422,7 +422,7 @@ def test_a_nan_in_a_pose_is_named_by_the_law() -> None:
                     law = make_law(method, **options)
                     if warm:
                         law.update(trial)
-                    with pytest.raises(ConfigError, match=f"'{name}' has NaN or infinite values"):
+                    with pytest.raises(LogError, match=f"'{name}' has NaN or infinite values"):
                         law.update(damaged)
     assert kernels.pose_errors(*(np.full((4, 7), 1.0),) * 2, np.full((4, 7), np.nan)) is None
 

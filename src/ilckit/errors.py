@@ -1,8 +1,12 @@
-"""Exceptions raised by ilckit.
+"""Exceptions raised by ilckit, by kind.
 
-Every error a user can cause derives from :class:`IlckitError`. Messages name
-the offending field, the value that was given and what is allowed, so that the
-command line can print them as one line and exit with code 2.
+Every error ilckit raises on purpose derives from :class:`IlckitError`; the command line
+prints each as one line and exits with code 2. What a user configured wrongly is a
+:class:`ConfigError` (and :class:`RobotError`, :class:`TrajectoryError` for a robot or a
+reference); what went wrong while running has its own class: :class:`LogError` (a recorded
+log's content), :class:`KinematicsError` (inverse kinematics, a singular Jacobian),
+:class:`SolverError` (a solve that did not converge), :class:`DivergenceError` (the simulated
+plant blew up). Messages name the field, the value and what to do.
 """
 
 from __future__ import annotations
@@ -26,6 +30,14 @@ class TrajectoryError(IlckitError, ValueError):
 
 class TrialFormatError(IlckitError, ValueError):
     """A trial file is missing, corrupt or written by a newer ilckit."""
+
+
+class LogError(TrajectoryError):
+    """A recorded trial log's content cannot be learned from (NaN, a broken time base, missing or torn signals)."""
+
+
+class DivergenceError(IlckitError, RuntimeError):
+    """The simulated plant diverged (MuJoCo reset a non-finite state): the gains or the step are too large."""
 
 
 class KinematicsError(IlckitError, RuntimeError):

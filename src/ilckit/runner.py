@@ -11,7 +11,7 @@ import ilckit
 from ilckit import native
 from ilckit.analysis.reflex import collision_thresholds, reflex_summary
 from ilckit.control.base import Controller
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, DivergenceError
 from ilckit.franka import CollisionThresholds
 from ilckit.model import NominalModel, cartesian_signals
 from ilckit.progress import Progress
@@ -154,6 +154,11 @@ def run_trial(
         if k % chunk == 0:
             bar.update(k)
     bar.close()
+    problem = plant.instability() or (None if np.all(np.isfinite(q_true)) else "a joint position is not finite")
+    if problem is not None:
+        raise DivergenceError(
+            f"the simulated plant diverged: {problem}; lower the gains, shorten --dt or add --substeps"
+        )
 
     arrays: dict[str, np.ndarray] = {"t": t.copy(), "q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
     if not use_native:

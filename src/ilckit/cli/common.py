@@ -165,14 +165,14 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--damping", help="impedance D diagonal, 1 or 6 comma-separated values [N s/m, N m s/rad]")
     parser.add_argument(
         "--scenario", metavar="NAME",
-        help="a scenario of the papers in place of --reference: "
-        + "; ".join(f"{e.name}: {e.description}" for e in SCENARIOS.entries()),
+        help=("a scenario of the papers in place of --reference: "
+              + "; ".join(f"{e.name}: {e.description}" for e in SCENARIOS.entries())).replace("%", "%%"),
     )  # fmt: skip
     parser.add_argument(
         "--scenario-option", action="append", default=[], metavar="NAME=VALUE",
-        help="a scenario's option (repeatable): " + "; ".join(
+        help=("a scenario's option (repeatable): " + "; ".join(
             f"{e.name}: " + ", ".join(f"{o.name} ({o.describe()})" for o in e.options) for e in SCENARIOS.entries()
-        ),
+        )).replace("%", "%%"),
     )  # fmt: skip
     refs = "; ".join(f"{k} ({REFERENCE_DURATIONS[k]:g} s): {v}" for k, v in BUILTIN_REFERENCES.items())
     parser.add_argument("--reference", help=f"a built-in reference or a CSV file ({refs})")

@@ -183,7 +183,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("learn", help="run a learning session (trial, update, trial, ...) into a run directory")
     add_setup_arguments(p)
     laws = "; ".join(f"{e.name}: {e.description}" for e in LAWS.entries())
-    p.add_argument("--method", choices=LAWS.names(), metavar="NAME", help=f"learning law ({laws})")
+    p.add_argument("--method", choices=LAWS.names(), metavar="NAME", help=f"learning law ({laws})".replace("%", "%%"))
     p.add_argument("--spec", metavar="RUN.TOML", help="rerun the run a run.toml (or its folder) specifies")
     p.add_argument("--iterations", type=int, help="trials to run at most (default 6; a scenario's own)")
     p.add_argument("--out", required=True, help="run directory (trial_NNN.npz, summary.jsonl, run.toml, learning.png)")
@@ -206,5 +206,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
             text = f"{', '.join(name for name, _ in owners)}: {option.describe()}"
         else:
             text = "; ".join(f"{name}: {o.describe()}" for name, o in owners)
-        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None, help=text)
+        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None, help=text.replace("%", "%%"))
     p.set_defaults(func=cmd_learn, flag_dests={f: a.dest for f, a in p._option_string_actions.items()})

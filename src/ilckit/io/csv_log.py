@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.errors import TrajectoryError
+from ilckit.errors import LogError
 from ilckit.io.trial_log import (
     LOG_FIX,
     LOG_TIME_TOLERANCE,
@@ -45,35 +45,35 @@ from ilckit.trial import Trial
 def read_table(path: Path) -> tuple[list[str], np.ndarray]:
     """The header and the values of a checked CSV file (finite numbers, rows as long as the header)."""
     if not path.is_file():
-        raise TrajectoryError(f"log '{path}' does not exist; give the CSV file of one trial")
+        raise LogError(f"log '{path}' does not exist; give the CSV file of one trial")
     try:
         with path.open(newline="", encoding="utf-8-sig") as handle:  # utf-8-sig: a spreadsheet's BOM is dropped
             reader = csv.reader(handle)
             rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
     except UnicodeDecodeError:
-        raise TrajectoryError(
+        raise LogError(
             f"log '{path}' is not a UTF-8 text file; give the trial as CSV (or a bag: .mcap or a rosbag2 directory)"
         ) from None
     except csv.Error as exc:
-        raise TrajectoryError(f"log '{path}': not a CSV file ({exc})") from None
+        raise LogError(f"log '{path}': not a CSV file ({exc})") from None
     if not rows:
-        raise TrajectoryError(f"log '{path}' is empty; it needs a header row and at least 2 samples")
+        raise LogError(f"log '{path}' is empty; it needs a header row and at least 2 samples")
     header = [h.strip() for h in rows[0][1]]
     while header and not header[-1]:  # trailing commas
         header.pop()
     if "" in header:
-        raise TrajectoryError(f"log '{path}' line {rows[0][0]}: column {header.index('') + 1} has no name")
+        raise LogError(f"log '{path}' line {rows[0][0]}: column {header.index('') + 1} has no name")
     duplicated = sorted({h for h in header if header.count(h) > 1})
     if duplicated:
-        raise TrajectoryError(f"log '{path}': column(s) {duplicated} appear twice in the header; keep one of each")
+        raise LogError(f"log '{path}': column(s) {duplicated} appear twice in the header; keep one of each")
     if len(rows) < 3:
-        raise TrajectoryError(f"log '{path}': only {len(rows) - 1} data row(s); a trial needs at least 2 samples")
+        raise LogError(f"log '{path}': only {len(rows) - 1} data row(s); a trial needs at least 2 samples")
     data = np.empty((len(rows) - 1, len(header)))
     for k, (line, row) in enumerate(rows[1:]):
         if len(row) > len(header) and not any(cell.strip() for cell in row[len(header) :]):
             row = row[: len(header)]  # trailing commas
         if len(row) != len(header):
-            raise TrajectoryError(
+            raise LogError(
                 f"log '{path}' line {line}: {len(row)} values, the header has {len(header)}; fix the row"
             )
         for col, cell in enumerate(row):
@@ -82,13 +82,13 @@ def read_table(path: Path) -> tuple[list[str], np.ndarray]:
                     raise ValueError(cell)  # float() would read 1_0 as 10
                 data[k, col] = float(cell)
             except ValueError:
-                raise TrajectoryError(
+                raise LogError(
                     f"log '{path}' line {line}, column '{header[col]}': '{cell.strip()}' is not a number"
                 ) from None
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         k, col = bad[0]
-        raise TrajectoryError(
+        raise LogError(
             f"log '{path}' line {rows[k + 1][0]}, column '{header[col]}': {data[k, col]}; values must be finite"
         )
     return header, data
@@ -101,7 +101,7 @@ def _columns(
     if len(missing) == len(names) and not required:
         return None
     if missing:
-        raise TrajectoryError(f"log '{path}': missing column(s) {missing}; see ilckit.io.csv_log for the format")
+        raise LogError(f"log '{path}': missing column(s) {missing}; see ilckit.io.csv_log for the format")
     return data[:, [index[n] for n in names]]
 
 
@@ -117,7 +117,7 @@ def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int
     header, data = read_table(path)
     index = {name: i for i, name in enumerate(header)}
     if "t" not in index:
-        raise TrajectoryError(f"log '{path}': no 't' column; the first column should be the time [s]")
+        raise LogError(f"log '{path}': no 't' column; the first column should be the time [s]")
     t = data[:, index["t"]]
     tolerance = LOG_TIME_TOLERANCE if uniform else None  # not uniform: resampled next
     return (
@@ -148,7 +148,7 @@ def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resam
     source = f"log '{path}'"
     n = len([c for c in header if c.startswith("qd") and c[2:].isdigit()])
     if n == 0:
-        raise TrajectoryError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
+        raise LogError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
     streams = {}
     for prefix, name in (("qd", "q_des"), ("q", "q"), ("r", "r"), ("u", "u_ilc")):
         values = _columns(path, index, data, tuple(f"{prefix}{i}" for i in range(1, n + 1)), required=prefix[0] == "q")

@@ -11,14 +11,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from ilckit.errors import TrajectoryError
+from ilckit.errors import LogError
 
 
 def check_span(t_src: np.ndarray, t_dst: np.ndarray, what: str) -> None:
     """Refuse target times beyond half a source period outside ``t_src``."""
     half = 0.5 * float(np.mean(np.diff(t_src))) if len(t_src) > 1 else 0.0
     if t_dst[0] < t_src[0] - half - 1e-12 or t_dst[-1] > t_src[-1] + half + 1e-12:
-        raise TrajectoryError(
+        raise LogError(
             f"{what} spans t = {t_src[0]:.6g} .. {t_src[-1]:.6g} s, the reference {t_dst[0]:.6g} .. {t_dst[-1]:.6g} s; "
             "resampling does not extrapolate: log the whole reference duration"
         )

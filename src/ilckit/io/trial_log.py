@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from ilckit.errors import TrajectoryError
+from ilckit.errors import LogError
 from ilckit.geometry import reference_twist
 from ilckit.io.resample import check_span, resample_linear, resample_poses
 from ilckit.references import CartesianReference, check_time
@@ -56,7 +56,7 @@ def unit_quaternions(
         norm = np.linalg.norm(pose[:, 3:], axis=1)
     worst = int(np.argmax(np.abs(norm - 1.0)))
     if abs(norm[worst] - 1.0) > QUAT_TOLERANCE:
-        raise TrajectoryError(
+        raise LogError(
             f"{source} {row.format(worst + first_row)}: the {label} quaternion has norm {norm[worst]:.6g}; give unit "
             f"quaternions (within {QUAT_TOLERANCE})"
         )
@@ -69,7 +69,7 @@ def unit_quaternions(
         pose[:, 3:] *= sign[:, None]
         warnings.append(f"{label} quaternion sign flips at {int(flips.sum())} row(s) made continuous")
     if np.abs(pose[:, :3]).max() > MAX_POSITION:
-        raise TrajectoryError(
+        raise LogError(
             f"{source}: {label} positions reach {np.abs(pose[:, :3]).max():.4g}; positions are in metres "
             "(did the log store millimetres?)"
         )
@@ -110,14 +110,14 @@ def on_time_base(source: str, name: str, stream: Stream, t: np.ndarray, h: float
     if len(stream.t) == len(t) and np.max(np.abs(stream.t - t)) <= LOG_TIME_TOLERANCE * h:
         return stream.values
     if not resample and len(stream.t) == len(t):
-        raise TrajectoryError(
+        raise LogError(
             f"{source}: {name}'s {len(t)} samples are up to {np.max(np.abs(stream.t - t)):.3g} s off the reference's "
             f"times (tolerance {LOG_TIME_TOLERANCE * h:.3g} s); pass --resample to resample it onto the reference's "
             "time base"
         )
     if not resample:
         period = float(np.mean(np.diff(stream.t))) if len(stream.t) > 1 else float("nan")
-        raise TrajectoryError(
+        raise LogError(
             f"{source}: {name} has {len(stream.t)} samples every {period:.6g} s over "
             f"{stream.t[-1] - stream.t[0]:.6g} s, the reference {len(t)} every {h:.6g} s over "
             f"{t[-1] - t[0]:.6g} s; pass --resample to resample it onto the reference's time base"
@@ -153,13 +153,13 @@ def cartesian_trial(
     for name, stream in streams.items():
         bad = np.flatnonzero(~np.all(np.isfinite(stream.values), axis=1))
         if bad.size:
-            raise TrajectoryError(f"{source}: {name} sample {bad[0] + 1} is NaN or infinite; values must be finite")
+            raise LogError(f"{source}: {name} sample {bad[0] + 1} is NaN or infinite; values must be finite")
     if "twist" in streams:
         speed = np.abs(streams["twist"].values)
         limit = np.array([MAX_SPEED] * 3 + [MAX_RATE] * 3)
         if np.any(speed > limit):
             k, j = np.argwhere(speed > limit)[0]
-            raise TrajectoryError(
+            raise LogError(
                 f"{source}: twist {TWIST[j]} = {streams['twist'].values[k, j]:.4g} at sample {k + 1} is beyond "
                 f"{limit[j]:g} {'m/s' if j < 3 else 'rad/s'}; the twist is in m/s and rad/s"
             )

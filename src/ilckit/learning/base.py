@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 
 from ilckit import kernels
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, LogError
 from ilckit.geometry import offset_poses, pose_error_series, quat_to_matrix
 from ilckit.references import CartesianReference, JointReference, frozen
 from ilckit.trial import Trial
@@ -78,7 +78,7 @@ def require_arrays(trial: Trial, names: tuple[str, ...], law: str, *, checked: t
         if len(trial[name]) != samples:
             raise ConfigError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
         if name not in checked and not kernels.all_finite(trial[name]):
-            raise ConfigError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
+            raise LogError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
 
 
 #: What :func:`cartesian_errors` checks for NaN on its way.

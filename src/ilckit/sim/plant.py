@@ -16,6 +16,14 @@ from ilckit.sim.mjcf import build_mjcf
 from ilckit.sim.scene import Scene
 from ilckit.sim.sensors import Sensors, SensorState
 
+#: MuJoCo's warnings of an unstable simulation, each with what it found non-finite.
+UNSTABLE = (
+    (mujoco.mjtWarning.mjWARN_BADQPOS, "joint position"),
+    (mujoco.mjtWarning.mjWARN_BADQVEL, "joint velocity"),
+    (mujoco.mjtWarning.mjWARN_BADQACC, "joint acceleration"),
+    (mujoco.mjtWarning.mjWARN_BADCTRL, "torque command"),
+)
+
 
 def coloured(white: np.ndarray, cutoff_hz: float | np.ndarray, dt: float) -> np.ndarray:
     """Unit-variance white noise (N, n) low-passed at ``cutoff_hz`` (one or one per column), still of unit variance.
@@ -206,6 +214,15 @@ class Plant:
                 applied += self._sigmoid_offset
                 mujoco.mj_step(model, data)
         self.sensors.sample(self._qpos, self._qvel)
+
+    def instability(self) -> str | None:
+        """What MuJoCo found unstable since the last :meth:`reset` (it resets such a state), or None."""
+        for kind, what in UNSTABLE:
+            warning = self.data.warning[kind]
+            if warning.number:
+                count, index = warning.number, warning.lastinfo
+                return f"MuJoCo found a non-finite or huge {what} {count} time(s) (index {index}) and reset it"
+        return None
 
     @property
     def q_true(self) -> np.ndarray:

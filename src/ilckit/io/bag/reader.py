@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.errors import TrajectoryError
+from ilckit.errors import LogError
 from ilckit.io.bag.schema import (
     FRANKA_STATE_TOPICS,
     POSE_STAMPED,
@@ -35,12 +35,12 @@ def _open(path: Path):  # type: ignore[no-untyped-def]
     from rosbags.highlevel import AnyReader, AnyReaderError
 
     if not path.exists():
-        raise TrajectoryError(f"bag '{path}' does not exist; give a rosbag2 directory or an .mcap file")
+        raise LogError(f"bag '{path}' does not exist; give a rosbag2 directory or an .mcap file")
     try:
         reader = AnyReader([path], default_typestore=new_typestore())
         reader.open()
     except (AnyReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
-        raise TrajectoryError(
+        raise LogError(
             f"bag '{path}' cannot be read ({exc}); give a rosbag2 directory or an .mcap file"
         ) from None
     return reader
@@ -69,7 +69,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
         present = {c.topic: c for c in reader.connections}
         for name in sorted(required):
             if name not in present:
-                raise TrajectoryError(
+                raise LogError(
                     f"bag '{path}' has no topic '{name}'; its topics are {sorted(present)}: name the right one "
                     "with --pose-topic / --cmd-topic / --desired-topic"
                 )
@@ -82,7 +82,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 try:
                     msg = reader.deserialize(raw, connection.msgtype)
                 except (AnyReaderError, KeyError, ValueError, TypeError, IndexError) as exc:
-                    raise TrajectoryError(
+                    raise LogError(
                         f"bag '{path}' topic '{name}': cannot decode {connection.msgtype} ({exc!r}); the bag lacks its "
                         "message definition: record with the message's package sourced (MCAP storage stores the "
                         "definitions of the types it records, Humble's too), or convert the bag"
@@ -90,7 +90,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 twist = twist_of(msg)
                 value = pose_of(msg) if twist is None else twist
                 if value is None:
-                    raise TrajectoryError(
+                    raise LogError(
                         f"bag '{path}' topic '{name}' ({connection.msgtype}) carries no pose; give a "
                         f"{POSE_STAMPED} topic, a Franka state topic with O_T_EE, or a {TWIST_STAMPED} topic"
                     )
@@ -100,7 +100,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 try:
                     found = extras_of(msg)
                 except ValueError as exc:
-                    raise TrajectoryError(
+                    raise LogError(
                         f"bag '{path}' topic '{name}' ({connection.msgtype}) message {len(stamps)}: {exc}; record the "
                         "arm's own joint states"
                     ) from None
@@ -109,13 +109,13 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 if len(stamps) == 1:
                     frame, unused = frame_of(msg), unused_fields(msg)
             if len(stamps) < 2:
-                raise TrajectoryError(
+                raise LogError(
                     f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
                 )
             for key, found in extras.items():
                 if len(found) != len(stamps):
                     field = {"q": "joint position", "qd": "joint velocity", "tau": "joint effort"}.get(key, "wrench")
-                    raise TrajectoryError(
+                    raise LogError(
                         f"bag '{path}' topic '{name}': {field} in {len(found)} of {len(stamps)} messages; "
                         "record every message with it (or none)"
                     )
@@ -162,7 +162,7 @@ def read_cartesian_bag(
     if topics.pose is None:
         found = [topic for topic in FRANKA_STATE_TOPICS if topic in present]
         if not found:
-            raise TrajectoryError(
+            raise LogError(
                 f"bag '{path}' has none of the Franka robot-state topics {list(FRANKA_STATE_TOPICS)}; its topics are "
                 f"{sorted(present)}: name the measured pose with --pose-topic"
             )
@@ -175,7 +175,7 @@ def read_cartesian_bag(
         warnings.append(f"bag topics not used: {', '.join(unused)}")
     for topic in names[:3]:
         if topic in data and "pose" not in data[topic]:
-            raise TrajectoryError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
+            raise LogError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
     start = int(data[topics.cmd]["t_ns"][0])
     source = f"bag '{path}'"
     streams: dict[str, Stream] = {}
@@ -200,7 +200,7 @@ def read_cartesian_bag(
                 warnings.append(f"topic '{topic}': fields not used: {', '.join(data[topic]['unused'])}")  # type: ignore[arg-type]
     if topics.twist in data:
         if "twist" not in data[topics.twist]:
-            raise TrajectoryError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
+            raise LogError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
         streams["twist"] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist]["twist"])
     if "ref_pose" not in streams and desired is None:
         streams["ref_pose"] = streams["cmd_pose"]
