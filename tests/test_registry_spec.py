@@ -9,7 +9,9 @@ neither the simulator package nor the controllers.
 from __future__ import annotations
 
 import ast
+import csv
 import dataclasses
+import functools
 import json
 import re
 from pathlib import Path
@@ -58,39 +60,52 @@ class HalfStep(LearningLaw):
         return Correction(new, np.hstack([step, np.zeros_like(step)]), "reference", {})
 
 
+def _half_step(options: dict[str, object], gains: Gains) -> HalfStep:
+    return HalfStep(**options)  # type: ignore[arg-type]
+
+
+def _toy_success(tolerance_mm: float):  # type: ignore[no-untyped-def]
+    return functools.partial(_final_error_below, tolerance_mm)
+
+
+def _final_error_below(tolerance_mm: float, trial: Trial) -> bool:
+    e = trial["ref_pose"][-1, :3] - trial["pose"][-1, :3]
+    return bool(1000 * np.linalg.norm(e) < tolerance_mm)
+
+
+def _toy_build(*, seed, plant, controller, gains, dt, duration, tolerance_mm):  # type: ignore[no-untyped-def]
+    """A toy scenario: the Panda's point-to-point reference on the nominal model, success below a final error."""
+    from ilckit.assembly import build as build_run
+    from ilckit.scenarios.base import Scenario
+
+    made = build_run(RunSpec(robot="panda", plant="nominal", seed=seed, dt=dt, duration=duration or 1.5))
+    success = _toy_success(tolerance_mm)
+    return Scenario("toy", made.plant, made.controller, made.desired, success, None, {"tolerance_mm": tolerance_mm})
+
+
+#: Module-level, so a sweep's worker processes take them too (they are registered there from the sweep's process).
+TOY_LAW = LawEntry(
+    "half-step", "a test's toy law", ("cartesian",), (Option("fraction", "float", 0.5, "", "share of the error"),),
+    _half_step, HalfStep,
+)  # fmt: skip
+TOY_SCENARIO = ScenarioEntry(
+    "toy", "a test's toy scenario", "cartesian", "panda",
+    (Option("tolerance_mm", "float", 5.0, "mm", "success below this final error", low=0.0),),
+    _toy_build, "half-step", 2,
+)  # fmt: skip
+
+
 @pytest.fixture
 def toy_law():
-    entry = LawEntry(
-        "half-step", "a test's toy law", ("cartesian",), (Option("fraction", "float", 0.5, "", "share of the error"),),
-        lambda options, gains: HalfStep(**options), HalfStep,
-    )  # fmt: skip
-    LAWS.add(entry)
-    yield entry
+    LAWS.add(TOY_LAW)
+    yield TOY_LAW
     LAWS.remove("half-step")
 
 
 @pytest.fixture
 def toy_scenario():
-    """A toy scenario: the Panda's point-to-point reference on the nominal model, success below 5 mm final error."""
-
-    def build(*, seed, plant, controller, gains, dt, duration, tolerance_mm):  # type: ignore[no-untyped-def]
-        from ilckit.assembly import build as build_run
-        from ilckit.scenarios.base import Scenario
-
-        made = build_run(RunSpec(robot="panda", plant="nominal", seed=seed, dt=dt, duration=duration or 1.5))
-
-        def success(trial: Trial) -> bool:
-            e = trial["ref_pose"][-1, :3] - trial["pose"][-1, :3]
-            return bool(1000 * np.linalg.norm(e) < tolerance_mm)
-
-        return Scenario("toy", made.plant, made.controller, made.desired, success, None, {"tolerance_mm": tolerance_mm})
-
-    entry = ScenarioEntry(
-        "toy", "a test's toy scenario", "cartesian", "panda",
-        (Option("tolerance_mm", "float", 5.0, "mm", "success below this final error"),), build, "half-step", 2,
-    )  # fmt: skip
-    SCENARIOS.add(entry)
-    yield entry
+    SCENARIOS.add(TOY_SCENARIO)
+    yield TOY_SCENARIO
     SCENARIOS.remove("toy")
 
 
@@ -112,6 +127,22 @@ def test_toy_law_and_scenario_run_through_learn(toy_law, toy_scenario, tmp_path,
     np.testing.assert_allclose(t1["cmd_pose"][:, :3], expected, atol=1e-12)
     code, _, err = run(capsys, "learn", "--scenario", "toy", "--beta", "1", "--out", str(tmp_path / "x"), "--quiet")
     assert code == 2 and "--beta applies to --method irlc, not to --method half-step" in err
+
+
+def test_toy_law_and_scenario_run_through_sweep(toy_law, toy_scenario, tmp_path, capsys) -> None:
+    """The toy scenario's option and the toy law's are the sweep's axes; its workers run them."""
+    out = tmp_path / "sweep"
+    code, text, err = run(
+        capsys, "sweep", "--scenario", "toy", "--grid", "fraction=0.2,0.8", "tolerance_mm=1000", "--workers", "2",
+        "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert code == 0, err
+    rows_ = list(csv.DictReader((out / "results.csv").open()))
+    assert [float(r["fraction"]) for r in rows_] == [0.2, 0.8] and all(r["successes"] == "xx" for r in rows_)
+    finals = [float(r["final_error_mm"]) for r in rows_]
+    assert finals[1] < finals[0]  # a larger share of the error corrected: a smaller final error after one update
+    code, _, err = run(capsys, "sweep", "--scenario", "toy", "--grid", "beta=0.1,0.2", "--out", str(tmp_path / "x"))
+    assert code == 2 and "sweepable: tolerance_mm, fraction, seed" in err
 
 
 def test_run_toml_reruns_the_run_exactly(tmp_path, capsys) -> None:

@@ -217,6 +217,8 @@ class Registry(Generic[T]):
         self._entries: dict[str, T] = {}
         self._aliases: dict[str, str] = {}
         self._loaded = False
+        self._own: set[str] = set()  # ilckit's own entries (:meth:`seal`)
+        self._plugins: set[str] = set()  # those of entry points
 
     def add(self, entry: T, *, aliases: tuple[str, ...] = (), replace: bool = False) -> T:
         """Register ``entry`` under its ``name`` (and ``aliases``); returns it.
@@ -230,6 +232,14 @@ class Registry(Generic[T]):
         self._entries[name] = entry
         self._aliases.update({alias: name for alias in aliases})
         return entry
+
+    def seal(self) -> None:
+        """Mark the entries so far as ilckit's own (the owning module calls it once it has registered them)."""
+        self._own = set(self._entries)
+
+    def added(self) -> list[T]:
+        """The entries registered at run time (neither ilckit's own nor a plug-in's): what a worker process lacks."""
+        return [e for n, e in self._entries.items() if n not in self._own and n not in self._plugins]
 
     def remove(self, name: str) -> None:
         """Unregister ``name`` (a test's toy entry)."""
@@ -287,5 +297,6 @@ class Registry(Generic[T]):
                         )  # fmt: skip
                         continue
                     self.add(entry)
+                    self._plugins.add(str(entry.name))
             except Exception as exc:  # a broken plug-in is named, and the built-in entries still work
                 warnings.warn(f"{self.group} entry point {point.name!r} could not load: {exc}", stacklevel=2)

@@ -91,7 +91,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``sweep``."""
-    from ilckit.sweep import SCENARIOS
+    from ilckit.sweep import scenario_names
     from ilckit.sweep.backends import usable_cpus
 
     epilog = EPILOG.format(
@@ -103,7 +103,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--scenario", required=True, choices=SCENARIOS, help="the task every setting learns")
+    p.add_argument("--scenario", required=True, choices=scenario_names(), help="the task every setting learns")
     p.add_argument(
         "--grid", required=True, nargs="+", action="extend", metavar="NAME=START:STOP:COUNT",
         help="grid axes: NAME=START:STOP:COUNT or NAME=v1,v2,... (see below)",

@@ -269,3 +269,4 @@ LAWS.add(LawEntry(
     ),
     _norm_optimal, _make_norm_optimal,
 ))  # fmt: skip
+LAWS.seal()

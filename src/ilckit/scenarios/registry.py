@@ -121,3 +121,4 @@ SCENARIOS.add(ScenarioEntry(
     ),
     _joint, "ctrl-ilc", 5,
 ))  # fmt: skip
+SCENARIOS.seal()

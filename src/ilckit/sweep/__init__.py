@@ -35,13 +35,13 @@ from pathlib import Path
 
 from ilckit.errors import ConfigError
 from ilckit.sweep.backends import ray_connection, run_processes, run_ray, start_daemon, usable_cpus
-from ilckit.sweep.grid import PARAMETERS, SCENARIOS, Axis, option_flag, parse_grid
+from ilckit.sweep.grid import PARAMETERS, Axis, option_flag, parse_grid, scenario_names
 from ilckit.sweep.heatmap import heatmap_table, import_plotting, plot_heatmap
 from ilckit.sweep.results import ResultsFile, failure_message, format_value, parse_row, row_key, write_atomic
 from ilckit.sweep.settings import Outcome, Setting, SweepConfig, run_setting, settings_of
 
 __all__ = [
-    "PARAMETERS", "SCENARIOS", "Axis", "ResultsFile", "Setting", "SweepConfig", "SweepResult", "format_value",
+    "PARAMETERS", "Axis", "ResultsFile", "Setting", "SweepConfig", "SweepResult", "format_value", "scenario_names",
     "heatmap_table", "parse_grid", "parse_row", "run_setting", "run_sweep", "settings_of",
 ]  # fmt: skip
 
@@ -129,7 +129,7 @@ def run_sweep(
     if backend == "ray" and importlib.util.find_spec("ray") is None:
         raise ConfigError("--backend ray needs Ray, which is not installed: pip install ilckit[ray]")
     metrics = ["iterations_to_success", config.error_column, "peak_force_N", "mean_delta_force_N"]
-    if config.scenario == "joint-tracking":
+    if config.space == "joint":
         metrics = metrics[:2]
     if heatmap not in metrics:
         raise ConfigError(f"--heatmap {heatmap}: choose one of {', '.join(metrics)} for {config.scenario}")

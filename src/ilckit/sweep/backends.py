@@ -11,6 +11,8 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 
 from ilckit.errors import ConfigError, IlckitError
+from ilckit.learning.laws import LAWS
+from ilckit.scenarios.registry import SCENARIOS
 from ilckit.sweep.settings import Setting, SweepConfig, run_setting
 
 
@@ -65,7 +67,7 @@ def run_processes(config: SweepConfig, settings: Sequence[Setting], workers: int
     waiting = list(settings)
     while waiting:
         pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=count, mp_context=context, initializer=_init_worker, initargs=(os.getpid(),)
+            max_workers=count, mp_context=context, initializer=_init_worker, initargs=(os.getpid(), runtime_entries())
         )
         running: dict[concurrent.futures.Future[object], Setting] = {}
         finished = broken = False
@@ -204,11 +206,21 @@ def _sigint_deferred() -> Iterator[None]:
                 raise KeyboardInterrupt
 
 
-def _init_worker(parent: int) -> None:
-    """Worker initializer: ignore Ctrl-C (the sweep's process handles it), and end once that process is gone.
+def runtime_entries() -> tuple[list[object], list[object]]:
+    """The laws and scenarios registered at run time in this process (not ilckit's, not a plug-in's)."""
+    return LAWS.added(), SCENARIOS.added()
 
-    The end comes from a daemon thread that checks the sweep's process (and this worker's parent) every second.
+
+def _init_worker(parent: int, entries: tuple[list[object], list[object]] = ([], [])) -> None:
+    """Worker initializer: the run-time laws and scenarios registered, Ctrl-C ignored, an end when the sweep ends.
+
+    Ctrl-C is the sweep's process's to handle. The end comes from a daemon thread that checks the sweep's
+    process (and this worker's parent) every second.
     """
+    for registry, added in zip((LAWS, SCENARIOS), entries, strict=True):
+        for entry in added:
+            if entry.name not in registry:  # type: ignore[attr-defined]
+                registry.add(entry)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     ppid = os.getppid()
 

@@ -1,19 +1,26 @@
-"""Sweep grids: the sweepable parameters of each scenario, their ranges, and ``NAME=START:STOP:COUNT`` parsing."""
+"""Sweep grids: the sweepable parameters of each scenario, their ranges, and ``NAME=START:STOP:COUNT`` parsing.
+
+The papers' scenarios have their tables here (the columns of their ``results.csv``); any other registered
+scenario (:data:`ilckit.scenarios.SCENARIOS`) sweeps its own numeric options and its law's, read from their
+declarations.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import NamedTuple
 
 from ilckit.errors import ConfigError
+from ilckit.learning.laws import LAWS
+from ilckit.registry import Option
+from ilckit.scenarios.registry import SCENARIOS as REGISTERED
 
 IRLC_SCENARIOS = ("peg-in-hole", "snap-fit")
+#: The papers' scenarios, whose parameter tables are written here.
+PAPER_SCENARIOS = (*IRLC_SCENARIOS, "joint-tracking")
 #: The most settings one sweep may have (a bigger grid is a typo or wants several sweeps).
 MAX_SETTINGS = 10_000
-SCENARIOS = (*IRLC_SCENARIOS, "joint-tracking")
-#: Iterations per setting when not given (as ``ilckit reproduce``: 16, 12; the DOB paper's 5).
-DEFAULT_ITERATIONS = {"peg-in-hole": 16, "snap-fit": 12, "joint-tracking": 5}
 #: Success on joint-tracking (no task predicate there): RMS joint-error norm at most this [mrad].
 JOINT_SUCCESS_RMS_MRAD = 0.5
 
@@ -50,7 +57,7 @@ IRLC_PARAMETERS = {
     "damping": Parameter("N s/m", "impedance D in translation (controller and law)", 0.0),
     "seed": SEED,
 }
-PARAMETERS: dict[str, dict[str, Parameter]] = {
+_PAPERS: dict[str, dict[str, Parameter]] = {
     "peg-in-hole": {**IRLC_PARAMETERS, "clearance": Parameter("mm", "radial clearance of the hole", 0.0, 10.0)},
     "snap-fit": IRLC_PARAMETERS,
     "joint-tracking": {
@@ -59,6 +66,48 @@ PARAMETERS: dict[str, dict[str, Parameter]] = {
         "seed": SEED,
     },
 }
+
+
+def _parameter(option: Option) -> Parameter:
+    low = -math.inf if option.low is None else option.low
+    high = math.inf if option.high is None else option.high
+    return Parameter(option.unit, option.help, low, high, option.closed, option.kind == "int")
+
+
+def registered_parameters(scenario: str) -> dict[str, Parameter]:
+    """A registered scenario's sweepable parameters: its numeric options, then its law's, and the seed."""
+    entry = REGISTERED[scenario]
+    out: dict[str, Parameter] = {}
+    for option in (*entry.options, *LAWS[entry.method].options):
+        if option.kind in ("float", "int") and option.name not in out:
+            out[option.name] = _parameter(option)
+    return {**out, "seed": SEED}
+
+
+class _Parameters(Mapping[str, dict[str, Parameter]]):
+    """Each scenario's sweepable parameters: the papers' tables, the others' declarations."""
+
+    def __getitem__(self, scenario: str) -> dict[str, Parameter]:
+        if scenario in _PAPERS:
+            return _PAPERS[scenario]
+        if scenario not in REGISTERED:
+            raise KeyError(scenario)
+        return registered_parameters(scenario)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(scenario_names())
+
+    def __len__(self) -> int:
+        return len(scenario_names())
+
+
+#: Each scenario's sweepable parameters, by scenario name.
+PARAMETERS: Mapping[str, dict[str, Parameter]] = _Parameters()
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Every scenario a sweep takes: the registered ones (the papers' first)."""
+    return REGISTERED.names()
 
 
 class Axis(NamedTuple):
@@ -76,8 +125,8 @@ def parse_grid(items: Sequence[str], scenario: str) -> list[Axis]:
     Raises:
         ConfigError: A malformed item, an unknown or repeated name, or a value out of range.
     """
-    if scenario not in PARAMETERS:
-        raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
+    if scenario not in scenario_names():
+        raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(scenario_names())}")
     allowed = PARAMETERS[scenario]
     axes: list[Axis] = []
     for item in items:

@@ -16,8 +16,10 @@ from ilckit.errors import ConfigError
 from ilckit.franka import PROFILES
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
+from ilckit.learning.laws import names as law_names
+from ilckit.scenarios.registry import SCENARIOS
 from ilckit.spec import RunSpec
-from ilckit.sweep.grid import DEFAULT_ITERATIONS, IRLC_SCENARIOS, JOINT_SUCCESS_RMS_MRAD, SCENARIOS, Axis, option_flag
+from ilckit.sweep.grid import JOINT_SUCCESS_RMS_MRAD, PAPER_SCENARIOS, Axis, option_flag, scenario_names
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,8 +54,8 @@ class SweepConfig:
     stop_on_success: bool = False
 
     def __post_init__(self) -> None:
-        if self.scenario not in SCENARIOS:
-            raise ConfigError(f"--scenario '{self.scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
+        if self.scenario not in scenario_names():
+            raise ConfigError(f"--scenario '{self.scenario}' is unknown; choose one of {', '.join(scenario_names())}")
         if self.iterations < 1:
             raise ConfigError(f"--iterations {self.iterations}: run at least 1 trial per setting")
         if self.seed < 0:
@@ -67,7 +69,7 @@ class SweepConfig:
         choices = {
             "base": ("recommended", "paper"),
             "contact_mode": ("leak", "freeze"),
-            "method": ("ctrl-ilc", "cmd-ilc"),
+            "method": ("ctrl-ilc", "cmd-ilc") if self.scenario in PAPER_SCENARIOS else law_names(self.space),
         }
         if self.controller is not None:
             if self.controller not in franka_names():
@@ -81,8 +83,17 @@ class SweepConfig:
     @classmethod
     def for_scenario(cls, scenario: str, *, iterations: int | None = None, **options: object) -> SweepConfig:
         """A configuration with the scenario's defaults; options of the other scenarios are refused."""
-        if scenario not in SCENARIOS:
-            raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(SCENARIOS)}")
+        if scenario not in scenario_names():
+            raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(scenario_names())}")
+        if scenario not in PAPER_SCENARIOS:  # a registered scenario: its own law unless --method, its own iterations
+            papers_only = ("base", "contact_mode", "controller", "duration", "success_rms_mrad")
+            for name in papers_only:
+                if options.get(name) is not None:
+                    raise ConfigError(f"{option_flag(name)} applies to the papers' scenarios, not to {scenario}")
+            entry = SCENARIOS[scenario]
+            rest = {k: v for k, v in options.items() if k not in (*papers_only, "method")}
+            method = options.get("method") or entry.method
+            return cls(scenario, entry.iterations if iterations is None else iterations, method=method, **rest)  # type: ignore[arg-type]
         joint_only, irlc_only = ("method", "duration", "success_rms_mrad"), ("base", "contact_mode", "controller")
         wrong = irlc_only if scenario == "joint-tracking" else joint_only
         where = "the IRLC scenarios (peg-in-hole, snap-fit)" if scenario == "joint-tracking" else "joint-tracking"
@@ -95,7 +106,7 @@ class SweepConfig:
             base = options.get("base") or "recommended"
             defaults = {"base": base, "contact_mode": "leak" if base == "recommended" else "freeze"}
         resolved = {**options, **{k: v for k, v in defaults.items() if options.get(k) is None}}
-        return cls(scenario, DEFAULT_ITERATIONS[scenario] if iterations is None else iterations, **resolved)  # type: ignore[arg-type]
+        return cls(scenario, SCENARIOS[scenario].iterations if iterations is None else iterations, **resolved)  # type: ignore[arg-type]
 
     def identity(self) -> dict[str, object]:
         """What a resumed sweep must share with the sweep in its folder (all but the seed).
@@ -108,9 +119,14 @@ class SweepConfig:
         return {k: v for k, v in fields.items() if k != "seed" and not (k == "controller" and v is None)}
 
     @property
+    def space(self) -> str:
+        """``cartesian`` or ``joint``: what the scenario's controller follows."""
+        return SCENARIOS[self.scenario].space
+
+    @property
     def error_column(self) -> str:
         """``final_error_mm`` (position) or ``final_error_mrad`` (joints)."""
-        return "final_error_mrad" if self.scenario == "joint-tracking" else "final_error_mm"
+        return "final_error_mm" if self.space == "cartesian" else "final_error_mrad"
 
     def result_columns(self) -> list[str]:
         """The columns after the parameters and the seed."""
@@ -174,7 +190,8 @@ def summarize(
     norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
     first = next((i for i, r in enumerate(rows) if r["success"]), None)
     final = first if first is not None else len(rows) - 1
-    cartesian = config.scenario in IRLC_SCENARIOS
+    cartesian = SCENARIOS[config.scenario].space == "cartesian"
+    forces = [float(r["peak_contact_force_N"]) for r in rows if r.get("peak_contact_force_N") is not None]  # type: ignore[arg-type]
     row: dict[str, object] = {**dict(setting.parameters), "seed": setting.seed}
     row.update({
         "iterations_to_success": first,
@@ -182,7 +199,7 @@ def summarize(
         config.error_column: 1000 * norms[-1],
         "mean_delta_force_N": float(rows[final].get("mean_force_change_from_0_N", 0.0)) if cartesian else None,  # type: ignore[arg-type]
         "diverged": stop_reason.startswith("diverged") or not all(math.isfinite(n) for n in norms),
-        "peak_force_N": max(float(r["peak_contact_force_N"]) for r in rows) if cartesian else None,  # type: ignore[arg-type]
+        "peak_force_N": max(forces) if cartesian and forces else None,
         "iterations": len(rows),
         "stop_reason": stop_reason,
         "seconds": round(seconds, 3),
@@ -193,6 +210,15 @@ def summarize(
 def setting_spec(config: SweepConfig, setting: Setting) -> RunSpec:
     """The run specification of one setting: the scenario, its plant seed, and the law the grid varies."""
     chosen = dict(setting.parameters)
+    if config.scenario not in PAPER_SCENARIOS:  # a registered scenario: its options and its law's, as declared
+        entry = SCENARIOS[config.scenario]
+        own = {o.name for o in entry.options}
+        return RunSpec(
+            scenario=config.scenario, seed=setting.seed, iterations=config.iterations, method=config.method,
+            divergence_factor=config.divergence_factor, stop_on_success=config.stop_on_success,
+            scenario_options={k: v for k, v in chosen.items() if k in own},
+            law={k: v for k, v in chosen.items() if k not in own},
+        )  # fmt: skip
     common = {
         "scenario": config.scenario, "seed": setting.seed, "iterations": config.iterations,
         "divergence_factor": config.divergence_factor, "stop_on_success": config.stop_on_success,
