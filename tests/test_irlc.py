@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ilckit.analysis.irlc import cartesian_dynamics_along, check_conditions, performance_index
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, LogError
 from ilckit.geometry import matrix_to_quat, quat_to_matrix, reference_twist, so3_exp, so3_log
 from ilckit.learning.irlc import IRLC
 from ilckit.trial import Trial
@@ -195,11 +195,11 @@ def test_bad_trials() -> None:
     law = IRLC(K, D, beta=0.5, r_gain=R)
     trial = hand_trial(9)
     del trial.arrays["ref_pose"]
-    with pytest.raises(ConfigError, match="ref_pose"):
+    with pytest.raises(LogError, match="ref_pose"):  # a trial's content: a LogError, not a setting
         law.update(trial)
     trial = hand_trial(9)
     trial.arrays["pose"][10, 0] = np.nan
-    with pytest.raises(ConfigError, match="NaN"):
+    with pytest.raises(LogError, match="NaN"):
         law.update(trial)
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import ilckit
 from ilckit import cli
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw, reference_through
@@ -359,3 +360,26 @@ def test_a_scenario_or_law_setting_that_does_not_apply_is_refused_naming_its_fla
     code, _, err = run(capsys, "learn", *argv, "--out", str(tmp_path / "o"), "--quiet", "--no-report")
     assert code == 2 and words in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_toy_law_through_init_config_and_update(toy_law, tmp_path, capsys) -> None:
+    """init-config writes the toy law's template from its declaration; update runs it on a real-layout log."""
+    import tomllib
+
+    from ilckit.io.csv_log import write_cartesian_log
+
+    assert cli.main(["init-config", "--method", "half-step"]) == 0
+    text = capsys.readouterr()[0]
+    config = tomllib.loads(text)
+    assert config["law"] == {"fraction": 0.5} and "share of the error" in text
+    (tmp_path / "gains.toml").write_text(text.replace("fraction = 0.5", "fraction = 0.25"))
+    made = ilckit.build(RunSpec(plant="nominal", duration=1.5))
+    trial = ilckit.run_trial(made.plant, made.controller, made.desired, progress=False)
+    log = write_cartesian_log(trial, tmp_path / "trial0.csv")
+    out = tmp_path / "next.csv"
+    code = cli.main(["update", "--method", "half-step", "--log", str(log), "--config", str(tmp_path / "gains.toml"),
+                     "--out", str(out), "--json"])  # fmt: skip
+    assert code == 0, capsys.readouterr()[1]
+    written = np.loadtxt(out, delimiter=",", skiprows=1)
+    expected = trial["cmd_pose"][:, :3] + 0.25 * (trial["ref_pose"][:, :3] - trial["pose"][:, :3])
+    np.testing.assert_allclose(written[:, 1:4], expected, atol=1e-9)  # the log's precision

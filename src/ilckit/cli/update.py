@@ -12,7 +12,7 @@ import argparse
 import sys
 
 from ilckit.controllers import cartesian_names
-from ilckit.update import METHODS, UpdateOptions, UpdateResult, run, template
+from ilckit.update import UpdateOptions, UpdateResult, methods, run, template
 
 
 def cmd_init_config(args: argparse.Namespace) -> int:
@@ -55,7 +55,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     from ilckit.io.bag.schema import FRAME_ID, FRANKA_STATE_TOPICS
 
     p = sub.add_parser("update", help="compute the next reference from a real trial's log")
-    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--method", required=True, choices=methods())
     p.add_argument("--log", required=True, help="the trial's log: CSV, rosbag2 directory or .mcap file")
     p.add_argument("--config", required=True, help="gains (TOML; see ilckit init-config)")
     p.add_argument(
@@ -103,5 +103,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.set_defaults(func=cmd_update)
     c = sub.add_parser("init-config", help="print a commented gains template with the paper's values")
-    c.add_argument("--method", required=True, choices=METHODS)
+    c.add_argument("--method", required=True, choices=methods())
     c.set_defaults(func=cmd_init_config)

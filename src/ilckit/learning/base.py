@@ -72,11 +72,11 @@ def require_arrays(trial: Trial, names: tuple[str, ...], law: str, *, checked: t
     """
     missing = [n for n in names if n not in trial]
     if missing:
-        raise ConfigError(f"{law}: the trial lacks {missing}; record a {law} trial (see ilckit.trial)")
+        raise LogError(f"{law}: the trial lacks {missing}; record a {law} trial (see ilckit.trial)")
     samples = len(trial.t)
     for name in names:
         if len(trial[name]) != samples:
-            raise ConfigError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
+            raise LogError(f"{law}: trial array '{name}' has {len(trial[name])} samples, 't' has {samples}")
         if name not in checked and not kernels.all_finite(trial[name]):
             raise LogError(f"{law}: trial array '{name}' has NaN or infinite values; the log is damaged")
 

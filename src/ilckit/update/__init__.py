@@ -20,8 +20,8 @@ Modules, one step each:
 Without ``robot`` nothing here imports MuJoCo or Pinocchio (``tests/test_imports.py``).
 """
 
-from ilckit.update.config import METHODS, template
+from ilckit.update.config import METHODS, methods, template
 from ilckit.update.options import UpdateOptions
 from ilckit.update.pipeline import UpdateResult, run
 
-__all__ = ["METHODS", "UpdateOptions", "UpdateResult", "run", "template"]
+__all__ = ["METHODS", "methods", "UpdateOptions", "UpdateResult", "run", "template"]

@@ -14,12 +14,17 @@ from ilckit.analysis.identify import SecondOrderFit
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
 from ilckit.learning.base import LearningLaw
-from ilckit.learning.laws import Gains, build_law
+from ilckit.learning.laws import LAWS, Gains, build_law
+from ilckit.learning.laws import names as law_names
 from ilckit.learning.ql_ilc import DEFAULTS as QL_DEFAULTS
 from ilckit.update.safety import CARTESIAN_LIMITS, JOINT_STEP_DEFAULTS
 from ilckit.validate import per_dof, read_toml
 
+#: The papers' laws, each with its own template and sections; any other Cartesian law of
+#: :data:`ilckit.learning.LAWS` runs too, its settings in ``[law]`` (:func:`methods`).
 METHODS = ("irlc", "ilc", "ctrl-ilc", "cmd-ilc")
+#: A registered Cartesian law's sections: K and D, IRLC's beta and R for V (eq. 21), its own, the bounds.
+OTHER_SECTIONS = {"impedance", "irlc", "law", "safety"}
 SECTIONS = {
     "irlc": {"impedance", "irlc", "safety"},
     "ilc": {"impedance", "irlc", "ilc", "safety"},
@@ -53,10 +58,23 @@ def _header(section: str, comment: str) -> str:
     return f"{f'[{section}]':<{COMMENT_COLUMN - 1}} # {comment}"
 
 
+def methods() -> tuple[str, ...]:
+    """Every law ``update`` runs: the papers' four, then every other registered Cartesian law.
+
+    A registered law's options are the gains file's ``[law]`` (its template: ``init-config --method NAME``).
+    """
+    return (*METHODS, *(name for name in law_names("cartesian") if name not in METHODS))
+
+
+def sections(method: str) -> set[str]:
+    """The sections a gains file of ``method`` may have."""
+    return SECTIONS.get(method, OTHER_SECTIONS)
+
+
 def template(method: str) -> str:
-    """The commented gains template of ``method`` (one of :data:`METHODS`), filled from the presets."""
-    if method not in METHODS:
-        raise ConfigError(f"--method {method!r}: choose one of {', '.join(METHODS)}")
+    """The commented gains template of ``method`` (one of :func:`methods`), filled from the presets."""
+    if method not in methods():
+        raise ConfigError(f"--method {method!r}: choose one of {', '.join(methods())}")
     if method in ("ctrl-ilc", "cmd-ilc"):
         return _joint_template(method)
     from ilckit.learning.irlc import PAPER_SETTINGS
@@ -73,7 +91,26 @@ def template(method: str) -> str:
         _line("workspace_min", CARTESIAN_LIMITS["workspace_min"], "[m], base frame"),
         _line("workspace_max", CARTESIAN_LIMITS["workspace_max"]),
     ]
-    if method == "irlc":
+    if method not in METHODS:  # a registered law: its declared options
+        entry = LAWS[method]
+        head = [
+            f"# ilckit gains for `ilckit update --method {method}` ({entry.description})",
+            "# Vector values are per DOF in base-frame order x, y, z, rx, ry, rz; one number applies to all.",
+        ]
+        law = [
+            _header("irlc", "only for the performance index V (eq. 21) in the summary"),
+            _line("beta", beta),
+            _line("R", r_gain),
+            "",
+            _header("law", f"{method}'s settings, as `ilckit learn --help` lists them"),
+        ]
+        for option in entry.options:
+            unit = f" [{option.unit}]" if option.unit else ""
+            if option.default is None:
+                law.append(f"{'# ' + option.name + ' = ...':<{COMMENT_COLUMN - 1}} # {option.help}{unit}")
+            else:
+                law.append(_line(option.name, option.default, f"{option.help}{unit}"))
+    elif method == "irlc":
         head = [
             "# ilckit gains for `ilckit update --method irlc` (values: the IRLC paper, Panda peg-in-hole)",
             "# Vector values are per DOF in base-frame order x, y, z, rx, ry, rz; one number applies to all.",
@@ -142,11 +179,11 @@ def load_config(path: str, method: str) -> dict[str, dict[str, object]]:
     for name, section in config.items():
         if not isinstance(section, dict):
             raise ConfigError(f"--config '{path}': '{name}' must be a [table]; see ilckit init-config")
-    unknown = sorted(set(config) - SECTIONS[method])
+    unknown = sorted(set(config) - sections(method))
     if unknown:
         raise ConfigError(
             f"--config '{path}': unknown section(s) {unknown} for --method {method}; allowed: "
-            f"{sorted(SECTIONS[method])}"
+            f"{sorted(sections(method))}"
         )
     keys = set(config.get("safety", {})) - ({"max_step"} if method in JOINT_STEP_DEFAULTS else set(CARTESIAN_LIMITS))
     if keys:
@@ -211,6 +248,15 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
     if fits is not None and options.get("model", "identified") == "paper":
         options["model"] = "identified"  # the state keeps its model
     return build_law("ilc", options, fits=fits)
+
+
+def other_law(config: dict[str, dict[str, object]], method: str, irlc: LearningLaw) -> LearningLaw:
+    """A registered Cartesian law of ``[law]``, with the robot's K and D (those of ``irlc``, from ``[impedance]``)."""
+    gains = Gains("cartesian", 6, stiffness=tuple(irlc.stiffness), damping=tuple(irlc.damping))  # type: ignore[attr-defined]
+    try:
+        return build_law(method, config.get("law", {}), gains)
+    except ConfigError as exc:
+        raise ConfigError(f"--config [law]: {exc}") from None
 
 
 def joint_law(config: dict[str, dict[str, object]], method: str, n: int, dt: float) -> LearningLaw:

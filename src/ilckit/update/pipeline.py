@@ -55,8 +55,8 @@ def run(options: UpdateOptions) -> UpdateResult:
     Raises:
         ConfigError, TrajectoryError: Bad options, gains, state or log; nothing has been written.
     """
-    if options.method not in gains.METHODS:
-        raise ConfigError(f"--method {options.method!r}: choose one of {', '.join(gains.METHODS)}")
+    if options.method not in gains.methods():
+        raise ConfigError(f"--method {options.method!r}: choose one of {', '.join(gains.methods())}")
     if options.method in ("ctrl-ilc", "cmd-ilc"):
         return joint(options)
     return cartesian(options)
@@ -171,7 +171,12 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     irlc = gains.irlc_law(config, options.filter if options.method == "irlc" else None)
     if options.method == "ilc" and options.filter is not None:
         raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
-    law = irlc if options.method == "irlc" else gains.ql_law(config, state, warnings)
+    if options.method == "irlc":
+        law = irlc
+    elif options.method == "ilc":
+        law = gains.ql_law(config, state, warnings)
+    else:  # a registered Cartesian law
+        law = gains.other_law(config, options.method, irlc)
     log = read_cartesian(options, options.log, desired)
     trial = log.trial
     warnings[:0] = log.warnings
