@@ -383,3 +383,21 @@ def test_toy_law_through_init_config_and_update(toy_law, tmp_path, capsys) -> No
     written = np.loadtxt(out, delimiter=",", skiprows=1)
     expected = trial["cmd_pose"][:, :3] + 0.25 * (trial["ref_pose"][:, :3] - trial["pose"][:, :3])
     np.testing.assert_allclose(written[:, 1:4], expected, atol=1e-9)  # the log's precision
+
+
+def test_every_controller_option_is_a_flag_and_nothing_else_reaches_a_controller(capsys, tmp_path) -> None:
+    """The set-up flags of a controller are its declared options; a setting another controller declares is refused."""
+    from ilckit.controllers import CONTROLLERS
+
+    with pytest.raises(SystemExit):
+        cli.main(["simulate", "--help"])
+    text = re.sub(r"\s+", " ", capsys.readouterr()[0])
+    for entry in CONTROLLERS.values():
+        for option in entry.options:
+            assert option.cli_flag in text
+    with pytest.raises(ConfigError, match="--nullspace-stiffness does not apply to --controller impedance"):
+        ilckit.build(RunSpec(gains={"nullspace_stiffness": 1.0}))
+    with pytest.raises(ConfigError, match="--bandwidth does not apply to --controller franka_ros"):
+        ilckit.build(RunSpec(controller="franka_ros", gains={"bandwidth": [30.0]}))
+    run_ = ilckit.build(RunSpec(robot="ra605", gains={"dob": True, "bandwidth": [50.0]}, duration=1.5))
+    assert run_.controller.dob is not None and np.allclose(run_.controller.kp, 2500.0)

@@ -61,8 +61,6 @@ from ilckit.validate import broadcast
 
 #: A built-in robot's controller unless a spec names one.
 DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "computed-torque"}
-#: The settings of a Cartesian and of a joint controller (a Franka profile's fields besides).
-CARTESIAN_GAINS, JOINT_GAINS = frozenset({"stiffness", "damping"}), frozenset({"bandwidth", "dob", "dob_cutoff"})
 #: The collision reflex's thresholds, for any Franka.
 COLLISION = ("collision_force", "collision_torque")
 #: The robots with named plants (``calibrated``, ``estimate``; :mod:`ilckit.sim.plants`).
@@ -290,14 +288,10 @@ def check_gains(name: str, gains: dict[str, object]) -> None:
     """Refuse a setting the controller ``name`` does not take, naming its flag.
 
     Raises:
-        ConfigError: ``stiffness``/``damping`` for a joint controller, ``bandwidth``/``dob``/``dob_cutoff`` for
-            a Cartesian one, a Franka profile's field for another controller.
+        ConfigError: A setting the controller's entry does not declare (``ilckit.controllers``).
     """
-    entry = CONTROLLERS[name]
-    keys = set(gains) - set(COLLISION)
-    wrong = sorted(keys & (JOINT_GAINS if entry.space == "cartesian" else CARTESIAN_GAINS))
-    if entry.profile is None:
-        wrong += sorted(keys - CARTESIAN_GAINS - JOINT_GAINS)
+    declared = {o.name for o in CONTROLLERS[name].options}
+    wrong = sorted(set(gains) - set(COLLISION) - declared)
     if wrong:
         flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
         raise ConfigError(f"{flags} does not apply to --controller {name}")

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from ilckit.errors import ConfigError
 from ilckit.franka import ALIASES, PROFILES, STREAM_WARNING
+from ilckit.registry import Option
 
 if TYPE_CHECKING:  # the registry itself loads no robot model: the command line reads its names
     from ilckit.control.base import Controller
@@ -28,19 +29,53 @@ class ControllerEntry:
         description: One line.
         space: ``cartesian`` (follows a pose reference) or ``joint``.
         profile: The Franka profile it runs, or None.
+        options: Its settings (a run's ``gains``, the command line's flags), declared once.
     """
 
     name: str
     description: str
     space: str
     profile: str | None = None
+    options: tuple[Option, ...] = ()
+
+
+_K = Option("stiffness", "per_dof", None, "N/m, N m/rad", "impedance K diagonal, 1 or 6 values")
+_D = Option("damping", "per_dof", None, "N s/m, N m s/rad", "impedance D diagonal, 1 or 6 values")
+IMPEDANCE_OPTIONS = (
+    dataclasses.replace(_K, help="impedance K diagonal, 1 or 6 values (default the paper's 150 / 15)"),
+    dataclasses.replace(_D, help="impedance D diagonal, 1 or 6 values (default the paper's 50 / 10)"),
+)
+#: A Franka profile's fields a run may change (:class:`~ilckit.control.franka_example.FrankaExampleImpedance`).
+PROFILE_OPTIONS = (
+    dataclasses.replace(_K, help="impedance K diagonal, 1 or 6 values (default the stack's published)"),
+    dataclasses.replace(_D, help="impedance D diagonal, 1 or 6 values (default 2 sqrt(K), as the stack sets it)"),
+    Option("nullspace_stiffness", "float", None, "N m/rad", "nullspace stiffness (franka_ros 0.5, franka_ros2 20)"),
+    Option("filter_params", "float", None, "", "filter of pose and gains per period, (0, 1] (0.005)"),
+    Option(
+        "delta_tau_max", "float", None, "N m", "the controller's torque change per period (franka_ros 1; ros2 none)"
+    ),
+    Option("stream_hz", "float", None, "Hz", "rate at which the streamed reference reaches the controller (jazzy 500)"),
+)
+COMPUTED_TORQUE_OPTIONS = (
+    Option("bandwidth", "per_dof", None, "rad/s", "natural frequencies of the PD (default the paper's; a URDF arm 30)"),
+    Option("dob", "bool", None, "", "add the disturbance observer"),
+    Option("dob_cutoff", "per_dof", None, "Hz", "the observer's cut-offs (default the paper's)"),
+)
 
 
 CONTROLLERS: dict[str, ControllerEntry] = {
-    "impedance": ControllerEntry("impedance", "the IRLC paper's Cartesian impedance, eq. (8)", "cartesian"),
-    **{name: ControllerEntry(name, profile.description, "cartesian", name) for name, profile in PROFILES.items()},
+    "impedance": ControllerEntry(
+        "impedance", "the IRLC paper's Cartesian impedance, eq. (8)", "cartesian", options=IMPEDANCE_OPTIONS
+    ),
+    **{
+        name: ControllerEntry(name, profile.description, "cartesian", name, PROFILE_OPTIONS)
+        for name, profile in PROFILES.items()
+    },
     "computed-torque": ControllerEntry(
-        "computed-torque", "the DOB paper's computed torque + PD, eqs. (2), (4) (with --dob its observer)", "joint"
+        "computed-torque",
+        "the DOB paper's computed torque + PD, eqs. (2), (4) (with --dob its observer)",
+        "joint",
+        options=COMPUTED_TORQUE_OPTIONS,
     ),
 }
 
@@ -70,6 +105,15 @@ def cartesian_names() -> tuple[str, ...]:
 def franka_names() -> tuple[str, ...]:
     """The Franka profiles, aliases included."""
     return tuple(n for n in choices() if CONTROLLERS[canonical(n)].profile is not None)
+
+
+def option_flags() -> dict[str, list[tuple[str, Option]]]:
+    """Every controller option by its flag: flag -> [(controller, option), ...]."""
+    flags: dict[str, list[tuple[str, Option]]] = {}
+    for name, entry in CONTROLLERS.items():
+        for option in entry.options:
+            flags.setdefault(option.cli_flag, []).append((name, option))
+    return flags
 
 
 def stream_warning(name: str) -> str | None:

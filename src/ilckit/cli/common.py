@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.controllers import CONTROLLERS, choices
+from ilckit.controllers import CONTROLLERS, choices, option_flags
 from ilckit.errors import ConfigError
 from ilckit.references import BUILTIN_REFERENCES, REFERENCE_DURATIONS
 from ilckit.robots import BUILTIN
@@ -21,13 +21,6 @@ from ilckit.spec import RunSpec
 
 #: The set-up flags that apply to a URDF robot only.
 URDF_FLAGS = ("--lock", "--ee-frame", "--keep", "--package-dir", "--inertials", "--q-home", "--tau-max")
-#: The options of a Franka profile on the command line: flag -> (profile field, help).
-FRANKA_OPTIONS = {
-    "--nullspace-stiffness": ("nullspace_stiffness", "nullspace stiffness [N m/rad] (franka_ros 0.5, franka_ros2 20)"),
-    "--filter-params": ("filter_params", "filter of pose and gains per period, (0, 1] (0.005)"),
-    "--delta-tau-max": ("delta_tau_max", "the controller's torque change per period [N m] (franka_ros 1; ros2 none)"),
-    "--stream-hz": ("stream_hz", "rate at which the streamed reference reaches the controller [Hz] (jazzy 500)"),
-}
 #: The collision reflex's thresholds on the command line, for any robot that has one (a Franka).
 COLLISION_OPTIONS = {
     "--collision-force": ("collision_force", "upper Cartesian collision thresholds, 6 values [N, N m]"),
@@ -150,19 +143,21 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
         "--controller", choices=choices(), metavar="NAME",
         help=f"default: by robot ({described}; franka-example: franka_ros)",
     )  # fmt: skip
-    for flag, (_, text) in FRANKA_OPTIONS.items():
-        parser.add_argument(flag, help=f"Franka profiles: {text}")
+    for flag, owners in option_flags().items():  # each controller's options, declared in ilckit.controllers
+        option, names = owners[0][1], [n for n, _ in owners]
+        where = "the Franka profiles" if all(CONTROLLERS[n].profile for n in names) else ", ".join(names)
+        texts = {o.describe() for _, o in owners}
+        text = (
+            f"{where}: {option.describe()}" if len(texts) == 1 else "; ".join(f"{n}: {o.describe()}" for n, o in owners)
+        )
+        kind = {"action": "store_true"} if option.kind == "bool" else {}
+        parser.add_argument(flag, help=text.replace("%", "%%"), **kind)  # type: ignore[arg-type]
     for flag, (_, text) in COLLISION_OPTIONS.items():
         parser.add_argument(flag, help=f"a Franka (panda, panda7): {text} (default: the stack's)")
     parser.add_argument(
         "--stop-at-reflex", action="store_true",
         help="a Franka (panda, panda7, the Franka profiles): end a trial where its collision reflex would stop it",
     )  # fmt: skip
-    parser.add_argument("--dob", action="store_true", help="add the disturbance observer (computed torque)")
-    parser.add_argument("--dob-cutoff", help="DOB cut-offs [Hz], comma-separated (default: the paper's)")
-    parser.add_argument("--bandwidth", help="computed-torque natural frequencies [rad/s], comma-separated")
-    parser.add_argument("--stiffness", help="impedance K diagonal, 1 or 6 comma-separated values [N/m, N m/rad]")
-    parser.add_argument("--damping", help="impedance D diagonal, 1 or 6 comma-separated values [N s/m, N m s/rad]")
     parser.add_argument(
         "--scenario", metavar="NAME",
         help=("a scenario of the papers in place of --reference: "
@@ -193,20 +188,28 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def franka_options(args: argparse.Namespace, table: dict[str, tuple[str, str]] = FRANKA_OPTIONS) -> dict[str, object]:
-    """The Franka profile fields given as flags (:data:`FRANKA_OPTIONS`, :data:`COLLISION_OPTIONS`)."""
+def controller_options(args: argparse.Namespace) -> dict[str, object]:
+    """The controllers' options given as flags, by name (each parsed by its declaration)."""
     out: dict[str, object] = {}
-    for flag, (field, _) in table.items():
-        text = getattr(args, flag[2:].replace("-", "_"), None)
-        if text is None:
+    for flag, owners in option_flags().items():
+        value = getattr(args, flag[2:].replace("-", "_"), None)
+        if value in (None, False):
             continue
-        values = floats(str(text), flag[2:])
-        if field in ("collision_force", "collision_torque"):
-            out[field] = tuple(values)
-        elif len(values) != 1:
-            raise ConfigError(f"{flag} {text}: give one number")
+        option = owners[0][1]
+        if option.kind == "per_dof":
+            out[option.name] = floats(str(value), flag[2:])
         else:
-            out[field] = values[0]
+            out[option.name] = True if option.kind == "bool" else option.parse(str(value))
+    return out
+
+
+def collision_options(args: argparse.Namespace) -> dict[str, object]:
+    """The collision thresholds given as flags (:data:`COLLISION_OPTIONS`), as tuples."""
+    out: dict[str, object] = {}
+    for flag, (field, _) in COLLISION_OPTIONS.items():
+        text = getattr(args, flag[2:].replace("-", "_"), None)
+        if text is not None:
+            out[field] = tuple(floats(str(text), flag[2:]))
     return out
 
 
@@ -221,14 +224,7 @@ def spec_from_args(args: argparse.Namespace, **fields: object) -> RunSpec:
         "inertials": _absolute(args.inertials), "tau_max": tau_max(args.tau_max),
         "q_home": floats(args.q_home, "q-home") if args.q_home is not None else None,
     }  # fmt: skip
-    gains: dict[str, object] = {
-        "stiffness": floats(args.stiffness, "stiffness") if args.stiffness else None,
-        "damping": floats(args.damping, "damping") if args.damping else None,
-        "bandwidth": floats(args.bandwidth, "bandwidth") if args.bandwidth else None,
-        "dob": True if args.dob else None,
-        "dob_cutoff": floats(args.dob_cutoff, "dob-cutoff") if args.dob_cutoff else None,
-        **franka_options(args), **franka_options(args, COLLISION_OPTIONS),
-    }  # fmt: skip
+    gains: dict[str, object] = {**controller_options(args), **collision_options(args)}
     if args.dob_cutoff and not args.dob:
         raise ConfigError("--dob-cutoff applies with --dob")
     values = dict(
