@@ -43,12 +43,12 @@ from ilckit.control.base import Controller
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, CartesianReference, JointReference, point_to_point
 from ilckit.robots import get_robot
-from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import initial_configuration, run_trial
 from ilckit.scenarios import peg_in_hole
 from ilckit.scenarios.joint_tracking import JointTracking
 from ilckit.scenarios.snap_fit import snap_fit
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 TARGETS = {"peg": 1.3, "snap": 1.3, "free": 1.3, "franka": 1.3, "franka-jazzy": 1.3, "franka-stream": 1.3, "ra605": 1.3}

@@ -22,10 +22,10 @@ from ilckit.learning.irlc import IRLC
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import get_robot
-from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 R_PAPER = (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)

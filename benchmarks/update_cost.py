@@ -36,11 +36,11 @@ from ilckit.learning import LearningLaw, make_law
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import get_robot
-from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.scenarios import peg_in_hole
 from ilckit.scenarios.joint_tracking import JointTracking
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 TARGET_PERCENT = 1.0

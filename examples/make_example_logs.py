@@ -32,9 +32,9 @@ from ilckit.io.resample import resample_poses
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, CartesianReference, point_to_point, sinusoid_mixture
 from ilckit.robots import get_robot
-from ilckit.sim.typical import typical_mismatch
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 EVERY = 2  # log every 2nd control period: 500 Hz

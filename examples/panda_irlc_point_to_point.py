@@ -20,9 +20,9 @@ from ilckit.learning import IRLC
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, point_to_point
 from ilckit.robots import get_robot
-from ilckit.sim.typical import typical_mismatch
 from ilckit.session import Session, StopRules
 from ilckit.sim.plant import Plant
+from ilckit.sim.typical import typical_mismatch
 from ilckit.trial import Trial
 
 

@@ -401,3 +401,21 @@ def test_every_controller_option_is_a_flag_and_nothing_else_reaches_a_controller
         ilckit.build(RunSpec(controller="franka_ros", gains={"bandwidth": [30.0]}))
     run_ = ilckit.build(RunSpec(robot="ra605", gains={"dob": True, "bandwidth": [50.0]}, duration=1.5))
     assert run_.controller.dob is not None and np.allclose(run_.controller.kp, 2500.0)
+
+
+def test_a_reproduction_run_holds_its_spec_and_learn_reruns_it(tmp_path, capsys) -> None:
+    """A reproduction's run directory keeps run.toml (its divergence guard included); learn --spec gives its V."""
+    from ilckit.papers.runs import DIVERGENCE_FACTOR, DIVERGENCE_FORCE, learning_spec, run_learning
+
+    spec = learning_spec("peg-in-hole", plant="calibrated", seed=1, iterations=2, law={"beta": 0.4})
+    first = run_learning(ilckit.build(spec), tmp_path / "repro", label="repro", progress=False)
+    kept = RunSpec.load(tmp_path / "repro")
+    assert (kept.divergence_factor, kept.max_contact_force, kept.law["beta"]) == (
+        DIVERGENCE_FACTOR,
+        DIVERGENCE_FORCE,
+        0.4,
+    )
+    code, _, err = run(capsys, "learn", "--spec", str(tmp_path / "repro"), "--out", str(tmp_path / "again"), "--quiet",
+                       "--no-report")  # fmt: skip
+    assert code == 0, err
+    assert np.allclose([r["V"] for r in first.rows], [r["V"] for r in rows(tmp_path / "again")], rtol=0, atol=1e-12)

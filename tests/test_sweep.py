@@ -167,8 +167,9 @@ def test_heatmap_cells_reduce_over_the_other_axes() -> None:
 def test_peg_sweep_rows_equal_sessions_run_directly(capsys, tmp_path) -> None:
     """2 x 2 grid (beta x R) on the peg-in-hole, 2 iterations, 2 worker processes: each row equals the same
     setting run in this process through run_learning, exactly (same code, same seeds; tolerance 0)."""
+    from ilckit.assembly import build
     from ilckit.learning import IRLC
-    from ilckit.papers.runs import run_learning
+    from ilckit.papers.runs import learning_spec, run_learning
     from ilckit.scenarios import peg_in_hole
 
     out = tmp_path / "sweep"
@@ -185,7 +186,8 @@ def test_peg_sweep_rows_equal_sessions_run_directly(capsys, tmp_path) -> None:
         # the recommended settings with this beta and translational R: R_rot 0.34, leak above 3 N
         law = IRLC(scenario.controller.stiffness, scenario.controller.damping, beta=beta,
                    r_gain=[r, r, r, 0.34, 0.34, 0.34], contact_threshold=3.0, contact_mode="leak")  # fmt: skip
-        direct = run_learning(scenario, law, 2, tmp_path / "direct", label="direct", progress=False).rows
+        run_ = build(learning_spec("peg-in-hole", plant="calibrated", seed=0, iterations=2))  # the same plant and seed
+        direct = run_learning(run_, tmp_path / "direct", label="direct", progress=False, law=law).rows
         first = next((i for i, d in enumerate(direct) if d["success"]), None)
         final = direct[first if first is not None else -1]
         assert row["iterations_to_success"] == ("" if first is None else str(first))

@@ -196,7 +196,7 @@ def _learning(run: Run, success: Callable[[Trial], bool] | None = None) -> Run:
         raise ConfigError(f"--stop-step has {len(spec.stop_step)} values; give 1 or {n} [m, rad]")
     run.rules = StopRules(
         max_iterations=spec.iterations, success=success, stop_on_success=spec.stop_on_success,
-        tolerance=spec.tolerance, divergence_factor=spec.divergence_factor,
+        tolerance=spec.tolerance, divergence_factor=spec.divergence_factor, max_contact_force=spec.max_contact_force,
         max_step=None if spec.stop_step is None else tuple(np.broadcast_to(spec.stop_step, (n,)).tolist()),
     )  # fmt: skip
     return run

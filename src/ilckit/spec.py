@@ -20,6 +20,7 @@ from typing import Any
 import tomli_w
 
 from ilckit.errors import ConfigError
+from ilckit.io.outputs import write_whole
 from ilckit.validate import read_toml
 
 #: The file a run directory keeps its spec in.
@@ -60,6 +61,7 @@ class RunSpec:
         stop_step: Stop when a reference step exceeds this per DOF [m, rad].
         stop_on_success: Stop at the scenario's first success.
         stop_at_reflex: A Franka: end a trial where its collision reflex would stop it.
+        max_contact_force: Stop (as diverged) once a trial's peak contact force exceeds this [N].
     """
 
     robot: str | None = None
@@ -82,6 +84,7 @@ class RunSpec:
     stop_step: tuple[float, ...] | None = None
     stop_on_success: bool = False
     stop_at_reflex: bool = False
+    max_contact_force: float | None = None
 
     def __post_init__(self) -> None:
         _check_types(self)
@@ -110,10 +113,18 @@ class RunSpec:
             out[field.name] = _plain(value)
         return out
 
-    def to_toml(self) -> str:
-        """The spec as TOML (``run.toml``)."""
+    def to_toml(self, note: str = "") -> str:
+        """The spec as TOML (``run.toml``); ``note``: a comment line on what the spec does not hold."""
         head = "# ilckit run specification: ilckit learn --spec run.toml reruns this run\n"
+        if note:
+            head += f"# {note}\n"
         return head + tomli_w.dumps(self.to_dict())
+
+    def write(self, folder: Path, note: str = "") -> Path:
+        """Write ``folder/run.toml`` whole (a kill leaves the earlier file or none)."""
+        path = Path(folder) / SPEC_FILE
+        write_whole(path, self.to_toml(note))
+        return path
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], where: str = "spec") -> RunSpec:
@@ -151,8 +162,8 @@ class RunSpec:
 _KINDS = {
     "robot": "str", "plant": "str", "controller": "str", "reference": "str", "scenario": "str", "method": "str",
     "seed": "int", "iterations": "int", "substeps": "int", "dt": "float", "duration": "float", "tolerance": "float",
-    "divergence_factor": "float", "stop_on_success": "bool", "stop_at_reflex": "bool", "urdf": "table",
-    "gains": "table", "scenario_options": "table", "law": "table", "stop_step": "numbers",
+    "divergence_factor": "float", "max_contact_force": "float", "stop_on_success": "bool", "stop_at_reflex": "bool",
+    "urdf": "table", "gains": "table", "scenario_options": "table", "law": "table", "stop_step": "numbers",
 }  # fmt: skip
 
 

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
+from ilckit.assembly import build
 from ilckit.franka import FRANKA_ROS_COLLISION
 from ilckit.geometry import DOFS
-from ilckit.learning.base import LearningLaw
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
-from ilckit.learning.laws import build_law, gains_of
+from ilckit.learning.laws import build_law
 from ilckit.papers import plots, render
-from ilckit.papers.runs import DRAWN, ReportPrep, run_learning
-from ilckit.scenarios.base import Scenario
+from ilckit.papers.runs import DRAWN, ReportPrep, learning_spec, run_learning
 
 #: The paper's figures for the report.
 PAPER_FIGURES = {
@@ -26,10 +24,6 @@ PAPER_FIGURES = {
 }  # fmt: skip
 
 
-def _irlc(scenario: Scenario, settings: dict[str, object]) -> LearningLaw:
-    return build_law("irlc", settings, gains_of(scenario.controller))
-
-
 def reproduce_peg_in_hole(
     out: Path,
     *,
@@ -40,12 +34,11 @@ def reproduce_peg_in_hole(
     report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
-    from ilckit.scenarios import peg_in_hole
     from ilckit.scenarios.peg import HOLE_XY, TOP_Z
 
     options = {"figure": "peg_fig3_positions.png", "lookat": (HOLE_XY[0], HOLE_XY[1], TOP_Z)}
-    make = functools.partial(peg_in_hole, plant=plant)
-    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, report=report, **options)
+    return _two_laws("peg-in-hole", plant, out, iterations=iterations, progress=progress, seed=seed, report=report,
+                     **options)  # fmt: skip
 
 
 def reproduce_snap_fit(
@@ -58,15 +51,16 @@ def reproduce_snap_fit(
     report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
-    from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z, snap_fit
+    from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z
 
     options = {"figure": "snap_fig10_positions.png", "lookat": (FIXTURE_XY[0], FIXTURE_XY[1], TOP_Z)}
-    make = functools.partial(snap_fit, plant=plant)
-    return _two_laws(make, out, iterations=iterations, progress=progress, seed=seed, report=report, **options)
+    return _two_laws("snap-fit", plant, out, iterations=iterations, progress=progress, seed=seed, report=report,
+                     **options)  # fmt: skip
 
 
-def _two_laws(  # type: ignore[no-untyped-def]
-    make,
+def _two_laws(
+    scenario: str,
+    plant: str,
     out: Path,
     *,
     iterations: int,
@@ -79,16 +73,16 @@ def _two_laws(  # type: ignore[no-untyped-def]
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     for key, settings in (("paper_law", PAPER_SETTINGS), ("recommended", RECOMMENDED_SETTINGS)):
-        scenario = make(seed=seed)
-        law = _irlc(scenario, settings)
-        runs.append(run_learning(scenario, law, iterations, out / key, label=key, progress=progress, report=report))
+        run = build(learning_spec(scenario, plant=plant, seed=seed, iterations=iterations, law=settings))
+        runs.append(run_learning(run, out / key, label=key, progress=progress, report=report))
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
-    summary["parameters"] = make(seed=seed).parameters
+    fresh = build(learning_spec(scenario, plant=plant, seed=seed, iterations=iterations)).scenario
+    summary["parameters"] = fresh.parameters  # type: ignore[union-attr]
     summary["plots"] = [
         str(plots.plot_insertion(runs, out / figure, zoom=(3.0, 6.0))),
         str(plots.plot_indices(runs, out / figure.replace("positions", "V_dV_force"))),
     ]
-    still = render.render_stills(make(seed=seed), runs, out / figure.replace("positions", "still"), lookat)
+    still = render.render_stills(fresh, runs, out / figure.replace("positions", "still"), lookat)
     if still.endswith(".png"):
         summary["plots"].append(still)  # type: ignore[attr-defined]
     else:
@@ -106,39 +100,32 @@ def reproduce_impedance_change(
     report: ReportPrep = DRAWN,
 ) -> dict[str, object]:
     """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
-    from ilckit.scenarios import peg_in_hole
-
     out.mkdir(parents=True, exist_ok=True)
     runs = []
     stiffness, damping = (200.0, 200.0, 200.0, 15.0, 15.0, 15.0), (70.0, 70.0, 70.0, 10.0, 10.0, 10.0)
     for key, settings in (("paper_law", PAPER_SETTINGS), ("recommended", RECOMMENDED_SETTINGS)):
-        base = peg_in_hole(seed=seed, plant=plant)
         before = max(iterations, 16)  # long enough for both laws to succeed before the change
-        label = f"{key} (K 150)"
-        learned = run_learning(
-            base, _irlc(base, settings), before, out / f"{key}_before", label=label, progress=progress, report=report
-        )
+        base = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=before, law=settings))
+        learned = run_learning(base, out / f"{key}_before", label=f"{key} (K 150)", progress=progress, report=report)
         last = learned.trial(len(learned.rows) - 1)
-        start = _irlc(base, settings).update(last).reference
-        scenario = peg_in_hole(seed=seed, stiffness=stiffness, damping=damping, plant=plant)
+        start = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=1, law=settings)).law
+        reference = start.update(last).reference  # type: ignore[union-attr]
+        changed = learning_spec(
+            "peg-in-hole", plant=plant, seed=seed, iterations=iterations, law=settings,
+            gains={"stiffness": list(stiffness), "damping": list(damping)},
+        )  # fmt: skip
+        note = f"trial 0 commanded the reference learned in ../{key}_before (not in this spec)"
         runs.append(
             run_learning(
-                scenario,
-                _irlc(scenario, settings),
-                iterations,
-                out / key,
-                label=key,
-                progress=progress,
-                start=start,
-                report=report,
-            )
+                build(changed), out / key, label=key, progress=progress, start=reference, report=report, note=note
+            )  # fmt: skip
         )
     summary: dict[str, object] = {run.name: run.summary() for run in runs}
     summary["parameters"] = {
         "stiffness": stiffness,
         "damping": damping,
         "start": "each law's reference after its peg-in-hole run",
-        "plant": base.parameters["plant"],
+        "plant": base.scenario.parameters["plant"],  # type: ignore[union-attr]
     }
     summary["plots"] = [str(plots.plot_insertion(runs, out / "impedance_fig8_positions.png", zoom=(3.5, 6.0)))]
     return summary
@@ -161,31 +148,17 @@ def reproduce_irlc_vs_ilc(
     seed; a DOF whose fit is still flagged takes the paper's G_c, named in the summary.
     """
     from ilckit.calibration.panda import identify
-    from ilckit.scenarios import peg_in_hole
     from ilckit.sim.plants import get_plant
 
     out.mkdir(parents=True, exist_ok=True)
     spec = get_plant("panda", plant)  # the plant itself, not its name: a file's plant may share a built-in's name
-    scenario = peg_in_hole(seed=seed, plant=spec)
-    irlc = run_learning(
-        scenario,
-        _irlc(scenario, PAPER_SETTINGS),
-        iterations,
-        out / "irlc",
-        label="irlc",
-        progress=progress,
-        report=report,
-    )
+    irlc_run = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=iterations, law=PAPER_SETTINGS))
+    irlc = run_learning(irlc_run, out / "irlc", label="irlc", progress=progress, report=report)
     ilc_law = build_law("ilc", {"model": "identified+paper"}, fits=identify(spec, seed=seed).fits)
-    ilc = run_learning(
-        peg_in_hole(seed=seed, plant=spec),
-        ilc_law,
-        iterations,
-        out / "ilc",
-        label="ilc",
-        progress=progress,
-        report=report,
-    )
+    ilc_run = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=iterations, method="ilc",
+                                  law={"model": "identified+paper"}))  # fmt: skip
+    note = "the Q/L law's G_c came from the calibration experiment on this plant and seed (not in this spec)"
+    ilc = run_learning(ilc_run, out / "ilc", label="ilc", progress=progress, report=report, law=ilc_law, note=note)
     summary: dict[str, object] = {}
     for run in (irlc, ilc):
         final = run.iterations_to_success if run.iterations_to_success is not None else len(run.rows) - 1

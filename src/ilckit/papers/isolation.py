@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.papers.runs import DRAWN, ReportPrep, run_learning
+from ilckit.assembly import build
+from ilckit.papers.runs import DRAWN, ReportPrep, learning_spec, run_learning
+from ilckit.spec import RunSpec
 
 #: The reproduction each variant explains, and what it changes (``{n}``: its iterations).
 VARIANTS: dict[str, tuple[str, str]] = {
@@ -59,9 +61,9 @@ def _law_summary(run: object) -> dict[str, object]:
     }
 
 
-def _learn(scenario: object, law: object, iterations: int, folder: Path, report: ReportPrep) -> dict[str, object]:
-    run = run_learning(scenario, law, iterations, folder, label=folder.name, progress=False, report=report)  # type: ignore[arg-type]
-    return {**_law_summary(run), "iterations": iterations}
+def _learn(spec: RunSpec, folder: Path, report: ReportPrep) -> dict[str, object]:
+    run = run_learning(build(spec), folder, label=folder.name, progress=False, report=report)
+    return {**_law_summary(run), "iterations": spec.iterations}
 
 
 def decoupled_y(q: np.ndarray) -> dict[str, float]:
@@ -92,12 +94,8 @@ def reproduce_isolation(
     """
     from ilckit.calibration.panda import identify
     from ilckit.learning.irlc import PAPER_SETTINGS
-    from ilckit.learning.laws import build_law
     from ilckit.papers.dob import reproduce_dob_table1
-    from ilckit.papers.irlc import _irlc
     from ilckit.progress import Progress
-    from ilckit.scenarios import peg_in_hole
-    from ilckit.scenarios.snap_fit import snap_fit
     from ilckit.sim.plants import get_plant
 
     out.mkdir(parents=True, exist_ok=True)
@@ -117,24 +115,19 @@ def reproduce_isolation(
         summary[name] = {"explains": explains, "change": change.format(n=count.get(name, "")), **value}
         bar.update(len(summary) - 1)
 
-    scenario = peg_in_hole(seed=seed, plant=panda)
-    done(
-        "ql-paper-gc",
-        _learn(scenario, build_law("ilc", {"model": "paper"}), count["ql-paper-gc"], out / "ql-paper-gc", report),
-    )
+    common = {"plant": plant, "seed": seed}
+    spec = learning_spec("peg-in-hole", **common, iterations=count["ql-paper-gc"], method="ilc", law={"model": "paper"})
+    done("ql-paper-gc", _learn(spec, out / "ql-paper-gc", report))
     for name, beta in (("peg-beta-0.25", 0.25), ("peg-beta-1", 1.0)):
-        scenario = peg_in_hole(seed=seed, plant=panda)
-        done(name, _learn(scenario, _irlc(scenario, {**PAPER_SETTINGS, "beta": beta}), count[name], out / name, report))
-    scenario = snap_fit(seed=seed, plant=panda)
-    done(
-        "snap-fit-long",
-        _learn(scenario, _irlc(scenario, PAPER_SETTINGS), count["snap-fit-long"], out / "snap-fit-long", report),
-    )
-    scenario = snap_fit(seed=seed, plant=panda, latch_scale=SOFT_LATCH)
-    law = _irlc(scenario, PAPER_SETTINGS)
-    done(
-        "snap-fit-soft-latch", _learn(scenario, law, count["snap-fit-soft-latch"], out / "snap-fit-soft-latch", report)
-    )
+        spec = learning_spec("peg-in-hole", **common, iterations=count[name], law={**PAPER_SETTINGS, "beta": beta})
+        done(name, _learn(spec, out / name, report))
+    spec = learning_spec("snap-fit", **common, iterations=count["snap-fit-long"], law=PAPER_SETTINGS)
+    done("snap-fit-long", _learn(spec, out / "snap-fit-long", report))
+    spec = learning_spec(
+        "snap-fit", **common, iterations=count["snap-fit-soft-latch"], law=PAPER_SETTINGS,
+        scenario_options={"latch_scale": SOFT_LATCH},
+    )  # fmt: skip
+    done("snap-fit-soft-latch", _learn(spec, out / "snap-fit-soft-latch", report))
     quiet = dataclasses.replace(ra605, name=f"{ra605.name}, noise off", torque_noise=0.0)
     table = reproduce_dob_table1(
         out / "table1-noise-off",

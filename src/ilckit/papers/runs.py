@@ -6,12 +6,14 @@ import dataclasses
 import shutil
 from pathlib import Path
 
+from ilckit.assembly import Run
+from ilckit.errors import ConfigError
 from ilckit.learning.base import LearningLaw
 from ilckit.progress import Progress
 from ilckit.report.clips import stop
 from ilckit.report.observers import report_observers
-from ilckit.scenarios.base import Scenario
-from ilckit.session import Observer, Session, StopRules
+from ilckit.session import Observer, Session
+from ilckit.spec import RunSpec
 from ilckit.trial import Trial
 
 #: The divergence guard of every reproduction run: it stops when the RMS position error grows this
@@ -85,24 +87,42 @@ class LearningRun:
         }
 
 
+def learning_spec(
+    scenario: str, *, plant: str, seed: int, iterations: int, method: str = "irlc",
+    law: dict[str, object] | None = None, gains: dict[str, object] | None = None,
+    scenario_options: dict[str, object] | None = None,
+) -> RunSpec:  # fmt: skip
+    """The spec of one reproduction run: a scenario and a law, with the reproductions' divergence guard."""
+    return RunSpec(
+        scenario=scenario, plant=plant, seed=seed, method=method, law=dict(law or {}), iterations=iterations,
+        divergence_factor=DIVERGENCE_FACTOR, max_contact_force=DIVERGENCE_FORCE, gains=dict(gains or {}),
+        scenario_options=dict(scenario_options or {}),
+    )  # fmt: skip
+
+
 def run_learning(
-    scenario: Scenario, law: LearningLaw, iterations: int, run_dir: Path, *, label: str, progress: bool = True,
-    start: object = None, report: ReportPrep = DRAWN,
+    run: Run, run_dir: Path, *, label: str, progress: bool = True, start: object = None,
+    report: ReportPrep = DRAWN, law: LearningLaw | None = None, note: str = "",
 ) -> LearningRun:  # fmt: skip
-    """Run ``law`` on ``scenario`` for ``iterations`` trials into ``run_dir`` (fresh), all iterations kept."""
+    """Run ``run`` (its law, or ``law`` built with what no spec holds) into ``run_dir`` (fresh), all iterations kept.
+
+    ``run_dir`` gets the run's ``run.toml``; where ``law`` or ``start`` (a reference learned before) stand in
+    for the spec's, ``note`` says what they are, in a comment line: that run is not rerun by its spec alone.
+    """
     if run_dir.exists():
         stop(run_dir)  # a renderer an earlier, killed run left writing there (waited for until it ends)
         shutil.rmtree(run_dir)
-    bar = Progress(iterations, label, enabled=progress)
-    rules = StopRules(
-        max_iterations=iterations, success=scenario.success, divergence_factor=DIVERGENCE_FACTOR,
-        max_contact_force=DIVERGENCE_FORCE,
-    )  # fmt: skip
+    used = law or run.law
+    if used is None:
+        raise ConfigError(f"{label}: the run names no law (its spec's method)")
+    bar = Progress(run.rules.max_iterations, label, enabled=progress)
     session = Session(
-        scenario.plant, scenario.controller, law, scenario.desired, rules=rules, out_dir=run_dir, q0=scenario.q0,
+        run.plant, run.controller, used, run.desired, rules=run.rules, out_dir=run_dir, q0=run.q0,
         on_iteration=lambda row: bar.update(int(row["iteration"]) + 1), first_reference=start,  # type: ignore[call-overload]
         observers=report.observers(),
     )  # fmt: skip
+    run_dir.mkdir(parents=True)
+    run.spec.write(run_dir, note)
     result = session.run()
     bar.close()
-    return LearningRun(label, result.rows, run_dir, law.settings(), result.stop_reason)
+    return LearningRun(label, result.rows, run_dir, used.settings(), result.stop_reason)
