@@ -419,3 +419,15 @@ def test_a_reproduction_run_holds_its_spec_and_learn_reruns_it(tmp_path, capsys)
                        "--no-report")  # fmt: skip
     assert code == 0, err
     assert np.allclose([r["V"] for r in first.rows], [r["V"] for r in rows(tmp_path / "again")], rtol=0, atol=1e-12)
+
+
+def test_the_readme_names_every_registered_robot_and_controller() -> None:
+    """The README's robot table and its --controller list are the registries' names."""
+    from ilckit.controllers import CONTROLLERS
+    from ilckit.robots import BUILTIN
+
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("| robot | source | notes |") :].split("\n\n")[0]
+    assert sorted(re.findall(r"^\| `([^`]+)` \|", table, re.M)) == sorted(BUILTIN.names())
+    listed = re.search(r"--controller (impedance\|[\w|-]+) ", text)
+    assert listed is not None and listed.group(1).split("|") == list(CONTROLLERS)

@@ -19,9 +19,9 @@ def cmd_robots(args: argparse.Namespace) -> int:
         given = [flag for flag in urdf_only if getattr(args, flag)]
         if given:
             raise ConfigError(f"--{given[0].replace('_', '-')} applies with --inspect URDF")
-        for name, (factory, summary) in BUILTIN.items():
-            robot = factory()
-            print(f"{name:8s} {robot.dof} DOF  {summary}")
+        for entry in BUILTIN.entries():
+            robot = entry.build()
+            print(f"{entry.name:8s} {robot.dof} DOF  {entry.description}")
         return 0
     import json
 

@@ -25,14 +25,9 @@ PAPER_FIGURES = {
 
 
 def reproduce_peg_in_hole(
-    out: Path,
-    *,
-    iterations: int = 16,
-    progress: bool = True,
-    seed: int = 0,
-    plant: str = "calibrated",
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated",
     report: ReportPrep = DRAWN,
-) -> dict[str, object]:
+) -> dict[str, object]:  # fmt: skip
     """IRLC on the peg-in-hole: the paper's law and the recommended settings (IRLC paper Sec. IV-B)."""
     from ilckit.scenarios.peg import HOLE_XY, TOP_Z
 
@@ -42,14 +37,9 @@ def reproduce_peg_in_hole(
 
 
 def reproduce_snap_fit(
-    out: Path,
-    *,
-    iterations: int = 12,
-    progress: bool = True,
-    seed: int = 0,
-    plant: str = "calibrated",
+    out: Path, *, iterations: int = 12, progress: bool = True, seed: int = 0, plant: str = "calibrated",
     report: ReportPrep = DRAWN,
-) -> dict[str, object]:
+) -> dict[str, object]:  # fmt: skip
     """IRLC on the snap-fit of a switch: the paper's law and the recommended settings (IRLC paper Sec. IV-C)."""
     from ilckit.scenarios.snap_fit import FIXTURE_XY, TOP_Z
 
@@ -91,14 +81,9 @@ def _two_laws(
 
 
 def reproduce_impedance_change(
-    out: Path,
-    *,
-    iterations: int = 8,
-    progress: bool = True,
-    seed: int = 0,
-    plant: str = "calibrated",
+    out: Path, *, iterations: int = 8, progress: bool = True, seed: int = 0, plant: str = "calibrated",
     report: ReportPrep = DRAWN,
-) -> dict[str, object]:
+) -> dict[str, object]:  # fmt: skip
     """Changed impedance (Sec. IV-B-2): each law's last peg-in-hole reference, K 150 -> 200 N/m, D 50 -> 70."""
     out.mkdir(parents=True, exist_ok=True)
     runs = []
@@ -132,14 +117,9 @@ def reproduce_impedance_change(
 
 
 def reproduce_irlc_vs_ilc(
-    out: Path,
-    *,
-    iterations: int = 16,
-    progress: bool = True,
-    seed: int = 0,
-    plant: str = "calibrated",
+    out: Path, *, iterations: int = 16, progress: bool = True, seed: int = 0, plant: str = "calibrated",
     report: ReportPrep = DRAWN,
-) -> dict[str, object]:
+) -> dict[str, object]:  # fmt: skip
     """IRLC against the Q/L ILC on the peg-in-hole (Sec. IV-B-1): iterations to success and ||Delta F||.
 
     The paper identified the Q/L law's G_c from its iteration 0. On the simulated task that trial

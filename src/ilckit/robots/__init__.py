@@ -9,18 +9,38 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import RobotError
+from ilckit.registry import Registry
 from ilckit.robots.base import Robot, build_robot
 from ilckit.robots.panda import panda, panda7
 from ilckit.robots.ra605 import ra605
 
-BUILTIN: dict[str, tuple[Callable[[], Robot], str]] = {
-    "panda": (panda, "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp"),
-    "ra605": (ra605, "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)"),
-    "panda7": (
-        panda7,
-        "Franka Emika Panda, all 7 joints (as franka_ros's example controllers run it), TCP panda_hand_tcp",
-    ),
-}
+
+@dataclasses.dataclass(frozen=True)
+class RobotEntry:
+    """One robot a run can name.
+
+    Attributes:
+        name: What ``--robot`` takes.
+        description: One line (``ilckit robots``).
+        build: ``() -> Robot``.
+    """
+
+    name: str
+    description: str
+    build: Callable[[], Robot]
+
+
+#: The built-in robots by name (entry points: group ``ilckit.robots``); any URDF also works by its path.
+BUILTIN: Registry[RobotEntry] = Registry("robot", "ilckit.robots")
+BUILTIN.add(RobotEntry("panda", "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp", panda))
+BUILTIN.add(RobotEntry(
+    "ra605", "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)", ra605
+))  # fmt: skip
+BUILTIN.add(RobotEntry(
+    "panda7", "Franka Emika Panda, all 7 joints (as franka_ros's example controllers run it), TCP panda_hand_tcp",
+    panda7,
+))  # fmt: skip
+BUILTIN.seal()
 
 
 def get_robot(
@@ -62,7 +82,7 @@ def get_robot(
         extra = [k for k, v in given.items() if v is not None and not (isinstance(v, (list, tuple, dict)) and not v)]
         if extra:
             raise RobotError(f"{', '.join(extra)} apply to a URDF robot; the built-in {name_or_path} has its own")
-        return BUILTIN[name_or_path][0]()
+        return BUILTIN[name_or_path].build()
     path = Path(name_or_path)
     if path.suffix.lower() != ".urdf" and not path.exists():
         names = ", ".join(BUILTIN)
@@ -117,4 +137,4 @@ def get_robot(
     return robot
 
 
-__all__ = ["BUILTIN", "Robot", "build_robot", "get_robot", "panda", "panda7", "ra605"]
+__all__ = ["BUILTIN", "Robot", "RobotEntry", "build_robot", "get_robot", "panda", "panda7", "ra605"]
