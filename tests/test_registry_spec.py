@@ -431,3 +431,22 @@ def test_the_readme_names_every_registered_robot_and_controller() -> None:
     assert sorted(re.findall(r"^\| `([^`]+)` \|", table, re.M)) == sorted(BUILTIN.names())
     listed = re.search(r"--controller (impedance\|[\w|-]+) ", text)
     assert listed is not None and listed.group(1).split("|") == list(CONTROLLERS)
+
+
+def test_the_report_reads_the_spec_and_names_the_trajectory(tmp_path, capsys) -> None:
+    """The report of a scenario run shows its run.toml and says its conditions are along that scenario's first
+    trial, the numbers check irlc --scenario prints."""
+    from ilckit.report.data import load_run
+    from ilckit.report.page import render_page  # noqa: F401 - the page renders the data below
+
+    out = tmp_path / "peg"
+    code, _, err = run(capsys, "learn", "--scenario", "peg-in-hole", "--iterations", "1", "--out", str(out),
+                       "--quiet", "--no-video")  # fmt: skip
+    assert code == 0, err
+    data = load_run(out, "peg")
+    assert data["trajectory"] == "scenario peg-in-hole" and data["spec"]["method"] == "irlc"
+    assert data["spec"]["law.beta"] == 0.5
+    page = (out / "report.html").read_text()
+    assert "evaluated along the first trial, every 25th sample of scenario peg-in-hole" in page
+    code, text, _ = run(capsys, "check", "irlc", "--scenario", "peg-in-hole", "--json")
+    assert json.loads(text)["beta_max"] == pytest.approx(data["conditions"]["beta_max"], abs=1e-12)

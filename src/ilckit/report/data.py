@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.errors import ConfigError
+from ilckit.spec import SPEC_FILE, RunSpec
 from ilckit.trial import Trial
 
 BUCKETS = 600
@@ -109,6 +111,33 @@ def read_info(folder: Path) -> dict[str, object]:
     except (json.JSONDecodeError, UnicodeDecodeError):
         return {"unreadable": f"'{path}' is not valid JSON"}
     return info if isinstance(info, dict) else {"unreadable": f"'{path}' is not a JSON object"}
+
+
+def read_spec(folder: Path) -> dict[str, object]:
+    """``run.toml``'s settings, one row per key (a table's keys as ``law.beta``), or {} where there is none.
+
+    A spec that cannot be read is said in the row ``unreadable``.
+    """
+    try:
+        spec = RunSpec.load(folder / SPEC_FILE)
+    except ConfigError as exc:
+        return {} if not (folder / SPEC_FILE).exists() else {"unreadable": str(exc)}
+    rows: dict[str, object] = {}
+    for key, value in spec.to_dict().items():
+        if isinstance(value, dict):
+            rows.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            rows[key] = value
+    return rows
+
+
+def trajectory_of(spec: dict[str, object]) -> str:
+    """What a run followed, from its spec's rows: ``scenario peg-in-hole``, ``point-to-point, 4 s`` ('' unknown)."""
+    if spec.get("scenario"):
+        return f"scenario {spec['scenario']}"
+    if spec.get("duration") is not None:
+        return f"{spec.get('reference') or 'the default reference'}, {spec['duration']:g} s"
+    return ""
 
 
 def _force(trial: Trial) -> list[str] | None:
@@ -270,6 +299,7 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
     kind = str(digests[-1]["kind"])
     iterations = [{"iteration": i, **_signals(record, kind)} for i, record in zip(numbers, digests, strict=True)]
     info = read_info(folder)
+    spec = read_spec(folder)
     dof = int(first["dof"])  # type: ignore[call-overload]
     labels = list(POSE_LABELS) if cartesian else [f"q{j + 1}" for j in range(dof)]
     keep = ("iteration", "error_norm", "V", "dV", "success", "peak_contact_force_N", "position_rms_mm",
@@ -291,6 +321,8 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
         "settings": info.get("settings"),
         "law": info.get("law"),
         "conditions": info.get("conditions"),
+        "spec": spec,
+        "trajectory": trajectory_of(spec),
         "robot": first["robot"],
         "warnings": [*first["warnings"], *[str(info[k]) for k in ("unreadable",) if k in info]],  # type: ignore[misc]
         "iterations": iterations,

@@ -11,6 +11,7 @@ import html
 from ilckit.report.assets import APP_JS, CSS
 
 NOT_RECORDED = "<p class='meta'>not recorded (runs before run.json was written)</p>"
+NOT_SPECIFIED = "<p class='meta'>no run.toml (a run written before run specifications, or by a session alone)</p>"
 
 
 def _short(value: object) -> str:
@@ -30,7 +31,7 @@ def _table(items: dict[str, object]) -> str:
     return f"<table>{cells}</table>"
 
 
-def _conditions(conditions: dict[str, object] | None) -> str:
+def _conditions(conditions: dict[str, object] | None, trajectory: str = "") -> str:
     if not conditions:
         return "<p class='meta'>No convergence conditions for this law (IRLC's (18)-(20) apply to IRLC only).</p>"
     if "not_computed" in conditions:
@@ -46,7 +47,9 @@ def _conditions(conditions: dict[str, object] | None) -> str:
     verdict = "hold" if conditions.get("satisfied") else "do not hold"
     return (
         f"<p>Conditions (18)-(20) {verdict} per DOF group at beta = {_fmt(conditions.get('beta'))}; largest admissible "
-        f"beta (beta_max) {_fmt(conditions.get('beta_max'))}; evaluated along the {conditions.get('along')}.</p>"
+        f"beta (beta_max) {_fmt(conditions.get('beta_max'))}; evaluated along the {conditions.get('along')}"
+        f"{' of ' + html.escape(trajectory) if trajectory else ''} (ilckit check irlc --scenario NAME evaluates the "
+        "same trajectory; without it, the reference).</p>"
         f"<table>{head}{row('holds', 'holds')}{row('min g_edot (18)', 'g_edot_min')}{row('min g_e (19)', 'g_e_min')}"
         f"{row('min margin (20)', 'margin_20_min')}{row('beta_max', 'beta_max_per_group')}</table>"
         "<p class='meta'>The whole 6x6 test mixes [m] and [rad] and is for reference only.</p>"
@@ -69,6 +72,8 @@ def _run_section(run: dict[str, object], k: int, videos: list[dict[str, str]]) -
         for v in videos
     )
     settings = run.get("settings") or {}
+    conditions = _conditions(run.get("conditions"), str(run.get("trajectory") or ""))  # type: ignore[arg-type]
+    spec = _table(run["spec"]) if run.get("spec") else NOT_SPECIFIED  # type: ignore[arg-type]
     warnings = "".join(f"<li>{html.escape(w)}</li>" for w in run.get("warnings") or [])  # type: ignore[union-attr]
     return f"""
 <section class="run" id="run-{k}">
@@ -87,7 +92,8 @@ def _run_section(run: dict[str, object], k: int, videos: list[dict[str, str]]) -
 </div>
 {f'<div class="videos">{clips}</div>' if clips else ""}
 <details open><summary>law settings</summary>{_table(settings) if settings else NOT_RECORDED}</details>
-<details open><summary>convergence conditions</summary>{_conditions(run.get("conditions"))}</details>
+<details open><summary>convergence conditions</summary>{conditions}</details>
+<details><summary>run specification (run.toml: ilckit learn --spec FOLDER reruns it)</summary>{spec}</details>
 {f"<details><summary>warnings</summary><ul>{warnings}</ul></details>" if warnings else ""}
 </section>"""
 
