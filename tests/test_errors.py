@@ -52,3 +52,38 @@ def test_a_damaged_log_is_a_log_error(tmp_path) -> None:
     log.write_text("\n".join(rows) + "\n")
     with pytest.raises(LogError, match="line 4, column .q1.: nan; values must be finite"):
         read_joint_log(log)
+
+
+class NaNFromTrial(ComputedTorque):
+    """Computed torque whose command turns NaN at sample 50 of the ``bad``-th trial (counted by ``start``)."""
+
+    def __init__(self, *args: object, bad: int, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.trials, self.bad = 0, bad
+
+    def start(self, *args: object, **kwargs: object) -> None:
+        self.trials += 1
+        super().start(*args, **kwargs)  # type: ignore[arg-type]
+
+    def torque(self, q: np.ndarray, qd: np.ndarray, k: int) -> np.ndarray:
+        tau = super().torque(q, qd, k)
+        return tau * (np.nan if self.trials == self.bad and k == 50 else 1.0)
+
+
+def test_a_session_whose_plant_diverges_ends_diverged_with_what_it_learned(tmp_path, capfd) -> None:
+    from ilckit.learning import build_law, gains_of
+
+    robot = ilckit.get_robot("ra605")
+    controller = NaNFromTrial(ilckit.NominalModel(robot), bad=2)
+    law = build_law("ctrl-ilc", {}, gains_of(controller))
+    reference = ilckit.sinusoid_mixture(robot.q_home, 1.5, 1e-3)
+    session = ilckit.Session(ilckit.Plant(robot), controller, law, reference, out_dir=tmp_path / "run",
+                             rules=ilckit.StopRules(max_iterations=4))  # fmt: skip
+    result = session.run()
+    capfd.readouterr()
+    assert len(result.rows) == 1 and result.stop_reason.startswith("diverged: trial 1: the simulated plant diverged")
+    lines = (tmp_path / "run" / "summary.jsonl").read_text().splitlines()
+    assert len(lines) == 1 and "diverged: trial 1" in lines[0]
+    first = NaNFromTrial(ilckit.NominalModel(robot), bad=1)  # trial 0 itself: nothing learned, the error stands
+    with pytest.raises(DivergenceError):
+        ilckit.Session(ilckit.Plant(robot), first, law, reference).run()

@@ -121,7 +121,7 @@ def test_toy_law_and_scenario_run_through_learn(toy_law, toy_scenario, tmp_path,
     assert len(done) == 2  # the scenario's own iterations
     spec = RunSpec.load(tmp_path / "toy")  # every setting recorded, given or default
     assert (spec.method, spec.law, spec.scenario_options) == ("half-step", {"fraction": 0.4}, {"tolerance_mm": 3.0})
-    assert (spec.robot, spec.plant, spec.controller, spec.iterations) == ("panda", "calibrated", "impedance", 2)
+    assert (spec.robot, spec.plant, spec.controller, spec.iterations) == ("panda", None, "impedance", 2)  # its plant
     # the law did what it says: trial 1's commanded position moved 0.4 of trial 0's error
     t0, t1 = Trial.load(tmp_path / "toy" / "trial_000.npz"), Trial.load(tmp_path / "toy" / "trial_001.npz")
     expected = t0["cmd_pose"][:, :3] + 0.4 * (t0["ref_pose"][:, :3] - t0["pose"][:, :3])
@@ -144,6 +144,13 @@ def test_toy_law_and_scenario_run_through_sweep(toy_law, toy_scenario, tmp_path,
     assert finals[1] < finals[0]  # a larger share of the error corrected: a smaller final error after one update
     code, _, err = run(capsys, "sweep", "--scenario", "toy", "--grid", "beta=0.1,0.2", "--out", str(tmp_path / "x"))
     assert code == 2 and "sweepable: tolerance_mm, fraction, seed" in err
+    # another law of the scenario's space: its options are the axes
+    code, _, err = run(capsys, "sweep", "--scenario", "toy", "--method", "p-ilc", "--grid", "fraction=0.5",
+                       "--out", str(tmp_path / "y"))  # fmt: skip
+    assert code == 2 and "sweepable: tolerance_mm, lead, seed" in err
+    code, _, err = run(capsys, "sweep", "--scenario", "toy", "--method", "p-ilc", "--grid", "lead=0,1",
+                       "--iterations", "1", "--workers", "1", "--out", str(tmp_path / "z"), "--quiet")  # fmt: skip
+    assert code == 0, err
 
 
 def test_run_toml_reruns_the_run_exactly(tmp_path, capsys) -> None:
@@ -383,6 +390,9 @@ def test_toy_law_through_init_config_and_update(toy_law, tmp_path, capsys) -> No
     written = np.loadtxt(out, delimiter=",", skiprows=1)
     expected = trial["cmd_pose"][:, :3] + 0.25 * (trial["ref_pose"][:, :3] - trial["pose"][:, :3])
     np.testing.assert_allclose(written[:, 1:4], expected, atol=1e-9)  # the log's precision
+    code = cli.main(["update", "--method", "half-step", "--log", str(log), "--config", str(tmp_path / "gains.toml"),
+                     "--out", str(tmp_path / "f.csv"), "--filter", "5"])  # fmt: skip
+    assert code == 2 and "--filter applies to --method irlc, not to half-step" in capsys.readouterr()[1]
 
 
 def test_every_controller_option_is_a_flag_and_nothing_else_reaches_a_controller(capsys, tmp_path) -> None:
@@ -399,6 +409,10 @@ def test_every_controller_option_is_a_flag_and_nothing_else_reaches_a_controller
         ilckit.build(RunSpec(gains={"nullspace_stiffness": 1.0}))
     with pytest.raises(ConfigError, match="--bandwidth does not apply to --controller franka_ros"):
         ilckit.build(RunSpec(controller="franka_ros", gains={"bandwidth": [30.0]}))
+    with pytest.raises(ConfigError, match=re.escape("dob (--dob) = 'false': give true or false")):
+        ilckit.build(RunSpec(robot="ra605", gains={"dob": "false"}))  # a hand-edited run.toml
+    with pytest.raises(ConfigError, match=re.escape("stiffness (--stiffness) = '150': give 1 or n (one per DOF)")):
+        ilckit.build(RunSpec(gains={"stiffness": "150"}))
     run_ = ilckit.build(RunSpec(robot="ra605", gains={"dob": True, "bandwidth": [50.0]}, duration=1.5))
     assert run_.controller.dob is not None and np.allclose(run_.controller.kp, 2500.0)
 

@@ -71,6 +71,12 @@ _PUBLIC = {
     # errors
     "IlckitError": "ilckit.errors",
     "ConfigError": "ilckit.errors",
+    "RobotError": "ilckit.errors",
+    "TrajectoryError": "ilckit.errors",
+    "LogError": "ilckit.errors",
+    "KinematicsError": "ilckit.errors",
+    "SolverError": "ilckit.errors",
+    "DivergenceError": "ilckit.errors",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -3,8 +3,8 @@
 :func:`build` takes a :class:`~ilckit.spec.RunSpec` and returns a :class:`Run`: the robot,
 the nominal model, the plant, the controller, the desired reference (or the scenario's
 demonstration), the start, the law and the stop rules. ``ilckit simulate``, ``learn``,
-``check irlc`` and the sweeps build through it, so one spec gives one run whichever of these
-doors it comes in by (the reproductions, ``update`` and ``calibrate`` assemble their own yet).
+``check irlc``, the sweeps and the reproductions' learning runs build through it, so one spec
+gives one run whichever of these doors it comes in by.
 
 Defaults, each in one place:
 
@@ -146,10 +146,6 @@ def _build_scenario(spec: RunSpec) -> Run:
     entry = SCENARIOS[spec.scenario]  # type: ignore[index]
     if spec.robot not in (None, entry.robot) or spec.urdf:
         raise ConfigError(f"scenario {entry.name} is set up on robot {entry.robot}, not {spec.robot}")
-    if spec.plant in ("typical", "nominal"):
-        raise ConfigError(
-            f"scenario {entry.name} runs on a named plant (calibrated, estimate or a file), not {spec.plant}"
-        )
     options = resolve(entry.options, spec.scenario_options, 6, f"--scenario {entry.name}")
     name = canonical(spec.controller or ("computed-torque" if entry.space == "joint" else "impedance"))
     if entry.space == "cartesian":
@@ -167,14 +163,15 @@ def _build_scenario(spec: RunSpec) -> Run:
         raise ConfigError(f"--substeps: scenario {entry.name} sets its own physics steps; give no --substeps")
     controller = scenario.controller
     recorded = {o.name: options[o.keyword] for o in entry.options if options[o.keyword] is not None}
-    spec = spec.replace(robot=entry.robot, plant=spec.plant or "calibrated", controller=name, scenario_options=recorded)
+    spec = spec.replace(robot=entry.robot, controller=name, scenario_options=recorded)  # its plant as given
     robot = scenario.plant.robot
     warning = stream_warning(name)
     if warning:
         robot = dataclasses.replace(robot, assumptions=(*robot.assumptions, warning))
     if spec.stop_at_reflex and collision_thresholds(controller, robot) is None:
         raise ConfigError(f"--stop-at-reflex: scenario {entry.name}'s robot '{robot.name}' has no collision reflex")
-    plant_spec = get_plant(entry.robot, spec.plant or "calibrated")
+    named = scenario.parameters.get("plant")  # the named plant a scenario says it runs (the papers' do)
+    plant_spec = get_plant(entry.robot, spec.plant or str(named)) if named and entry.robot in NAMED_PLANTS else None
     run = Run(
         spec, robot, controller.model, scenario.plant, plant_spec, controller, name, scenario.desired,  # type: ignore[attr-defined]
         f"scenario {entry.name} (its demonstration, {scenario.desired.t[-1]:.2f} s)", scenario.q0,  # type: ignore[arg-type]
@@ -290,11 +287,14 @@ def check_gains(name: str, gains: dict[str, object]) -> None:
     Raises:
         ConfigError: A setting the controller's entry does not declare (``ilckit.controllers``).
     """
-    declared = {o.name for o in CONTROLLERS[name].options}
-    wrong = sorted(set(gains) - set(COLLISION) - declared)
+    declared = {o.name: o for o in CONTROLLERS[name].options}
+    wrong = sorted(set(gains) - set(COLLISION) - set(declared))
     if wrong:
         flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
         raise ConfigError(f"{flags} does not apply to --controller {name}")
+    for key, value in gains.items():  # its kind as declared (a hand-edited run.toml); its sizes the controller checks
+        if key in declared:
+            declared[key].check_kind(value)
 
 
 def _collision(spec: RunSpec, name: str, robot: Robot) -> Robot:

@@ -7,9 +7,9 @@ defined, and from other installed packages through entry points (group ``ilckit.
 list of them. Entry points load on the first lookup, so an import of ilckit stays cheap.
 
 An entry's options are :class:`Option` s: name, type, unit, default, range and help, declared
-once; ``learn``'s law flags and choices, ``--scenario-option`` and ``run.toml``'s keys are read
-from them (``init-config``'s templates and the sweep's axes are not yet). The module needs the
-standard library and numpy alone.
+once; the command line's flags and choices, ``--scenario-option``, ``run.toml``'s keys, a
+registered law's ``init-config`` template and a registered scenario's sweep axes are read from
+them. The module needs the standard library and numpy alone.
 """
 
 from __future__ import annotations
@@ -150,6 +150,26 @@ class Option:
         if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
             raise ConfigError(bad + self._what(n))
         return value
+
+    def check_kind(self, value: object) -> None:
+        """Refuse a value of the wrong kind (a string for a number, a number for a flag).
+
+        Its count and range are the owner's to check (whose messages say more: ``stiffness K[3] = nan``).
+
+        Raises:
+            ConfigError: Naming the option and what it takes.
+        """
+        number = (int, float, np.floating, np.integer)
+        items = list(value) if self.kind == "per_dof" and isinstance(value, list | tuple) else [value]
+        if self.kind in ("per_dof", "float", "int"):
+            ok = all(isinstance(v, number) and not isinstance(v, bool) for v in items)
+        elif self.kind == "bool":
+            ok = isinstance(value, bool)
+        else:
+            ok = isinstance(value, str)
+        if not ok:
+            what = "true or false" if self.kind == "bool" else "a string" if self.kind == "str" else self._what(0)
+            raise ConfigError(f"{self.label} = {value!r}: give {what}")
 
     def _inside(self, value: float) -> bool:
         low_ok = self.low is None or (value >= self.low if self.closed else value > self.low)

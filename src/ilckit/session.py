@@ -22,7 +22,7 @@ import numpy as np
 
 from ilckit.analysis.metrics import error_summary, force_change, input_force, peak_contact_force
 from ilckit.control.base import Controller
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, DivergenceError
 from ilckit.io.outputs import write_whole
 from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
@@ -174,10 +174,18 @@ class Session:
             observer.start(self.out_dir, list(rows), fresh=start == 0)  # type: ignore[arg-type]
         try:
             for i in range(start, self.rules.max_iterations):
-                trial = run_trial(
-                    self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False,
-                    stop_at_reflex=self.stop_at_reflex,
-                )  # fmt: skip
+                try:
+                    trial = run_trial(
+                        self.plant, self.controller, reference, desired=self.desired, q0=self.q0, progress=False,
+                        stop_at_reflex=self.stop_at_reflex,
+                    )  # fmt: skip
+                except DivergenceError as exc:  # the plant blew up: learned iterations stand, the run ends diverged
+                    if not rows:
+                        raise
+                    rows[-1]["stop_reason"] = reason = f"diverged: trial {i}: {exc}"
+                    if self.out_dir is not None:
+                        (self.out_dir / "summary.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+                    return self._result(rows, reason)
                 reflex = trial.metadata.get("reflex") or {}
                 if reflex.get("stopped"):  # a trial the robot stopped: nothing to learn from, the run ends
                     row = self._stopped_row(i, trial, reflex)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ilckit.cli.common import check_output_dir
 from ilckit.controllers import franka_names
+from ilckit.learning.laws import LAWS
 
 EPILOG = """\
 grid items (space-separated): NAME=START:STOP:COUNT (inclusive, evenly spaced) or NAME=v1,v2,...
@@ -55,7 +56,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         method=args.method, duration=args.duration, success_rms_mrad=args.success_rms,
         divergence_factor=args.divergence_factor, stop_on_success=args.stop_on_success,
     )  # fmt: skip
-    axes = parse_grid(args.grid, args.scenario)
+    axes = parse_grid(args.grid, args.scenario, config.method)
     check_output_dir(args.out, "out")
     result = run_sweep(
         config, axes, Path(args.out), workers=args.workers, backend=args.backend, ray_address=args.ray_address,
@@ -133,7 +134,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "ships it, with its published K and D (default: the paper's eq. 8)",
     )  # fmt: skip
     g = p.add_argument_group("joint-tracking (RA605, computed torque + DOB + plant-inversion ILC)")
-    g.add_argument("--method", choices=("ctrl-ilc", "cmd-ilc"), help="control- or command-based (default ctrl-ilc)")
+    g.add_argument(
+        "--method", choices=LAWS.names(), metavar="NAME",
+        help="joint-tracking: ctrl-ilc (default) or cmd-ilc; another registered scenario: any law of its space",
+    )  # fmt: skip
     g.add_argument("--duration", type=float, help="trial length [s] (default 10)")
     g.add_argument("--success-rms", type=float, help="success: RMS joint-error norm at most this [mrad] (default 0.5)")
     p.set_defaults(func=cmd_sweep)

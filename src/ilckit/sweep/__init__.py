@@ -35,7 +35,7 @@ from pathlib import Path
 
 from ilckit.errors import ConfigError
 from ilckit.sweep.backends import ray_connection, run_processes, run_ray, start_daemon, usable_cpus
-from ilckit.sweep.grid import PARAMETERS, Axis, option_flag, parse_grid, scenario_names
+from ilckit.sweep.grid import PARAMETERS, Axis, option_flag, parameters, parse_grid, scenario_names
 from ilckit.sweep.heatmap import heatmap_table, import_plotting, plot_heatmap
 from ilckit.sweep.results import ResultsFile, failure_message, format_value, parse_row, row_key, write_atomic
 from ilckit.sweep.settings import Outcome, Setting, SweepConfig, run_setting, settings_of
@@ -136,7 +136,7 @@ def run_sweep(
     if reduce not in ("best", "mean"):
         raise ConfigError(f"--reduce {reduce}: choose best or mean")
     for axis in axes:
-        if axis.name not in PARAMETERS[config.scenario]:
+        if axis.name not in parameters(config.scenario, config.method):
             raise ConfigError(f"--grid: scenario {config.scenario} has no parameter '{axis.name}'")
     out = Path(out)
     try:
@@ -180,9 +180,10 @@ def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, re
         todo = [s for s in settings if s.key not in done]
         if backend == "ray" and todo:  # connect (or start) before writing anything
             stack.enter_context(ray_connection(workers, ray_address))
+        units = {name: p.unit for name, p in parameters(config.scenario, config.method).items()}
         meta: dict[str, object] = {
             "format": 1, "scenario": config.scenario, "config": config.identity(), "seed": config.seed,
-            "grid": [{"name": a.name, "unit": PARAMETERS[config.scenario][a.name].unit, "values": list(a.values)}
+            "grid": [{"name": a.name, "unit": units[a.name], "values": list(a.values)}
                      for a in axes],
             "columns": results.columns, "settings": [dict(s.key) for s in settings], "status": "running",
             "backend": backend, "workers": workers if backend == "ray" and ray_address else min(workers, usable_cpus()),
@@ -229,6 +230,7 @@ def _run(config, axes, out, workers, backend, ray_address, progress, heatmap, re
                 axes,
                 out / "heatmap.png",
                 scenario=config.scenario,
+                units=units,
                 metric=heatmap,
                 reduce=reduce,
                 iterations=config.iterations,

@@ -211,16 +211,27 @@ def runtime_entries() -> tuple[list[object], list[object]]:
     return LAWS.added(), SCENARIOS.added()
 
 
+def _register(entries: tuple[list[object], list[object]]) -> None:
+    """Register the run-time laws and scenarios a sweep's process had (in a worker that lacks them)."""
+    for registry, added in zip((LAWS, SCENARIOS), entries, strict=True):
+        for entry in added:
+            if entry.name not in registry:  # type: ignore[attr-defined]
+                registry.add(entry)
+
+
+def _registered_setting(entries: tuple[list[object], list[object]], config: SweepConfig, setting: Setting) -> object:
+    """:func:`run_setting` in a Ray worker, the sweep's run-time laws and scenarios registered first."""
+    _register(entries)
+    return run_setting(config, setting)
+
+
 def _init_worker(parent: int, entries: tuple[list[object], list[object]] = ([], [])) -> None:
     """Worker initializer: the run-time laws and scenarios registered, Ctrl-C ignored, an end when the sweep ends.
 
     Ctrl-C is the sweep's process's to handle. The end comes from a daemon thread that checks the sweep's
     process (and this worker's parent) every second.
     """
-    for registry, added in zip((LAWS, SCENARIOS), entries, strict=True):
-        for entry in added:
-            if entry.name not in registry:  # type: ignore[attr-defined]
-                registry.add(entry)
+    _register(entries)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     ppid = os.getppid()
 
@@ -369,13 +380,14 @@ def run_ray(
     nodes need the same ilckit installed.
     """
     with ray_connection(workers, address) as ray:
-        task = ray.remote(num_cpus=1, max_retries=0)(run_setting)  # type: ignore[attr-defined]
+        task = ray.remote(num_cpus=1, max_retries=0)(_registered_setting)  # type: ignore[attr-defined]
+        entries = runtime_entries()
         waiting, running = list(settings), {}
         try:
             while waiting or running:
                 while waiting and len(running) < workers:
                     setting = waiting.pop(0)
-                    running[task.remote(config, setting)] = setting
+                    running[task.remote(entries, config, setting)] = setting
                 done, _ = ray.wait(list(running), num_returns=1)  # type: ignore[attr-defined]
                 for ref in done:
                     setting = running.pop(ref)

@@ -34,6 +34,7 @@ class Parameter(NamedTuple):
     high: float = math.inf
     closed: bool = False  # low (and a finite high) included
     integer: bool = False
+    high_closed: bool | None = None  # a finite high included (None: as ``closed``), as a declared Option's is
 
     def allowed(self) -> str:
         """The allowed range as text, e.g. '> 0' or 'an integer in 0..1'."""
@@ -42,8 +43,15 @@ class Parameter(NamedTuple):
                 f"an integer in {self.low:g}..{self.high:g}" if self.high < math.inf else f"an integer >= {self.low:g}"
             )
         if self.high == math.inf:
-            return f"{'>=' if self.closed else '>'} {self.low:g}"
-        return f"in {'[' if self.closed else '('}{self.low:g}, {self.high:g}{']' if self.closed else ')'}"
+            return f"{'>=' if self.closed else '>'} {self.low:g}" if self.low > -math.inf else "any number"
+        if self.low == -math.inf:
+            return f"{'<=' if self.high_included else '<'} {self.high:g}"
+        return f"in {'[' if self.closed else '('}{self.low:g}, {self.high:g}{']' if self.high_included else ')'}"
+
+    @property
+    def high_included(self) -> bool:
+        """Whether a finite ``high`` itself is allowed."""
+        return self.closed if self.high_closed is None else self.high_closed
 
 
 SEED = Parameter("", "plant seed (mismatch and noise)", 0, closed=True, integer=True)
@@ -71,14 +79,17 @@ _PAPERS: dict[str, dict[str, Parameter]] = {
 def _parameter(option: Option) -> Parameter:
     low = -math.inf if option.low is None else option.low
     high = math.inf if option.high is None else option.high
-    return Parameter(option.unit, option.help, low, high, option.closed, option.kind == "int")
+    return Parameter(option.unit, option.help, low, high, option.closed, option.kind == "int", high_closed=True)
 
 
-def registered_parameters(scenario: str) -> dict[str, Parameter]:
-    """A registered scenario's sweepable parameters: its numeric options, then its law's, and the seed."""
+def registered_parameters(scenario: str, method: str | None = None) -> dict[str, Parameter]:
+    """A registered scenario's sweepable parameters: its numeric options, then its law's, and the seed.
+
+    The law is ``method``, else the scenario's own.
+    """
     entry = REGISTERED[scenario]
     out: dict[str, Parameter] = {}
-    for option in (*entry.options, *LAWS[entry.method].options):
+    for option in (*entry.options, *LAWS[method or entry.method].options):
         if option.kind in ("float", "int") and option.name not in out:
             out[option.name] = _parameter(option)
     return {**out, "seed": SEED}
@@ -105,6 +116,13 @@ class _Parameters(Mapping[str, dict[str, Parameter]]):
 PARAMETERS: Mapping[str, dict[str, Parameter]] = _Parameters()
 
 
+def parameters(scenario: str, method: str | None = None) -> dict[str, Parameter]:
+    """The sweepable parameters of ``scenario`` learned with ``method`` (the papers': their tables)."""
+    if scenario in _PAPERS:
+        return _PAPERS[scenario]
+    return registered_parameters(scenario, method)
+
+
 def scenario_names() -> tuple[str, ...]:
     """Every scenario a sweep takes: the registered ones (the papers' first)."""
     return REGISTERED.names()
@@ -117,7 +135,7 @@ class Axis(NamedTuple):
     values: tuple[float, ...]
 
 
-def parse_grid(items: Sequence[str], scenario: str) -> list[Axis]:
+def parse_grid(items: Sequence[str], scenario: str, method: str | None = None) -> list[Axis]:
     """Axes from ``NAME=START:STOP:COUNT`` (inclusive linspace) or ``NAME=v1,v2,...`` items.
 
     Values are rounded to 12 significant digits (so they print and read back exactly).
@@ -127,7 +145,7 @@ def parse_grid(items: Sequence[str], scenario: str) -> list[Axis]:
     """
     if scenario not in scenario_names():
         raise ConfigError(f"--scenario '{scenario}' is unknown; choose one of {', '.join(scenario_names())}")
-    allowed = PARAMETERS[scenario]
+    allowed = parameters(scenario, method)
     axes: list[Axis] = []
     for item in items:
         name, sep, spec = (part.strip() for part in item.partition("="))
@@ -197,7 +215,7 @@ def _checked(item: str, name: str, parameter: Parameter, value: float) -> float:
             raise ConfigError(f"--grid '{item}': {name} = {value:g} must be {parameter.allowed()}")
         value = int(round(value))
     above = value >= parameter.low if parameter.closed or parameter.integer else value > parameter.low
-    below = value <= parameter.high if parameter.closed or parameter.integer else value < parameter.high
+    below = value <= parameter.high if parameter.high_included or parameter.integer else value < parameter.high
     if not (above and below):
         raise ConfigError(f"--grid '{item}': {name} = {value:g} is out of range; {name} must be {parameter.allowed()}")
     return value

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ilckit.sweep.grid import PARAMETERS, Axis
@@ -57,12 +57,13 @@ def heatmap_table(
 
 def plot_heatmap(
     rows: Sequence[dict[str, object]], axes: Sequence[Axis], path: Path, *, scenario: str, metric: str,
-    reduce: str = "best", iterations: int | None = None,
+    reduce: str = "best", iterations: int | None = None, units: Mapping[str, str] | None = None,
 ) -> Path:  # fmt: skip
     """Save the heat map of ``metric`` over the first two axes, each cell annotated (see :func:`heatmap_table`).
 
-    ``iterations`` (per setting) only goes into the title.
+    ``iterations`` (per setting) only goes into the title; ``units``: each axis's (default: the scenario's table).
     """
+    units = units if units is not None else {name: p.unit for name, p in PARAMETERS[scenario].items()}
     import numpy as np
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
@@ -87,10 +88,10 @@ def plot_heatmap(
             ax.text(ix, iy, texts[iy][ix], ha="center", va="center", fontsize=8, color=color)
     x_axis = axes[0]
     ax.set_xticks(range(nx), [f"{v:.3g}" for v in x_axis.values])
-    ax.set_xlabel(_axis_label(scenario, x_axis.name))
+    ax.set_xlabel(_axis_label(x_axis, units))
     if len(axes) > 1:
         ax.set_yticks(range(ny), [f"{v:.3g}" for v in axes[1].values])
-        ax.set_ylabel(_axis_label(scenario, axes[1].name))
+        ax.set_ylabel(_axis_label(axes[1], units))
     else:
         ax.set_yticks([])
     others = [a.name for a in axes[2:]]
@@ -110,6 +111,6 @@ def import_plotting() -> None:
     import matplotlib.figure  # noqa: F401
 
 
-def _axis_label(scenario: str, name: str) -> str:
-    unit = PARAMETERS[scenario][name].unit
-    return f"{name} [{unit}]" if unit else name
+def _axis_label(axis: Axis, units: Mapping[str, str]) -> str:
+    unit = units.get(axis.name, "")
+    return f"{axis.name} [{unit}]" if unit else axis.name

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 from ilckit.controllers import CONTROLLERS, canonical, franka_names
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, DivergenceError
 from ilckit.franka import PROFILES
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
@@ -177,8 +177,12 @@ def run_setting(config: SweepConfig, setting: Setting) -> Outcome:
 
     start, cpu = time.perf_counter(), time.process_time()
     run = build(setting_spec(config, setting))
-    result = Session(run.plant, run.controller, run.law, run.desired, rules=run.rules, q0=run.q0).run()  # type: ignore[arg-type]
-    row = summarize(config, setting, result.rows, result.stop_reason, time.perf_counter() - start)
+    try:
+        result = Session(run.plant, run.controller, run.law, run.desired, rules=run.rules, q0=run.q0).run()  # type: ignore[arg-type]
+        rows, reason = result.rows, result.stop_reason
+    except DivergenceError as exc:  # trial 0 itself diverged: a row that says so (a rerun would diverge again)
+        rows, reason = [], f"diverged: trial 0: {exc}"
+    row = summarize(config, setting, rows, reason, time.perf_counter() - start)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
     return Outcome(row, os.getpid(), peak, time.process_time() - cpu)
 
@@ -188,6 +192,10 @@ def summarize(
 ) -> dict[str, object]:
     """A results row from a session's summary rows (see the README's column list)."""
     norms = [float(r["error_norm"]) for r in rows]  # type: ignore[arg-type]
+    if not rows:  # nothing ran to the end
+        empty: dict[str, object] = dict.fromkeys(config.result_columns())
+        return {**dict(setting.parameters), "seed": setting.seed, **empty, "successes": "", "diverged": True,
+                "iterations": 0, "stop_reason": stop_reason, "seconds": round(seconds, 3)}  # fmt: skip
     first = next((i for i, r in enumerate(rows) if r["success"]), None)
     final = first if first is not None else len(rows) - 1
     cartesian = SCENARIOS[config.scenario].space == "cartesian"

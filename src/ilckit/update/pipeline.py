@@ -171,6 +171,8 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
     irlc = gains.irlc_law(config, options.filter if options.method == "irlc" else None)
     if options.method == "ilc" and options.filter is not None:
         raise ConfigError("--filter applies to --method irlc; the Q/L ILC filters with [ilc].q_cutoff_hz")
+    if options.method != "irlc" and options.filter is not None:
+        raise ConfigError(f"--filter applies to --method irlc, not to {options.method} (its own settings are [law])")
     if options.method == "irlc":
         law = irlc
     elif options.method == "ilc":
