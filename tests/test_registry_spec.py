@@ -464,3 +464,27 @@ def test_the_report_reads_the_spec_and_names_the_trajectory(tmp_path, capsys) ->
     assert "evaluated along the first trial, every 25th sample of scenario peg-in-hole" in page
     code, text, _ = run(capsys, "check", "irlc", "--scenario", "peg-in-hole", "--json")
     assert json.loads(text)["beta_max"] == pytest.approx(data["conditions"]["beta_max"], abs=1e-12)
+
+
+def test_log_formats_are_one_table(tmp_path) -> None:
+    """Each log format once: recognised by its suffix or folder, its readers named, what it writes."""
+    from ilckit.errors import LogError
+    from ilckit.io.formats import FORMATS, format_of
+
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    (tmp_path / "plain").mkdir()
+    assert [format_of(tmp_path / p).name for p in ("a.csv", "a.mcap", "a.bag", "bag")] == [
+        "csv", "mcap", "ros1-bag", "rosbag2"
+    ]  # fmt: skip
+    with pytest.raises(LogError, match="is a directory without metadata.yaml"):
+        format_of(tmp_path / "plain")
+    with pytest.raises(LogError, match="a mcap log holds no joint trial ilckit reads; give one of csv"):
+        FORMATS["mcap"].reader("joint")
+    assert {f.suffix for f in FORMATS.entries() if f.writes_reference} == {".csv", ".mcap", ".bag"}
+    from ilckit.io.csv_log import read_cartesian_log  # the CSV entry reads what the CSV reader reads
+
+    log = ROOT / "examples" / "logs" / "panda_trial_000.csv"
+    by_format, direct = FORMATS["csv"].reader("cartesian")(log, topics=None, desired=None), read_cartesian_log(log)
+    for name in ("pose", "cmd_pose", "ref_pose"):
+        np.testing.assert_array_equal(by_format.trial[name], direct.trial[name])

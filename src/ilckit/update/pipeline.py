@@ -19,7 +19,8 @@ import numpy as np
 
 import ilckit.update.config as gains
 import ilckit.update.safety as safety
-from ilckit.errors import ConfigError, TrajectoryError
+from ilckit.errors import ConfigError
+from ilckit.io.formats import format_of
 from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
 from ilckit.io.trial_log import POSE
 from ilckit.update.options import UpdateOptions
@@ -84,17 +85,11 @@ def desired_reference(options: UpdateOptions, cartesian: bool):  # type: ignore[
 
 def read_cartesian(options: UpdateOptions, path: str, desired):  # type: ignore[no-untyped-def]
     """The Cartesian trial log at ``path``: a rosbag2 directory, an MCAP file or a CSV file."""
-    from ilckit.io.bag import BagTopics, is_bag, read_cartesian_bag
-    from ilckit.io.csv_log import read_cartesian_log
+    from ilckit.io.bag import BagTopics
 
-    if is_bag(path):
-        topics = BagTopics(options.pose_topic, options.cmd_topic, options.desired_topic, options.twist_topic)
-        return read_cartesian_bag(path, topics, desired=desired, resample=options.resample)
-    if Path(path).is_dir():
-        raise TrajectoryError(
-            f"log '{path}' is a directory without metadata.yaml; give a CSV log, a rosbag2 directory or an .mcap file"
-        )
-    return read_cartesian_log(path, desired=desired, resample=options.resample)
+    log_format = format_of(path)
+    topics = BagTopics(options.pose_topic, options.cmd_topic, options.desired_topic, options.twist_topic)
+    return log_format.reader("cartesian")(path, topics=topics, desired=desired, resample=options.resample)
 
 
 def previous_v(options: UpdateOptions, read, index, v: float, n: int, warnings: list[str]) -> float | None:  # type: ignore[no-untyped-def]
@@ -264,8 +259,6 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
 
 def joint(options: UpdateOptions) -> UpdateResult:
     """Control- or command-based ILC (the DOB paper) from a joint log: the next u_ILC or r."""
-    from ilckit.io.csv_log import read_joint_log
-
     for flag, value in (
         ("--filter", options.filter),
         ("--robot", options.robot),
@@ -281,7 +274,8 @@ def joint(options: UpdateOptions) -> UpdateResult:
     desired = desired_reference(options, cartesian=False)
 
     def read(path: str):  # type: ignore[no-untyped-def]
-        return read_joint_log(path, desired=None if desired is None else desired.t, resample=options.resample)
+        reader = format_of(path).reader("joint")
+        return reader(path, topics=None, desired=None if desired is None else desired.t, resample=options.resample)
 
     log = read(options.log)
     trial, warnings = log.trial, list(log.warnings)

@@ -17,6 +17,7 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 from ilckit.io.bag.schema import FRAME_ID
+from ilckit.io.formats import FORMATS
 from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json, write_reference
 from ilckit.update.options import UpdateOptions
 
@@ -24,7 +25,7 @@ from ilckit.update.options import UpdateOptions
 def check_out(options: UpdateOptions, cartesian: bool) -> Path:
     """``options.out``, refused before any work if it is the wrong kind, an input, or exists without ``force``."""
     out = Path(options.out)
-    allowed = (".csv", ".mcap", ".bag") if cartesian else (".csv",)
+    allowed = tuple(f.suffix for f in FORMATS.entries() if f.writes_reference) if cartesian else (".csv",)
     if out.suffix not in allowed:
         kinds = (
             "a .csv (reference CSV), a .mcap (ROS 2 bag of PoseStamped) or a .bag (ROS 1 bag of PoseStamped)"
