@@ -126,3 +126,26 @@ def test_the_graph_sees_function_local_imports() -> None:
     """A check of the test itself: a function-local import is an edge (update's --robot path imports it lazily)."""
     assert "ilckit.update.robot" in GRAPH["ilckit.update.pipeline"]
     assert "ilckit.sim.plant" in GRAPH["ilckit.runner"]
+
+
+def test_no_module_spells_a_signal_key_as_a_literal() -> None:
+    """A trial's signals are read through ilckit.trial's names (trial[POSE]), each key spelled once there."""
+    from ilckit.trial import SIGNALS
+
+    found = []
+    for module, path in MODULES.items():
+        if module == "ilckit.trial":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            keys: list[ast.expr] = []
+            if isinstance(node, ast.Subscript):
+                keys = [node.slice]
+            elif isinstance(node, ast.Compare) and all(isinstance(op, ast.In | ast.NotIn) for op in node.ops):
+                keys = [node.left]
+            elif isinstance(node, ast.Tuple | ast.List) and len(node.elts) >= 2:
+                if all(isinstance(e, ast.Constant) and e.value in SIGNALS for e in node.elts):
+                    keys = list(node.elts)
+            found += [
+                f"{module}:{k.lineno} {k.value!r}" for k in keys if isinstance(k, ast.Constant) and k.value in SIGNALS
+            ]
+    assert found == []

@@ -46,4 +46,3 @@ class KinematicsError(IlckitError, RuntimeError):
 
 class SolverError(IlckitError, RuntimeError):
     """A numerical solve did not converge (not a setting that was wrong, a problem the solver could not finish)."""
-

@@ -116,7 +116,8 @@ FRANKA_ROS_COLLISION = CollisionThresholds(
 STACK_COLLISION = {
     "franka_ros": FRANKA_ROS_COLLISION,
     "franka_ros2": CollisionThresholds(
-        FRANKA_ROS2_COLLISION_FORCE, FRANKA_ROS2_COLLISION_TORQUE,
+        FRANKA_ROS2_COLLISION_FORCE,
+        FRANKA_ROS2_COLLISION_TORQUE,
         "franka_ros2 default_robot_behavior_utils.hpp (upper)",
     ),
 }

@@ -26,6 +26,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ilckit.trial import CMD_POSE, POSE, REF_POSE, TWIST, T
+
 _state: dict[str, object] = {"enabled": True, "module": None, "loaded": False, "error": ""}
 
 
@@ -220,9 +222,9 @@ def irlc_step(
     module = _module()
     if module is None:
         return None
-    t = trial["t"]  # type: ignore[index]
+    t = trial[T]  # type: ignore[index]
     step = np.empty((len(t), 6))
-    signals = [trial[name] for name in ("ref_pose", "pose", "twist")]  # type: ignore[index]
+    signals = [trial[name] for name in (REF_POSE, POSE, TWIST)]  # type: ignore[index]
     integral, finite = module.irlc_step(*signals, ref_rate, r_gain, gain, damping, t, step)  # type: ignore[attr-defined]
     return (step, float(integral)) if finite else None
 
@@ -305,7 +307,7 @@ def norm_optimal_reference(trial: object, bank: dict[str, np.ndarray], we: float
     module = _module()
     if module is None:
         return None
-    arrays = [_float_rows(np.asarray(trial[name]), 7) for name in ("ref_pose", "pose", "cmd_pose")]  # type: ignore[index]
+    arrays = [_float_rows(np.asarray(trial[name]), 7) for name in (REF_POSE, POSE, CMD_POSE)]  # type: ignore[index]
     if any(x is None or len(x) != len(arrays[0]) for x in arrays):
         return None
     out = np.empty((len(arrays[0]), 6))

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure  # the object-oriented API: no pyplot state, no backend switch
 
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, POSE, Q_DES, REF_POSE, TAU, TERM_FORCE, U_ILC, Q, R, Trial
 
 
 def plot_trial(trial: Trial, path: str | Path) -> Path:
@@ -18,15 +18,15 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
     """
     path = Path(path)
     t = trial.t
-    if "cmd_pose" in trial:
+    if CMD_POSE in trial:
         fig = Figure(figsize=(9, 8))
         axes = fig.subplots(3, 1, sharex=True)
         for i, (axis, color) in enumerate(zip("xyz", ("C0", "C1", "C2"), strict=True)):
-            axes[0].plot(t, trial["ref_pose"][:, i], "--", color=color, lw=1, label=f"{axis} desired")
-            axes[0].plot(t, trial["pose"][:, i], color=color, lw=1.5, label=f"{axis} measured")
+            axes[0].plot(t, trial[REF_POSE][:, i], "--", color=color, lw=1, label=f"{axis} desired")
+            axes[0].plot(t, trial[POSE][:, i], color=color, lw=1.5, label=f"{axis} measured")
         axes[0].set_ylabel("TCP position [m]")
         axes[0].legend(ncol=3, fontsize=8)
-        error_mm = 1000 * (trial["ref_pose"][:, :3] - trial["pose"][:, :3])
+        error_mm = 1000 * (trial[REF_POSE][:, :3] - trial[POSE][:, :3])
         for i, axis in enumerate("xyz"):
             axes[1].plot(t, error_mm[:, i], label=f"e_{axis}")
         axes[1].plot(t, np.linalg.norm(error_mm, axis=1), "k", lw=1, label="|e|")
@@ -35,19 +35,19 @@ def plot_trial(trial: Trial, path: str | Path) -> Path:
     else:
         fig = Figure(figsize=(9, 8))
         axes = fig.subplots(3, 1, sharex=True)
-        for j in range(trial["q"].shape[1]):
-            axes[0].plot(t, trial["q_des"][:, j], "--", lw=1, color=f"C{j}")
-            axes[0].plot(t, trial["q"][:, j], lw=1.2, color=f"C{j}", label=f"joint {j + 1}")
+        for j in range(trial[Q].shape[1]):
+            axes[0].plot(t, trial[Q_DES][:, j], "--", lw=1, color=f"C{j}")
+            axes[0].plot(t, trial[Q][:, j], lw=1.2, color=f"C{j}", label=f"joint {j + 1}")
         axes[0].set_ylabel("joint position [rad]")
         axes[0].legend(ncol=6, fontsize=8)
-        error_deg = np.degrees(trial["q_des"] - trial["q"])
+        error_deg = np.degrees(trial[Q_DES] - trial[Q])
         rms = np.sqrt(np.mean(error_deg**2, axis=0))
         for j in range(error_deg.shape[1]):
             axes[1].plot(t, error_deg[:, j], lw=1, color=f"C{j}", label=f"{j + 1}: RMS {rms[j]:.3f} deg")
         axes[1].set_ylabel("tracking error [deg]")
         axes[1].legend(ncol=3, fontsize=8)
-    for j in range(trial["tau"].shape[1]):
-        axes[2].plot(t, trial["tau"][:, j], lw=1, label=f"tau {j + 1}")
+    for j in range(trial[TAU].shape[1]):
+        axes[2].plot(t, trial[TAU][:, j], lw=1, label=f"tau {j + 1}")
     axes[2].set_ylabel("torque [N m]")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(ncol=6, fontsize=8)
@@ -76,7 +76,7 @@ def plot_learning(run_dir: str | Path) -> Path:
     fig = Figure(figsize=(11, 7.5))
     axes = fig.subplots(2, 2)
     ax = axes[0, 0]
-    scale, unit = (1000.0, "mm") if "cmd_pose" in first else (np.degrees(1.0), "deg")
+    scale, unit = (1000.0, "mm") if CMD_POSE in first else (np.degrees(1.0), "deg")
     ax.semilogy(iterations, [scale * r["error_norm"] for r in rows], "o-")
     if rows[0].get("success") is not None:
         for r in rows:
@@ -97,26 +97,26 @@ def plot_learning(run_dir: str | Path) -> Path:
         ax.set(xlabel="iteration", ylabel=f"RMS [{unit}]", title="RMS error per joint")
     ax = axes[1, 0]
     t = last.t
-    if "cmd_pose" in last:
-        offset = 1000 * (last["cmd_pose"][:, :3] - last["ref_pose"][:, :3])
+    if CMD_POSE in last:
+        offset = 1000 * (last[CMD_POSE][:, :3] - last[REF_POSE][:, :3])
         for i, axis in enumerate("xyz"):
             ax.plot(t, offset[:, i], label=f"{axis}_d - {axis}_R")
         ax.set(ylabel="learned reference offset [mm]")
     else:
-        learned = last["u_ilc"] if np.any(last["u_ilc"]) else last["r"]
+        learned = last[U_ILC] if np.any(last[U_ILC]) else last[R]
         for j in range(learned.shape[1]):
             ax.plot(t, learned[:, j], lw=1, label=f"joint {j + 1}")
         ax.set(ylabel="learned input (u_ILC [rad/s^2] or r [rad])")
     ax.set(xlabel="time [s]", title=f"input commanded at iteration {iterations[-1]}")
     ax.legend(fontsize=8)
     ax = axes[1, 1]
-    if "term_force" in last and len(rows) > 1:
-        ax.plot(t, np.linalg.norm(last["term_force"] - first["term_force"], axis=1))
+    if TERM_FORCE in last and len(rows) > 1:
+        ax.plot(t, np.linalg.norm(last[TERM_FORCE] - first[TERM_FORCE], axis=1))
         ax.set(
             xlabel="time [s]", ylabel="||Delta F|| [N]", title=f"input force change, iteration {iterations[-1]} vs 0"
         )
     else:
-        ax.plot(t, np.degrees(np.abs(last["q_des"] - last["q"])) if "q_des" in last else 0 * t, lw=0.8)
+        ax.plot(t, np.degrees(np.abs(last[Q_DES] - last[Q])) if Q_DES in last else 0 * t, lw=0.8)
         ax.set(xlabel="time [s]", ylabel=f"|error| [{unit}]", title=f"error at iteration {iterations[-1]}")
     for a in axes.ravel():
         a.grid(alpha=0.3)

@@ -21,6 +21,7 @@ import numpy as np
 from ilckit import kernels
 from ilckit.errors import TrajectoryError
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
+from ilckit.trial import QD, Q, T
 
 TIME_TOLERANCE = 1e-6  # relative spread of sample periods accepted as uniform
 
@@ -372,15 +373,15 @@ def load_reference_csv(path: str | Path) -> CartesianReference | JointReference:
     if data.ndim != 2 or data.shape[1] != len(header):
         raise TrajectoryError(f"reference file '{path}': every row must have {len(header)} values like the header")
     col = {name: i for i, name in enumerate(header)}
-    if "t" not in col:
+    if T not in col:
         raise TrajectoryError(f"reference file '{path}': no 't' column; the header must start with t")
     cart = ["x", "y", "z", "qx", "qy", "qz", "qw"]
     if all(c in col for c in cart):
-        return CartesianReference.from_poses(data[:, col["t"]], data[:, [col[c] for c in cart]])
-    for prefix in ("q", "qd"):
+        return CartesianReference.from_poses(data[:, col[T]], data[:, [col[c] for c in cart]])
+    for prefix in (Q, QD):
         names = [f"{prefix}{i}" for i in range(1, 100) if f"{prefix}{i}" in col]
         if names:
-            return JointReference(t=data[:, col["t"]], q=data[:, [col[c] for c in names]])
+            return JointReference(t=data[:, col[T]], q=data[:, [col[c] for c in names]])
     raise TrajectoryError(
         f"reference file '{path}': columns {header} are neither Cartesian (t,x,y,z,qx,qy,qz,qw) nor joint (t,q1..qn)"
     )

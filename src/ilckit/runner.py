@@ -17,7 +17,7 @@ from ilckit.model import NominalModel, cartesian_signals
 from ilckit.progress import Progress
 from ilckit.references import CartesianReference, JointReference
 from ilckit.sim.plant import Plant
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, CMD_WRENCH, REF_POSE, WRENCH_EXT, Trial
 
 Wrench = np.ndarray | Callable[[float], np.ndarray] | None
 
@@ -137,7 +137,16 @@ def run_trial(
     if use_native:
         wrenches = external_wrenches(wrench, t)
         signals = native.run_loop(
-            plant, controller, samples, q, qd, tau, q_true, tau_ext, wrenches=wrenches, progress=bar.update,
+            plant,
+            controller,
+            samples,
+            q,
+            qd,
+            tau,
+            q_true,
+            tau_ext,
+            wrenches=wrenches,
+            progress=bar.update,
             checked=True,
         )
     constant = None if wrench is None or callable(wrench) else wrench_row(wrench)
@@ -172,9 +181,9 @@ def run_trial(
     # without a copy, and a law's next reference keeps what it does not change without one either
     # (a 10 s, 6-joint array is 480 kB; sharing keeps a session's working set in the cache).
     if isinstance(reference, CartesianReference):
-        arrays["cmd_pose"] = reference.poses
-        arrays["cmd_wrench"] = reference.feedforward
-        arrays["ref_pose"] = desired.poses  # type: ignore[union-attr]
+        arrays[CMD_POSE] = reference.poses
+        arrays[CMD_WRENCH] = reference.feedforward
+        arrays[REF_POSE] = desired.poses  # type: ignore[union-attr]
     else:
         arrays.update(q_des=desired.q, qd_des=desired.qd, qdd_des=desired.qdd)  # type: ignore[union-attr]
         arrays.update(cmd_q=reference.q, r=reference.offset, u_ilc=reference.feedforward)
@@ -197,7 +206,7 @@ def run_trial(
     }
     trial = Trial(arrays=arrays, metadata=metadata)
     thresholds = collision_thresholds(controller, robot) if collision == "default" else collision
-    if thresholds is not None and "wrench_ext" in trial:
+    if thresholds is not None and WRENCH_EXT in trial:
         if isinstance(thresholds, str):
             raise ConfigError(f"collision = {thresholds!r}: give CollisionThresholds, 'default' or None")
         reflex = reflex_summary(trial, thresholds)
@@ -208,7 +217,6 @@ def run_trial(
             reflex["stopped"] = True
         metadata["reflex"] = reflex
     return trial
-
 
 
 def limit_warnings(robot: object, q: np.ndarray, qd: np.ndarray) -> list[str]:

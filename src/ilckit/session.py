@@ -28,7 +28,7 @@ from ilckit.learning.base import Correction, LearningLaw
 from ilckit.references import CartesianReference, JointReference
 from ilckit.runner import run_trial
 from ilckit.sim.plant import Plant
-from ilckit.trial import Trial
+from ilckit.trial import TERM_FORCE, WRENCH_EXT, T, Trial
 
 
 class Observer:
@@ -229,14 +229,14 @@ class Session:
         if "V" in correction.info:
             row["V"] = correction.info["V"]
             row["dV"] = None if not rows else float(correction.info["V"]) - float(rows[-1]["V"])  # type: ignore[arg-type]
-        if "wrench_ext" in trial:
+        if WRENCH_EXT in trial:
             row["peak_contact_force_N"] = peak_contact_force(trial)
         reflex = trial.metadata.get("reflex")
         if isinstance(reflex, dict):  # where a real robot's collision reflex would have stopped this trial
             crossed = reflex.get("crossed")
             row["reflex"] = crossed["text"] if isinstance(crossed, dict) else None
-            row["reflex_t_s"] = crossed["t"] if isinstance(crossed, dict) else None
-        if "term_force" in trial and forces.previous is not None and forces.first is not None:
+            row["reflex_t_s"] = crossed[T] if isinstance(crossed, dict) else None
+        if TERM_FORCE in trial and forces.previous is not None and forces.first is not None:
             row["mean_force_change_N"] = float(force_change(forces.previous, trial).mean())
             row["mean_force_change_from_0_N"] = float(force_change(forces.first, trial).mean())
         for key in ("convergence_zoh", "criterion_margin"):
@@ -256,10 +256,10 @@ class Session:
         crossed: dict[str, object] = reflex["crossed"]  # type: ignore[assignment]
         row: dict[str, object] = {"iteration": i, "error_norm": error_norm(trial), **error_summary(trial)}
         row["success"] = None if self.rules.success is None else False
-        if "wrench_ext" in trial:
+        if WRENCH_EXT in trial:
             row["peak_contact_force_N"] = peak_contact_force(trial)
         row.update({
-            "V": None, "dV": None, "reflex": crossed["text"], "reflex_t_s": crossed["t"], "stopped": True,
+            "V": None, "dV": None, "reflex": crossed["text"], "reflex_t_s": crossed[T], "stopped": True,
             "rng_state": self.plant.rng_state,
             "stop_reason": f"reflex: the robot stopped trial {i} at {crossed['text']}",
         })  # fmt: skip
@@ -372,5 +372,5 @@ class _Forces:
 
     def after(self, trial: Trial) -> _Forces:
         """The record once ``trial`` has run."""
-        force = input_force(trial) if "term_force" in trial else None
+        force = input_force(trial) if TERM_FORCE in trial else None
         return _Forces(True, force if not self.started else self.first, force)

@@ -33,10 +33,20 @@ import numpy as np
 
 from ilckit.errors import TrialFormatError
 
+#: The signals of a trial by name, each key spelled once (units in the module docstring): code reads
+#: ``trial[POSE]``, not ``trial["pose"]``. ``T`` is the time, ``R`` the command offset r of a joint trial.
+T, Q, QD, TAU, Q_TRUE, TAU_EXT = "t", "q", "qd", "tau", "q_true", "tau_ext"
+POSE, TWIST, WRENCH_EXT = "pose", "twist", "wrench_ext"
+CMD_POSE, CMD_WRENCH, REF_POSE = "cmd_pose", "cmd_wrench", "ref_pose"
+Q_DES, QD_DES, QDD_DES, CMD_Q, R, U_ILC = "q_des", "qd_des", "qdd_des", "cmd_q", "r", "u_ilc"
+TERM_FORCE, TERM_POSE_ERROR = "term_force", "term_pose_error"  # the impedance controllers' recorded terms
+SIGNALS = (T, Q, QD, TAU, Q_TRUE, TAU_EXT, POSE, TWIST, WRENCH_EXT, CMD_POSE, CMD_WRENCH, REF_POSE, Q_DES, QD_DES,
+           QDD_DES, CMD_Q, R, U_ILC, TERM_FORCE, TERM_POSE_ERROR)  # fmt: skip
+
 FORMAT_VERSION = 1
 _UMASK = os.umask(0)
 os.umask(_UMASK)
-REQUIRED = ("t", "q", "qd", "tau")
+REQUIRED = (T, Q, QD, TAU)
 
 
 @dataclasses.dataclass

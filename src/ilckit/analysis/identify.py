@@ -24,7 +24,7 @@ import numpy as np
 from scipy import linalg, optimize, signal
 
 from ilckit.geometry import pose_error_series
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, POSE, Trial
 
 #: The IRLC paper's identified G_c (eq. 38): (wn [rad/s], delta) of the position and orientation DOFs.
 PAPER_GC = ((3.78, 0.64), (2.58, 1.44))
@@ -163,9 +163,9 @@ def identify_cartesian(
     wn and delta. The fallbacks (the paper's identified values for position and
     orientation) are used for DOFs the trial does not excite.
     """
-    start = np.tile(trial["cmd_pose"][:1], (len(trial.t), 1))
-    u = pose_error_series(trial["cmd_pose"], start)  # commanded pose relative to its start
-    y = pose_error_series(trial["pose"], start)
+    start = np.tile(trial[CMD_POSE][:1], (len(trial.t), 1))
+    u = pose_error_series(trial[CMD_POSE], start)  # commanded pose relative to its start
+    y = pose_error_series(trial[POSE], start)
     return [
         fit_second_order(u[:, i], y[:, i], trial.dt, fit_gain=fit_gain, fallback=fallback[0 if i < 3 else 1])
         for i in range(6)

@@ -29,19 +29,19 @@ import dataclasses
 import numpy as np
 
 from ilckit.geometry import pose_error_series, reference_twist
-from ilckit.trial import Trial
+from ilckit.trial import POSE, Q_TRUE, QD, REF_POSE, TWIST, Trial
 
 GROUPS = {"translation": slice(0, 3), "rotation": slice(3, 6), "whole": slice(0, 6)}
 
 
 def zeta(trial: Trial, r_gain: np.ndarray, *, error_rate: str = "paper") -> np.ndarray:
     """The learning signal zeta = e_dot + R e (eq. 14) of a Cartesian trial, (N, 6)."""
-    out = pose_error_series(trial["ref_pose"], trial["pose"])
+    out = pose_error_series(trial[REF_POSE], trial[POSE])
     out *= r_gain
     if error_rate == "full":
-        out += reference_twist(trial["ref_pose"], trial.dt) - trial["twist"]
+        out += reference_twist(trial[REF_POSE], trial.dt) - trial[TWIST]
     else:
-        out -= trial["twist"]
+        out -= trial[TWIST]
     return out
 
 
@@ -160,7 +160,7 @@ TRIAL_EVERY = 25
 def dynamics_along_trial(model: object, trial: object, every: int = TRIAL_EVERY) -> tuple[np.ndarray, np.ndarray]:
     """M_xi and C_xi at every ``every``-th sample of a trial's measured joint path (``q_true``, ``qd``)."""
     step = slice(None, None, every)
-    return cartesian_dynamics_along(model, trial["q_true"][step], trial["qd"][step])  # type: ignore[index]
+    return cartesian_dynamics_along(model, trial[Q_TRUE][step], trial[QD][step])  # type: ignore[index]
 
 
 def joint_trajectory(model: object, reference: object, every: int) -> tuple[np.ndarray, np.ndarray]:

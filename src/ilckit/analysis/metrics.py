@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from ilckit.geometry import pose_error_series
-from ilckit.trial import Trial
+from ilckit.trial import POSE, Q_DES, REF_POSE, TERM_FORCE, WRENCH_EXT, Q, Trial
 
 
 def tracking_error(trial: Trial) -> np.ndarray:
     """Desired minus measured per sample: (N, 6) pose error for Cartesian trials, (N, n) joints otherwise."""
-    if "ref_pose" in trial:
-        return pose_error_series(trial["ref_pose"], trial["pose"])
-    return trial["q_des"] - trial["q"]
+    if REF_POSE in trial:
+        return pose_error_series(trial[REF_POSE], trial[POSE])
+    return trial[Q_DES] - trial[Q]
 
 
 def error_summary(trial: Trial) -> dict[str, object]:
@@ -26,7 +26,7 @@ def error_summary(trial: Trial) -> dict[str, object]:
         "max": np.abs(e).max(axis=0).tolist(),
         "final": np.abs(e[-1]).tolist(),
     }
-    if "ref_pose" in trial:
+    if REF_POSE in trial:
         norm = np.linalg.norm(e[:, :3], axis=1)
         out.update(
             position_rms_mm=float(1000 * np.sqrt(np.mean(norm**2))),
@@ -38,7 +38,7 @@ def error_summary(trial: Trial) -> dict[str, object]:
 
 def input_force(trial: Trial) -> np.ndarray:
     """The impedance input force F of eq. (8) per sample (without gravity), (N, 6)."""
-    return trial["term_force"]
+    return trial[TERM_FORCE]
 
 
 def force_change(previous: Trial | np.ndarray, current: Trial) -> np.ndarray:
@@ -55,7 +55,7 @@ def force_change(previous: Trial | np.ndarray, current: Trial) -> np.ndarray:
 
 def peak_contact_force(trial: Trial) -> float:
     """Largest external force norm ||F_ext[:3]|| over the trial [N]."""
-    return float(row_norms(trial["wrench_ext"][:, :3]).max())
+    return float(row_norms(trial[WRENCH_EXT][:, :3]).max())
 
 
 def row_norms(values: np.ndarray) -> np.ndarray:
@@ -72,4 +72,4 @@ def row_norms(values: np.ndarray) -> np.ndarray:
 
 def joint_errors_deg(trial: Trial) -> np.ndarray:
     """The joint tracking error q_d - q per sample and joint [deg], (N, n) (the DOB paper's Table 1 and Fig. 8)."""
-    return np.degrees(trial["q_des"] - trial["q"])
+    return np.degrees(trial[Q_DES] - trial[Q])

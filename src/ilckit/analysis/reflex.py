@@ -27,7 +27,7 @@ import numpy as np
 
 from ilckit import kernels
 from ilckit.franka import CollisionThresholds, lowpass_gain
-from ilckit.trial import Trial
+from ilckit.trial import TAU_EXT, WRENCH_EXT, Trial
 
 #: Cut-off of the modelled external-load estimate [Hz] (an assumption: see the module docstring).
 ESTIMATE_CUTOFF_HZ = 50.0
@@ -66,7 +66,7 @@ def estimates(trial: Trial, cutoff_hz: float = ESTIMATE_CUTOFF_HZ) -> tuple[np.n
 
 def _estimate_rows(trial: Trial, cutoff_hz: float) -> np.ndarray:
     """The estimates as rows (6 + n, N)."""
-    rows = np.concatenate([np.asarray(trial["wrench_ext"], dtype=float).T, np.asarray(trial["tau_ext"], dtype=float).T])
+    rows = np.concatenate([np.asarray(trial[WRENCH_EXT], dtype=float).T, np.asarray(trial[TAU_EXT], dtype=float).T])
     return _smooth(trial, rows, cutoff_hz)
 
 
@@ -86,16 +86,14 @@ def collision_thresholds(controller: object, robot: object) -> CollisionThreshol
     return own if own is not None else getattr(robot, "collision", None)
 
 
-def first_reflex(
-    trial: Trial, thresholds: CollisionThresholds, cutoff_hz: float = ESTIMATE_CUTOFF_HZ
-) -> Reflex | None:
+def first_reflex(trial: Trial, thresholds: CollisionThresholds, cutoff_hz: float = ESTIMATE_CUTOFF_HZ) -> Reflex | None:
     """The first sample where a modelled estimate exceeds its threshold in magnitude, or None.
 
     The filter has unit gain at rest and a positive impulse response, so an estimate never
     exceeds its signal's largest magnitude: only the signals that do exceed a threshold are
     filtered (a free-space trial filters none).
     """
-    wrench, torque = np.asarray(trial["wrench_ext"], dtype=float), np.asarray(trial["tau_ext"], dtype=float)
+    wrench, torque = np.asarray(trial[WRENCH_EXT], dtype=float), np.asarray(trial[TAU_EXT], dtype=float)
     n = min(torque.shape[1], len(thresholds.torque))
     limits = np.concatenate([np.asarray(thresholds.force, float), np.asarray(thresholds.torque, float)[:n]])
     peaks = np.concatenate([np.abs(wrench).max(axis=0, initial=0.0), np.abs(torque[:, :n]).max(axis=0, initial=0.0)])

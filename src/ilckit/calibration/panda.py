@@ -29,6 +29,7 @@ import numpy as np
 from ilckit.analysis.identify import PAPER_GC, SecondOrderFit, fit_second_order
 from ilckit.geometry import DOFS, pose_error_series
 from ilckit.sim.plants import PlantSpec
+from ilckit.trial import CMD_POSE, POSE
 
 STEP_POSITION = 0.05  # [m]
 STEP_ROTATION = 0.15  # [rad]
@@ -139,9 +140,9 @@ def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=No
     fits, coupling = [], np.zeros((6, 6))
     for dof in range(6):
         trial = run_trial(plant, controller, step_reference(dof), q0=q0, progress=False)
-        start = np.tile(trial["cmd_pose"][:1], (len(trial.t), 1))
-        u = pose_error_series(trial["cmd_pose"], start)[:, dof]
-        y = pose_error_series(trial["pose"], start)
+        start = np.tile(trial[CMD_POSE][:1], (len(trial.t), 1))
+        u = pose_error_series(trial[CMD_POSE], start)[:, dof]
+        y = pose_error_series(trial[POSE], start)
         amplitude = STEP_POSITION if dof < 3 else STEP_ROTATION
         coupling[dof] = np.abs(y - y[0]).max(axis=0) / amplitude
         fits.append(fit_second_order(u, y[:, dof], trial.dt, fit_gain=True, fallback=PAPER_GC[dof >= 3]))

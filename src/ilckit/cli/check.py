@@ -10,6 +10,7 @@ from ilckit.cli.common import add_setup_arguments, floats, spec_from_args, vecto
 from ilckit.errors import ConfigError
 from ilckit.geometry import DOFS
 from ilckit.io.outputs import strict_json
+from ilckit.trial import CMD_POSE, Q_TRUE, QD
 
 
 def cmd_check_irlc(args: argparse.Namespace) -> int:
@@ -54,7 +55,7 @@ def cmd_check_irlc(args: argparse.Namespace) -> int:
     if run.scenario is not None:  # the report's trajectory: the measured joint path of the scenario's first trial
         every = args.every or TRIAL_EVERY
         trial = run_trial(run.plant, run.controller, run.desired, q0=run.q0, progress=False)
-        q, qd = trial["q_true"][::every], trial["qd"][::every]
+        q, qd = trial[Q_TRUE][::every], trial[QD][::every]
         along = f"the first trial of {run.trajectory} (measured joint path, every {every}th sample, as the report)"
     else:
         every = args.every or 20
@@ -142,7 +143,7 @@ def cmd_check_ilc(args: argparse.Namespace) -> int:
         return check_joint_ilc(args)
     if args.trial:
         trial = Trial.load(args.trial)
-        if "cmd_pose" not in trial:
+        if CMD_POSE not in trial:
             raise ConfigError(
                 f"--trial '{args.trial}' is not a Cartesian trial; identification needs cmd_pose and pose"
             )

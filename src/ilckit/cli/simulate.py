@@ -8,6 +8,7 @@ import numpy as np
 
 from ilckit.cli.common import add_setup_arguments, check_output_path, image_suffixes, spec_from_args
 from ilckit.errors import ConfigError
+from ilckit.trial import CMD_POSE, POSE, Q_DES, REF_POSE, Q
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
@@ -70,13 +71,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def print_summary(trial) -> None:  # type: ignore[no-untyped-def]
     """Tracking errors of a trial, one or two lines, and its warnings."""
-    if "cmd_pose" in trial:
-        err = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
+    if CMD_POSE in trial:
+        err = 1000 * np.linalg.norm(trial[REF_POSE][:, :3] - trial[POSE][:, :3], axis=1)
         print(
             f"TCP position error: RMS {np.sqrt(np.mean(err**2)):.2f} mm, max {err.max():.2f} mm, final {err[-1]:.2f} mm"
         )
     else:
-        err = np.degrees(trial["q_des"] - trial["q"])
+        err = np.degrees(trial[Q_DES] - trial[Q])
         rms = np.sqrt(np.mean(err**2, axis=0))
         print("joint RMS error [deg]: " + ", ".join(f"{v:.4f}" for v in rms))
         print("joint max error [deg]: " + ", ".join(f"{v:.4f}" for v in np.abs(err).max(axis=0)))

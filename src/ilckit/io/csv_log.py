@@ -28,9 +28,9 @@ from ilckit.errors import LogError
 from ilckit.io.trial_log import (
     LOG_FIX,
     LOG_TIME_TOLERANCE,
-    POSE,
-    TWIST,
-    WRENCH,
+    POSE_COLUMNS,
+    TWIST_COLUMNS,
+    WRENCH_COLUMNS,
     Stream,
     TrialLog,
     cartesian_trial,
@@ -39,7 +39,7 @@ from ilckit.io.trial_log import (
     unit_quaternions,
 )
 from ilckit.references import CartesianReference, check_time
-from ilckit.trial import Trial
+from ilckit.trial import Q_DES, QD, TAU, TWIST, U_ILC, WRENCH_EXT, Q, R, T, Trial
 
 
 def read_table(path: Path) -> tuple[list[str], np.ndarray]:
@@ -73,9 +73,7 @@ def read_table(path: Path) -> tuple[list[str], np.ndarray]:
         if len(row) > len(header) and not any(cell.strip() for cell in row[len(header) :]):
             row = row[: len(header)]  # trailing commas
         if len(row) != len(header):
-            raise LogError(
-                f"log '{path}' line {line}: {len(row)} values, the header has {len(header)}; fix the row"
-            )
+            raise LogError(f"log '{path}' line {line}: {len(row)} values, the header has {len(header)}; fix the row")
         for col, cell in enumerate(row):
             try:
                 if "_" in cell:
@@ -116,9 +114,9 @@ def _open(path: Path, *, uniform: bool = True) -> tuple[list[str], dict[str, int
     """Header, column index, values, time column and mean sample period of a checked log."""
     header, data = read_table(path)
     index = {name: i for i, name in enumerate(header)}
-    if "t" not in index:
+    if T not in index:
         raise LogError(f"log '{path}': no 't' column; the first column should be the time [s]")
-    t = data[:, index["t"]]
+    t = data[:, index[T]]
     tolerance = LOG_TIME_TOLERANCE if uniform else None  # not uniform: resampled next
     return (
         header,
@@ -150,18 +148,18 @@ def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resam
     if n == 0:
         raise LogError(f"log '{path}': no desired joint columns qd1..qdn; see ilckit.io.csv_log for the format")
     streams = {}
-    for prefix, name in (("qd", "q_des"), ("q", "q"), ("r", "r"), ("u", "u_ilc")):
+    for prefix, name in ((QD, Q_DES), (Q, Q), (R, R), ("u", "u_ilc")):
         values = _columns(path, index, data, tuple(f"{prefix}{i}" for i in range(1, n + 1)), required=prefix[0] == "q")
         if values is not None:
             streams[name] = Stream(t_log, values)
     t, h = time_base(source, streams, "q", desired, resample)
     arrays = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
-    read = ("qd", "q", *(prefix for prefix, name in (("r", "r"), ("u", "u_ilc")) if name in streams))
+    read = ("qd", "q", *(prefix for prefix, name in ((R, R), ("u", "u_ilc")) if name in streams))
     used = {"t", *(f"{prefix}{i}" for prefix in read for i in range(1, n + 1))}
     zeros = np.zeros((len(t), n))
-    qd_des = np.gradient(arrays["q_des"], h, axis=0)
+    qd_des = np.gradient(arrays[Q_DES], h, axis=0)
     arrays = {
-        "t": t, "qd": np.gradient(arrays["q"], h, axis=0), "tau": zeros, "qd_des": qd_des,
+        "t": t, "qd": np.gradient(arrays[Q], h, axis=0), "tau": zeros, "qd_des": qd_des,
         "qdd_des": np.gradient(qd_des, h, axis=0), "r": zeros, "u_ilc": zeros, **arrays,
     }  # fmt: skip
     warnings = [] if len(t) == len(t_log) and np.allclose(t, t_log) else [f"resampled onto {len(t)} samples"]
@@ -170,8 +168,8 @@ def read_joint_log(path: str | Path, *, desired: np.ndarray | None = None, resam
         "source": str(path),
         "reference_kind": "joint",
         "dt": h,
-        "has_r": "r" in streams,
-        "has_u": "u_ilc" in streams,
+        "has_r": R in streams,
+        "has_u": U_ILC in streams,
     }
     return TrialLog(Trial(arrays=arrays, metadata=metadata), warnings)
 
@@ -198,24 +196,36 @@ def read_cartesian_log(
     warnings: list[str] = []
     streams = {
         "pose": Stream(
-            t, unit_quaternions(source, _columns(path, index, data, POSE, required=True), "measured", warnings), "pose"
+            t,
+            unit_quaternions(source, _columns(path, index, data, POSE_COLUMNS, required=True), "measured", warnings),
+            "pose",
         )
     }  # type: ignore[arg-type]
     for prefix, name, label in (("ref_", "ref_pose", "desired"), ("cmd_", "cmd_pose", "commanded")):
         raw = _columns(
-            path, index, data, tuple(f"{prefix}{n}" for n in POSE), required=name == "ref_pose" and desired is None
+            path,
+            index,
+            data,
+            tuple(f"{prefix}{n}" for n in POSE_COLUMNS),
+            required=name == "ref_pose" and desired is None,
         )
         if raw is not None and name == "ref_pose" and desired is not None:
             warnings.append("the log's ref_* columns are not used: --reference is the desired pose")
         elif raw is not None:
             streams[name] = Stream(t, unit_quaternions(source, raw, label, warnings), "pose")
-    for names, name in ((TWIST, "twist"), (WRENCH, "wrench_ext")):
+    for names, name in ((TWIST_COLUMNS, "twist"), (WRENCH_COLUMNS, "wrench_ext")):
         raw = _columns(path, index, data, names, required=False)
         if raw is not None:
             streams[name] = Stream(t, raw)
     n = len([c for c in header if c.startswith("q") and c[1:].isdigit()])
-    used = {"t", *POSE, *(f"{p}{c}" for p in ("ref_", "cmd_") for c in POSE), *TWIST, *WRENCH}
-    for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
+    used = {
+        "t",
+        *POSE_COLUMNS,
+        *(f"{p}{c}" for p in ("ref_", "cmd_") for c in POSE_COLUMNS),
+        *TWIST_COLUMNS,
+        *WRENCH_COLUMNS,
+    }
+    for prefix, name in ((Q, Q), ("dq", "qd"), (TAU, TAU)):
         names = tuple(f"{prefix}{i}" for i in range(1, n + 1))
         raw = _columns(path, index, data, names, required=False) if n else None
         if raw is not None:
@@ -232,17 +242,17 @@ def write_cartesian_log(trial: Trial, path: str | Path) -> Path:
     path = Path(path)
     columns: dict[str, np.ndarray] = {"t": trial.t}
     for prefix, name in (("", "pose"), ("ref_", "ref_pose"), ("cmd_", "cmd_pose")):
-        for i, col in enumerate(POSE):
+        for i, col in enumerate(POSE_COLUMNS):
             columns[f"{prefix}{col}"] = trial[name][:, i]
-    for i, col in enumerate(TWIST):
-        columns[col] = trial["twist"][:, i]
-    for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
+    for i, col in enumerate(TWIST_COLUMNS):
+        columns[col] = trial[TWIST][:, i]
+    for prefix, name in ((Q, Q), ("dq", "qd"), (TAU, TAU)):
         if name in trial:
             for j in range(trial[name].shape[1]):
                 columns[f"{prefix}{j + 1}"] = trial[name][:, j]
-    if "wrench_ext" in trial:
-        for i, col in enumerate(WRENCH):
-            columns[col] = trial["wrench_ext"][:, i]
+    if WRENCH_EXT in trial:
+        for i, col in enumerate(WRENCH_COLUMNS):
+            columns[col] = trial[WRENCH_EXT][:, i]
     table = np.column_stack(list(columns.values()))
     lines = [",".join(columns)] + [",".join(repr(float(v)) for v in row) for row in table]
     path.write_text("\n".join(lines) + "\n")
@@ -252,9 +262,9 @@ def write_cartesian_log(trial: Trial, path: str | Path) -> Path:
 def write_joint_log(trial: Trial, path: str | Path) -> Path:
     """Export a joint trial as a CSV log of :func:`read_joint_log`'s format (full double precision)."""
     path = Path(path)
-    n = trial["q"].shape[1]
+    n = trial[Q].shape[1]
     columns: dict[str, np.ndarray] = {"t": trial.t}
-    for prefix, name in (("qd", "q_des"), ("q", "q"), ("r", "r"), ("u", "u_ilc")):
+    for prefix, name in ((QD, Q_DES), (Q, Q), (R, R), ("u", "u_ilc")):
         for j in range(n):
             columns[f"{prefix}{j + 1}"] = trial[name][:, j]
     table = np.column_stack(list(columns.values()))

@@ -18,11 +18,11 @@ from ilckit.errors import LogError
 from ilckit.geometry import reference_twist
 from ilckit.io.resample import check_span, resample_linear, resample_poses
 from ilckit.references import CartesianReference, check_time
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, POSE, QD, REF_POSE, TAU, TWIST, WRENCH_EXT, Q, Trial
 
-POSE = ("x", "y", "z", "qx", "qy", "qz", "qw")
-TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
-WRENCH = ("fx", "fy", "fz", "mx", "my", "mz")
+POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+TWIST_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
+WRENCH_COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 QUAT_TOLERANCE = 1e-3
 LOG_TIME_TOLERANCE = 0.01  # a log's sample periods may vary by 1 % of the mean (its clock jitters)
 LOG_FIX = "resample the log to a uniform time base (or pass --resample)"
@@ -149,39 +149,39 @@ def cartesian_trial(
         resample: Resample streams on another time base onto the reference's; otherwise refuse them.
         metadata: Extra metadata for the trial.
     """
-    base = "cmd_pose" if "cmd_pose" in streams else "ref_pose" if "ref_pose" in streams else "pose"
+    base = "cmd_pose" if CMD_POSE in streams else "ref_pose" if REF_POSE in streams else "pose"
     for name, stream in streams.items():
         bad = np.flatnonzero(~np.all(np.isfinite(stream.values), axis=1))
         if bad.size:
             raise LogError(f"{source}: {name} sample {bad[0] + 1} is NaN or infinite; values must be finite")
-    if "twist" in streams:
-        speed = np.abs(streams["twist"].values)
+    if TWIST in streams:
+        speed = np.abs(streams[TWIST].values)
         limit = np.array([MAX_SPEED] * 3 + [MAX_RATE] * 3)
         if np.any(speed > limit):
             k, j = np.argwhere(speed > limit)[0]
             raise LogError(
-                f"{source}: twist {TWIST[j]} = {streams['twist'].values[k, j]:.4g} at sample {k + 1} is beyond "
+                f"{source}: twist {TWIST_COLUMNS[j]} = {streams[TWIST].values[k, j]:.4g} at sample {k + 1} is beyond "
                 f"{limit[j]:g} {'m/s' if j < 3 else 'rad/s'}; the twist is in m/s and rad/s"
             )
     t, h = time_base(source, streams, base, None if desired is None else desired.t, resample)
     values = {name: on_time_base(source, name, s, t, h, resample) for name, s in streams.items()}
     if any(len(s.t) != len(t) or np.max(np.abs(s.t - t)) > LOG_TIME_TOLERANCE * h for s in streams.values()):
         warnings.append(f"resampled onto the reference's time base ({len(t)} samples every {h:.6g} s)")
-    ref = desired.poses if desired is not None else values["ref_pose"]
-    pose = values["pose"]
-    has_twist = "twist" in values
+    ref = desired.poses if desired is not None else values[REF_POSE]
+    pose = values[POSE]
+    has_twist = TWIST in values
     if not has_twist:
-        values["twist"] = reference_twist(pose, h)  # central differences of the measured pose
+        values[TWIST] = reference_twist(pose, h)  # central differences of the measured pose
         warnings.append("no twist columns: velocities from central differences of the pose")
-    n = values["q"].shape[1] if "q" in values else 0
+    n = values[Q].shape[1] if Q in values else 0
     for name, what in (("qd", "velocities (dq1..dqn, a Franka state's dq)"), ("tau", "torques (tau1..taun, tau_J)")):
         if n and name not in values:
             warnings.append(f"the log has joints but no joint {what}: zero in the trial")
     arrays = {
         "t": t,
-        **{name: values.get(name, np.zeros((len(t), n))) for name in ("q", "qd", "tau")},
+        **{name: values.get(name, np.zeros((len(t), n))) for name in (Q, QD, TAU)},
         "pose": pose,
-        "twist": values["twist"],
+        "twist": values[TWIST],
         "ref_pose": ref,
         "cmd_pose": values.get("cmd_pose", ref.copy()),
         "cmd_wrench": np.zeros((len(t), 6)),
@@ -191,8 +191,8 @@ def cartesian_trial(
         "source": source,
         "reference_kind": "cartesian",
         "dt": h,
-        "has_wrench": "wrench_ext" in values,
-        "has_cmd": "cmd_pose" in values,
+        "has_wrench": WRENCH_EXT in values,
+        "has_cmd": CMD_POSE in values,
         "has_twist": has_twist,
     }
     return TrialLog(Trial(arrays=arrays, metadata={**info, **(metadata or {})}), warnings)

@@ -15,7 +15,7 @@ from ilckit import kernels
 from ilckit.errors import ConfigError, LogError
 from ilckit.geometry import offset_poses, pose_error_series, quat_to_matrix
 from ilckit.references import CartesianReference, JointReference, frozen
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, POSE, REF_POSE, Trial
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,7 +82,7 @@ def require_arrays(trial: Trial, names: tuple[str, ...], law: str, *, checked: t
 
 
 #: What :func:`cartesian_errors` checks for NaN on its way.
-POSE_ARRAYS = ("pose", "ref_pose", "cmd_pose")
+POSE_ARRAYS = (POSE, REF_POSE, CMD_POSE)
 
 
 def cartesian_errors(trial: Trial, names: tuple[str, ...], law: str) -> tuple[np.ndarray, np.ndarray]:
@@ -92,12 +92,12 @@ def cartesian_errors(trial: Trial, names: tuple[str, ...], law: str) -> tuple[np
     arrays on its way (only if it finds a NaN does the slower check run, to name the array).
     """
     require_arrays(trial, names, law, checked=POSE_ARRAYS)
-    ref, cmd = trial["ref_pose"], trial["cmd_pose"]
-    fast = kernels.pose_errors(ref, trial["pose"], cmd)
+    ref, cmd = trial[REF_POSE], trial[CMD_POSE]
+    fast = kernels.pose_errors(ref, trial[POSE], cmd)
     if fast is not None:
         return fast
     require_arrays(trial, POSE_ARRAYS, law)  # raises if the pass found inf or NaN
-    error = np.ascontiguousarray(pose_error_series(ref, trial["pose"]).T)
+    error = np.ascontiguousarray(pose_error_series(ref, trial[POSE]).T)
     return error, np.ascontiguousarray(pose_error_series(cmd, ref).T)
 
 

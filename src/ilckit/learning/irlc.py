@@ -38,10 +38,10 @@ from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.geometry import offset_poses, pose_error_series, reference_twist
 from ilckit.learning.base import Correction, LearningLaw, offset_reference, positive_scalar, require_arrays
 from ilckit.references import CartesianReference
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, CMD_WRENCH, POSE, REF_POSE, TWIST, WRENCH_EXT, T, Trial
 from ilckit.validate import positive_diagonal
 
-CARTESIAN = ("t", "pose", "twist", "ref_pose", "cmd_pose", "cmd_wrench")
+CARTESIAN = (T, POSE, TWIST, REF_POSE, CMD_POSE, CMD_WRENCH)
 #: The IRLC paper's settings for the peg-in-hole and snap-fit (Sec. IV-B): beta 0.5, R 2.5 / 0.92 1/s.
 PAPER_SETTINGS: dict[str, object] = {"beta": 0.5, "r_gain": (2.5, 2.5, 2.5, 0.92, 0.92, 0.92)}
 #: ilckit's recommended settings for insertions, derived on the calibrated Panda (README, Results):
@@ -59,7 +59,7 @@ RECOMMENDED_SETTINGS: dict[str, object] = {
     "contact_mode": "leak",
 }
 #: What the compiled learning signal checks for NaN on its way.
-SIGNAL_ARRAYS = ("pose", "twist", "ref_pose")
+SIGNAL_ARRAYS = (POSE, TWIST, REF_POSE)
 
 
 class IRLC(LearningLaw):
@@ -155,7 +155,7 @@ class IRLC(LearningLaw):
         rate = None
         if self.error_rate == "full":
             require_arrays(trial, ("ref_pose",), "irlc")
-            rate = reference_twist(trial["ref_pose"], trial.dt)
+            rate = reference_twist(trial[REF_POSE], trial.dt)
         fast = kernels.irlc_step(trial, self.r_gain, gain, self.damping, rate)  # the lines below in one pass
         if fast is None:
             require_arrays(trial, SIGNAL_ARRAYS, "irlc")  # raises if the pass found inf or NaN
@@ -165,10 +165,10 @@ class IRLC(LearningLaw):
             step, index = fast[0], self.beta * fast[1]
         if self.lowpass_hz is not None:  # before the contact mask, so frozen samples stay frozen
             step = zero_phase_lowpass(step, self.lowpass_hz, trial.dt)
-        cmd, ref = trial["cmd_pose"], trial["ref_pose"]
+        cmd, ref = trial[CMD_POSE], trial[REF_POSE]
         in_contact = np.zeros(len(step), dtype=bool)
         if self.contact_threshold is not None:
-            in_contact = row_norms(trial["wrench_ext"][:, :3]) > self.contact_threshold
+            in_contact = row_norms(trial[WRENCH_EXT][:, :3]) > self.contact_threshold
             if self.contact_mode == "freeze" or self.form == "feedforward":
                 step[in_contact] = 0.0
             else:
@@ -177,19 +177,19 @@ class IRLC(LearningLaw):
         if self.max_step is not None and self.form == "reference":
             step = np.clip(step, -self.max_step, self.max_step)
         if self.form == "feedforward":
-            reference = CartesianReference.from_poses(trial.t, cmd, feedforward=trial["cmd_wrench"] + step)
+            reference = CartesianReference.from_poses(trial.t, cmd, feedforward=trial[CMD_WRENCH] + step)
         elif self.max_offset is None:  # xi_d^{i+1}: position + step, rotation Exp(step) R_d
-            reference, _, _ = offset_reference(trial.t, cmd, step, trial["cmd_wrench"])
+            reference, _, _ = offset_reference(trial.t, cmd, step, trial[CMD_WRENCH])
         else:
             poses = offset_poses(cmd, step)
             offset = np.clip(pose_error_series(poses, ref), -self.max_offset, self.max_offset)
-            reference, step, _ = offset_reference(trial.t, ref, offset, trial["cmd_wrench"], against=cmd)
+            reference, step, _ = offset_reference(trial.t, ref, offset, trial[CMD_WRENCH], against=cmd)
             # step: what the bound left of it
         info: dict[str, object] = {
             "V": index,
             "contact_fraction": float(in_contact.mean()),
         }
-        if "wrench_ext" in trial:
+        if WRENCH_EXT in trial:
             info["peak_contact_force_N"] = peak_contact_force(trial)
         kind = "wrench" if self.form == "feedforward" else "reference"
         correction = Correction(reference=reference, step=step, kind=kind, info=info)

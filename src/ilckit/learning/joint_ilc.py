@@ -36,7 +36,7 @@ from ilckit.analysis.discretize import frequency_response, is_minimum_phase, joi
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, LearningLaw, matched_denominator, require_arrays
 from ilckit.references import JointReference, frozen
-from ilckit.trial import Trial
+from ilckit.trial import Q_DES, QD_DES, QDD_DES, U_ILC, Q, R, T, Trial
 from ilckit.validate import positive_diagonal
 
 #: The paper's robust-filter cut-offs [Hz], joints 1-6.
@@ -198,14 +198,14 @@ class JointILC(LearningLaw):
 
     def update(self, trial: Trial) -> Correction:
         """One iteration of the law from a joint trial (needs q_des, q, r, u_ilc)."""
-        require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), self.name)
-        if trial["q"].shape[1] != self.kp.size:
-            raise ConfigError(f"{self.name}: the trial has {trial['q'].shape[1]} joints, the law {self.kp.size}")
+        require_arrays(trial, (T, Q, Q_DES, R, U_ILC), self.name)
+        if trial[Q].shape[1] != self.kp.size:
+            raise ConfigError(f"{self.name}: the trial has {trial[Q].shape[1]} joints, the law {self.kp.size}")
         if abs(trial.dt - self.dt) > 1e-9 * self.dt:
             raise ConfigError(f"{self.name}: the trial's sample period {trial.dt} s differs from the law's {self.dt} s")
-        error = trial["q_des"] - trial["q"]
+        error = trial[Q_DES] - trial[Q]
         learned = self.learn_filter(error, scale=self.sign)  # the sign in L's numerator: one pass less
-        offset, feedforward = trial["r"], trial["u_ilc"]
+        offset, feedforward = trial[R], trial[U_ILC]
         if self.kind == "control":
             learned += feedforward
             new = self.robust_filter(learned)
@@ -217,9 +217,9 @@ class JointILC(LearningLaw):
         frozen(new)  # the reference's own, unshared: it keeps it without a copy
         reference = JointReference(
             t=trial.t,
-            q=trial["q_des"],
-            qd=trial["qd_des"],
-            qdd=trial["qdd_des"],
+            q=trial[Q_DES],
+            qd=trial[QD_DES],
+            qdd=trial[QDD_DES],
             offset=offset,
             feedforward=feedforward,
         )

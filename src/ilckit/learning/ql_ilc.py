@@ -43,7 +43,7 @@ from ilckit.learning.base import (
     positive_scalar,
     require_arrays,
 )
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, CMD_WRENCH, POSE, REF_POSE, T, Trial
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,7 +247,7 @@ class QLILC(LearningLaw):
 
     def update(self, trial: Trial) -> Correction:
         """Eq. (37) per DOF on the reference offset xi_d - xi_R."""
-        needed = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
+        needed = (T, POSE, REF_POSE, CMD_POSE, CMD_WRENCH)
         first = self.fits is None  # the identification needs the checked poses; later, ql_correction checks them
         require_arrays(trial, needed, self.name, checked=() if first else POSE_ARRAYS)
         if first:
@@ -255,13 +255,13 @@ class QLILC(LearningLaw):
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
         assert self.filters is not None
-        ref, cmd = trial["ref_pose"], trial["cmd_pose"]
+        ref, cmd = trial[REF_POSE], trial[CMD_POSE]
         padlen = min(6, len(ref) - 1)  # scipy's filtfilt: odd padding of 3 * max(len(a), len(b)) samples
         complement = self.filters[0].steady_state("complement")  # (1 - H) e, in steady state for e[0]
         low_pass = self.filters[0].steady_state("low_pass")  # H and Q are the same for every DOF
         leads = [f.lead for f in self.filters]
         bank = inverse_bank(self.filters)
-        new = kernels.ql_correction(ref, trial["pose"], cmd, complement, bank, leads, low_pass, padlen)
+        new = kernels.ql_correction(ref, trial[POSE], cmd, complement, bank, leads, low_pass, padlen)
         if new is None:  # the lines below are what ql_correction computes (None: not compiled, or a NaN)
             error, offset = cartesian_errors(trial, needed, self.name)  # checked; per DOF in rows
             error = kernels.lfilter(complement[0], complement[1], error, complement[2] * error[:, :1], out=error)
@@ -269,7 +269,7 @@ class QLILC(LearningLaw):
             raw += offset
             new = np.empty(raw.shape[::-1])
             kernels.zero_phase(kernels.cascade([low_pass]), raw, padlen, out=new.T)  # Q forwards and backwards
-        reference, step, _ = offset_reference(trial.t, ref, new, trial["cmd_wrench"], against=cmd)
+        reference, step, _ = offset_reference(trial.t, ref, new, trial[CMD_WRENCH], against=cmd)
         if self._margins is None:
             self._margins = self.criterion()
         info: dict[str, object] = {"criterion_margin": list(self._margins)}

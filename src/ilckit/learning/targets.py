@@ -12,11 +12,11 @@ import numpy as np
 from ilckit.errors import ConfigError
 from ilckit.learning.base import Correction, cartesian_errors, offset_reference, require_arrays
 from ilckit.references import JointReference, frozen
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, CMD_WRENCH, POSE, Q_DES, QD_DES, QDD_DES, REF_POSE, U_ILC, Q, R, T, Trial
 
 TARGETS = ("reference", "offset", "feedforward")
 #: What the laws read of a Cartesian trial.
-CARTESIAN_INPUTS = ("t", "pose", "ref_pose", "cmd_pose", "cmd_wrench")
+CARTESIAN_INPUTS = (T, POSE, REF_POSE, CMD_POSE, CMD_WRENCH)
 
 
 def inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
@@ -24,23 +24,23 @@ def inputs(trial: Trial, target: str) -> tuple[np.ndarray, np.ndarray, float]:
     if target == "reference":  # (6, N) rows: numpy's loops then run along time
         error, offset = cartesian_errors(trial, CARTESIAN_INPUTS, "ilc baseline")
         return offset.T, error.T, 1.0
-    require_arrays(trial, ("t", "q", "q_des", "r", "u_ilc"), "ilc baseline")
-    u = trial["r"] if target == "offset" else trial["u_ilc"]
-    return u, trial["q_des"] - trial["q"], -1.0
+    require_arrays(trial, (T, Q, Q_DES, R, U_ILC), "ilc baseline")
+    u = trial[R] if target == "offset" else trial[U_ILC]
+    return u, trial[Q_DES] - trial[Q], -1.0
 
 
 def correction(trial: Trial, target: str, u_new: np.ndarray, u_old: np.ndarray, info: dict[str, object]) -> Correction:
     """The Correction of a new input ``u_new`` (the trial's was ``u_old``) on ``target``."""
     if target == "reference":
         reference, step, _ = offset_reference(
-            trial.t, trial["ref_pose"], u_new, trial["cmd_wrench"], against=trial["cmd_pose"]
+            trial.t, trial[REF_POSE], u_new, trial[CMD_WRENCH], against=trial[CMD_POSE]
         )
         return Correction(reference=reference, step=step, kind="reference", info=info)  # type: ignore[arg-type]
     frozen(u_new)  # the reference's own: it keeps it without a copy
-    offset = u_new if target == "offset" else trial["r"]
-    feedforward = u_new if target == "feedforward" else trial["u_ilc"]
+    offset = u_new if target == "offset" else trial[R]
+    feedforward = u_new if target == "feedforward" else trial[U_ILC]
     joint = JointReference(
-        t=trial.t, q=trial["q_des"], qd=trial["qd_des"], qdd=trial["qdd_des"], offset=offset, feedforward=feedforward
+        t=trial.t, q=trial[Q_DES], qd=trial[QD_DES], qdd=trial[QDD_DES], offset=offset, feedforward=feedforward
     )
     return Correction(reference=joint, step=u_new - u_old, kind=target, info=info)
 

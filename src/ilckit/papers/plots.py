@@ -10,6 +10,7 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from ilckit.analysis.metrics import joint_errors_deg
+from ilckit.trial import POSE, REF_POSE, TERM_FORCE
 
 if TYPE_CHECKING:
     from ilckit.papers.runs import LearningRun
@@ -27,10 +28,10 @@ def plot_insertion(runs: list[LearningRun], path: Path, *, zoom: tuple[float, fl
             for row, axis in enumerate("xyz"):
                 ax = axes[row, col]
                 if i == 0:
-                    ax.plot(trial.t, 1000 * trial["ref_pose"][:, row], "k--", lw=1.2, label="desired xi_R")
+                    ax.plot(trial.t, 1000 * trial[REF_POSE][:, row], "k--", lw=1.2, label="desired xi_R")
                 ax.plot(
                     trial.t,
-                    1000 * trial["pose"][:, row],
+                    1000 * trial[POSE][:, row],
                     color=color,
                     lw=1,
                     label=f"iter {i}" + (" ok" if run.success[i] else ""),
@@ -89,13 +90,13 @@ def plot_error_and_force(runs: list[LearningRun], path: Path) -> Path:
         count = len(run.rows)
         for i in range(count):
             trial = run.trial(i)
-            error = 1000 * np.linalg.norm(trial["ref_pose"][:, :3] - trial["pose"][:, :3], axis=1)
+            error = 1000 * np.linalg.norm(trial[REF_POSE][:, :3] - trial[POSE][:, :3], axis=1)
             axes[col].plot(trial.t, error, color=colormaps["viridis"](i / max(count - 1, 1)), lw=1, label=f"iter {i}")
         axes[col].set(title=f"{run.name}: position error norm", xlabel="time [s]", ylabel="[mm]")
         axes[col].legend(fontsize=7, ncol=2)
         final = run.iterations_to_success if run.iterations_to_success is not None else count - 1
         first, last = run.trial(0), run.trial(final)
-        delta = np.linalg.norm(last["term_force"] - first["term_force"], axis=1)
+        delta = np.linalg.norm(last[TERM_FORCE] - first[TERM_FORCE], axis=1)
         axes[-1].plot(last.t, delta, lw=1, label=f"{run.name}, iteration {final}: mean {delta.mean():.1f} N")
     axes[-1].set(title="||Delta F|| at the final iteration (vs iteration 0)", xlabel="time [s]", ylabel="[N]")
     axes[-1].legend(fontsize=8)

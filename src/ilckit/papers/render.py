@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from ilckit.papers.runs import LearningRun
 from ilckit.scenarios.base import Scenario
+from ilckit.trial import Q_TRUE
 
 _RENDER_SCRIPT = """
 import sys
@@ -48,7 +49,7 @@ def render_stills(scenario: Scenario, runs: list[LearningRun], path: Path, looka
     for run in runs:
         for i, label in ((0, "iteration 0"), (run.iterations_to_success, "first success")):
             if i is not None:
-                poses.append(run.trial(i)["q_true"][-1])
+                poses.append(run.trial(i)[Q_TRUE][-1])
                 titles.append(f"{run.name}: {label} ({i})")
     with tempfile.TemporaryDirectory() as tmp:
         xml, saved, images = Path(tmp) / "scene.xml", Path(tmp) / "q.npz", Path(tmp) / "images.npy"

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from ilckit.errors import ConfigError
+from ilckit.trial import POSE, Q_TRUE, Q, T
 
 __all__ = ["find_runs", "write_report"]
 
@@ -64,8 +65,8 @@ def _replay(folder: Path, i: int) -> dict[str, object]:
     """What :class:`~ilckit.report.video.Videos` needs to film iteration ``i`` of the run in ``folder``."""
     from ilckit.trial import Trial
 
-    trial = Trial.load(folder / f"trial_{i:03d}.npz", ("q_true", "pose"))
-    return {"xml": _text(folder / "plant.xml"), "q": trial["q_true"], "t": trial["t"], "tcp": trial["pose"][:, :3]}
+    trial = Trial.load(folder / f"trial_{i:03d}.npz", (Q_TRUE, POSE))
+    return {"xml": _text(folder / "plant.xml"), "q": trial[Q_TRUE], "t": trial[T], "tcp": trial[POSE][:, :3]}
 
 
 def _markdown(path: Path) -> str:
@@ -164,7 +165,7 @@ class _Films:
                 if clip_path(run_dir, i).is_file() or i in asked or failed:
                     continue  # filmed, or filming, during the run; or its renderer found no OpenGL context
                 job = _replay(run_dir, i)
-                key = hashlib.sha1(job["q"].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
+                key = hashlib.sha1(job[Q].tobytes() + str(job["xml"]).encode()).hexdigest()  # type: ignore[union-attr]
                 if key not in seen:
                     seen[key] = len(self.jobs)
                     self.jobs.append(job)

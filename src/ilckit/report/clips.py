@@ -43,7 +43,7 @@ import numpy as np
 
 from ilckit.io.outputs import write_whole
 from ilckit.report.video import backends, gl_env
-from ilckit.trial import Trial
+from ilckit.trial import POSE, Q_TRUE, T, Trial
 
 CLIPS = "clips"
 _REST, _TRIED, _USER = "ILCKIT_GL_REST", "ILCKIT_GL_TRIED", "ILCKIT_GL_USER"
@@ -296,7 +296,7 @@ class Filming:
             if trial is not None:
                 partial = self.folder / f".job_{i:03d}.npz"
                 with partial.open("wb") as handle:
-                    np.savez(handle, q=trial["q_true"], t=trial["t"], tcp=np.asarray(trial["pose"])[:, :3])
+                    np.savez(handle, q=trial[Q_TRUE], t=trial[T], tcp=np.asarray(trial[POSE])[:, :3])
                 partial.replace(_job(self.run_dir, i))
             with (self.folder / "requested").open("a") as handle:
                 handle.write(f"{i}\n")

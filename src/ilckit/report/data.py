@@ -30,11 +30,11 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 from ilckit.spec import SPEC_FILE, RunSpec
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, CMD_WRENCH, POSE, Q_DES, Q_TRUE, REF_POSE, U_ILC, WRENCH_EXT, Q, R, T, Trial
 
 BUCKETS = 600
 #: The arrays a report reads of a trial (the others are not decompressed).
-FIELDS = ("t", "q", "q_true", "pose", "ref_pose", "cmd_pose", "cmd_wrench", "wrench_ext", "q_des", "r", "u_ilc")
+FIELDS = (T, Q, Q_TRUE, POSE, REF_POSE, CMD_POSE, CMD_WRENCH, WRENCH_EXT, Q_DES, R, U_ILC)
 POSE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
 DIGESTS = "report_data"
 
@@ -142,7 +142,7 @@ def trajectory_of(spec: dict[str, object]) -> str:
 
 def _force(trial: Trial) -> list[str] | None:
     """Fx, Fy, Fz and |F| of the external wrench [N], or None where the trial has none."""
-    force = trial["wrench_ext"][:, :3]
+    force = trial[WRENCH_EXT][:, :3]
     if not np.any(force):
         return None
     return _series(np.column_stack([force, np.linalg.norm(force, axis=1)]))
@@ -154,9 +154,9 @@ def correction_kind(trial: Trial) -> str:
     ``pose`` or ``wrench`` for Cartesian laws (IRLC eq. 16 or 13); ``offset`` (a command offset r:
     the robot tracks q_des - r) or ``feedforward`` (u_ILC) for joint laws.
     """
-    if "cmd_pose" in trial:
-        return "wrench" if "cmd_wrench" in trial and np.any(trial["cmd_wrench"]) else "pose"
-    if "u_ilc" in trial and np.any(trial["u_ilc"]):
+    if CMD_POSE in trial:
+        return "wrench" if CMD_WRENCH in trial and np.any(trial[CMD_WRENCH]) else "pose"
+    if U_ILC in trial and np.any(trial[U_ILC]):
         return "feedforward"
     return "offset"
 
@@ -171,20 +171,20 @@ def _shared_signals(trial: Trial) -> dict[str, object]:
     Cartesian: the error xi_R - xi (mm, mrad), desired ``ref_pose``, commanded ``cmd_pose`` (the learned
     reference), measured, the external force. Joints: the error q_des - q, desired, measured (mrad), the force.
     """
-    if "cmd_pose" in trial:  # Cartesian: positions in mm, rotations in mrad
+    if CMD_POSE in trial:  # Cartesian: positions in mm, rotations in mrad
         from ilckit.geometry import pose_error_series
 
         return {
-            "error": _series(pose_error_series(trial["ref_pose"], trial["pose"]), 1000.0),
-            "desired": _series(trial["ref_pose"][:, :3], 1000.0),
-            "commanded": _series(trial["cmd_pose"][:, :3], 1000.0),
-            "measured": _series(trial["pose"][:, :3], 1000.0),
+            "error": _series(pose_error_series(trial[REF_POSE], trial[POSE]), 1000.0),
+            "desired": _series(trial[REF_POSE][:, :3], 1000.0),
+            "commanded": _series(trial[CMD_POSE][:, :3], 1000.0),
+            "measured": _series(trial[POSE][:, :3], 1000.0),
             "force": _force(trial),
         }
     return {  # joints: mrad
-        "error": _series(trial["q_des"] - trial["q"], 1000.0),
-        "desired": _series(trial["q_des"], 1000.0),
-        "measured": _series(trial["q"], 1000.0),
+        "error": _series(trial[Q_DES] - trial[Q], 1000.0),
+        "desired": _series(trial[Q_DES], 1000.0),
+        "measured": _series(trial[Q], 1000.0),
         "force": _force(trial),
     }
 
@@ -197,17 +197,17 @@ def _kind_signals(trial: Trial, kind: str) -> dict[str, object]:
     correction is -r (mrad); with u_ILC (control-based ILC, added to the acceleration as -u_ILC) the correction
     is -u_ILC [rad/s^2] and there is no commanded trace.
     """
-    if "cmd_pose" in trial:
+    if CMD_POSE in trial:
         if kind == "wrench":
-            wrench = trial["cmd_wrench"] if "cmd_wrench" in trial else np.zeros((len(trial.t), 6))
+            wrench = trial[CMD_WRENCH] if CMD_WRENCH in trial else np.zeros((len(trial.t), 6))
             return {"correction": _series(wrench)}
         from ilckit.geometry import pose_error_series
 
-        return {"correction": _series(pose_error_series(trial["cmd_pose"], trial["ref_pose"]), 1000.0)}
+        return {"correction": _series(pose_error_series(trial[CMD_POSE], trial[REF_POSE]), 1000.0)}
     if kind == "feedforward":
-        return {"commanded": None, "correction": _series(-trial["u_ilc"])}
-    offset = trial["r"] if "r" in trial else np.zeros_like(trial["q"])
-    return {"commanded": _series(trial["q_des"] - offset, 1000.0), "correction": _series(-offset, 1000.0)}
+        return {"commanded": None, "correction": _series(-trial[U_ILC])}
+    offset = trial[R] if R in trial else np.zeros_like(trial[Q])
+    return {"commanded": _series(trial[Q_DES] - offset, 1000.0), "correction": _series(-offset, 1000.0)}
 
 
 def digest(trial: Trial) -> dict[str, object]:
@@ -216,8 +216,8 @@ def digest(trial: Trial) -> dict[str, object]:
     The signals the kinds share are kept once (``signals``); ``kinds`` holds, per kind, those
     that differ (the correction; for joints the commanded trace too).
     """
-    cartesian = "cmd_pose" in trial
-    kinds = ("pose", "wrench") if cartesian else ("offset", *(("feedforward",) if "u_ilc" in trial else ()))
+    cartesian = CMD_POSE in trial
+    kinds = ("pose", "wrench") if cartesian else ("offset", *(("feedforward",) if U_ILC in trial else ()))
     return {
         "version": _VERSION,
         "kind": correction_kind(trial),
@@ -225,7 +225,7 @@ def digest(trial: Trial) -> dict[str, object]:
         "kinds": {kind: _kind_signals(trial, kind) for kind in kinds},
         "t": pack(decimate_time(trial.t)),
         "duration": float(trial.t[-1]),
-        "dof": int(trial["q"].shape[1]),
+        "dof": int(trial[Q].shape[1]),
         "cartesian": cartesian,
         "robot": trial.metadata.get("robot", {}).get("name"),
         "warnings": list(trial.metadata.get("warnings", [])),
@@ -315,7 +315,7 @@ def load_run(folder: Path, name: str) -> dict[str, object]:
             "correction": CORRECTION_UNITS.get(kind) or [{"offset": "mrad"}.get(kind, "rad/s^2")] * dof,
         },
         "correction_kind": kind,
-        "t": first["t"],
+        "t": first[T],
         "duration": first["duration"],
         "rows": [{k: row.get(k) for k in keep if k in row} for row in rows],
         "settings": info.get("settings"),

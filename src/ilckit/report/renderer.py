@@ -23,7 +23,7 @@ import numpy as np
 from ilckit.io.outputs import write_whole
 from ilckit.report.clips import _MODULE, _REST, _TRIED, _USER, CLIPS, _drop_jobs, _error_file, _job, _pid, clip_path
 from ilckit.report.video import failure_note, one_line
-from ilckit.trial import Trial
+from ilckit.trial import POSE, Q_TRUE, Q, T, Trial
 
 
 def _lock(fd: int, path: Path, *, wait: float = 5.0) -> bool:
@@ -98,10 +98,10 @@ def serve(run_dir: Path) -> int:
             try:
                 if _job(run_dir, i).is_file():
                     with np.load(_job(run_dir, i)) as job:
-                        q, t, tcp = job["q"], job["t"], job["tcp"]
+                        q, t, tcp = job[Q], job[T], job["tcp"]
                 else:
-                    trial = Trial.load(run_dir / f"trial_{i:03d}.npz", ("q_true", "pose"))
-                    q, t, tcp = trial["q_true"], trial["t"], np.asarray(trial["pose"])[:, :3]
+                    trial = Trial.load(run_dir / f"trial_{i:03d}.npz", (Q_TRUE, POSE))
+                    q, t, tcp = trial[Q_TRUE], trial[T], np.asarray(trial[POSE])[:, :3]
                 scene.clip(q, t, tcp, str(partial))
                 if not ours():
                     return 0

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ilckit.trial import Q, T
+
 WIDTH, HEIGHT, FPS = 320, 240, 12
 BACKENDS = ("egl", "osmesa")
 
@@ -100,7 +102,7 @@ def _render(xml: str, clips: list[dict[str, np.ndarray]], outs: list[str]) -> No
     scene = _Scene(xml)
     try:
         for clip, out in zip(clips, outs, strict=True):
-            scene.clip(clip["q"], clip["t"], clip["tcp"], out)
+            scene.clip(clip[Q], clip[T], clip["tcp"], out)
     finally:
         scene.close()
 

@@ -46,6 +46,7 @@ import numpy as np
 
 from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.robots.base import Robot
+from ilckit.trial import Q
 
 SAMPLES = 4000
 LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
@@ -116,7 +117,7 @@ def with_home(robot: Robot, model=None) -> Robot:  # type: ignore[no-untyped-def
         else:
             dropped.append(name)
     best = int(np.flatnonzero(ok)[np.argmin(s["cond"][ok])])
-    q_home = s["q"][best]
+    q_home = s[Q][best]
     choice = {
         "q_home": q_home.round(6).tolist(),
         "tcp": s["tcp"][best].round(4).tolist(),

@@ -81,7 +81,7 @@ from ilckit.scenarios.base import Scenario
 from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant, seven_joint
 from ilckit.sim.scene import Scene, Shape
-from ilckit.trial import Trial
+from ilckit.trial import Q_TRUE, WRENCH_EXT, Trial
 
 HOLE_XY = (0.55, 0.0)
 TOP_Z = 0.083
@@ -156,7 +156,7 @@ def demonstration(dt: float = 1e-3) -> CartesianReference:
 
 def tool_point(model: NominalModel, trial: Trial, below_tcp: float) -> np.ndarray:
     """True positions of the point ``below_tcp`` [m] along the TCP's z axis, from the true joints, (N, 3)."""
-    poses, _ = model.pose_trajectory(trial["q_true"])
+    poses, _ = model.pose_trajectory(trial[Q_TRUE])
     return poses[:, :3] + quat_to_matrix(poses[:, 3:])[:, :, 2] * below_tcp
 
 
@@ -172,7 +172,7 @@ def make_success(model: NominalModel):  # type: ignore[no-untyped-def]
         tip = tip_positions(model, trial)
         inserted = tip[-1, 2] <= TOP_Z - SUCCESS_DEPTH
         window = max(int(round(0.02 / trial.dt)), 1)
-        force_z = np.convolve(trial["wrench_ext"][:, 2], np.ones(window) / window, mode="same")
+        force_z = np.convolve(trial[WRENCH_EXT][:, 2], np.ones(window) / window, mode="same")
         above = tip[:, 2] > TOP_Z - 0.002
         struck = bool(np.any(force_z[above] > TOP_FORCE))
         return bool(inserted and not struck)

@@ -116,7 +116,6 @@ class Plant:
         self._ctrl, self._applied = self.data.ctrl, self.data.qfrc_applied[:n]
         self._qpos, self._qvel = self.data.qpos[:n], self.data.qvel[:n]
 
-
     @property
     def rng_state(self) -> dict[str, object]:
         """The state of the plant's random stream (its noise): what a resumed run restores (JSON-ready)."""

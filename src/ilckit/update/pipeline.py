@@ -22,12 +22,12 @@ import ilckit.update.safety as safety
 from ilckit.errors import ConfigError
 from ilckit.io.formats import format_of
 from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
-from ilckit.io.trial_log import POSE
+from ilckit.io.trial_log import POSE_COLUMNS
+from ilckit.trial import CMD_POSE, POSE, Q_DES, REF_POSE, Q, R
 from ilckit.update.options import UpdateOptions
 from ilckit.update.state import check_out, load_state, state_reference, write
 
 DOF = safety.DOF
-POSE_COLUMNS = POSE
 MIN_ILC_SAMPLES = 50
 
 
@@ -141,7 +141,7 @@ def _check_wrench(options: UpdateOptions, law, trial) -> None:  # type: ignore[n
     topics = trial.metadata.get("topics")
     if isinstance(topics, dict):  # a bag
         missing = (
-            f"its measured-state topic '{topics['pose']}' carries no external wrench (a Franka state's "
+            f"its measured-state topic '{topics[POSE]}' carries no external wrench (a Franka state's "
             "O_F_ext_hat_K / o_f_ext_hat_k)"
         )
     else:
@@ -219,7 +219,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
             raise ConfigError(
                 f"--state reference has {len(t_state)} samples, the log {len(trial.t)}; log the commanded reference"
             )
-        trial.arrays["cmd_pose"] = continuous_quaternions(poses)
+        trial.arrays[CMD_POSE] = continuous_quaternions(poses)
         warnings.append("the log has no commanded reference: taken from the previous update's output")
     correction = law.update(trial)
     if correction.info.get("paper_model_for"):
@@ -232,7 +232,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
 
     v = index(trial)
     dv = previous_v(options, lambda p: read_cartesian(options, p, desired), index, v, len(trial.t), warnings)
-    summary = _errors(pose_error_series(trial["ref_pose"], trial["pose"]), step, v, dv, warnings)
+    summary = _errors(pose_error_series(trial[REF_POSE], trial[POSE]), step, v, dv, warnings)
     if options.method == "ilc":
         summary["criterion_margin"] = correction.info["criterion_margin"]
     if model is not None:
@@ -280,12 +280,12 @@ def joint(options: UpdateOptions) -> UpdateResult:
     log = read(options.log)
     trial, warnings = log.trial, list(log.warnings)
     if desired is not None:
-        if desired.q.shape[1] != trial["q"].shape[1]:
-            raise ConfigError(f"--reference has {desired.q.shape[1]} joints, the log {trial['q'].shape[1]}")
-        trial.arrays["q_des"] = desired.q
-    n = trial["q"].shape[1]
+        if desired.q.shape[1] != trial[Q].shape[1]:
+            raise ConfigError(f"--reference has {desired.q.shape[1]} joints, the log {trial[Q].shape[1]}")
+        trial.arrays[Q_DES] = desired.q
+    n = trial[Q].shape[1]
     control = options.method == "ctrl-ilc"
-    previous_name, prefix = ("u_ilc", "u") if control else ("r", "r")
+    previous_name, prefix = ("u_ilc", "u") if control else (R, R)
     columns = tuple(f"{prefix}{j + 1}" for j in range(n))
     if not trial.metadata.get(f"has_{prefix}") and state is not None and state_path is not None:
         t_state, values = state_reference(state, state_path, columns, warnings)
@@ -306,11 +306,11 @@ def joint(options: UpdateOptions) -> UpdateResult:
     )
 
     def index(tr) -> float:  # type: ignore[no-untyped-def]
-        return float(np.trapezoid(np.sum((tr["q_des"] - tr["q"]) ** 2, axis=1), tr.t))
+        return float(np.trapezoid(np.sum((tr[Q_DES] - tr[Q]) ** 2, axis=1), tr.t))
 
     v = index(trial)
     dv = previous_v(options, read, index, v, len(trial.t), warnings)
-    summary = _errors(trial["q_des"] - trial["q"], learned - previous, v, dv, warnings)
+    summary = _errors(trial[Q_DES] - trial[Q], learned - previous, v, dv, warnings)
     summary.pop("warnings")  # convergence comes before the warnings, as it always did
     summary.update(convergence=correction.info.get("convergence_zoh"), warnings=warnings)
     sidecar = {

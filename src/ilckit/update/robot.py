@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ilckit.errors import ConfigError
+from ilckit.trial import POSE, QD, TWIST, Q
 
 
 def robot_model(robot: str, ee_frame: str | None):  # type: ignore[no-untyped-def]
@@ -39,7 +40,7 @@ def logged_joints(robot: str, model, trial, warnings: list[str]):  # type: ignor
         ConfigError: The joint count does not fit, or the model's forward kinematics of the
             logged joints is more than 10 mm from the logged pose (another robot or frame).
     """
-    q = trial["q"]
+    q = trial[Q]
     if q.shape[1] == 0:
         return None
     locked = len(model.robot.locked)
@@ -47,21 +48,21 @@ def logged_joints(robot: str, model, trial, warnings: list[str]):  # type: ignor
         raise ConfigError(
             f"--robot {robot} has {model.nq} joints ({locked} more locked), the log {q.shape[1]}; give the log's robot"
         )
-    q, qd = q[:, : model.nq], trial["qd"][:, : model.nq]
+    q, qd = q[:, : model.nq], trial[QD][:, : model.nq]
     from ilckit.geometry import quat_to_matrix, so3_log
 
     worst, turn = 0.0, 0.0
     for k in np.linspace(0, len(q) - 1, 5).astype(int):
         position, rotation = model.pose(q[k])
-        worst = max(worst, float(np.linalg.norm(position - trial["pose"][k, :3])))
-        turn = max(turn, float(np.linalg.norm(so3_log(rotation @ quat_to_matrix(trial["pose"][k, 3:]).T))))
+        worst = max(worst, float(np.linalg.norm(position - trial[POSE][k, :3])))
+        turn = max(turn, float(np.linalg.norm(so3_log(rotation @ quat_to_matrix(trial[POSE][k, 3:]).T))))
     if worst > 0.01:
         raise ConfigError(
             f"--robot {robot}: its forward kinematics of the logged joints is {worst * 1000:.0f} mm from the "
             "logged pose; give the log's robot (and --ee-frame), with the pose in its base frame"
         )
     note = None
-    if q.shape[1] < trial["q"].shape[1] or turn > 0.02:
+    if q.shape[1] < trial[Q].shape[1] or turn > 0.02:
         note = (
             f"--robot {robot}: the log's joints beyond {model.nq} are locked in the model (ignored); the model's "
             f"orientation differs from the logged one by up to {turn:.3g} rad, so the conditions are approximate"
@@ -81,7 +82,7 @@ def twist_from_joints(robot: str, model, trial, warnings: list[str]) -> None:  #
     if joints is None or not np.any(joints[1]):
         raise ConfigError("--twist-from-joints: the log has no joint velocities dq1..dqn (or a Franka state's dq)")
     q, qd = joints
-    trial.arrays["twist"] = cartesian_signals(model, q, qd, np.zeros_like(q))["twist"]
+    trial.arrays[TWIST] = cartesian_signals(model, q, qd, np.zeros_like(q))[TWIST]
     warnings[:] = [w for w in warnings if not w.startswith("no twist columns")]
     warnings.append("no twist in the log: velocities J(q) dq from the logged joints and --robot")
 
@@ -107,7 +108,7 @@ def conditions(robot: str, model, trial, law, warnings: list[str]) -> dict[str, 
     if joints is None:
         source = "inverse kinematics of the measured pose"
         warnings.append("the log has no joint columns q1..qn: the conditions use inverse kinematics of the pose")
-        measured = CartesianReference.from_poses(trial.t, trial["pose"])
+        measured = CartesianReference.from_poses(trial.t, trial[POSE])
         q, qd = joint_trajectory(model, measured, every)
     else:
         source = "logged joints"

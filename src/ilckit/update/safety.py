@@ -11,6 +11,7 @@ import numpy as np
 
 from ilckit.errors import ConfigError
 from ilckit.geometry import DOFS
+from ilckit.trial import CMD_POSE
 from ilckit.validate import per_dof
 
 DOF = DOFS
@@ -54,7 +55,7 @@ def cartesian(section: dict[str, object], correction, trial, clip: bool, warning
 
     limits = cartesian_limits(section)
     bound, low, high = limits["max_step"], limits["workspace_min"], limits["workspace_max"]
-    reference, step, t, cmd = correction.reference, correction.step, trial.t, trial["cmd_pose"]
+    reference, step, t, cmd = correction.reference, correction.step, trial.t, trial[CMD_POSE]
     if not (np.all(np.isfinite(step)) and np.all(np.isfinite(reference.position))):
         source = trial.metadata.get("source", "?")
         raise ConfigError(f"log '{source}': the update is not finite; check the log's values (twist, poses)")

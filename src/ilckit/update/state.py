@@ -19,6 +19,7 @@ from ilckit.errors import ConfigError
 from ilckit.io.bag.schema import FRAME_ID
 from ilckit.io.formats import FORMATS
 from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json, write_reference
+from ilckit.trial import POSE, REF_POSE
 from ilckit.update.options import UpdateOptions
 
 
@@ -96,9 +97,9 @@ def state_reference(state: dict[str, object], path: Path, columns: tuple[str, ..
 
         topic = str(state.get("topic"))
         data = read_topics(file, [topic], required={topic})[topic]
-        if "pose" not in data:
+        if POSE not in data:
             raise ConfigError(f"--state '{path}': '{file}' topic '{topic}' has no poses")
-        return (data["t_ns"] - data["t_ns"][0]) * 1e-9, data["pose"]
+        return (data["t_ns"] - data["t_ns"][0]) * 1e-9, data[POSE]
     from ilckit.io.csv_log import read_table
 
     header, table = read_table(file)
@@ -123,7 +124,7 @@ def write(options: UpdateOptions, out: Path, trial, columns: dict[str, np.ndarra
     def bag(path: Path) -> None:
         writer(
             path, trial.t, poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)), topic=options.cmd_topic,
-            frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID), desired=trial["ref_pose"],
+            frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID), desired=trial[REF_POSE],
             desired_topic=options.desired_topic,
         )  # fmt: skip
         sidecar["state"]["sha256"] = sha256(path)

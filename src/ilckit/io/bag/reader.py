@@ -23,6 +23,7 @@ from ilckit.io.bag.schema import (
 )
 from ilckit.io.trial_log import Stream, TrialLog, cartesian_trial, unit_quaternions
 from ilckit.references import CartesianReference
+from ilckit.trial import CMD_POSE, POSE, REF_POSE, TWIST
 
 
 def is_bag(path: str | Path) -> bool:
@@ -40,9 +41,7 @@ def _open(path: Path):  # type: ignore[no-untyped-def]
         reader = AnyReader([path], default_typestore=new_typestore())
         reader.open()
     except (AnyReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
-        raise LogError(
-            f"bag '{path}' cannot be read ({exc}); give a rosbag2 directory or an .mcap file"
-        ) from None
+        raise LogError(f"bag '{path}' cannot be read ({exc}); give a rosbag2 directory or an .mcap file") from None
     return reader
 
 
@@ -109,9 +108,7 @@ def read_topics(path: str | Path, topics: list[str], *, required: set[str]) -> d
                 if len(stamps) == 1:
                     frame, unused = frame_of(msg), unused_fields(msg)
             if len(stamps) < 2:
-                raise LogError(
-                    f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2"
-                )
+                raise LogError(f"bag '{path}' topic '{name}': {len(stamps)} message(s); a trial needs at least 2")
             for key, found in extras.items():
                 if len(found) != len(stamps):
                     field = {"q": "joint position", "qd": "joint velocity", "tau": "joint effort"}.get(key, "wrench")
@@ -174,7 +171,7 @@ def read_cartesian_bag(
     if unused:
         warnings.append(f"bag topics not used: {', '.join(unused)}")
     for topic in names[:3]:
-        if topic in data and "pose" not in data[topic]:
+        if topic in data and POSE not in data[topic]:
             raise LogError(f"bag '{path}' topic '{topic}' carries a twist, not a pose; name a pose topic")
     start = int(data[topics.cmd]["t_ns"][0])
     source = f"bag '{path}'"
@@ -189,9 +186,7 @@ def read_cartesian_bag(
             continue
         t = (data[topic]["t_ns"] - start) * 1e-9
         where = f"{source} topic '{topic}'"
-        streams[name] = Stream(
-            t, unit_quaternions(where, data[topic]["pose"], label, warnings, "message {}", 1), "pose"
-        )
+        streams[name] = Stream(t, unit_quaternions(where, data[topic][POSE], label, warnings, "message {}", 1), "pose")
         if name == "pose":
             streams.update(
                 {k: Stream(t, v) for k, v in data[topic].items() if k not in ("t_ns", "pose", "frame_id", "unused")}  # type: ignore[arg-type]
@@ -199,11 +194,11 @@ def read_cartesian_bag(
             if data[topic]["unused"]:
                 warnings.append(f"topic '{topic}': fields not used: {', '.join(data[topic]['unused'])}")  # type: ignore[arg-type]
     if topics.twist in data:
-        if "twist" not in data[topics.twist]:
+        if TWIST not in data[topics.twist]:
             raise LogError(f"bag '{path}' topic '{topics.twist}' carries no twist; give a {TWIST_STAMPED} topic")
-        streams["twist"] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist]["twist"])
-    if "ref_pose" not in streams and desired is None:
-        streams["ref_pose"] = streams["cmd_pose"]
+        streams[TWIST] = Stream((data[topics.twist]["t_ns"] - start) * 1e-9, data[topics.twist][TWIST])
+    if REF_POSE not in streams and desired is None:
+        streams[REF_POSE] = streams[CMD_POSE]
         iteration_zero = True
         warnings.append(
             f"no desired-pose topic '{topics.desired}': the commanded reference is taken as desired (iteration 0 only)"

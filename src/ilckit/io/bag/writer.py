@@ -23,7 +23,7 @@ from ilckit.io.bag.schema import (
     franka_types,
     new_typestore,
 )
-from ilckit.trial import Trial
+from ilckit.trial import CMD_POSE, POSE, QD, REF_POSE, TAU, TWIST, WRENCH_EXT, Q, Trial
 
 
 def _header(types, ns: int, frame_id: str):  # type: ignore[no-untyped-def]
@@ -154,12 +154,12 @@ def _franka_states(typestore, layout: str, trial: Trial, t_ns: np.ndarray, frame
     typestore.register(franka_types(layout))
     types = typestore.types
     # a Franka state has 7 joints: a model with joint 7 locked is padded with its locked position, at rest
-    q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in ("q", "qd", "tau"))
+    q, qd, tau = (np.pad(trial[n], ((0, 0), (0, max(0, 7 - trial[n].shape[1])))) for n in (Q, QD, TAU))
     robot = trial.metadata.get("robot")
     locked = robot.get("locked", {}) if isinstance(robot, dict) else {}
-    for j in range(trial["q"].shape[1], 7):
+    for j in range(trial[Q].shape[1], 7):
         q[:, j] = float(locked.get(f"{arm}_joint{j + 1}", locked.get(f"panda_joint{j + 1}", 0.0)))
-    wrench = trial["wrench_ext"] if "wrench_ext" in trial else np.zeros((len(trial.t), 6))
+    wrench = trial[WRENCH_EXT] if WRENCH_EXT in trial else np.zeros((len(trial.t), 6))
     vector = types["geometry_msgs/msg/Vector3"]
     items = []
     for k, ns in enumerate(t_ns):
@@ -167,12 +167,12 @@ def _franka_states(typestore, layout: str, trial: Trial, t_ns: np.ndarray, frame
         if layout == "franka_ros":
             msg = message(
                 typestore, FRANKA_STATE, header=header, q=q[k].copy(), dq=qd[k].copy(), tau_J=tau[k].copy(),
-                O_F_ext_hat_K=wrench[k].copy(), O_T_EE=_column_major(trial["pose"][k]),
+                O_F_ext_hat_K=wrench[k].copy(), O_T_EE=_column_major(trial[POSE][k]),
             )  # fmt: skip
         elif layout == "franka_ros2_flat":
             msg = message(
                 typestore, FRANKA_ROBOT_STATE, header=header, q=q[k].copy(), dq=qd[k].copy(), tau_j=tau[k].copy(),
-                o_f_ext_hat_k=wrench[k].copy(), o_t_ee=_column_major(trial["pose"][k]),
+                o_f_ext_hat_k=wrench[k].copy(), o_t_ee=_column_major(trial[POSE][k]),
             )  # fmt: skip
         else:  # franka_ros2's nested FrankaRobotState
             joints = message(
@@ -184,7 +184,7 @@ def _franka_states(typestore, layout: str, trial: Trial, t_ns: np.ndarray, frame
                 force=vector(x=float(f[0]), y=float(f[1]), z=float(f[2])),
                 torque=vector(x=float(f[3]), y=float(f[4]), z=float(f[5])),
             )
-            ((_, pose),) = _pose_messages(typestore, np.array([ns]), trial["pose"][k : k + 1], frame_id)
+            ((_, pose),) = _pose_messages(typestore, np.array([ns]), trial[POSE][k : k + 1], frame_id)
             msg = message(
                 typestore, FRANKA_ROBOT_STATE, header=header, measured_joint_state=joints,
                 o_f_ext_hat_k=types["geometry_msgs/msg/WrenchStamped"](header=header, wrench=force), o_t_ee=pose,
@@ -228,13 +228,13 @@ def write_cartesian_bag(
     typestore = new_typestore()
     t_ns = stamp0_ns + np.round(trial.t * 1e9).astype(np.int64)
     messages = {
-        topics.cmd: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["cmd_pose"], frame_id)),
-        topics.desired: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["ref_pose"], frame_id)),
+        topics.cmd: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial[CMD_POSE], frame_id)),
+        topics.desired: (POSE_STAMPED, _pose_messages(typestore, t_ns, trial[REF_POSE], frame_id)),
     }
-    if twist and "twist" in trial:
-        messages[topics.twist] = (TWIST_STAMPED, _twist_messages(typestore, t_ns, trial["twist"], frame_id))
+    if twist and TWIST in trial:
+        messages[topics.twist] = (TWIST_STAMPED, _twist_messages(typestore, t_ns, trial[TWIST], frame_id))
     if layout == "pose":
-        messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial["pose"], frame_id))
+        messages[topics.pose] = (POSE_STAMPED, _pose_messages(typestore, t_ns, trial[POSE], frame_id))
     else:
         messages[topics.pose] = _franka_states(typestore, layout, trial, t_ns, frame_id, arm)
     return write_bag(out, messages, typestore)
