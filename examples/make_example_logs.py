@@ -27,8 +27,9 @@ import numpy as np
 from ilckit import cli
 from ilckit.control import CartesianImpedance, ComputedTorque, DisturbanceObserver
 from ilckit.io.bag import BagTopics, write_cartesian_bag
-from ilckit.io.csv_log import POSE, WRENCH, write_joint_log
+from ilckit.io.csv_log import write_joint_log
 from ilckit.io.resample import resample_poses
+from ilckit.io.trial_log import POSE_COLUMNS, WRENCH_COLUMNS
 from ilckit.model import NominalModel
 from ilckit.references import POINT_TO_POINT_DISPLACEMENT, CartesianReference, point_to_point, sinusoid_mixture
 from ilckit.robots import get_robot
@@ -53,10 +54,10 @@ def write_log(trial: Trial, path: Path, *, commanded: bool) -> None:
     columns = {"t": trial.t}
     prefixes = (("", "pose"), ("ref_", "ref_pose")) + ((("cmd_", "cmd_pose"),) if commanded else ())
     for prefix, name in prefixes:
-        columns.update({f"{prefix}{c}": trial[name][:, i] for i, c in enumerate(POSE)})
+        columns.update({f"{prefix}{c}": trial[name][:, i] for i, c in enumerate(POSE_COLUMNS)})
     for prefix, name in (("q", "q"), ("dq", "qd"), ("tau", "tau")):
         columns.update({f"{prefix}{j + 1}": trial[name][:, j] for j in range(trial[name].shape[1])})
-    columns.update({c: trial["wrench_ext"][:, i] for i, c in enumerate(WRENCH)})
+    columns.update({c: trial["wrench_ext"][:, i] for i, c in enumerate(WRENCH_COLUMNS)})
     table = np.column_stack(list(columns.values()))
     lines = [",".join(columns)] + [",".join(f"{v:.12g}" for v in row) for row in table]
     path.write_text("\n".join(lines) + "\n")

@@ -488,3 +488,10 @@ def test_log_formats_are_one_table(tmp_path) -> None:
     by_format, direct = FORMATS["csv"].reader("cartesian")(log, topics=None, desired=None), read_cartesian_log(log)
     for name in ("pose", "cmd_pose", "ref_pose"):
         np.testing.assert_array_equal(by_format.trial[name], direct.trial[name])
+
+
+def test_a_scenario_without_a_named_plant_refuses_one_and_gains_may_be_arrays(toy_law, toy_scenario) -> None:
+    with pytest.raises(ConfigError, match="--plant estimate: scenario toy builds its own plant"):
+        ilckit.build(RunSpec(scenario="toy", plant="estimate"))
+    run_ = ilckit.build(RunSpec(scenario="peg-in-hole", gains={"stiffness": np.array([300.0] * 3 + [15.0] * 3)}))
+    assert run_.controller.stiffness[0] == 300.0  # type: ignore[attr-defined]

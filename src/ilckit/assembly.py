@@ -171,6 +171,8 @@ def _build_scenario(spec: RunSpec) -> Run:
     if spec.stop_at_reflex and collision_thresholds(controller, robot) is None:
         raise ConfigError(f"--stop-at-reflex: scenario {entry.name}'s robot '{robot.name}' has no collision reflex")
     named = scenario.parameters.get("plant")  # the named plant a scenario says it runs (the papers' do)
+    if spec.plant is not None and not named:
+        raise ConfigError(f"--plant {spec.plant}: scenario {entry.name} builds its own plant; give no --plant")
     plant_spec = get_plant(entry.robot, spec.plant or str(named)) if named and entry.robot in NAMED_PLANTS else None
     run = Run(
         spec, robot, controller.model, scenario.plant, plant_spec, controller, name, scenario.desired,  # type: ignore[attr-defined]

@@ -160,7 +160,8 @@ class Option:
             ConfigError: Naming the option and what it takes.
         """
         number = (int, float, np.floating, np.integer)
-        items = list(value) if self.kind == "per_dof" and isinstance(value, list | tuple) else [value]
+        sequence = isinstance(value, list | tuple | np.ndarray)
+        items = list(np.ravel(value)) if self.kind == "per_dof" and sequence else [value]
         if self.kind in ("per_dof", "float", "int"):
             ok = all(isinstance(v, number) and not isinstance(v, bool) for v in items)
         elif self.kind == "bool":

@@ -183,8 +183,8 @@ class Session:
                     if not rows:
                         raise
                     rows[-1]["stop_reason"] = reason = f"diverged: trial {i}: {exc}"
-                    if self.out_dir is not None:
-                        (self.out_dir / "summary.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+                    if self.out_dir is not None:  # whole or not at all, as every write of the run's record
+                        write_whole(self.out_dir / "summary.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
                     return self._result(rows, reason)
                 reflex = trial.metadata.get("reflex") or {}
                 if reflex.get("stopped"):  # a trial the robot stopped: nothing to learn from, the run ends
