@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from ilckit.errors import ConfigError
 from ilckit.franka import ALIASES, PROFILES, STREAM_WARNING
-from ilckit.registry import Option
+from ilckit.registry import Option, by_flag
 
 if TYPE_CHECKING:  # the registry itself loads no robot model: the command line reads its names
     from ilckit.control.base import Controller
@@ -109,11 +109,7 @@ def franka_names() -> tuple[str, ...]:
 
 def option_flags() -> dict[str, list[tuple[str, Option]]]:
     """Every controller option by its flag: flag -> [(controller, option), ...]."""
-    flags: dict[str, list[tuple[str, Option]]] = {}
-    for name, entry in CONTROLLERS.items():
-        for option in entry.options:
-            flags.setdefault(option.cli_flag, []).append((name, option))
-    return flags
+    return by_flag(CONTROLLERS.values())
 
 
 def stream_warning(name: str) -> str | None:

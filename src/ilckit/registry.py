@@ -18,7 +18,7 @@ import dataclasses
 import importlib.metadata
 import math
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Generic, TypeVar
 
 import numpy as np
@@ -103,10 +103,9 @@ class Option:
         try:
             values = [float(v) for v in str(text).split(",")]
         except ValueError:
-            raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}") from None
-        if self.kind == "per_dof":
-            if not all(math.isfinite(v) for v in values):
-                raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}")
+            what = "comma-separated numbers, " + self._what(0) if self.kind == "per_dof" else self._what(0)
+            raise ConfigError(f"{self.cli_flag} {text!r}: give {what}") from None
+        if self.kind == "per_dof":  # its count and values: checked once n is known (coerce, or the owner's checks)
             return values
         if len(values) != 1 or (self.kind == "int" and not values[0].is_integer()):
             raise ConfigError(f"{self.cli_flag} {text!r}: give {self._what(0)}")
@@ -202,6 +201,28 @@ def _show(value: object) -> str:
     if isinstance(value, tuple | list):
         return ", ".join(_show(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def by_flag(entries: Iterable[object]) -> dict[str, list[tuple[str, Option]]]:
+    """The options of ``entries`` (each with ``name`` and ``options``) by flag: flag -> [(entry, option), ...].
+
+    One flag serves every entry that declares it (``--lead`` for the laws that take a lead).
+    """
+    flags: dict[str, list[tuple[str, Option]]] = {}
+    for entry in entries:
+        for option in entry.options:  # type: ignore[attr-defined]
+            flags.setdefault(option.cli_flag, []).append((entry.name, option))  # type: ignore[attr-defined]
+    return flags
+
+
+def flag_help(owners: list[tuple[str, Option]], where: str | None = None) -> str:
+    """``--help`` of a flag its ``owners`` share: who takes it (``where``, else their names) and what it is."""
+    option = owners[0][1]
+    if len({o.describe() for _, o in owners}) == 1:
+        text = f"{where or ', '.join(name for name, _ in owners)}: {option.describe()}"
+    else:
+        text = "; ".join(f"{name}: {o.describe()}" for name, o in owners)
+    return text.replace("%", "%%")  # argparse formats help with %
 
 
 def resolve(options: tuple[Option, ...], given: Mapping[str, object], n: int, where: str) -> dict[str, object]:

@@ -108,7 +108,8 @@ def _print_report(report: object, title: str) -> None:
 def check_joint_ilc(args: argparse.Namespace) -> int:
     """||Q (1 - z L G)||_inf per joint for the DOB paper's control- or command-based ILC."""
     from ilckit.gains import PAPER_KD, PAPER_KP
-    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS, JointILC
+    from ilckit.learning.joint_ilc import PAPER_Q_CUTOFFS
+    from ilckit.learning.laws import Gains, build_law
 
     kp = vector(args.kp, "kp", len(PAPER_KP), PAPER_KP)
     n = len(kp)  # type: ignore[arg-type]
@@ -116,9 +117,9 @@ def check_joint_ilc(args: argparse.Namespace) -> int:
     if kd is None:
         raise ConfigError("--kd: give one value per joint of --kp")
     cutoffs = vector(args.q_cutoff, "q-cutoff", n, PAPER_Q_CUTOFFS if n == len(PAPER_Q_CUTOFFS) else None)
-    law = JointILC(
-        kp, kd, args.dt, kind="control" if args.law == "ctrl-ilc" else "command", q_cutoff_hz=cutoffs, lead=args.lead
-    )
+    gains = Gains("joint", n, args.dt, kp=tuple(kp), kd=tuple(kd))  # type: ignore[arg-type]
+    options = {"q_cutoff": "none" if cutoffs is None else cutoffs, "lead": args.lead}  # no default filter: none
+    law = build_law(args.law, options, gains)
     report = law.convergence()
     summary = {"satisfied": all(report.holds), "model": report.model, "zoh": report.zoh, "holds": report.holds}
     if args.json:
@@ -134,7 +135,7 @@ def check_joint_ilc(args: argparse.Namespace) -> int:
 def cmd_check_ilc(args: argparse.Namespace) -> int:
     """Criterion (40) of the Q/L ILC for given per-DOF models and filters (or the DOB paper's laws)."""
     from ilckit.analysis.identify import SecondOrderFit, identify_cartesian
-    from ilckit.learning.ql_ilc import QLILC
+    from ilckit.learning.laws import build_law
     from ilckit.trial import Trial
 
     if not (np.isfinite(args.dt) and args.dt > 0):
@@ -157,11 +158,10 @@ def cmd_check_ilc(args: argparse.Namespace) -> int:
             raise ConfigError("--wn and --delta must be > 0")
         fits = [SecondOrderFit(w, z, 1.0, 0.0, True) for w, z in zip(wn, delta, strict=True)]
         dt = args.dt
-    law = QLILC(
-        h_cutoff_hz=args.h_cutoff,
-        q_cutoff_hz=floats(args.q_cutoff, "q-cutoff")[0] if args.q_cutoff else 50.0,
-        fits=fits,
-    )
+    options = {"h_cutoff_hz": args.h_cutoff}
+    if args.q_cutoff:
+        options["q_cutoff_hz"] = floats(args.q_cutoff, "q-cutoff")[0]
+    law = build_law("ilc", options, fits=fits)
     law.design(dt)
     margins = law.criterion()
     summary = {

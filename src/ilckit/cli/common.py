@@ -15,6 +15,7 @@ import numpy as np
 from ilckit.controllers import CONTROLLERS, choices, option_flags
 from ilckit.errors import ConfigError
 from ilckit.references import BUILTIN_REFERENCES, REFERENCE_DURATIONS
+from ilckit.registry import flag_help
 from ilckit.robots import BUILTIN
 from ilckit.scenarios.registry import SCENARIOS
 from ilckit.spec import RunSpec
@@ -145,13 +146,9 @@ def add_setup_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     for flag, owners in option_flags().items():  # each controller's options, declared in ilckit.controllers
         option, names = owners[0][1], [n for n, _ in owners]
-        where = "the Franka profiles" if all(CONTROLLERS[n].profile for n in names) else ", ".join(names)
-        texts = {o.describe() for _, o in owners}
-        text = (
-            f"{where}: {option.describe()}" if len(texts) == 1 else "; ".join(f"{n}: {o.describe()}" for n, o in owners)
-        )
+        where = "the Franka profiles" if all(CONTROLLERS[n].profile for n in names) else None
         kind = {"action": "store_true"} if option.kind == "bool" else {}
-        parser.add_argument(flag, help=text.replace("%", "%%"), **kind)  # type: ignore[arg-type]
+        parser.add_argument(flag, help=flag_help(owners, where), **kind)  # type: ignore[arg-type]
     for flag, (_, text) in COLLISION_OPTIONS.items():
         parser.add_argument(flag, help=f"a Franka (panda, panda7): {text} (default: the stack's)")
     parser.add_argument(
@@ -196,10 +193,7 @@ def controller_options(args: argparse.Namespace) -> dict[str, object]:
         if value in (None, False):
             continue
         option = owners[0][1]
-        if option.kind == "per_dof":
-            out[option.name] = floats(str(value), flag[2:])
-        else:
-            out[option.name] = True if option.kind == "bool" else option.parse(str(value))
+        out[option.name] = True if option.kind == "bool" else option.parse(str(value))
     return out
 
 

@@ -16,7 +16,7 @@ from ilckit.cli.common import (
 from ilckit.cli.report import add_report_options
 from ilckit.errors import ConfigError
 from ilckit.learning.laws import LAWS
-from ilckit.registry import Option
+from ilckit.registry import Option, by_flag, flag_help
 from ilckit.scenarios.registry import SCENARIOS
 from ilckit.spec import SPEC_FILE, RunSpec
 
@@ -53,11 +53,7 @@ def stop_rules(args: argparse.Namespace) -> dict[str, object]:
 
 def law_flags() -> dict[str, list[tuple[str, Option]]]:
     """Every law option by its flag: flag -> [(law, option), ...] (one flag serves the laws that share it)."""
-    flags: dict[str, list[tuple[str, Option]]] = {}
-    for entry in LAWS.entries():
-        for option in entry.options:
-            flags.setdefault(option.cli_flag, []).append((entry.name, option))
-    return flags
+    return by_flag(LAWS.entries())
 
 
 def _dest(flag: str) -> str:
@@ -202,9 +198,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
             continue
         option = owners[0][1]
         same = all(o.choices == option.choices for _, o in owners)
-        if len({o.describe() for _, o in owners}) == 1:
-            text = f"{', '.join(name for name, _ in owners)}: {option.describe()}"
-        else:
-            text = "; ".join(f"{name}: {o.describe()}" for name, o in owners)
-        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None, help=text.replace("%", "%%"))
+        g.add_argument(flag, dest=_dest(flag), choices=option.choices if same else None, help=flag_help(owners))
     p.set_defaults(func=cmd_learn, flag_dests={f: a.dest for f, a in p._option_string_actions.items()})

@@ -29,8 +29,6 @@ from ilckit.sim.plant import Plant
 from ilckit.sim.plants import PlantSpec, get_plant
 
 DURATION = 10.0
-#: Success (the paper has no task predicate): the RMS joint-error norm at most this [mrad].
-SUCCESS_RMS_MRAD = 0.5
 
 
 class JointTracking:
@@ -82,9 +80,13 @@ class JointTracking:
 
 def joint_tracking(
     *, seed: int = 0, plant: PlantSpec | str = "calibrated", dt: float = 1e-3, duration: float = DURATION,
-    dob: bool = True, success_rms_mrad: float = SUCCESS_RMS_MRAD,
+    dob: bool = True, success_rms_mrad: float,
 ) -> Scenario:  # fmt: skip
-    """The RA605 experiment as a scenario: CT + PD (+ the paper's DOB), success at an RMS error norm [mrad]."""
+    """The RA605 experiment as a scenario: CT + PD (+ the paper's DOB), success at an RMS error norm [mrad].
+
+    ``success_rms_mrad``: the paper has no task predicate; its default is the scenario entry's
+    (:data:`ilckit.scenarios.registry.JOINT_SUCCESS_RMS_MRAD`).
+    """
     task = JointTracking(seed, duration, dt, plant=plant)
     tolerance = success_rms_mrad / 1000
 

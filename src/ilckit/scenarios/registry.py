@@ -46,6 +46,9 @@ class ScenarioEntry:
     iterations: int
 
 
+#: joint-tracking's success (the paper has no task predicate): the RMS joint-error norm at most this [mrad].
+JOINT_SUCCESS_RMS_MRAD = 0.5
+
 #: Every scenario by name (entry points: group ``ilckit.scenarios``).
 SCENARIOS: Registry[ScenarioEntry] = Registry("scenario", "ilckit.scenarios")
 
@@ -88,7 +91,7 @@ def _joint(*, seed, plant, controller, gains, dt, duration, dob, success_rms):  
         dt=dt,
         duration=duration or DURATION,
         dob=dob,
-        **({} if success_rms is None else {"success_rms_mrad": success_rms}),
+        success_rms_mrad=success_rms,
     )
 
 
@@ -116,7 +119,7 @@ SCENARIOS.add(ScenarioEntry(
     "joint-tracking", "DOB paper Sec. IV: 4 sinusoids per joint on the RA605, computed torque", "joint", "ra605",
     (
         Option("dob", "bool", True, "", "with the paper's disturbance observer", flag="--scenario-option dob"),
-        Option("success_rms", "float", None, "mrad", "success: RMS joint-error norm at most this (default 0.5)",
+        Option("success_rms", "float", JOINT_SUCCESS_RMS_MRAD, "mrad", "success: RMS joint-error norm at most this",
                low=0.0, flag="--scenario-option success_rms"),  # fmt: skip
     ),
     _joint, "ctrl-ilc", 5,

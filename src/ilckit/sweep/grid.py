@@ -21,8 +21,6 @@ IRLC_SCENARIOS = ("peg-in-hole", "snap-fit")
 PAPER_SCENARIOS = (*IRLC_SCENARIOS, "joint-tracking")
 #: The most settings one sweep may have (a bigger grid is a typo or wants several sweeps).
 MAX_SETTINGS = 10_000
-#: Success on joint-tracking (no task predicate there): RMS joint-error norm at most this [mrad].
-JOINT_SUCCESS_RMS_MRAD = 0.5
 
 
 class Parameter(NamedTuple):

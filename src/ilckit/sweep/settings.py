@@ -17,9 +17,9 @@ from ilckit.franka import PROFILES
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.learning.irlc import PAPER_SETTINGS, RECOMMENDED_SETTINGS
 from ilckit.learning.laws import names as law_names
-from ilckit.scenarios.registry import SCENARIOS
+from ilckit.scenarios.registry import JOINT_SUCCESS_RMS_MRAD, SCENARIOS
 from ilckit.spec import RunSpec
-from ilckit.sweep.grid import JOINT_SUCCESS_RMS_MRAD, PAPER_SCENARIOS, Axis, option_flag, scenario_names
+from ilckit.sweep.grid import PAPER_SCENARIOS, Axis, option_flag, scenario_names
 
 
 @dataclasses.dataclass(frozen=True)
