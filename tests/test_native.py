@@ -429,3 +429,105 @@ def test_the_franka_example_bias_torques_run_the_same_in_both_loops(case: str) -
 
     py, nat = run_both(plant, make, reference)
     assert np.abs(py["qd"]).max() > 0.05  # the arm moves: velocity-dependent terms act
+
+
+# ------------------------------------------------------------------ one declaration per loop field
+
+
+def _loop_objects(name: str, panda, panda_model, ra605, ra605_model):  # type: ignore[no-untyped-def]
+    """A plant and a started controller whose class (or observer) is ``name``, and the object of that class."""
+    from ilckit.control import FrankaExampleImpedance
+
+    if name in ("ComputedTorque", "DisturbanceObserver"):
+        plant, controller = Plant(ra605), ComputedTorque(ra605_model, dob=DisturbanceObserver())
+        q = np.tile(ra605.q_home, (50, 1))
+        controller.start(JointReference(np.arange(50) * 1e-3, q, np.zeros_like(q), np.zeros_like(q)), 50)
+        plant.reset(ra605.q_home, periods=50)
+    else:
+        plant, controller, reference = simple_setup(panda, panda_model)
+        if name == "FrankaExampleImpedance":
+            controller = FrankaExampleImpedance(panda_model)
+        controller.start(reference, len(reference.t))
+        plant.reset(panda.q_home, periods=50)
+    owner = {"Plant": plant, "SensorState": plant.sensors, "DisturbanceObserver": getattr(controller, "dob", None)}
+    return plant, controller, owner.get(name, controller)
+
+
+def _run_short(plant, controller) -> None:  # type: ignore[no-untyped-def]
+    arrays = [np.empty((50, plant.n)) for _ in range(5)]
+    native.run_loop(plant, controller, 50, *arrays)
+
+
+LOOP_CLASSES = (
+    "Plant", "SensorState", "CartesianImpedance", "FrankaExampleImpedance", "ComputedTorque", "DisturbanceObserver",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", LOOP_CLASSES)
+def test_every_declared_loop_field_reaches_the_compiled_loop(name, panda, panda_model, ra605, ra605_model) -> None:
+    """Each class's LOOP_FIELDS is exactly what loop.cpp reads of it: the trial runs as declared; with any one
+    field left out of the declaration (and of loop_state()) the loop refuses it as read but undeclared, and a
+    declared field it never reads is refused too, so no field of the declaration is dead and none is missing."""
+    from ilckit import loop_fields as lf
+
+    plant, controller, obj = _loop_objects(name, panda, panda_model, ra605, ra605_model)
+    cls, declared, state = type(obj), type(obj).LOOP_FIELDS, obj.loop_state
+    assert type(obj).__name__ == name and set(state()) == set(lf.names(declared))
+    _run_short(plant, controller)  # every declared field read, none asked for that is not declared
+    owner = "ComputedTorque.dob" if name == "DisturbanceObserver" else name
+    try:
+        for field in declared:
+            cls.LOOP_FIELDS = tuple(f for f in declared if f is not field)
+            obj.loop_state = lambda field=field: {k: v for k, v in state().items() if k != field.name}
+            with pytest.raises(ValueError, match=rf"loop.cpp reads {owner}\.{field.name}, which"):
+                _run_short(plant, controller)
+        cls.LOOP_FIELDS = (*declared, lf.number("unused"))
+        obj.loop_state = lambda: {**state(), "unused": 1.0}
+        with pytest.raises(ValueError, match=rf"{owner} declares loop fields that loop.cpp never reads: unused"):
+            _run_short(plant, controller)
+    finally:
+        cls.LOOP_FIELDS = declared
+        del obj.loop_state
+    _run_short(plant, controller)
+
+
+def test_loop_state_must_match_its_declaration(panda, panda_model) -> None:
+    """The glue refuses a loop_state() that gives a name the class does not declare, leaves one out, or gives None
+    for a field that is not optional; the extension refuses an array of another shape than the declared one."""
+    plant, controller, reference = simple_setup(panda, panda_model)
+    controller.start(reference, len(reference.t))
+    plant.reset(panda.q_home, periods=50)
+    state = controller.loop_state
+    try:
+        controller.loop_state = lambda: {**state(), "extra": 1.0}
+        with pytest.raises(RuntimeError, match=r"missing \[\], undeclared \['extra'\]"):
+            _run_short(plant, controller)
+        controller.loop_state = lambda: {k: v for k, v in state().items() if k != "damping"}
+        with pytest.raises(RuntimeError, match=r"missing \['damping'\]"):
+            _run_short(plant, controller)
+        controller.loop_state = lambda: {**state(), "damping": None}
+        with pytest.raises(RuntimeError, match="damping is None but LOOP_FIELDS does not declare it optional"):
+            _run_short(plant, controller)
+        controller.loop_state = lambda: {**state(), "damping": np.zeros(5)}
+        with pytest.raises(ValueError, match=r"CartesianImpedance.damping must be a C-contiguous float64 .* \(6,\)"):
+            _run_short(plant, controller)
+        controller.loop_state = lambda: {**state(), "position": np.zeros((10, 3))}  # fewer rows than samples
+        with pytest.raises(ValueError, match=r"position must be .* of shape \(>=50, 3\)"):
+            _run_short(plant, controller)
+    finally:
+        del controller.loop_state
+    _run_short(plant, controller)
+
+
+def test_a_loop_field_declaration_is_checked_when_it_is_written() -> None:
+    from ilckit import loop_fields as lf
+
+    for bad, match in (
+        (lambda: lf.read("x"), "an array has a shape"),
+        (lambda: lf.read("x", 3, "N"), "size 'N' at axis 1"),
+        (lambda: lf.read("x", 0), "size 0 at axis 0"),
+        (lambda: lf.Field("x", "vector"), "kind 'vector'"),  # type: ignore[arg-type]
+        (lambda: lf.Field("x", "group"), "a group, and only a group, has a class"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            bad()

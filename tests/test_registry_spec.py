@@ -244,14 +244,13 @@ def _imports(path: Path) -> set[str]:
 
 #: Issue 23 is open here: ``calibrate`` and ``reproduce`` still read the named plants from ``ilckit.sim.plants``
 #: (to move with the plant registry out of ``ilckit.sim``); every other command is held to the rule.
-NOT_YET = {"calibrate.py": {"ilckit.sim.plants"}, "reproduce.py": {"ilckit.sim.plants"}}
 
 
 def test_the_command_line_imports_neither_the_simulator_nor_the_controllers() -> None:
     """ilckit.cli turns flags into a spec: no module of it imports ilckit.sim or ilckit.control."""
     for path in sorted((ROOT / "src" / "ilckit" / "cli").glob("*.py")):
         found = {m for m in _imports(path) if m.split(".")[:2] in (["ilckit", "sim"], ["ilckit", "control"])}
-        assert found == NOT_YET.get(path.name, set()), f"{path.name} imports {sorted(found)}"
+        assert found == set(), f"{path.name} imports {sorted(found)}"
 
 
 def test_registry_option_kinds() -> None:

@@ -173,7 +173,7 @@ def _build_scenario(spec: RunSpec) -> Run:
     named = scenario.parameters.get("plant")  # the named plant a scenario says it runs (the papers' do)
     if spec.plant is not None and not named:
         raise ConfigError(f"--plant {spec.plant}: scenario {entry.name} builds its own plant; give no --plant")
-    plant_spec = get_plant(entry.robot, spec.plant or str(named)) if named and entry.robot in NAMED_PLANTS else None
+    plant_spec = named_plant(entry.robot, spec.plant or str(named)) if named and entry.robot in NAMED_PLANTS else None
     run = Run(
         spec, robot, controller.model, scenario.plant, plant_spec, controller, name, scenario.desired,  # type: ignore[attr-defined]
         f"scenario {entry.name} (its demonstration, {scenario.desired.t[-1]:.2f} s)", scenario.q0,  # type: ignore[arg-type]
@@ -223,6 +223,20 @@ def plant_name(spec: RunSpec, robot: Robot) -> str:
     return "calibrated" if robot.name in NAMED_PLANTS and spec.robot in BUILTIN else "typical"
 
 
+def named_plant(robot: str, name: str) -> PlantSpec:
+    """The named plant of a built-in robot (``calibrated``, ``estimate``, or a plant JSON file), as every door reads it.
+
+    Raises:
+        ConfigError: the robot has no named plants, or no plant of that name or file.
+    """
+    return get_plant(robot, name)
+
+
+def plant_file_robot(path: str) -> str:
+    """The robot a plant JSON file is for."""
+    return PlantSpec.load(path).robot
+
+
 def _plant(spec: RunSpec, robot: Robot) -> tuple[PlantSpec | None, Mismatch]:
     name = plant_name(spec, robot)
     if name == "nominal":
@@ -232,7 +246,7 @@ def _plant(spec: RunSpec, robot: Robot) -> tuple[PlantSpec | None, Mismatch]:
     if spec.robot not in BUILTIN or robot.name not in NAMED_PLANTS:
         which = "a URDF robot has none yet" if spec.robot not in BUILTIN else f"{robot.name} has no named plants yet"
         raise ConfigError(f"--plant {name}: {which}; choose --plant typical (its typical mismatch) or nominal")
-    plant_spec = get_plant(robot.name, name)
+    plant_spec = named_plant(robot.name, name)
     return plant_spec, plant_spec.mismatch(spec.seed)
 
 

@@ -6,9 +6,11 @@ The compiled loop runs :func:`ilckit.runner.run_trial`'s loop for a
 (with or without its :class:`~ilckit.control.DisturbanceObserver`) on a
 :class:`~ilckit.sim.plant.Plant`, with the same arithmetic: Pinocchio's C++ library on
 a model built from the same URDF with the same armature, and ``mj_step`` on the
-plant's own ``mjData``. Each plant, sensor state, controller and observer says what the
-loop needs through its own ``loop_state()`` (this module reads no private field); the arrays
-the loop writes are theirs, so their state after a trial is what the Python loop leaves.
+plant's own ``mjData``. Each plant, sensor state, controller and observer declares what the
+loop reads of it (``LOOP_FIELDS``, :mod:`ilckit.loop_fields`) and gives the values through its own
+``loop_state()`` (this module reads no private field); :func:`pack` checks the one against the
+other and the extension checks every array against its declared shape. The arrays the loop
+writes are theirs, so their state after a trial is what the Python loop leaves.
 
 An external wrench at the TCP (constant, or a function of time evaluated at every sample
 before the loop) is applied as the Python loop applies it: J^T F at the state of each sample.
@@ -26,6 +28,9 @@ import weakref
 from collections.abc import Callable
 
 import numpy as np
+
+from ilckit import loop_fields as lf
+from ilckit.trial import POSE, Q_TRUE, QD, TAU, TAU_EXT, TWIST, WRENCH_EXT, Q
 
 try:  # pragma: no cover - depends on the build
     import mujoco
@@ -111,10 +116,7 @@ def why_not(plant: object, controller: object) -> str:
     problem = _library_problem()
     if problem:
         return problem
-    from ilckit.control.computed_torque import ComputedTorque
     from ilckit.control.dob import DisturbanceObserver
-    from ilckit.control.franka_example import FrankaExampleImpedance
-    from ilckit.control.impedance import CartesianImpedance
     from ilckit.sim.plant import Plant
     from ilckit.sim.sensors import SensorState
 
@@ -122,10 +124,10 @@ def why_not(plant: object, controller: object) -> str:
         return f"the plant is a {type(plant).__name__}, the compiled loop knows Plant only"
     if type(plant.sensors) is not SensorState:
         return f"the plant's sensors are a {type(plant.sensors).__name__}, the compiled loop knows SensorState only"
-    if type(controller) not in (CartesianImpedance, FrankaExampleImpedance, ComputedTorque):
+    if "LOOP" not in vars(type(controller)):  # declared by the class itself: a subclass may change its arithmetic
         return (
-            f"the controller is a {type(controller).__name__}; the compiled loop runs CartesianImpedance, "
-            "FrankaExampleImpedance and ComputedTorque (not subclasses)"
+            f"the controller is a {type(controller).__name__}; the compiled loop runs the classes that declare "
+            f"their LOOP ({', '.join(compiled_controllers())}), not subclasses"
         )
     dob = getattr(controller, "dob", None)
     if dob is not None and type(dob) is not DisturbanceObserver:
@@ -145,6 +147,14 @@ def why_not(plant: object, controller: object) -> str:
         return f"the controller's model has {controller.model.nq} joints, the plant {n}"  # type: ignore[attr-defined]
     _, problem = _native_model(controller.model)  # type: ignore[attr-defined]
     return problem
+
+
+def compiled_controllers() -> tuple[str, ...]:
+    """The controller classes the compiled loop runs (each declares its ``LOOP`` and ``LOOP_FIELDS``)."""
+    from ilckit.control import computed_torque, franka_example, impedance
+
+    classes = (impedance.CartesianImpedance, franka_example.FrankaExampleImpedance, computed_torque.ComputedTorque)
+    return tuple(c.__name__ for c in classes if "LOOP" in vars(c))
 
 
 def supports(plant: object, controller: object) -> bool:
@@ -189,9 +199,6 @@ def run_loop(
         RuntimeError: :func:`supports` is False for this plant and controller.
         mujoco.FatalError: MuJoCo raised an error in ``mj_step`` (as in the Python loop).
     """
-    from ilckit.control.computed_torque import ComputedTorque
-    from ilckit.control.franka_example import FrankaExampleImpedance
-
     if getattr(getattr(progress, "__self__", None), "enabled", True) is False:
         progress = None  # a disabled ilckit.progress.Progress: the loop then never takes the GIL
     problem = "" if checked else why_not(plant, controller)  # checked: the caller asked supports() just now
@@ -202,29 +209,91 @@ def run_loop(
         native, problem = _native_model(controller.model)  # type: ignore[attr-defined]
         if native is None:
             raise RuntimeError(f"the compiled loop cannot run this trial: {problem}")
-    record = {"q": q, "qd": qd, "tau": tau, "q_true": q_true, "tau_ext": tau_ext}
-    args = (
+    wrench = None if wrenches is None else _f64(wrenches)
+    trial = {Q: q, QD: qd, TAU: tau, Q_TRUE: q_true, TAU_EXT: tau_ext, "wrench": wrench}
+    records = type(controller).LOOP_RECORDS  # type: ignore[attr-defined]
+    signals = {name: np.empty((samples, _RECORD_COLUMNS[name])) for name in records}
+    trial.update({name: signals.get(name) for name in _RECORD_COLUMNS})
+    sizes = {"n": plant.n, "N": int(samples), "nv": int(plant.model.nv)}  # type: ignore[attr-defined]
+    objects = (plant, plant.sensors, controller)  # type: ignore[attr-defined]
+    packed = [pack(type(obj).__name__, type(obj).LOOP_FIELDS, obj.loop_state(), sizes) for obj in objects]
+    packed.append(pack("run_trial", TRIAL_FIELDS, trial, sizes))
+    owners = (*(type(obj).__name__ for obj in objects), "run_trial")
+    _run(
+        _loop.run_loop,
         native,
+        type(controller).LOOP,  # type: ignore[attr-defined]
         plant.model._address,  # type: ignore[attr-defined]
         plant.data._address,  # type: ignore[attr-defined]
         int(samples),
-        {**plant.loop_state(), "wrench": None if wrenches is None else _f64(wrenches)},  # type: ignore[attr-defined]
-        plant.sensors.loop_state(),  # type: ignore[attr-defined]
+        int(plant.n),  # type: ignore[attr-defined]
+        owners,
+        *packed,
+        progress,
     )
-    signals = None
-    if not isinstance(controller, ComputedTorque):  # the Cartesian controllers record their own kinematics
-        signals = {
-            "pose": np.empty((samples, 7)),
-            "twist": np.empty((samples, 6)),
-            "wrench_ext": np.empty((samples, 6)),
-        }
-        record.update(signals)
-    run = (
-        _loop.run_franka_example if isinstance(controller, FrankaExampleImpedance)
-        else _loop.run_impedance if signals is not None else _loop.run_computed_torque
-    )  # fmt: skip
-    _run(run, *args, controller.loop_state(), record, progress)  # type: ignore[attr-defined]
-    return signals
+    return signals or None
+
+
+#: What the trial gives the loop (run_trial's arrays): the records it fills, the external wrench it applies.
+_RECORD_COLUMNS = {POSE: 7, TWIST: 6, WRENCH_EXT: 6}
+TRIAL_FIELDS: tuple[lf.Field, ...] = (
+    *(lf.written(name, "N", "n") for name in (Q, QD, TAU, Q_TRUE, TAU_EXT)),
+    *(lf.written(name, "N", cols, optional=True) for name, cols in _RECORD_COLUMNS.items()),
+    lf.read("wrench", "1|N", 6, optional=True, help="force [N], moment [N m] at the TCP, base frame"),
+)
+
+
+def pack(owner: str, declared: tuple[lf.Field, ...], values: dict[str, object], sizes: dict[str, int]) -> list:
+    """One object's fields as ``_loop.run_loop`` takes them: (name, kind, value, shape) in declared order.
+
+    ``values`` is the object's ``loop_state()``: it must give every declared name and no other;
+    a None only where the field is optional. Shapes resolve against ``sizes`` (``n``, ``N``,
+    ``nv``): ``N`` first is "at least N rows" (a negative size), ``*`` any rows (None), ``1|N``
+    the array's own rows once they are 1 or at least N. The extension checks every array.
+
+    Raises:
+        RuntimeError: the values do not match the declaration (a defect of the class, not of the input).
+    """
+    declared_names = lf.names(declared)
+    if set(values) != set(declared_names):
+        missing = sorted(set(declared_names) - set(values))
+        extra = sorted(set(values) - set(declared_names))
+        raise RuntimeError(
+            f"{owner}.loop_state() does not match {owner}.LOOP_FIELDS: missing {missing}, undeclared {extra}"
+        )
+    packed = []
+    for field in declared:
+        value = values[field.name]
+        if value is None:
+            if not field.optional:
+                raise RuntimeError(f"{owner}.{field.name} is None but LOOP_FIELDS does not declare it optional")
+            packed.append((field.name, field.kind, None, _shape(field, None, sizes, owner)))
+        elif field.kind == "group":
+            if not isinstance(value, dict):
+                raise RuntimeError(f"{owner}.{field.name} must be a loop_state() dict")
+            packed.append((field.name, "group", pack(f"{owner}.{field.name}", field.fields, value, sizes), []))
+        else:
+            packed.append((field.name, field.kind, value, _shape(field, value, sizes, owner)))
+    return packed
+
+
+def _shape(field: lf.Field, value: object, sizes: dict[str, int], owner: str) -> list[int | None]:
+    shape: list[int | None] = []
+    for size in field.shape:
+        if size == "N":
+            shape.append(-sizes["N"])
+        elif size == "*":
+            shape.append(None)
+        elif size == "1|N":
+            rows = int(np.shape(value)[0]) if value is not None and np.ndim(value) else 0
+            if value is not None and rows != 1 and rows < sizes["N"]:
+                raise RuntimeError(f"{owner}.{field.name} has {rows} rows: one, or one per sample ({sizes['N']})")
+            shape.append(rows)
+        elif isinstance(size, str):
+            shape.append(sizes[size])
+        else:
+            shape.append(int(size))
+    return shape
 
 
 def _run(function: Callable[..., None], *args: object) -> None:
@@ -248,4 +317,4 @@ def cartesian_signals(model: object, q: np.ndarray, qd: np.ndarray, tau_ext: np.
     samples = len(q)
     pose, twist, wrench = np.empty((samples, 7)), np.empty((samples, 6)), np.empty((samples, 6))
     native.cartesian_signals(q, qd, tau_ext, pose, twist, wrench)
-    return {"pose": pose, "twist": twist, "wrench_ext": wrench}
+    return {POSE: pose, TWIST: twist, WRENCH_EXT: wrench}

@@ -39,6 +39,277 @@ namespace {
 using Vector = Eigen::VectorXd;
 using Matrix6x = pinocchio::Data::Matrix6x;
 
+// ---------------------------------------------------------------- what each object declares
+// Each struct is one Python class's LOOP_FIELDS (ilckit.loop_fields), read from its Fields by name
+// once per trial: a new parameter is its declaration in the class, a member here and its use below.
+
+// Plant.step: disturbance, optional sigmoid friction, substeps of mj_step (ilckit.sim.plant.Plant).
+struct PlantIO {
+  const mjModel* m = nullptr;
+  mjData* d = nullptr;
+  int substeps = 1;
+  double* disturbance = nullptr;  // (n) offset + external
+  const double* noise = nullptr;  // (noise_rows, n)
+  long noise_rows = 0;
+  double* external = nullptr;     // (n) J^T F of the external wrench, added to tau_ext
+  const double* offset = nullptr;  // (n) the mismatch's torque offset
+  // run_trial's external wrench at every sample: force [N], moment [N m] at the TCP, base frame
+  const double* wrench = nullptr;  // (wrench_rows, 6) or nullptr for none
+  long wrench_rows = 0;            // 1: constant; else one row per sample
+  int ee_site = -1;                // the TCP site of mj_jacSite
+  double* jacp = nullptr;          // (3, nv) scratch of the plant
+  double* jacr = nullptr;          // (3, nv) scratch of the plant
+  // sigmoid friction; phi1 == nullptr for none
+  const double* phi1 = nullptr;
+  const double* phi2 = nullptr;
+  const double* phi2phi3 = nullptr;
+  const double* sigmoid_offset = nullptr;
+  double* base = nullptr;      // (n) scratch of the plant
+  double* friction = nullptr;  // (n) scratch of the plant
+};
+
+PlantIO plant_io(const LoopFields& f) {
+  const Fields& p = f.plant;
+  PlantIO io;
+  io.m = f.m, io.d = f.d;
+  io.substeps = static_cast<int>(p.integer("substeps"));
+  if (io.substeps < 1) throw std::invalid_argument("substeps must be >= 1");
+  io.disturbance = p.out("disturbance");
+  io.external = p.out("external");
+  io.offset = p.in("offset");
+  io.ee_site = static_cast<int>(p.integer("ee_site"));
+  io.jacp = p.out("jacp");
+  io.jacr = p.out("jacr");
+  io.noise = p.in("noise");
+  io.noise_rows = io.noise ? p.rows("noise") : 0;
+  io.phi1 = p.in("phi1");
+  io.phi2 = p.in("phi2");
+  io.phi2phi3 = p.in("phi2phi3");
+  io.sigmoid_offset = p.in("sigmoid_offset");
+  if (io.phi1 && !(io.phi2 && io.phi2phi3 && io.sigmoid_offset))
+    throw std::invalid_argument("the sigmoid friction needs phi1, phi2, phi2phi3 and sigmoid_offset");
+  io.base = p.out("base");
+  io.friction = p.out("friction");
+  io.wrench = f.trial.in("wrench");
+  io.wrench_rows = io.wrench ? f.trial.rows("wrench") : 0;
+  if (io.wrench && (io.ee_site < 0 || io.ee_site >= io.m->nsite))
+    throw std::invalid_argument("ee_site is not a site of the MuJoCo model");
+  return io;
+}
+
+// SensorState.sample (ilckit.sim.sensors.SensorState).
+struct SensorIO {
+  const double* resolution = nullptr;  // (n) or nullptr: exact positions
+  bool exact_velocity = false;
+  double alpha = 0.0;
+  double inv_dt = 1000.0;
+  double* q = nullptr;     // (n) state
+  double* qd = nullptr;    // (n) state
+  double* prev = nullptr;  // (n) state
+  double* raw = nullptr;   // (n) scratch
+};
+
+SensorIO sensor_io(const Fields& s) {
+  SensorIO io;
+  io.resolution = s.in("resolution");
+  io.exact_velocity = s.flag("exact_velocity");
+  io.alpha = s.number("alpha");
+  io.inv_dt = s.number("inv_dt");
+  io.q = s.out("q");
+  io.qd = s.out("qd");
+  io.prev = s.out("prev");
+  io.raw = s.out("raw");
+  return io;
+}
+
+// What run_trial records per sample (ilckit.native.TRIAL_FIELDS).
+struct RecordIO {
+  double* q = nullptr;  // (N, n) each
+  double* qd = nullptr;
+  double* tau = nullptr;
+  double* q_true = nullptr;
+  double* tau_ext = nullptr;
+  // the Cartesian controllers' (LOOP_RECORDS): the TCP pose (N, 7), twist (N, 6) and external wrench (N, 6)
+  // at the controller's kinematics (what model.cartesian_signals computes after the loop otherwise)
+  double* pose = nullptr;
+  double* twist = nullptr;
+  double* wrench = nullptr;
+};
+
+RecordIO record_io(const Fields& t) {
+  RecordIO io;
+  io.q = t.out("q");
+  io.qd = t.out("qd");
+  io.tau = t.out("tau");
+  io.q_true = t.out("q_true");
+  io.tau_ext = t.out("tau_ext");
+  io.pose = t.out("pose");
+  io.twist = t.out("twist");
+  io.wrench = t.out("wrench_ext");
+  return io;
+}
+
+// A Cartesian controller records the trial's kinematics: refuse a trial that gives it nowhere to.
+void need_cartesian_records(const RecordIO& rec, const std::string& controller) {
+  if (!rec.pose || !rec.twist || !rec.wrench)
+    throw std::invalid_argument(controller + " records pose, twist and wrench_ext: the trial must give them");
+}
+
+// CartesianImpedance.torque (ilckit.control.impedance).
+struct ImpedanceIO {
+  const double* stiffness = nullptr;    // (6)
+  const double* damping = nullptr;      // (6)
+  const double* position = nullptr;     // (N, 3)
+  const double* rotation = nullptr;     // (N, 3, 3)
+  const double* feedforward = nullptr;  // (N, 6)
+  bool has_ff = false;
+  bool coriolis = false;
+  const double* tau_max = nullptr;  // (n)
+  double* force = nullptr;          // (N, 6) term
+  double* pose_error = nullptr;     // (N, 6) term
+};
+
+ImpedanceIO impedance_io(const Fields& c) {
+  ImpedanceIO io;
+  io.stiffness = c.in("stiffness");
+  io.damping = c.in("damping");
+  io.position = c.in("position");
+  io.rotation = c.in("rotation");
+  io.feedforward = c.in("feedforward");
+  io.has_ff = c.flag("has_ff");
+  io.coriolis = c.flag("coriolis");
+  io.tau_max = c.in("tau_max");
+  io.force = c.out("force");
+  io.pose_error = c.out("pose_error");
+  return io;
+}
+
+// FrankaExampleImpedance.torque (franka_example_controllers' Cartesian impedance example, a stack's profile).
+struct FrankaExampleIO {
+  const double* stiffness = nullptr;    // (6) target K
+  const double* damping = nullptr;      // (6) target D
+  const double* position = nullptr;     // (N, 3) the streamed target that reached period k
+  const double* target_quat = nullptr;  // (N, 4) its quaternion (x, y, z, w), sign continuous
+  const double* demo = nullptr;         // (N) 1 where the demo target replaces the stream's position
+  const double* demo_offset = nullptr;  // (N, 3) the demo target's offset from the activation position
+  double nullspace_stiffness = 0.0, filter_params = 1.0, pinv_damping = 0.0;
+  double delta_tau_max = 0.0;  // the controller's rate limit per period [N m]; inf: none
+  double command_gain = 1.0;   // the hardware low-pass gain; 1: none
+  double rate_step = 0.0;      // the hardware rate limit per period [N m]; inf: none
+  double dt = 1e-3;            // the control period [s]
+  bool coriolis = true;
+  bool quaternion_error = true;     // -R vec(Q^-1 Q_d); false: log(R R_d^T)
+  const double* tau_max = nullptr;  // (n)
+  double* p_d = nullptr;            // (3) state: the filtered equilibrium
+  double* q_d = nullptr;            // (4) state
+  double* p_0 = nullptr;            // (3) state: the position at activation
+  double* q_ns = nullptr;           // (n) state: the nullspace equilibrium
+  double* active = nullptr;         // (1) state: 1 once activated
+  double* tau_sent = nullptr;       // (n) state: tau_J_d, the last command received (gravity excluded)
+  double* k_now = nullptr;          // (6) state: the filtered K
+  double* d_now = nullptr;          // (6) state: the filtered D
+  double* kns_now = nullptr;        // (1) state: the filtered nullspace stiffness
+  double* force = nullptr;          // (N, 6) terms
+  double* pose_error = nullptr;     // (N, 6)
+  double* equilibrium = nullptr;    // (N, 7)
+  double* tau_nullspace = nullptr;  // (N, n)
+};
+
+FrankaExampleIO franka_example_io(const Fields& c) {
+  FrankaExampleIO io;
+  io.stiffness = c.in("stiffness");
+  io.damping = c.in("damping");
+  io.position = c.in("position");
+  io.target_quat = c.in("target_quat");
+  io.demo = c.in("demo");
+  io.demo_offset = c.in("demo_offset");
+  io.nullspace_stiffness = c.number("nullspace_stiffness");
+  io.filter_params = c.number("filter_params");
+  io.delta_tau_max = c.number("delta_tau_max");
+  io.command_gain = c.number("command_gain");
+  io.rate_step = c.number("rate_step");
+  io.dt = c.number("dt");
+  io.pinv_damping = c.number("pinv_damping");
+  io.coriolis = c.flag("coriolis");
+  io.quaternion_error = c.flag("quaternion_error");
+  io.tau_max = c.in("tau_max");
+  io.p_d = c.out("p_d");
+  io.q_d = c.out("q_d");
+  io.p_0 = c.out("p_0");
+  io.q_ns = c.out("q_ns");
+  io.active = c.out("active");
+  io.tau_sent = c.out("tau_sent");
+  io.k_now = c.out("k_now");
+  io.d_now = c.out("d_now");
+  io.kns_now = c.out("kns_now");
+  io.force = c.out("force");
+  io.pose_error = c.out("pose_error");
+  io.equilibrium = c.out("equilibrium");
+  io.tau_nullspace = c.out("tau_nullspace");
+  return io;
+}
+
+// DisturbanceObserver.step (ilckit.control.dob).
+struct DobIO {
+  bool enabled = true;
+  const double* bq = nullptr;  // (3, n)
+  const double* bu = nullptr;  // (3, n)
+  const double* a = nullptr;   // (3, n)
+  double* s1 = nullptr;        // (n) state
+  double* s2 = nullptr;        // (n) state
+  double* out = nullptr;       // (n) state
+};
+
+DobIO dob_io(const Fields& o) {
+  DobIO io;
+  io.enabled = o.flag("enabled");
+  io.bq = o.in("bq");
+  io.bu = o.in("bu");
+  io.a = o.in("a");
+  io.s1 = o.out("s1");
+  io.s2 = o.out("s2");
+  io.out = o.out("out");
+  return io;
+}
+
+// ComputedTorque.torque (ilckit.control.computed_torque), with its observer where it has one.
+struct ComputedTorqueIO {
+  const double* kp = nullptr;  // (n)
+  const double* kd = nullptr;  // (n)
+  const double* q_des = nullptr;    // (N, n) each
+  const double* qd_des = nullptr;
+  const double* qdd_des = nullptr;
+  const double* r = nullptr;
+  const double* r_dot = nullptr;
+  const double* u_ilc = nullptr;
+  const double* friction = nullptr;  // (N, n) nominal friction F0(qd_d)
+  const double* tau_max = nullptr;   // (n)
+  double* u_fb = nullptr;            // (N, n) term
+  double* u_dob = nullptr;           // (N, n) term
+  bool has_dob = false;
+  DobIO dob;
+};
+
+ComputedTorqueIO computed_torque_io(const Fields& c) {
+  ComputedTorqueIO io;
+  io.kp = c.in("kp");
+  io.kd = c.in("kd");
+  io.q_des = c.in("q_des");
+  io.qd_des = c.in("qd_des");
+  io.qdd_des = c.in("qdd_des");
+  io.r = c.in("r");
+  io.r_dot = c.in("r_dot");
+  io.u_ilc = c.in("u_ilc");
+  io.friction = c.in("friction");
+  io.tau_max = c.in("tau_max");
+  io.u_fb = c.out("u_fb");
+  io.u_dob = c.out("u_dob");
+  const Fields* dob = c.group("dob");
+  io.has_dob = dob != nullptr;
+  if (dob) io.dob = dob_io(*dob);
+  return io;
+}
+
 // ---------------------------------------------------------------- cartesian signals (helpers)
 // geometry.matrix_to_quat for one matrix: Shepperd's method, w >= 0.
 void matrix_to_quat(const Eigen::Matrix3d& m, double* out) {
@@ -321,7 +592,7 @@ inline double np_maximum(double a, double b) { return std::isnan(a) || a >= b ? 
 // twist as it computes them, and after the step the external wrench at the same J.
 struct Impedance {
   NativeModel& nm;
-  const ImpedanceIO& io;
+  const ImpedanceIO io;  // by value: built from the fields for this trial
   const RecordIO& rec;
   int n;
   Vector q, qd;
@@ -436,7 +707,7 @@ void solve_spd6(const Eigen::Matrix<double, 6, 6>& a, const Eigen::Matrix<double
 // from its kinematics.
 struct FrankaExample {
   NativeModel& nm;
-  const FrankaExampleIO& io;
+  const FrankaExampleIO io;  // by value: built from the fields for this trial
   const RecordIO& rec;
   int n;
   Vector q, qd, v, ns, gravity, coriolis, tau_d;  // preallocated: no heap allocation per sample
@@ -574,7 +845,7 @@ struct FrankaExample {
 
 struct ComputedTorque {
   NativeModel& nm;
-  const ComputedTorqueIO& io;
+  const ComputedTorqueIO io;  // by value: built from the fields for this trial
   int n;
   Vector q, qd, acc;
   std::vector<double> error, u;
@@ -653,22 +924,31 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
 
 }  // namespace
 
-void run_impedance(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const ImpedanceIO& ctrl,
-                   const RecordIO& rec, long samples, const ProgressIO& progress) {
-  Impedance c(model, ctrl, rec, model.model.nv);
-  run(c, plant, sensors, rec, samples, model.model.nv, progress);
-}
-
-void run_franka_example(NativeModel& model, const PlantIO& plant, const SensorIO& sensors, const FrankaExampleIO& ctrl,
-                        const RecordIO& rec, long samples, const ProgressIO& progress) {
-  FrankaExample c(model, ctrl, rec, model.model.nv);
-  run(c, plant, sensors, rec, samples, model.model.nv, progress);
-}
-
-void run_computed_torque(NativeModel& model, const PlantIO& plant, const SensorIO& sensors,
-                         const ComputedTorqueIO& ctrl, const RecordIO& rec, long samples, const ProgressIO& progress) {
-  ComputedTorque c(model, ctrl, model.model.nv);
-  run(c, plant, sensors, rec, samples, model.model.nv, progress);
+void run_loop(const std::string& controller, NativeModel& model, const LoopFields& fields, long samples,
+              const ProgressIO& progress) {
+  const int n = model.model.nv;
+  const PlantIO plant = plant_io(fields);
+  const SensorIO sensors = sensor_io(fields.sensors);
+  const RecordIO rec = record_io(fields.trial);
+  // one line per controller loop.cpp runs: its Python class's LOOP names it
+  auto checked = [&](auto& ctrl) {
+    for (const Fields* f : {&fields.plant, &fields.sensors, &fields.controller, &fields.trial}) f->check_all_read();
+    run(ctrl, plant, sensors, rec, samples, n, progress);
+  };
+  if (controller == "impedance") {
+    need_cartesian_records(rec, controller);
+    Impedance c(model, impedance_io(fields.controller), rec, n);
+    checked(c);
+  } else if (controller == "franka_example") {
+    need_cartesian_records(rec, controller);
+    FrankaExample c(model, franka_example_io(fields.controller), rec, n);
+    checked(c);
+  } else if (controller == "computed_torque") {
+    ComputedTorque c(model, computed_torque_io(fields.controller), n);
+    checked(c);
+  } else {
+    throw std::invalid_argument("loop.cpp runs no controller named " + controller);
+  }
 }
 
 // ---------------------------------------------------------------- checks

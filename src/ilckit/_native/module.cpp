@@ -1,12 +1,15 @@
 // ilckit._loop: Python bindings (nanobind) of the compiled closed loop in loop.cpp (the learning
 // kernels are another extension, ilckit._kernels, in kernels_module.cpp: no MuJoCo, no Pinocchio).
 //
-// The Python glue (ilckit/native.py) gathers the plant's, sensors' and controller's
-// numpy arrays into dicts; this file checks every array (dtype float64, C order,
-// shape, writable where the loop writes) without converting or copying any, so the
-// loop reads and writes the Python objects' own memory.
+// The Python glue (ilckit/native.py) packs each object's fields as its class declares them
+// (LOOP_FIELDS, ilckit.loop_fields); this file checks every array (dtype float64, C order,
+// the declared shape, writable where the loop writes) without converting or copying any, so
+// the loop reads and writes the Python objects' own memory, and knows no field by name.
 #include <cstdint>
+#include <limits>
 #include <mutex>
+#include <utility>
+#include <vector>
 #include <optional>
 #include <string>
 
@@ -33,31 +36,32 @@ struct Model {
   std::shared_ptr<std::mutex> lock = std::make_shared<std::mutex>();  // one trial at a time per model
 };
 
-std::string describe(const char* key, const std::vector<long>& shape) {
-  std::string s = std::string(key) + " must be a C-contiguous float64 array of shape (";
-  for (size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
+constexpr long kAnyRows = std::numeric_limits<long>::min();  // a first size None: any number of rows
+
+std::string describe(const std::string& key, const std::vector<long>& shape) {
+  std::string s = key + " must be a C-contiguous float64 array of shape (";
+  for (size_t i = 0; i < shape.size(); ++i) {
+    const long size = shape[i];
+    s += (i ? ", " : "") + (size == kAnyRows ? std::string("*") : size < 0 ? ">=" + std::to_string(-size) : std::to_string(size));
+  }
   return s + (shape.size() == 1 ? ",)" : ")");
 }
 
-// shape: exact sizes; a negative first size -m means "at least m rows".
+// The array `value` as the loop's (its own memory) with its rows; shape: exact sizes, a negative first size
+// -m "at least m rows", kAnyRows any.
 template <class T>
-T* array(const nb::dict& d, const char* key, const std::vector<long>& shape) {
-  if (!d.contains(key)) throw nb::key_error(key);
+std::pair<T*, long> array(nb::handle value, const std::string& key, const std::vector<long>& shape) {
   Array<T> a;
-  if (!nb::try_cast(d[key], a, false)) throw nb::type_error((describe(key, shape) + (std::is_const_v<T> ? "" : ", writable")).c_str());
+  if (!nb::try_cast(value, a, false))
+    throw nb::type_error((describe(key, shape) + (std::is_const_v<T> ? "" : ", writable")).c_str());
   bool ok = a.ndim() == shape.size();
   for (size_t i = 0; ok && i < shape.size(); ++i) {
     const long want = shape[i], have = static_cast<long>(a.shape(i));
-    ok = (i == 0 && want < 0) ? have >= -want : have == want;
+    ok = want == kAnyRows ? i == 0 : (i == 0 && want < 0) ? have >= -want : have == want;
   }
   if (!ok) throw nb::value_error(describe(key, shape).c_str());
-  return a.data();
+  return {a.data(), shape.empty() ? 0 : static_cast<long>(a.shape(0))};
 }
-const double* in(const nb::dict& d, const char* key, const std::vector<long>& shape) {
-  return array<const double>(d, key, shape);
-}
-double* out(const nb::dict& d, const char* key, const std::vector<long>& shape) { return array<double>(d, key, shape); }
-bool is_none(const nb::dict& d, const char* key) { return !d.contains(key) || d[key].is_none(); }
 
 struct Progress {
   nb::object callback;
@@ -70,80 +74,63 @@ void progress_fn(void* ctx, long k) {
   if (!p->callback.is_none()) p->callback(k);
 }
 
-struct Common {
-  ilc::PlantIO plant;
-  ilc::SensorIO sensors;
-  ilc::RecordIO rec;
-};
-
-Common common(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples, const nb::dict& plant,
-              const nb::dict& sensors, const nb::dict& rec) {
-  if (!model.p) throw nb::value_error("model is not initialized");
-  const long n = ilc::model_nv(*model.p);
-  if (ilc::model_nq(*model.p) != n) throw nb::value_error("the nominal model must have nq == nv");
-  if (samples < 0) throw nb::value_error("samples must be >= 0");
-  Common c;
-  ilc::PlantIO& p = c.plant;
-  p.m = reinterpret_cast<const mjModel*>(mj_model);
-  p.d = reinterpret_cast<mjData*>(mj_data);
-  if (!p.m || !p.d) throw nb::value_error("null MuJoCo model or data");
-  // the robot's joints come first (native.why_not checks their addresses); a scene's own joints follow
-  if (p.m->nu != n || p.m->nq < n || p.m->nv < n)
-    throw nb::value_error("the MuJoCo model must have nu == the nominal model's dof <= nq, nv");
-  p.substeps = nb::cast<int>(plant["substeps"]);
-  if (p.substeps < 1) throw nb::value_error("substeps must be >= 1");
-  p.disturbance = out(plant, "disturbance", {n});
-  p.external = out(plant, "external", {n});
-  if (!is_none(plant, "wrench")) {
-    Array<const double> wrench;
-    if (!nb::try_cast(plant["wrench"], wrench, false) || wrench.ndim() != 2 || wrench.shape(1) != 6 ||
-        (wrench.shape(0) != 1 && static_cast<long>(wrench.shape(0)) < samples))
-      throw nb::value_error(describe("wrench", {-1, 6}).c_str());
-    p.wrench = wrench.data(), p.wrench_rows = static_cast<long>(wrench.shape(0));
-    p.offset = in(plant, "offset", {n});
-    p.ee_site = nb::cast<int>(plant["ee_site"]);
-    if (p.ee_site < 0 || p.ee_site >= p.m->nsite) throw nb::value_error("ee_site is not a site of the MuJoCo model");
-    p.jacp = out(plant, "jacp", {3, p.m->nv});
-    p.jacr = out(plant, "jacr", {3, p.m->nv});
+// One object's declared fields (ilckit.native packs them from its class's LOOP_FIELDS): a list of
+// (name, kind, value, shape) with the shape's sizes resolved (a negative first size -m: at least m
+// rows; -1 with "any": any number); every array checked here, none converted or copied.
+std::shared_ptr<ilc::Fields> fields(const std::string& owner, const nb::list& declared) {
+  auto f = std::make_shared<ilc::Fields>(owner);
+  for (nb::handle item : declared) {
+    const nb::tuple t = nb::cast<nb::tuple>(item);
+    if (t.size() != 4) throw nb::value_error("a loop field is (name, kind, value, shape)");
+    const std::string name = nb::cast<std::string>(t[0]), kind = nb::cast<std::string>(t[1]);
+    const nb::handle value = t[2];
+    const std::string key = owner + "." + name;
+    if (kind == "in" || kind == "out") {
+      std::vector<long> shape;
+      for (nb::handle size : nb::cast<nb::list>(t[3])) shape.push_back(size.is_none() ? kAnyRows : nb::cast<long>(size));
+      if (value.is_none()) {
+        f->put_array(name, nullptr, 0, kind == "out");
+      } else if (kind == "in") {
+        const auto [data, rows] = array<const double>(value, key, shape);
+        f->put_array(name, const_cast<double*>(data), rows, false);  // Fields::in hands it back const
+      } else {
+        const auto [data, rows] = array<double>(value, key, shape);
+        f->put_array(name, data, rows, true);
+      }
+    } else if (kind == "number") {
+      f->put_number(name, nb::cast<double>(value));
+    } else if (kind == "flag") {
+      f->put_flag(name, nb::cast<bool>(value));
+    } else if (kind == "integer") {
+      f->put_integer(name, nb::cast<long>(value));
+    } else if (kind == "group") {
+      f->put_group(name, value.is_none() ? nullptr : fields(key, nb::cast<nb::list>(value)));
+    } else {
+      throw nb::value_error((key + ": unknown loop field kind " + kind).c_str());
+    }
   }
-  if (is_none(plant, "noise")) {
-    p.noise = nullptr, p.noise_rows = 0;
-  } else {
-    Array<const double> noise;
-    if (!nb::try_cast(plant["noise"], noise, false) || noise.ndim() != 2 || (noise.shape(0) > 0 && noise.shape(1) != (size_t)n))
-      throw nb::type_error(describe("noise", {-1, n}).c_str());
-    p.noise = noise.data(), p.noise_rows = static_cast<long>(noise.shape(0));
-  }
-  if (!is_none(plant, "phi1")) {
-    p.phi1 = in(plant, "phi1", {n});
-    p.phi2 = in(plant, "phi2", {n});
-    p.phi2phi3 = in(plant, "phi2phi3", {n});
-    p.sigmoid_offset = in(plant, "sigmoid_offset", {n});
-  }
-  p.base = out(plant, "base", {n});
-  p.friction = out(plant, "friction", {n});
-
-  ilc::SensorIO& s = c.sensors;
-  s.resolution = is_none(sensors, "resolution") ? nullptr : in(sensors, "resolution", {n});
-  s.exact_velocity = nb::cast<bool>(sensors["exact_velocity"]);
-  s.alpha = nb::cast<double>(sensors["alpha"]);
-  s.inv_dt = nb::cast<double>(sensors["inv_dt"]);
-  s.q = out(sensors, "q", {n});
-  s.qd = out(sensors, "qd", {n});
-  s.prev = out(sensors, "prev", {n});
-  s.raw = out(sensors, "raw", {n});
-
-  ilc::RecordIO& r = c.rec;
-  r.q = out(rec, "q", {-samples, n});
-  r.qd = out(rec, "qd", {-samples, n});
-  r.tau = out(rec, "tau", {-samples, n});
-  r.q_true = out(rec, "q_true", {-samples, n});
-  r.tau_ext = out(rec, "tau_ext", {-samples, n});
-  return c;
+  return f;
 }
 
-template <class F>
-void run_locked(const Model& model, long samples, nb::object progress, F&& body) {
+void run_loop(const Model& model, const std::string& controller, std::uintptr_t mj_model, std::uintptr_t mj_data,
+              long samples, long n, const nb::tuple& owners, const nb::list& plant, const nb::list& sensors,
+              const nb::list& ctrl, const nb::list& trial, nb::object progress) {
+  if (!model.p) throw nb::value_error("model is not initialized");
+  if (ilc::model_nv(*model.p) != n || ilc::model_nq(*model.p) != n)
+    throw nb::value_error("the nominal model must have nq == nv == the plant's joints");
+  if (samples < 0) throw nb::value_error("samples must be >= 0");
+  if (owners.size() != 4) throw nb::value_error("owners: the plant's, sensors', controller's and trial's names");
+  ilc::LoopFields f;
+  f.m = reinterpret_cast<const mjModel*>(mj_model);
+  f.d = reinterpret_cast<mjData*>(mj_data);
+  if (!f.m || !f.d) throw nb::value_error("null MuJoCo model or data");
+  // the robot's joints come first (native.why_not checks their addresses); a scene's own joints follow
+  if (f.m->nu != n || f.m->nq < n || f.m->nv < n)
+    throw nb::value_error("the MuJoCo model must have nu == the nominal model's dof <= nq, nv");
+  f.plant = *fields(nb::cast<std::string>(owners[0]), plant);
+  f.sensors = *fields(nb::cast<std::string>(owners[1]), sensors);
+  f.controller = *fields(nb::cast<std::string>(owners[2]), ctrl);
+  f.trial = *fields(nb::cast<std::string>(owners[3]), trial);
   Progress ctx{std::move(progress)};
   ilc::ProgressIO pio;
   // Without a callback the loop never takes the GIL (a trial is short: Ctrl-C waits for its end).
@@ -152,110 +139,8 @@ void run_locked(const Model& model, long samples, nb::object progress, F&& body)
   pio.chunk = samples / 50 > 1 ? samples / 50 : 1;
   nb::gil_scoped_release release;
   std::lock_guard<std::mutex> guard(*model.lock);
-  body(pio);
+  ilc::run_loop(controller, *model.p, f, samples, pio);
 }
-
-void run_impedance(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples,
-                   const nb::dict& plant, const nb::dict& sensors, const nb::dict& ctrl, const nb::dict& rec,
-                   nb::object progress) {
-  Common c = common(model, mj_model, mj_data, samples, plant, sensors, rec);
-  const long n = ilc::model_nv(*model.p);
-  ilc::ImpedanceIO io;
-  io.stiffness = in(ctrl, "stiffness", {6});
-  io.damping = in(ctrl, "damping", {6});
-  io.position = in(ctrl, "position", {-samples, 3});
-  io.rotation = in(ctrl, "rotation", {-samples, 3, 3});
-  io.feedforward = in(ctrl, "feedforward", {-samples, 6});
-  io.has_ff = nb::cast<bool>(ctrl["has_ff"]);
-  io.coriolis = nb::cast<bool>(ctrl["coriolis"]);
-  io.tau_max = in(ctrl, "tau_max", {n});
-  io.force = out(ctrl, "force", {-samples, 6});
-  io.pose_error = out(ctrl, "pose_error", {-samples, 6});
-  c.rec.pose = out(rec, "pose", {-samples, 7});
-  c.rec.twist = out(rec, "twist", {-samples, 6});
-  c.rec.wrench = out(rec, "wrench_ext", {-samples, 6});
-  run_locked(model, samples, std::move(progress), [&](const ilc::ProgressIO& pio) {
-    ilc::run_impedance(*model.p, c.plant, c.sensors, io, c.rec, samples, pio);
-  });
-}
-
-void run_franka_example(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples,
-                        const nb::dict& plant, const nb::dict& sensors, const nb::dict& ctrl, const nb::dict& rec,
-                        nb::object progress) {
-  Common c = common(model, mj_model, mj_data, samples, plant, sensors, rec);
-  const long n = ilc::model_nv(*model.p);
-  ilc::FrankaExampleIO io;
-  io.stiffness = in(ctrl, "stiffness", {6});
-  io.damping = in(ctrl, "damping", {6});
-  io.position = in(ctrl, "position", {-samples, 3});
-  io.target_quat = in(ctrl, "target_quat", {-samples, 4});
-  io.demo = in(ctrl, "demo", {-samples});
-  io.demo_offset = in(ctrl, "demo_offset", {-samples, 3});
-  io.nullspace_stiffness = nb::cast<double>(ctrl["nullspace_stiffness"]);
-  io.filter_params = nb::cast<double>(ctrl["filter_params"]);
-  io.delta_tau_max = nb::cast<double>(ctrl["delta_tau_max"]);
-  io.command_gain = nb::cast<double>(ctrl["command_gain"]);
-  io.rate_step = nb::cast<double>(ctrl["rate_step"]);
-  io.dt = nb::cast<double>(ctrl["dt"]);
-  io.pinv_damping = nb::cast<double>(ctrl["pinv_damping"]);
-  io.coriolis = nb::cast<bool>(ctrl["coriolis"]);
-  io.quaternion_error = nb::cast<bool>(ctrl["quaternion_error"]);
-  io.tau_max = in(ctrl, "tau_max", {n});
-  io.p_d = out(ctrl, "p_d", {3});
-  io.q_d = out(ctrl, "q_d", {4});
-  io.p_0 = out(ctrl, "p_0", {3});
-  io.q_ns = out(ctrl, "q_ns", {n});
-  io.active = out(ctrl, "active", {1});
-  io.tau_sent = out(ctrl, "tau_sent", {n});
-  io.k_now = out(ctrl, "k_now", {6});
-  io.d_now = out(ctrl, "d_now", {6});
-  io.kns_now = out(ctrl, "kns_now", {1});
-  io.force = out(ctrl, "force", {-samples, 6});
-  io.pose_error = out(ctrl, "pose_error", {-samples, 6});
-  io.equilibrium = out(ctrl, "equilibrium", {-samples, 7});
-  io.tau_nullspace = out(ctrl, "tau_nullspace", {-samples, n});
-  c.rec.pose = out(rec, "pose", {-samples, 7});
-  c.rec.twist = out(rec, "twist", {-samples, 6});
-  c.rec.wrench = out(rec, "wrench_ext", {-samples, 6});
-  run_locked(model, samples, std::move(progress), [&](const ilc::ProgressIO& pio) {
-    ilc::run_franka_example(*model.p, c.plant, c.sensors, io, c.rec, samples, pio);
-  });
-}
-
-void run_computed_torque(const Model& model, std::uintptr_t mj_model, std::uintptr_t mj_data, long samples,
-                         const nb::dict& plant, const nb::dict& sensors, const nb::dict& ctrl, const nb::dict& rec,
-                         nb::object progress) {
-  Common c = common(model, mj_model, mj_data, samples, plant, sensors, rec);
-  const long n = ilc::model_nv(*model.p);
-  ilc::ComputedTorqueIO io;
-  io.kp = in(ctrl, "kp", {n});
-  io.kd = in(ctrl, "kd", {n});
-  io.q_des = in(ctrl, "q_des", {-samples, n});
-  io.qd_des = in(ctrl, "qd_des", {-samples, n});
-  io.qdd_des = in(ctrl, "qdd_des", {-samples, n});
-  io.r = in(ctrl, "r", {-samples, n});
-  io.r_dot = in(ctrl, "r_dot", {-samples, n});
-  io.u_ilc = in(ctrl, "u_ilc", {-samples, n});
-  io.friction = in(ctrl, "friction", {-samples, n});
-  io.tau_max = in(ctrl, "tau_max", {n});
-  io.u_fb = out(ctrl, "u_fb", {-samples, n});
-  io.u_dob = out(ctrl, "u_dob", {-samples, n});
-  io.has_dob = !is_none(ctrl, "dob");
-  if (io.has_dob) {
-    nb::dict dob = nb::cast<nb::dict>(ctrl["dob"]);
-    io.dob.enabled = nb::cast<bool>(dob["enabled"]);
-    io.dob.bq = in(dob, "bq", {3, n});
-    io.dob.bu = in(dob, "bu", {3, n});
-    io.dob.a = in(dob, "a", {3, n});
-    io.dob.s1 = out(dob, "s1", {n});
-    io.dob.s2 = out(dob, "s2", {n});
-    io.dob.out = out(dob, "out", {n});
-  }
-  run_locked(model, samples, std::move(progress), [&](const ilc::ProgressIO& pio) {
-    ilc::run_computed_torque(*model.p, c.plant, c.sensors, io, c.rec, samples, pio);
-  });
-}
-
 
 }  // namespace
 
@@ -325,13 +210,9 @@ NB_MODULE(_loop, m) {
         ilc::model_log3(r.data(), out.data());
       },
       nb::arg("rotation"), nb::arg("out").noconvert(), "log3(R, out): pinocchio's log3 compiled here (for checks).");
-  m.def("run_impedance", &run_impedance, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"), nb::arg("samples"),
-        nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"), nb::arg("progress").none(),
-        "Closed loop of CartesianImpedance on the plant for `samples` periods.");
-  m.def("run_franka_example", &run_franka_example, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"),
-        nb::arg("samples"), nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"),
-        nb::arg("progress").none(), "Closed loop of FrankaExampleImpedance on the plant for `samples` periods.");
-  m.def("run_computed_torque", &run_computed_torque, nb::arg("model"), nb::arg("mj_model"), nb::arg("mj_data"),
-        nb::arg("samples"), nb::arg("plant"), nb::arg("sensors"), nb::arg("controller"), nb::arg("record"),
-        nb::arg("progress").none(), "Closed loop of ComputedTorque (+ DOB) on the plant for `samples` periods.");
+  m.def("run_loop", &run_loop, nb::arg("model"), nb::arg("controller"), nb::arg("mj_model"), nb::arg("mj_data"),
+        nb::arg("samples"), nb::arg("n"), nb::arg("owners"), nb::arg("plant"), nb::arg("sensors"),
+        nb::arg("controller_fields"), nb::arg("trial"), nb::arg("progress").none(),
+        "Closed loop of the controller loop.cpp knows by `controller` on the plant for `samples` periods; "
+        "each object's fields as ilckit.native packs them from its LOOP_FIELDS.");
 }

@@ -111,8 +111,8 @@ def _plot(robot: str, summary: dict[str, object], path: Path) -> Path:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Run the measurement (and with ``--fit`` the search), print paper and simulation side by side."""
+    from ilckit.assembly import named_plant
     from ilckit.progress import Progress
-    from ilckit.sim.plants import get_plant
 
     if args.seed < 0:
         raise ConfigError(f"--seed {args.seed}: must be an integer >= 0")
@@ -122,7 +122,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         check_output_dir(args.out, "out")
     if not args.name.replace("-", "").replace("_", "").isalnum():
         raise ConfigError(f"--name '{args.name}': use letters, digits, - and _ only")
-    spec = get_plant(args.robot, args.plant)
+    spec = named_plant(args.robot, args.plant)
     quiet = args.quiet or args.json
     out = Path(args.out) if args.out else None
     fit_info: dict[str, object] = {}
@@ -138,7 +138,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         )  # fmt: skip
         bar.close()
         spec = module.spec_from(result.best, args.name)
-        assert out is not None
         out.mkdir(parents=True, exist_ok=True)
         fit_info = {
             "fitted": result.best,

@@ -24,7 +24,7 @@ def robot_plants(items: list[str] | None) -> dict[str, str]:
     Raises:
         ConfigError: An unknown robot, name or file, or a robot given twice; nothing has run yet.
     """
-    from ilckit.sim.plants import PlantSpec, get_plant
+    from ilckit.assembly import named_plant, plant_file_robot
 
     plants: dict[str, str] = {}
     for item in items or []:
@@ -34,11 +34,11 @@ def robot_plants(items: list[str] | None) -> dict[str, str]:
         if robot and robot not in ("panda", "ra605"):
             raise ConfigError(f"--plant {item}: robot '{robot}' has no named plants; write panda=... or ra605=...")
         if not robot and (plant.endswith(".json") or Path(plant).is_file()):
-            robot = PlantSpec.load(plant).robot  # a file holds one robot's plant: it applies to that robot
+            robot = plant_file_robot(plant)  # a file holds one robot's plant: it applies to that robot
         for name in [robot] if robot else ["panda", "ra605"]:
             if name in plants:
                 raise ConfigError(f"--plant {item}: the {name}'s plant is given twice; give each robot one plant")
-            get_plant(name, plant)  # refused here, before anything runs
+            named_plant(name, plant)  # refused here, before anything runs
             plants[name] = plant
     return {"panda": plants.get("panda", "calibrated"), "ra605": plants.get("ra605", "calibrated")}
 

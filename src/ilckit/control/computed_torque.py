@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ilckit import loop_fields as lf
 from ilckit.control.base import Controller
 from ilckit.control.dob import DisturbanceObserver
 from ilckit.errors import ConfigError
@@ -121,6 +122,20 @@ class ComputedTorque(Controller):
             acc += u_dob
         tau = pin.rnea(self.model.model, self.model.data, q, qd, acc) + self._friction[k]
         return np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+
+    #: The compiled loop's name of this controller (``_native/loop.cpp``) and what it reads of it.
+    LOOP = "computed_torque"
+    LOOP_RECORDS: tuple[str, ...] = ()  # the trial's Cartesian signals come after the loop
+    LOOP_FIELDS = (
+        lf.read("kp", "n", help="[1/s^2]"),
+        lf.read("kd", "n", help="[1/s]"),
+        *(lf.read(name, "N", "n") for name in ("q_des", "qd_des", "qdd_des", "r", "r_dot", "u_ilc")),
+        lf.read("friction", "N", "n", help="nominal friction F0(qd_d) [N m]"),
+        lf.read("tau_max", "n", help="[N m]"),
+        lf.written("u_fb", "N", "n", help="term"),
+        lf.written("u_dob", "N", "n", help="term"),
+        lf.group("dob", DisturbanceObserver, optional=True, help="the observer's; None: no observer"),
+    )
 
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the controller: gains, the started reference, its terms, the DOB's.

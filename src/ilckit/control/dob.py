@@ -21,6 +21,7 @@ import math
 import numpy as np
 from scipy import signal
 
+from ilckit import loop_fields as lf
 from ilckit.gains import PAPER_DOB_CUTOFFS
 from ilckit.validate import positive_diagonal
 
@@ -91,6 +92,13 @@ class DisturbanceObserver:
         self._s2[:] = bq[2] * q_error + bu[2] * u - a[2] * y
         self._out[:] = y
         return self._out
+
+    #: What the compiled loop reads of the observer (:mod:`ilckit.loop_fields`); ``loop_state()`` gives the values.
+    LOOP_FIELDS = (
+        lf.flag("enabled"),
+        *(lf.read(name, 3, "n", help="the filters' coefficients") for name in ("bq", "bu", "a")),
+        *(lf.written(name, "n", help="state") for name in ("s1", "s2", "out")),
+    )
 
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the observer: its filters and the state it advances.

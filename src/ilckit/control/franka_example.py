@@ -42,12 +42,14 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from ilckit import loop_fields as lf
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.franka import FRANKA_PERIOD, FrankaProfile, demo_offsets, get_profile, lowpass_gain
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
+from ilckit.trial import POSE, TWIST, WRENCH_EXT
 from ilckit.validate import positive_diagonal
 
 ORIENTATION_ERRORS = ("quaternion", "axis-angle")
@@ -265,6 +267,40 @@ class FrankaExampleImpedance(Controller):
         self._p_d[:] = a * target + (1.0 - a) * self._p_d
         self._q_d[:] = slerp(self._q_d, self._target_quat[k], a)
         return np.clip(tau_d + gravity, -self.tau_max, self.tau_max)
+
+    #: The compiled loop's name of this controller (``_native/loop.cpp``) and what it reads of it.
+    LOOP = "franka_example"
+    LOOP_RECORDS = (POSE, TWIST, WRENCH_EXT)  # the loop records the trial's kinematics as it computes them
+    LOOP_FIELDS = (
+        lf.read("stiffness", 6, help="target K"),
+        lf.read("damping", 6, help="target D"),
+        lf.read("position", "N", 3, help="the streamed target that reached period k [m]"),
+        lf.read("target_quat", "N", 4, help="its quaternion (x, y, z, w), sign continuous"),
+        lf.read("demo", "N", help="1 where the demo target replaces the stream's position"),
+        lf.read("demo_offset", "N", 3, help="the demo target's offset from the activation position [m]"),
+        *(lf.number(name) for name in ("nullspace_stiffness", "filter_params")),
+        lf.number("delta_tau_max", help="the controller's rate limit per period [N m]; inf: none"),
+        lf.number("command_gain", help="the hardware low-pass gain; 1: none"),
+        lf.number("rate_step", help="the hardware rate limit per period [N m]; inf: none"),
+        lf.number("dt", help="the control period [s]"),
+        lf.number("pinv_damping"),
+        lf.flag("coriolis"),
+        lf.flag("quaternion_error", help="-R vec(Q^-1 Q_d); false: log(R R_d^T)"),
+        lf.read("tau_max", "n", help="[N m]"),
+        lf.written("p_d", 3, help="state: the filtered equilibrium [m]"),
+        lf.written("q_d", 4, help="state"),
+        lf.written("p_0", 3, help="state: the position at activation [m]"),
+        lf.written("q_ns", "n", help="state: the nullspace equilibrium [rad]"),
+        lf.written("active", 1, help="state: 1 once activated"),
+        lf.written("tau_sent", "n", help="state: tau_J_d, the last command received, gravity excluded [N m]"),
+        lf.written("k_now", 6, help="state: the filtered K"),
+        lf.written("d_now", 6, help="state: the filtered D"),
+        lf.written("kns_now", 1, help="state: the filtered nullspace stiffness"),
+        lf.written("force", "N", 6, help="term"),
+        lf.written("pose_error", "N", 6, help="term"),
+        lf.written("equilibrium", "N", 7, help="term"),
+        lf.written("tau_nullspace", "N", "n", help="term"),
+    )
 
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the controller: gains, the started stream, its state and terms.

@@ -13,11 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ilckit import loop_fields as lf
 from ilckit.control.base import Controller
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
+from ilckit.trial import POSE, TWIST, WRENCH_EXT
 from ilckit.validate import positive_diagonal
 
 
@@ -92,6 +94,22 @@ class CartesianImpedance(Controller):
             tau += pin.computeGeneralizedGravity(m, d, q)
         np.minimum(tau, self.tau_max, out=tau)
         return np.maximum(tau, self._tau_min, out=tau)
+
+    #: The compiled loop's name of this controller (``_native/loop.cpp``) and what it reads of it.
+    LOOP = "impedance"
+    LOOP_RECORDS = (POSE, TWIST, WRENCH_EXT)  # the loop records the trial's kinematics as it computes them
+    LOOP_FIELDS = (
+        lf.read("stiffness", 6, help="K [N/m, N m/rad]"),
+        lf.read("damping", 6, help="D [N s/m, N m s/rad]"),
+        lf.read("position", "N", 3, help="the started reference [m]"),
+        lf.read("rotation", "N", 3, 3),
+        lf.read("feedforward", "N", 6, help="wrench feedforward [N, N m]"),
+        lf.flag("has_ff"),
+        lf.flag("coriolis"),
+        lf.read("tau_max", "n", help="[N m]"),
+        lf.written("force", "N", 6, help="term"),
+        lf.written("pose_error", "N", 6, help="term"),
+    )
 
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the controller: gains, the started reference, its terms.

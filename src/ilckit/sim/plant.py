@@ -9,6 +9,7 @@ import numpy as np
 from scipy import signal
 from scipy.special import expit
 
+from ilckit import loop_fields as lf
 from ilckit.errors import ConfigError, RobotError
 from ilckit.robots.base import Robot
 from ilckit.sim.mismatch import Mismatch
@@ -125,6 +126,24 @@ class Plant:
     def rng_state(self, state: dict[str, object]) -> None:
         self._rng.bit_generator.state = state
 
+    #: What the compiled loop reads of the plant (:mod:`ilckit.loop_fields`); ``loop_state()`` gives the values.
+    LOOP_FIELDS = (
+        lf.integer("substeps", help="mj_step calls per control period"),
+        lf.written("disturbance", "n", help="offset + external [N m]"),
+        lf.written("external", "n", help="J^T F of the external wrench [N m]"),
+        lf.read("offset", "n", help="the mismatch's torque offset [N m]"),
+        lf.integer("ee_site", help="the TCP site of mj_jacSite"),
+        lf.written("jacp", 3, "nv", help="scratch"),
+        lf.written("jacr", 3, "nv", help="scratch"),
+        lf.read("noise", "*", "n", optional=True, help="the trial's torque noise per period [N m]; None: none"),
+        lf.written("base", "n", help="scratch"),
+        lf.written("friction", "n", help="scratch: the sigmoid friction [N m]"),
+        *(
+            lf.read(name, "n", optional=True, help="the sigmoid friction; None: none")
+            for name in ("phi1", "phi2", "phi2phi3", "sigmoid_offset")
+        ),
+    )
+
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the plant: substeps, torque inputs and friction, by name.
 
@@ -141,7 +160,7 @@ class Plant:
             "noise": np.ascontiguousarray(self._noise, dtype=float) if len(self._noise) else None,
             "base": self._base,
             "friction": self._friction,
-            "phi1": None,
+            **dict.fromkeys(("phi1", "phi2", "phi2phi3", "sigmoid_offset")),
         }
         if self._sigmoid is not None:
             state.update(

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ilckit import loop_fields as lf
 from ilckit.errors import ConfigError
 
 
@@ -56,6 +57,15 @@ class SensorState:
         self.qd = np.zeros(n)
         self._prev = np.zeros(n)
         self._raw = np.zeros(n)
+
+    #: What the compiled loop reads of the sensors (:mod:`ilckit.loop_fields`); ``loop_state()`` gives the values.
+    LOOP_FIELDS = (
+        lf.read("resolution", "n", optional=True, help="encoder resolution [rad]; None: exact positions"),
+        lf.flag("exact_velocity"),
+        lf.number("alpha", help="the velocity filter's pole (0: plain difference)"),
+        lf.number("inv_dt", help="1 / period [1/s]"),
+        *(lf.written(name, "n") for name in ("q", "qd", "prev", "raw")),
+    )
 
     def loop_state(self) -> dict[str, object]:
         """What the compiled loop needs of the sensors: their settings and the arrays it samples into.

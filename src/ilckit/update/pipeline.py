@@ -249,7 +249,7 @@ def cartesian(options: UpdateOptions) -> UpdateResult:
         "state": {
             "method": options.method,
             "file": out.name,
-            "topic": options.cmd_topic if out.suffix in (".mcap", ".bag") else None,
+            "topic": options.cmd_topic if format_of(out).topics else None,
             "identified": settings.get("identified"),
         },
     }

@@ -15,23 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ilckit.errors import ConfigError
+from ilckit.errors import ConfigError, LogError
 from ilckit.io.bag.schema import FRAME_ID
-from ilckit.io.formats import FORMATS
-from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json, write_reference
-from ilckit.trial import POSE, REF_POSE
+from ilckit.io.formats import FORMATS, format_of
+from ilckit.io.outputs import commit_files, sha256, sidecar_path, strict_json
+from ilckit.trial import REF_POSE
 from ilckit.update.options import UpdateOptions
 
 
 def check_out(options: UpdateOptions, cartesian: bool) -> Path:
     """``options.out``, refused before any work if it is the wrong kind, an input, or exists without ``force``."""
     out = Path(options.out)
-    allowed = tuple(f.suffix for f in FORMATS.entries() if f.writes_reference) if cartesian else (".csv",)
-    if out.suffix not in allowed:
-        kinds = (
-            "a .csv (reference CSV), a .mcap (ROS 2 bag of PoseStamped) or a .bag (ROS 1 bag of PoseStamped)"
-            if cartesian else "a .csv"
-        )  # fmt: skip
+    writers = [f for f in FORMATS.entries() if f.writes_reference and f.suffix and (cartesian or f.joint_reference)]
+    if out.suffix.lower() not in [f.suffix for f in writers]:
+        kinds = [f"a {f.suffix} ({f.next_description})" if cartesian else f"a {f.suffix}" for f in writers]
+        kinds = ", ".join(kinds[:-1]) + " or " + kinds[-1] if len(kinds) > 1 else kinds[0]
         raise ConfigError(f"--out '{out}': give {kinds} file name")
     inputs = {
         flag: Path(value).resolve()
@@ -88,45 +86,28 @@ def state_reference(state: dict[str, object], path: Path, columns: tuple[str, ..
         raise ConfigError(f"--state '{path}': its reference file '{file}' is gone; give the log's commanded columns")
     if sha256(file) != state.get("sha256"):
         warnings.append(f"'{file}' changed since ilckit wrote it: using it as it is now")
-    if file.suffix == ".bag":
-        from ilckit.io.bag.ros1 import read_poses_bag1
-
-        return read_poses_bag1(file, str(state.get("topic")))
-    if file.suffix == ".mcap":
-        from ilckit.io.bag import read_topics
-
-        topic = str(state.get("topic"))
-        data = read_topics(file, [topic], required={topic})[topic]
-        if POSE not in data:
-            raise ConfigError(f"--state '{path}': '{file}' topic '{topic}' has no poses")
-        return (data["t_ns"] - data["t_ns"][0]) * 1e-9, data[POSE]
-    from ilckit.io.csv_log import read_table
-
-    header, table = read_table(file)
-    if header != ["t", *columns]:
-        raise ConfigError(f"--state '{path}': '{file}' has columns {header}, expected t,{','.join(columns)}")
-    return table[:, 0], table[:, 1:]
+    try:
+        return format_of(file).function("next_reader")(
+            file, topic=str(state.get("topic")), columns=columns, context=f"--state '{path}'"
+        )
+    except LogError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def write(options: UpdateOptions, out: Path, trial, columns: dict[str, np.ndarray], sidecar: dict, *, poses=None):  # type: ignore[no-untyped-def]
-    """Write NEXT (CSV, or an MCAP or ROS 1 bag of ``poses`` and the desired pose) and its sidecar.
+    """Write NEXT in its format and its sidecar, both or neither.
 
-    A refusal writes nothing.
+    The format is :mod:`ilckit.io.formats`'s for NEXT's suffix: the CSV of ``columns``, or a bag
+    of ``poses`` and the desired pose.
     """
-    if out.suffix == ".csv":
-        write_reference(out, trial.t, columns, sidecar, force=options.force)
-        return
-    from ilckit.io.bag import write_reference_mcap
-    from ilckit.io.bag.ros1 import write_reference_bag1
+    write_next = format_of(out).function("writer")
 
-    writer = write_reference_bag1 if out.suffix == ".bag" else write_reference_mcap
-
-    def bag(path: Path) -> None:
-        writer(
-            path, trial.t, poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)), topic=options.cmd_topic,
-            frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID), desired=trial[REF_POSE],
-            desired_topic=options.desired_topic,
+    def next_file(path: Path) -> None:
+        write_next(
+            path, trial.t, columns=columns, poses=poses, stamp0_ns=int(trial.metadata.get("stamp0_ns", 0)),
+            topic=options.cmd_topic, frame_id=options.frame_id or str(trial.metadata.get("frame_id") or FRAME_ID),
+            desired=trial[REF_POSE] if poses is not None else None, desired_topic=options.desired_topic,
         )  # fmt: skip
         sidecar["state"]["sha256"] = sha256(path)
 
-    commit_files([(out, bag), (sidecar_path(out), lambda p: p.write_text(strict_json(sidecar, indent=1) + "\n"))])
+    commit_files([(out, next_file), (sidecar_path(out), lambda p: p.write_text(strict_json(sidecar, indent=1) + "\n"))])
