@@ -435,27 +435,45 @@ def test_the_franka_example_bias_torques_run_the_same_in_both_loops(case: str) -
 
 
 def _loop_objects(name: str, panda, panda_model, ra605, ra605_model):  # type: ignore[no-untyped-def]
-    """A plant and a started controller whose class (or observer) is ``name``, and the object of that class."""
+    """A plant and a started controller whose class (or observer) is ``name``, and the object of that class.
+
+    The plants carry every optional part the loop reads (the Panda's sigmoid friction, torque noise).
+    """
     from ilckit.control import FrankaExampleImpedance
 
     if name in ("ComputedTorque", "DisturbanceObserver"):
-        plant, controller = Plant(ra605), ComputedTorque(ra605_model, dob=DisturbanceObserver())
+        plant = Plant(ra605, mismatch=dataclasses.replace(typical_mismatch(ra605, 0), torque_noise=0.01))
+        controller = ComputedTorque(ra605_model, dob=DisturbanceObserver())
         q = np.tile(ra605.q_home, (50, 1))
         controller.start(JointReference(np.arange(50) * 1e-3, q, np.zeros_like(q), np.zeros_like(q)), 50)
         plant.reset(ra605.q_home, periods=50)
     else:
-        plant, controller, reference = simple_setup(panda, panda_model)
+        plant = Plant(panda, mismatch=dataclasses.replace(typical_mismatch(panda, 0), torque_noise=0.01))
+        _, controller, reference = simple_setup(panda, panda_model)
         if name == "FrankaExampleImpedance":
             controller = FrankaExampleImpedance(panda_model)
         controller.start(reference, len(reference.t))
         plant.reset(panda.q_home, periods=50)
+    assert plant.loop_state()["noise"] is not None
+    assert plant.loop_state()["phi1"] is not None or plant.robot.name == "ra605"  # the Panda's sigmoid friction
     owner = {"Plant": plant, "SensorState": plant.sensors, "DisturbanceObserver": getattr(controller, "dob", None)}
     return plant, controller, owner.get(name, controller)
 
 
 def _run_short(plant, controller) -> None:  # type: ignore[no-untyped-def]
     arrays = [np.empty((50, plant.n)) for _ in range(5)]
-    native.run_loop(plant, controller, 50, *arrays)
+    native.run_loop(plant, controller, 50, *arrays, wrenches=np.array([[1.0, -2.0, 3.0, 0.1, 0.2, -0.1]]))
+
+
+def _loop_classes() -> set[str]:
+    """Every class the compiled loop reads: the plant, its sensors, the observer and each class declaring a LOOP."""
+    import inspect
+
+    from ilckit import control
+
+    declared = {c.__name__ for _, c in inspect.getmembers(control, inspect.isclass) if vars(c).get("LOOP") is not None}
+    assert declared  # the controllers are found
+    return {"Plant", "SensorState", "DisturbanceObserver", *declared}
 
 
 LOOP_CLASSES = (
@@ -463,11 +481,17 @@ LOOP_CLASSES = (
 )  # fmt: skip
 
 
+def test_the_declaration_test_covers_every_class_the_loop_reads() -> None:
+    assert set(LOOP_CLASSES) == _loop_classes()
+    assert set(native._loop.CONTROLLERS) == {"impedance", "franka_example", "computed_torque"}
+
+
 @pytest.mark.parametrize("name", LOOP_CLASSES)
 def test_every_declared_loop_field_reaches_the_compiled_loop(name, panda, panda_model, ra605, ra605_model) -> None:
-    """Each class's LOOP_FIELDS is exactly what loop.cpp reads of it: the trial runs as declared; with any one
-    field left out of the declaration (and of loop_state()) the loop refuses it as read but undeclared, and a
-    declared field it never reads is refused too, so no field of the declaration is dead and none is missing."""
+    """Each class's LOOP_FIELDS is exactly what loop.cpp reads of it: the trial runs as declared (with friction,
+    noise and a wrench, so every optional field is present); with any one field left out of the declaration
+    (and of loop_state()) the loop refuses it as read but undeclared, and a declared field it never reads is
+    refused too, so no field of the declaration is dead and none is missing."""
     from ilckit import loop_fields as lf
 
     plant, controller, obj = _loop_objects(name, panda, panda_model, ra605, ra605_model)
@@ -479,16 +503,45 @@ def test_every_declared_loop_field_reaches_the_compiled_loop(name, panda, panda_
         for field in declared:
             cls.LOOP_FIELDS = tuple(f for f in declared if f is not field)
             obj.loop_state = lambda field=field: {k: v for k, v in state().items() if k != field.name}
-            with pytest.raises(ValueError, match=rf"loop.cpp reads {owner}\.{field.name}, which"):
+            with pytest.raises(ValueError, match=rf"loop.cpp reads {owner}\.{field.name}, which {name}.LOOP_FIELDS"):
                 _run_short(plant, controller)
         cls.LOOP_FIELDS = (*declared, lf.number("unused"))
         obj.loop_state = lambda: {**state(), "unused": 1.0}
-        with pytest.raises(ValueError, match=rf"{owner} declares loop fields that loop.cpp never reads: unused"):
+        with pytest.raises(ValueError, match=rf"{name}.LOOP_FIELDS declares loop fields that loop.cpp never reads: un"):
             _run_short(plant, controller)
     finally:
         cls.LOOP_FIELDS = declared
         del obj.loop_state
     _run_short(plant, controller)
+
+
+def test_every_trial_field_reaches_the_compiled_loop(panda, panda_model, ra605, ra605_model, monkeypatch) -> None:
+    """The trial's own fields (native.TRIAL_FIELDS) the same way, for a Cartesian and a joint controller; a
+    controller that declares records it does not write is refused (they would come back unwritten)."""
+    from ilckit import loop_fields as lf
+    from ilckit.trial import POSE
+
+    for name in ("CartesianImpedance", "ComputedTorque"):
+        plant, controller, _ = _loop_objects(name, panda, panda_model, ra605, ra605_model)
+        declared = native.trial_fields(type(controller).LOOP_RECORDS)
+        for field in declared:
+            monkeypatch.setattr(native, "trial_fields", lambda records, field=field, d=declared: tuple(
+                f for f in d if f is not field
+            ))  # fmt: skip
+            pack = native.pack
+            monkeypatch.setattr(native, "pack", lambda owner, decl, values, field=field, pack=pack: pack(
+                owner, decl, {k: v for k, v in values.items() if owner != "trial" or k != field.name}
+            ))  # fmt: skip
+            with pytest.raises(ValueError, match=rf"loop.cpp reads trial\.{field.name}, which ilckit.native.TRIAL"):
+                _run_short(plant, controller)
+            monkeypatch.undo()
+        _run_short(plant, controller)
+    monkeypatch.setattr(ComputedTorque, "LOOP_RECORDS", (POSE,))
+    with pytest.raises(
+        ValueError, match="ilckit.native.TRIAL_FIELDS declares loop fields that loop.cpp never reads: po"
+    ):
+        _run_short(plant, controller)
+    assert lf.names(native.trial_fields(())) == ("q", "qd", "tau", "q_true", "tau_ext", "wrench")
 
 
 def test_loop_state_must_match_its_declaration(panda, panda_model) -> None:
@@ -516,7 +569,55 @@ def test_loop_state_must_match_its_declaration(panda, panda_model) -> None:
             _run_short(plant, controller)
     finally:
         del controller.loop_state
+    arrays = [np.empty((50, plant.n)) for _ in range(5)]
+    for rows in (2, 49):  # a wrench has one row or one per sample
+        with pytest.raises(ValueError, match=r"trial.wrench must be .* of shape \(1 or >=50, 6\)"):
+            native.run_loop(plant, controller, 50, *arrays, wrenches=np.zeros((rows, 6)))
+    short = [np.empty((49, plant.n)) for _ in range(5)]  # the records hold fewer samples than the trial runs
+    with pytest.raises(ValueError, match=r"trial.q must be .* of shape \(>=50, 6\)"):
+        native.run_loop(plant, controller, 50, *short)
     _run_short(plant, controller)
+
+
+def test_loop_cpp_refuses_a_declaration_that_promises_less_than_it_reads(ra605, ra605_model, monkeypatch) -> None:
+    """The shapes loop.cpp's arithmetic needs are checked against each array, whatever the declaration says:
+    a smaller declared shape, an optional field loop.cpp cannot do without, a field declared twice."""
+    from ilckit import loop_fields as lf
+
+    plant, controller, obs = _loop_objects("DisturbanceObserver", None, None, ra605, ra605_model)
+    declared, state = DisturbanceObserver.LOOP_FIELDS, obs.loop_state
+    smaller = tuple(lf.read("bq", 1, "n") if f.name == "bq" else f for f in declared)
+    monkeypatch.setattr(DisturbanceObserver, "LOOP_FIELDS", smaller)
+    monkeypatch.setattr(obs, "loop_state", lambda: {**state(), "bq": np.ascontiguousarray(state()["bq"][:1])})
+    with pytest.raises(
+        ValueError, match=r"loop.cpp reads ComputedTorque.dob.bq as shape \(3, 6\); the array is \(1, 6\)"
+    ):
+        _run_short(plant, controller)
+    monkeypatch.undo()
+    kp_optional = tuple(lf.read("kp", "n", optional=True) if f.name == "kp" else f for f in ComputedTorque.LOOP_FIELDS)
+    monkeypatch.setattr(ComputedTorque, "LOOP_FIELDS", kp_optional)
+    kp_state = controller.loop_state
+    monkeypatch.setattr(controller, "loop_state", lambda: {**kp_state(), "kp": None})
+    with pytest.raises(ValueError, match=r"ComputedTorque.kp is None; loop.cpp needs it"):
+        _run_short(plant, controller)
+    monkeypatch.undo()
+    monkeypatch.setattr(ComputedTorque, "LOOP_FIELDS", (*ComputedTorque.LOOP_FIELDS, ComputedTorque.LOOP_FIELDS[0]))
+    with pytest.raises(RuntimeError, match=r"LOOP_FIELDS declares \['kp'\] twice"):
+        _run_short(plant, controller)
+    monkeypatch.undo()
+    _run_short(plant, controller)
+
+
+def test_a_class_whose_loop_the_extension_does_not_know_runs_on_the_python_loop(panda, panda_model) -> None:
+    plant, controller, reference = simple_setup(panda, panda_model)
+
+    class Other(CartesianImpedance):
+        LOOP = "some_other_loop"
+
+    assert "declare a LOOP it knows (impedance, franka_example, computed_torque)" in native.why_not(
+        plant, Other(panda_model)
+    )
+    assert run_trial(plant, Other(panda_model), reference, progress=False).metadata["backend"] == "python"
 
 
 def test_a_loop_field_declaration_is_checked_when_it_is_written() -> None:

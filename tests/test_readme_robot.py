@@ -86,3 +86,32 @@ def test_the_example_log_in_the_readme_parses(tmp_path) -> None:
     (tmp_path / "log.csv").write_text(example)
     trial = read_cartesian_log(tmp_path / "log.csv").trial
     assert len(trial.t) == 2 and trial.metadata["has_cmd"]
+
+
+def test_the_ql_walkthrough_runs_as_written(tmp_path, monkeypatch, capsys) -> None:
+    """identify trial 0 into the gains file, name the paper's G_c for the flagged DOFs, update: as the README says."""
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
+    block = next(b for b in blocks("bash") if "ilckit identify" in b)
+    lines = [line for line in block.splitlines() if line and not line.startswith("#")]
+    assert [line.split()[0] for line in lines] == ["ilckit", "ilckit", "ilckit", "sed", "ilckit"]
+    outputs = []
+    for line in lines:
+        argv = shlex.split(line.split("  #")[0])
+        if argv[0] == "sed":  # sed -i 's/OLD/NEW/' FILE, done here
+            _, old, new, _ = argv[2].split("/")
+            Path(argv[3]).write_text(re.sub(old, new, Path(argv[3]).read_text(), flags=re.M))
+            continue
+        redirect = argv.index(">") if ">" in argv else None
+        capsys.readouterr()
+        code = cli.main(argv[1:redirect] if redirect else argv[1:])
+        out, err = capsys.readouterr()
+        assert code == 0, f"{line}\n{err}"
+        if redirect:
+            Path(argv[redirect + 1]).write_text(out)
+        outputs.append(out)
+    identified = json.loads(outputs[2])
+    flagged = [row["dof"] for row in identified["fits"] if row["flagged"]]
+    assert flagged == ["x", "rx", "ry", "rz"]  # what the README's comment says
+    assert "paper's G_c stands in for the flagged or unexcited fits of x, rx, ry, rz" in outputs[3]
+    assert (tmp_path / "next_ql.csv").is_file() and "[ilc.identified]" in (tmp_path / "ql.toml").read_text()

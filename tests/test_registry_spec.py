@@ -242,10 +242,6 @@ def _imports(path: Path) -> set[str]:
     return out
 
 
-#: Issue 23 is open here: ``calibrate`` and ``reproduce`` still read the named plants from ``ilckit.sim.plants``
-#: (to move with the plant registry out of ``ilckit.sim``); every other command is held to the rule.
-
-
 def test_the_command_line_imports_neither_the_simulator_nor_the_controllers() -> None:
     """ilckit.cli turns flags into a spec: no module of it imports ilckit.sim or ilckit.control."""
     for path in sorted((ROOT / "src" / "ilckit" / "cli").glob("*.py")):

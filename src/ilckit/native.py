@@ -124,10 +124,10 @@ def why_not(plant: object, controller: object) -> str:
         return f"the plant is a {type(plant).__name__}, the compiled loop knows Plant only"
     if type(plant.sensors) is not SensorState:
         return f"the plant's sensors are a {type(plant.sensors).__name__}, the compiled loop knows SensorState only"
-    if "LOOP" not in vars(type(controller)):  # declared by the class itself: a subclass may change its arithmetic
+    if vars(type(controller)).get("LOOP") not in _loop.CONTROLLERS:  # by the class itself: a subclass may differ
         return (
-            f"the controller is a {type(controller).__name__}; the compiled loop runs the classes that declare "
-            f"their LOOP ({', '.join(compiled_controllers())}), not subclasses"
+            f"the controller is a {type(controller).__name__}; the compiled loop runs the classes that declare a LOOP "
+            f"it knows ({', '.join(_loop.CONTROLLERS)}), not subclasses"
         )
     dob = getattr(controller, "dob", None)
     if dob is not None and type(dob) is not DisturbanceObserver:
@@ -147,14 +147,6 @@ def why_not(plant: object, controller: object) -> str:
         return f"the controller's model has {controller.model.nq} joints, the plant {n}"  # type: ignore[attr-defined]
     _, problem = _native_model(controller.model)  # type: ignore[attr-defined]
     return problem
-
-
-def compiled_controllers() -> tuple[str, ...]:
-    """The controller classes the compiled loop runs (each declares its ``LOOP`` and ``LOOP_FIELDS``)."""
-    from ilckit.control import computed_torque, franka_example, impedance
-
-    classes = (impedance.CartesianImpedance, franka_example.FrankaExampleImpedance, computed_torque.ComputedTorque)
-    return tuple(c.__name__ for c in classes if "LOOP" in vars(c))
 
 
 def supports(plant: object, controller: object) -> bool:
@@ -213,12 +205,14 @@ def run_loop(
     trial = {Q: q, QD: qd, TAU: tau, Q_TRUE: q_true, TAU_EXT: tau_ext, "wrench": wrench}
     records = type(controller).LOOP_RECORDS  # type: ignore[attr-defined]
     signals = {name: np.empty((samples, _RECORD_COLUMNS[name])) for name in records}
-    trial.update({name: signals.get(name) for name in _RECORD_COLUMNS})
-    sizes = {"n": plant.n, "N": int(samples), "nv": int(plant.model.nv)}  # type: ignore[attr-defined]
+    trial.update(signals)
     objects = (plant, plant.sensors, controller)  # type: ignore[attr-defined]
-    packed = [pack(type(obj).__name__, type(obj).LOOP_FIELDS, obj.loop_state(), sizes) for obj in objects]
-    packed.append(pack("run_trial", TRIAL_FIELDS, trial, sizes))
-    owners = (*(type(obj).__name__ for obj in objects), "run_trial")
+    packed = [pack(type(obj).__name__, type(obj).LOOP_FIELDS, obj.loop_state()) for obj in objects]
+    packed.append(pack("trial", trial_fields(records), trial))
+    owners = (
+        *((type(obj).__name__, f"{type(obj).__name__}.LOOP_FIELDS") for obj in objects),
+        ("trial", "ilckit.native.TRIAL_FIELDS"),
+    )
     _run(
         _loop.run_loop,
         native,
@@ -234,66 +228,54 @@ def run_loop(
     return signals or None
 
 
-#: What the trial gives the loop (run_trial's arrays): the records it fills, the external wrench it applies.
+#: What the trial gives the loop (run_trial's arrays): the records it fills, the external wrench it applies;
+#: the Cartesian records only where the controller declares them (``LOOP_RECORDS``).
 _RECORD_COLUMNS = {POSE: 7, TWIST: 6, WRENCH_EXT: 6}
 TRIAL_FIELDS: tuple[lf.Field, ...] = (
     *(lf.written(name, "N", "n") for name in (Q, QD, TAU, Q_TRUE, TAU_EXT)),
-    *(lf.written(name, "N", cols, optional=True) for name, cols in _RECORD_COLUMNS.items()),
+    *(lf.written(name, "N", cols) for name, cols in _RECORD_COLUMNS.items()),
     lf.read("wrench", "1|N", 6, optional=True, help="force [N], moment [N m] at the TCP, base frame"),
 )
 
 
-def pack(owner: str, declared: tuple[lf.Field, ...], values: dict[str, object], sizes: dict[str, int]) -> list:
-    """One object's fields as ``_loop.run_loop`` takes them: (name, kind, value, shape) in declared order.
+def trial_fields(records: tuple[str, ...]) -> tuple[lf.Field, ...]:
+    """:data:`TRIAL_FIELDS` of a trial whose controller records ``records`` (its ``LOOP_RECORDS``)."""
+    return tuple(f for f in TRIAL_FIELDS if f.name not in _RECORD_COLUMNS or f.name in records)
 
-    ``values`` is the object's ``loop_state()``: it must give every declared name and no other;
-    a None only where the field is optional. Shapes resolve against ``sizes`` (``n``, ``N``,
-    ``nv``): ``N`` first is "at least N rows" (a negative size), ``*`` any rows (None), ``1|N``
-    the array's own rows once they are 1 or at least N. The extension checks every array.
+
+def pack(owner: str, declared: tuple[lf.Field, ...], values: dict[str, object]) -> list:
+    """One object's fields as ``_loop.run_loop`` takes them: (name, kind, value, declared shape) in declared order.
+
+    A group's value is (where its fields are declared, its packed fields).
+
+    ``values`` is the object's ``loop_state()``: it must give every declared name, once, and no
+    other; a None only where the field is optional. The extension resolves the shapes (``n``,
+    ``nv``, ``N``, ``*``, ``1|N``) from the trial and the models and checks every array.
 
     Raises:
         RuntimeError: the values do not match the declaration (a defect of the class, not of the input).
     """
     declared_names = lf.names(declared)
+    if len(set(declared_names)) != len(declared_names):
+        twice = sorted({n for n in declared_names if declared_names.count(n) > 1})
+        raise RuntimeError(f"{owner}: LOOP_FIELDS declares {twice} twice")
     if set(values) != set(declared_names):
         missing = sorted(set(declared_names) - set(values))
         extra = sorted(set(values) - set(declared_names))
         raise RuntimeError(
-            f"{owner}.loop_state() does not match {owner}.LOOP_FIELDS: missing {missing}, undeclared {extra}"
+            f"{owner}.loop_state() does not match its LOOP_FIELDS: missing {missing}, undeclared {extra}"
         )
     packed = []
     for field in declared:
         value = values[field.name]
-        if value is None:
-            if not field.optional:
-                raise RuntimeError(f"{owner}.{field.name} is None but LOOP_FIELDS does not declare it optional")
-            packed.append((field.name, field.kind, None, _shape(field, None, sizes, owner)))
-        elif field.kind == "group":
+        if value is None and not field.optional:
+            raise RuntimeError(f"{owner}.{field.name} is None but LOOP_FIELDS does not declare it optional")
+        if field.kind == "group" and value is not None:
             if not isinstance(value, dict):
                 raise RuntimeError(f"{owner}.{field.name} must be a loop_state() dict")
-            packed.append((field.name, "group", pack(f"{owner}.{field.name}", field.fields, value, sizes), []))
-        else:
-            packed.append((field.name, field.kind, value, _shape(field, value, sizes, owner)))
+            value = (f"{field.of.__name__}.LOOP_FIELDS", pack(f"{owner}.{field.name}", field.fields, value))
+        packed.append((field.name, field.kind, value, list(field.shape)))
     return packed
-
-
-def _shape(field: lf.Field, value: object, sizes: dict[str, int], owner: str) -> list[int | None]:
-    shape: list[int | None] = []
-    for size in field.shape:
-        if size == "N":
-            shape.append(-sizes["N"])
-        elif size == "*":
-            shape.append(None)
-        elif size == "1|N":
-            rows = int(np.shape(value)[0]) if value is not None and np.ndim(value) else 0
-            if value is not None and rows != 1 and rows < sizes["N"]:
-                raise RuntimeError(f"{owner}.{field.name} has {rows} rows: one, or one per sample ({sizes['N']})")
-            shape.append(rows)
-        elif isinstance(size, str):
-            shape.append(sizes[size])
-        else:
-            shape.append(int(size))
-    return shape
 
 
 def _run(function: Callable[..., None], *args: object) -> None:

@@ -68,30 +68,40 @@ struct PlantIO {
   double* friction = nullptr;  // (n) scratch of the plant
 };
 
-PlantIO plant_io(const LoopFields& f) {
+// The sizes loop.cpp's arithmetic needs: per sample (at least one row per sample), per joint, exact.
+struct Sizes {
+  long samples;
+  long n;   // the robot's joints
+  long nv;  // the MuJoCo model's degrees of freedom
+  Dim per_sample() const { return {samples, true}; }
+};
+
+PlantIO plant_io(const LoopFields& f, const Sizes& z) {
   const Fields& p = f.plant;
   PlantIO io;
   io.m = f.m, io.d = f.d;
   io.substeps = static_cast<int>(p.integer("substeps"));
   if (io.substeps < 1) throw std::invalid_argument("substeps must be >= 1");
-  io.disturbance = p.out("disturbance");
-  io.external = p.out("external");
-  io.offset = p.in("offset");
+  io.disturbance = p.out("disturbance", {{z.n}});
+  io.external = p.out("external", {{z.n}});
+  io.offset = p.in("offset", {{z.n}});
   io.ee_site = static_cast<int>(p.integer("ee_site"));
-  io.jacp = p.out("jacp");
-  io.jacr = p.out("jacr");
-  io.noise = p.in("noise");
-  io.noise_rows = io.noise ? p.rows("noise") : 0;
-  io.phi1 = p.in("phi1");
-  io.phi2 = p.in("phi2");
-  io.phi2phi3 = p.in("phi2phi3");
-  io.sigmoid_offset = p.in("sigmoid_offset");
+  io.jacp = p.out("jacp", {{3}, {z.nv}});
+  io.jacr = p.out("jacr", {{3}, {z.nv}});
+  io.noise = p.optional_in("noise", {{0, true}, {z.n}});
+  io.noise_rows = p.rows("noise");
+  io.phi1 = p.optional_in("phi1", {{z.n}});
+  io.phi2 = p.optional_in("phi2", {{z.n}});
+  io.phi2phi3 = p.optional_in("phi2phi3", {{z.n}});
+  io.sigmoid_offset = p.optional_in("sigmoid_offset", {{z.n}});
   if (io.phi1 && !(io.phi2 && io.phi2phi3 && io.sigmoid_offset))
     throw std::invalid_argument("the sigmoid friction needs phi1, phi2, phi2phi3 and sigmoid_offset");
-  io.base = p.out("base");
-  io.friction = p.out("friction");
-  io.wrench = f.trial.in("wrench");
-  io.wrench_rows = io.wrench ? f.trial.rows("wrench") : 0;
+  io.base = p.out("base", {{z.n}});
+  io.friction = p.out("friction", {{z.n}});
+  io.wrench = f.trial.optional_in("wrench", {{1, true}, {6}});
+  io.wrench_rows = f.trial.rows("wrench");
+  if (io.wrench && io.wrench_rows != 1 && io.wrench_rows < z.samples)
+    throw std::invalid_argument("the trial's wrench must have one row, or one per sample");
   if (io.wrench && (io.ee_site < 0 || io.ee_site >= io.m->nsite))
     throw std::invalid_argument("ee_site is not a site of the MuJoCo model");
   return io;
@@ -109,16 +119,16 @@ struct SensorIO {
   double* raw = nullptr;   // (n) scratch
 };
 
-SensorIO sensor_io(const Fields& s) {
+SensorIO sensor_io(const Fields& s, const Sizes& z) {
   SensorIO io;
-  io.resolution = s.in("resolution");
+  io.resolution = s.optional_in("resolution", {{z.n}});
   io.exact_velocity = s.flag("exact_velocity");
   io.alpha = s.number("alpha");
   io.inv_dt = s.number("inv_dt");
-  io.q = s.out("q");
-  io.qd = s.out("qd");
-  io.prev = s.out("prev");
-  io.raw = s.out("raw");
+  io.q = s.out("q", {{z.n}});
+  io.qd = s.out("qd", {{z.n}});
+  io.prev = s.out("prev", {{z.n}});
+  io.raw = s.out("raw", {{z.n}});
   return io;
 }
 
@@ -136,23 +146,23 @@ struct RecordIO {
   double* wrench = nullptr;
 };
 
-RecordIO record_io(const Fields& t) {
+RecordIO record_io(const Fields& t, const Sizes& z) {
   RecordIO io;
-  io.q = t.out("q");
-  io.qd = t.out("qd");
-  io.tau = t.out("tau");
-  io.q_true = t.out("q_true");
-  io.tau_ext = t.out("tau_ext");
-  io.pose = t.out("pose");
-  io.twist = t.out("twist");
-  io.wrench = t.out("wrench_ext");
+  const Need per_joint{z.per_sample(), {z.n}};
+  io.q = t.out("q", per_joint);
+  io.qd = t.out("qd", per_joint);
+  io.tau = t.out("tau", per_joint);
+  io.q_true = t.out("q_true", per_joint);
+  io.tau_ext = t.out("tau_ext", per_joint);
   return io;
 }
 
-// A Cartesian controller records the trial's kinematics: refuse a trial that gives it nowhere to.
-void need_cartesian_records(const RecordIO& rec, const std::string& controller) {
-  if (!rec.pose || !rec.twist || !rec.wrench)
-    throw std::invalid_argument(controller + " records pose, twist and wrench_ext: the trial must give them");
+// A Cartesian controller records the trial's kinematics (its Python class's LOOP_RECORDS).
+RecordIO with_cartesian_records(RecordIO io, const Fields& t, const Sizes& z) {
+  io.pose = t.out("pose", {z.per_sample(), {7}});
+  io.twist = t.out("twist", {z.per_sample(), {6}});
+  io.wrench = t.out("wrench_ext", {z.per_sample(), {6}});
+  return io;
 }
 
 // CartesianImpedance.torque (ilckit.control.impedance).
@@ -169,18 +179,18 @@ struct ImpedanceIO {
   double* pose_error = nullptr;     // (N, 6) term
 };
 
-ImpedanceIO impedance_io(const Fields& c) {
+ImpedanceIO impedance_io(const Fields& c, const Sizes& z) {
   ImpedanceIO io;
-  io.stiffness = c.in("stiffness");
-  io.damping = c.in("damping");
-  io.position = c.in("position");
-  io.rotation = c.in("rotation");
-  io.feedforward = c.in("feedforward");
+  io.stiffness = c.in("stiffness", {{6}});
+  io.damping = c.in("damping", {{6}});
+  io.position = c.in("position", {z.per_sample(), {3}});
+  io.rotation = c.in("rotation", {z.per_sample(), {3}, {3}});
+  io.feedforward = c.in("feedforward", {z.per_sample(), {6}});
   io.has_ff = c.flag("has_ff");
   io.coriolis = c.flag("coriolis");
-  io.tau_max = c.in("tau_max");
-  io.force = c.out("force");
-  io.pose_error = c.out("pose_error");
+  io.tau_max = c.in("tau_max", {{z.n}});
+  io.force = c.out("force", {z.per_sample(), {6}});
+  io.pose_error = c.out("pose_error", {z.per_sample(), {6}});
   return io;
 }
 
@@ -215,14 +225,14 @@ struct FrankaExampleIO {
   double* tau_nullspace = nullptr;  // (N, n)
 };
 
-FrankaExampleIO franka_example_io(const Fields& c) {
+FrankaExampleIO franka_example_io(const Fields& c, const Sizes& z) {
   FrankaExampleIO io;
-  io.stiffness = c.in("stiffness");
-  io.damping = c.in("damping");
-  io.position = c.in("position");
-  io.target_quat = c.in("target_quat");
-  io.demo = c.in("demo");
-  io.demo_offset = c.in("demo_offset");
+  io.stiffness = c.in("stiffness", {{6}});
+  io.damping = c.in("damping", {{6}});
+  io.position = c.in("position", {z.per_sample(), {3}});
+  io.target_quat = c.in("target_quat", {z.per_sample(), {4}});
+  io.demo = c.in("demo", {z.per_sample()});
+  io.demo_offset = c.in("demo_offset", {z.per_sample(), {3}});
   io.nullspace_stiffness = c.number("nullspace_stiffness");
   io.filter_params = c.number("filter_params");
   io.delta_tau_max = c.number("delta_tau_max");
@@ -232,20 +242,20 @@ FrankaExampleIO franka_example_io(const Fields& c) {
   io.pinv_damping = c.number("pinv_damping");
   io.coriolis = c.flag("coriolis");
   io.quaternion_error = c.flag("quaternion_error");
-  io.tau_max = c.in("tau_max");
-  io.p_d = c.out("p_d");
-  io.q_d = c.out("q_d");
-  io.p_0 = c.out("p_0");
-  io.q_ns = c.out("q_ns");
-  io.active = c.out("active");
-  io.tau_sent = c.out("tau_sent");
-  io.k_now = c.out("k_now");
-  io.d_now = c.out("d_now");
-  io.kns_now = c.out("kns_now");
-  io.force = c.out("force");
-  io.pose_error = c.out("pose_error");
-  io.equilibrium = c.out("equilibrium");
-  io.tau_nullspace = c.out("tau_nullspace");
+  io.tau_max = c.in("tau_max", {{z.n}});
+  io.p_d = c.out("p_d", {{3}});
+  io.q_d = c.out("q_d", {{4}});
+  io.p_0 = c.out("p_0", {{3}});
+  io.q_ns = c.out("q_ns", {{z.n}});
+  io.active = c.out("active", {{1}});
+  io.tau_sent = c.out("tau_sent", {{z.n}});
+  io.k_now = c.out("k_now", {{6}});
+  io.d_now = c.out("d_now", {{6}});
+  io.kns_now = c.out("kns_now", {{1}});
+  io.force = c.out("force", {z.per_sample(), {6}});
+  io.pose_error = c.out("pose_error", {z.per_sample(), {6}});
+  io.equilibrium = c.out("equilibrium", {z.per_sample(), {7}});
+  io.tau_nullspace = c.out("tau_nullspace", {z.per_sample(), {z.n}});
   return io;
 }
 
@@ -260,15 +270,15 @@ struct DobIO {
   double* out = nullptr;       // (n) state
 };
 
-DobIO dob_io(const Fields& o) {
+DobIO dob_io(const Fields& o, const Sizes& z) {
   DobIO io;
   io.enabled = o.flag("enabled");
-  io.bq = o.in("bq");
-  io.bu = o.in("bu");
-  io.a = o.in("a");
-  io.s1 = o.out("s1");
-  io.s2 = o.out("s2");
-  io.out = o.out("out");
+  io.bq = o.in("bq", {{3}, {z.n}});
+  io.bu = o.in("bu", {{3}, {z.n}});
+  io.a = o.in("a", {{3}, {z.n}});
+  io.s1 = o.out("s1", {{z.n}});
+  io.s2 = o.out("s2", {{z.n}});
+  io.out = o.out("out", {{z.n}});
   return io;
 }
 
@@ -290,23 +300,24 @@ struct ComputedTorqueIO {
   DobIO dob;
 };
 
-ComputedTorqueIO computed_torque_io(const Fields& c) {
+ComputedTorqueIO computed_torque_io(const Fields& c, const Sizes& z) {
+  const Need per_joint{z.per_sample(), {z.n}};
   ComputedTorqueIO io;
-  io.kp = c.in("kp");
-  io.kd = c.in("kd");
-  io.q_des = c.in("q_des");
-  io.qd_des = c.in("qd_des");
-  io.qdd_des = c.in("qdd_des");
-  io.r = c.in("r");
-  io.r_dot = c.in("r_dot");
-  io.u_ilc = c.in("u_ilc");
-  io.friction = c.in("friction");
-  io.tau_max = c.in("tau_max");
-  io.u_fb = c.out("u_fb");
-  io.u_dob = c.out("u_dob");
+  io.kp = c.in("kp", {{z.n}});
+  io.kd = c.in("kd", {{z.n}});
+  io.q_des = c.in("q_des", per_joint);
+  io.qd_des = c.in("qd_des", per_joint);
+  io.qdd_des = c.in("qdd_des", per_joint);
+  io.r = c.in("r", per_joint);
+  io.r_dot = c.in("r_dot", per_joint);
+  io.u_ilc = c.in("u_ilc", per_joint);
+  io.friction = c.in("friction", per_joint);
+  io.tau_max = c.in("tau_max", {{z.n}});
+  io.u_fb = c.out("u_fb", per_joint);
+  io.u_dob = c.out("u_dob", per_joint);
   const Fields* dob = c.group("dob");
   io.has_dob = dob != nullptr;
-  if (dob) io.dob = dob_io(*dob);
+  if (dob) io.dob = dob_io(*dob, z);
   return io;
 }
 
@@ -924,31 +935,67 @@ void run(Controller& ctrl, const PlantIO& plant, const SensorIO& sensors, const 
 
 }  // namespace
 
+namespace {
+
+// Each controller loop.cpp runs: its struct built from the fields, then the loop. A new controller is
+// one function here and one row of kControllers.
+template <class Controller>
+void checked_run(Controller& ctrl, const LoopFields& fields, const PlantIO& plant, const SensorIO& sensors,
+                 const RecordIO& rec, const Sizes& z, const ProgressIO& progress) {
+  for (const Fields* f : {&fields.plant, &fields.sensors, &fields.controller, &fields.trial}) f->check_all_read();
+  run(ctrl, plant, sensors, rec, z.samples, static_cast<int>(z.n), progress);
+}
+
+using RunFn = void (*)(NativeModel&, const LoopFields&, const PlantIO&, const SensorIO&, const RecordIO&,
+                       const Sizes&, const ProgressIO&);
+
+void run_impedance(NativeModel& model, const LoopFields& f, const PlantIO& plant, const SensorIO& sensors,
+                   const RecordIO& base, const Sizes& z, const ProgressIO& progress) {
+  const RecordIO rec = with_cartesian_records(base, f.trial, z);
+  Impedance c(model, impedance_io(f.controller, z), rec, static_cast<int>(z.n));
+  checked_run(c, f, plant, sensors, rec, z, progress);
+}
+
+void run_franka_example(NativeModel& model, const LoopFields& f, const PlantIO& plant, const SensorIO& sensors,
+                        const RecordIO& base, const Sizes& z, const ProgressIO& progress) {
+  const RecordIO rec = with_cartesian_records(base, f.trial, z);
+  FrankaExample c(model, franka_example_io(f.controller, z), rec, static_cast<int>(z.n));
+  checked_run(c, f, plant, sensors, rec, z, progress);
+}
+
+void run_computed_torque(NativeModel& model, const LoopFields& f, const PlantIO& plant, const SensorIO& sensors,
+                         const RecordIO& rec, const Sizes& z, const ProgressIO& progress) {
+  ComputedTorque c(model, computed_torque_io(f.controller, z), static_cast<int>(z.n));
+  checked_run(c, f, plant, sensors, rec, z, progress);
+}
+
+// name (the Python class's LOOP) -> its run
+const std::pair<const char*, RunFn> kControllers[] = {
+    {"impedance", &run_impedance},
+    {"franka_example", &run_franka_example},
+    {"computed_torque", &run_computed_torque},
+};
+
+}  // namespace
+
+std::vector<std::string> loop_controllers() {
+  std::vector<std::string> names;
+  for (const auto& [name, _] : kControllers) names.emplace_back(name);
+  return names;
+}
+
 void run_loop(const std::string& controller, NativeModel& model, const LoopFields& fields, long samples,
               const ProgressIO& progress) {
-  const int n = model.model.nv;
-  const PlantIO plant = plant_io(fields);
-  const SensorIO sensors = sensor_io(fields.sensors);
-  const RecordIO rec = record_io(fields.trial);
-  // one line per controller loop.cpp runs: its Python class's LOOP names it
-  auto checked = [&](auto& ctrl) {
-    for (const Fields* f : {&fields.plant, &fields.sensors, &fields.controller, &fields.trial}) f->check_all_read();
-    run(ctrl, plant, sensors, rec, samples, n, progress);
-  };
-  if (controller == "impedance") {
-    need_cartesian_records(rec, controller);
-    Impedance c(model, impedance_io(fields.controller), rec, n);
-    checked(c);
-  } else if (controller == "franka_example") {
-    need_cartesian_records(rec, controller);
-    FrankaExample c(model, franka_example_io(fields.controller), rec, n);
-    checked(c);
-  } else if (controller == "computed_torque") {
-    ComputedTorque c(model, computed_torque_io(fields.controller), n);
-    checked(c);
-  } else {
-    throw std::invalid_argument("loop.cpp runs no controller named " + controller);
+  const Sizes z{samples, model.model.nv, fields.m->nv};
+  for (const auto& [name, fn] : kControllers) {
+    if (controller != name) continue;
+    const PlantIO plant = plant_io(fields, z);
+    const SensorIO sensors = sensor_io(fields.sensors, z);
+    const RecordIO rec = record_io(fields.trial, z);
+    fn(model, fields, plant, sensors, rec, z, progress);
+    return;
   }
+  throw std::invalid_argument("loop.cpp runs no controller named " + controller);
 }
 
 // ---------------------------------------------------------------- checks

@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <mujoco/mujoco.h>
 
@@ -33,39 +34,52 @@ void model_frame_pose(NativeModel& m, const double* q, double* position, double*
 // log3 of a row-major 3x3 rotation (for checks against pinocchio's Python log3).
 void model_log3(const double* rotation, double* out);
 
+// One size loop.cpp needs of an array's axis: exactly `size`, or at least `size` (rows: one per sample).
+struct Dim {
+  long size = 0;
+  bool at_least = false;
+};
+using Need = std::vector<Dim>;
+
 // One object's fields for the compiled loop, by name: what its Python class declares (LOOP_FIELDS,
-// ilckit.loop_fields) and module.cpp checked against that declaration (dtype, layout, shape). loop.cpp
-// reads each field by name once, before the first sample; asking for an undeclared name, or leaving a
-// declared one unread (check_all_read), is an error naming the class and the field. The arrays are the
-// Python objects' own memory.
+// ilckit.loop_fields), each array checked by module.cpp against the declared shape (resolved here from
+// the trial's samples and the models' sizes). loop.cpp reads each field by name once, before the first
+// sample, saying the shape its arithmetic needs (checked against the array itself, so a declaration
+// that promises less than loop.cpp reads is refused, never read out of bounds) and whether it may be
+// absent (optional_in). Asking for an undeclared name, or leaving a declared one unread
+// (check_all_read), is an error naming the class and the field. The arrays are the Python objects'
+// own memory.
 class Fields {
  public:
-  explicit Fields(std::string owner = "") : owner_(std::move(owner)) {}
+  Fields() = default;
+  Fields(std::string owner, std::string declared_in) : owner_(std::move(owner)), declared_in_(std::move(declared_in)) {}
   const std::string& owner() const { return owner_; }
 
-  void put_array(const std::string& name, double* data, long rows, bool writable) {
-    Entry& e = entries_[name];
-    e.kind = writable ? Kind::out : Kind::in, e.data = data, e.rows = rows;
+  void put_array(const std::string& name, double* data, std::vector<long> shape, bool writable) {
+    Entry& e = add(name);
+    e.kind = writable ? Kind::out : Kind::in, e.data = data, e.shape = std::move(shape);
   }
-  void put_number(const std::string& name, double value) { entries_[name].kind = Kind::number, entries_[name].value = value; }
-  void put_flag(const std::string& name, bool value) { entries_[name].kind = Kind::flag, entries_[name].value = value; }
+  void put_number(const std::string& name, double value) { add(name).kind = Kind::number, entries_[name].value = value; }
+  void put_flag(const std::string& name, bool value) { add(name).kind = Kind::flag, entries_[name].value = value; }
   void put_integer(const std::string& name, long value) {
-    entries_[name].kind = Kind::integer, entries_[name].value = static_cast<double>(value);
+    add(name).kind = Kind::integer, entries_[name].value = static_cast<double>(value);
   }
   void put_group(const std::string& name, std::shared_ptr<Fields> group) {
-    Entry& e = entries_[name];
+    Entry& e = add(name);
     e.kind = Kind::group, e.group = std::move(group);
   }
 
-  // an array the loop reads; nullptr where the (optional) field is None
-  const double* in(const char* name) const { return get(name, Kind::in).data; }
-  // an array the loop writes
-  double* out(const char* name) const { return get(name, Kind::out).data; }
-  // the rows an array has (its first size)
+  // an array the loop reads, of at least the shape it needs; never absent
+  const double* in(const char* name, const Need& need) const { return present(array(name, Kind::in, need), name); }
+  // an array the loop reads, or nullptr where the (optional) field is None
+  const double* optional_in(const char* name, const Need& need) const { return array(name, Kind::in, need).data; }
+  // an array the loop writes; never absent
+  double* out(const char* name, const Need& need) const { return present(array(name, Kind::out, need), name); }
+  // the rows an array has (its first size; 0 for None)
   long rows(const char* name) const {
     const Entry& e = find(name);
     if (e.kind != Kind::in && e.kind != Kind::out) throw wrong(name, "an array");
-    return e.rows;
+    return e.data && !e.shape.empty() ? e.shape[0] : 0;
   }
   double number(const char* name) const { return get(name, Kind::number).value; }
   bool flag(const char* name) const { return get(name, Kind::flag).value != 0.0; }
@@ -81,7 +95,7 @@ class Fields {
       if (e.group) e.group->check_all_read();
     }
     if (!unread.empty())
-      throw std::invalid_argument(owner_ + " declares loop fields that loop.cpp never reads: " + unread);
+      throw std::invalid_argument(declared_in_ + " declares loop fields that loop.cpp never reads: " + unread);
   }
 
  private:
@@ -89,19 +103,23 @@ class Fields {
   struct Entry {
     Kind kind = Kind::number;
     double* data = nullptr;
-    long rows = 0;
+    std::vector<long> shape;
     double value = 0.0;
     std::shared_ptr<Fields> group;
     mutable bool read = false;
   };
+  Entry& add(const std::string& name) {
+    if (entries_.count(name)) throw std::invalid_argument(declared_in_ + " declares " + name + " twice");
+    return entries_[name];
+  }
   std::invalid_argument wrong(const char* name, const char* what) const {
     return std::invalid_argument(owner_ + "." + name + " is declared as another kind; loop.cpp reads it as " + what);
   }
   const Entry& find(const char* name) const {
     const auto it = entries_.find(name);
     if (it == entries_.end())
-      throw std::invalid_argument("loop.cpp reads " + owner_ + "." + name + ", which " + owner_ +
-                                  ".LOOP_FIELDS does not declare");
+      throw std::invalid_argument("loop.cpp reads " + owner_ + "." + name + ", which " + declared_in_ +
+                                  " does not declare");
     it->second.read = true;
     return it->second;
   }
@@ -114,7 +132,32 @@ class Fields {
     }
     return e;
   }
-  std::string owner_;
+  static std::string text(const std::vector<long>& shape) {
+    std::string s = "(";
+    for (size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+    return s + (shape.size() == 1 ? ",)" : ")");
+  }
+  static std::string text(const Need& need) {
+    std::string s = "(";
+    for (size_t i = 0; i < need.size(); ++i) s += (i ? ", " : "") + std::string(need[i].at_least ? ">=" : "") + std::to_string(need[i].size);
+    return s + (need.size() == 1 ? ",)" : ")");
+  }
+  const Entry& array(const char* name, Kind kind, const Need& need) const {
+    const Entry& e = get(name, kind);
+    if (!e.data) return e;
+    bool ok = e.shape.size() == need.size();
+    for (size_t i = 0; ok && i < need.size(); ++i) ok = need[i].at_least ? e.shape[i] >= need[i].size : e.shape[i] == need[i].size;
+    if (!ok)
+      throw std::invalid_argument("loop.cpp reads " + owner_ + "." + name + " as shape " + text(need) +
+                                  "; the array is " + text(e.shape) + " (see " + declared_in_ + ")");
+    return e;
+  }
+  template <class E>
+  double* present(const E& e, const char* name) const {
+    if (!e.data) throw std::invalid_argument(owner_ + "." + name + " is None; loop.cpp needs it (" + declared_in_ + ")");
+    return e.data;
+  }
+  std::string owner_, declared_in_;
   std::map<std::string, Entry> entries_;
 };
 
@@ -143,6 +186,8 @@ struct MujocoError : std::runtime_error {
 // periods; throws std::invalid_argument for an unknown controller or fields that do not match.
 void run_loop(const std::string& controller, NativeModel& model, const LoopFields& fields, long samples,
               const ProgressIO& progress);
+// The controllers run_loop runs, by the names their Python classes declare as LOOP.
+std::vector<std::string> loop_controllers();
 
 // model.cartesian_signals: TCP pose (N, 7: x y z qx qy qz qw), twist (N, 6) and
 // external wrench (N, 6) from joint samples q, qd (N, n) and tau_ext (N, n).

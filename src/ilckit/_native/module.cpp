@@ -17,6 +17,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include "loop.hpp"
 
@@ -36,31 +37,57 @@ struct Model {
   std::shared_ptr<std::mutex> lock = std::make_shared<std::mutex>();  // one trial at a time per model
 };
 
-constexpr long kAnyRows = std::numeric_limits<long>::min();  // a first size None: any number of rows
+// The sizes a declared shape's names resolve to, here (not in Python): the trial's samples, the robot's
+// joints (the nominal model's nv) and the MuJoCo model's nv.
+struct Sizes {
+  long samples, n, nv;
+};
 
-std::string describe(const std::string& key, const std::vector<long>& shape) {
-  std::string s = key + " must be a C-contiguous float64 array of shape (";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    const long size = shape[i];
-    s += (i ? ", " : "") + (size == kAnyRows ? std::string("*") : size < 0 ? ">=" + std::to_string(-size) : std::to_string(size));
+// A declared shape (ilckit.loop_fields: ints, "n", "nv", and first "N", "*" or "1|N") against an array's.
+bool matches(const nb::list& declared, const std::vector<long>& have, const Sizes& z, std::string& text) {
+  bool ok = nb::len(declared) == have.size();
+  text = "(";
+  size_t i = 0;
+  for (nb::handle size : declared) {
+    const long got = i < have.size() ? have[i] : -1;
+    if (nb::isinstance<nb::str>(size)) {
+      const std::string name = nb::cast<std::string>(size);
+      if (name == "n" || name == "nv") {
+        const long want = name == "n" ? z.n : z.nv;
+        ok = ok && got == want, text += std::to_string(want);
+      } else if (i == 0 && name == "N") {
+        ok = ok && got >= z.samples, text += ">=" + std::to_string(z.samples);
+      } else if (i == 0 && name == "*") {
+        text += "*";
+      } else if (i == 0 && name == "1|N") {
+        ok = ok && (got == 1 || got >= z.samples), text += "1 or >=" + std::to_string(z.samples);
+      } else {
+        throw nb::value_error(("unknown size '" + name + "' in a loop field's shape").c_str());
+      }
+    } else {
+      const long want = nb::cast<long>(size);
+      ok = ok && got == want, text += std::to_string(want);
+    }
+    text += ++i < nb::len(declared) ? ", " : "";
   }
-  return s + (shape.size() == 1 ? ",)" : ")");
+  text += i == 1 ? ",)" : ")";
+  return ok;
 }
 
-// The array `value` as the loop's (its own memory) with its rows; shape: exact sizes, a negative first size
-// -m "at least m rows", kAnyRows any.
+// The array `value` as the loop's (its own memory) and its shape, checked against the declared shape.
 template <class T>
-std::pair<T*, long> array(nb::handle value, const std::string& key, const std::vector<long>& shape) {
+std::pair<T*, std::vector<long>> array(nb::handle value, const std::string& key, const nb::list& declared,
+                                       const Sizes& z) {
   Array<T> a;
-  if (!nb::try_cast(value, a, false))
-    throw nb::type_error((describe(key, shape) + (std::is_const_v<T> ? "" : ", writable")).c_str());
-  bool ok = a.ndim() == shape.size();
-  for (size_t i = 0; ok && i < shape.size(); ++i) {
-    const long want = shape[i], have = static_cast<long>(a.shape(i));
-    ok = want == kAnyRows ? i == 0 : (i == 0 && want < 0) ? have >= -want : have == want;
-  }
-  if (!ok) throw nb::value_error(describe(key, shape).c_str());
-  return {a.data(), shape.empty() ? 0 : static_cast<long>(a.shape(0))};
+  std::string text;
+  const bool cast = nb::try_cast(value, a, false);
+  std::vector<long> have;
+  for (size_t i = 0; cast && i < a.ndim(); ++i) have.push_back(static_cast<long>(a.shape(i)));
+  const bool ok = matches(declared, have, z, text);
+  const std::string message = key + " must be a C-contiguous float64 array of shape " + text;
+  if (!cast) throw nb::type_error((message + (std::is_const_v<T> ? "" : ", writable")).c_str());
+  if (!ok) throw nb::value_error(message.c_str());
+  return {a.data(), have};
 }
 
 struct Progress {
@@ -75,10 +102,10 @@ void progress_fn(void* ctx, long k) {
 }
 
 // One object's declared fields (ilckit.native packs them from its class's LOOP_FIELDS): a list of
-// (name, kind, value, shape) with the shape's sizes resolved (a negative first size -m: at least m
-// rows; -1 with "any": any number); every array checked here, none converted or copied.
-std::shared_ptr<ilc::Fields> fields(const std::string& owner, const nb::list& declared) {
-  auto f = std::make_shared<ilc::Fields>(owner);
+// (name, kind, value, shape), the shape as declared; every array checked here, none converted or copied.
+std::shared_ptr<ilc::Fields> fields(const std::string& owner, const std::string& declared_in,
+                                    const nb::list& declared, const Sizes& z) {
+  auto f = std::make_shared<ilc::Fields>(owner, declared_in);
   for (nb::handle item : declared) {
     const nb::tuple t = nb::cast<nb::tuple>(item);
     if (t.size() != 4) throw nb::value_error("a loop field is (name, kind, value, shape)");
@@ -86,16 +113,15 @@ std::shared_ptr<ilc::Fields> fields(const std::string& owner, const nb::list& de
     const nb::handle value = t[2];
     const std::string key = owner + "." + name;
     if (kind == "in" || kind == "out") {
-      std::vector<long> shape;
-      for (nb::handle size : nb::cast<nb::list>(t[3])) shape.push_back(size.is_none() ? kAnyRows : nb::cast<long>(size));
+      const nb::list shape = nb::cast<nb::list>(t[3]);
       if (value.is_none()) {
-        f->put_array(name, nullptr, 0, kind == "out");
+        f->put_array(name, nullptr, {}, kind == "out");
       } else if (kind == "in") {
-        const auto [data, rows] = array<const double>(value, key, shape);
-        f->put_array(name, const_cast<double*>(data), rows, false);  // Fields::in hands it back const
+        auto [data, have] = array<const double>(value, key, shape, z);
+        f->put_array(name, const_cast<double*>(data), std::move(have), false);  // Fields::in hands it back const
       } else {
-        const auto [data, rows] = array<double>(value, key, shape);
-        f->put_array(name, data, rows, true);
+        auto [data, have] = array<double>(value, key, shape, z);
+        f->put_array(name, data, std::move(have), true);
       }
     } else if (kind == "number") {
       f->put_number(name, nb::cast<double>(value));
@@ -104,7 +130,12 @@ std::shared_ptr<ilc::Fields> fields(const std::string& owner, const nb::list& de
     } else if (kind == "integer") {
       f->put_integer(name, nb::cast<long>(value));
     } else if (kind == "group") {
-      f->put_group(name, value.is_none() ? nullptr : fields(key, nb::cast<nb::list>(value)));
+      if (value.is_none()) {
+        f->put_group(name, nullptr);
+      } else {  // (where its fields are declared, its fields)
+        const nb::tuple group = nb::cast<nb::tuple>(value);
+        f->put_group(name, fields(key, nb::cast<std::string>(group[0]), nb::cast<nb::list>(group[1]), z));
+      }
     } else {
       throw nb::value_error((key + ": unknown loop field kind " + kind).c_str());
     }
@@ -119,7 +150,8 @@ void run_loop(const Model& model, const std::string& controller, std::uintptr_t 
   if (ilc::model_nv(*model.p) != n || ilc::model_nq(*model.p) != n)
     throw nb::value_error("the nominal model must have nq == nv == the plant's joints");
   if (samples < 0) throw nb::value_error("samples must be >= 0");
-  if (owners.size() != 4) throw nb::value_error("owners: the plant's, sensors', controller's and trial's names");
+  if (owners.size() != 4)
+    throw nb::value_error("owners: (name, declaration) of the plant, sensors, controller and trial");
   ilc::LoopFields f;
   f.m = reinterpret_cast<const mjModel*>(mj_model);
   f.d = reinterpret_cast<mjData*>(mj_data);
@@ -127,10 +159,13 @@ void run_loop(const Model& model, const std::string& controller, std::uintptr_t 
   // the robot's joints come first (native.why_not checks their addresses); a scene's own joints follow
   if (f.m->nu != n || f.m->nq < n || f.m->nv < n)
     throw nb::value_error("the MuJoCo model must have nu == the nominal model's dof <= nq, nv");
-  f.plant = *fields(nb::cast<std::string>(owners[0]), plant);
-  f.sensors = *fields(nb::cast<std::string>(owners[1]), sensors);
-  f.controller = *fields(nb::cast<std::string>(owners[2]), ctrl);
-  f.trial = *fields(nb::cast<std::string>(owners[3]), trial);
+  const Sizes z{samples, n, f.m->nv};
+  const nb::list* lists[] = {&plant, &sensors, &ctrl, &trial};
+  ilc::Fields* targets[] = {&f.plant, &f.sensors, &f.controller, &f.trial};
+  for (size_t i = 0; i < 4; ++i) {
+    const nb::tuple owner = nb::cast<nb::tuple>(owners[i]);  // (its name, where its fields are declared)
+    *targets[i] = *fields(nb::cast<std::string>(owner[0]), nb::cast<std::string>(owner[1]), *lists[i], z);
+  }
   Progress ctx{std::move(progress)};
   ilc::ProgressIO pio;
   // Without a callback the loop never takes the GIL (a trial is short: Ctrl-C waits for its end).
@@ -210,6 +245,7 @@ NB_MODULE(_loop, m) {
         ilc::model_log3(r.data(), out.data());
       },
       nb::arg("rotation"), nb::arg("out").noconvert(), "log3(R, out): pinocchio's log3 compiled here (for checks).");
+  m.attr("CONTROLLERS") = nb::tuple(nb::cast(ilc::loop_controllers()));
   m.def("run_loop", &run_loop, nb::arg("model"), nb::arg("controller"), nb::arg("mj_model"), nb::arg("mj_data"),
         nb::arg("samples"), nb::arg("n"), nb::arg("owners"), nb::arg("plant"), nb::arg("sensors"),
         nb::arg("controller_fields"), nb::arg("trial"), nb::arg("progress").none(),

@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ilckit``."""
-    from ilckit.cli import calibrate, check, learn, report, reproduce, simulate, sweep, update
+    from ilckit.cli import calibrate, check, identify, learn, report, reproduce, simulate, sweep, update
 
     parser = _Parser(prog="ilckit", description="Iterative learning control for robot manipulators.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -40,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     update.add_parsers(sub)
     sweep.add_parsers(sub)
     calibrate.add_parsers(sub)
+    identify.add_parsers(sub)
     report.add_parsers(sub)
     return parser
 

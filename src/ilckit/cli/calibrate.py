@@ -138,6 +138,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         )  # fmt: skip
         bar.close()
         spec = module.spec_from(result.best, args.name)
+        out = Path(args.out)  # --fit has --out (checked above)
         out.mkdir(parents=True, exist_ok=True)
         fit_info = {
             "fitted": result.best,

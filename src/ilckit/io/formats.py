@@ -98,6 +98,9 @@ FORMATS.add(LogFormat(
     next_reader="ilckit.io.formats:read_mcap_next", topics=True,
 ))  # fmt: skip
 FORMATS.add(LogFormat(
+    "npz", "an ilckit trial (.npz), as simulate and learn write it", ".npz", "ilckit.io.formats:read_cartesian_npz",
+))  # fmt: skip
+FORMATS.add(LogFormat(
     "ros1-bag", "a ROS 1 bag (franka_ros's stack), written as the next reference", ".bag",
     writer="ilckit.io.formats:write_bag1_next", next_description="ROS 1 bag of PoseStamped",
     next_reader="ilckit.io.formats:read_bag1_next", topics=True,
@@ -132,6 +135,33 @@ def read_cartesian_csv(path: str | Path, *, topics: object = None, desired=None,
 def read_joint_csv(path: str | Path, *, topics: object = None, desired=None, resample: bool = False):  # type: ignore[no-untyped-def]
     """A joint CSV log."""
     return read_joint_log(path, desired=desired, resample=resample)
+
+
+def read_cartesian_npz(path: str | Path, *, topics: object = None, desired=None, resample: bool = False):  # type: ignore[no-untyped-def]
+    """A Cartesian trial ilckit wrote (``.npz``), as a log: its measured and commanded poses checked finite.
+
+    ``desired`` (a ``--reference``) replaces its ``ref_pose`` where given on the same time base.
+    """
+    import numpy as np
+
+    from ilckit.io.trial_log import TrialLog
+    from ilckit.trial import CMD_POSE, POSE, REF_POSE, TWIST, WRENCH_EXT, Trial
+
+    trial = Trial.load(path)
+    missing = [name for name in (POSE, CMD_POSE, REF_POSE) if name not in trial]
+    if missing:
+        raise LogError(f"trial '{path}' has no {', '.join(missing)}: it is not a Cartesian trial (a joint trial?)")
+    for name in (POSE, CMD_POSE, REF_POSE, TWIST, WRENCH_EXT):
+        if name in trial and not np.all(np.isfinite(trial[name])):
+            raise LogError(f"trial '{path}': {name} has NaN or infinite values; values must be finite")
+    if desired is not None:
+        if len(desired.t) != len(trial.t) or not np.allclose(desired.t, trial.t - trial.t[0]):
+            raise LogError(f"trial '{path}' and --reference have different time bases; give the trial's reference")
+        trial.arrays[REF_POSE] = desired.poses
+    trial.metadata.update(
+        source=str(path), has_cmd=True, has_wrench=WRENCH_EXT in trial, has_twist=TWIST in trial, dt=trial.dt
+    )
+    return TrialLog(trial, [])
 
 
 # ---------------------------------------------------------------- the next reference, per format

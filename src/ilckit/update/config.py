@@ -32,7 +32,7 @@ SECTIONS = {
     "cmd-ilc": {"controller", "ilc", "safety"},
 }
 IRLC_KEYS = {"beta", "R", "upsilon", "error_rate", "contact_threshold", "contact_mode", "leak", "max_offset"}
-ILC_KEYS = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius", "model"}
+ILC_KEYS = {"h_cutoff_hz", "q_cutoff_hz", "zero_radius", "model", "identified"}
 JOINT_ILC_KEYS = {"q_cutoff", "lead"}
 COMMENT_COLUMN = 45
 
@@ -143,6 +143,8 @@ def template(method: str) -> str:
             ),
             _line("model", "identified", 'G_c fitted to this log; flagged fits are refused. Or "paper"'),
             f"{'':<{COMMENT_COLUMN - 1}} # (the paper's G_c) or \"identified+paper\" (paper's for flagged DOFs)",
+            "# `ilckit identify TRIAL0 --config gains.toml` writes [ilc.identified]: the model fitted to trial 0",
+            "# (per DOF, before its first contact), which update then uses instead of fitting this log.",
         ]
     return "\n".join([*head, "", *impedance, "", *law, "", *safety]) + "\n"
 
@@ -225,10 +227,137 @@ def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None) -> Lea
     return build_law("irlc", {**irlc, "lowpass": lowpass}, gains)  # only what the file gives: the law's defaults stand
 
 
+#: The DOFs of ``[ilc.identified]``, and each one's keys (``fit_error`` absent where not excited).
+IDENTIFIED_KEYS = {"wn", "delta", "gain", "fit_error", "excited", "at_bound", "flagged", "problem", "excursion"}
+IDENTIFIED_HEAD = ("source", "window_s", "contact_at_s", "force_threshold_N", "input")
+
+
+def identified_section(ident, source: str) -> str:  # type: ignore[no-untyped-def]
+    """``[ilc.identified]`` of a gains file: the model :func:`ilckit.analysis.identify.identify_trial` fitted.
+
+    One inline table per DOF (wn [rad/s], delta, gain, fit_error, excited, flagged and why), the
+    log it came from, and the window fitted. ``update --method ilc`` takes it as the law's model.
+    """
+    from ilckit.geometry import DOFS
+
+    def value(v: object) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v))  # type: ignore[arg-type]
+
+    lines = [
+        "[ilc.identified]  # by `ilckit identify`: G_c (eq. 38) per DOF of this trial, before its first contact",
+        f"source = {value(source)}",
+        f"input = {value(ident.source['input'])}",
+        f"window_s = {value(list(ident.window))}",
+        f"force_threshold_N = {value(ident.force_threshold)}",
+    ]
+    if ident.contact_at is not None:
+        lines.append(f"contact_at_s = {value(ident.contact_at)}")
+    for dof, row in zip(DOFS, ident.rows(), strict=True):
+        fields = {k: row[k] for k in ("wn", "delta", "gain", "fit_error", "excited", "flagged", "excursion")}
+        fields["at_bound"] = row["at_bound"]
+        if row["problem"]:
+            fields["problem"] = row["problem"]
+        body = ", ".join(f"{k} = {value(v)}" for k, v in fields.items() if v is not None)
+        lines.append(f"{dof} = {{{body}}}")
+    return "\n".join(lines) + "\n"
+
+
+def write_identified(path: str, ident, source: str) -> bool:  # type: ignore[no-untyped-def]
+    """Write (or replace) ``[ilc.identified]`` in the gains file ``path``; absent, create it from the ``ilc`` template.
+
+    Everything else in the file stays as it was, comments included. Returns True if the file was created.
+
+    Raises:
+        ConfigError: The file is not valid TOML, is not an ``ilc`` gains file, or cannot be written; it is
+            left as it was.
+    """
+    from pathlib import Path
+
+    from ilckit.io.outputs import write_whole
+
+    file = Path(path)
+    created = not file.exists()
+    text = template("ilc") if created else None
+    if text is None:
+        load_config(path, "ilc")  # refused before anything changes: not TOML, or not the Q/L law's sections
+        text = file.read_text()
+    section = identified_section(ident, source)
+    lines = text.splitlines(keepends=True)
+    start = next((i for i, line in enumerate(lines) if line.split("#")[0].strip() == "[ilc.identified]"), None)
+    if start is None:
+        new = text + ("" if text.endswith("\n") or not text else "\n") + "\n" + section
+    else:
+        end = next((i for i in range(start + 1, len(lines)) if lines[i].lstrip().startswith("[")), len(lines))
+        new = "".join(lines[:start]) + section + ("\n" if end < len(lines) else "") + "".join(lines[end:])
+    import tomllib
+
+    try:
+        tomllib.loads(new)
+    except tomllib.TOMLDecodeError as exc:  # e.g. a dotted ilc.identified.x = ... elsewhere in the file
+        raise ConfigError(
+            f"--config '{path}': cannot add [ilc.identified] to it ({exc}); remove the file's own ilc.identified keys"
+        ) from None
+    try:
+        write_whole(file, new)
+    except OSError as exc:
+        raise ConfigError(f"--config '{path}': cannot write it ({exc.strerror or exc}); check the path") from None
+    return created
+
+
+def identified_fits(section: object, where: str = "[ilc.identified]") -> list[SecondOrderFit]:
+    """The six per-DOF models of a gains file's ``[ilc.identified]``.
+
+    Raises:
+        ConfigError: A DOF missing, or a value of the wrong kind.
+    """
+    import math
+
+    from ilckit.geometry import DOFS
+
+    if not isinstance(section, dict):
+        raise ConfigError(f"--config {where} must be a table; write it with ilckit identify LOG --config FILE")
+    unknown = sorted(set(section) - set(DOFS) - set(IDENTIFIED_HEAD))
+    if unknown:
+        raise ConfigError(f"--config {where}: unknown key(s) {unknown}; allowed: {[*DOFS, *IDENTIFIED_HEAD]}")
+    fits = []
+    for dof in DOFS:
+        row = section.get(dof)
+        if not isinstance(row, dict):
+            raise ConfigError(f"--config {where}.{dof} is missing; write the section with ilckit identify LOG --config")
+        extra = sorted(set(row) - IDENTIFIED_KEYS)
+        if extra:
+            raise ConfigError(f"--config {where}.{dof}: unknown key(s) {extra}; allowed: {sorted(IDENTIFIED_KEYS)}")
+        numbers = {}
+        for key, low in (("wn", 0.0), ("delta", 0.0), ("gain", 0.0)):
+            v = row.get(key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= low:
+                raise ConfigError(f"--config {where}.{dof}.{key} = {v!r}: give a finite number > 0")
+            numbers[key] = float(v)
+        error = row.get("fit_error", float("nan"))
+        excited = row.get("excited", True)
+        at_bound = row.get("at_bound", [])
+        if isinstance(error, bool) or not isinstance(error, int | float) or not isinstance(excited, bool):
+            raise ConfigError(f"--config {where}.{dof}: fit_error must be a number and excited true or false")
+        if not isinstance(at_bound, list) or not all(b in ("wn", "delta", "gain") for b in at_bound):
+            raise ConfigError(f"--config {where}.{dof}.at_bound = {at_bound!r}: give a list of wn, delta, gain")
+        fits.append(SecondOrderFit(numbers["wn"], numbers["delta"], numbers["gain"], float(error), excited, at_bound))
+    return fits
+
+
 def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None, warnings: list[str]) -> LearningLaw:
-    """The Q/L ILC of ``[ilc]``, with the model a previous update identified (``state``) if given."""
-    ilc = config.get("ilc", {})
+    """The Q/L ILC of ``[ilc]``.
+
+    Its model: the state's (a previous update's), else the file's ``[ilc.identified]``, else fitted to this log.
+    """
+    ilc = dict(config.get("ilc", {}))
     _unknown_keys(ilc, ILC_KEYS, "[ilc]")
+    from_file = identified_fits(ilc.pop("identified")) if "identified" in ilc else None
     fits = None
     if state and state.get("identified"):
         try:
@@ -240,6 +369,22 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
             raise ConfigError(
                 f"--state: the identified model is damaged ({exc}); start again without --state"
             ) from None
+        if (
+            from_file is not None
+            and len(from_file) == len(fits)
+            and not all(
+                (a.wn, a.delta, a.gain, a.excited) == (b.wn, b.delta, b.gain, b.excited)
+                for a, b in zip(from_file, fits, strict=True)
+            )
+        ):
+            warnings.append("Q/L ILC: --state's model differs from the file's [ilc.identified]: --state's is used")
+    elif from_file is not None:
+        fits = from_file
+        if ilc.get("model") == "paper":
+            raise ConfigError(
+                '--config [ilc]: model = "paper" takes the paper\'s G_c for every DOF, but the file has '
+                "[ilc.identified]; remove one of them"
+            )
     else:
         warnings.append(
             "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"

@@ -27,7 +27,7 @@ def check_out(options: UpdateOptions, cartesian: bool) -> Path:
     """``options.out``, refused before any work if it is the wrong kind, an input, or exists without ``force``."""
     out = Path(options.out)
     writers = [f for f in FORMATS.entries() if f.writes_reference and f.suffix and (cartesian or f.joint_reference)]
-    if out.suffix.lower() not in [f.suffix for f in writers]:
+    if out.suffix not in [f.suffix for f in writers]:
         kinds = [f"a {f.suffix} ({f.next_description})" if cartesian else f"a {f.suffix}" for f in writers]
         kinds = ", ".join(kinds[:-1]) + " or " + kinds[-1] if len(kinds) > 1 else kinds[0]
         raise ConfigError(f"--out '{out}': give {kinds} file name")
