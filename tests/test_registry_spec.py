@@ -151,6 +151,12 @@ def test_toy_law_and_scenario_run_through_sweep(toy_law, toy_scenario, tmp_path,
     code, _, err = run(capsys, "sweep", "--scenario", "toy", "--method", "p-ilc", "--grid", "lead=0,1",
                        "--iterations", "1", "--workers", "1", "--out", str(tmp_path / "z"), "--quiet")  # fmt: skip
     assert code == 0, err
+    # sweep --help lists the toy scenario's axes from its declaration, units and help included
+    from ilckit.cli import build_parser
+
+    sweep_help = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()  # type: ignore[union-attr]
+    assert "toy (its own law):" in sweep_help and "share of the error" in sweep_help
+    assert "tolerance_mm [mm]" in sweep_help
 
 
 def test_run_toml_reruns_the_run_exactly(tmp_path, capsys) -> None:

@@ -21,6 +21,8 @@ sweepable parameters, peg-in-hole and snap-fit (IRLC):
 sweepable parameters, joint-tracking (RA605, CT + DOB + plant-inversion ILC):
 {joint}
   unswept ones: the paper's per-joint cut-offs (20, 13, 20, 10, 13, 13 Hz), lead 1.
+every other registered scenario: its numeric options and its law's (--method: any law of its
+space), from their declarations{others}
 
 results.csv has one row per setting: the parameters, seed, iterations_to_success (index of the
 first successful iteration, empty if none), final_error_mm (RMS position-error norm of the last
@@ -95,8 +97,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     from ilckit.sweep import scenario_names
     from ilckit.sweep.backends import usable_cpus
 
+    others = [name for name in scenario_names() if name not in ("peg-in-hole", "snap-fit", "joint-tracking")]
     epilog = EPILOG.format(
-        irlc=_listing("peg-in-hole", {"clearance": " (peg-in-hole only)"}), joint=_listing("joint-tracking")
+        irlc=_listing("peg-in-hole", {"clearance": " (peg-in-hole only)"}),
+        joint=_listing("joint-tracking"),
+        others="".join(f"\n{name} (its own law):\n{_listing(name)}" for name in others) or " (none installed).",
     )
     p = sub.add_parser(
         "sweep",
