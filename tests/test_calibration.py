@@ -37,6 +37,20 @@ def test_calibrate_panda_json_contract(capsys, tmp_path) -> None:
     assert summary["paper"][3]["wn"] == 2.58 and summary["paper"][3]["delta"] == 1.44
     assert (tmp_path / "calibrate_panda.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "calibrate_panda.json").read_text())["identified"] == summary["identified"]
+    # the paper's protocol by default: the peg-in-hole's first trial; the targets are the pooled models
+    assert summary["protocol"] == "initial-trial" and summary["targets"] == "pooled"
+    assert set(summary["pooled"]) == {"translation", "rotation"}
+    for row in summary["pooled"].values():
+        assert {"wn", "delta", "gain", "fit_error", "flagged", "paper", "tolerance"} <= set(row)
+    assert summary["pooled"]["translation"]["paper"] == {"wn": 3.78, "delta": 0.64}
+    assert summary["window_s"][0] == 0.0 and "coupling" not in summary
+    # the task's first trial moves no rotation: not excited, flagged, said so (and strict JSON: no NaN)
+    assert [r["excited"] for r in summary["identified"][3:]] == [False] * 3
+    assert all(r["flagged"] and r["fit_error"] is None for r in summary["identified"][3:])
+    assert cli.main(["calibrate", "panda", "--json", "--quiet", "--protocol", "step"]) == 0
+    step = json.loads(capsys.readouterr().out)
+    assert step["protocol"] == "step" and len(step["coupling"]) == 6 and step["targets"] == "every DOF"
+    assert all(r["excited"] for r in step["identified"]) and set(step["pooled"]) == {"translation", "rotation"}
 
 
 def test_calibrate_ra605_json_contract(capsys) -> None:
@@ -50,7 +64,7 @@ def test_calibrate_ra605_json_contract(capsys) -> None:
 
 def test_the_calibrated_panda_as_far_as_it_reaches_the_papers_identification() -> None:
     """What the calibrated Panda achieves (seed 0); the rotations' misses are documented in the README."""
-    ident = panda.identify("calibrated")
+    ident = panda.identify("calibrated", protocol="step")
     assert not any(f.flagged for f in ident.fits)
     errors = ident.errors()
     assert np.all(errors[:3, 0] <= 1.0)  # wn of x, y, z within 10 %
@@ -58,7 +72,7 @@ def test_the_calibrated_panda_as_far_as_it_reaches_the_papers_identification() -
     assert errors[3, 0] <= 1.0  # wn of rx within 25 %
     assert np.all(errors[4:, 1] <= 1.0)  # delta of ry and rz within 25 %
     # the estimate plant was far off: rotations flagged, x and y wn outside 10 %
-    estimate = panda.identify("estimate")
+    estimate = panda.identify("estimate", protocol="step")
     assert any(f.flagged for f in estimate.fits)
 
 
@@ -98,7 +112,7 @@ def test_no_joint_space_parameter_brings_ys_delta_within_10_percent(armature, vi
     from ilckit.sim.plants import PlantSpec
 
     spec = PlantSpec(robot="panda", name="probe", armature=armature, mass_spread=0.0, viscous=viscous)
-    y = panda.identify(spec).fits[1]
+    y = panda.identify(spec, protocol="step").fits[1]
     assert y.delta > 0.64 * 1.1 and not y.flagged  # a clean fit, and still 10 % off
 
 

@@ -134,13 +134,44 @@ def test_a_dof_the_window_does_not_excite_is_flagged_and_left_out_of_its_pool() 
         assert (fit.wn, fit.delta) == PAPER_GC[1]  # the fallback, never used unflagged
     assert not ident.pooled["rotation"].excited and ident.pooled["rotation"].flagged
     assert ident.excursions[3:] == (0.0, 0.0, 0.0) and min(ident.excursions[:3]) >= MIN_EXCURSION[0]
+    assert ident.pooled_dofs == {"translation": ("x", "y", "z"), "rotation": ()}
+    rows = ident.rows()  # a DOF not identified has no numbers in the JSON (the fallback is not a measurement)
+    assert all(r["wn"] is None and r["delta"] is None and r["fit_error"] is None for r in rows[3:])
+    assert rows[0]["unit"] == "m" and rows[3]["unit"] == "rad"
 
 
-def test_a_trial_in_contact_too_early_flags_every_fit() -> None:
+def test_a_trial_in_contact_too_early_flags_every_fit_and_says_why() -> None:
+    for first in (300, 0):  # contact at 0.3 s (less than MIN_WINDOW of free motion), and at the first sample
+        trial = known_trial(PER_DOF)
+        trial.arrays["wrench_ext"][first : first + 1 if first == 0 else None, 0] += 8 * CONTACT_FORCE
+        ident = identify_trial(trial)
+        assert all(f.flagged and "window is shorter than" in f.problem() for f in ident.fits), first
+        assert any("shorter than" in note for note in ident.notes) and ident.pooled_dofs["translation"] == ()
+        assert ident.rows()[0]["wn"] is None and ident.pooled_rows()["translation"]["wn"] is None
+
+
+def test_the_force_estimates_free_space_level_is_removed_before_the_threshold() -> None:
+    """A Franka's wrench estimate reads a few N at rest (payload, model errors): an 8 N offset over the whole
+    trial is its free-space level, not a contact; the window still ends at the real contact."""
     trial = known_trial(PER_DOF)
-    trial.arrays["wrench_ext"][300:, 0] = 2 * CONTACT_FORCE  # contact at 0.3 s: less than MIN_WINDOW of free motion
+    trial.arrays["wrench_ext"][:, :3] += [6.0, 0.0, -5.3]  # |bias| 8 N, above the 5 N threshold
     ident = identify_trial(trial)
-    assert all(f.flagged for f in ident.fits) and any("shorter than" in note for note in ident.notes)
+    assert ident.contact_at == pytest.approx(CONTACT_AT, abs=DT / 2)
+    assert ident.force_bias == pytest.approx((6.0, 0.0, -5.3)) and "8.0 N was removed" in ident.notes[0]
+    for fit, (wn, delta, _) in zip(ident.fits, PER_DOF, strict=True):
+        assert fit.wn == pytest.approx(wn, rel=0.02) and fit.delta == pytest.approx(delta, rel=0.02)
+
+
+def test_a_fit_on_an_input_that_does_not_start_at_zero_is_the_same_fit() -> None:
+    """The fit works on increments from the first sample: an offset on input and output changes nothing."""
+    from ilckit.analysis.identify import fit_second_order
+
+    t = np.arange(SAMPLES) * DT
+    steps = ramps(0)
+    u, y = ramp_input(steps, t), second_order(3.0, 0.7, 0.9, steps, t)
+    base, shifted = fit_second_order(u, y, DT, fit_gain=True), fit_second_order(u + 0.5, y + 0.45, DT, fit_gain=True)
+    assert base.wn == pytest.approx(3.0, rel=5e-3) and base.gain == pytest.approx(0.9, rel=5e-3)
+    assert (shifted.wn, shifted.delta, shifted.gain) == pytest.approx((base.wn, base.delta, base.gain), rel=1e-6)
 
 
 def test_the_first_simulated_peg_in_hole_trial(tmp_path) -> None:
@@ -269,3 +300,49 @@ def test_identify_refuses_bad_input_in_one_line(per_dof, tmp_path, capsys) -> No
     out = capsys.readouterr()[0]
     assert "wn [rad/s]" in out and "paper: wn 3.78 rad/s, delta 0.64" in out and "mm" in out
     assert not math.isnan(json.loads((tmp_path / "taken.json").read_text())["fits"][0]["fit_error"])
+
+
+def test_the_gains_file_keeps_what_the_user_wrote(tmp_path, capsys) -> None:
+    """Comments before the next table stay with it, CRLF line endings stay CRLF, a refused --out leaves --config
+    as it was, and model = "paper" wins over [ilc.identified] with a warning."""
+    known_trial(PER_DOF).save(tmp_path / "a.npz")
+    gains = tmp_path / "gains.toml"
+    _json(capsys, ["identify", str(tmp_path / "a.npz"), "--config", str(gains), "--json"])
+    text = gains.read_text()  # the template, then [ilc.identified] at the end: move [safety] after the section
+    head, rest = text.split("[safety]", 1)
+    safety, section = rest.split("[ilc.identified]", 1)
+    rearranged = head + "[ilc.identified]" + section + "\n# my notes about the limits below\n[safety]" + safety
+    gains.write_bytes(rearranged.replace("\n", "\r\n").encode())
+    _json(capsys, ["identify", str(tmp_path / "a.npz"), "--config", str(gains), "--json"])
+    again = gains.read_bytes().decode()
+    assert "# my notes about the limits below\r\n[safety]" in again and "\n" not in again.replace("\r\n", "")
+    before = gains.read_bytes()
+    (tmp_path / "blocker").write_text("a file where --out wants a folder")
+    assert (
+        cli.main(
+            ["identify", str(tmp_path / "a.npz"), "--config", str(gains), "--out", str(tmp_path / "blocker" / "x.json")]
+        )
+        == 2
+    )
+    assert gains.read_bytes() == before
+    gains.write_bytes(before.replace(b'model = "identified"', b'model = "paper"'))
+    argv = ["update", "--method", "ilc", "--log", str(tmp_path / "a.npz"), "--config", str(gains), "--clip"]
+    summary = _json(capsys, [*argv, "--out", str(tmp_path / "n.csv"), "--json"])
+    assert any("[ilc.identified] is not used" in w for w in summary["warnings"])
+
+
+def test_identified_plus_paper_keeps_the_paper_model_for_across_updates(tmp_path, capsys) -> None:
+    """The state keeps the models as identified: the second update names the same DOFs as the paper's, and does
+    not mistake the file's model for another one."""
+    known_trial(PER_GROUP, rotations=False).save(tmp_path / "t.npz")
+    gains = tmp_path / "gains.toml"
+    _json(capsys, ["identify", str(tmp_path / "t.npz"), "--config", str(gains), "--json"])
+    gains.write_text(gains.read_text().replace('model = "identified"', 'model = "identified+paper"'))
+    argv = ["update", "--method", "ilc", "--log", str(tmp_path / "t.npz"), "--config", str(gains), "--clip", "--json"]
+    first = _json(capsys, [*argv, "--out", str(tmp_path / "n1.csv")])
+    second = _json(capsys, [*argv, "--out", str(tmp_path / "n2.csv"), "--state", str(tmp_path / "n1.json")])
+    for summary in (first, second):
+        assert any("stands in for the flagged or unexcited fits of rx, ry, rz" in w for w in summary["warnings"])
+    assert not any("differs from the file" in w for w in second["warnings"])
+    law = json.loads((tmp_path / "n2.json").read_text())["law"]
+    assert law["paper_model_for"] == ["rx", "ry", "rz"] and law["identified"][3]["excited"] is False

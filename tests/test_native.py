@@ -632,3 +632,26 @@ def test_a_loop_field_declaration_is_checked_when_it_is_written() -> None:
     ):
         with pytest.raises(ValueError, match=match):
             bad()
+
+
+def test_the_extension_checks_the_packed_structure(panda, panda_model) -> None:
+    """A malformed owner or group tuple is a ValueError from the binding, never a crash (the private API)."""
+    plant, controller, reference = simple_setup(panda, panda_model)
+    controller.start(reference, len(reference.t))
+    plant.reset(panda.q_home, periods=50)
+    native_model = native._native_model(controller.model)[0]
+    objects = (plant, plant.sensors, controller)
+    packed = [native.pack(type(o).__name__, type(o).LOOP_FIELDS, o.loop_state()) for o in objects]
+    arrays = {name: np.empty((50, plant.n)) for name in ("q", "qd", "tau", "q_true", "tau_ext")}
+    records = {name: np.empty((50, cols)) for name, cols in (("pose", 7), ("twist", 6), ("wrench_ext", 6))}
+    trial = native.pack(
+        "trial", native.trial_fields(CartesianImpedance.LOOP_RECORDS), {**arrays, **records, "wrench": None}
+    )
+    owners = (("Plant", "p"), ("SensorState", "s"), ("CartesianImpedance", "c"), ("trial", "t"))
+    args = (native_model, "impedance", plant.model._address, plant.data._address, 50, plant.n)
+    native._loop.run_loop(*args, owners, *packed, trial, None)  # well formed: runs
+    plant.reset(panda.q_home, periods=50)
+    with pytest.raises(ValueError, match=r"owners: \(name, declaration\)"):
+        native._loop.run_loop(*args, (("Plant",), *owners[1:]), *packed, trial, None)
+    with pytest.raises(ValueError, match="runs no controller named"):
+        native._loop.run_loop(native_model, "other", *args[2:], owners, *packed, trial, None)

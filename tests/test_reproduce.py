@@ -266,7 +266,8 @@ def test_reproduce_on_a_plant_file_uses_that_plant(capsys, tmp_path) -> None:
     argv = ["reproduce", "irlc-vs-ilc", "--out", str(tmp_path / "vs"), "--iterations", "1", "--seeds", "1", "--json"]
     assert cli.main([*argv, "--plant", str(path)]) == 0
     summary = json.loads(capsys.readouterr()[0])
-    expected = identify(spec).fits  # the estimate's rx and rz fits are flagged: the paper's G_c stands in there
+    # the estimate's rx and rz fits are flagged: the paper's G_c stands in there
+    expected = identify(spec, protocol="step").fits
     assert [f["paper_model"] for f in summary["identified"]] == [f.flagged for f in expected]
     got = [f["wn"] for f in summary["identified"] if not f["paper_model"]]
     assert got == pytest.approx([f.wn for f in expected if not f.flagged], rel=1e-9)

@@ -216,7 +216,9 @@ def test_ilc_keeps_its_identified_model_in_the_sidecar(capsys, logged, panda, pa
     written = np.loadtxt(tmp_path / "next2.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(written[:, 1:4], second.reference.poses[:, :3], atol=1e-9)
     fits = [json.loads((tmp_path / f"next{i}.json").read_text())["state"]["identified"] for i in (1, 2)]
-    assert fits[0] == fits[1] and fits[0][0]["wn"] == pytest.approx(law.fits[0].wn, rel=1e-12)
+    # the state keeps the models as identified (x: flagged, the paper's G_c stands in for it, named in paper_model_for)
+    assert fits[0] == fits[1] and fits[0][0]["wn"] == pytest.approx(law.identified[0].wn, rel=1e-12)
+    assert law.fits[0].wn == 3.78 and law.settings()["paper_model_for"] == ["x", "rx", "ry", "rz"]
     # without the state, the law would re-identify from trial 1: a different model
     again = QLILC(model="identified+paper").update(trial1)
     assert again.reference.poses[:, :3] != pytest.approx(second.reference.poses[:, :3], abs=1e-9)

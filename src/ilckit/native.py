@@ -56,6 +56,8 @@ def available() -> bool:
 def _library_problem() -> str:
     if _loop is None:
         return f"the compiled extension ilckit._loop is not available ({_IMPORT_ERROR})"
+    if not hasattr(_loop, "CONTROLLERS"):
+        return "ilckit._loop is older than this ilckit (no CONTROLLERS table); reinstall ilckit"
     if _loop.mujoco_version() != _loop.MUJOCO_HEADER_VERSION:
         return (
             f"ilckit._loop was built against MuJoCo {_loop.MUJOCO_HEADER_VERSION} but "

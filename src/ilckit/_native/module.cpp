@@ -134,6 +134,7 @@ std::shared_ptr<ilc::Fields> fields(const std::string& owner, const std::string&
         f->put_group(name, nullptr);
       } else {  // (where its fields are declared, its fields)
         const nb::tuple group = nb::cast<nb::tuple>(value);
+        if (group.size() != 2) throw nb::value_error((key + ": a group is (declared in, fields)").c_str());
         f->put_group(name, fields(key, nb::cast<std::string>(group[0]), nb::cast<nb::list>(group[1]), z));
       }
     } else {
@@ -164,6 +165,7 @@ void run_loop(const Model& model, const std::string& controller, std::uintptr_t 
   ilc::Fields* targets[] = {&f.plant, &f.sensors, &f.controller, &f.trial};
   for (size_t i = 0; i < 4; ++i) {
     const nb::tuple owner = nb::cast<nb::tuple>(owners[i]);  // (its name, where its fields are declared)
+    if (owner.size() != 2) throw nb::value_error("owners: (name, declaration) of the plant, sensors, controller and trial");
     *targets[i] = *fields(nb::cast<std::string>(owner[0]), nb::cast<std::string>(owner[1]), *lists[i], z);
   }
   Progress ctx{std::move(progress)};

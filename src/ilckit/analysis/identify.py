@@ -12,9 +12,9 @@ As the paper did it (:func:`identify_trial`): "m transfer functions were obtaine
 Cartesian impedance behavior of the robot ... during the initial execution of the
 peg-insertion task", each output a component of the pose, each input the same component of
 the commanded reference. The impedance alone governs the trial until its first contact, so
-the fit uses the samples before the measured external force first exceeds
-:data:`CONTACT_FORCE` (the whole trial where the log has no wrench, or none exceeds it), and
-says which window it used. Besides the per-DOF fits it fits one model per DOF group
+the fit uses the samples before the measured external force (less its free-space level at the
+trial's start) first exceeds :data:`CONTACT_FORCE` (the whole trial where the log has no wrench,
+or none exceeds it), and says which window it used. Besides the per-DOF fits it fits one model per DOF group
 (translation x, y, z and rotation rx, ry, rz: the paper reports one model for each), over
 the group's excited DOFs together: the *pooled* fits.
 
@@ -76,6 +76,7 @@ class SecondOrderFit:
         excited: False if the input barely moved (the fit is then the fallback).
         at_bound: Names of the parameters that ended at a bound of the search
             (``wn``, ``delta``, ``gain``).
+        reason: Why a fit was not made, where not the input's excursion (a window too short).
     """
 
     wn: float
@@ -84,6 +85,7 @@ class SecondOrderFit:
     fit_error: float
     excited: bool
     at_bound: tuple[str, ...] = ()
+    reason: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "at_bound", tuple(self.at_bound))  # a JSON list reads back as a tuple
@@ -96,7 +98,7 @@ class SecondOrderFit:
     def problem(self) -> str:
         """Why the fit is flagged or unusable, in a few words ('' for a good fit)."""
         if not self.excited:
-            return "the input did not move it (not identified)"
+            return self.reason or "the input did not move it (not identified)"
         reasons = [f"{name} at its bound" for name in self.at_bound]
         if not self.fit_error <= FIT_ERROR_LIMIT:
             reasons.append(f"fit error {self.fit_error:.2f} > {FIT_ERROR_LIMIT}")
@@ -164,14 +166,15 @@ def fit_pooled(
     none left the fit is the (unexcited) fallback. The fit error is the RMS output error over the
     RMS output excursion of all the pairs fitted.
     """
-    used = [(u, y - y[0] + u[0]) for u, y in pairs if float(np.ptp(u)) >= min_excursion]  # start where the model does
+    # increments from the first sample: the model starts at rest where the robot does, and the gain scales the motion
+    used = [(u - u[0], y - y[0]) for u, y in pairs if float(np.ptp(u)) >= min_excursion]
     if not used:
         return SecondOrderFit(fallback[0], fallback[1], 1.0, float("nan"), False)
 
     def residual(x: np.ndarray) -> np.ndarray:
         wn, delta = np.exp(x[0]), np.exp(x[1])
         gain = x[2] if fit_gain else 1.0
-        return np.concatenate([simulate_second_order(wn, delta, gain, u, dt) - y0 for u, y0 in used])
+        return np.concatenate([simulate_second_order(wn, delta, gain, u, dt, rest=0.0) - y0 for u, y0 in used])
 
     lower = [np.log(WN_BOUNDS[0]), np.log(DELTA_BOUNDS[0])] + ([GAIN_BOUNDS[0]] if fit_gain else [])
     upper = [np.log(WN_BOUNDS[1]), np.log(DELTA_BOUNDS[1])] + ([GAIN_BOUNDS[1]] if fit_gain else [])
@@ -212,7 +215,7 @@ def _grid_start(used: list[tuple[np.ndarray, np.ndarray]], dt: float, fit_gain: 
     best, start = math.inf, (WN_GRID[0], DELTA_GRID[0], 1.0)
     for wn in WN_GRID:
         for delta in DELTA_GRID:
-            responses = [simulate_second_order(wn, delta, 1.0, u, dt) for u, _ in used]
+            responses = [simulate_second_order(wn, delta, 1.0, u, dt, rest=0.0) for u, _ in used]
             gain = 1.0
             if fit_gain:
                 num = sum(float(r @ y0) for r, (_, y0) in zip(responses, used, strict=True))
@@ -237,6 +240,8 @@ class TrialIdentification:
         excursions: Each DOF's input excursion in the window [m, rad].
         source: What the input and output were (``cmd_pose`` or the reference; ``pose``).
         notes: What the reader should know (no wrench in the log, a short window).
+        pooled_dofs: The DOFs each pooled fit used (the group's excited ones).
+        force_bias: The external force's free-space level removed before the threshold [N] (x, y, z).
     """
 
     fits: tuple[SecondOrderFit, ...]
@@ -247,28 +252,30 @@ class TrialIdentification:
     excursions: tuple[float, ...]
     source: dict[str, str]
     notes: tuple[str, ...] = ()
+    pooled_dofs: dict[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
+    force_bias: tuple[float, ...] = (0.0, 0.0, 0.0)
 
     def rows(self) -> list[dict[str, object]]:
         """``ilckit identify``'s ``fits``: ``{dof, wn, delta, gain, fit_error, flagged}`` per DOF, and more."""
         return [
-            {**fit_row(f), "dof": d, "window_s": list(self.window), "excursion": e}
-            for d, f, e in zip(DOFS, self.fits, self.excursions, strict=True)
+            {**fit_row(f), "dof": d, "window_s": list(self.window), "excursion": e, "unit": "m" if i < 3 else "rad"}
+            for i, (d, f, e) in enumerate(zip(DOFS, self.fits, self.excursions, strict=True))
         ]
 
     def pooled_rows(self) -> dict[str, dict[str, object]]:
         """``ilckit identify``'s ``pooled``: ``{"translation": {wn, delta, gain, fit_error, flagged, ...}, ...}``."""
         return {
-            group: {**fit_row(f), "dofs": [DOFS[i] for i in GROUPS[group]], "window_s": list(self.window)}
+            group: {**fit_row(f), "dofs": list(self.pooled_dofs.get(group, ())), "window_s": list(self.window)}
             for group, f in self.pooled.items()
         }
 
 
 def fit_row(fit: SecondOrderFit) -> dict[str, object]:
-    """One fit as JSON-ready numbers: wn [rad/s], delta, gain, fit_error (None if not excited), flagged, why."""
+    """One fit as JSON-ready numbers: wn [rad/s], delta, gain, fit_error (each None if not identified), flagged, why."""
     return {
-        "wn": fit.wn,
-        "delta": fit.delta,
-        "gain": fit.gain,
+        "wn": fit.wn if fit.excited else None,
+        "delta": fit.delta if fit.excited else None,
+        "gain": fit.gain if fit.excited else None,
         "fit_error": None if math.isnan(fit.fit_error) else fit.fit_error,
         "flagged": fit.flagged,
         "excited": fit.excited,
@@ -277,20 +284,30 @@ def fit_row(fit: SecondOrderFit) -> dict[str, object]:
     }
 
 
-def contact_window(trial: Trial, force_threshold: float = CONTACT_FORCE) -> tuple[int, float | None, str]:
-    """(samples before the first contact, its time [s] or None, a note) of a trial.
+#: The start of a trial whose mean external force is its free-space level (the estimate's bias) [s].
+BIAS_WINDOW = 0.1
 
-    The first contact is the first sample whose measured external force (the norm of the
-    wrench's force part) exceeds ``force_threshold``; a trial without a wrench is fitted whole.
+
+def contact_window(trial: Trial, force_threshold: float = CONTACT_FORCE) -> tuple[int, float | None, str, np.ndarray]:
+    """(samples before the first contact, its time [s] or None, a note, the force bias [N]) of a trial.
+
+    The first contact is the first sample whose measured external force, less its mean over the
+    trial's first :data:`BIAS_WINDOW` (the estimate's free-space bias: a payload or model error
+    reads a few N on a Franka at rest), exceeds ``force_threshold`` in norm. A trial without a
+    wrench is fitted whole. A trial that starts in contact is not one the impedance alone governs.
     """
     n = len(trial.t)
     if WRENCH_EXT not in trial or not trial.metadata.get("has_wrench", True):
-        return n, None, "the log has no external wrench: the whole trial is fitted (contact cannot be seen)"
-    force = np.linalg.norm(np.asarray(trial[WRENCH_EXT])[:, :3], axis=1)
-    over = np.flatnonzero(force > force_threshold)
+        note = "the log has no external wrench: the whole trial is fitted (contact cannot be seen)"
+        return n, None, note, np.zeros(3)
+    force = np.asarray(trial[WRENCH_EXT])[:, :3]
+    head = max(1, min(n, int(round(BIAS_WINDOW / trial.dt)) + 1))
+    bias = force[:head].mean(axis=0)
+    over = np.flatnonzero(np.linalg.norm(force - bias, axis=1) > force_threshold)
+    note = f"the external force's free-space level {np.linalg.norm(bias):.1f} N was removed" if np.any(bias) else ""
     if not over.size:
-        return n, None, ""
-    return int(over[0]), float(trial.t[over[0]] - trial.t[0]), ""
+        return n, None, note, bias
+    return int(over[0]), float(trial.t[over[0]] - trial.t[0]), note, bias
 
 
 def identify_trial(
@@ -310,20 +327,25 @@ def identify_trial(
     """
     if not force_threshold > 0:
         raise ValueError(f"force_threshold = {force_threshold}: must be > 0 [N]")
-    end, contact_at, note = contact_window(trial, force_threshold)
+    end, contact_at, note, bias = contact_window(trial, force_threshold)
     notes = [note] if note else []
-    window = (0.0, float(trial.t[max(end - 1, 0)] - trial.t[0]))
-    short = window[1] < MIN_WINDOW
-    if short:
-        notes.append(
-            f"the trial is in contact after {window[1]:.3g} s, shorter than the {MIN_WINDOW} s a fit needs: "
-            "every fit is flagged (record a trial that moves in free space first)"
-        )
+    window = (0.0, float(trial.t[end - 1] - trial.t[0])) if end else (0.0, 0.0)
     start = np.tile(trial[CMD_POSE][:1], (len(trial.t), 1))
     u = pose_error_series(trial[CMD_POSE], start)[:end]
     y = pose_error_series(trial[POSE], start)[:end]
     excursions = tuple(float(np.ptp(u[:, i])) if end else 0.0 for i in range(6))
-    limit = [math.inf if short else MIN_EXCURSION[i >= 3] for i in range(6)]
+    force_bias = tuple(float(b) for b in bias)
+    if window[1] < MIN_WINDOW:  # nothing to fit: every model is the fallback, flagged with the reason
+        reason = f"in contact after {window[1]:.3g} s: the window is shorter than the {MIN_WINDOW} s a fit needs"
+        notes.append(f"the trial is {reason} (record a trial that moves in free space first)")
+        unfit = [SecondOrderFit(*fallback[i >= 3], 1.0, float("nan"), False, reason=reason) for i in range(6)]
+        pooled = {group: unfit[dofs[0]] for group, dofs in GROUPS.items()}
+        empty: dict[str, tuple[str, ...]] = {group: () for group in GROUPS}
+        return TrialIdentification(
+            tuple(unfit), pooled, window, contact_at, force_threshold, excursions, _source(trial), tuple(notes),
+            empty, force_bias,
+        )  # fmt: skip
+    limit = [MIN_EXCURSION[i >= 3] for i in range(6)]
     fits = tuple(
         fit_second_order(
             u[:, i], y[:, i], trial.dt, fit_gain=fit_gain, fallback=fallback[i >= 3], min_excursion=limit[i]
@@ -340,9 +362,15 @@ def identify_trial(
         )  # fmt: skip
         for group, dofs in GROUPS.items()
     }
+    used = {group: tuple(DOFS[i] for i in dofs if excursions[i] >= limit[i]) for group, dofs in GROUPS.items()}
+    return TrialIdentification(
+        fits, pooled, window, contact_at, force_threshold, excursions, _source(trial), tuple(notes), used, force_bias
+    )
+
+
+def _source(trial: Trial) -> dict[str, str]:
     has_cmd = trial.metadata.get("has_cmd", True)
-    source = {"input": CMD_POSE if has_cmd else "ref_pose (the log has no commanded pose)", "output": POSE}
-    return TrialIdentification(fits, pooled, window, contact_at, force_threshold, excursions, source, tuple(notes))
+    return {"input": CMD_POSE if has_cmd else "ref_pose (the log has no commanded pose)", "output": POSE}
 
 
 def identify_cartesian(

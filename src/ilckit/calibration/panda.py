@@ -3,7 +3,15 @@
 The paper identified G_c(s) = wn^2 / (s^2 + 2 delta wn s + wn^2) (eq. 38) from the
 reference to the pose of its Panda under K 150 N/m, D 50 N s/m (translation) and
 15 N m/rad, 10 N m s/rad (rotation): wn 3.78 rad/s, delta 0.64 (position) and 2.58 rad/s,
-1.44 (orientation). :func:`identify` runs the same measurement on a plant:
+1.44 (orientation), "from the Cartesian impedance behavior of the robot ... during the initial
+execution of the peg-insertion task". :func:`identify` runs that measurement on a plant, by one
+of two protocols:
+
+- ``initial-trial`` (the paper's, the default): the first trial of the peg-in-hole task on the
+  plant and seed, identified by :func:`ilckit.analysis.identify.identify_trial` (per DOF and
+  pooled per group, before the first contact). The paper reports one model per group, so its
+  targets are the pooled models (:data:`TOLERANCE`); per-DOF fits are reported, not targets.
+- ``step`` (a diagnostic), described below:
 
 - Pose: the insertion pose in free space, the peg's tip 15 mm above the hole's top face
   with the hand pointing down (configuration by inverse kinematics from the robot's home),
@@ -26,7 +34,7 @@ import dataclasses
 
 import numpy as np
 
-from ilckit.analysis.identify import PAPER_GC, SecondOrderFit, fit_second_order
+from ilckit.analysis.identify import GROUPS, PAPER_GC, SecondOrderFit, fit_pooled, fit_second_order, identify_trial
 from ilckit.geometry import DOFS, pose_error_series
 from ilckit.sim.plants import PlantSpec
 from ilckit.trial import CMD_POSE, POSE
@@ -38,6 +46,8 @@ RESPONSE = 4.5  # [s] after it
 #: Tolerances of a calibrated Panda, relative to the paper's wn and delta: position DOFs, orientation DOFs
 #: [the paper gives one orientation model for three axes that differ on the robot].
 TOLERANCE = (0.10, 0.25)
+#: The identification protocols: the paper's (the task's first trial) and the step experiment (a diagnostic).
+PROTOCOLS = ("initial-trial", "step")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,30 +56,63 @@ class Identification:
 
     Attributes:
         fits: Per DOF x, y, z, rx, ry, rz.
-        coupling: Largest motion of each other DOF per unit step, (6, 6) (row: stepped DOF).
-        pose: The TCP position of the experiment [m].
+        coupling: Largest motion of each other DOF per unit step, (6, 6) (row: stepped DOF); the step protocol's.
+        pose: The TCP position of the experiment [m] (its start for the initial trial).
         q: Its joint configuration [rad].
+        pooled: One model per group (``translation``, ``rotation``) over the group's excited DOFs.
+        protocol: ``initial-trial`` or ``step``.
+        window: The fitted span of the initial trial [s] (before its first contact); None for the steps.
     """
 
     fits: list[SecondOrderFit]
-    coupling: np.ndarray
+    coupling: np.ndarray | None
     pose: np.ndarray
     q: np.ndarray
+    pooled: dict[str, SecondOrderFit] = dataclasses.field(default_factory=dict)
+    protocol: str = "step"
+    window: tuple[float, float] | None = None
 
     def rows(self) -> list[dict[str, object]]:
         """The JSON contract of ``ilckit calibrate panda``: ``{dof, wn, delta, gain, fit_error, flagged}`` per DOF."""
         return [
-            {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "flagged": f.flagged}
+            {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "flagged": f.flagged, "problem": f.problem()}
+            | {"fit_error": None if np.isnan(f.fit_error) else f.fit_error, "excited": f.excited}
             | ({"at_bound": list(f.at_bound)} if f.at_bound else {})
             for d, f in zip(DOFS, self.fits, strict=True)
         ]
+
+    def pooled_rows(self) -> dict[str, dict[str, object]]:
+        """``ilckit calibrate panda --json``'s ``pooled``: per group its fit, the paper's model and the tolerance."""
+        return {
+            group: {
+                "wn": f.wn, "delta": f.delta, "gain": f.gain,
+                "fit_error": None if np.isnan(f.fit_error) else f.fit_error, "flagged": f.flagged,
+                "problem": f.problem(), "paper": {"wn": PAPER_GC[i][0], "delta": PAPER_GC[i][1]},
+                "tolerance": TOLERANCE[i],
+                "within_tolerance": bool(np.all(self.pooled_errors()[i] <= 1.0) and not f.flagged),
+            }
+            for i, (group, f) in enumerate(self.pooled.items())
+        }  # fmt: skip
 
     def errors(self) -> np.ndarray:
         """|value / paper - 1| of (wn, delta) per DOF over its tolerance, (6, 2); <= 1 is within it."""
         return relative_errors([(f.wn, f.delta) for f in self.fits])
 
+    def pooled_errors(self) -> np.ndarray:
+        """|value / paper - 1| of (wn, delta) per group over its tolerance, (2, 2); <= 1 is within it."""
+        fits = [self.pooled["translation"], self.pooled["rotation"]]
+        return np.array([
+            [abs(f.wn / PAPER_GC[i][0] - 1) / TOLERANCE[i], abs(f.delta / PAPER_GC[i][1] - 1) / TOLERANCE[i]]
+            for i, f in enumerate(fits)
+        ])  # fmt: skip
+
     def within_tolerance(self) -> bool:
-        """Every DOF within :data:`TOLERANCE` of the paper's values and unflagged."""
+        """The targets met: within :data:`TOLERANCE` of the paper's values, unflagged.
+
+        The initial trial's targets are its pooled models; the step protocol's, every DOF.
+        """
+        if self.protocol == "initial-trial":
+            return bool(np.all(self.pooled_errors() <= 1.0) and not any(f.flagged for f in self.pooled.values()))
         return bool(np.all(self.errors() <= 1.0) and not any(f.flagged for f in self.fits))
 
 
@@ -115,14 +158,22 @@ def step_reference(dof: int, dt: float = 1e-3):  # type: ignore[no-untyped-def]
     return CartesianReference(t, positions, rotations)
 
 
-def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=None) -> Identification:  # type: ignore[no-untyped-def]
+def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=None, protocol: str = "initial-trial"):  # type: ignore[no-untyped-def]
     """Run the paper's identification on a Panda plant (see the module docstring).
 
     Args:
         spec: The plant, by name, file or :class:`PlantSpec`.
         seed: The plant's seed (mass draws, noise).
-        progress: Called with the number of DOFs done.
+        progress: Called with the number of steps done (6 for the step protocol, 1 for the initial trial).
+        protocol: ``initial-trial`` (the paper's) or ``step`` (:data:`PROTOCOLS`).
+
+    Returns:
+        An :class:`Identification`.
     """
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    if protocol == "initial-trial":
+        return identify_initial_trial(spec, seed=seed, progress=progress)
     from ilckit.control import CartesianImpedance
     from ilckit.model import NominalModel
     from ilckit.robots import get_robot
@@ -137,7 +188,7 @@ def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=No
     controller = CartesianImpedance(model)  # the paper's K and D
     position, rotation = experiment_pose()
     q0 = model.inverse_kinematics(position, rotation, robot.q_home)
-    fits, coupling = [], np.zeros((6, 6))
+    fits, coupling, pairs = [], np.zeros((6, 6)), []
     for dof in range(6):
         trial = run_trial(plant, controller, step_reference(dof), q0=q0, progress=False)
         start = np.tile(trial[CMD_POSE][:1], (len(trial.t), 1))
@@ -146,9 +197,30 @@ def identify(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=No
         amplitude = STEP_POSITION if dof < 3 else STEP_ROTATION
         coupling[dof] = np.abs(y - y[0]).max(axis=0) / amplitude
         fits.append(fit_second_order(u, y[:, dof], trial.dt, fit_gain=True, fallback=PAPER_GC[dof >= 3]))
+        pairs.append((u, y[:, dof]))
         if progress is not None:
             progress(dof + 1)
-    return Identification(fits, coupling, position, q0)
+    pooled = {
+        group: fit_pooled([pairs[i] for i in dofs], plant.dt, fit_gain=True, fallback=PAPER_GC[dofs[0] >= 3])
+        for group, dofs in GROUPS.items()
+    }
+    return Identification(fits, coupling, position, q0, pooled, "step")
+
+
+def identify_initial_trial(spec: PlantSpec | str = "calibrated", *, seed: int = 0, progress=None) -> Identification:  # type: ignore[no-untyped-def]
+    """The paper's protocol: the first peg-in-hole trial on the plant and seed, identified before its first contact."""
+    from ilckit.runner import run_trial
+    from ilckit.scenarios.peg import peg_in_hole
+
+    scenario = peg_in_hole(seed=seed, plant=spec)
+    trial = run_trial(scenario.plant, scenario.controller, scenario.desired, q0=scenario.q0, progress=False)
+    ident = identify_trial(trial)
+    if progress is not None:
+        progress(1)
+    start = np.asarray(trial[POSE][0, :3])
+    return Identification(
+        list(ident.fits), None, start, np.asarray(scenario.q0), dict(ident.pooled), "initial-trial", ident.window
+    )
 
 
 #: The searched Panda parameters, bounds with their reasons:
@@ -184,7 +256,7 @@ def spec_from(point: dict[str, float], name: str = "fitted") -> PlantSpec:
 
 def objective(point: dict[str, float]) -> tuple[float, dict[str, object]]:
     """Sum of squared relative errors over their tolerances, plus 4 per flagged fit; details for the log."""
-    ident = identify(spec_from(point))
+    ident = identify(spec_from(point), protocol="step")  # the plant was fitted to the step protocol (README)
     errors = ident.errors()
     flagged = sum(f.flagged for f in ident.fits)
     details: dict[str, object] = {}

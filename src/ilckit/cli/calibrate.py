@@ -1,9 +1,12 @@
 """``ilckit calibrate panda|ra605``: a paper's measurement of the robot, run on a plant, beside the paper's.
 
-Panda: G_c per DOF identified under the IRLC paper's impedance at the insertion pose
-(JSON ``identified``: ``{dof, wn, delta, gain, fit_error, flagged}`` for x..rz, and
-``paper``). RA605: the CT and CT+DOB rows of the DOB paper's Table 1 (JSON ``rows``:
-``{"CT": {"rms_deg": [6], "max_deg": [6]}, "CT+DOB": {...}}``, and ``paper``).
+Panda: G_c identified under the IRLC paper's impedance, by the paper's protocol
+(``--protocol initial-trial``: the peg-in-hole's first trial, before its first contact) or the
+step experiment (``--protocol step``, a diagnostic). JSON ``identified``: ``{dof, wn, delta,
+gain, fit_error, flagged}`` for x..rz; ``pooled``: ``{"translation": {...}, "rotation": {...}}``
+with the paper's model and the tolerance (the targets); ``protocol``; and ``paper``. RA605: the
+CT and CT+DOB rows of the DOB paper's Table 1 (JSON ``rows``: ``{"CT": {"rms_deg": [6],
+"max_deg": [6]}, "CT+DOB": {...}}``, and ``paper``).
 ``--fit`` searches the plant's physical parameters within documented bounds and writes
 the result as a named plant (``--out DIR``: ``plant_NAME.json`` and ``fit_log.csv``).
 """
@@ -23,16 +26,23 @@ from ilckit.errors import ConfigError
 def _panda(args: argparse.Namespace, spec: object, bar: object) -> dict[str, object]:
     from ilckit.calibration import panda
 
-    ident = panda.identify(spec, seed=args.seed, progress=bar.update)  # type: ignore[arg-type,attr-defined]
-    return {
+    ident = panda.identify(spec, seed=args.seed, progress=bar.update, protocol=args.protocol)  # type: ignore[attr-defined]
+    out: dict[str, object] = {
+        "protocol": ident.protocol,
         "identified": ident.rows(),
+        "pooled": ident.pooled_rows(),
         "paper": panda.paper_rows(),
         "within_tolerance": ident.within_tolerance(),
+        "targets": "pooled" if ident.protocol == "initial-trial" else "every DOF",
         "tolerance": {"position": panda.TOLERANCE[0], "orientation": panda.TOLERANCE[1]},
-        "coupling": ident.coupling.round(4).tolist(),
         "pose_m": ident.pose.tolist(),
         "q_rad": ident.q.tolist(),
     }
+    if ident.coupling is not None:
+        out["coupling"] = ident.coupling.round(4).tolist()
+    if ident.window is not None:
+        out["window_s"] = list(ident.window)
+    return out
 
 
 def _ra605(args: argparse.Namespace, spec: object, bar: object) -> dict[str, object]:
@@ -50,16 +60,34 @@ def _ra605(args: argparse.Namespace, spec: object, bar: object) -> dict[str, obj
 
 
 def _print_panda(summary: dict[str, object]) -> None:
-    print("dof   wn [rad/s] (paper)   delta (paper)   gain   fit error   flagged")
+    print("dof           wn [rad/s] (paper)   delta (paper)   gain   fit error   flagged")
     for ours, paper in zip(summary["identified"], summary["paper"], strict=True):  # type: ignore[call-overload]
-        flag = "FLAGGED " + ",".join(ours.get("at_bound", [])) if ours["flagged"] else "no"
+        if not ours["excited"]:
+            print(f"{ours['dof']:11s}         - ({paper['wn']:.2f})          - ({paper['delta']:.2f})       -"
+                  "          -    not excited")  # fmt: skip
+            continue
+        flag = "FLAGGED: " + ours["problem"] if ours["flagged"] else "no"
         print(
-            f"{ours['dof']:3s}   {ours['wn']:7.2f} ({paper['wn']:.2f})      {ours['delta']:5.2f} ({paper['delta']:.2f})"
-            f"    {ours['gain']:5.2f}  {ours['fit_error']:8.3f}    {flag}"
+            f"{ours['dof']:11s}   {ours['wn']:7.2f} ({paper['wn']:.2f})      {ours['delta']:5.2f} "
+            f"({paper['delta']:.2f})    {ours['gain']:5.2f}  {ours['fit_error']:8.3f}    {flag}"
+        )
+    for group, row in summary["pooled"].items():  # type: ignore[attr-defined]
+        paper = row["paper"]
+        if row["fit_error"] is None:
+            print(f"{group:11s}         - ({paper['wn']:.2f})          - ({paper['delta']:.2f})       -          -"
+                  f"    not excited (pooled)")  # fmt: skip
+            continue
+        flag = ("FLAGGED: " + row["problem"]) if row["flagged"] else "no"
+        print(
+            f"{group:11s}   {row['wn']:7.2f} ({paper['wn']:.2f})      {row['delta']:5.2f} ({paper['delta']:.2f})"
+            f"    {row['gain']:5.2f}  {row['fit_error']:8.3f}    {flag} (pooled; target within {row['tolerance']:.0%})"
         )
     tol = summary["tolerance"]
     verdict = "within" if summary["within_tolerance"] else "NOT within"
-    print(f"{verdict} tolerance (position {tol['position']:.0%}, orientation {tol['orientation']:.0%}, unflagged)")  # type: ignore[index]
+    print(
+        f"{verdict} tolerance on {summary['targets']} (position {tol['position']:.0%}, "  # type: ignore[index]
+        f"orientation {tol['orientation']:.0%}, unflagged)"  # type: ignore[index]
+    )
 
 
 def _print_ra605(summary: dict[str, object]) -> None:
@@ -84,7 +112,8 @@ def _plot(robot: str, summary: dict[str, object], path: Path) -> Path:
         for ax, key, label in zip(axes, ("wn", "delta"), ("wn [rad/s]", "delta"), strict=True):
             dofs = [r["dof"] for r in summary["identified"]]  # type: ignore[attr-defined]
             x = np.arange(len(dofs))
-            ax.bar(x - 0.2, [r[key] for r in summary["identified"]], 0.4, label="ilckit")  # type: ignore[attr-defined]
+            ours = [r[key] if r["excited"] else np.nan for r in summary["identified"]]  # type: ignore[attr-defined]
+            ax.bar(x - 0.2, ours, 0.4, label="ilckit (none: not excited)")
             ax.bar(x + 0.2, [r[key] for r in summary["paper"]], 0.4, label="paper")  # type: ignore[attr-defined]
             ax.set_xticks(x, dofs)
             ax.set(ylabel=label, title=f"identified G_c: {key}")
@@ -147,7 +176,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             "plant_file": str(spec.save(out / f"plant_{args.name}.json")),
             "log": str(result.write_log(out / "fit_log.csv")),
         }
-    bar = Progress(6 if args.robot == "panda" else 2, f"calibrate {args.robot}", enabled=not quiet)
+    steps = (6 if args.protocol == "step" else 1) if args.robot == "panda" else 2
+    bar = Progress(steps, f"calibrate {args.robot}", enabled=not quiet)
     measure = _panda if args.robot == "panda" else _ra605
     summary = {"robot": args.robot, "plant": spec.name, "seed": args.seed, **measure(args, spec, bar), **fit_info}
     bar.close()
@@ -159,7 +189,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
         return 0
-    where = "at the insertion pose, K 150 / D 50 and 15 / 10" if args.robot == "panda" else "the paper's trajectory"
+    where = (
+        "the peg-in-hole's first trial, before its first contact"
+        if args.protocol == "initial-trial" else "steps at the insertion pose"
+    ) + ", K 150 / D 50 and 15 / 10" if args.robot == "panda" else "the paper's trajectory"  # fmt: skip
     print(f"{args.robot}, plant '{spec.name}', seed {args.seed}: the paper's measurement, {where}")
     (_print_panda if args.robot == "panda" else _print_ra605)(summary)
     for key in ("plant_file", "log", "plot"):
@@ -174,6 +207,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("robot", choices=("panda", "ra605"), help="built-in robot")
     p.add_argument("--plant", default="calibrated", help="calibrated (default), estimate, or a plant JSON file")
     p.add_argument("--seed", type=int, default=0, help="plant seed (mass draws, noise)")
+    p.add_argument(
+        "--protocol", choices=("initial-trial", "step"), default="initial-trial",
+        help="panda: the paper's identification from the task's first trial (default), or steps (a diagnostic)",
+    )  # fmt: skip
     p.add_argument("--fit", action="store_true", help="search the plant's physical parameters to match the paper")
     p.add_argument("--name", default="fitted", help="name of the fitted plant (default fitted)")
     p.add_argument("--max-evaluations", type=int, default=120, help="--fit: measurements at most (default 120)")

@@ -56,7 +56,7 @@ def summary(args: argparse.Namespace, ident, warnings: list[str]) -> dict[str, o
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """Identify G_c per DOF and per group from one log; print it, write it as JSON or into a gains file."""
-    from ilckit.io.outputs import strict_json, write_whole
+    from ilckit.io.outputs import commit_files, strict_json
 
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -70,16 +70,18 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out '{out}' would overwrite the log; write the JSON elsewhere")
     ident, warnings = identify_log(args)
     result = summary(args, ident, warnings)
+    files = []  # written together, whole or not at all: a refused --out leaves --config as it was
     if args.config:
-        from ilckit.update.config import write_identified
+        from ilckit.update.config import identified_text
 
-        created = write_identified(args.config, ident, str(args.log))
+        config_text, created = identified_text(args.config, ident, str(args.log))
         result["config"] = {"path": str(args.config), "created": created}
+        files.append((Path(args.config), lambda p: p.write_bytes(config_text.encode("utf-8"))))
     if out is not None:
-        try:
-            write_whole(out, strict_json(result, indent=1) + "\n")
-        except OSError as exc:
-            raise ConfigError(f"--out '{out}': cannot write it ({exc.strerror or exc})") from None
+        json_text = strict_json(result, indent=1) + "\n"
+        files.append((out, lambda p: p.write_text(json_text, encoding="utf-8")))
+    if files:
+        commit_files(files)
     if args.json:
         print(strict_json(result))
         return 0

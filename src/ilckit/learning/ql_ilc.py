@@ -188,9 +188,12 @@ class QLILC(LearningLaw):
             if fits is not None:
                 raise ConfigError("Q/L ILC: model 'paper' takes the paper's G_c; give fits or model 'paper', not both")
             fits = paper_models()
+        #: the models as identified (given or fitted), before the paper's G_c replaced any: what a state keeps
+        self.identified: list[SecondOrderFit] | None = None
         if fits is not None:
             if len(fits) != 6:
                 raise ConfigError(f"Q/L ILC needs 6 per-DOF models, got {len(fits)}")
+            self.identified = None if model == "paper" else list(fits)
             fits = self._checked(list(fits))
         self.fits = fits
         self._identified = fits is None
@@ -222,14 +225,17 @@ class QLILC(LearningLaw):
             "zero_radius": self.zero_radius,
             "model": self.model,
             "paper_model_for": list(self.replaced),
-            "identified": None if self.fits is None else [dataclasses.asdict(f) for f in self.fits],
+            # as identified (the paper's G_c named in paper_model_for stands in for those DOFs), else the models used
+            "identified": None
+            if self.fits is None
+            else [dataclasses.asdict(f) for f in (self.identified if self.identified is not None else self.fits)],
         }
 
     def reset(self) -> None:
         """Forget a model identified from an earlier session's first trial (given fits are kept)."""
         if self._identified:
             self.fits, self.filters, self.dt, self._margins = None, None, None, None
-            self.replaced = []
+            self.replaced, self.identified = [], None
 
     def design(self, dt: float) -> None:
         """Design the per-DOF filters for sample period ``dt`` from :attr:`fits`."""
@@ -251,7 +257,8 @@ class QLILC(LearningLaw):
         first = self.fits is None  # the identification needs the checked poses; later, ql_correction checks them
         require_arrays(trial, needed, self.name, checked=() if first else POSE_ARRAYS)
         if first:
-            self.fits = self._checked(identify_cartesian(trial))
+            self.identified = identify_cartesian(trial)
+            self.fits = self._checked(self.identified)
         if self.filters is None or self.dt != trial.dt:
             self.design(trial.dt)
         assert self.filters is not None

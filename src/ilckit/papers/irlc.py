@@ -134,7 +134,8 @@ def reproduce_irlc_vs_ilc(
     spec = get_plant("panda", plant)  # the plant itself, not its name: a file's plant may share a built-in's name
     irlc_run = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=iterations, law=PAPER_SETTINGS))
     irlc = run_learning(irlc_run, out / "irlc", label="irlc", progress=progress, report=report)
-    ilc_law = build_law("ilc", {"model": "identified+paper"}, fits=identify(spec, seed=seed).fits)
+    # the step protocol until the scenarios' unknowns are fixed by the paper's observations (issue 24, items 3-6)
+    ilc_law = build_law("ilc", {"model": "identified+paper"}, fits=identify(spec, seed=seed, protocol="step").fits)
     ilc_run = build(learning_spec("peg-in-hole", plant=plant, seed=seed, iterations=iterations, method="ilc",
                                   law={"model": "identified+paper"}))  # fmt: skip
     note = "the Q/L law's G_c came from the calibration experiment on this plant and seed (not in this spec)"

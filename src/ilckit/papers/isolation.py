@@ -141,7 +141,7 @@ def reproduce_isolation(
     if "panda-nominal-identification" in names:
         nominal = dataclasses.replace(panda, name="nominal arm", armature=(0.0,) * 6, mass_spread=0.0,
                                       sigmoid_scale=None, torque_noise=0.0)  # fmt: skip
-        ident = identify(nominal, seed=seed)
+        ident = identify(nominal, seed=seed, protocol="step")
         done("panda-nominal-identification", {
             "identified": ident.rows(), "coupling": np.round(ident.coupling, 4).tolist(),
             "decoupled_y": decoupled_y(ident.q),

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilckit.analysis.identify import SecondOrderFit
+from ilckit.analysis.identify import PAPER_GC, SecondOrderFit
 from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_KD, PAPER_KP, PAPER_STIFFNESS
 from ilckit.learning.base import LearningLaw
@@ -227,16 +227,19 @@ def irlc_law(config: dict[str, dict[str, object]], lowpass: float | None) -> Lea
     return build_law("irlc", {**irlc, "lowpass": lowpass}, gains)  # only what the file gives: the law's defaults stand
 
 
-#: The DOFs of ``[ilc.identified]``, and each one's keys (``fit_error`` absent where not excited).
-IDENTIFIED_KEYS = {"wn", "delta", "gain", "fit_error", "excited", "at_bound", "flagged", "problem", "excursion"}
+#: The DOFs of ``[ilc.identified]``, and each one's keys (wn, delta, gain, fit_error absent where not identified).
+IDENTIFIED_KEYS = {
+    "wn", "delta", "gain", "fit_error", "excited", "at_bound", "flagged", "problem", "excursion", "unit", "reason",
+}  # fmt: skip
 IDENTIFIED_HEAD = ("source", "window_s", "contact_at_s", "force_threshold_N", "input")
 
 
-def identified_section(ident, source: str) -> str:  # type: ignore[no-untyped-def]
+def identified_section(ident, source: str, newline: str = "\n") -> str:  # type: ignore[no-untyped-def]
     """``[ilc.identified]`` of a gains file: the model :func:`ilckit.analysis.identify.identify_trial` fitted.
 
-    One inline table per DOF (wn [rad/s], delta, gain, fit_error, excited, flagged and why), the
-    log it came from, and the window fitted. ``update --method ilc`` takes it as the law's model.
+    One inline table per DOF (wn [rad/s], delta, gain, fit_error, excited, flagged and why; a DOF
+    not identified has no numbers), the log it came from, and the window fitted [s].
+    ``update --method ilc`` takes it as the law's model.
     """
     from ilckit.geometry import DOFS
 
@@ -259,54 +262,68 @@ def identified_section(ident, source: str) -> str:  # type: ignore[no-untyped-de
     if ident.contact_at is not None:
         lines.append(f"contact_at_s = {value(ident.contact_at)}")
     for dof, row in zip(DOFS, ident.rows(), strict=True):
-        fields = {k: row[k] for k in ("wn", "delta", "gain", "fit_error", "excited", "flagged", "excursion")}
+        keys = ("wn", "delta", "gain", "fit_error", "excited", "flagged", "excursion", "unit")
+        fields = {k: row[k] for k in keys}
         fields["at_bound"] = row["at_bound"]
         if row["problem"]:
             fields["problem"] = row["problem"]
         body = ", ".join(f"{k} = {value(v)}" for k, v in fields.items() if v is not None)
         lines.append(f"{dof} = {{{body}}}")
-    return "\n".join(lines) + "\n"
+    return newline.join(lines) + newline
 
 
-def write_identified(path: str, ident, source: str) -> bool:  # type: ignore[no-untyped-def]
-    """Write (or replace) ``[ilc.identified]`` in the gains file ``path``; absent, create it from the ``ilc`` template.
+def identified_text(path: str, ident, source: str) -> tuple[str, bool]:  # type: ignore[no-untyped-def]
+    """The gains file ``path`` with ``[ilc.identified]`` written or replaced (absent: the ``ilc`` template with it).
 
-    Everything else in the file stays as it was, comments included. Returns True if the file was created.
+    Everything else stays as it was: comments (those before the next table stay with it), the
+    other tables, the file's line endings. Returns (the text, whether the file is new).
 
     Raises:
-        ConfigError: The file is not valid TOML, is not an ``ilc`` gains file, or cannot be written; it is
-            left as it was.
+        ConfigError: The file is not valid TOML (or not UTF-8), is not an ``ilc`` gains file, or the
+            section cannot be added to it.
     """
+    import tomllib
     from pathlib import Path
-
-    from ilckit.io.outputs import write_whole
 
     file = Path(path)
     created = not file.exists()
-    text = template("ilc") if created else None
-    if text is None:
+    if created:
+        text = template("ilc")
+    else:
         load_config(path, "ilc")  # refused before anything changes: not TOML, or not the Q/L law's sections
-        text = file.read_text()
-    section = identified_section(ident, source)
+        text = file.read_bytes().decode("utf-8")
+    newline = "\r\n" if "\r\n" in text else "\n"
+    section = identified_section(ident, source, newline)
     lines = text.splitlines(keepends=True)
     start = next((i for i, line in enumerate(lines) if line.split("#")[0].strip() == "[ilc.identified]"), None)
     if start is None:
-        new = text + ("" if text.endswith("\n") or not text else "\n") + "\n" + section
+        new = text + ("" if text.endswith("\n") or not text else newline) + newline + section
     else:
         end = next((i for i in range(start + 1, len(lines)) if lines[i].lstrip().startswith("[")), len(lines))
-        new = "".join(lines[:start]) + section + ("\n" if end < len(lines) else "") + "".join(lines[end:])
-    import tomllib
-
+        while end > start + 1 and (not lines[end - 1].strip() or lines[end - 1].lstrip().startswith("#")):
+            end -= 1  # the comments and blank lines before the next table are that table's
+        new = "".join(lines[:start]) + section + "".join(lines[end:])
     try:
         tomllib.loads(new)
     except tomllib.TOMLDecodeError as exc:  # e.g. a dotted ilc.identified.x = ... elsewhere in the file
         raise ConfigError(
             f"--config '{path}': cannot add [ilc.identified] to it ({exc}); remove the file's own ilc.identified keys"
         ) from None
-    try:
-        write_whole(file, new)
-    except OSError as exc:
-        raise ConfigError(f"--config '{path}': cannot write it ({exc.strerror or exc}); check the path") from None
+    return new, created
+
+
+def write_identified(path: str, ident, source: str) -> bool:  # type: ignore[no-untyped-def]
+    """Write :func:`identified_text` into ``path`` whole or not at all; True if the file was created.
+
+    Raises:
+        ConfigError: As :func:`identified_text`, or the file cannot be written; it is left as it was.
+    """
+    from pathlib import Path
+
+    from ilckit.io.outputs import commit_files
+
+    text, created = identified_text(path, ident, source)
+    commit_files([(Path(path), lambda p: p.write_bytes(text.encode("utf-8")))])
     return created
 
 
@@ -334,19 +351,24 @@ def identified_fits(section: object, where: str = "[ilc.identified]") -> list[Se
         if extra:
             raise ConfigError(f"--config {where}.{dof}: unknown key(s) {extra}; allowed: {sorted(IDENTIFIED_KEYS)}")
         numbers = {}
+        excited = row.get("excited", True)
+        fallback = dict(zip(("wn", "delta", "gain"), (*PAPER_GC[dof in DOFS[3:]], 1.0), strict=True))
         for key, low in (("wn", 0.0), ("delta", 0.0), ("gain", 0.0)):
-            v = row.get(key)
+            v = row.get(key, None if excited else fallback[key])  # a DOF not identified: the paper's, flagged
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= low:
                 raise ConfigError(f"--config {where}.{dof}.{key} = {v!r}: give a finite number > 0")
             numbers[key] = float(v)
         error = row.get("fit_error", float("nan"))
-        excited = row.get("excited", True)
         at_bound = row.get("at_bound", [])
-        if isinstance(error, bool) or not isinstance(error, int | float) or not isinstance(excited, bool):
-            raise ConfigError(f"--config {where}.{dof}: fit_error must be a number and excited true or false")
+        if not isinstance(excited, bool) or (excited and "fit_error" not in row):
+            raise ConfigError(f"--config {where}.{dof}: give excited = true or false (identified: a fit_error)")
+        if isinstance(error, bool) or not isinstance(error, int | float) or not (error >= 0 or math.isnan(error)):
+            raise ConfigError(f"--config {where}.{dof}.fit_error = {error!r}: give a number >= 0")
         if not isinstance(at_bound, list) or not all(b in ("wn", "delta", "gain") for b in at_bound):
             raise ConfigError(f"--config {where}.{dof}.at_bound = {at_bound!r}: give a list of wn, delta, gain")
-        fits.append(SecondOrderFit(numbers["wn"], numbers["delta"], numbers["gain"], float(error), excited, at_bound))
+        reason = str(row.get("reason", ""))
+        wn, delta, gain = numbers["wn"], numbers["delta"], numbers["gain"]
+        fits.append(SecondOrderFit(wn, delta, gain, float(error), excited, at_bound, reason))
     return fits
 
 
@@ -358,6 +380,9 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
     ilc = dict(config.get("ilc", {}))
     _unknown_keys(ilc, ILC_KEYS, "[ilc]")
     from_file = identified_fits(ilc.pop("identified")) if "identified" in ilc else None
+    if from_file is not None and ilc.get("model") == "paper":
+        warnings.append('Q/L ILC: model = "paper": the paper\'s G_c for every DOF; [ilc.identified] is not used')
+        from_file = None
     fits = None
     if state and state.get("identified"):
         try:
@@ -380,12 +405,8 @@ def ql_law(config: dict[str, dict[str, object]], state: dict[str, object] | None
             warnings.append("Q/L ILC: --state's model differs from the file's [ilc.identified]: --state's is used")
     elif from_file is not None:
         fits = from_file
-        if ilc.get("model") == "paper":
-            raise ConfigError(
-                '--config [ilc]: model = "paper" takes the paper\'s G_c for every DOF, but the file has '
-                "[ilc.identified]; remove one of them"
-            )
-    else:
+        warnings.append("Q/L ILC: the model is the gains file's [ilc.identified] (written by ilckit identify)")
+    elif ilc.get("model") != "paper":
         warnings.append(
             "Q/L ILC: model identified from this log (a first iteration); later calls keep it via --state NEXT.json"
         )
