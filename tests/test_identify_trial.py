@@ -346,3 +346,21 @@ def test_identified_plus_paper_keeps_the_paper_model_for_across_updates(tmp_path
     assert not any("differs from the file" in w for w in second["warnings"])
     law = json.loads((tmp_path / "n2.json").read_text())["law"]
     assert law["paper_model_for"] == ["rx", "ry", "rz"] and law["identified"][3]["excited"] is False
+
+
+def test_the_shipped_example_logs_identify_alike_in_every_layout(capsys) -> None:
+    """The example trial as a CSV, a PoseStamped MCAP and franka_ros2's FrankaRobotState MCAP: the same trial, the
+    same fits (within 1e-4: the optimizer stops on the logs' rounding); its x response is lag-like (delta at its bound, flagged) and it turns no
+    rotation (not excited), as the README's walkthrough says."""
+    results = [
+        _json(capsys, ["identify", str(EXAMPLES / name), "--json"])
+        for name in ("panda_trial_000.csv", "panda_trial_000.mcap", "panda_trial_000_franka_ros2.mcap")
+    ]
+    for result in results[1:]:
+        for a, b in zip(result["fits"], results[0]["fits"], strict=True):
+            assert a["flagged"] == b["flagged"] and (a["wn"] is None) == (b["wn"] is None)
+            if a["wn"] is not None:
+                assert a["wn"] == pytest.approx(b["wn"], rel=1e-4) and a["delta"] == pytest.approx(b["delta"], rel=1e-4)
+    flagged = {row["dof"]: row["problem"] for row in results[0]["fits"] if row["flagged"]}
+    assert "delta at its bound" in flagged["x"] and set(flagged) == {"x", "rx", "ry", "rz"}
+    assert results[0]["input"].startswith("ref_pose") and results[1]["input"] == "cmd_pose"
