@@ -350,7 +350,8 @@ def test_identified_plus_paper_keeps_the_paper_model_for_across_updates(tmp_path
 
 def test_the_shipped_example_logs_identify_alike_in_every_layout(capsys) -> None:
     """The example trial as a CSV, a PoseStamped MCAP and franka_ros2's FrankaRobotState MCAP: the same trial, the
-    same fits (within 1e-4: the optimizer stops on the logs' rounding); its x response is lag-like (delta at its bound, flagged) and it turns no
+    same fits (within 1e-4: the optimizer stops on the logs' rounding); its x response is lag-like (delta at its
+    bound, flagged) and it turns no
     rotation (not excited), as the README's walkthrough says."""
     results = [
         _json(capsys, ["identify", str(EXAMPLES / name), "--json"])
