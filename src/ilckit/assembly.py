@@ -46,7 +46,7 @@ from ilckit.references import (
     sinusoid_mixture,
 )
 from ilckit.registry import resolve
-from ilckit.robots import BUILTIN, defaults, get_robot
+from ilckit.robots import BUILTIN, defaults, get_robot, with_named_plants
 from ilckit.robots.base import Robot
 from ilckit.scenarios.base import Scenario
 from ilckit.scenarios.registry import SCENARIOS
@@ -64,7 +64,7 @@ DEFAULT_CONTROLLER = {"panda": "impedance", "panda7": "impedance", "ra605": "com
 #: The collision reflex's thresholds, for any Franka.
 COLLISION = ("collision_force", "collision_torque")
 #: The robots with named plants (``calibrated``, ``estimate``; :mod:`ilckit.sim.plants`).
-NAMED_PLANTS = ("panda", "ra605")
+NAMED_PLANTS = with_named_plants()
 
 
 @dataclasses.dataclass

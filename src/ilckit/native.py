@@ -30,7 +30,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ilckit import loop_fields as lf
-from ilckit.trial import POSE, Q_TRUE, QD, TAU, TAU_EXT, TWIST, WRENCH_EXT, Q
+from ilckit.trial import CARTESIAN_SIGNALS, POSE, Q_TRUE, QD, TAU, TAU_EXT, TWIST, WRENCH_EXT, Q
 
 try:  # pragma: no cover - depends on the build
     import mujoco
@@ -206,7 +206,7 @@ def run_loop(
     wrench = None if wrenches is None else _f64(wrenches)
     trial = {Q: q, QD: qd, TAU: tau, Q_TRUE: q_true, TAU_EXT: tau_ext, "wrench": wrench}
     records = type(controller).LOOP_RECORDS  # type: ignore[attr-defined]
-    signals = {name: np.empty((samples, _RECORD_COLUMNS[name])) for name in records}
+    signals = {name: np.empty((samples, CARTESIAN_SIGNALS[name])) for name in records}
     trial.update(signals)
     objects = (plant, plant.sensors, controller)  # type: ignore[attr-defined]
     packed = [pack(type(obj).__name__, type(obj).LOOP_FIELDS, obj.loop_state()) for obj in objects]
@@ -232,17 +232,16 @@ def run_loop(
 
 #: What the trial gives the loop (run_trial's arrays): the records it fills, the external wrench it applies;
 #: the Cartesian records only where the controller declares them (``LOOP_RECORDS``).
-_RECORD_COLUMNS = {POSE: 7, TWIST: 6, WRENCH_EXT: 6}
 TRIAL_FIELDS: tuple[lf.Field, ...] = (
     *(lf.written(name, "N", "n") for name in (Q, QD, TAU, Q_TRUE, TAU_EXT)),
-    *(lf.written(name, "N", cols) for name, cols in _RECORD_COLUMNS.items()),
+    *(lf.written(name, "N", cols) for name, cols in CARTESIAN_SIGNALS.items()),
     lf.read("wrench", "1|N", 6, optional=True, help="force [N], moment [N m] at the TCP, base frame"),
 )
 
 
 def trial_fields(records: tuple[str, ...]) -> tuple[lf.Field, ...]:
     """:data:`TRIAL_FIELDS` of a trial whose controller records ``records`` (its ``LOOP_RECORDS``)."""
-    return tuple(f for f in TRIAL_FIELDS if f.name not in _RECORD_COLUMNS or f.name in records)
+    return tuple(f for f in TRIAL_FIELDS if f.name not in CARTESIAN_SIGNALS or f.name in records)
 
 
 def pack(owner: str, declared: tuple[lf.Field, ...], values: dict[str, object]) -> list:
@@ -299,6 +298,6 @@ def cartesian_signals(model: object, q: np.ndarray, qd: np.ndarray, tau_ext: np.
         return reference(model, q, qd, tau_ext)  # type: ignore[arg-type]
     q, qd, tau_ext = _f64(q), _f64(qd), _f64(tau_ext)
     samples = len(q)
-    pose, twist, wrench = np.empty((samples, 7)), np.empty((samples, 6)), np.empty((samples, 6))
-    native.cartesian_signals(q, qd, tau_ext, pose, twist, wrench)
-    return {POSE: pose, TWIST: twist, WRENCH_EXT: wrench}
+    out = {name: np.empty((samples, columns)) for name, columns in CARTESIAN_SIGNALS.items()}
+    native.cartesian_signals(q, qd, tau_ext, out[POSE], out[TWIST], out[WRENCH_EXT])
+    return out

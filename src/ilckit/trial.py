@@ -40,6 +40,9 @@ POSE, TWIST, WRENCH_EXT = "pose", "twist", "wrench_ext"
 CMD_POSE, CMD_WRENCH, REF_POSE = "cmd_pose", "cmd_wrench", "ref_pose"
 Q_DES, QD_DES, QDD_DES, CMD_Q, R, U_ILC = "q_des", "qd_des", "qdd_des", "cmd_q", "r", "u_ilc"
 TERM_FORCE, TERM_POSE_ERROR = "term_force", "term_pose_error"  # the impedance controllers' recorded terms
+#: The Cartesian signals the nominal kinematics give a trial (model.cartesian_signals; a Cartesian controller's
+#: compiled loop records them as it computes them), with their columns.
+CARTESIAN_SIGNALS = {POSE: 7, TWIST: 6, WRENCH_EXT: 6}
 SIGNALS = (T, Q, QD, TAU, Q_TRUE, TAU_EXT, POSE, TWIST, WRENCH_EXT, CMD_POSE, CMD_WRENCH, REF_POSE, Q_DES, QD_DES,
            QDD_DES, CMD_Q, R, U_ILC, TERM_FORCE, TERM_POSE_ERROR)  # fmt: skip
 

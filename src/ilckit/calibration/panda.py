@@ -34,7 +34,15 @@ import dataclasses
 
 import numpy as np
 
-from ilckit.analysis.identify import GROUPS, PAPER_GC, SecondOrderFit, fit_pooled, fit_second_order, identify_trial
+from ilckit.analysis.identify import (
+    GROUPS,
+    PAPER_GC,
+    SecondOrderFit,
+    fit_pooled,
+    fit_row,
+    fit_second_order,
+    identify_trial,
+)
 from ilckit.geometry import DOFS, pose_error_series
 from ilckit.sim.plants import PlantSpec
 from ilckit.trial import CMD_POSE, POSE
@@ -74,21 +82,13 @@ class Identification:
 
     def rows(self) -> list[dict[str, object]]:
         """The JSON contract of ``ilckit calibrate panda``: ``{dof, wn, delta, gain, fit_error, flagged}`` per DOF."""
-        return [
-            {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "flagged": f.flagged, "problem": f.problem()}
-            | {"fit_error": None if np.isnan(f.fit_error) else f.fit_error, "excited": f.excited}
-            | ({"at_bound": list(f.at_bound)} if f.at_bound else {})
-            for d, f in zip(DOFS, self.fits, strict=True)
-        ]
+        return [{"dof": d, **fit_row(f)} for d, f in zip(DOFS, self.fits, strict=True)]
 
     def pooled_rows(self) -> dict[str, dict[str, object]]:
         """``ilckit calibrate panda --json``'s ``pooled``: per group its fit, the paper's model and the tolerance."""
         return {
             group: {
-                "wn": f.wn, "delta": f.delta, "gain": f.gain,
-                "fit_error": None if np.isnan(f.fit_error) else f.fit_error, "flagged": f.flagged,
-                "problem": f.problem(), "paper": {"wn": PAPER_GC[i][0], "delta": PAPER_GC[i][1]},
-                "tolerance": TOLERANCE[i],
+                **fit_row(f), "paper": {"wn": PAPER_GC[i][0], "delta": PAPER_GC[i][1]}, "tolerance": TOLERANCE[i],
                 "within_tolerance": bool(np.all(self.pooled_errors()[i] <= 1.0) and not f.flagged),
             }
             for i, (group, f) in enumerate(self.pooled.items())

@@ -21,6 +21,7 @@ import numpy as np
 
 from ilckit.cli.common import check_output_dir
 from ilckit.errors import ConfigError
+from ilckit.robots import with_named_plants
 
 
 def _panda(args: argparse.Namespace, spec: object, bar: object) -> dict[str, object]:
@@ -204,7 +205,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``calibrate``."""
     p = sub.add_parser("calibrate", help="a paper's measurement of the robot on a simulated plant, beside the paper")
-    p.add_argument("robot", choices=("panda", "ra605"), help="built-in robot")
+    p.add_argument("robot", choices=with_named_plants(), help="a built-in robot with named plants")
     p.add_argument("--plant", default="calibrated", help="calibrated (default), estimate, or a plant JSON file")
     p.add_argument("--seed", type=int, default=0, help="plant seed (mass draws, noise)")
     p.add_argument(

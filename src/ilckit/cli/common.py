@@ -86,6 +86,30 @@ def locks(items: Sequence[str]) -> dict[str, float]:
     return out
 
 
+def add_topic_arguments(parser: argparse.ArgumentParser, cmd_help: str = "commanded reference") -> None:
+    """A bag log's topic flags (``--pose-topic``, ``--cmd-topic``, ``--desired-topic``, ``--twist-topic``)."""
+    from ilckit.io.bag import BagTopics
+    from ilckit.io.bag.schema import FRANKA_STATE_TOPICS
+
+    topics = BagTopics()
+    states = " if present, else ".join(FRANKA_STATE_TOPICS)
+    parser.add_argument(
+        "--pose-topic", default=topics.pose, help=f"bag: measured pose or Franka state (default {states})"
+    )
+    parser.add_argument("--cmd-topic", default=topics.cmd, help=f"bag: {cmd_help} (default {topics.cmd})")
+    parser.add_argument("--desired-topic", default=topics.desired, help=f"bag: desired pose (default {topics.desired})")
+    parser.add_argument(
+        "--twist-topic", default=topics.twist, help=f"bag: measured twist, optional (default {topics.twist})"
+    )
+
+
+def bag_topics(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """The :class:`ilckit.io.bag.BagTopics` of :func:`add_topic_arguments`' flags."""
+    from ilckit.io.bag import BagTopics
+
+    return BagTopics(args.pose_topic, args.cmd_topic, args.desired_topic, args.twist_topic)
+
+
 def check_output_path(path: str, flag: str, suffixes: Sequence[str]) -> None:
     """Refuse, before any work, an output path that cannot be written.
 

@@ -14,30 +14,28 @@ import argparse
 import math
 from pathlib import Path
 
+from ilckit.cli.common import add_topic_arguments, bag_topics
 from ilckit.errors import ConfigError
 from ilckit.geometry import DOFS
-
-#: The paper's identified G_c (eq. 38), by group: (wn [rad/s], delta).
-PAPER = {"translation": (3.78, 0.64), "rotation": (2.58, 1.44)}
 
 
 def identify_log(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     """(identification, the log's warnings) of ``args.log``, read as ``ilckit update`` reads it."""
     from ilckit.analysis.identify import identify_trial
-    from ilckit.io.bag import BagTopics
-    from ilckit.io.formats import format_of
+    from ilckit.io.formats import read_log
 
     if not Path(args.log).exists():
         raise ConfigError(f"log '{args.log}' does not exist; give a CSV log, a rosbag2 directory, an .mcap or a .npz")
     if not (math.isfinite(args.contact_force) and args.contact_force > 0):
         raise ConfigError(f"--contact-force {args.contact_force}: give a force > 0 [N], e.g. 5")
-    topics = BagTopics(args.pose_topic, args.cmd_topic, args.desired_topic, args.twist_topic)
-    log = format_of(args.log).reader("cartesian")(args.log, topics=topics, desired=None, resample=args.resample)
+    log = read_log(args.log, "cartesian", topics=bag_topics(args), resample=args.resample)
     return identify_trial(log.trial, force_threshold=args.contact_force), log.warnings
 
 
 def summary(args: argparse.Namespace, ident, warnings: list[str]) -> dict[str, object]:  # type: ignore[no-untyped-def]
     """The JSON of ``ilckit identify``: ``fits`` (per DOF) and ``pooled`` (per group), with the window and units."""
+    from ilckit.analysis.identify import GROUPS, PAPER_GC
+
     return {
         "log": str(args.log),
         "model": "G_c(s) = gain wn^2 / (s^2 + 2 delta wn s + wn^2) (IRLC eq. 38); wn [rad/s]",
@@ -48,7 +46,7 @@ def summary(args: argparse.Namespace, ident, warnings: list[str]) -> dict[str, o
         "force_threshold_N": ident.force_threshold,
         "fits": ident.rows(),
         "pooled": ident.pooled_rows(),
-        "paper": {group: {"wn": wn, "delta": delta} for group, (wn, delta) in PAPER.items()},
+        "paper": {group: {"wn": wn, "delta": delta} for group, (wn, delta) in zip(GROUPS, PAPER_GC, strict=True)},
         "notes": list(ident.notes),
         "warnings": list(warnings),
     }
@@ -117,7 +115,7 @@ def _print(result: dict[str, object]) -> None:
         )
     print("  one model per group, as the paper reports them:")
     for group, row in result["pooled"].items():  # type: ignore[attr-defined]
-        wn_p, delta_p = PAPER[group]
+        wn_p, delta_p = result["paper"][group]["wn"], result["paper"][group]["delta"]  # type: ignore[index]
         if not row["excited"]:
             print(f"  {group:11s} not excited in the window (paper: wn {wn_p} rad/s, delta {delta_p})")
             continue
@@ -139,8 +137,6 @@ def _print(result: dict[str, object]) -> None:
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``identify``."""
     from ilckit.analysis.identify import CONTACT_FORCE
-    from ilckit.io.bag import BagTopics
-    from ilckit.io.bag.schema import FRANKA_STATE_TOPICS
 
     p = sub.add_parser(
         "identify", help="the IRLC paper's G_c (eq. 38) per DOF from a trial's log, before its first contact"
@@ -155,10 +151,5 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help=f"the fit ends where the measured force first exceeds this [N] (default {CONTACT_FORCE:g})",
     )  # fmt: skip
     p.add_argument("--resample", action="store_true", help="resample an irregular log onto a uniform time base")
-    topics = BagTopics()
-    states = " if present, else ".join(FRANKA_STATE_TOPICS)
-    p.add_argument("--pose-topic", default=topics.pose, help=f"bag: measured pose or Franka state (default {states})")
-    p.add_argument("--cmd-topic", default=topics.cmd, help=f"bag: commanded reference (default {topics.cmd})")
-    p.add_argument("--desired-topic", default=topics.desired, help=f"bag: desired pose (default {topics.desired})")
-    p.add_argument("--twist-topic", default=topics.twist, help=f"bag: measured twist (default {topics.twist})")
+    add_topic_arguments(p)
     p.set_defaults(func=cmd_identify)

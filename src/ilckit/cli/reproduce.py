@@ -9,6 +9,7 @@ from pathlib import Path
 from ilckit.cli.common import check_output_dir
 from ilckit.cli.report import add_report_options
 from ilckit.errors import ConfigError
+from ilckit.robots import with_named_plants
 
 #: Experiments by name; those without a function are not rebuilt yet.
 NAMES = ("irlc-peg-in-hole", "irlc-impedance-change", "irlc-snap-fit", "irlc-vs-ilc", "dob-ilc-table1", "isolation")
@@ -31,16 +32,16 @@ def robot_plants(items: list[str] | None) -> dict[str, str]:
         robot, sep, plant = item.partition("=")
         if not sep:
             robot, plant = "", item
-        if robot and robot not in ("panda", "ra605"):
+        if robot and robot not in with_named_plants():
             raise ConfigError(f"--plant {item}: robot '{robot}' has no named plants; write panda=... or ra605=...")
         if not robot and (plant.endswith(".json") or Path(plant).is_file()):
             robot = plant_file_robot(plant)  # a file holds one robot's plant: it applies to that robot
-        for name in [robot] if robot else ["panda", "ra605"]:
+        for name in [robot] if robot else with_named_plants():
             if name in plants:
                 raise ConfigError(f"--plant {item}: the {name}'s plant is given twice; give each robot one plant")
             named_plant(name, plant)  # refused here, before anything runs
             plants[name] = plant
-    return {"panda": plants.get("panda", "calibrated"), "ra605": plants.get("ra605", "calibrated")}
+    return {name: plants.get(name, "calibrated") for name in with_named_plants()}
 
 
 def plant_kwargs(name: str, plants: dict[str, str]) -> dict[str, object]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ilckit.cli.common import add_topic_arguments
 from ilckit.controllers import cartesian_names
 from ilckit.update import UpdateOptions, UpdateResult, methods, run, template
 
@@ -51,8 +52,7 @@ def _print(result: UpdateResult, *, as_json: bool) -> None:
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``update`` and ``init-config``."""
-    from ilckit.io.bag import BagTopics
-    from ilckit.io.bag.schema import FRAME_ID, FRANKA_STATE_TOPICS
+    from ilckit.io.bag.schema import FRAME_ID
 
     p = sub.add_parser("update", help="compute the next reference from a real trial's log")
     p.add_argument("--method", required=True, choices=methods())
@@ -76,16 +76,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--clip", action="store_true", help="clip a correction that breaks [safety] instead of refusing it")
     p.add_argument("--force", action="store_true", help="replace an existing --out")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    topics = BagTopics()
-    states = " if present, else ".join(FRANKA_STATE_TOPICS)
-    p.add_argument("--pose-topic", default=topics.pose, help=f"bag: measured pose or Franka state (default {states})")
-    p.add_argument(
-        "--cmd-topic", default=topics.cmd, help=f"bag: commanded reference, also --out's (default {topics.cmd})"
-    )
-    p.add_argument("--desired-topic", default=topics.desired, help=f"bag: desired pose (default {topics.desired})")
-    p.add_argument(
-        "--twist-topic", default=topics.twist, help=f"bag: measured twist, optional (default {topics.twist})"
-    )
+    add_topic_arguments(p, "commanded reference, also --out's")
     p.add_argument(
         "--twist-from-joints",
         action="store_true",

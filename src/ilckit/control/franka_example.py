@@ -49,7 +49,7 @@ from ilckit.franka import FRANKA_PERIOD, FrankaProfile, demo_offsets, get_profil
 from ilckit.geometry import matrix_to_quat, quat_to_matrix
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
-from ilckit.trial import POSE, TWIST, WRENCH_EXT
+from ilckit.trial import CARTESIAN_SIGNALS
 from ilckit.validate import positive_diagonal
 
 ORIENTATION_ERRORS = ("quaternion", "axis-angle")
@@ -270,7 +270,7 @@ class FrankaExampleImpedance(Controller):
 
     #: The compiled loop's name of this controller (``_native/loop.cpp``) and what it reads of it.
     LOOP = "franka_example"
-    LOOP_RECORDS = (POSE, TWIST, WRENCH_EXT)  # the loop records the trial's kinematics as it computes them
+    LOOP_RECORDS = tuple(CARTESIAN_SIGNALS)  # the loop records the trial's kinematics as it computes them
     LOOP_FIELDS = (
         lf.read("stiffness", 6, help="target K"),
         lf.read("damping", 6, help="target D"),

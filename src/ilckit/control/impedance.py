@@ -19,7 +19,7 @@ from ilckit.errors import ConfigError
 from ilckit.gains import PAPER_DAMPING, PAPER_STIFFNESS
 from ilckit.model import LWA, NominalModel
 from ilckit.references import CartesianReference
-from ilckit.trial import POSE, TWIST, WRENCH_EXT
+from ilckit.trial import CARTESIAN_SIGNALS
 from ilckit.validate import positive_diagonal
 
 
@@ -97,7 +97,7 @@ class CartesianImpedance(Controller):
 
     #: The compiled loop's name of this controller (``_native/loop.cpp``) and what it reads of it.
     LOOP = "impedance"
-    LOOP_RECORDS = (POSE, TWIST, WRENCH_EXT)  # the loop records the trial's kinematics as it computes them
+    LOOP_RECORDS = tuple(CARTESIAN_SIGNALS)  # the loop records the trial's kinematics as it computes them
     LOOP_FIELDS = (
         lf.read("stiffness", 6, help="K [N/m, N m/rad]"),
         lf.read("damping", 6, help="D [N s/m, N m s/rad]"),

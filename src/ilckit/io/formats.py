@@ -127,6 +127,15 @@ def format_of(path: str | Path) -> LogFormat:
     return FORMATS["csv"]  # a log named otherwise is read as the CSV it most likely is (its reader says if not)
 
 
+def read_log(path: str | Path, kind: str, *, topics: object = None, desired=None, resample: bool = False):  # type: ignore[no-untyped-def]
+    """The ``kind`` (``cartesian`` or ``joint``) trial log at ``path``, read by its format's reader (:func:`format_of`).
+
+    Raises:
+        LogError: The format holds no such trial, or the log's content is wrong.
+    """
+    return format_of(path).reader(kind)(path, topics=topics, desired=desired, resample=resample)
+
+
 def read_cartesian_csv(path: str | Path, *, topics: object = None, desired=None, resample: bool = False):  # type: ignore[no-untyped-def]
     """A Cartesian CSV log (``topics``: a bag's, unused by a CSV)."""
     return read_cartesian_log(path, desired=desired, resample=resample)

@@ -113,27 +113,3 @@ def csv_text(t: np.ndarray, columns: dict[str, np.ndarray]) -> str:
     """``t`` and the columns as CSV text with a header row, full double precision."""
     table = np.column_stack([t, *columns.values()])
     return ",".join(["t", *columns]) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n"
-
-
-def write_reference(
-    out: str | Path, t: np.ndarray, columns: dict[str, np.ndarray], sidecar: dict[str, object], *, force: bool
-) -> Path:
-    """Write ``t`` and the columns as CSV, and the sidecar, each to a temporary file renamed into place.
-
-    A ``sidecar["state"]`` table gets the CSV's SHA-256 as ``sha256``.
-
-    Raises:
-        ConfigError: ``out`` exists and ``force`` is False (nothing is written then), or it cannot be written.
-    """
-    out = Path(out)
-    side = sidecar_path(out)
-    for target in (out, side):
-        if target.exists() and not force:
-            raise ConfigError(f"--out '{target}' exists; pass --force to replace it, or choose another name")
-    text = csv_text(t, columns)
-    if isinstance(sidecar.get("state"), dict):
-        sidecar["state"]["sha256"] = hashlib.sha256(text.encode()).hexdigest()  # type: ignore[index]
-    commit_files(
-        [(out, lambda p: p.write_text(text)), (side, lambda p: p.write_text(strict_json(sidecar, indent=1) + "\n"))]
-    )
-    return out

@@ -127,6 +127,7 @@ def reproduce_irlc_vs_ilc(
     per DOF by the calibration experiment (:mod:`ilckit.calibration.panda`) on the same plant and
     seed; a DOF whose fit is still flagged takes the paper's G_c, named in the summary.
     """
+    from ilckit.analysis.identify import fit_row
     from ilckit.calibration.panda import identify
     from ilckit.sim.plants import get_plant
 
@@ -151,11 +152,9 @@ def reproduce_irlc_vs_ilc(
             "settings": run.settings,
         }
     fits = ilc_law.fits or []
-    summary["identified"] = [
-        {"dof": d, "wn": f.wn, "delta": f.delta, "gain": f.gain, "fit_error": f.fit_error, "excited": f.excited,
-         "paper_model": d in ilc_law.replaced}
-        for d, f in zip(DOFS, fits, strict=False)
-    ]  # fmt: skip
+    summary["identified"] = [  # the models Q/L inverts: the paper's G_c where it replaced a flagged fit
+        {"dof": d, **fit_row(f), "paper_model": d in ilc_law.replaced} for d, f in zip(DOFS, fits, strict=False)
+    ]
     summary["criterion_margin"] = ilc_law.criterion() if fits else None
     summary["parameters"] = {"plant": spec.name, "calibrated_on": spec.calibrated_on or "(an estimate)", "seed": seed}
     summary["plots"] = [str(plots.plot_error_and_force([irlc, ilc], out / "irlc_vs_ilc_fig6_fig7.png"))]

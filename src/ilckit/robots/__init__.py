@@ -23,24 +23,35 @@ class RobotEntry:
         name: What ``--robot`` takes.
         description: One line (``ilckit robots``).
         build: ``() -> Robot``.
+        named_plants: It has named plants (``calibrated``, ``estimate``: ``ilckit.sim.plants``), which
+            ``ilckit calibrate`` measures and fits.
     """
 
     name: str
     description: str
     build: Callable[[], Robot]
+    named_plants: bool = False
 
 
 #: The built-in robots by name (entry points: group ``ilckit.robots``); any URDF also works by its path.
 BUILTIN: Registry[RobotEntry] = Registry("robot", "ilckit.robots")
-BUILTIN.add(RobotEntry("panda", "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp", panda))
 BUILTIN.add(RobotEntry(
-    "ra605", "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)", ra605
+    "panda", "Franka Emika Panda, joints 1-6 (joint 7 locked at pi/2), TCP panda_hand_tcp", panda, named_plants=True
+))  # fmt: skip
+BUILTIN.add(RobotEntry(
+    "ra605", "HIWIN RA605-710 from its DH table, 6 joints, flange frame tool0 (masses estimated)", ra605,
+    named_plants=True,
 ))  # fmt: skip
 BUILTIN.add(RobotEntry(
     "panda7", "Franka Emika Panda, all 7 joints (as franka_ros's example controllers run it), TCP panda_hand_tcp",
     panda7,
 ))  # fmt: skip
 BUILTIN.seal()
+
+
+def with_named_plants() -> tuple[str, ...]:
+    """The built-in robots that have named plants (``RobotEntry.named_plants``)."""
+    return tuple(entry.name for entry in BUILTIN.entries() if entry.named_plants)
 
 
 def get_robot(

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ilckit.errors import ConfigError
+from ilckit.robots import with_named_plants
 from ilckit.robots.panda import GAZ_FRICTION, GAZ_LINEAR_FRICTION
 from ilckit.robots.panda import LINKS as PANDA_LINKS
 from ilckit.robots.ra605 import LINKS as RA605_LINKS
@@ -54,8 +55,9 @@ class PlantSpec:
     notes: str = ""
 
     def __post_init__(self) -> None:
-        if self.robot not in ("panda", "ra605"):
-            raise ConfigError(f"plant '{self.name}': robot '{self.robot}' has no named plants; use panda or ra605")
+        if self.robot not in with_named_plants():
+            names = " or ".join(with_named_plants())
+            raise ConfigError(f"plant '{self.name}': robot '{self.robot}' has no named plants; use {names}")
         n = 6
         for field, one, unit in (
             ("armature", False, "kg m^2"), ("viscous", False, "N m s/rad"), ("coulomb", False, "N m"),

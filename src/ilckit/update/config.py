@@ -42,10 +42,13 @@ DECIMAL_KEYS = {"max_step", "workspace_min", "workspace_max", "h_cutoff_hz", "q_
 
 
 def _toml(value: object, decimal: bool) -> str:
+    """A TOML value: a list, a (basic, escaped) string, a bool, a float (``decimal``: full precision) or ``%g``."""
     if isinstance(value, tuple | list):
         return "[" + ", ".join(_toml(v, decimal) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, str):
-        return f'"{value}"'
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     return repr(float(value)) if decimal else f"{value:g}"  # type: ignore[arg-type]
 
 
@@ -243,31 +246,22 @@ def identified_section(ident, source: str, newline: str = "\n") -> str:  # type:
     """
     from ilckit.geometry import DOFS
 
-    def value(v: object) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, list | tuple):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(float(v))  # type: ignore[arg-type]
-
     lines = [
         "[ilc.identified]  # by `ilckit identify`: G_c (eq. 38) per DOF of this trial, before its first contact",
-        f"source = {value(source)}",
-        f"input = {value(ident.source['input'])}",
-        f"window_s = {value(list(ident.window))}",
-        f"force_threshold_N = {value(ident.force_threshold)}",
+        f"source = {_toml(source, True)}",
+        f"input = {_toml(ident.source['input'], True)}",
+        f"window_s = {_toml(list(ident.window), True)}",
+        f"force_threshold_N = {_toml(ident.force_threshold, True)}",
     ]
     if ident.contact_at is not None:
-        lines.append(f"contact_at_s = {value(ident.contact_at)}")
+        lines.append(f"contact_at_s = {_toml(ident.contact_at, True)}")
     for dof, row in zip(DOFS, ident.rows(), strict=True):
         keys = ("wn", "delta", "gain", "fit_error", "excited", "flagged", "excursion", "unit")
         fields = {k: row[k] for k in keys}
         fields["at_bound"] = row["at_bound"]
         if row["problem"]:
             fields["problem"] = row["problem"]
-        body = ", ".join(f"{k} = {value(v)}" for k, v in fields.items() if v is not None)
+        body = ", ".join(f"{k} = {_toml(v, True)}" for k, v in fields.items() if v is not None)
         lines.append(f"{dof} = {{{body}}}")
     return newline.join(lines) + newline
 

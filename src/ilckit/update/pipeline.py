@@ -20,7 +20,7 @@ import numpy as np
 import ilckit.update.config as gains
 import ilckit.update.safety as safety
 from ilckit.errors import ConfigError
-from ilckit.io.formats import format_of
+from ilckit.io.formats import format_of, read_log
 from ilckit.io.outputs import continuous_quaternions, sha256, sidecar_path
 from ilckit.io.trial_log import POSE_COLUMNS
 from ilckit.trial import CMD_POSE, POSE, Q_DES, REF_POSE, Q, R
@@ -87,9 +87,8 @@ def read_cartesian(options: UpdateOptions, path: str, desired):  # type: ignore[
     """The Cartesian trial log at ``path``: a rosbag2 directory, an MCAP file or a CSV file."""
     from ilckit.io.bag import BagTopics
 
-    log_format = format_of(path)
     topics = BagTopics(options.pose_topic, options.cmd_topic, options.desired_topic, options.twist_topic)
-    return log_format.reader("cartesian")(path, topics=topics, desired=desired, resample=options.resample)
+    return read_log(path, "cartesian", topics=topics, desired=desired, resample=options.resample)
 
 
 def previous_v(options: UpdateOptions, read, index, v: float, n: int, warnings: list[str]) -> float | None:  # type: ignore[no-untyped-def]
@@ -274,8 +273,7 @@ def joint(options: UpdateOptions) -> UpdateResult:
     desired = desired_reference(options, cartesian=False)
 
     def read(path: str):  # type: ignore[no-untyped-def]
-        reader = format_of(path).reader("joint")
-        return reader(path, topics=None, desired=None if desired is None else desired.t, resample=options.resample)
+        return read_log(path, "joint", desired=None if desired is None else desired.t, resample=options.resample)
 
     log = read(options.log)
     trial, warnings = log.trial, list(log.warnings)
